@@ -1,0 +1,114 @@
+"""Ascent flight controller (eq. 45, 47-49) as discrete software at the flight-computer rate.
+
+Quaternion-error PID per axis with gains scheduled on flight time, an integral on pitch only, and a
+cascade of discrete bending filters (second-order sections, Tustin from the vehicle data file) on the
+pitch and yaw gimbal commands. The filter sections are applied in direct form II transposed.
+"""
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..models.quat import qerr
+
+N_CMD_OUT = 8  # delta_y_cmd, delta_z_cmd, t_rcs, q_err[4], held flag
+
+
+class ControllerParams(NamedTuple):
+    dt_s: float
+    gain_t_s: np.ndarray
+    kp: np.ndarray        # (n, 3): roll ft-lbf/rad, pitch and yaw rad/rad
+    ki: np.ndarray        # (n, 3)
+    kd: np.ndarray        # (n, 3): per rad/s
+    sos_pitch: np.ndarray  # (ns, 6) discrete b0 b1 b2 a0 a1 a2 (a0 = 1)
+    sos_yaw: np.ndarray
+    int_limit_rad_s: float
+    delta_max_rad: float
+    rcs_max_ftlbf: float
+
+
+def state_size(cp):
+    return 1 + 2 * cp.sos_pitch.shape[0] + 2 * cp.sos_yaw.shape[0] + 3
+
+
+def initial_state(cp):
+    return np.zeros(state_size(cp))
+
+
+@njit(cache=True)
+def _sos(sos, z, x):
+    """Run one sample through a cascade of sections; z holds 2 states per section, updated."""
+    y = x
+    for s in range(sos.shape[0]):
+        b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
+        out = b0 * y + z[2 * s]
+        z[2 * s] = b1 * y - a1 * out + z[2 * s + 1]
+        z[2 * s + 1] = b2 * y - a2 * out
+        y = out
+    return y
+
+
+@njit(cache=True)
+def _gain(cp, t, tab, axis):
+    return np.interp(t, cp.gain_t_s, tab[:, axis])
+
+
+@njit(cache=True)
+def controller_step(cp, state, t, imu, q_cmd):
+    """One control cycle at time t from the IU measurement imu = (q_meas[4], omega_meas[3]).
+
+    Returns (new_state, out) with out = (delta_y_cmd, delta_z_cmd, t_rcs_cmd, q_err[4], held).
+    Non-finite inputs hold the previous command (held = 1) and leave the filter states untouched.
+    """
+    new = state.copy()
+    out = np.zeros(N_CMD_OUT)
+    nz_p = 2 * cp.sos_pitch.shape[0]
+    nz_y = 2 * cp.sos_yaw.shape[0]
+    i_last = 1 + nz_p + nz_y
+    ok = True
+    for i in range(7):
+        if not math.isfinite(imu[i]):
+            ok = False
+    for i in range(4):
+        if not math.isfinite(q_cmd[i]):
+            ok = False
+    if not ok:
+        out[0] = state[i_last]
+        out[1] = state[i_last + 1]
+        out[2] = state[i_last + 2]
+        out[7] = 1.0
+        return new, out
+    qe = qerr(q_cmd, imu[0:4])
+    if qe[3] < 0.0:  # the same rotation, the short way round
+        qe = -qe
+    e1, e2, e3 = 2.0 * qe[0], 2.0 * qe[1], 2.0 * qe[2]
+    p, q, r = imu[4], imu[5], imu[6]
+    # eq. 47-49
+    ki = _gain(cp, t, cp.ki, 1)
+    integ = state[0] + e2 * cp.dt_s
+    if ki > 0.0:
+        lim = cp.int_limit_rad_s
+        integ = min(lim, max(-lim, integ))
+    new[0] = integ
+    t_rcs = -_gain(cp, t, cp.kp, 0) * e1 - _gain(cp, t, cp.kd, 0) * p
+    dy = -_gain(cp, t, cp.kp, 1) * e2 - ki * integ - _gain(cp, t, cp.kd, 1) * q
+    dz = -_gain(cp, t, cp.kp, 2) * e3 - _gain(cp, t, cp.kd, 2) * r
+    zp = new[1:1 + nz_p]
+    zy = new[1 + nz_p:1 + nz_p + nz_y]
+    dy = _sos(cp.sos_pitch, zp, dy)
+    dz = _sos(cp.sos_yaw, zy, dz)
+    new[1:1 + nz_p] = zp
+    new[1 + nz_p:1 + nz_p + nz_y] = zy
+    lim = cp.delta_max_rad
+    dy = min(lim, max(-lim, dy))
+    dz = min(lim, max(-lim, dz))
+    t_rcs = min(cp.rcs_max_ftlbf, max(-cp.rcs_max_ftlbf, t_rcs))
+    new[i_last] = dy
+    new[i_last + 1] = dz
+    new[i_last + 2] = t_rcs
+    out[0] = dy
+    out[1] = dz
+    out[2] = t_rcs
+    out[3:7] = qe
+    return new, out

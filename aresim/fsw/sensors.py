@@ -1,0 +1,38 @@
+"""Instrument-unit measurement (eq. 51-52): attitude and rate at the IU location, bending included.
+
+The IU sees the rigid attitude rotated by the local bending slope Psi eta and the rigid rate plus
+Psi eta_dot. Composing the slope as a small rotation is the exact form of eq. 51: for small angles the
+controller's 2 q_e of the measured quaternion equals 2 q_e + Psi eta of the paper.
+"""
+import numpy as np
+from numba import njit
+
+from ..models.plant import D_ATT_N, D_BX, D_BY, D_BZ, D_GYRO_N, D_SEED
+from ..models.quat import from_rotvec, normalize, qmul
+from .rng import gauss
+
+N_IMU = 7  # q_meas_bi[4], omega_meas_b_rad_s[3]
+
+
+@njit(cache=True)
+def sensor_sample(psi, d, k, x):
+    """Measurement at frame k of plant state x: (q_meas_bi[4], omega_meas_b_rad_s[3]) as one array.
+
+    psi: (3, 6) mode slopes at the IU; d: dispersion vector (noise levels, biases, seed).
+    """
+    slope = psi @ x[13:19]
+    rate = psi @ x[19:25]
+    seed = int(d[D_SEED])
+    sig_a = d[D_ATT_N]
+    sig_g = d[D_GYRO_N]
+    if sig_a > 0.0:
+        for i in range(3):
+            slope[i] += sig_a * gauss(seed, k, i)
+    out = np.empty(N_IMU)
+    out[0:4] = normalize(qmul(from_rotvec(slope), x[6:10]))
+    bias = (d[D_BX], d[D_BY], d[D_BZ])
+    for i in range(3):
+        out[4 + i] = x[10 + i] + rate[i] + bias[i]
+        if sig_g > 0.0:
+            out[4 + i] += sig_g * gauss(seed, k, 3 + i)
+    return out

@@ -1,0 +1,331 @@
+"""Load and check a vehicle data file, and build the parameter tuples the pure models take.
+
+Every number comes from the file; the only work done here is derivation (mass flow from thrust and
+Isp, mass and inertia histories, discrete filters), each step named in a comment.
+"""
+import hashlib
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .models.atmosphere import build_table
+from .models.earth import EarthParams
+from .models.plant import ActuatorParams, PlantParams
+from .models.vehicle_models import AeroParams, FlexParams, PropMassParams
+from .models.wind import WindParams, still_air
+from .fsw.controller import ControllerParams
+from .fsw.guidance import GuidanceParams
+
+DEFAULT_VEHICLE = Path(__file__).parent / "data" / "ares_i.toml"
+G0_FT_S2 = 32.174048556430446
+DTAU_S = 0.05
+WIND_PROFILES = ("none", "design", "gust")
+
+
+class VehicleDataError(ValueError):
+    """A vehicle data file is missing a field or holds a bad value; the message names the field."""
+
+
+class _Doc:
+    def __init__(self, data, name):
+        self.data = data
+        self.name = name
+
+    def raw(self, path):
+        node: Any = self.data
+        for part in path.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise VehicleDataError(f"{self.name}: missing field '{path}'")
+            node = node[part]
+        return node
+
+    def entry(self, path, key="value"):
+        node = self.raw(path)
+        if isinstance(node, dict):
+            if "source" not in node or not str(node["source"]).strip():
+                raise VehicleDataError(f"{self.name}: field '{path}' has no 'source' (provenance)")
+            if key not in node:
+                raise VehicleDataError(f"{self.name}: field '{path}' has no '{key}'")
+            return node[key]
+        raise VehicleDataError(f"{self.name}: field '{path}' must be a table with 'value' and 'source'")
+
+    def num(self, path, positive=False):
+        v = self.entry(path)
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise VehicleDataError(f"{self.name}: field '{path}' must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise VehicleDataError(f"{self.name}: field '{path}' is not finite ({v})")
+        if positive and v <= 0.0:
+            raise VehicleDataError(f"{self.name}: field '{path}' must be positive, got {v}")
+        return v
+
+    def arr(self, path, shape=None, key="value", increasing=False, length=None):
+        v = self.entry(path, key)
+        where = path if key == "value" else f"{path}.{key}"
+        try:
+            a = np.array(v, dtype=float)
+        except (TypeError, ValueError):
+            raise VehicleDataError(f"{self.name}: field '{where}' must be an array of numbers") from None
+        if shape is not None and a.shape != shape:
+            raise VehicleDataError(f"{self.name}: field '{where}' must have shape {shape}, got {a.shape}")
+        if a.ndim == 0 or a.size == 0:
+            raise VehicleDataError(f"{self.name}: field '{where}' must be a non-empty array")
+        if not np.all(np.isfinite(a)):
+            raise VehicleDataError(f"{self.name}: field '{where}' holds NaN or Inf")
+        if length is not None and a.shape[0] != length:
+            raise VehicleDataError(f"{self.name}: field '{where}' must have {length} entries (as its breakpoints), got {a.shape[0]}")
+        if increasing and (a.ndim != 1 or a.size < 2 or np.any(np.diff(a) <= 0)):
+            raise VehicleDataError(f"{self.name}: field '{where}' breakpoints must be strictly increasing")
+        return a
+
+
+def _table(doc, path, n_bp):
+    """A coefficient table over given breakpoints; a single value means constant."""
+    a = doc.arr(path)
+    if a.ndim != 1:
+        raise VehicleDataError(f"{doc.name}: field '{path}' must be one-dimensional")
+    if a.size == 1:
+        return np.full(n_bp, a[0])
+    if a.size != n_bp:
+        raise VehicleDataError(f"{doc.name}: field '{path}' must have {n_bp} entries (as its breakpoints) or 1, got {a.size}")
+    return a
+
+
+def _tustin_sos(sec, dt, name):
+    """Continuous second-order section -> discrete (b0 b1 b2 1 a1 a2) by Tustin with pre-warping."""
+    kind = sec.get("kind")
+    try:
+        w = float(sec["w_rad_s"])
+        if kind == "nmp":
+            zn, zd = float(sec["zeta_num"]), float(sec["zeta_den"])
+            num, den = [1.0, -2.0 * zn * w, w * w], [1.0, 2.0 * zd * w, w * w]
+        elif kind == "notch":
+            zn, zd = float(sec["zeta_num"]), float(sec["zeta_den"])
+            num, den = [1.0, 2.0 * zn * w, w * w], [1.0, 2.0 * zd * w, w * w]
+        elif kind == "lowpass2":
+            z = float(sec["zeta"])
+            num, den = [0.0, 0.0, w * w], [1.0, 2.0 * z * w, w * w]
+        elif kind == "lead":
+            # (s/wz + 1)/(s/wp + 1) as a degenerate second-order section
+            wz, wp = float(sec["w_zero_rad_s"]), float(sec["w_pole_rad_s"])
+            num, den = [0.0, 1.0 / wz, 1.0], [0.0, 1.0 / wp, 1.0]
+        else:
+            raise VehicleDataError(f"{name}: unknown filter kind {kind!r} (nmp, notch, lowpass2, lead)")
+    except KeyError as e:
+        raise VehicleDataError(f"{name}: filter section of kind {kind!r} lacks '{e.args[0]}'") from None
+    except (TypeError, ValueError):
+        raise VehicleDataError(f"{name}: filter section values must be numbers") from None
+    if not (w > 0 and math.isfinite(w)) or w >= math.pi / dt:
+        raise VehicleDataError(f"{name}: filter frequency {w} rad/s must be positive and below Nyquist {math.pi / dt:.1f}")
+    k = w / math.tan(w * dt / 2.0)  # pre-warp at the section frequency
+    b = _bilinear(num, k)
+    a = _bilinear(den, k)
+    return np.array([b[0] / a[0], b[1] / a[0], b[2] / a[0], 1.0, a[1] / a[0], a[2] / a[0]])
+
+
+def _bilinear(c, k):
+    # c2 s^2 + c1 s + c0 with s = k (1 - z^-1)/(1 + z^-1), times (1 + z^-1)^2
+    c2, c1, c0 = c
+    return (c2 * k * k + c1 * k + c0, 2.0 * c0 - 2.0 * c2 * k * k, c2 * k * k - c1 * k + c0)
+
+
+def continuous_filter(sections):
+    """Numerator and denominator polynomials (highest power first) of a filter cascade, for analysis."""
+    num, den = np.array([1.0]), np.array([1.0])
+    for sec in sections:
+        kind = sec["kind"]
+        w = float(sec["w_rad_s"])
+        if kind == "nmp":
+            n, d = [1.0, -2 * sec["zeta_num"] * w, w * w], [1.0, 2 * sec["zeta_den"] * w, w * w]
+        elif kind == "notch":
+            n, d = [1.0, 2 * sec["zeta_num"] * w, w * w], [1.0, 2 * sec["zeta_den"] * w, w * w]
+        elif kind == "lowpass2":
+            n, d = [w * w], [1.0, 2 * sec["zeta"] * w, w * w]
+        else:
+            n, d = [1.0 / sec["w_zero_rad_s"], 1.0], [1.0 / sec["w_pole_rad_s"], 1.0]
+        num, den = np.polymul(num, n), np.polymul(den, d)
+    return num, den
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Everything a run needs from the data file."""
+    name: str
+    path: str
+    sha256: str
+    plant: PlantParams
+    guidance: GuidanceParams
+    controller: ControllerParams
+    x0: np.ndarray
+    dt_frame_s: float
+    n_sub: int
+    guidance_every: int
+    delay_frames: int
+    duration_s: float
+    filters: dict
+    raw: dict
+
+
+def _wind(doc, profile, ep_lat_deg=None):
+    if profile == "none":
+        return still_air()
+    if profile not in WIND_PROFILES:
+        raise VehicleDataError(f"wind profile must be one of {', '.join(WIND_PROFILES)}, got {profile!r}")
+    base = "design"
+    alt = doc.arr(f"winds.{base}.alt_ft", increasing=True)
+    spd = doc.arr(f"winds.{base}.speed_ft_s", length=alt.size)
+    az = math.radians(doc.num(f"winds.{base}.toward_azimuth_deg"))
+    cf = doc.num(f"winds.{base}.cross_fraction")
+    north = spd * (math.cos(az) + cf * math.cos(az + math.pi / 2))
+    east = spd * (math.sin(az) + cf * math.sin(az + math.pi / 2))
+    if profile == "gust":
+        return WindParams(alt, north, east, doc.num("winds.gust.amp_ft_s"), doc.num("winds.gust.center_ft"),
+                          doc.num("winds.gust.half_width_ft", positive=True),
+                          math.radians(doc.num("winds.gust.toward_azimuth_deg")))
+    return WindParams(alt, north, east, 0.0, 0.0, 1.0, 0.0)
+
+
+def load(path=None, wind="none"):
+    """Read, check and derive a vehicle. Raises VehicleDataError naming the field on bad data."""
+    path = Path(path) if path is not None else DEFAULT_VEHICLE
+    try:
+        text = path.read_bytes()
+    except OSError as e:
+        raise VehicleDataError(f"cannot read vehicle file {path}: {e.strerror}") from None
+    try:
+        data = tomllib.loads(text.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
+    doc = _Doc(data, path.name)
+
+    # Earth; the Greenwich angle at t = 0 puts r(0) at the launch longitude
+    r0 = doc.arr("initial.r_eci_ft", shape=(3,))
+    lon0 = math.radians(doc.num("earth.launch_longitude_deg"))
+    theta_g0 = math.atan2(r0[1], r0[0]) - lon0
+    ep = EarthParams(doc.num("earth.mu_ft3_s2", True), doc.num("earth.re_ft", True), doc.num("earth.flattening"),
+                     doc.num("earth.j2"), doc.num("earth.j3"), doc.num("earth.j4"), doc.num("earth.omega_e_rad_s"),
+                     theta_g0)
+
+    # aerodynamics
+    mach = doc.arr("aero.mach", increasing=True)
+    n = mach.size
+    cna = _table(doc, "aero.cn_alpha_per_rad", n)
+    xcp = _table(doc, "aero.x_cp_ft", n)
+    xa = doc.num("aero.xa_ft")
+    b = doc.num("aero.b_ref_ft", True)
+    cmpa = cna * (xa - xcp) / b  # eq. 61 solved for CM_p_alpha
+    balt = doc.arr("aero.base_force", key="alt_ft", increasing=True)
+    bval = doc.arr("aero.base_force", length=balt.size)
+    aero = AeroParams(mach, _table(doc, "aero.ca", n), _table(doc, "aero.cn0", n), cna, -cna,
+                      _table(doc, "aero.cm_p0", n), cmpa, -cmpa, _table(doc, "aero.cm_r_beta", n), balt, bval,
+                      doc.num("aero.s_ref_ft2", True), b, xa)
+
+    # propulsion and mass: mdot = T_vac / (Isp g0); T_vac = mdot Ve + pe Ae at every instant
+    t_tab = doc.arr("propulsion.thrust_fraction", key="t_s", increasing=True)
+    f_tab = doc.arr("propulsion.thrust_fraction", length=t_tab.size)
+    if np.any(f_tab < 0) or f_tab.max() <= 0:
+        raise VehicleDataError(f"{path.name}: field 'propulsion.thrust_fraction' must be >= 0 with a positive peak")
+    tvac_peak = doc.num("propulsion.peak_vacuum_thrust_lbf", True)
+    isp = doc.num("propulsion.isp_vacuum_s", True)
+    pe_peak = doc.num("propulsion.exit_pressure_peak_psf")
+    ae = doc.num("propulsion.nozzle_exit_area_ft2", True)
+    mdot_peak = tvac_peak / (isp * G0_FT_S2)
+    ve = (tvac_peak - pe_peak * ae) / mdot_peak
+    if ve <= 0:
+        raise VehicleDataError(f"{path.name}: 'propulsion.exit_pressure_peak_psf' too large for the vacuum thrust")
+    tau = np.arange(0.0, t_tab[-1] + 5.0 + DTAU_S / 2, DTAU_S)
+    frac = np.interp(tau, t_tab, f_tab, right=0.0)
+    mdot = mdot_peak * frac
+    burned = np.concatenate([[0.0], np.cumsum(0.5 * (mdot[1:] + mdot[:-1]) * DTAU_S)])
+    m0 = doc.num("mass.liftoff_weight_lbf", True) / G0_FT_S2
+    if burned[-1] >= m0:
+        raise VehicleDataError(f"{path.name}: propellant burned ({burned[-1]:.0f} slug) exceeds the liftoff mass")
+    fb = burned / burned[-1]
+    cg0, cg1 = doc.arr("mass.cg_liftoff_ft", shape=(3,)), doc.arr("mass.cg_burnout_ft", shape=(3,))
+    i0, i1 = doc.arr("mass.inertia_liftoff", shape=(6,)), doc.arr("mass.inertia_burnout", shape=(6,))
+    if np.any(i0[:3] <= 0) or np.any(i1[:3] <= 0):
+        raise VehicleDataError(f"{path.name}: principal moments in 'mass.inertia_*' must be positive")
+    cg = cg0[None, :] + fb[:, None] * (cg1 - cg0)[None, :]
+    inertia = i0[None, :] + fb[:, None] * (i1 - i0)[None, :]
+    pm = PropMassParams(DTAU_S, mdot, pe_peak * frac, m0 - burned, cg, inertia, ve, ae,
+                        doc.num("propulsion.gimbal_station_ft"), math.radians(doc.num("propulsion.gimbal_limit_deg", True)),
+                        doc.num("propulsion.rcs_torque_max_ftlbf", True))
+
+    # flexible modes
+    om = doc.arr("flex.omega_rad_s", shape=(6,))
+    if np.any(om <= 0):
+        raise VehicleDataError(f"{path.name}: field 'flex.omega_rad_s' must be positive")
+    flex = FlexParams(om, doc.arr("flex.zeta", shape=(6,)), doc.arr("flex.phi", shape=(3, 6)),
+                      doc.arr("flex.psi", shape=(3, 6)) * doc.num("flex.psi_scale", True))
+
+    act = ActuatorParams(doc.num("actuator.wn_rad_s", True), doc.num("actuator.zeta", True),
+                         math.radians(doc.num("actuator.rate_limit_deg_s", True)))
+    plant = PlantParams(ep, build_table(), _wind(doc, wind), aero, pm, flex, act)
+
+    # guidance: launch frame frozen at t = 0, vertical = body x of the liftoff attitude
+    q0 = doc.arr("initial.q_bi", shape=(4,))
+    q0 = q0 / np.linalg.norm(q0)
+    from .models.quat import dcm
+    up = dcm(q0)[0].copy()
+    east = np.cross([0.0, 0.0, 1.0], up)
+    east /= np.linalg.norm(east)
+    north = np.cross(up, east)
+    az = math.radians(doc.num("guidance.launch_azimuth_deg"))
+    downrange = math.cos(az) * north + math.sin(az) * east
+    tt = doc.arr("guidance.tilt", key="t_s", increasing=True)
+    tilt = np.radians(doc.arr("guidance.tilt", key="value_deg", length=tt.size))
+    gp = GuidanceParams(q0, up, downrange, doc.num("guidance.t_roll_start_s"), doc.num("guidance.t_roll_end_s"),
+                        tt, tilt, doc.num("guidance.t_hold_s"))
+    if not gp.t_roll_start_s < gp.t_roll_end_s:
+        raise VehicleDataError(f"{path.name}: 'guidance.t_roll_start_s' must precede 't_roll_end_s'")
+
+    # controller
+    rate = doc.num("controller.rate_hz", True)
+    frame = doc.num("sim.frame_rate_hz", True)
+    if rate != frame:
+        raise VehicleDataError(f"{path.name}: 'controller.rate_hz' must equal 'sim.frame_rate_hz' (one control cycle a frame)")
+    dt = 1.0 / frame
+    gt = doc.arr("controller.gains", key="t_s", increasing=True)
+
+    def g(key):
+        return doc.arr("controller.gains", key=key, length=gt.size)
+    z = np.zeros(gt.size)
+    kp = np.stack([g("kp_roll"), g("kp_pitch"), g("kp_yaw")], axis=1)
+    ki = np.stack([z, g("ki_pitch"), z], axis=1)
+    kd = np.stack([g("kd_roll"), g("kd_pitch"), g("kd_yaw")], axis=1)
+    filters = {}
+    sos = {}
+    for axis in ("pitch", "yaw"):
+        secs = doc.entry(f"controller.filters_{axis}")
+        if not isinstance(secs, list):
+            raise VehicleDataError(f"{path.name}: 'controller.filters_{axis}' must be a list of sections")
+        filters[axis] = secs
+        rows = [_tustin_sos(s, dt, f"{path.name}: controller.filters_{axis}[{i}]") for i, s in enumerate(secs)]
+        sos[axis] = np.array(rows) if rows else np.array([[1.0, 0, 0, 1.0, 0, 0]])
+    cp = ControllerParams(dt, gt, kp, ki, kd, sos["pitch"], sos["yaw"], doc.num("controller.integral_limit_rad_s", True),
+                          pm.delta_max_rad, pm.rcs_max_ftlbf)
+
+    # initial state: on the rotating Earth, v(0) = omega_e x r(0) (eq. 5)
+    x0 = np.zeros(29)
+    x0[0:3] = r0
+    x0[3:6] = np.cross([0.0, 0.0, ep.omega_e_rad_s], r0)
+    x0[6:10] = q0
+    x0[10:13] = doc.arr("initial.omega_b_rad_s", shape=(3,))
+
+    h = doc.num("sim.integration_step_s", True)
+    n_sub = round(dt / h)
+    if n_sub < 1 or abs(n_sub * h - dt) > 1e-12:
+        raise VehicleDataError(f"{path.name}: 'sim.integration_step_s' must divide the frame ({dt} s)")
+    g_every = round(frame / doc.num("sim.guidance_rate_hz", True))
+    delay = doc.num("actuator.transport_delay_s")
+    n_delay = round(delay / dt)
+    if delay < 0 or abs(n_delay * dt - delay) > 1e-9:
+        raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be a whole number of frames ({dt} s)")
+    return Vehicle(str(doc.entry("meta.name") if isinstance(data.get("meta", {}).get("name"), dict) else data.get("meta", {}).get("name", path.stem)),
+                   str(path), hashlib.sha256(text).hexdigest(), plant, gp, cp, x0, dt, n_sub, g_every, n_delay,
+                   doc.num("sim.duration_s", True), filters, data)

@@ -1,0 +1,5 @@
+import sys
+
+from aresim_cli.main import main
+
+sys.exit(main())

@@ -1,0 +1,23 @@
+"""``aresim plot FILE --out DIR``: Figs. 3-20 of the paper from any recording."""
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("plot", help="draw Figs. 3-20 from a recording")
+    p.add_argument("file", help="MCAP recording")
+    p.add_argument("--out", required=True, metavar="DIR", help="folder for the PNG figures")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from recording.plots import plot_recording
+    if not Path(args.file).is_file():
+        raise UserError(f"no such recording: {args.file}")
+    try:
+        files = plot_recording(args.file, args.out)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    print(f"wrote {len(files)} figures to {args.out}")
+    return 0

@@ -1,0 +1,72 @@
+"""``aresim run``: fly the ascent in process, record MCAP, optionally draw the paper's figures."""
+import sys
+import time
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("run", help="fly the reference ascent in process and record it")
+    p.add_argument("--duration", type=float, default=None, help="seconds of flight (default: to burnout)")
+    p.add_argument("--out", default=None, help="MCAP file to write (default recordings/run-<time>.mcap)")
+    p.add_argument("--plots", default=None, metavar="DIR", help="write Figs. 3-20 as PNG into DIR")
+    p.add_argument("--wind", default="none", help="wind profile: none, design or gust")
+    p.add_argument("--vehicle", default=None, help="vehicle data file (TOML; default: the Ares-I reference)")
+    p.add_argument("--no-record", action="store_true", help="fly without writing MCAP")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from aresim import vehicle
+    from aresim.flight import simulate
+
+    from recording.flight_log import write_flight
+
+    from aresim.vehicle import WIND_PROFILES
+    if args.wind not in WIND_PROFILES:
+        raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
+    if args.duration is not None and not (0 < args.duration <= 600):
+        raise UserError("--duration must be in (0, 600] s")
+    veh = vehicle.load(args.vehicle, wind=args.wind)
+    duration = veh.duration_s if args.duration is None else args.duration
+    tty = sys.stderr.isatty()
+    say = print if True else None
+    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}", file=sys.stderr)
+    t0 = time.perf_counter()
+    flight = _fly_with_progress(simulate, veh, duration, tty)
+    wall = time.perf_counter() - t0
+    say(f"aresim run: flew {duration:.1f} s in {wall:.2f} s wall ({duration / wall:.0f}x real time)", file=sys.stderr)
+    out = None
+    if not args.no_record:
+        out = Path(args.out) if args.out else Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap")
+        out.parent.mkdir(parents=True, exist_ok=True)
+        counts = write_flight(veh, flight, str(out), {"command": "aresim run", "duration_s": duration,
+                                                      "wind": args.wind})
+        say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)", file=sys.stderr)
+    if args.plots:
+        if out is None:
+            raise UserError("--plots draws from the recording: drop --no-record")
+        from recording.plots import plot_recording
+        files = plot_recording(str(out), args.plots)
+        say(f"aresim run: wrote {len(files)} figures to {args.plots}", file=sys.stderr)
+    _summary(flight)
+    return 0
+
+
+def _fly_with_progress(simulate, veh, duration, tty):
+    # one compiled call flies the whole ascent (no per-frame Python), so progress is per chunk of it:
+    # numba compilation dominates the first run and is announced
+    if tty:
+        print("aresim run: compiling / flying ...", file=sys.stderr, end="\r")
+    return simulate(veh, duration)
+
+
+def _summary(flight):
+    from aresim.models.plant import OUTPUT_NAMES
+    import numpy as np
+    y = {n: flight.y[:, i] for i, n in enumerate(OUTPUT_NAMES)}
+    k = flight.n_frames
+    print(f"t_end_s={flight.t_s[k]:.2f} altitude_ft={y['altitude_ft'][k]:.0f} v_rel_ft_s={y['v_rel_ft_s'][k]:.1f} "
+          f"mach={y['mach'][k]:.3f} qbar_max_psf={y['qbar_psf'].max():.1f} "
+          f"gimbal_max_deg={np.degrees(np.abs(flight.x[:, [25, 27]]).max()):.3f} weight_lbf={y['weight_lbf'][k]:.0f}")

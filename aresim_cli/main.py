@@ -1,0 +1,38 @@
+"""The ``aresim`` command line. Each ``cmd_*.py`` module beside this one registers one subcommand,
+so that a new tool is a new file. Errors the user can fix print one line and exit 2."""
+import argparse
+import importlib
+import pkgutil
+import sys
+
+import aresim_cli
+
+
+class UserError(Exception):
+    """A problem with the user's input: printed without a traceback, exit status 2."""
+
+
+def build_parser():
+    parser = argparse.ArgumentParser(prog="aresim", description="Ares-I ascent simulation and analysis")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for mod in sorted(m.name for m in pkgutil.iter_modules(aresim_cli.__path__) if m.name.startswith("cmd_")):
+        importlib.import_module(f"aresim_cli.{mod}").register(sub)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from aresim.vehicle import VehicleDataError
+    try:
+        return int(args.func(args) or 0)
+    except (UserError, VehicleDataError) as e:
+        print(f"aresim {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"aresim {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

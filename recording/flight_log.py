@@ -1,0 +1,50 @@
+"""Write an in-process flight to MCAP with the same channels, fields and rates as the node set."""
+import time
+
+from messages import from_model
+from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, encode
+
+from .writer import McapRecorder
+
+
+def flight_messages(veh, flight, wall_ns=time.time_ns):
+    """Yield (key, payload, stamp_ns, t_s) for every message of a flight, in publication order."""
+    seq = {VEHICLE_STATE.key: 0, IMU.key: 0, GUIDANCE_COMMAND.key: 0, CONTROL_COMMAND.key: 0}
+
+    def emit(mt, build, k, *args):
+        stamp = wall_ns()
+        hdr = from_model.header(flight.t_s[k], k, seq[mt.key], stamp)
+        seq[mt.key] += 1
+        return mt.key, encode(mt, build(hdr, *args)), stamp, flight.t_s[k]
+
+    n = flight.n_frames
+    for k in range(n + 1):
+        yield emit(VEHICLE_STATE, from_model.vehicle_state, k, flight.x[k], flight.y[k])
+        if k == n:
+            break
+        yield emit(IMU, from_model.imu, k, flight.imu[k])
+        if k % veh.guidance_every == 0:
+            yield emit(GUIDANCE_COMMAND, from_model.guidance_command, k, flight.q_cmd[k], flight.phase[k])
+        yield emit(CONTROL_COMMAND, from_model.control_command, k, flight.cmd[k], flight.x[k])
+
+
+def run_metadata(veh, config):
+    import aresim
+    meta = {"vehicle_name": veh.name, "vehicle_file": veh.path, "vehicle_sha256": veh.sha256,
+            "aresim_version": getattr(aresim, "__version__", "0"), "host": "in-process"}
+    meta.update({k: str(v) for k, v in config.items()})
+    return meta
+
+
+def write_flight(veh, flight, path, config=None):
+    """Record a flight to an MCAP file; the vehicle data file is attached. Returns message counts."""
+    with open(veh.path, "rb") as fh:
+        vdata = fh.read()
+    rec = McapRecorder(path, metadata=run_metadata(veh, config or {}),
+                       attachments=[(veh.path.rsplit("/", 1)[-1], vdata)])
+    try:
+        for key, payload, stamp, t_s in flight_messages(veh, flight):
+            rec.write(key, payload, stamp, round(t_s * 1e9))
+    finally:
+        rec.close()
+    return dict(rec.count)
