@@ -8,6 +8,7 @@ import numpy as np
 from numba import njit
 
 from ..models.plant import D_ATT_N, D_BX, D_BY, D_BZ, D_GYRO_N, D_SEED
+from ..models.eom import matvec
 from ..models.quat import from_rotvec, normalize, qmul
 from .rng import gauss
 
@@ -20,8 +21,8 @@ def sensor_sample(psi, d, k, x):
 
     psi: (3, 6) mode slopes at the IU; d: dispersion vector (noise levels, biases, seed).
     """
-    slope = psi @ x[13:19]
-    rate = psi @ x[19:25]
+    slope = matvec(psi, x[13:19])
+    rate = matvec(psi, x[19:25])
     seed = int(d[D_SEED])
     sig_a = d[D_ATT_N]
     sig_g = d[D_GYRO_N]

@@ -182,3 +182,20 @@ def ned_to_eci(ep, lat, lon, t):
     for j in range(3):
         out[:, j] = ecef_to_eci(ep, m[:, j].copy(), t)
     return out
+
+
+@njit(cache=True)
+def ned_vector_to_eci(ep, lat, lon, t, vn, ve, vd):
+    """ECI components of a vector given in north-east-down at geodetic (lat, lon) and time t."""
+    sl, cl = math.sin(lat), math.cos(lat)
+    so, co = math.sin(lon), math.cos(lon)
+    x = -sl * co * vn - so * ve - cl * co * vd
+    y = -sl * so * vn + co * ve - cl * so * vd
+    z = cl * vn - sl * vd
+    th = earth_angle(ep, t)
+    c, s = math.cos(th), math.sin(th)
+    out = np.empty(3)
+    out[0] = c * x - s * y
+    out[1] = s * x + c * y
+    out[2] = z
+    return out

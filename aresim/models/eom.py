@@ -37,6 +37,30 @@ def solve3(a, b):
 
 
 @njit(cache=True)
+def matvec(m, v):
+    """m @ v for small dense arrays, written out: numba would call BLAS, which costs more here."""
+    out = np.zeros(m.shape[0])
+    for i in range(m.shape[0]):
+        acc = 0.0
+        for j in range(m.shape[1]):
+            acc += m[i, j] * v[j]
+        out[i] = acc
+    return out
+
+
+@njit(cache=True)
+def tmatvec(m, v):
+    """m.T @ v, written out like ``matvec``."""
+    out = np.zeros(m.shape[1])
+    for j in range(m.shape[1]):
+        acc = 0.0
+        for i in range(m.shape[0]):
+            acc += m[i, j] * v[i]
+        out[j] = acc
+    return out
+
+
+@njit(cache=True)
 def cross(a, b):
     out = np.empty(3)
     out[0] = a[1] * b[2] - a[2] * b[1]
@@ -56,6 +80,6 @@ def rigid_body_rates(mass, inertia, force_b, torque_b, g_eci, q, w, out):
     for i in range(3):
         out[3 + i] = (c[0, i] * force_b[0] + c[1, i] * force_b[1] + c[2, i] * force_b[2]) / mass + g_eci[i]
     out[6:10] = qdot(q, w)
-    hw = inertia @ w
+    hw = matvec(inertia, w)
     rhs = torque_b - cross(w, hw)
     out[10:13] = solve3(inertia, rhs)

@@ -26,8 +26,8 @@ import numpy as np
 from numba import njit
 
 from .atmosphere import AtmosTable, atmos
-from .earth import EarthParams, eci_to_ecef, geodetic_exact, gravity_eci, ned_to_eci
-from .eom import cross, inertia_matrix, rigid_body_rates
+from .earth import EarthParams, eci_to_ecef, geodetic_exact, gravity_eci, ned_vector_to_eci
+from .eom import cross, inertia_matrix, matvec, rigid_body_rates, tmatvec
 from .quat import dcm, euler123
 from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, alpha_beta, lerp, tau_index,
                              x_cp_ft)
@@ -95,14 +95,13 @@ def _evaluate(p, d, t, x, u):
     lat, lon, h = geodetic_exact(ep, r_ef)
     rho, p0, a = atmos(p.atm, h)
     w_ned = wind_ned(p.wind, h, d[D_WIND], d[D_WDIR], d[D_GUST])
-    ned = ned_to_eci(ep, lat, lon, t)
-    w_eci = ned @ w_ned
+    w_eci = ned_vector_to_eci(ep, lat, lon, t, w_ned[0], w_ned[1], w_ned[2])
     v_rel = np.empty(3)
     v_rel[0] = v[0] + ep.omega_e_rad_s * r[1]
     v_rel[1] = v[1] - ep.omega_e_rad_s * r[0]
     v_rel[2] = v[2]
-    vm_b = c @ (v_rel - w_eci)  # eq. 24
-    wind_b = c @ w_eci
+    vm_b = matvec(c, v_rel - w_eci)  # eq. 24
+    wind_b = matvec(c, w_eci)
     alpha, beta, vm = alpha_beta(vm_b)
     mach = vm / a
     qbar = 0.5 * rho * vm * vm
@@ -179,7 +178,7 @@ def deriv(p, d, t, x, u):
     rigid_body_rates(mass, inertia, force, torque, g, x[6:10], x[10:13], xd)
     # bending, eq. 50: one-way forcing by the rocket force at the gimbal
     fl = p.flex
-    modal = fl.phi.T @ f_rkt
+    modal = tmatvec(fl.phi, f_rkt)
     for k in range(6):
         om = fl.omega_rad_s[k] * d[D_BF]
         ze = fl.zeta[k] * d[D_BD]

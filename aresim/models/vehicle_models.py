@@ -47,12 +47,32 @@ class FlexParams(NamedTuple):
 
 
 @njit(cache=True)
+def bracket(bp, v):
+    """(i, w) with v = bp[i] + w (bp[i+1] - bp[i]), clamped to the table ends."""
+    n = bp.shape[0]
+    if v <= bp[0]:
+        return 0, 0.0
+    if v >= bp[n - 1]:
+        return n - 2, 1.0
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if bp[mid] <= v:
+            lo = mid
+        else:
+            hi = mid
+    return lo, (v - bp[lo]) / (bp[lo + 1] - bp[lo])
+
+
+@njit(cache=True)
 def aero_coeffs(ap, mach):
-    """(CA, CN0, CN_alpha, CY_beta, CM_p0, CM_p_alpha, CM_y_beta, CM_r_beta) at a Mach number."""
-    m = ap.mach
-    return (np.interp(mach, m, ap.ca), np.interp(mach, m, ap.cn0), np.interp(mach, m, ap.cn_alpha),
-            np.interp(mach, m, ap.cy_beta), np.interp(mach, m, ap.cm_p0), np.interp(mach, m, ap.cm_p_alpha),
-            np.interp(mach, m, ap.cm_y_beta), np.interp(mach, m, ap.cm_r_beta))
+    """(CA, CN0, CN_alpha, CY_beta, CM_p0, CM_p_alpha, CM_y_beta, CM_r_beta) at a Mach number.
+
+    One bracket search serves all eight tables (eight np.interp calls cost four times as much).
+    """
+    i, w = bracket(ap.mach, mach)
+    return (lerp(ap.ca, i, w), lerp(ap.cn0, i, w), lerp(ap.cn_alpha, i, w), lerp(ap.cy_beta, i, w),
+            lerp(ap.cm_p0, i, w), lerp(ap.cm_p_alpha, i, w), lerp(ap.cm_y_beta, i, w), lerp(ap.cm_r_beta, i, w))
 
 
 @njit(cache=True)

@@ -1,0 +1,69 @@
+"""The reference ascent against the paper's figure bands (issue #2, 'How it is judged')."""
+import numpy as np
+import pytest
+
+from aresim.flight import simulate
+from aresim.models.plant import OUTPUT_NAMES
+
+Y = {n: i for i, n in enumerate(OUTPUT_NAMES)}
+
+
+def col(f, name):
+    return f.y[:, Y[name]]
+
+
+def at(f, name, t):
+    return col(f, name)[int(round(t * 100))]
+
+
+def test_state_at_120s_inside_figure_bands(nominal_flight):
+    f = nominal_flight
+    assert 3600 <= at(f, "v_rel_ft_s", 120) <= 4500       # Fig. 4
+    assert 110e3 <= at(f, "altitude_ft", 120) <= 140e3    # Fig. 5
+    assert 3.6 <= at(f, "mach", 120) <= 4.5               # Fig. 6
+
+
+def test_peak_dynamic_pressure_and_thrust(nominal_flight):
+    f = nominal_flight
+    assert 550 <= col(f, "qbar_psf").max() <= 700         # Fig. 7
+    assert 2.6e6 <= col(f, "thrust_lbf").max() <= 3.5e6   # Fig. 9
+
+
+def test_weight_history(nominal_flight):
+    f = nominal_flight
+    assert 1.9e6 <= at(f, "weight_lbf", 0) <= 2.2e6       # Fig. 8
+    assert 0.5e6 <= at(f, "weight_lbf", 120) <= 0.9e6
+    assert np.all(np.diff(col(f, "weight_lbf")) <= 0)
+
+
+def test_inertia_history(nominal_flight):
+    f = nominal_flight
+    assert at(f, "iyy_slugft2", 0) == pytest.approx(2.8797e8)   # eq. 58
+    assert at(f, "iyy_slugft2", 120) == pytest.approx(1.0e8, rel=0.1)  # Fig. 20
+    assert at(f, "ixx_slugft2", 0) == pytest.approx(1.2634e6)
+
+
+def test_cg_moves_forward_cp_forward_of_cg(nominal_flight):
+    f = nominal_flight
+    cg = col(f, "cg_x_ft")
+    assert cg[0] == pytest.approx(220.31)
+    assert np.all(np.diff(cg) <= 1e-12)
+    # aerodynamically unstable: the centre of pressure lies ahead of the cg (Fig. 11)
+    assert np.all(col(f, "x_cp_ft")[500:] < cg[500:] - 50)
+
+
+def test_quaternion_norm_held(nominal_flight):
+    assert np.abs(np.linalg.norm(nominal_flight.x[:, 6:10], axis=1) - 1).max() < 1e-9
+
+
+def test_gimbal_never_past_limit(design_wind_flight, nominal_flight):
+    for f in (design_wind_flight, nominal_flight):
+        assert np.degrees(np.abs(f.x[:, [25, 27]])).max() <= 10.0 + 1e-12
+        assert np.degrees(np.abs(f.cmd[:-1, 0:2])).max() <= 10.0 + 1e-12
+
+
+def test_deterministic_bit_identical(veh, nominal_flight):
+    again = simulate(veh)
+    assert np.array_equal(again.x, nominal_flight.x)
+    assert np.array_equal(again.y, nominal_flight.y)
+    assert np.array_equal(again.cmd, nominal_flight.cmd)

@@ -1,0 +1,65 @@
+"""The vehicle data file: provenance everywhere, and bad data refused with the field named."""
+import re
+import tomllib
+
+import pytest
+
+from aresim import vehicle
+from aresim.vehicle import DEFAULT_VEHICLE, VehicleDataError
+
+TEXT = DEFAULT_VEHICLE.read_text()
+
+
+def _entries(node, path=""):
+    """Every entry (a table with 'source'); a bare value outside one comes back without a source."""
+    if isinstance(node, dict) and ("source" in node or "value" in node):
+        yield path, node
+    elif isinstance(node, dict):
+        for k, v in node.items():
+            yield from _entries(v, f"{path}.{k}" if path else k)
+    else:
+        yield path, {}
+
+
+def test_every_entry_has_a_source():
+    data = tomllib.loads(TEXT)
+    n = 0
+    for path, node in _entries({k: v for k, v in data.items() if k != "meta"}):
+        assert str(node.get("source", "")).strip(), path
+        n += 1
+    assert n > 60
+
+
+def _load_modified(tmp_path, old, new):
+    assert old in TEXT, old
+    p = tmp_path / "bad.toml"
+    p.write_text(TEXT.replace(old, new, 1))
+    return vehicle.load(p)
+
+
+@pytest.mark.parametrize("old,new,field", [
+    ('j2 = { value = 1.082631e-3, source = "paper, nomenclature" }', "", "earth.j2"),
+    ("mach = { value = [0.0, 0.5, 0.8,", "mach = { value = [0.0, 0.9, 0.8,", "aero.mach"),
+    ('re_ft = { value = 20925646.0', 're_ft = { value = nan', "earth.re_ft"),
+    ("omega_rad_s = { value = [6.0, 6.0, 14.2, 14.2, 27.2, 27.2]", "omega_rad_s = { value = [6.0, 6.0, 14.2]", "flex.omega_rad_s"),
+    ("ca = { value = [0.37, 0.35,", "ca = { value = [0.35,", "aero.ca"),
+    ('xa_ft = { value = 275.6, source = "paper, nomenclature (aero reference point)" }', "xa_ft = { value = 275.6 }", "aero.xa_ft"),
+    ('integration_step_s = { value = 0.005', 'integration_step_s = { value = 0.003', "sim.integration_step_s"),
+])
+def test_bad_data_is_refused_naming_the_field(tmp_path, old, new, field):
+    with pytest.raises(VehicleDataError, match=re.escape(field)):
+        _load_modified(tmp_path, old, new)
+
+
+def test_unreadable_and_invalid_files(tmp_path):
+    with pytest.raises(VehicleDataError, match="cannot read"):
+        vehicle.load(tmp_path / "missing.toml")
+    p = tmp_path / "x.toml"
+    p.write_text("[earth\n")
+    with pytest.raises(VehicleDataError, match="not valid TOML"):
+        vehicle.load(p)
+
+
+def test_unknown_wind_profile():
+    with pytest.raises(VehicleDataError, match="wind profile"):
+        vehicle.load(wind="hurricane")
