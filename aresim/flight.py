@@ -37,35 +37,56 @@ def plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
 
 
 @njit(cache=True)
-def fly(p, gp, cp, d, x0, cs0, n_frames, dt, n_sub, g_every, n_delay,
-        rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u):
-    """Fly n_frames frames from x0, writing frame k's records at row k (n_frames + 1 rows of state)."""
-    x = x0.copy()
-    cs = cs0.copy()
-    fifo = np.zeros((n_delay, 3))
-    u = np.zeros(3)
-    cmd_prev = np.zeros(3)
-    qc = np.zeros(4)
-    phase = 0
-    for k in range(n_frames + 1):
+def fly_frames(p, gp, cp, d, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo, carry,
+               rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u):
+    """Fly frames k0 .. k1 - 1 from the state in rec_x[k0], writing frame k's records at row k.
+
+    The run's other state travels in place between calls: cs (controller), fifo (commands in
+    transport) and carry = (cmd_prev[3], q_cmd[4], u[3], phase), so a flight cut into chunks gives the
+    same bits as one call. Row n_frames receives the final state only.
+    """
+    x = rec_x[k0].copy()
+    cmd_prev = carry[0:3].copy()
+    qc = carry[3:7].copy()
+    u = carry[7:10].copy()
+    phase = int(carry[10])
+    for k in range(k0, k1 + 1):
         t = k * dt
         rec_t[k] = t
         rec_x[k] = x
         rec_y[k] = outputs(p, d, t, x, u)
-        if k == n_frames:
+        if k == k1:
             break
         imu = sensor_sample(p.flex.psi, d, k, x)
         if k % g_every == 0:
             qc, phase = guidance_step(gp, t)
-        cs, out = controller_step(cp, cs, t, imu, qc)
+        cs_new, out = controller_step(cp, cs, t, imu, qc)
+        cs[:] = cs_new
         rec_imu[k] = imu
         rec_qc[k] = qc
         rec_phase[k] = phase
         rec_cmd[k] = out
-        x, fifo, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
+        x, fifo_new, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
+        fifo[:] = fifo_new
         cmd_prev = out[0:3].copy()
         rec_u[k] = u
+    carry[0:3] = cmd_prev
+    carry[3:7] = qc
+    carry[7:10] = u
+    carry[10] = phase
     return x
+
+
+@njit(cache=True)
+def fly(p, gp, cp, d, x0, cs0, n_frames, dt, n_sub, g_every, n_delay,
+        rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u):
+    """Fly n_frames frames from x0 in one call (n_frames + 1 rows of state)."""
+    rec_x[0] = x0
+    cs = cs0.copy()
+    fifo = np.zeros((n_delay, 3))
+    carry = np.zeros(11)
+    return fly_frames(p, gp, cp, d, 0, n_frames, n_frames, dt, n_sub, g_every, cs, fifo, carry,
+                      rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u)
 
 
 class Flight:
@@ -83,8 +104,11 @@ class Flight:
         self.n_frames = n
 
 
-def simulate(veh, duration_s=None, d=None):
-    """Fly the vehicle in process; returns a ``Flight``. Deterministic: same inputs, same bits."""
+def simulate(veh, duration_s=None, d=None, progress=None, chunk_s=8.0):
+    """Fly the vehicle in process; returns a ``Flight``. Deterministic: same inputs, same bits.
+
+    progress, if given, is called as progress(t_s, duration_s) after each chunk of flight.
+    """
     from .fsw.controller import initial_state
     from .models.plant import nominal_dispersion
 
@@ -92,7 +116,19 @@ def simulate(veh, duration_s=None, d=None):
     n = int(round(duration / veh.dt_frame_s))
     d = nominal_dispersion() if d is None else np.asarray(d, dtype=float)
     f = Flight(n)
-    fly(veh.plant, veh.guidance, veh.controller, d, veh.x0, initial_state(veh.controller), n, veh.dt_frame_s,
-        veh.n_sub, veh.guidance_every, veh.delay_frames, f.t_s, f.x, f.y, f.imu, f.q_cmd, f.phase, f.cmd, f.u)
-    # row n holds only the final state: no control cycle runs at the last frame
+    f.x[0] = veh.x0
+    cs = initial_state(veh.controller)
+    fifo = np.zeros((veh.delay_frames, 3))
+    carry = np.zeros(11)
+    step_frames = max(1, int(round(chunk_s / veh.dt_frame_s))) if progress else n
+    k = 0
+    while True:
+        k1 = min(n, k + step_frames)
+        fly_frames(veh.plant, veh.guidance, veh.controller, d, k, k1, n, veh.dt_frame_s, veh.n_sub,
+                   veh.guidance_every, cs, fifo, carry, f.t_s, f.x, f.y, f.imu, f.q_cmd, f.phase, f.cmd, f.u)
+        if progress:
+            progress(k1 * veh.dt_frame_s, duration)
+        if k1 >= n:
+            break
+        k = k1
     return f

@@ -30,7 +30,9 @@ class VehicleDataError(ValueError):
     """A vehicle data file is missing a field or holds a bad value; the message names the field."""
 
 
-class _Doc:
+class DataDoc:
+    """A parsed data file whose accessors check each field and name it in every error."""
+
     def __init__(self, data, name):
         self.data = data
         self.name = name
@@ -168,6 +170,7 @@ class Vehicle:
     delay_frames: int
     duration_s: float
     filters: dict
+    sensors: dict
     raw: dict
 
 
@@ -201,7 +204,7 @@ def load(path=None, wind="none"):
         data = tomllib.loads(text.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
-    doc = _Doc(data, path.name)
+    doc = DataDoc(data, path.name)
 
     # Earth; the Greenwich angle at t = 0 puts r(0) at the launch longitude
     r0 = doc.arr("initial.r_eci_ft", shape=(3,))
@@ -317,6 +320,9 @@ def load(path=None, wind="none"):
     x0[6:10] = q0
     x0[10:13] = doc.arr("initial.omega_b_rad_s", shape=(3,))
 
+    sensors = {"gyro_noise_rad_s": doc.num("sensors.gyro_noise_rad_s"),
+               "attitude_noise_rad": doc.num("sensors.attitude_noise_rad"),
+               "gyro_bias_rad_s": doc.arr("sensors.gyro_bias_rad_s", shape=(3,))}
     h = doc.num("sim.integration_step_s", True)
     n_sub = round(dt / h)
     if n_sub < 1 or abs(n_sub * h - dt) > 1e-12:
@@ -328,4 +334,4 @@ def load(path=None, wind="none"):
         raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be a whole number of frames ({dt} s)")
     return Vehicle(str(doc.entry("meta.name") if isinstance(data.get("meta", {}).get("name"), dict) else data.get("meta", {}).get("name", path.stem)),
                    str(path), hashlib.sha256(text).hexdigest(), plant, gp, cp, x0, dt, n_sub, g_every, n_delay,
-                   doc.num("sim.duration_s", True), filters, data)
+                   doc.num("sim.duration_s", True), filters, sensors, data)

@@ -14,6 +14,9 @@ def register(sub):
     p.add_argument("--wind", default="none", help="wind profile: none, design or gust")
     p.add_argument("--vehicle", default=None, help="vehicle data file (TOML; default: the Ares-I reference)")
     p.add_argument("--no-record", action="store_true", help="fly without writing MCAP")
+    p.add_argument("--sensor-noise", action="store_true",
+                   help="add the instrument unit's noise and bias of the vehicle file's [sensors] table")
+    p.add_argument("--noise-seed", type=int, default=1, help="seed of the sensor noise (with --sensor-noise)")
     p.set_defaults(func=run)
 
 
@@ -30,36 +33,51 @@ def run(args):
         raise UserError("--duration must be in (0, 600] s")
     veh = vehicle.load(args.vehicle, wind=args.wind)
     duration = veh.duration_s if args.duration is None else args.duration
-    tty = sys.stderr.isatty()
-    say = print if True else None
-    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}", file=sys.stderr)
+    d = sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
+    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}"
+        f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     t0 = time.perf_counter()
-    flight = _fly_with_progress(simulate, veh, duration, tty)
+    flight = simulate(veh, duration, d, progress=_progress if sys.stderr.isatty() else None)
     wall = time.perf_counter() - t0
-    say(f"aresim run: flew {duration:.1f} s in {wall:.2f} s wall ({duration / wall:.0f}x real time)", file=sys.stderr)
+    say(f"aresim run: flew {duration:.1f} s in {wall:.2f} s wall ({duration / wall:.0f}x real time)")
     out = None
     if not args.no_record:
         out = Path(args.out) if args.out else Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap")
         out.parent.mkdir(parents=True, exist_ok=True)
         counts = write_flight(veh, flight, str(out), {"command": "aresim run", "duration_s": duration,
                                                       "wind": args.wind})
-        say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)", file=sys.stderr)
+        say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)")
     if args.plots:
         if out is None:
             raise UserError("--plots draws from the recording: drop --no-record")
         from recording.plots import plot_recording
         files = plot_recording(str(out), args.plots)
-        say(f"aresim run: wrote {len(files)} figures to {args.plots}", file=sys.stderr)
+        say(f"aresim run: wrote {len(files)} figures to {args.plots}")
     _summary(flight)
     return 0
 
 
-def _fly_with_progress(simulate, veh, duration, tty):
-    # one compiled call flies the whole ascent (no per-frame Python), so progress is per chunk of it:
-    # numba compilation dominates the first run and is announced
-    if tty:
-        print("aresim run: compiling / flying ...", file=sys.stderr, end="\r")
-    return simulate(veh, duration)
+def say(text):
+    print(text, file=sys.stderr)
+
+
+def _progress(t_s, duration_s):
+    width = 30
+    done = int(width * t_s / duration_s)
+    end = "\n" if t_s >= duration_s else "\r"
+    print(f"  [{'#' * done}{'.' * (width - done)}] t = {t_s:6.1f} / {duration_s:.1f} s", file=sys.stderr, end=end)
+
+
+def sensor_dispersion(veh, seed):
+    """The nominal dispersion vector with the [sensors] noise and bias of the vehicle file."""
+    from aresim.models import plant
+    d = plant.nominal_dispersion()
+    s = veh.sensors
+    d[plant.D_GYRO_N] = s["gyro_noise_rad_s"]
+    d[plant.D_ATT_N] = s["attitude_noise_rad"]
+    d[plant.D_BX:plant.D_BZ + 1] = s["gyro_bias_rad_s"]
+    d[plant.D_SEED] = seed
+    return d
 
 
 def _summary(flight):
