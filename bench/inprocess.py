@@ -11,15 +11,16 @@ from numba import njit
 
 from aresim import vehicle
 from aresim.flight import simulate
-from aresim.models.plant import deriv, nominal_dispersion
+from aresim.models.plant import nominal_dispersion, step
 
 
 @njit(cache=True)
-def _many_derivs(p, d, x, u, n):
-    acc = 0.0
+def _many_frames(p, d, x, u, n, dt, n_sub):
+    # the derivative as the integrator calls it: inside RK4 frames, from a flight state
+    y = x.copy()
     for i in range(n):
-        acc += deriv(p, d, 60.0 + i * 1e-6, x, u)[4]
-    return acc
+        y = step(p, d, 60.0 + i * dt, y, u, dt, n_sub)
+    return y
 
 
 def main(runs=5):
@@ -34,11 +35,11 @@ def main(runs=5):
     f = simulate(veh, 60.0)
     x = f.x[-1].copy()
     d, u = nominal_dispersion(), np.zeros(3)
-    _many_derivs(veh.plant, d, x, u, 10)
-    n = 200_000
+    _many_frames(veh.plant, d, x, u, 2, veh.dt_frame_s, veh.n_sub)
+    n = 20_000
     t0 = time.perf_counter()
-    _many_derivs(veh.plant, d, x, u, n)
-    per_deriv = (time.perf_counter() - t0) / n
+    _many_frames(veh.plant, d, x, u, n, veh.dt_frame_s, veh.n_sub)
+    per_deriv = (time.perf_counter() - t0) / (n * 4 * veh.n_sub)
     n_derivs = 4 * veh.n_sub * round(veh.duration_s / veh.dt_frame_s)
     out = {
         "flight_s": veh.duration_s,

@@ -76,7 +76,12 @@ def rigid_body_rates(mass, inertia, force_b, torque_b, g_eci, q, w, out):
     out[0:3] must already hold the velocity (it becomes r_dot as is).
     force_b, torque_b: total external force (lbf) and torque about the cg (ft-lbf), body axes.
     """
-    c = dcm(q)
+    rigid_body_rates_dcm(dcm(q), mass, inertia, force_b, torque_b, g_eci, q, w, out)
+
+
+@njit(cache=True)
+def rigid_body_rates_dcm(c, mass, inertia, force_b, torque_b, g_eci, q, w, out):
+    """``rigid_body_rates`` for a caller that already holds c = C^{B/I}(q)."""
     for i in range(3):
         out[3 + i] = (c[0, i] * force_b[0] + c[1, i] * force_b[1] + c[2, i] * force_b[2]) / mass + g_eci[i]
     out[6:10] = qdot(q, w)

@@ -27,10 +27,10 @@ from numba import njit
 
 from .atmosphere import AtmosTable, atmos
 from .earth import EarthParams, eci_to_ecef, geodetic_exact, gravity_eci, ned_vector_to_eci
-from .eom import cross, inertia_matrix, matvec, rigid_body_rates, tmatvec
+from .eom import cross, inertia_matrix, matvec, rigid_body_rates_dcm, tmatvec
 from .quat import dcm, euler123
-from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, alpha_beta, lerp, tau_index,
-                             x_cp_ft)
+from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, alpha_beta, bracket, lerp,
+                             tau_index, x_cp_ft)
 from .wind import WindParams, wind_ned
 
 N_STATE = 29
@@ -132,7 +132,8 @@ def _evaluate(p, d, t, x, u):
     cmpa = cmpa * d[D_CN] - cna * d[D_CP] / ap.b_ref_ft
     cmyb = cmyb * d[D_CN] - cyb * d[D_CP] / ap.b_ref_ft
     qs = qbar * ap.s_ref_ft2
-    fbase = np.interp(h, ap.base_alt_ft, ap.base_force_lbf)
+    ib, wb = bracket(ap.base_alt_ft, h)
+    fbase = lerp(ap.base_force_lbf, ib, wb)
     f_aero = np.empty(3)
     f_aero[0] = -(ca * qs - fbase)
     f_aero[1] = cyb * beta * qs
@@ -164,18 +165,18 @@ def _evaluate(p, d, t, x, u):
     torque[0] += t_rcs
     xcp = x_cp_ft(ap, cn0, cna, cmp0, cmpa, alpha)
     return (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-            torque, f_rkt, xcp, v_rel, fbase)
+            torque, f_rkt, xcp, v_rel, fbase, c)
 
 
 @njit(cache=True)
 def deriv(p, d, t, x, u):
     """dx/dt of the plant at time t (s) with input u held."""
     (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-     torque, f_rkt, xcp, v_rel, fbase) = _evaluate(p, d, t, x, u)
+     torque, f_rkt, xcp, v_rel, fbase, c) = _evaluate(p, d, t, x, u)
     xd = np.empty(N_STATE)
     xd[0:3] = x[3:6]
     g = gravity_eci(p.earth, x[0:3])
-    rigid_body_rates(mass, inertia, force, torque, g, x[6:10], x[10:13], xd)
+    rigid_body_rates_dcm(c, mass, inertia, force, torque, g, x[6:10], x[10:13], xd)
     # bending, eq. 50: one-way forcing by the rocket force at the gimbal
     fl = p.flex
     modal = tmatvec(fl.phi, f_rkt)
@@ -241,7 +242,7 @@ def step(p, d, t, x, u, dt, n_sub):
 def outputs(p, d, t, x, u):
     """The derived quantities published with the state (order of ``OUTPUT_NAMES``)."""
     (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-     torque, f_rkt, xcp, v_rel, fbase) = _evaluate(p, d, t, x, u)
+     torque, f_rkt, xcp, v_rel, fbase, c) = _evaluate(p, d, t, x, u)
     y = np.empty(N_OUT)
     y[0] = h
     y[1] = math.sqrt(v_rel[0] ** 2 + v_rel[1] ** 2 + v_rel[2] ** 2)
