@@ -62,8 +62,43 @@ def test_gimbal_never_past_limit(design_wind_flight, nominal_flight):
         assert np.degrees(np.abs(f.cmd[:-1, 0:2])).max() <= 10.0 + 1e-12
 
 
+def test_still_air_gravity_turn_keeps_alpha_small(nominal_flight):
+    a = np.degrees(np.abs(col(nominal_flight, "alpha_rad")))
+    assert a[1000:12000].max() < 1.5
+
+
 def test_deterministic_bit_identical(veh, nominal_flight):
     again = simulate(veh)
     assert np.array_equal(again.x, nominal_flight.x)
     assert np.array_equal(again.y, nominal_flight.y)
     assert np.array_equal(again.cmd, nominal_flight.cmd)
+
+
+def test_design_wind_flight_inside_figures_14_to_19(design_wind_flight):
+    """Body rates, attitude errors, bending, alpha/beta and gimbal in the ranges of Figs. 14-19.
+
+    q1e is checked on its magnitude: our roll manoeuvre turns the other way round (the error's sign
+    follows the roll direction), see docs/validation.md.
+    """
+    f = design_wind_flight
+    k = 12001
+    w = f.x[:k, 10:13]
+    assert np.abs(w[:, 0]).max() <= 0.2
+    assert -0.02 <= w[:, 1].min() and w[:, 1].max() <= 0.04
+    assert -0.01 <= w[:, 2].min() and w[:, 2].max() <= 0.02
+    qe = f.cmd[:k - 1, 3:6]
+    assert np.abs(qe[:, 0]).max() <= 0.04
+    assert -0.02 <= qe[:, 1].min() and qe[:, 1].max() <= 0.04
+    assert -0.01 <= qe[:, 2].min() and qe[:, 2].max() <= 0.02
+    eta = f.x[:k, 13:19]
+    assert -10 <= eta[:, 0].min() and eta[:, 0].max() <= 20
+    assert -4 <= eta[:, 1].min() and eta[:, 1].max() <= 2
+    assert np.abs(eta[:, 2]).max() <= 1.5  # Fig. 17: within about +-1 in
+    a, b = np.degrees(col(f, "alpha_rad")[:k]), np.degrees(col(f, "beta_rad")[:k])
+    assert -10 <= a.min() and a.max() <= 5
+    assert np.abs(b).max() <= 5
+    dy, dz = np.degrees(f.x[:k, 25]), np.degrees(f.x[:k, 27])
+    assert -2 <= dy.min() and dy.max() <= 6
+    assert -0.5 <= dz.min() and dz.max() <= 1.0
+    wb = f.y[:k, Y["wind_b_z_ft_s"]]
+    assert -100 <= wb.min() < -80  # Fig. 12: body z wind down to about -100 ft/s
