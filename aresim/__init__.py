@@ -1,2 +1,36 @@
 """aresim: Ares-I flexible launch vehicle ascent simulation (Du, Wie & Whorton, AIAA 2008-6620)."""
+import hashlib
+import os
+from pathlib import Path
+
 __version__ = "0.1.0"
+
+
+def _numba_cache_dir():
+    """A numba cache folder keyed by the hash of every compiled source of the project.
+
+    numba invalidates a cached function only when its own file changes, not when a function it calls
+    (and compiled into itself) does: after an edit of plant.py the cached flight loop of flight.py
+    would keep flying the old physics. Keying the folder by the sources that other compiled code
+    calls into (models, flight software, the flight loop, the check-case vehicles) makes any edit of
+    them recompile everything; a compiled function elsewhere is still invalidated by numba when its
+    own file changes.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for part in ("models", "fsw", "flight.py", "checkcases"):
+        p = root / part
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            h.update(f.relative_to(root).as_posix().encode())
+            h.update(f.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "aresim" / "numba"
+    return str(base / h.hexdigest()[:16])
+
+
+if "NUMBA_CACHE_DIR" not in os.environ:
+    try:
+        import numba
+
+        numba.config.CACHE_DIR = _numba_cache_dir()
+    except OSError:  # an unreadable source tree: fall back to numba's default locations
+        pass
