@@ -125,8 +125,14 @@ def _tustin_sos(sec, dt, name):
     if not (w > 0 and math.isfinite(w)) or w >= math.pi / dt:
         raise VehicleDataError(f"{name}: filter frequency {w} rad/s must be positive and below Nyquist {math.pi / dt:.1f}")
     k = w / math.tan(w * dt / 2.0)  # pre-warp at the section frequency
-    b = _bilinear(num, k)
-    a = _bilinear(den, k)
+    if num[0] == 0.0 and den[0] == 0.0:
+        # first order: map it as such, or the section gets a cancelling pole-zero pair at z = -1
+        # (an undamped Nyquist mode in the filter state)
+        b = (num[1] * k + num[2], num[2] - num[1] * k, 0.0)
+        a = (den[1] * k + den[2], den[2] - den[1] * k, 0.0)
+    else:
+        b = _bilinear(num, k)
+        a = _bilinear(den, k)
     return np.array([b[0] / a[0], b[1] / a[0], b[2] / a[0], 1.0, a[1] / a[0], a[2] / a[0]])
 
 

@@ -17,6 +17,11 @@ def register(sub):
     p.add_argument("--sensor-noise", action="store_true",
                    help="add the instrument unit's noise and bias of the vehicle file's [sensors] table")
     p.add_argument("--noise-seed", type=int, default=1, help="seed of the sensor noise (with --sensor-noise)")
+    p.add_argument("--campaign", default=None, metavar="F",
+                   help="Monte Carlo campaign file of --case (default: the shipped reference campaign)")
+    p.add_argument("--seed", type=int, default=None, help="campaign seed (default: the campaign's)")
+    p.add_argument("--case", type=int, default=None, metavar="K", help="fly run K of the campaign alone")
+    p.add_argument("--summary", default=None, metavar="FILE.json", help="write run K's Monte Carlo summary row")
     p.set_defaults(func=run)
 
 
@@ -31,9 +36,15 @@ def run(args):
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
-    veh = vehicle.load(args.vehicle, wind=args.wind)
-    duration = veh.duration_s if args.duration is None else args.duration
-    d = sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
+    camp = None
+    if args.campaign is not None or args.case is not None or args.seed is not None or args.summary:
+        from aresim_cli.cmd_montecarlo import campaign_case
+        camp, seed, veh, d, duration = campaign_case(args)
+        args.wind = camp.wind
+    else:
+        veh = vehicle.load(args.vehicle, wind=args.wind)
+        duration = veh.duration_s if args.duration is None else args.duration
+        d = sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
     say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}"
         f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     t0 = time.perf_counter()
@@ -54,6 +65,9 @@ def run(args):
         files = plot_recording(str(out), args.plots)
         say(f"aresim run: wrote {len(files)} figures to {args.plots}")
     _summary(flight)
+    if camp is not None:
+        from aresim_cli.cmd_montecarlo import finish_case
+        finish_case(args, camp, seed, veh, flight, d, duration)
     return 0
 
 

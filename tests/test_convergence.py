@@ -24,4 +24,4 @@ def test_halving_the_step_changes_burnout_state_within_tolerance():
         assert diff[key] < tol, (key, diff[key])
     # and the study is sensitive: a 10 ms step is measurably (if harmlessly) different
     coarse = state_difference(fly_with_substeps(veh, 1), fly_with_substeps(veh, 4))
-    assert coarse["position_ft"] > 5 * diff["position_ft"]
+    assert coarse["eta_in"] > 5 * diff["eta_in"]  # position sits at its round-off floor already

@@ -74,3 +74,25 @@ def test_thrust_back_pressure_eq41(nominal_flight, veh):
         pe = pm.pe_psf[idx] + w * (pm.pe_psf[idx + 1] - pm.pe_psf[idx])
         p0 = atmos(veh.plant.atm, nominal_flight.y[k, i_h])[1]
         assert nominal_flight.y[k, i_t] == pytest.approx(mdot * pm.ve_ft_s + (pe - p0) * pm.ae_ft2, rel=1e-12)
+
+
+def test_pitch_integral_channel_of_eq48(veh):
+    """eq. 48's integral: I_k = I_k-1 + dt 2q2e, clamped; delta_y gains -Ki I (filters bypassed here)."""
+    from aresim.fsw.controller import controller_step, initial_state
+    from aresim.models.quat import from_rotvec
+    cp = veh.controller
+    ident = np.array([[1.0, 0, 0, 1.0, 0, 0]])
+    n = cp.gain_t_s.size
+    cp = cp._replace(sos_pitch=ident, sos_yaw=ident, kp=np.zeros((n, 3)), kd=np.zeros((n, 3)),
+                     ki=np.tile([0.0, 2.0, 0.0], (n, 1)))
+    qc = np.array([0.0, 0.0, 0.0, 1.0])
+    imu = np.concatenate([from_rotvec(np.array([0.0, 0.01, 0.0])), np.zeros(3)])
+    e2 = 2.0 * np.sin(0.005)  # 2 q2e of a 0.01 rad pitch error
+    s = initial_state(cp)
+    for k in range(3):
+        s, out = controller_step(cp, s, 0.0, imu, qc)
+        assert s[0] == pytest.approx(e2 * cp.dt_s * (k + 1), rel=1e-9)
+        assert out[0] == pytest.approx(-2.0 * s[0], rel=1e-9)
+    for _ in range(20000):  # saturates at the anti-windup limit
+        s, out = controller_step(cp, s, 0.0, imu, qc)
+    assert s[0] == pytest.approx(cp.int_limit_rad_s)

@@ -30,6 +30,35 @@ class AtmosTable(NamedTuple):
 
 
 def build_table():
+    """The table, from a cache file when one exists for this ambiance version and grid.
+
+    Importing ambiance pulls in scipy.optimize (about 0.5 s); the cache keeps that out of every
+    start-up but the first. The file is derived data only: delete it and it is rebuilt.
+    """
+    import os
+    from importlib.metadata import version
+    from pathlib import Path
+
+    base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "aresim"
+    path = base / f"us76-ambiance{version('ambiance')}-{H0_M:g}-{DH_M:g}-{H_TOP_M:g}.npz"
+    try:
+        with np.load(path) as z:
+            return AtmosTable(float(z["h0_ft"]), float(z["dh_ft"]), z["rho"], z["p"], z["a"], float(z["scale"]))
+    except (OSError, KeyError, ValueError):
+        pass
+    tab = _tabulate()
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+        np.savez(tmp, h0_ft=tab.h0_ft, dh_ft=tab.dh_ft, rho=tab.rho_slug_ft3, p=tab.p_psf, a=tab.a_ft_s,
+                 scale=tab.scale_height_ft)
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return tab
+
+
+def _tabulate():
     import ambiance  # only at start-up
 
     h_m = np.arange(H0_M, H_TOP_M + 0.5 * DH_M, DH_M)

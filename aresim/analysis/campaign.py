@@ -1,0 +1,386 @@
+"""Monte Carlo campaign files: the dispersions (each with its distribution), the requirements with
+their limits, and the random draws that make run k of a campaign the same flight everywhere.
+
+A campaign is defined by its file and a seed. Run k's dispersion vector is drawn from streams that
+depend on (seed, k) only:
+
+    ss = np.random.SeedSequence([seed, k])
+    streams = ss.spawn(N_DISP)          # one child per entry of plant.DISP_NAMES, in that order
+    d[i] = draw of parameter i from np.random.Generator(np.random.PCG64(streams[i]))
+
+so run k is independent of the batch size, of the chunking, of the host, and of which other
+parameters are dispersed (adding a dispersion does not change the draws of the others).
+Parameters the file does not disperse keep their ``plant.nominal_dispersion()`` value (scales 1,
+offsets 0, sensor noise and bias off).
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+import tempfile
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..models.plant import DISP_NAMES, N_DISP, nominal_dispersion
+
+DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+REFERENCE_CAMPAIGN = DATA_DIR / "campaign_reference.toml"
+DISTRIBUTIONS = ("normal", "uniform", "triangular", "constant", "seed")
+SEED_MAX = 2 ** 31 - 1  # noise seeds stay exact in the float dispersion vector
+
+# parameters whose value must stay strictly positive (multiplicative scales) or non-negative
+_POSITIVE = {"ca_scale", "cn_scale", "thrust_scale", "burn_rate_scale", "bend_freq_scale", "bend_damp_scale",
+             "act_wn_scale", "act_zeta_scale"}
+_NON_NEGATIVE = {"wind_scale", "gyro_noise_rad_s", "att_noise_rad"}
+# keys of each distribution: required, optional
+_KEYS = {
+    "normal": ({"mean", "sigma"}, {"truncate_sigma"}),
+    "uniform": ({"low", "high"}, set()),
+    "triangular": ({"low", "mode", "high"}, set()),
+    "constant": ({"value"}, set()),
+    "seed": (set(), set()),
+}
+_COMMON = {"dist", "unit", "source"}
+
+
+class CampaignError(ValueError):
+    """A campaign file is unreadable or holds a bad entry; the message names the entry."""
+
+
+@dataclass(frozen=True)
+class Dispersion:
+    """One dispersed parameter: ``name`` is an entry of ``plant.DISP_NAMES``; values in the d units
+    (``unit = "deg"`` in the file converts degrees to the radians of a *_rad or *_rad_s entry)."""
+    name: str
+    index: int
+    dist: str
+    params: tuple  # (key, value) pairs in d units
+    source: str = ""
+
+    def p(self, key, default=None):
+        return dict(self.params).get(key, default)
+
+    def support(self):
+        """(low, high) of the values this dispersion can take."""
+        if self.dist == "normal":
+            t = self.p("truncate_sigma")
+            if t is None:
+                return -math.inf, math.inf
+            return self.p("mean") - t * self.p("sigma"), self.p("mean") + t * self.p("sigma")
+        if self.dist in ("uniform", "triangular"):
+            return self.p("low"), self.p("high")
+        if self.dist == "constant":
+            return self.p("value"), self.p("value")
+        return 0.0, float(SEED_MAX)
+
+    def sample(self, rng):
+        if self.dist == "normal":
+            mean, sigma, t = self.p("mean"), self.p("sigma"), self.p("truncate_sigma")
+            z = rng.standard_normal()
+            if t is not None:
+                tries = 0
+                while abs(z) > t:  # truncated normal: redraw outside mean +- t sigma
+                    z = rng.standard_normal()
+                    tries += 1
+                    if tries > 100000:
+                        raise CampaignError(f"dispersion '{self.name}': truncation at {t} sigma rejects every draw")
+            return mean + sigma * z
+        if self.dist == "uniform":
+            return rng.uniform(self.p("low"), self.p("high"))
+        if self.dist == "triangular":
+            lo, mo, hi = self.p("low"), self.p("mode"), self.p("high")
+            return lo if lo == hi else rng.triangular(lo, mo, hi)
+        if self.dist == "constant":
+            return self.p("value")
+        return float(rng.integers(0, SEED_MAX))  # seed
+
+
+@dataclass(frozen=True)
+class Requirement:
+    """A limit on one summary field: value <= max and/or value >= min."""
+    metric: str
+    max: float | None
+    min: float | None
+    source: str = ""
+
+    def ok(self, values):
+        v = np.asarray(values, dtype=float)
+        good = np.isfinite(v)
+        if self.max is not None:
+            good &= v <= self.max
+        if self.min is not None:
+            good &= v >= self.min
+        return good
+
+    def describe(self):
+        parts = []
+        if self.min is not None:
+            parts.append(f">= {self.min:g}")
+        if self.max is not None:
+            parts.append(f"<= {self.max:g}")
+        return f"{self.metric} " + " and ".join(parts)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """A parsed campaign file. Picklable, and self-contained: it carries the text of its vehicle file,
+    so a remote worker flies exactly the vehicle the campaign was read with."""
+    name: str
+    description: str
+    path: str
+    text: str
+    sha256: str
+    vehicle_path: str
+    vehicle_bytes: bytes = field(repr=False)
+    vehicle_sha256: str
+    wind: str
+    duration_s: float | None
+    dispersions: tuple
+    requirements: tuple
+    pass_fraction: float
+    alpha_qbar_min_psf: float
+    default_runs: int
+    default_seed: int
+    percentiles: tuple
+    n_worst: int
+    scatter: tuple
+
+    # ---- the vehicle
+    def load_vehicle(self):
+        """The campaign's vehicle (with the campaign's wind profile), checked against its sha256."""
+        return _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind)
+
+    # ---- the draws
+    def draw(self, seed, k):
+        """Dispersion vector of run k: ``plant.nominal_dispersion()`` with the dispersed entries drawn."""
+        seed, k = _check_int(seed, "seed"), _check_int(k, "run index")
+        d = nominal_dispersion()
+        for disp in self.dispersions:
+            if disp.dist == "constant":
+                d[disp.index] = disp.p("value")
+                continue
+            # child disp.index of SeedSequence([seed, k]), i.e. SeedSequence([seed, k]).spawn(N_DISP)[disp.index]
+            stream = np.random.SeedSequence([seed, k], spawn_key=(disp.index,))
+            d[disp.index] = disp.sample(np.random.Generator(np.random.PCG64(stream)))
+        return d
+
+    def draws(self, seed, runs):
+        """Rows of dispersion vectors for the run indices ``runs`` (an int n means 0 .. n - 1)."""
+        idx = np.arange(runs) if np.isscalar(runs) else np.asarray(runs, dtype=np.int64)
+        out = np.empty((idx.size, N_DISP))
+        for j, k in enumerate(idx):
+            out[j] = self.draw(seed, int(k))
+        return out
+
+    def metadata(self):
+        """Key facts for result files (all strings)."""
+        return {"campaign_name": self.name, "campaign_file": self.path, "campaign_sha256": self.sha256,
+                "vehicle_file": self.vehicle_path, "vehicle_sha256": self.vehicle_sha256, "wind": self.wind}
+
+
+_VEHICLE_CACHE = {}
+
+
+def _vehicle(path, data, sha, wind):
+    key = (sha, wind)
+    veh = _VEHICLE_CACHE.get(key)
+    if veh is not None:
+        return veh
+    from .. import vehicle
+    p = Path(path)
+    if p.is_file() and hashlib.sha256(p.read_bytes()).hexdigest() == sha:
+        veh = vehicle.load(p, wind=wind)
+    else:  # elsewhere (a cluster worker) or edited since: fly the bytes the campaign was read with
+        with tempfile.TemporaryDirectory() as tmp:
+            f = Path(tmp) / p.name
+            f.write_bytes(data)
+            veh = vehicle.load(f, wind=wind)
+    if veh.sha256 != sha:
+        raise CampaignError(f"vehicle file {path} changed while loading (sha256 mismatch)")
+    _VEHICLE_CACHE[key] = veh
+    return veh
+
+
+def _check_int(v, what):
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 0:
+        raise CampaignError(f"{what} must be a non-negative integer, got {v!r}")
+    return int(v)
+
+
+def _num(name, where, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+        raise CampaignError(f"{name}: '{where}' must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _dispersion(fname, name, spec):
+    where = f"dispersions.{name}"
+    if name not in DISP_NAMES:
+        raise CampaignError(f"{fname}: unknown dispersion '{name}' (known: {', '.join(DISP_NAMES)})")
+    if not isinstance(spec, dict):
+        raise CampaignError(f"{fname}: '{where}' must be a table with 'dist'")
+    dist = spec.get("dist")
+    if dist not in DISTRIBUTIONS:
+        raise CampaignError(f"{fname}: '{where}.dist' must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
+    req, opt = _KEYS[dist]
+    missing = req - spec.keys()
+    if missing:
+        raise CampaignError(f"{fname}: '{where}' ({dist}) lacks {', '.join(sorted(missing))}")
+    extra = spec.keys() - req - opt - _COMMON
+    if extra:
+        raise CampaignError(f"{fname}: '{where}' ({dist}) has unknown keys {', '.join(sorted(extra))}")
+    unit = spec.get("unit")
+    factor = 1.0
+    if unit is not None:
+        if unit != "deg" or not (name.endswith("_rad") or name.endswith("_rad_s")):
+            raise CampaignError(f"{fname}: '{where}.unit' may only be \"deg\", on a *_rad or *_rad_s entry")
+        factor = math.pi / 180.0
+    params = {}
+    for key in sorted(req | (opt & spec.keys())):
+        v = _num(fname, f"{where}.{key}", spec[key])
+        params[key] = v if key == "truncate_sigma" else v * factor
+    if dist == "normal":
+        if params["sigma"] < 0:
+            raise CampaignError(f"{fname}: '{where}.sigma' must be >= 0")
+        if "truncate_sigma" in params and params["truncate_sigma"] <= 0:
+            raise CampaignError(f"{fname}: '{where}.truncate_sigma' must be positive")
+    if dist in ("uniform", "triangular") and not params["low"] <= params["high"]:
+        raise CampaignError(f"{fname}: '{where}' needs low <= high")
+    if dist == "triangular" and not params["low"] <= params["mode"] <= params["high"]:
+        raise CampaignError(f"{fname}: '{where}' needs low <= mode <= high")
+    if name == "noise_seed":
+        if dist == "constant":
+            v = params["value"]
+            if v != int(v) or not 0 <= v <= SEED_MAX:
+                raise CampaignError(f"{fname}: '{where}.value' must be an integer in [0, {SEED_MAX}]")
+        elif dist != "seed":
+            raise CampaignError(f"{fname}: '{where}' must be dist = \"seed\" (a fresh seed per run) or \"constant\"")
+    elif dist == "seed":
+        raise CampaignError(f"{fname}: '{where}': dist = \"seed\" is for noise_seed only")
+    d = Dispersion(name, DISP_NAMES.index(name), dist, tuple(sorted(params.items())), str(spec.get("source", "")))
+    lo, hi = d.support()
+    if name in _POSITIVE and not lo > 0:
+        raise CampaignError(f"{fname}: '{where}' can draw {lo:g}; a scale factor must stay positive "
+                            "(truncate the normal or raise the lower bound)")
+    if name in _NON_NEGATIVE and not lo >= 0:
+        raise CampaignError(f"{fname}: '{where}' can draw {lo:g}; this parameter must stay >= 0")
+    return d
+
+
+def load_campaign(path=None):
+    """Read and check a campaign file (default: the shipped reference campaign)."""
+    from .summary import SUMMARY_FIELDS
+    from ..vehicle import DEFAULT_VEHICLE, WIND_PROFILES
+
+    path = Path(path) if path is not None else REFERENCE_CAMPAIGN
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise CampaignError(f"cannot read campaign file {path}: {e.strerror}") from None
+    fname = path.name
+    try:
+        text = raw.decode("utf-8")
+        data = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise CampaignError(f"{fname}: not valid TOML: {e}") from None
+
+    known = {"campaign", "dispersions", "requirements", "summary", "report"}
+    extra = data.keys() - known
+    if extra:
+        raise CampaignError(f"{fname}: unknown tables {', '.join(sorted(extra))} (known: {', '.join(sorted(known))})")
+    c = data.get("campaign", {})
+    if not isinstance(c, dict):
+        raise CampaignError(f"{fname}: 'campaign' must be a table")
+
+    # vehicle: relative to the campaign file, then to the packaged data directory
+    vname = c.get("vehicle")
+    if vname is None:
+        vpath = DEFAULT_VEHICLE
+    else:
+        if not isinstance(vname, str) or not vname:
+            raise CampaignError(f"{fname}: 'campaign.vehicle' must be a file name")
+        vpath = Path(vname)
+        if not vpath.is_absolute():
+            cand = [path.parent / vpath, DATA_DIR / vpath]
+            vpath = next((p for p in cand if p.is_file()), cand[0])
+    try:
+        vbytes = Path(vpath).read_bytes()
+    except OSError as e:
+        raise CampaignError(f"{fname}: cannot read vehicle file {vpath}: {e.strerror}") from None
+    wind = c.get("wind", "none")
+    if wind not in WIND_PROFILES:
+        raise CampaignError(f"{fname}: 'campaign.wind' must be one of {', '.join(WIND_PROFILES)}, got {wind!r}")
+    duration = c.get("duration_s")
+    if duration is not None:
+        duration = _num(fname, "campaign.duration_s", duration)
+        if not 0 < duration <= 600:
+            raise CampaignError(f"{fname}: 'campaign.duration_s' must be in (0, 600]")
+    pass_fraction = _num(fname, "campaign.pass_fraction", c.get("pass_fraction", 1.0))
+    if not 0 < pass_fraction <= 1:
+        raise CampaignError(f"{fname}: 'campaign.pass_fraction' must be in (0, 1]")
+    runs = c.get("runs", 1000)
+    seed = c.get("seed", 1)
+    for key, v in (("runs", runs), ("seed", seed)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "runs" else 0):
+            raise CampaignError(f"{fname}: 'campaign.{key}' must be a {'positive' if key == 'runs' else 'non-negative'} integer")
+    unknown = c.keys() - {"name", "description", "vehicle", "wind", "duration_s", "pass_fraction", "runs", "seed"}
+    if unknown:
+        raise CampaignError(f"{fname}: unknown keys in 'campaign': {', '.join(sorted(unknown))}")
+
+    disp = data.get("dispersions", {})
+    if not isinstance(disp, dict):
+        raise CampaignError(f"{fname}: 'dispersions' must be a table")
+    dispersions = tuple(sorted((_dispersion(fname, n, s) for n, s in disp.items()), key=lambda x: x.index))
+    if wind != "gust" and any(d.name == "gust_extra_ft_s" for d in dispersions):
+        raise CampaignError(f"{fname}: 'dispersions.gust_extra_ft_s' needs campaign.wind = \"gust\" (no gust shape otherwise)")
+    if wind == "none" and any(d.name in ("wind_scale", "wind_dir_offset_rad") for d in dispersions):
+        raise CampaignError(f"{fname}: wind dispersions need campaign.wind = \"design\" or \"gust\"")
+
+    reqs = []
+    rq = data.get("requirements", {})
+    if not isinstance(rq, dict):
+        raise CampaignError(f"{fname}: 'requirements' must be a table")
+    for metric, spec in rq.items():
+        where = f"requirements.{metric}"
+        if metric not in SUMMARY_FIELDS:
+            raise CampaignError(f"{fname}: '{where}': unknown summary field (known: {', '.join(SUMMARY_FIELDS)})")
+        if not isinstance(spec, dict) or not ({"max", "min"} & spec.keys()):
+            raise CampaignError(f"{fname}: '{where}' must be a table with 'max' and/or 'min'")
+        extra = spec.keys() - {"max", "min", "source"}
+        if extra:
+            raise CampaignError(f"{fname}: '{where}' has unknown keys {', '.join(sorted(extra))}")
+        hi = _num(fname, f"{where}.max", spec["max"]) if "max" in spec else None
+        lo = _num(fname, f"{where}.min", spec["min"]) if "min" in spec else None
+        reqs.append(Requirement(metric, hi, lo, str(spec.get("source", ""))))
+
+    s = data.get("summary", {})
+    alpha_floor = _num(fname, "summary.alpha_qbar_min_psf", s.get("alpha_qbar_min_psf", 0.0))
+    if alpha_floor < 0 or s.keys() - {"alpha_qbar_min_psf", "source"}:
+        raise CampaignError(f"{fname}: 'summary' takes alpha_qbar_min_psf (>= 0) only")
+
+    r = data.get("report", {})
+    if r.keys() - {"percentiles", "worst", "scatter"}:
+        raise CampaignError(f"{fname}: 'report' takes percentiles, worst and scatter")
+    pct = r.get("percentiles", [0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865])
+    if not isinstance(pct, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                            and 0 <= v <= 100 for v in pct):
+        raise CampaignError(f"{fname}: 'report.percentiles' must be a list of numbers in [0, 100]")
+    n_worst = r.get("worst", 5)
+    if isinstance(n_worst, bool) or not isinstance(n_worst, int) or n_worst < 1:
+        raise CampaignError(f"{fname}: 'report.worst' must be a positive integer")
+    scatter = r.get("scatter", [])
+    columns = set(SUMMARY_FIELDS) | set(DISP_NAMES)
+    if not isinstance(scatter, list) or not all(isinstance(p, list) and len(p) == 2 and all(v in columns for v in p)
+                                                for p in scatter):
+        raise CampaignError(f"{fname}: 'report.scatter' must be a list of [x, y] pairs of dispersion or summary names")
+
+    return Campaign(
+        name=str(c.get("name", path.stem)), description=str(c.get("description", "")), path=str(path),
+        text=text, sha256=hashlib.sha256(raw).hexdigest(), vehicle_path=str(vpath), vehicle_bytes=vbytes,
+        vehicle_sha256=hashlib.sha256(vbytes).hexdigest(), wind=wind, duration_s=duration,
+        dispersions=dispersions, requirements=tuple(reqs), pass_fraction=pass_fraction,
+        alpha_qbar_min_psf=alpha_floor, default_runs=runs, default_seed=seed,
+        percentiles=tuple(float(v) for v in pct), n_worst=n_worst, scatter=tuple(tuple(p) for p in scatter))

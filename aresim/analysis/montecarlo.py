@@ -1,0 +1,665 @@
+"""Monte Carlo dispersion campaigns: batched, reproducible, local or on a Dask cluster.
+
+The unit of work is a batch of runs: a matrix of dispersion vectors (one row per run) flown by one
+compiled call, ``fly_batch``, which loops over the rows calling the very ``flight.fly`` of a single
+simulation and reduces each run's records with ``summary.summarize`` in compiled code. The call
+releases the GIL, so local campaigns fly several batches at once on a thread pool (one thread per
+core), and on a cluster each Dask task is one batch. Run k's dispersions depend only on
+(campaign, seed, k) (``campaign.Campaign.draw``): the batch, the chunking and the host do not matter,
+and ``aresim run --campaign F --seed S --case k`` flies the same run k alone.
+
+Entry points: ``run_campaign`` (local or ``scheduler=``), ``write_results`` (runs.parquet, summary.json,
+report.txt, figures), ``case_dispersion`` / ``summary_row`` for single runs.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+
+from ..flight import fly
+from ..fsw.controller import N_CMD_OUT, initial_state
+from ..fsw.sensors import N_IMU
+from ..models.plant import DISP_NAMES, N_DISP, N_OUT
+from .campaign import REFERENCE_CAMPAIGN, Campaign, CampaignError, load_campaign
+from .summary import INT_FIELDS, N_SUMMARY, SUMMARY_FIELDS, row_dict, summarize, summarize_flight
+
+__all__ = ["CampaignError", "Campaign", "load_campaign", "resolve_campaign", "run_campaign", "Results",
+           "write_results", "case_dispersion", "case_duration", "summary_row", "write_case_summary",
+           "fly_batch", "warm_up", "REFERENCE_CAMPAIGN"]
+
+
+# --------------------------------------------------------------------------------------------- kernel
+
+_PKG = Path(__file__).resolve().parent.parent
+_DEPENDENCIES = ("flight.py", "models", "fsw", "analysis/summary.py", "analysis/montecarlo.py")
+
+
+def source_stamp():
+    """sha256 of the sources the batch kernel is compiled from (flight loop, models, flight software,
+    summary). numba's on-disk cache checks only the file of the cached function itself, so a kernel
+    cached before an edit of plant.py would keep flying the old physics; the stamp is a closure
+    constant of the kernel and part of numba's cache key, so any edit recompiles it."""
+    h = hashlib.sha256()
+    for dep in _DEPENDENCIES:
+        p = _PKG / dep
+        for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
+            h.update(f.relative_to(_PKG).as_posix().encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+@intrinsic
+def unowned(typingctx, t):
+    """The same value, its arrays (at any depth of a tuple) without an owner (NULL meminfo).
+
+    Every read of a parameter-tuple field in the compiled models increments and decrements the
+    reference count of its arrays with an atomic instruction; with no owner those become a null
+    test. Same type, same data: the very same compiled ``fly`` runs, bit for bit; the arrays stay
+    alive because the caller's Python objects own them for the whole call.
+    """
+    def codegen(context, builder, sig, args):
+        def rec(ty, val):
+            if isinstance(ty, types.Array):
+                a = context.make_array(ty)(context, builder, value=val)
+                a.meminfo = cgutils.get_null_value(a.meminfo.type)
+                a.parent = cgutils.get_null_value(a.parent.type)
+                return a._getvalue()
+            if isinstance(ty, types.BaseTuple):
+                return context.make_tuple(builder, ty, [rec(e, builder.extract_value(val, i)) for i, e in enumerate(ty)])
+            return val
+        return rec(sig.args[0], args[0])
+    return t(t), codegen
+
+
+def _make_kernel(stamp):
+    @njit(nogil=True, cache=True)
+    def fly_batch(p, gp, cp, dmat, x0, cs0, n_frames, dt, n_sub, g_every, n_delay, omega_e, alpha_qbar_min_psf,
+                  out):
+        """Fly every row of dmat (runs x N_DISP) for n_frames frames; out[j] = summary of run j.
+
+        The same ``fly`` as ``flight.simulate``, into record arrays reused (zeroed) from run to run.
+        """
+        if len(stamp) == 0:  # never: ties the compiled code (and numba's cache key) to the sources
+            return
+        _fly_rows(unowned(p), unowned(gp), unowned(cp), dmat, unowned(x0), unowned(cs0), n_frames, dt, n_sub,
+                  g_every, n_delay, omega_e, alpha_qbar_min_psf, out)
+    return fly_batch
+
+
+@njit(nogil=True)
+def _fly_rows(p, gp, cp, dmat, x0, cs0, n_frames, dt, n_sub, g_every, n_delay, omega_e, alpha_qbar_min_psf, out):
+    n = n_frames
+    rec_t = np.zeros(n + 1)
+    rec_x = np.zeros((n + 1, x0.shape[0]))
+    rec_y = np.zeros((n + 1, N_OUT))
+    rec_imu = np.zeros((n + 1, N_IMU))
+    rec_qc = np.zeros((n + 1, 4))
+    rec_phase = np.zeros(n + 1, dtype=np.int64)
+    rec_cmd = np.zeros((n + 1, N_CMD_OUT))
+    rec_u = np.zeros((n + 1, 3))
+    for j in range(dmat.shape[0]):
+        if j > 0:
+            rec_t[:] = 0.0
+            rec_x[:] = 0.0
+            rec_y[:] = 0.0
+            rec_imu[:] = 0.0
+            rec_qc[:] = 0.0
+            rec_phase[:] = 0
+            rec_cmd[:] = 0.0
+            rec_u[:] = 0.0
+        d = dmat[j].copy()
+        fly(p, gp, cp, d, x0, cs0, n, dt, n_sub, g_every, n_delay,
+            rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u)
+        summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd, n, out[j])
+
+
+SOURCE_STAMP = source_stamp()
+fly_batch = _make_kernel(SOURCE_STAMP)
+
+
+class _Flyer:
+    """A vehicle ready to fly batches of n_frames frames."""
+
+    def __init__(self, veh, n_frames, alpha_qbar_min_psf):
+        self.veh = veh
+        self.n_frames = int(n_frames)
+        self.alpha = float(alpha_qbar_min_psf)
+        self.cs0 = initial_state(veh.controller)
+
+    def fly(self, dmat):
+        v = self.veh
+        dmat = np.ascontiguousarray(dmat, dtype=np.float64)
+        out = np.empty((dmat.shape[0], N_SUMMARY))
+        fly_batch(v.plant, v.guidance, v.controller, dmat, v.x0, self.cs0, self.n_frames, float(v.dt_frame_s),
+                  int(v.n_sub), int(v.guidance_every), int(v.delay_frames), float(v.plant.earth.omega_e_rad_s),
+                  self.alpha, out)
+        return out
+
+
+def warm_up(campaign=None):
+    """Compile (or load from the cache) the batch kernel: one run of one frame."""
+    camp = resolve_campaign(campaign)
+    veh = camp.load_vehicle()
+    _Flyer(veh, 1, camp.alpha_qbar_min_psf).fly(camp.draws(0, 1))
+
+
+def n_frames_for(veh, duration_s):
+    return int(round(float(duration_s) / veh.dt_frame_s))
+
+
+def case_duration(campaign, veh, duration_s=None):
+    """Flight duration of a campaign's runs: the override, else the campaign's, else the vehicle's."""
+    if duration_s is not None:
+        return float(duration_s)
+    return float(campaign.duration_s if campaign.duration_s is not None else veh.duration_s)
+
+
+# --------------------------------------------------------------------------------------------- progress
+
+class Progress:
+    """A progress bar on stderr with rate and remaining time (a line per ~10 % when not a terminal)."""
+
+    def __init__(self, total, label="aresim montecarlo", stream=None, enabled=True):
+        self.total = int(total)
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        self.enabled = enabled
+        self.tty = enabled and hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.t0 = time.perf_counter()
+        self.done = 0
+        self._last_pct = -1
+
+    def start(self):
+        self.t0 = time.perf_counter()
+        self.update(0)
+
+    def update(self, done):
+        self.done = done
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        rate = done / el if el > 0 and done else 0.0
+        rem = (self.total - done) / rate if rate > 0 else float("nan")
+        width = 30
+        filled = int(width * done / self.total) if self.total else width
+        text = (f"{self.label}: [{'#' * filled}{'.' * (width - filled)}] {done}/{self.total} runs  "
+                f"{rate:5.2f} runs/s  elapsed {_hms(el)}  remaining {_hms(rem)}")
+        if self.tty:
+            print("\r" + text, end="\n" if done >= self.total else "", file=self.stream, flush=True)
+        else:
+            pct = int(10 * done / self.total) if self.total else 10
+            if pct != self._last_pct or done >= self.total:
+                self._last_pct = pct
+                print(text, file=self.stream, flush=True)
+
+
+def _hms(s):
+    if not math.isfinite(s):
+        return "--:--"
+    s = int(round(s))
+    return f"{s // 3600}:{s % 3600 // 60:02d}:{s % 60:02d}" if s >= 3600 else f"{s // 60}:{s % 60:02d}"
+
+
+# --------------------------------------------------------------------------------------------- runners
+
+def default_threads():
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def _chunks(runs, size):
+    return [runs[i:i + size] for i in range(0, len(runs), size)]
+
+
+def _run_indices(runs, first=0):
+    if np.isscalar(runs):
+        return np.arange(int(first), int(first) + int(runs), dtype=np.int64)
+    return np.asarray(runs, dtype=np.int64)
+
+
+def fly_runs(campaign, seed, runs, duration_s=None, threads=None, batch=2, progress=None):
+    """Fly the run indices ``runs`` of a campaign in this process; returns (dmat, summaries).
+
+    Batches of ``batch`` runs go to a pool of ``threads`` threads (default: one per core).
+    progress: a callable(done) after each batch.
+    """
+    veh = campaign.load_vehicle()
+    idx = _run_indices(runs)
+    dmat = np.empty((idx.size, N_DISP))
+    flyer = _Flyer(veh, n_frames_for(veh, case_duration(campaign, veh, duration_s)), campaign.alpha_qbar_min_psf)
+    out = np.empty((idx.size, N_SUMMARY))
+    threads = max(1, int(threads or default_threads()))
+    batch = max(1, int(batch))
+    spans = [(a, min(a + batch, idx.size)) for a in range(0, idx.size, batch)]
+    done = 0
+
+    def job(span):
+        # the draws (Python) of one batch overlap the flights (compiled, GIL released) of the others
+        a, b = span
+        dmat[a:b] = campaign.draws(seed, idx[a:b])
+        out[a:b] = flyer.fly(dmat[a:b])
+        return b - a
+
+    if threads == 1:
+        for span in spans:
+            done += job(span)
+            if progress:
+                progress(done)
+        return dmat, out
+
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="aresim-mc") as ex:
+        futs = [ex.submit(job, s) for s in spans]
+        try:
+            for f in as_completed(futs):
+                done += f.result()
+                if progress:
+                    progress(done)
+        except BaseException:
+            for f in futs:
+                f.cancel()
+            raise
+    return dmat, out
+
+
+def _dask_task(campaign, seed, runs, duration_s, threads):
+    """One Dask task: a batch of runs flown on the worker (dispersions drawn there from (seed, k))."""
+    dmat, out = fly_runs(campaign, seed, runs, duration_s, threads=threads, batch=max(1, len(runs) // max(1, threads)))
+    return np.asarray(runs, dtype=np.int64), dmat, out
+
+
+def fly_runs_dask(campaign, seed, runs, scheduler, duration_s=None, chunk=8, worker_threads=1, progress=None):
+    """As ``fly_runs`` on a Dask cluster: ``scheduler`` is an address (tcp://host:port) or a Client.
+
+    Each task flies ``chunk`` runs as one batch with ``worker_threads`` threads; run a worker with
+    ``--nthreads`` = its cores so that the tasks (which release the GIL) fill them.
+    """
+    from distributed import Client
+    from distributed import as_completed as dask_completed
+
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler, set_as_default=False) if own else scheduler
+    try:
+        idx = _run_indices(runs)
+        pos = {int(k): j for j, k in enumerate(idx)}
+        dmat = np.empty((idx.size, N_DISP))
+        out = np.empty((idx.size, N_SUMMARY))
+        camp = client.scatter(campaign, broadcast=True)
+        futs = []
+        for c in _chunks(idx, max(1, int(chunk))):
+            key = f"aresim-mc-{campaign.sha256[:12]}-{seed}-{int(c[0])}-{int(c[-1])}-{duration_s}"
+            futs.append(client.submit(_dask_task, camp, seed, [int(k) for k in c], duration_s, worker_threads,
+                                      key=key, pure=False))
+        done = 0
+        for f in dask_completed(futs):
+            ks, d, s = f.result()
+            rows = [pos[int(k)] for k in ks]
+            dmat[rows] = d
+            out[rows] = s
+            done += len(ks)
+            if progress:
+                progress(done)
+        return dmat, out
+    finally:
+        if own:
+            client.close()
+
+
+@dataclass
+class Results:
+    """The outcome of a campaign: run indices, dispersion matrix and summaries (one row per run)."""
+    campaign: Campaign
+    seed: int
+    runs: np.ndarray
+    dmat: np.ndarray
+    summaries: np.ndarray
+    duration_s: float
+    n_frames: int
+    wall_s: float
+    where: str
+
+    def rows(self):
+        return [row_dict(int(k), self.summaries[j], self.dmat[j], self.campaign.requirements)
+                for j, k in enumerate(self.runs)]
+
+    def column(self, name):
+        if name in SUMMARY_FIELDS:
+            return self.summaries[:, SUMMARY_FIELDS.index(name)]
+        if name in DISP_NAMES:
+            return self.dmat[:, DISP_NAMES.index(name)]
+        raise KeyError(name)
+
+    def passed(self):
+        return np.array([r["pass"] for r in self.rows()], dtype=bool)
+
+
+def run_campaign(campaign=None, runs=None, seed=None, first=0, duration_s=None, scheduler=None, threads=None,
+                 chunk=None, worker_threads=1, progress=True):
+    """Fly runs first .. first + runs - 1 of a campaign (path, Campaign or None = the reference).
+
+    Local (default: all cores) or on a Dask cluster (``scheduler``). progress: True for a bar on
+    stderr, False for none, or a callable(done, total).
+    """
+    camp = resolve_campaign(campaign)
+    runs = camp.default_runs if runs is None else int(runs)
+    seed = camp.default_seed if seed is None else seed
+    if runs < 1:
+        raise CampaignError("the number of runs must be at least 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise CampaignError(f"seed must be a non-negative integer, got {seed!r}")
+    if isinstance(first, bool) or not isinstance(first, (int, np.integer)) or first < 0:
+        raise CampaignError(f"the first run index must be a non-negative integer, got {first!r}")
+    veh = camp.load_vehicle()
+    duration = case_duration(camp, veh, duration_s)
+    if not 0 < duration <= 600:
+        raise CampaignError("the flight duration must be in (0, 600] s")
+    idx = _run_indices(runs, first)
+    bar = None
+    if progress is True:
+        bar = Progress(idx.size)
+        cb = bar.update
+    elif callable(progress):
+        def cb(done):
+            progress(done, idx.size)
+    else:
+        cb = None
+    if scheduler is None:
+        warm_up(camp)  # compile before the clock starts
+    if bar is not None:
+        bar.start()
+    t0 = time.perf_counter()
+    if scheduler is None:
+        threads = threads or default_threads()
+        batch = chunk or max(1, min(4, -(-idx.size // threads)))
+        dmat, out = fly_runs(camp, int(seed), idx, duration, threads=threads, batch=batch, progress=cb)
+        where = f"local, {threads} thread(s)"
+    else:
+        dmat, out = fly_runs_dask(camp, int(seed), idx, scheduler, duration, chunk=chunk or 8,
+                                  worker_threads=worker_threads, progress=cb)
+        where = f"dask {scheduler if isinstance(scheduler, str) else scheduler.scheduler.address}, chunks of {chunk or 8}"
+    wall = time.perf_counter() - t0
+    return Results(camp, int(seed), idx, dmat, out, duration, n_frames_for(veh, duration), wall, where)
+
+
+def resolve_campaign(campaign):
+    """A Campaign from a Campaign, a path, None or "reference" (the shipped reference campaign)."""
+    if isinstance(campaign, Campaign):
+        return campaign
+    if campaign is None or str(campaign) == "reference":
+        return load_campaign(REFERENCE_CAMPAIGN)
+    return load_campaign(campaign)
+
+
+# --------------------------------------------------------------------------------------------- single runs
+
+def case_dispersion(campaign, seed, k):
+    """(vehicle, dispersion vector) of run k of a campaign: fly it with ``flight.simulate(veh, T, d)``
+    (T = ``case_duration(campaign, veh)``) to get the run the batch flies."""
+    camp = resolve_campaign(campaign)
+    seed = camp.default_seed if seed is None else seed
+    veh = camp.load_vehicle()
+    return veh, camp.draw(seed, k)
+
+
+def summary_row(veh, flight, d, run, campaign):
+    """The result row of a single flight of run ``run``: the same dict as the batch's row for run k."""
+    camp = resolve_campaign(campaign)
+    return row_dict(run, summarize_flight(veh, flight, camp.alpha_qbar_min_psf), d, camp.requirements)
+
+
+def write_case_summary(path, row, campaign, seed, duration_s):
+    """Write a single run's summary row as JSON (with the campaign metadata)."""
+    camp = resolve_campaign(campaign)
+    doc = {"meta": dict(camp.metadata(), seed=int(seed), duration_s=float(duration_s)), "row": _json_clean(row)}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+    return path
+
+
+def _json_clean(v):
+    if isinstance(v, dict):
+        return {k: _json_clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_clean(x) for x in v]
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return v if math.isfinite(v) else None
+    if isinstance(v, np.integer):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    return v
+
+
+# --------------------------------------------------------------------------------------------- results
+
+def metadata(results, extra=None):
+    """Key-value metadata of a result file (str -> str)."""
+    import numba
+
+    import aresim
+    c = results.campaign
+    meta = dict(c.metadata())
+    meta.update({
+        "seed": str(results.seed), "first_run": str(int(results.runs[0])), "n_runs": str(int(results.runs.size)),
+        "duration_s": repr(results.duration_s), "n_frames": str(results.n_frames),
+        "pass_fraction_required": repr(c.pass_fraction), "alpha_qbar_min_psf": repr(c.alpha_qbar_min_psf),
+        "requirements": json.dumps([{"metric": r.metric, "max": r.max, "min": r.min, "source": r.source}
+                                    for r in c.requirements]),
+        "dispersions": json.dumps([{"name": d.name, "dist": d.dist, **dict(d.params)} for d in c.dispersions]),
+        "disp_names": json.dumps(list(DISP_NAMES)), "summary_fields": json.dumps(list(SUMMARY_FIELDS)),
+        "draws": "SeedSequence([seed, k]).spawn(N_DISP)[i] -> Generator(PCG64) for DISP_NAMES[i]",
+        "aresim_version": getattr(aresim, "__version__", "0"), "numpy_version": np.__version__,
+        "numba_version": numba.__version__, "campaign_toml": c.text,
+    })
+    if extra:
+        meta.update({k: str(v) for k, v in extra.items()})
+    return meta
+
+
+def runs_table(results, extra_meta=None):
+    """A pyarrow Table of the runs (one row per run) with the campaign metadata."""
+    import pyarrow as pa
+    rows = results.rows()
+    fields = [pa.field("run", pa.int64())]
+    for n in SUMMARY_FIELDS:
+        fields.append(pa.field(n, pa.int64() if n in INT_FIELDS else pa.float64()))
+    fields += [pa.field("pass", pa.bool_()), pa.field("failed", pa.string())]
+    fields += [pa.field(f"disp_{n}", pa.float64()) for n in DISP_NAMES]
+    schema = pa.schema(fields, metadata={k.encode(): v.encode() for k, v in metadata(results, extra_meta).items()})
+    return pa.Table.from_pylist(rows, schema=schema)
+
+
+def read_runs(path):
+    """(rows as a list of dicts, metadata dict) of a runs.parquet."""
+    import pyarrow.parquet as pq
+    t = pq.read_table(path)
+    meta = {k.decode(): v.decode() for k, v in (t.schema.metadata or {}).items()}
+    return t.to_pylist(), meta
+
+
+def statistics(results):
+    """Percentiles of every summary field, pass/fail per requirement, worst runs named by index."""
+    from scipy.stats import beta
+
+    c = results.campaign
+    rows = results.rows()
+    runs = results.runs
+    n = runs.size
+    passed = np.array([r["pass"] for r in rows], dtype=bool)
+    k = int(passed.sum())
+    stats = {}
+    for name in SUMMARY_FIELDS:
+        v = results.column(name)
+        fin = v[np.isfinite(v)]
+        if fin.size == 0:
+            stats[name] = {"n": 0}
+            continue
+        stats[name] = {"n": int(fin.size), "mean": float(fin.mean()), "std": float(fin.std(ddof=1)) if fin.size > 1 else 0.0,
+                       "min": float(fin.min()), "max": float(fin.max()),
+                       "min_run": int(runs[np.flatnonzero(v == fin.min())[0]]),
+                       "max_run": int(runs[np.flatnonzero(v == fin.max())[0]]),
+                       "percentiles": {f"p{p:g}": float(np.percentile(fin, p)) for p in c.percentiles}}
+    reqs = []
+    for r in c.requirements:
+        v = results.column(r.metric)
+        ok = r.ok(v)
+        # worst: closest to (or furthest past) the limit
+        if r.max is not None:
+            order = np.argsort(-np.where(np.isfinite(v), v, np.inf), kind="stable")
+        else:
+            order = np.argsort(np.where(np.isfinite(v), v, -np.inf), kind="stable")
+        worst = [{"run": int(runs[j]), "value": _json_clean(float(v[j]))} for j in order[:c.n_worst]]
+        reqs.append({"metric": r.metric, "max": r.max, "min": r.min, "source": r.source,
+                     "n_fail": int((~ok).sum()), "fail_runs": [int(x) for x in runs[~ok][:100]],
+                     "pass": bool(ok.all()), "worst": worst})
+    nonfinite = [int(runs[j]) for j, r in enumerate(rows) if r["nonfinite"]]
+    lower = float(beta.ppf(0.05, k, n - k + 1)) if k > 0 else 0.0
+    frac = k / n
+    return {"campaign": c.name, "campaign_file": c.path, "campaign_sha256": c.sha256, "seed": results.seed,
+            "first_run": int(runs[0]), "n_runs": int(n), "duration_s": results.duration_s,
+            "wall_s": results.wall_s, "runs_per_s": n / results.wall_s if results.wall_s > 0 else None,
+            "where": results.where, "n_pass": k, "pass_fraction": frac, "pass_fraction_lower95": lower,
+            "pass_fraction_required": c.pass_fraction, "campaign_pass": bool(frac >= c.pass_fraction),
+            "nonfinite_runs": nonfinite, "requirements": reqs, "fields": stats}
+
+
+def report_text(st):
+    """A plain-text report of ``statistics``."""
+    lines = [f"Monte Carlo campaign '{st['campaign']}' ({st['campaign_file']}), seed {st['seed']}, "
+             f"runs {st['first_run']}..{st['first_run'] + st['n_runs'] - 1}, {st['duration_s']:g} s flights",
+             f"flown {st['where']} in {st['wall_s']:.1f} s ({st['runs_per_s'] or 0:.2f} runs/s)", ""]
+    lines.append(f"{'requirement':<34} {'limit':>10} {'fail':>6}   worst runs (value)")
+    for r in st["requirements"]:
+        lim = (f"<= {r['max']:g}" if r["max"] is not None else "") + (f" >= {r['min']:g}" if r["min"] is not None else "")
+        worst = ", ".join(f"#{w['run']} ({w['value']:.4g})" if w["value"] is not None else f"#{w['run']} (nan)"
+                          for w in r["worst"])
+        lines.append(f"{r['metric']:<34} {lim:>10} {r['n_fail']:>6}   {worst}")
+    if st["nonfinite_runs"]:
+        lines.append(f"{'diverged (non-finite state)':<34} {'':>10} {len(st['nonfinite_runs']):>6}   "
+                     + ", ".join(f"#{k}" for k in st["nonfinite_runs"][:10]))
+    lines.append("")
+    verdict = "PASS" if st["campaign_pass"] else "FAIL"
+    lines.append(f"{st['n_pass']}/{st['n_runs']} runs meet every requirement ({100 * st['pass_fraction']:.2f} %, "
+                 f"95 % lower bound {100 * st['pass_fraction_lower95']:.2f} %); required "
+                 f"{100 * st['pass_fraction_required']:.2f} %: {verdict}")
+    lines.append("")
+    first = next(iter(st["fields"].values()), {})
+    pnames = list(first.get("percentiles", {}).keys())
+    lines.append(f"{'field':<26} {'mean':>11} {'std':>10} " + " ".join(f"{p:>10}" for p in pnames)
+                 + f" {'max':>10} {'max run':>8}")
+    for name, s in st["fields"].items():
+        if not s.get("n"):
+            lines.append(f"{name:<26} (no finite value)")
+            continue
+        lines.append(f"{name:<26} {s['mean']:>11.5g} {s['std']:>10.4g} "
+                     + " ".join(f"{s['percentiles'][p]:>10.5g}" for p in pnames)
+                     + f" {s['max']:>10.5g} {s['max_run']:>8}")
+    return "\n".join(lines) + "\n"
+
+
+def _scatter_pairs(results):
+    c = results.campaign
+    pairs = [tuple(p) for p in c.scatter]
+    disp = [d.name for d in c.dispersions if d.dist not in ("constant", "seed")]
+    if results.runs.size >= 3 and disp:
+        for r in c.requirements:
+            y = results.column(r.metric)
+            best, best_c = None, 0.0
+            for name in disp:
+                x = results.column(name)
+                m = np.isfinite(x) & np.isfinite(y)
+                if m.sum() < 3 or np.std(x[m]) == 0 or np.std(y[m]) == 0:
+                    continue
+                cc = abs(float(np.corrcoef(x[m], y[m])[0, 1]))
+                if cc > best_c:
+                    best, best_c = name, cc
+            if best is not None and (best, r.metric) not in pairs:
+                pairs.append((best, r.metric))
+    return pairs
+
+
+def plot_results(results, out_dir):
+    """Histograms of the requirement fields (and a few more) and scatter plots; returns the files."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    c = results.campaign
+    passed = results.passed()
+    files = []
+    limits = {r.metric: r for r in c.requirements}
+    hist = list(dict.fromkeys([r.metric for r in c.requirements]
+                              + ["qbar_max_psf", "alpha_max_deg", "qbar_alpha_max_psf_deg", "gimbal_max_deg",
+                                 "eta_max", "att_err_max_deg", "burnout_alt_ft", "burnout_v_rel_ft_s"]))
+    for name in hist:
+        v = results.column(name)
+        v = v[np.isfinite(v)]
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.hist(v, bins=max(10, min(60, int(np.sqrt(max(v.size, 1))) * 2)), color="tab:blue", alpha=0.8)
+        r = limits.get(name)
+        for lim in (r.max, r.min) if r else ():
+            if lim is not None:
+                ax.axvline(lim, color="tab:red", ls="--", label=f"limit {lim:g}")
+        if r:
+            ax.legend()
+        ax.set_xlabel(name)
+        ax.set_ylabel("runs")
+        ax.set_title(f"{c.name}: {name} ({v.size} runs, seed {results.seed})", fontsize=9)
+        fig.tight_layout()
+        f = out_dir / f"hist_{name}.png"
+        fig.savefig(f, dpi=100)
+        plt.close(fig)
+        files.append(f)
+    for xn, yn in _scatter_pairs(results):
+        x, y = results.column(xn), results.column(yn)
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.scatter(x[passed], y[passed], s=8, color="tab:blue", label="pass")
+        if (~passed).any():
+            ax.scatter(x[~passed], y[~passed], s=12, color="tab:red", marker="x", label="fail")
+        r = limits.get(yn)
+        for lim in (r.max, r.min) if r else ():
+            if lim is not None:
+                ax.axhline(lim, color="tab:red", ls="--")
+        ax.set_xlabel(xn)
+        ax.set_ylabel(yn)
+        ax.legend(fontsize=8)
+        ax.set_title(f"{c.name}: {yn} vs {xn}", fontsize=9)
+        fig.tight_layout()
+        f = out_dir / f"scatter_{yn}__{xn}.png"
+        fig.savefig(f, dpi=100)
+        plt.close(fig)
+        files.append(f)
+    return files
+
+
+def write_results(results, out_dir, plots=True, extra_meta=None):
+    """DIR/runs.parquet, DIR/summary.json, DIR/report.txt and DIR/plots/*.png; returns (statistics, files)."""
+    import pyarrow.parquet as pq
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = []
+    pq.write_table(runs_table(results, extra_meta), out / "runs.parquet")
+    files.append(out / "runs.parquet")
+    st = statistics(results)
+    (out / "summary.json").write_text(json.dumps(_json_clean(st), indent=1) + "\n")
+    (out / "report.txt").write_text(report_text(st))
+    files += [out / "summary.json", out / "report.txt"]
+    if plots:
+        files += plot_results(results, out / "plots")
+    return st, files

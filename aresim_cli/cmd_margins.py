@@ -1,0 +1,104 @@
+"""``aresim margins``: frozen-time stability margins of the pitch and yaw loops over the ascent.
+
+    aresim margins                       # table every 5 s from liftoff to burnout
+    aresim margins --step 10 --out DIR   # also DIR/margins.csv, DIR/margins.json, DIR/margins_vs_time.png
+    aresim margins --bode-at 60 --out DIR  # Bode and Nichols plots of both loops at t = 60 s
+
+Each loop is broken at its gimbal command with the other loops closed; plant (numerical
+linearization of the 6-DOF model with actuator), ZOH, 100 Hz PID with bending filters and the 20 ms
+command delay are all in it. Targets: rigid-body GM >= 6 dB (low and high), PM >= 30 deg; mode 1
+phase-stabilized with >= 30 deg or gain-stabilized; modes 2, 3 attenuated by >= 10 dB.
+Exit status 0 always after a table (the table says which slices miss), 2 on bad input.
+"""
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+COLS = (("t_s", "t(s)", "{:5.0f}"), ("axis", "axis", "{:>5}"), ("stable", "stab", "{!s:>5}"),
+        ("wc_rad_s", "wc", "{:5.2f}"), ("pm_deg", "PM", "{:5.1f}"), ("gm_low_db", "GMlo", "{:5.1f}"),
+        ("gm_high_db", "GMhi", "{:5.1f}"))
+
+
+def register(sub):
+    p = sub.add_parser("margins", help="stability margins of the pitch/yaw loops every few seconds of the ascent",
+                       description="Frozen-time loop analysis every --step s from liftoff to burnout: rigid-body "
+                                   "gain (low and high frequency) and phase margins, bending-mode stabilization.")
+    p.add_argument("--step", type=float, default=5.0, metavar="S", help="time between slices in s (default 5)")
+    p.add_argument("--out", default=None, metavar="DIR", help="write margins.csv, margins.json, margins_vs_time.png")
+    p.add_argument("--axes", default="pitch,yaw", help="comma-separated loops to analyse (pitch, yaw)")
+    p.add_argument("--bode-at", type=float, action="append", default=[], metavar="T",
+                   help="also write Bode and Nichols plots at flight time T into --out (repeatable)")
+    p.add_argument("--vehicle", default=None, metavar="FILE.toml", help="vehicle data file")
+    p.set_defaults(func=run)
+
+
+def _fmt(v, f):
+    if isinstance(v, float) and not math.isfinite(v):
+        return f"{'-' if math.isnan(v) else 'inf':>5}"
+    return f.format(v)
+
+
+def run(args):
+    from aresim import vehicle
+    from aresim.analysis import linear, margins as mg
+    if not (math.isfinite(args.step) and args.step > 0):
+        raise UserError(f"--step must be a positive number of seconds, got {args.step}")
+    axes = tuple(a.strip() for a in args.axes.split(",") if a.strip())
+    bad = [a for a in axes if a not in ("pitch", "yaw")]
+    if bad or not axes:
+        raise UserError(f"--axes takes pitch and/or yaw, got {args.axes!r}")
+    if args.bode_at and not args.out:
+        raise UserError("--bode-at writes plots: give --out DIR")
+    veh = vehicle.load(args.vehicle)
+    for t in args.bode_at:
+        if not 0.0 <= t <= veh.duration_s:
+            raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise UserError(f"cannot create {out}: {e.strerror}") from None
+    rows, skipped = mg.margins_table(veh, args.step, axes=axes)
+    modes = sorted({k.split("_")[0] for r in rows for k in r if k.startswith("mode")})
+    w = sys.stdout.write
+    w(" ".join(f"{h:>5}" for _, h, _ in COLS) + "  " + "  ".join(f"{m:>14}" for m in modes) + "   meets\n")
+    for r in rows:
+        line = " ".join(_fmt(r[k], f) for k, _, f in COLS)
+        cells = []
+        for m in modes:
+            if f"{m}_kind" not in r:
+                cells.append(f"{'':>14}")
+            elif r[f"{m}_kind"] == "gain":
+                cells.append(f"{'gain ' + format(-r[m + '_peak_db'], '5.1f') + 'dB':>14}")
+            else:
+                cells.append(f"{'phase ' + format(r[m + '_pm_deg'], '5.1f') + 'deg':>14}")
+        w(line + "  " + "  ".join(cells) + f"   {'yes' if r['meets_targets'] else 'NO'}\n")
+    n_ok = sum(r["meets_targets"] for r in rows)
+    w(f"{n_ok} of {len(rows)} axis-slices meet every target (GM >= 6 dB low and high, PM >= 30 deg, "
+      f"mode 1 PM >= 30 deg or gain-stabilized, modes 2-3 >= 10 dB); "
+      f"{sum(r['stable'] for r in rows)} closed-loop stable\n")
+    if skipped:
+        w(f"skipped (thrust below 5 % of peak: burnout tail-off, no control authority): "
+          f"{', '.join(f'{t:g}' for t in skipped)} s\n")
+    if out is not None:
+        keys = list(dict.fromkeys(k for r in rows for k in r))
+        with open(out / "margins.csv", "w", newline="") as fh:
+            wr = csv.DictWriter(fh, fieldnames=keys)
+            wr.writeheader()
+            wr.writerows(rows)
+        with open(out / "margins.json", "w") as fh:
+            json.dump({"targets": mg.TARGETS, "skipped_t_s": skipped, "rows": [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                                                         for k, v in r.items()} for r in rows]}, fh, indent=1)
+        mg.plot_margins_vs_time(rows, out / "margins_vs_time.png")
+        flight = linear.reference_flight(veh)
+        for t in args.bode_at:
+            for ax in axes:
+                mg.plot_bode_nichols(veh, t, ax, out / f"bode_{ax}_{t:g}s.png", out / f"nichols_{ax}_{t:g}s.png", flight)
+        w(f"wrote {out}/margins.csv, margins.json, margins_vs_time.png"
+          + (", Bode/Nichols plots" if args.bode_at else "") + "\n")
+    return 0

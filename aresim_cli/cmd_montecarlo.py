@@ -1,0 +1,123 @@
+"""``aresim montecarlo [CAMPAIGN] --runs N --seed S --out DIR``: a dispersion campaign, batched over all
+local cores or on a Dask cluster (``--scheduler tcp://HOST:PORT``); writes DIR/runs.parquet (one row
+per run, campaign metadata), DIR/summary.json, DIR/report.txt and DIR/plots/*.png."""
+import sys
+import time
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("montecarlo", help="fly a Monte Carlo dispersion campaign (local cores or a Dask cluster)")
+    p.add_argument("campaign", nargs="?", default=None,
+                   help="campaign file (TOML; default: the shipped reference campaign, aresim/data/campaign_reference.toml)")
+    p.add_argument("--runs", type=int, default=None, help="number of runs (default: the campaign's)")
+    p.add_argument("--seed", type=int, default=None, help="campaign seed (default: the campaign's)")
+    p.add_argument("--first", type=int, default=0, help="index of the first run (runs FIRST .. FIRST+N-1; default 0)")
+    p.add_argument("--out", default=None, metavar="DIR", help="result folder (default montecarlo/<campaign>-<time>)")
+    p.add_argument("--duration", type=float, default=None, help="seconds of flight (default: the campaign's, else burnout)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="fly on this Dask cluster")
+    p.add_argument("--threads", type=int, default=None, help="local threads (default: one per core)")
+    p.add_argument("--chunk", type=int, default=None,
+                   help="runs per batch (local default: up to 4; Dask: runs per task, default 8)")
+    p.add_argument("--worker-threads", type=int, default=1,
+                   help="threads each Dask task uses (default 1: start workers with --nthreads = cores)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--check", action="store_true", help="exit with status 1 when the campaign fails its requirements")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from aresim.analysis import montecarlo as mc
+
+    for name in ("runs", "threads", "chunk", "worker_threads"):
+        v = getattr(args, name)
+        if v is not None and v < 1:
+            raise UserError(f"--{name.replace('_', '-')} must be at least 1")
+    if args.seed is not None and args.seed < 0:
+        raise UserError("--seed must be a non-negative integer")
+    if args.first < 0:
+        raise UserError("--first must be a non-negative integer")
+    if args.duration is not None and not (0 < args.duration <= 600):
+        raise UserError("--duration must be in (0, 600] s")
+    if args.scheduler is not None and "://" not in args.scheduler:
+        raise UserError("--scheduler must be an address such as tcp://HOST:PORT")
+    try:
+        camp = mc.resolve_campaign(args.campaign)
+        runs = camp.default_runs if args.runs is None else args.runs
+        seed = camp.default_seed if args.seed is None else args.seed
+        veh = camp.load_vehicle()
+        duration = mc.case_duration(camp, veh, args.duration)
+        out = Path(args.out) if args.out else Path("montecarlo") / f"{camp.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        where = args.scheduler or f"{args.threads or mc.default_threads()} local thread(s)"
+        print(f"aresim montecarlo: campaign '{camp.name}' ({camp.path}), {len(camp.dispersions)} dispersions, "
+              f"seed {seed}, runs {args.first}..{args.first + runs - 1}, {duration:g} s flights, on {where}",
+              file=sys.stderr)
+        if args.scheduler is None:
+            t0 = time.perf_counter()
+            mc.warm_up(camp)
+            print(f"aresim montecarlo: compiled / loaded the batch kernel in {time.perf_counter() - t0:.1f} s",
+                  file=sys.stderr)
+        try:
+            res = mc.run_campaign(camp, runs=runs, seed=seed, first=args.first, duration_s=duration,
+                                  scheduler=args.scheduler, threads=args.threads, chunk=args.chunk,
+                                  worker_threads=args.worker_threads, progress=not args.quiet)
+        except OSError as e:
+            if args.scheduler is None:
+                raise
+            raise UserError(f"cannot reach the Dask scheduler {args.scheduler}: {e}") from None
+        st, files = mc.write_results(res, out, plots=not args.no_plots,
+                                     extra_meta={"command": f"aresim montecarlo {camp.path} --runs {runs} "
+                                                                f"--seed {seed} --first {args.first} --duration {duration!r}"})
+    except mc.CampaignError as e:
+        raise UserError(str(e)) from None
+    print(mc.report_text(st), end="")
+    print(f"aresim montecarlo: {res.runs.size} runs in {res.wall_s:.1f} s ({res.runs.size / res.wall_s:.2f} runs/s); "
+          f"wrote {out}/runs.parquet, summary.json, report.txt"
+          + (f" and {len(files) - 3} figures in {out}/plots" if not args.no_plots else ""), file=sys.stderr)
+    if args.check and not st["campaign_pass"]:
+        return 1
+    return 0
+
+
+# ------------------------------------------------------------------ single runs: used by ``aresim run``
+
+def campaign_case(args):
+    """``aresim run [--campaign F] --case K [--seed S]``: (campaign, seed, vehicle, d, duration) of run K.
+
+    The campaign sets the vehicle, the wind and the sensors; --duration overrides its duration as it
+    does for ``aresim montecarlo`` (use the same value in both to compare rows).
+    """
+    from aresim.analysis import montecarlo as mc
+    if args.case is None:
+        raise UserError("--campaign, --seed and --summary fly one run of a campaign: give --case K")
+    if args.case < 0:
+        raise UserError("--case must be a non-negative integer")
+    if args.seed is not None and args.seed < 0:
+        raise UserError("--seed must be a non-negative integer")
+    if args.vehicle is not None or args.wind != "none" or getattr(args, "sensor_noise", False):
+        raise UserError("the campaign sets the vehicle, wind and sensors: drop --vehicle, --wind and --sensor-noise")
+    try:
+        camp = mc.resolve_campaign(args.campaign)
+        seed = camp.default_seed if args.seed is None else args.seed
+        veh, d = mc.case_dispersion(camp, seed, args.case)
+    except mc.CampaignError as e:
+        raise UserError(str(e)) from None
+    duration = mc.case_duration(camp, veh, args.duration)
+    args.noise_seed = int(d[mc.DISP_NAMES.index("noise_seed")])  # for aresim run's banner
+    print(f"aresim run: campaign '{camp.name}' ({camp.path}), seed {seed}, case {args.case}", file=sys.stderr)
+    return camp, seed, veh, d, duration
+
+
+def finish_case(args, camp, seed, veh, flight, d, duration):
+    """Summary row of the run just flown (the batch's row for the same case); --summary writes it."""
+    from aresim.analysis import montecarlo as mc
+    row = mc.summary_row(veh, flight, d, args.case, camp)
+    print(f"case {args.case}: " + " ".join(f"{r.metric}={row[r.metric]:.4g}" for r in camp.requirements)
+          + f" pass={row['pass']}" + (f" failed={row['failed']}" if row["failed"] else ""))
+    if args.summary:
+        mc.write_case_summary(args.summary, row, camp, seed, duration)
+        print(f"aresim run: wrote the summary row to {args.summary}", file=sys.stderr)
+    return row

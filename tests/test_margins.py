@@ -1,0 +1,98 @@
+"""Loop analysis: python-control margins against an independent sweep, margins at key slices, and the
+linear loop against the nonlinear simulation (gimbal doublet at t = 60 s)."""
+import io
+import json
+from contextlib import redirect_stdout
+
+import numpy as np
+import pytest
+
+from aresim import vehicle
+from aresim.analysis import doublet as db
+from aresim.analysis import linear
+from aresim.analysis import margins as mg
+
+
+@pytest.fixture(scope="module")
+def veh():
+    return vehicle.load()
+
+
+@pytest.fixture(scope="module")
+def m60(veh):
+    return {m.axis: m for m in mg.slice_margins(veh, 60.0)}
+
+
+def test_python_control_matches_independent_sweep(veh, m60):
+    """Every crossing python-control finds (FRD of the block-wise response) is found by brute force on
+    the assembled 56-state loop at the same frequency with the same value."""
+    lm = mg.loop_model(veh, 60.0)
+    w = mg.frequency_grid(veh)
+    ind = mg.independent_sweep(lm, "pitch", w)
+    pc = m60["pitch"].crossings
+    assert len(ind["w_pc"]) == len(pc["w_pc"]) and len(ind["w_gc"]) == len(pc["w_gc"])
+    np.testing.assert_allclose(ind["w_pc"], pc["w_pc"], rtol=2e-3)
+    np.testing.assert_allclose(ind["gm_db"], pc["gm_db"], atol=0.05)
+    np.testing.assert_allclose(ind["w_gc"], pc["w_gc"], rtol=2e-3)
+    np.testing.assert_allclose(ind["pm_deg"], pc["pm_deg"], atol=0.3)
+    # and the block-wise response equals the state-space one
+    nd = 1 + veh.delay_frames
+    lf = mg.broken_loop_response(mg.loop_frequency_response(lm, veh.controller, w, nd), "pitch")
+    rel = np.abs(lf - ind["response"]) / np.abs(ind["response"])
+    seen = np.abs(ind["response"]) > 1e-6  # at Nyquist |L| ~ 1e-12: both are rounding there
+    assert np.median(rel) < 1e-5 and rel[seen].max() < 3e-3  # 2.3e-3 near 0.05 rad/s (slow modes)
+
+
+def test_margins_at_60s(veh, m60):
+    for axis in ("pitch", "yaw"):
+        m = m60[axis]
+        assert m.stable
+        assert 0.5 < m.wc_rad_s < 2.0
+        # achieved 4.0 / 5.4 dB and 22.9 deg with the aero poles calibrated to eq. 100; the targets
+        # (6 dB, 30 deg) are missed at 35-100 s (docs/linear.md explains why)
+        assert m.gm_low_db > 3.5 and m.gm_high_db > 5.0 and m.pm_deg > 21.0
+        kinds = [md["kind"] for md in m.modes]
+        assert kinds == ["phase", "gain", "gain"]
+        assert m.modes[0]["pm_deg"] >= 27.5  # phase-stabilized, 28.3 deg (target 30)
+        assert m.modes[1]["attenuation_db"] >= 10.0 and m.modes[2]["attenuation_db"] >= 10.0
+
+
+def test_margins_meet_targets_early_flight(veh):
+    rows = [mg.table_row(m) for m in mg.slice_margins(veh, 20.0)]
+    for r in rows:
+        assert r["stable"] and r["meets_targets"], r
+
+
+def test_doublet_nonlinear_matches_linear(veh):
+    """1 mrad pitch-command doublet (0.5 s + 0.5 s) at t = 60 s, closed loop. Tolerance: 3 % of the
+    peak response over the first 1.5 s, 10 % over 3 s (the frozen-time model drifts from the
+    time-varying flight: thrust, Mach and the gain schedule move during the window)."""
+    nl = db.nonlinear_doublet(veh, 60.0, 1e-3, 0.5, 3.0)
+    lin = db.linear_doublet(veh, 60.0, 1e-3, 0.5, 3.0)
+    full = db.compare(nl, lin)
+    k = int(1.5 / veh.dt_frame_s) + 1
+    early = db.compare(db.DoubletResponse(*(getattr(nl, f)[:k] for f in ("t_s", "q_rad_s", "att_2qe", "eta1_in", "delta_rad"))),
+                       db.DoubletResponse(*(getattr(lin, f)[:k] for f in ("t_s", "q_rad_s", "att_2qe", "eta1_in", "delta_rad"))))
+    for ch in ("q_rad_s", "att_2qe", "eta1_in", "delta_rad"):
+        assert early[ch]["rel"] < 0.03, (ch, early[ch])
+        assert full[ch]["rel"] < 0.10, (ch, full[ch])
+    assert full["delta_rad"]["peak"] > 1e-3  # the loop did respond
+
+
+def test_cli_margins(tmp_path):
+    from aresim_cli.main import main
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = main(["margins", "--step", "60", "--axes", "pitch", "--out", str(tmp_path)])
+    assert rc == 0
+    rows = json.loads((tmp_path / "margins.json").read_text())["rows"]
+    assert [r["t_s"] for r in rows] == [0.0, 60.0, 120.0]
+    assert (tmp_path / "margins.csv").read_text().count("\n") == 4
+    assert (tmp_path / "margins_vs_time.png").stat().st_size > 10_000
+    assert all(r["stable"] for r in rows)
+
+
+def test_cli_margins_bad_input():
+    from aresim_cli.main import main
+    assert main(["margins", "--step", "0"]) == 2
+    assert main(["margins", "--axes", "roll"]) == 2
