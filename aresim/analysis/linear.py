@@ -127,8 +127,9 @@ def operating_point(veh, t_s, flight=None, d=None):
     u = flight.u[k].copy() if k < flight.n_frames else flight.u[k - 1].copy()
     d = pl.nominal_dispersion() if d is None else d
     p = veh.plant
-    (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-     torque, f_rkt, xcp, v_rel, fbase) = pl._evaluate(p, d, t, x, u)[:21]
+    fc = pl.flight_condition(p, d, t, x, u)
+    mach, mass, inertia, thrust, qbar, vm_b = fc.mach, fc.mass_slug, fc.inertia_slugft2, fc.thrust_lbf, fc.qbar_psf, fc.vm_b_ft_s
+    cx, cy, cz = fc.cg_ft
     from ..models.earth import gravity_eci
     from ..models.vehicle_models import aero_coeffs
     ca, cn0, cna, cyb, cmp0, cmpa, cmyb, cmrb = aero_coeffs(p.aero, mach)

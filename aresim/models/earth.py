@@ -23,14 +23,13 @@ class EarthParams(NamedTuple):
 
 
 @njit(cache=True)
-def gravity_eci(ep, r):
-    """Gravitational acceleration (ft/s^2, ECI) of the J2-J4 zonal potential.
+def gravity_xyz(ep, x, y, z):
+    """Gravitational acceleration (ft/s^2, ECI components as a tuple) of the J2-J4 zonal potential.
 
     V = mu/r [1 - sum_n Jn (Re/r)^n Pn(s)], s = z/r; g = grad V. Equivalent to eq. 32-34 (the paper's
     C1 is the radial factor, C2 the latitude-gradient factor); written from the potential so that it
     can be checked against a numerical gradient.
     """
-    x, y, z = r[0], r[1], r[2]
     rn2 = x * x + y * y + z * z
     rn = math.sqrt(rn2)
     s = z / rn
@@ -52,11 +51,18 @@ def gravity_eci(ep, r):
     dv_dr = -ep.mu_ft3_s2 / rn2 * (1.0 - sr) + ep.mu_ft3_s2 / rn2 * nsr
     ds = ep.j2 * u2 * dp2 + ep.j3 * u3 * dp3 + ep.j4 * u4 * dp4
     dv_ds = -ep.mu_ft3_s2 / rn * ds
-    g = np.empty(3)
     # ds/dx_i = (e_z - s r_hat)_i / r
-    g[0] = dv_dr * x / rn + dv_ds * (-s * x / rn) / rn
-    g[1] = dv_dr * y / rn + dv_ds * (-s * y / rn) / rn
-    g[2] = dv_dr * z / rn + dv_ds * (1.0 - s * z / rn) / rn
+    return (dv_dr * x / rn + dv_ds * (-s * x / rn) / rn,
+            dv_dr * y / rn + dv_ds * (-s * y / rn) / rn,
+            dv_dr * z / rn + dv_ds * (1.0 - s * z / rn) / rn)
+
+
+@njit(cache=True)
+def gravity_eci(ep, r):
+    """``gravity_xyz`` of a position array, as an array."""
+    gx, gy, gz = gravity_xyz(ep, r[0], r[1], r[2])
+    g = np.empty(3)
+    g[0], g[1], g[2] = gx, gy, gz
     return g
 
 
@@ -102,14 +108,19 @@ def ecef_to_eci(ep, r, t):
 
 @njit(cache=True)
 def geodetic_exact(ep, r_ecef):
-    """(geodetic latitude rad, longitude rad, altitude ft) above the ellipsoid, closed form.
+    """(geodetic latitude rad, longitude rad, altitude ft) above the ellipsoid; see ``geodetic_xyz``."""
+    return geodetic_xyz(ep, r_ecef[0], r_ecef[1], r_ecef[2])
+
+
+@njit(cache=True)
+def geodetic_xyz(ep, x, y, z):
+    """(geodetic latitude rad, longitude rad, altitude ft) of ECEF (x, y, z), closed form.
 
     Heikkinen's exact solution (as given by Zhu, IEEE TAES 1994): no iteration, accurate to
     well below a millimetre at any altitude, and it degenerates cleanly to a sphere (f = 0).
     """
     a = ep.re_ft
     f = ep.flattening
-    x, y, z = r_ecef[0], r_ecef[1], r_ecef[2]
     lon = math.atan2(y, x)
     rho = math.sqrt(x * x + y * y)
     if f == 0.0:
@@ -186,7 +197,16 @@ def ned_to_eci(ep, lat, lon, t):
 
 @njit(cache=True)
 def ned_vector_to_eci(ep, lat, lon, t, vn, ve, vd):
-    """ECI components of a vector given in north-east-down at geodetic (lat, lon) and time t."""
+    """ECI components (array) of a vector given in north-east-down at geodetic (lat, lon) and time t."""
+    ox, oy, oz = ned_to_eci_xyz(ep, lat, lon, t, vn, ve, vd)
+    out = np.empty(3)
+    out[0], out[1], out[2] = ox, oy, oz
+    return out
+
+
+@njit(cache=True)
+def ned_to_eci_xyz(ep, lat, lon, t, vn, ve, vd):
+    """``ned_vector_to_eci`` as a tuple."""
     sl, cl = math.sin(lat), math.cos(lat)
     so, co = math.sin(lon), math.cos(lon)
     x = -sl * co * vn - so * ve - cl * co * vd
@@ -194,8 +214,4 @@ def ned_vector_to_eci(ep, lat, lon, t, vn, ve, vd):
     z = cl * vn - sl * vd
     th = earth_angle(ep, t)
     c, s = math.cos(th), math.sin(th)
-    out = np.empty(3)
-    out[0] = c * x - s * y
-    out[1] = s * x + c * y
-    out[2] = z
-    return out
+    return c * x - s * y, s * x + c * y, z

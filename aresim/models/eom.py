@@ -82,9 +82,40 @@ def rigid_body_rates(mass, inertia, force_b, torque_b, g_eci, q, w, out):
 @njit(cache=True)
 def rigid_body_rates_dcm(c, mass, inertia, force_b, torque_b, g_eci, q, w, out):
     """``rigid_body_rates`` for a caller that already holds c = C^{B/I}(q)."""
-    for i in range(3):
-        out[3 + i] = (c[0, i] * force_b[0] + c[1, i] * force_b[1] + c[2, i] * force_b[2]) / mass + g_eci[i]
-    out[6:10] = qdot(q, w)
-    hw = matvec(inertia, w)
-    rhs = torque_b - cross(w, hw)
-    out[10:13] = solve3(inertia, rhs)
+    rigid_body_core(c, mass, inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1], inertia[0, 2],
+                    inertia[1, 2], force_b[0], force_b[1], force_b[2], torque_b[0], torque_b[1], torque_b[2],
+                    g_eci[0], g_eci[1], g_eci[2], q, w, out)
+
+
+@njit(cache=True)
+def rigid_body_core(c, mass, ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, gx, gy, gz, q, w, out):
+    """Eq. 55-57 on scalars: writes v_dot (ECI), q_dot and omega_dot into out[3:13].
+
+    Every vehicle's derivative ends here (through ``rigid_body_rates`` or directly); scalars keep
+    the hot path free of small temporary arrays.
+    """
+    out[3] = (c[0, 0] * fx + c[1, 0] * fy + c[2, 0] * fz) / mass + gx
+    out[4] = (c[0, 1] * fx + c[1, 1] * fy + c[2, 1] * fz) / mass + gy
+    out[5] = (c[0, 2] * fx + c[1, 2] * fy + c[2, 2] * fz) / mass + gz
+    p, qq, r = w[0], w[1], w[2]
+    out[6] = 0.5 * (r * q[1] - qq * q[2] + p * q[3])
+    out[7] = 0.5 * (-r * q[0] + p * q[2] + qq * q[3])
+    out[8] = 0.5 * (qq * q[0] - p * q[1] + r * q[3])
+    out[9] = 0.5 * (-p * q[0] - qq * q[1] - r * q[2])
+    # I omega_dot = T - omega x (I omega), solved by cofactors (I symmetric)
+    hx = ixx * p + ixy * qq + ixz * r
+    hy = ixy * p + iyy * qq + iyz * r
+    hz = ixz * p + iyz * qq + izz * r
+    bx = tx - (qq * hz - r * hy)
+    by = ty - (r * hx - p * hz)
+    bz = tz - (p * hy - qq * hx)
+    c00 = iyy * izz - iyz * iyz
+    c01 = ixz * iyz - ixy * izz
+    c02 = ixy * iyz - ixz * iyy
+    c11 = ixx * izz - ixz * ixz
+    c12 = ixz * ixy - ixx * iyz
+    c22 = ixx * iyy - ixy * ixy
+    det = ixx * c00 + ixy * c01 + ixz * c02
+    out[10] = (c00 * bx + c01 * by + c02 * bz) / det
+    out[11] = (c01 * bx + c11 * by + c12 * bz) / det
+    out[12] = (c02 * bx + c12 * by + c22 * bz) / det

@@ -26,12 +26,12 @@ import numpy as np
 from numba import njit
 
 from .atmosphere import AtmosTable, atmos
-from .earth import EarthParams, eci_to_ecef, geodetic_exact, gravity_eci, ned_vector_to_eci
-from .eom import cross, inertia_matrix, matvec, rigid_body_rates_dcm, tmatvec
+from .earth import EarthParams, geodetic_xyz, gravity_xyz, ned_to_eci_xyz
+from .eom import rigid_body_core
 from .quat import dcm, euler123
-from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, alpha_beta, bracket, lerp,
-                             tau_index, x_cp_ft)
-from .wind import WindParams, wind_ned
+from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, bracket, lerp, tau_index,
+                             x_cp_ft)
+from .wind import WindParams, wind_ned_xyz
 
 N_STATE = 29
 N_INPUT = 3
@@ -84,25 +84,37 @@ def nominal_dispersion():
 
 @njit(cache=True)
 def _evaluate(p, d, t, x, u):
-    """Everything the derivative and the outputs share: forces, torques and flight condition."""
+    """Everything the derivative and the outputs share: forces, torques and flight condition.
+
+    Written on scalars (vectors as component triples): this runs four times per RK4 substep, and
+    small temporary arrays cost more here than the arithmetic. Returns a flat tuple, see the end.
+    """
     ep = p.earth
-    r = x[0:3]
-    v = x[3:6]
-    q = x[6:10]
-    c = dcm(q)
+    c = dcm(x[6:10])
     # flight condition
-    r_ef = eci_to_ecef(ep, r, t)
-    lat, lon, h = geodetic_exact(ep, r_ef)
+    th = ep.theta_g0_rad + ep.omega_e_rad_s * t
+    ct, st = math.cos(th), math.sin(th)
+    lat, lon, h = geodetic_xyz(ep, ct * x[0] + st * x[1], -st * x[0] + ct * x[1], x[2])
     rho, p0, a = atmos(p.atm, h)
-    w_ned = wind_ned(p.wind, h, d[D_WIND], d[D_WDIR], d[D_GUST])
-    w_eci = ned_vector_to_eci(ep, lat, lon, t, w_ned[0], w_ned[1], w_ned[2])
-    v_rel = np.empty(3)
-    v_rel[0] = v[0] + ep.omega_e_rad_s * r[1]
-    v_rel[1] = v[1] - ep.omega_e_rad_s * r[0]
-    v_rel[2] = v[2]
-    vm_b = matvec(c, v_rel - w_eci)  # eq. 24
-    wind_b = matvec(c, w_eci)
-    alpha, beta, vm = alpha_beta(vm_b)
+    wn, we, wd = wind_ned_xyz(p.wind, h, d[D_WIND], d[D_WDIR], d[D_GUST])
+    wx, wy, wz = ned_to_eci_xyz(ep, lat, lon, t, wn, we, wd)
+    # Earth-relative velocity (eq. 23), then the air-stream velocity in body axes (eq. 24)
+    vrx = x[3] + ep.omega_e_rad_s * x[1]
+    vry = x[4] - ep.omega_e_rad_s * x[0]
+    vrz = x[5]
+    ax_, ay_, az_ = vrx - wx, vry - wy, vrz - wz
+    vmx = c[0, 0] * ax_ + c[0, 1] * ay_ + c[0, 2] * az_
+    vmy = c[1, 0] * ax_ + c[1, 1] * ay_ + c[1, 2] * az_
+    vmz = c[2, 0] * ax_ + c[2, 1] * ay_ + c[2, 2] * az_
+    wbx = c[0, 0] * wx + c[0, 1] * wy + c[0, 2] * wz
+    wby = c[1, 0] * wx + c[1, 1] * wy + c[1, 2] * wz
+    wbz = c[2, 0] * wx + c[2, 1] * wy + c[2, 2] * wz
+    vm = math.sqrt(vmx * vmx + vmy * vmy + vmz * vmz)
+    if vm < 1e-9:
+        alpha, beta = 0.0, 0.0
+    else:  # eq. 28-29, atan2 so that alpha stays defined at any speed
+        alpha = math.atan2(vmz, vmx)
+        beta = math.asin(max(-1.0, min(1.0, vmy / vm)))
     mach = vm / a
     qbar = 0.5 * rho * vm * vm
     # mass properties and thrust on the (dispersed) burn-time axis
@@ -113,13 +125,16 @@ def _evaluate(p, d, t, x, u):
     mdot = lerp(pm.mdot_slug_s, i, wt) * ts * d[D_BURN]
     pe = lerp(pm.pe_psf, i, wt) * ts * d[D_BURN]
     mass = pm.mass_slug[0] - (pm.mass_slug[0] - lerp(pm.mass_slug, i, wt)) * ts + d[D_MASS]
-    cx = pm.cg_ft[i, 0] + wt * (pm.cg_ft[i + 1, 0] - pm.cg_ft[i, 0])
-    cy = pm.cg_ft[i, 1] + wt * (pm.cg_ft[i + 1, 1] - pm.cg_ft[i, 1]) + d[D_CGY]
-    cz = pm.cg_ft[i, 2] + wt * (pm.cg_ft[i + 1, 2] - pm.cg_ft[i, 2]) + d[D_CGZ]
-    it = pm.inertia
-    inertia = inertia_matrix(it[i, 0] + wt * (it[i + 1, 0] - it[i, 0]), it[i, 1] + wt * (it[i + 1, 1] - it[i, 1]),
-                             it[i, 2] + wt * (it[i + 1, 2] - it[i, 2]), it[i, 3] + wt * (it[i + 1, 3] - it[i, 3]),
-                             it[i, 4] + wt * (it[i + 1, 4] - it[i, 4]), it[i, 5] + wt * (it[i + 1, 5] - it[i, 5]))
+    cg, it = pm.cg_ft, pm.inertia
+    cx = cg[i, 0] + wt * (cg[i + 1, 0] - cg[i, 0])
+    cy = cg[i, 1] + wt * (cg[i + 1, 1] - cg[i, 1]) + d[D_CGY]
+    cz = cg[i, 2] + wt * (cg[i + 1, 2] - cg[i, 2]) + d[D_CGZ]
+    ixx = it[i, 0] + wt * (it[i + 1, 0] - it[i, 0])
+    iyy = it[i, 1] + wt * (it[i + 1, 1] - it[i, 1])
+    izz = it[i, 2] + wt * (it[i + 1, 2] - it[i, 2])
+    ixy = it[i, 3] + wt * (it[i + 1, 3] - it[i, 3])
+    ixz = it[i, 4] + wt * (it[i + 1, 4] - it[i, 4])
+    iyz = it[i, 5] + wt * (it[i + 1, 5] - it[i, 5])
     thrust = 0.0
     if mdot > 0.0:
         thrust = max(0.0, mdot * pm.ve_ft_s + (pe - p0) * pm.ae_ft2)  # eq. 41
@@ -134,57 +149,50 @@ def _evaluate(p, d, t, x, u):
     qs = qbar * ap.s_ref_ft2
     ib, wb = bracket(ap.base_alt_ft, h)
     fbase = lerp(ap.base_force_lbf, ib, wb)
-    f_aero = np.empty(3)
-    f_aero[0] = -(ca * qs - fbase)
-    f_aero[1] = cyb * beta * qs
-    f_aero[2] = -(cn0 + cna * alpha) * qs
+    fax = -(ca * qs - fbase)
+    fay = cyb * beta * qs
+    faz = -(cn0 + cna * alpha) * qs
     # lever arms cg -> point in body axes: C^{B/S} (X - c) with C^{B/S} = diag(-1, 1, -1), eq. 9
-    arm_a = np.empty(3)
-    arm_a[0] = cx - ap.xa_ft
-    arm_a[1] = -cy
-    arm_a[2] = cz
-    t_aero = cross(arm_a, f_aero)
-    t_aero[0] += cmrb * beta * qs * ap.b_ref_ft
-    t_aero[1] += (cmp0 + cmpa * alpha) * qs * ap.b_ref_ft
-    t_aero[2] += cmyb * beta * qs * ap.b_ref_ft
+    rax, ray, raz = cx - ap.xa_ft, -cy, cz
+    qsb = qs * ap.b_ref_ft
+    tx = ray * faz - raz * fay + cmrb * beta * qsb
+    ty = raz * fax - rax * faz + (cmp0 + cmpa * alpha) * qsb
+    tz = rax * fay - ray * fax + cmyb * beta * qsb
     # thrust at the gimbal, eq. 42-43 (small gimbal angles, as the paper)
     dy = min(pm.delta_max_rad, max(-pm.delta_max_rad, x[25])) + d[D_MISY]
     dz = min(pm.delta_max_rad, max(-pm.delta_max_rad, x[27])) + d[D_MISZ]
-    f_rkt = np.empty(3)
-    f_rkt[0] = thrust
-    f_rkt[1] = -thrust * dz
-    f_rkt[2] = thrust * dy
-    arm_g = np.empty(3)
-    arm_g[0] = cx - pm.xg_ft
-    arm_g[1] = -cy
-    arm_g[2] = cz
-    t_rkt = cross(arm_g, f_rkt)
-    t_rcs = min(pm.rcs_max_ftlbf, max(-pm.rcs_max_ftlbf, u[2]))  # eq. 44
-    force = f_aero + f_rkt
-    torque = t_aero + t_rkt
-    torque[0] += t_rcs
+    frx, fry, frz = thrust, -thrust * dz, thrust * dy
+    rgx, rgy, rgz = cx - pm.xg_ft, -cy, cz
+    tx += rgy * frz - rgz * fry
+    ty += rgz * frx - rgx * frz
+    tz += rgx * fry - rgy * frx
+    tx += min(pm.rcs_max_ftlbf, max(-pm.rcs_max_ftlbf, u[2]))  # eq. 44
     xcp = x_cp_ft(ap, cn0, cna, cmp0, cmpa, alpha)
-    return (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-            torque, f_rkt, xcp, v_rel, fbase, c)
+    return (h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
+            ixx, iyy, izz, ixy, ixz, iyz, fax + frx, fay + fry, faz + frz, tx, ty, tz, frx, fry, frz, xcp,
+            math.sqrt(vrx * vrx + vry * vry + vrz * vrz), fbase, c)
 
 
 @njit(cache=True)
 def deriv(p, d, t, x, u):
     """dx/dt of the plant at time t (s) with input u held."""
-    (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-     torque, f_rkt, xcp, v_rel, fbase, c) = _evaluate(p, d, t, x, u)
+    (h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
+     ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, frx, fry, frz, xcp, vrel, fbase, c) = _evaluate(p, d, t, x, u)
     xd = np.empty(N_STATE)
-    xd[0:3] = x[3:6]
-    g = gravity_eci(p.earth, x[0:3])
-    rigid_body_rates_dcm(c, mass, inertia, force, torque, g, x[6:10], x[10:13], xd)
+    xd[0] = x[3]
+    xd[1] = x[4]
+    xd[2] = x[5]
+    gx, gy, gz = gravity_xyz(p.earth, x[0], x[1], x[2])
+    rigid_body_core(c, mass, ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, gx, gy, gz,
+                    x[6:10], x[10:13], xd)
     # bending, eq. 50: one-way forcing by the rocket force at the gimbal
     fl = p.flex
-    modal = tmatvec(fl.phi, f_rkt)
     for k in range(6):
+        modal = fl.phi[0, k] * frx + fl.phi[1, k] * fry + fl.phi[2, k] * frz
         om = fl.omega_rad_s[k] * d[D_BF]
         ze = fl.zeta[k] * d[D_BD]
         xd[13 + k] = x[19 + k]
-        xd[19 + k] = modal[k] - 2.0 * ze * om * x[19 + k] - om * om * x[13 + k]
+        xd[19 + k] = modal - 2.0 * ze * om * x[19 + k] - om * om * x[13 + k]
     # TVC actuators: second order with rate and position limits
     ac = p.act
     wn = ac.wn_rad_s * d[D_AWN]
@@ -224,16 +232,28 @@ def _project(p, x):
 
 @njit(cache=True)
 def step(p, d, t, x, u, dt, n_sub):
-    """Integrate the plant over one frame [t, t + dt] with u held, by n_sub RK4 substeps."""
+    """Integrate the plant over one frame [t, t + dt] with u held, by n_sub RK4 substeps.
+
+    The stage sums are written out element by element into one work array: the array expressions
+    would allocate a dozen temporaries per substep, a measurable share of the hot path.
+    """
     h = dt / n_sub
     y = x.copy()
+    ys = np.empty(N_STATE)
     for k in range(n_sub):
         tk = t + k * h
         k1 = deriv(p, d, tk, y, u)
-        k2 = deriv(p, d, tk + 0.5 * h, y + 0.5 * h * k1, u)
-        k3 = deriv(p, d, tk + 0.5 * h, y + 0.5 * h * k2, u)
-        k4 = deriv(p, d, tk + h, y + h * k3, u)
-        y = y + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        for i in range(N_STATE):
+            ys[i] = y[i] + 0.5 * h * k1[i]
+        k2 = deriv(p, d, tk + 0.5 * h, ys, u)
+        for i in range(N_STATE):
+            ys[i] = y[i] + 0.5 * h * k2[i]
+        k3 = deriv(p, d, tk + 0.5 * h, ys, u)
+        for i in range(N_STATE):
+            ys[i] = y[i] + h * k3[i]
+        k4 = deriv(p, d, tk + h, ys, u)
+        for i in range(N_STATE):
+            y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         _project(p, y)
     return y
 
@@ -241,34 +261,45 @@ def step(p, d, t, x, u, dt, n_sub):
 @njit(cache=True)
 def outputs(p, d, t, x, u):
     """The derived quantities published with the state (order of ``OUTPUT_NAMES``)."""
-    (h, lat, lon, vm_b, wind_b, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz, inertia, force,
-     torque, f_rkt, xcp, v_rel, fbase, c) = _evaluate(p, d, t, x, u)
-    y = np.empty(N_OUT)
-    y[0] = h
-    y[1] = math.sqrt(v_rel[0] ** 2 + v_rel[1] ** 2 + v_rel[2] ** 2)
-    y[2] = mach
-    y[3] = qbar
-    y[4] = alpha
-    y[5] = beta
-    y[6] = thrust
-    y[7] = xcp
-    y[8:11] = wind_b
+    (h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
+     ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, frx, fry, frz, xcp, vrel, fbase, c) = _evaluate(p, d, t, x, u)
     e = euler123(x[6:10])
-    for i in range(3):
-        y[11 + i] = math.degrees(e[i])
-    y[14] = mass
-    y[15] = cx
-    y[16] = cy
-    y[17] = cz
-    y[18] = math.degrees(lat)
-    y[19] = math.degrees(lon)
-    y[20] = fbase
-    y[21] = inertia[0, 0]
-    y[22] = inertia[1, 1]
-    y[23] = inertia[2, 2]
-    y[24] = inertia[0, 1]
-    y[25] = inertia[0, 2]
-    y[26] = inertia[1, 2]
-    y[27:30] = vm_b
-    y[30] = mass * G0_FT_S2
+    vals = (h, vrel, mach, qbar, alpha, beta, thrust, xcp, wbx, wby, wbz, math.degrees(e[0]),
+            math.degrees(e[1]), math.degrees(e[2]), mass, cx, cy, cz, math.degrees(lat), math.degrees(lon),
+            fbase, ixx, iyy, izz, ixy, ixz, iyz, vmx, vmy, vmz, mass * G0_FT_S2)
+    y = np.empty(N_OUT)
+    for k in range(N_OUT):
+        y[k] = vals[k]
     return y
+
+
+class FlightCondition(NamedTuple):
+    """The shared intermediate quantities of the plant at one instant (for analysis tools)."""
+    altitude_ft: float
+    latitude_rad: float
+    longitude_rad: float
+    vm_b_ft_s: np.ndarray
+    wind_b_ft_s: np.ndarray
+    alpha_rad: float
+    beta_rad: float
+    mach: float
+    qbar_psf: float
+    thrust_lbf: float
+    mass_slug: float
+    cg_ft: np.ndarray
+    inertia_slugft2: np.ndarray
+    force_b_lbf: np.ndarray
+    torque_b_ftlbf: np.ndarray
+    f_rkt_b_lbf: np.ndarray
+    x_cp_ft: float
+    v_rel_ft_s: float
+    base_force_lbf: float
+
+
+def flight_condition(p, d, t, x, u):
+    """``FlightCondition`` at time t: what the derivative computes before the equations of motion."""
+    e = _evaluate(p, d, t, np.asarray(x, dtype=float), np.asarray(u, dtype=float))
+    a = np.array
+    inertia = a([[e[18], e[21], e[22]], [e[21], e[19], e[23]], [e[22], e[23], e[20]]])
+    return FlightCondition(e[0], e[1], e[2], a(e[3:6]), a(e[6:9]), e[9], e[10], e[11], e[12], e[13], e[14],
+                           a(e[15:18]), inertia, a(e[24:27]), a(e[27:30]), a(e[30:33]), e[33], e[34], e[35])

@@ -27,6 +27,15 @@ def still_air():
 
 @njit(cache=True)
 def wind_ned(wp, h_ft, scale, dir_offset_rad, gust_extra_ft_s):
+    """Wind (north, east, down) in ft/s at altitude h_ft, as an array; see ``wind_ned_xyz``."""
+    n, e, dn = wind_ned_xyz(wp, h_ft, scale, dir_offset_rad, gust_extra_ft_s)
+    out = np.empty(3)
+    out[0], out[1], out[2] = n, e, dn
+    return out
+
+
+@njit(cache=True)
+def wind_ned_xyz(wp, h_ft, scale, dir_offset_rad, gust_extra_ft_s):
     """Wind (north, east, down) in ft/s at altitude h_ft.
 
     scale, dir_offset_rad and gust_extra_ft_s are the Monte Carlo dispersions of the profile
@@ -42,8 +51,4 @@ def wind_ned(wp, h_ft, scale, dir_offset_rad, gust_extra_ft_s):
             vn += g * math.cos(wp.gust_toward_rad)
             ve += g * math.sin(wp.gust_toward_rad)
     c, s = math.cos(dir_offset_rad), math.sin(dir_offset_rad)
-    out = np.empty(3)
-    out[0] = c * vn - s * ve
-    out[1] = s * vn + c * ve
-    out[2] = 0.0
-    return out
+    return c * vn - s * ve, s * vn + c * ve, 0.0
