@@ -138,6 +138,7 @@ class Campaign:
     vehicle_sha256: str
     wind: str
     duration_s: float | None
+    integration_step_s: float | None
     dispersions: tuple
     requirements: tuple
     pass_fraction: float
@@ -151,7 +152,15 @@ class Campaign:
     # ---- the vehicle
     def load_vehicle(self):
         """The campaign's vehicle (with the campaign's wind profile), checked against its sha256."""
-        return _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind)
+        veh = _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind)
+        if self.integration_step_s is None:
+            return veh
+        import dataclasses
+        n = round(veh.dt_frame_s / self.integration_step_s)
+        if n < 1 or abs(n * self.integration_step_s - veh.dt_frame_s) > 1e-12:
+            raise CampaignError(f"{self.path}: 'campaign.integration_step_s' must divide the vehicle's "
+                                f"{veh.dt_frame_s * 1e3:g} ms frame")
+        return dataclasses.replace(veh, n_sub=n)
 
     # ---- the draws
     def draw(self, seed, k):
@@ -318,6 +327,11 @@ def load_campaign(path=None):
         duration = _num(fname, "campaign.duration_s", duration)
         if not 0 < duration <= 600:
             raise CampaignError(f"{fname}: 'campaign.duration_s' must be in (0, 600]")
+    step = c.get("integration_step_s")
+    if step is not None:
+        step = _num(fname, "campaign.integration_step_s", step)
+        if not step > 0:
+            raise CampaignError(f"{fname}: 'campaign.integration_step_s' must be positive")
     pass_fraction = _num(fname, "campaign.pass_fraction", c.get("pass_fraction", 1.0))
     if not 0 < pass_fraction <= 1:
         raise CampaignError(f"{fname}: 'campaign.pass_fraction' must be in (0, 1]")
@@ -326,7 +340,8 @@ def load_campaign(path=None):
     for key, v in (("runs", runs), ("seed", seed)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "runs" else 0):
             raise CampaignError(f"{fname}: 'campaign.{key}' must be a {'positive' if key == 'runs' else 'non-negative'} integer")
-    unknown = c.keys() - {"name", "description", "vehicle", "wind", "duration_s", "pass_fraction", "runs", "seed"}
+    unknown = c.keys() - {"name", "description", "vehicle", "wind", "duration_s", "integration_step_s",
+                          "pass_fraction", "runs", "seed"}
     if unknown:
         raise CampaignError(f"{fname}: unknown keys in 'campaign': {', '.join(sorted(unknown))}")
 
@@ -381,6 +396,6 @@ def load_campaign(path=None):
         name=str(c.get("name", path.stem)), description=str(c.get("description", "")), path=str(path),
         text=text, sha256=hashlib.sha256(raw).hexdigest(), vehicle_path=str(vpath), vehicle_bytes=vbytes,
         vehicle_sha256=hashlib.sha256(vbytes).hexdigest(), wind=wind, duration_s=duration,
-        dispersions=dispersions, requirements=tuple(reqs), pass_fraction=pass_fraction,
+        integration_step_s=step, dispersions=dispersions, requirements=tuple(reqs), pass_fraction=pass_fraction,
         alpha_qbar_min_psf=alpha_floor, default_runs=runs, default_seed=seed,
         percentiles=tuple(float(v) for v in pct), n_worst=n_worst, scatter=tuple(tuple(p) for p in scatter))
