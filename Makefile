@@ -12,8 +12,11 @@ venv: .venv/.installed
 	$(PY) -m pip install -q -e '.[test]'
 	touch $@
 
+# the node set flies the reference ascent in lockstep (bit-identical to `aresim run`), recorded to
+# MCAP with a matching Rerun file, then the paper's figures are drawn from the recording
 run: venv
-	RERUN_ANALYTICS=false $(PY) -m aresim_cli run --out recordings/$(STAMP).mcap --plots recordings/$(STAMP)-figures
+	$(PY) -m aresim_cli launch --clock lockstep --record recordings/$(STAMP).mcap --rerun save:recordings/$(STAMP).rrd --port-base auto
+	$(PY) -m aresim_cli plot recordings/$(STAMP).mcap --out recordings/$(STAMP)-figures
 
 test: venv
 	$(PY) -m pytest -q

@@ -13,8 +13,9 @@ from messages.types import type_for_key
 class McapRecorder:
     """Append encoded messages to an MCAP file, registering schemas and channels on first use."""
 
-    def __init__(self, path, metadata=None, attachments=(), chunk_size=1 << 20):
+    def __init__(self, path, metadata=None, attachments=(), chunk_size=1 << 20, flush_new_channels=False):
         self._f = open(path, "wb")
+        self._flush_new_channels = flush_new_channels
         self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._w.start(profile="", library="aresim")
         self._schemas = {}
@@ -39,10 +40,24 @@ class McapRecorder:
         return self._channels[key]
 
     def write(self, key, payload, log_time_ns, publish_time_ns, sequence=0):
+        new = key not in self._channels
         ch = self.channel(key)
         self._w.add_message(channel_id=ch, log_time=int(log_time_ns), data=bytes(payload),
                             publish_time=int(publish_time_ns), sequence=int(sequence) & 0xFFFFFFFF)
         self.count[key] += 1
+        if new and self._flush_new_channels:
+            # A channel's first chunk carries its schema and channel records: put it on disk at once,
+            # so that a file cut short by a crash still declares every channel it holds messages of.
+            self.flush()
+
+    def add_metadata(self, name, data):
+        """A further metadata record (string values), e.g. statistics written before close()."""
+        self._w.add_metadata(name, {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in data.items()})
+
+    def flush(self):
+        """End the chunk in progress and push everything to the OS (what a SIGKILL cannot take away)."""
+        if self._f is not None:
+            self._w.flush()
 
     def close(self):
         if self._f is not None:

@@ -405,7 +405,8 @@ def axis_margins(veh, lm, lm_rigid, axis, w=None, g_flex=None, g_rigid=None):
                           attenuation_db=-peak_db, pm_deg=pm_k if peak_db >= 0 else math.nan,
                           w_pm_rad_s=w_pm if peak_db >= 0 else math.nan))
     ev = closed_loop_poles(lm)
-    s = np.log(ev.astype(complex)) / lm.dt_s
+    with np.errstate(divide="ignore", invalid="ignore"):  # poles at z = 0 (pure delays) map to -inf
+        s = np.log(ev.astype(complex)) / lm.dt_s
     fast = np.abs(s) > 0.05  # the slow translational modes are not the attitude loop's
     growth = float(s.real[fast].max()) if fast.any() else -math.inf
     # |z| = 1 to rounding: the z = -1 pole a first-order ("lead") section gets from its second-order

@@ -1,0 +1,85 @@
+"""``aresim launch``: run the distributed node set (one OS process per node, over Zenoh)."""
+import sys
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("launch", help="run the node set (dynamics, sensors, guidance, controller) over Zenoh",
+                       description="Start the node set of a launch file, fly, stop every process. "
+                                   "Exit 0 when the flight completed, 1 when a node failed, 130 on Ctrl-C.")
+    p.add_argument("--clock", choices=("realtime", "lockstep"), default=None,
+                   help="realtime: fixed rates on wall time; lockstep: frame by frame, as fast as possible "
+                        "and bit-identical to 'aresim run' (default: the launch file's)")
+    p.add_argument("--duration", type=float, default=None, help="seconds of flight (default: the vehicle file's)")
+    p.add_argument("--record", default=None, metavar="PATH", help="record every message to this MCAP file")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="launch file (TOML; default launch/reference.toml)")
+    p.add_argument("--port-base", default=None, metavar="PORT",
+                   help="first TCP port of the loopback mesh (default: the launch file's; 'auto' picks free ones)")
+    p.add_argument("--rerun", default="off", metavar="MODE",
+                   help="Rerun view of the flight: spawn (native viewer), serve (web viewer on localhost), "
+                        "save:PATH (.rrd file) or off (default)")
+    p.add_argument("--summary", default=None, metavar="JSON", help="write the run summary to this JSON file")
+    p.add_argument("--vehicle", default=None, help="vehicle data file (default: the launch file's)")
+    p.add_argument("--wind", default=None, help="wind profile: none, design or gust")
+    p.add_argument("--sensor-noise", action="store_true",
+                   help="the instrument unit's noise and bias of the vehicle file, as 'aresim run --sensor-noise'")
+    p.add_argument("--noise-seed", type=int, default=None, help="seed of the sensor noise")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from launch.launcher import (LaunchError, check_spec, free_port_base, load_spec, recorder_node, run_launch,
+                                 viewer_node)
+
+    try:
+        spec = load_spec(args.config)
+        if args.clock:
+            spec.clock = args.clock
+        if args.duration is not None:
+            spec.duration_s = args.duration
+        if args.vehicle:
+            if not Path(args.vehicle).exists():
+                raise LaunchError(f"vehicle data file {args.vehicle} does not exist")
+            spec.vehicle = args.vehicle
+        if args.wind:
+            from aresim.vehicle import WIND_PROFILES
+            if args.wind not in WIND_PROFILES:
+                raise LaunchError(f"--wind must be one of {', '.join(WIND_PROFILES)}")
+            spec.wind = args.wind
+        if args.sensor_noise:
+            spec.sensor_noise = True
+        if args.noise_seed is not None:
+            spec.noise_seed = args.noise_seed
+        if args.port_base is not None:
+            if args.port_base == "auto":
+                spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
+            else:
+                try:
+                    spec.base_port = int(args.port_base)
+                except ValueError:
+                    raise LaunchError(f"--port-base must be a port number or 'auto', got {args.port_base!r}") from None
+        if args.record:
+            out = Path(args.record)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            if any(n.name == "recorder" for n in spec.nodes):
+                raise LaunchError("--record: the launch file already has a node named 'recorder'")
+            spec.nodes.append(recorder_node(spec, out))
+        if args.rerun != "off":
+            if args.rerun.startswith("save:"):
+                Path(args.rerun[5:]).parent.mkdir(parents=True, exist_ok=True)
+            spec.nodes.append(viewer_node(args.rerun))
+        check_spec(spec)
+        # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts
+        from aresim.vehicle import load as load_vehicle
+        load_vehicle(spec.vehicle or None, wind=spec.wind)
+    except (LaunchError, OSError) as e:
+        raise UserError(str(e)) from None
+    try:
+        code, _summary = run_launch(spec, out=sys.stderr, summary_path=args.summary)
+    except LaunchError as e:
+        raise UserError(str(e)) from None
+    return code
+

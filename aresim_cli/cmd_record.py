@@ -1,0 +1,27 @@
+"""``aresim record --out FILE``: record the node set's Zenoh traffic to MCAP until SIGINT or --duration."""
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    from nodes.recorder import build_parser
+    p = sub.add_parser("record", help="record ares/** from Zenoh to an MCAP file",
+                       description="Record Zenoh messages to MCAP: one channel per topic, the bytes as "
+                                   "received, log time = receive time, publish time = sim time. "
+                                   "Stops on SIGINT/SIGTERM or after --duration.")
+    build_parser(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from nodes.recorder import run as record
+    if args.duration is not None and args.duration <= 0:
+        raise UserError("--duration must be > 0")
+    if args.flush_interval <= 0:
+        raise UserError("--flush-interval must be > 0")
+    try:
+        st = record(args)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    except FileNotFoundError as e:
+        raise UserError(f"no such file: {e.filename}") from None
+    return 1 if st["error"] else 0

@@ -1,0 +1,34 @@
+"""``aresim recover IN --out OUT``: rebuild a complete MCAP from one cut short by a crash."""
+import sys
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("recover", help="recover an MCAP file cut short (recorder killed)")
+    p.add_argument("input", help="the damaged MCAP file")
+    p.add_argument("--out", required=True, help="MCAP file to write")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from recording.recover import recover
+    src = Path(args.input)
+    if not src.is_file():
+        raise UserError(f"no such file: {src}")
+    if src.resolve() == Path(args.out).resolve():
+        raise UserError("--out must differ from the input file")
+    with open(src, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise UserError(f"{src} is not an MCAP file (bad magic)")
+    rep = recover(src, args.out)
+    topics = ", ".join(f"{t} {n}" for t, n in sorted(rep["per_topic"].items()))
+    state = "truncated" if rep["truncated"] else "complete"
+    bad = f", {rep['bad_chunks']} bad chunk dropped" if rep["bad_chunks"] else ""
+    print(f"aresim recover: {src} ({state}): {rep['messages']} messages in {rep['chunks']} chunks"
+          f"{bad} -> {args.out}",
+          file=sys.stderr)
+    if topics:
+        print(f"aresim recover: {topics}", file=sys.stderr)
+    return 0

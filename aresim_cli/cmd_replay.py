@@ -1,0 +1,99 @@
+"""``aresim replay FILE``: republish a recording on Zenoh with its recorded timing, optionally to Rerun."""
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    from nodes.recorder import add_zenoh_args
+    p = sub.add_parser("replay", help="republish an MCAP recording on Zenoh (and/or show it in Rerun)",
+                       description="Republish the recorded bytes on their topics, timed by the recorded "
+                                   "sim time (publish time) scaled by --rate, or as fast as possible "
+                                   "with --max (reliable, blocking: nothing dropped).")
+    p.add_argument("file", help="MCAP recording")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--rate", type=float, default=1.0, help="speed factor on the sim timeline (default 1)")
+    g.add_argument("--max", action="store_true", help="as fast as possible, blocking QoS")
+    p.add_argument("--start", type=float, default=None, metavar="S", help="first sim time to replay (s)")
+    p.add_argument("--end", type=float, default=None, metavar="S", help="last sim time to replay (s)")
+    p.add_argument("--loop", action="store_true", help="start again at the end, until SIGINT")
+    p.add_argument("--topics", nargs="+", default=None, metavar="PATTERN", help="key expressions to replay")
+    p.add_argument("--wait", type=float, default=2.0, metavar="S",
+                   help="wait up to S seconds for subscribers before the first message (default 2)")
+    p.add_argument("--rerun", default="off", metavar="MODE",
+                   help="also log to Rerun: spawn, serve, save:PATH or off (default)")
+    p.add_argument("--rerun-hz", type=float, default=30.0, help="Rerun logging rate per topic (default 30)")
+    p.add_argument("--no-publish", action="store_true", help="do not publish on Zenoh (Rerun only)")
+    p.add_argument("--progress", action="store_true", help="show the progress line even off a terminal")
+    add_zenoh_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from recording.reader import info
+    from recording.replay import replay
+    path = Path(args.file)
+    if not path.is_file():
+        raise UserError(f"no such file: {path}")
+    if not args.max and not args.rate > 0:
+        raise UserError("--rate must be > 0")
+    if args.start is not None and args.end is not None and args.end < args.start:
+        raise UserError("--end must not be before --start")
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise UserError(f"{path} is not an MCAP file (bad magic)")
+    try:
+        meta = info(path)
+    except Exception as e:  # noqa: BLE001
+        raise UserError(f"{path}: not a readable MCAP file ({type(e).__name__})") from None
+    if meta["truncated"]:
+        print(f"aresim replay: {path} is cut short; replaying its {meta['messages']} readable messages "
+              f"(see aresim recover)", file=sys.stderr)
+    if not meta["messages"]:
+        raise UserError(f"{path} holds no readable message")
+    logger = None
+    viewer = None
+    if args.rerun != "off":
+        from recording.rerun_log import RerunLogger, parse_mode, start_rerun
+        try:
+            parse_mode(args.rerun)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        try:
+            viewer = start_rerun(args.rerun, app_id="aresim-replay")
+        except (RuntimeError, OSError) as e:
+            raise UserError(str(e)) from None
+        logger = RerunLogger(viewer.rec, hz=args.rerun_hz)
+        logger.setup()
+        if viewer.url:
+            print(f"aresim replay: Rerun web viewer at {viewer.url}", file=sys.stderr)
+    session = None
+    if not args.no_publish:
+        from nodes.recorder import open_session
+        try:
+            session = open_session(args.connect, args.listen)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+    stop = threading.Event()
+    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        res = replay(path, session, rate=args.rate, max_speed=args.max, start_s=args.start, end_s=args.end,
+                     loop=args.loop, topics=args.topics, logger=logger, progress=True if args.progress else False,
+                     stop=stop, wait_s=args.wait if session is not None else 0.0)
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if session is not None:
+            session.close()
+        if viewer is not None:
+            viewer.close()
+    if res["published"] == 0 and not stop.is_set():
+        raise UserError("no message in the selection (--start/--end/--topics)")
+    if res.get("matched") is False:
+        print("aresim replay: warning: not every topic had a subscriber when replay started", file=sys.stderr)
+    print(f"aresim replay: published {res['published']} messages on {len(res['per_topic'])} topics in "
+          f"{res['wall_s']:.2f} s ({res['loops']} pass{'es' if res['loops'] != 1 else ''})", file=sys.stderr)
+    return 0

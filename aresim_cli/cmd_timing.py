@@ -1,0 +1,90 @@
+"""``aresim timing``: fly the node set in real time and report its timing (per node rate, period
+jitter, overruns and compute time; per link latency and losses; end-to-end sensor -> actuator
+latency; the machine's floor: raw Zenoh round trip and sleep wake-up lateness). See docs/hil.md."""
+import json
+import sys
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("timing", help="real-time timing of the node set (jitter, latency, overruns)",
+                       description="Fly the node set on the realtime clock and report its timing as a table "
+                                   "(and JSON). Exit 0 when the flight completed, 1 when a node failed.")
+    p.add_argument("--duration", type=float, default=10.0, help="seconds of flight (default 10)")
+    p.add_argument("--json", default=None, metavar="FILE", help="write the timing report to this JSON file")
+    p.add_argument("--config", default=None, metavar="FILE", help="launch file (default launch/reference.toml)")
+    p.add_argument("--port-base", default="auto", metavar="PORT",
+                   help="first TCP port of the loopback mesh (default 'auto': a free range)")
+    p.add_argument("--fault", action="append", default=[], metavar="NODE:KEY=VALUE",
+                   help="inject a fault (nodes/faults.py): compute_ms (extra compute per tick), drop (loss "
+                        "probability of each publish), delay_ms (sleep before each publish); repeatable")
+    p.add_argument("--no-floor", action="store_true", help="skip the Zenoh ping-pong and sleep-loop floor")
+    p.set_defaults(func=run)
+
+
+def apply_faults(spec, items):
+    """--fault NODE:KEY=VALUE into the node's ARESIM_FAULTS environment (merged with the launch file's)."""
+    import json
+
+    from launch.launcher import LaunchError
+    from nodes.faults import FaultError, parse
+    by = {n.name: n for n in spec.nodes}
+    want = {}
+    for item in items:
+        node, _, kv = item.partition(":")
+        key, eq, val = kv.partition("=")
+        if not eq or node not in by:
+            raise LaunchError(f"--fault {item!r}: want NODE:KEY=VALUE with NODE one of {', '.join(by)}")
+        try:
+            want.setdefault(node, {})[key] = float(val)
+        except ValueError:
+            raise LaunchError(f"--fault {item!r}: {val!r} is not a number") from None
+    for name, n in by.items():
+        try:
+            d = parse(n.env["ARESIM_FAULTS"], f"node '{name}' env ARESIM_FAULTS") if n.env.get("ARESIM_FAULTS") else {}
+            d.update(want.get(name, {}))
+            if d:
+                parse(json.dumps(d), f"--fault {name}")
+                n.env["ARESIM_FAULTS"] = json.dumps(d)
+        except FaultError as e:
+            raise LaunchError(str(e)) from None
+
+
+def run(args):
+    from launch.launcher import LaunchError, check_spec, free_port_base, load_spec
+    from launch.timing import run_timing, table
+    try:
+        spec = load_spec(args.config)
+        spec.clock = "realtime"
+        if not args.duration > 0:
+            raise LaunchError(f"--duration must be positive, got {args.duration:g}")
+        spec.duration_s = args.duration
+        if spec.router is None:
+            if args.port_base == "auto":
+                spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
+            else:
+                try:
+                    spec.base_port = int(args.port_base)
+                except ValueError:
+                    raise LaunchError(f"--port-base must be a port number or 'auto', got {args.port_base!r}") from None
+        apply_faults(spec, args.fault)
+        check_spec(spec)
+        from aresim.vehicle import load as load_vehicle
+        load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
+        if args.json:
+            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+    except (LaunchError, OSError) as e:
+        raise UserError(str(e)) from None
+    try:
+        code, rep, _summary = run_timing(spec, out=sys.stderr, floor=not args.no_floor)
+    except LaunchError as e:
+        raise UserError(str(e)) from None
+    if rep is None:
+        print("aresim timing: the flight failed: no timing report", file=sys.stderr)
+        return code
+    print(table(rep))
+    if args.json:
+        Path(args.json).write_text(json.dumps(rep, indent=1))
+    return code

@@ -1,0 +1,93 @@
+"""``aresim view``: Rerun views of aresim data.
+
+    aresim view                         live: the viewer node on Zenoh (``--rerun serve`` by default)
+    aresim view RUN.mcap --rrd RUN.rrd  write the Rerun view of a recording to an .rrd file
+    aresim view RUN.mcap                serve the Rerun view of a recording (web viewer on 127.0.0.1)
+"""
+import argparse
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from aresim_cli.main import UserError
+
+
+def register(sub):
+    from nodes.recorder import add_zenoh_args
+    p = sub.add_parser("view", help="Rerun view: live from Zenoh, or of an MCAP recording",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("file", nargs="?", default=None, help="MCAP recording (omit for the live viewer)")
+    p.add_argument("--rrd", default=None, metavar="PATH", help="write an .rrd file instead of serving")
+    p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve or save:PATH (default serve)")
+    p.add_argument("--hz", type=float, default=30.0, help="logging rate per topic, per second of sim time")
+    p.add_argument("--duration", type=float, default=None, help="live: stop after this many seconds")
+    p.add_argument("--web-port", type=int, default=None)
+    p.add_argument("--grpc-port", type=int, default=None)
+    add_zenoh_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from recording.rerun_log import parse_mode
+    try:
+        kind, _ = parse_mode(args.rerun)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    if args.file is None:
+        if args.rrd:
+            raise UserError("--rrd needs a recording (aresim view RUN.mcap --rrd RUN.rrd)")
+        from nodes.viewer import run as live
+        args.topics = ["ares/**"]
+        args.keep_serving = False
+        try:
+            live(args)
+        except (RuntimeError, OSError, ValueError) as e:
+            raise UserError(str(e)) from None
+        return 0
+    path = Path(args.file)
+    if not path.is_file():
+        raise UserError(f"no such file: {path}")
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise UserError(f"{path} is not an MCAP file (bad magic)")
+    from recording.rerun_log import log_mcap_to_rrd
+    if args.rrd or kind == "save":
+        out = args.rrd or args.rerun[5:]
+        n = log_mcap_to_rrd(path, out, hz=args.hz)
+        print(f"aresim view: wrote {out} ({n} messages logged)", file=sys.stderr)
+        return 0
+    if kind == "off":
+        raise UserError("--rerun off shows nothing")
+    from recording.reader import read_messages
+    from recording.rerun_log import RerunLogger, start_rerun
+    from messages.types import decode, type_for_key
+    try:
+        viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
+    except (RuntimeError, OSError) as e:
+        raise UserError(str(e)) from None
+    try:
+        logger = RerunLogger(viewer.rec, hz=args.hz, batch=140)  # columns of ~2 s: arrive in time order
+        logger.setup()
+        for m in read_messages(path):
+            if logger.wants(m.topic, m.publish_time / 1e9):
+                try:
+                    logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic, finite=False))
+                except ValueError:
+                    pass
+        logger.flush()
+        viewer.rec.flush()
+        if viewer.url:
+            print(f"aresim view: {path} at {viewer.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
+        stop = threading.Event()
+        old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            while not stop.wait(0.2):
+                if viewer.proc is not None and viewer.proc.poll() is not None:
+                    break
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+    finally:
+        viewer.close()
+    return 0

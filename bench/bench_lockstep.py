@@ -1,0 +1,142 @@
+"""Benchmark: the lockstep node set over the full ascent, and the raw Zenoh hop of this machine.
+
+    python bench/bench_lockstep.py [--record] [--repeat N] [--duration S]
+
+1. Raw hop: two processes ping-pong a state-sized payload through Zenoh with the node set's session
+   configuration (loopback peers, the launch file's transport, reliable, blocking congestion control,
+   express);
+   one-way latency is half the round trip.
+2. The flight: ``aresim launch --clock lockstep`` (with ``--record``: recording every message to
+   MCAP as ``make run`` does) and its real-time factor (sim seconds / wall seconds from the start of
+   the clock to the last node done), with the hop latency the nodes measured in that same run on the
+   links where the receiver waits for the message (state -> sensors, imu -> controller,
+   control -> dynamics): publish stamp to receipt in the subscriber's main thread.
+
+Prints one summary line per run and a final JSON line. The machine's load average is printed too:
+on a 2-core machine anything else running costs the flight directly.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+PING = r'''
+import json, os, sys, time
+import zenoh
+sys.path.insert(0, %(root)r)
+from nodes.common import zenoh_open
+role, port, n, ll = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4] == "1"
+spec = {"mode": "peer", "lowlatency": ll,
+        "listen": ["tcp/127.0.0.1:%%d" %% (port + (role == "pong"))],
+        "connect": ["tcp/127.0.0.1:%%d" %% port] if role == "pong" else []}
+s = zenoh_open(spec)
+kw = dict(congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE, express=True)
+pub = s.declare_publisher("bench/" + role, **kw)
+sub = s.declare_subscriber("bench/" + ("pong" if role == "ping" else "ping"), zenoh.handlers.FifoChannel(64))
+payload = b"x" * 910
+if role == "pong":
+    print("ready", flush=True)
+    while True:
+        smp = sub.recv()
+        if smp.payload.to_bytes() == b"stop":
+            break
+        pub.put(smp.payload.to_bytes())
+else:
+    while not pub.matching_status.matching:
+        time.sleep(0.01)
+    time.sleep(0.2)
+    rtt = []
+    for i in range(n + 200):
+        t0 = time.perf_counter_ns()
+        pub.put(payload)
+        sub.recv()
+        if i >= 200:
+            rtt.append(time.perf_counter_ns() - t0)
+        time.sleep(0.0005)
+    pub.put(b"stop")
+    rtt.sort()
+    print(json.dumps({"rtt_p50_us": rtt[len(rtt) // 2] / 1e3, "rtt_p99_us": rtt[int(len(rtt) * 0.99)] / 1e3}))
+os._exit(0)
+'''
+
+
+def raw_hop(n=3000, config=None):
+    from launch.launcher import free_port_base, load_spec
+    port = free_port_base(2)
+    ll = "1" if load_spec(config).lowlatency else "0"
+    code = PING % {"root": str(ROOT)}
+    pong = subprocess.Popen([sys.executable, "-c", code, "pong", str(port), str(n), ll], stdout=subprocess.PIPE,
+                            text=True)
+    pong.stdout.readline()
+    out = subprocess.run([sys.executable, "-c", code, "ping", str(port), str(n), ll], capture_output=True,
+                         text=True, timeout=120)
+    pong.wait(10)
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    r["one_way_p50_us"] = r["rtt_p50_us"] / 2
+    r["one_way_p99_us"] = r["rtt_p99_us"] / 2
+    return r
+
+
+def flight(record, duration, config=None):
+    with tempfile.TemporaryDirectory() as tmp:
+        summ = Path(tmp) / "summary.json"
+        cmd = [sys.executable, "-m", "aresim_cli", "launch", "--clock", "lockstep", "--port-base", "auto",
+               "--summary", str(summ)]
+        if record:
+            cmd += ["--record", str(Path(tmp) / "run.mcap")]
+        if duration:
+            cmd += ["--duration", str(duration)]
+        if config:
+            cmd += ["--config", str(config)]
+        t0 = time.perf_counter()
+        p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=900)
+        total = time.perf_counter() - t0
+        if p.returncode != 0:
+            sys.stderr.write(p.stderr)
+            raise SystemExit(f"launch failed with status {p.returncode}")
+        s = json.loads(summ.read_text())
+    hops = {}
+    for node, key in (("sensors", "ares/vehicle/state"), ("controller", "ares/sensors/imu"),
+                      ("dynamics", "ares/control/command")):
+        h = s["nodes"][node]["hop_latency_us"].get(key, {})
+        if h.get("n"):
+            hops[f"{key} -> {node}"] = {"p50_us": round(h["p50"], 1), "p99_us": round(h["p99"], 1)}
+    cpu = {n: round(r.get("cpu_s", 0.0), 2) for n, r in s["nodes"].items()}
+    return {"record": record, "frames": s["frames"], "sim_s": s["sim_s"], "wall_s": round(s["wall_s"], 3),
+            "real_time_factor": round(s["real_time_factor"], 2), "startup_s": s.get("startup_s"),
+            "launch_total_s": round(total, 2), "hop_in_run": hops, "cpu_s": cpu,
+            "distinct_pids": s.get("distinct_pids")}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--record", action="store_true", help="record to MCAP as 'make run' does")
+    p.add_argument("--repeat", type=int, default=1)
+    p.add_argument("--duration", type=float, default=None, help="sim seconds (default: the full ascent)")
+    p.add_argument("--config", default=None, help="launch file (default launch/reference.toml)")
+    a = p.parse_args()
+    print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
+    hop = raw_hop(config=a.config)
+    print(f"raw Zenoh hop (ping-pong, 910 B, this machine): one-way p50 {hop['one_way_p50_us']:.0f} us, "
+          f"p99 {hop['one_way_p99_us']:.0f} us (round trip p50 {hop['rtt_p50_us']:.0f} us, p99 {hop['rtt_p99_us']:.0f} us)")
+    runs = []
+    for i in range(a.repeat):
+        r = flight(a.record, a.duration, a.config)
+        runs.append(r)
+        hops = "; ".join(f"{k} p50 {v['p50_us']:.0f} us p99 {v['p99_us']:.0f} us" for k, v in r["hop_in_run"].items())
+        print(f"run {i + 1}: {r['frames']} frames ({r['sim_s']:.0f} s sim) in {r['wall_s']:.2f} s wall = "
+              f"{r['real_time_factor']:.1f}x real time{' (recording)' if a.record else ''}; hop in the run: {hops}; "
+              f"cpu s {r['cpu_s']}; load {os.getloadavg()[0]:.2f}")
+    best = max(runs, key=lambda r: r["real_time_factor"])
+    print(json.dumps({"raw_hop": hop, "runs": runs, "best_real_time_factor": best["real_time_factor"]}))
+
+
+if __name__ == "__main__":
+    main()

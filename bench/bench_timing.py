@@ -1,0 +1,65 @@
+"""Benchmark: the real-time timing of the node set (``aresim timing``), repeated.
+
+    python bench/bench_timing.py [--duration S] [--repeat N] [--json FILE]
+
+Each repeat flies the node set on the realtime clock for --duration seconds (default 30) with the
+observer and the floor (raw Zenoh round trip, 100 Hz sleep-loop lateness in a separate process,
+measured during the same run), prints the table and one summary line; the last line is a JSON
+object with every repeat's report. The machine's load average is printed with every run: on a
+2-core machine other jobs show directly in the jitter and the floor.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def one(duration):
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "t.json"
+        p = subprocess.run([sys.executable, "-m", "aresim_cli", "timing", "--duration", f"{duration:g}",
+                            "--json", str(out)], cwd=ROOT, capture_output=True, text=True)
+        if p.returncode != 0 or not out.exists():
+            print(p.stderr[-3000:], file=sys.stderr)
+            raise SystemExit(f"aresim timing failed ({p.returncode})")
+        print(p.stdout)
+        return json.loads(out.read_text())
+
+
+def line(r):
+    n = r["nodes"]
+    jit = max(v["jitter_p99_ms"] for v in n.values())
+    cmp_ = max(v["compute_p99_ms"] for v in n.values())
+    ovr = sum(v["overruns"] for v in n.values())
+    lat = max(v["latency_p99_ms"] for v in r["links"].values())
+    drop = sum(v["dropped"] for v in r["links"].values())
+    e, f = r["e2e_latency_ms"], r["floor"]
+    return (f"{r['duration_s']:g} s, load {r['load_average'][0]:.2f}: node jitter p99 max {jit:.3f} ms, compute p99 max "
+            f"{cmp_:.3f} ms, overruns {ovr}, link latency p99 max {lat:.3f} ms, dropped {drop}, e2e p50 {e['p50']:.3f} "
+            f"p99 {e['p99']:.3f} ms; floor: zenoh rtt p50 {f['zenoh_rtt_p50_ms']:.3f} p99 {f['zenoh_rtt_p99_ms']:.3f} ms, "
+            f"sleep late p99 {f['sleep_late_p99_ms']:.3f} ms")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    a = ap.parse_args()
+    reps = []
+    for i in range(a.repeat):
+        r = one(a.duration)
+        reps.append(r)
+        print(f"run {i + 1}: {line(r)}", flush=True)
+    if a.json:
+        Path(a.json).write_text(json.dumps(reps, indent=1))
+    print(json.dumps({"cpus": os.cpu_count(), "runs": reps}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,104 @@
+"""`make bench`: every benchmark of the project, then one markdown table of the headline figures.
+
+Each benchmark runs as its own process (as a user would run it); their full output streams through,
+and the table at the end is what the README's benchmark table copies. On a 2-core machine anything
+else running costs these figures directly: the load average is printed with the table.
+"""
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+PY = sys.executable
+
+
+def run(args, timeout=1800):
+    print(f"\n$ {' '.join(args)}", flush=True)
+    t0 = time.perf_counter()
+    p = subprocess.run([PY, *args] if args[0].endswith(".py") or args[0] == "-m" else args, cwd=ROOT,
+                       capture_output=True, text=True, timeout=timeout)
+    wall = time.perf_counter() - t0
+    sys.stdout.write(p.stdout[-6000:])
+    if p.returncode != 0:
+        sys.stdout.write(p.stderr[-3000:])
+    return p, wall
+
+
+def last_json(text):
+    for line in reversed(text.strip().splitlines()):
+        if line.startswith("{"):
+            try:
+                return json.loads(line)
+            except ValueError:
+                pass
+    return {}
+
+
+def main():
+    rows = []
+    load0 = os.getloadavg()[0]
+
+    p, _ = run(["bench/inprocess.py", "5"])
+    r = last_json(p.stdout)
+    if r:
+        rows.append(("in-process full ascent (128 s), real-time factor, median of 5",
+                     f"{r['rtf_median']:.0f}x ({r['wall_median_s']:.2f} s wall)"))
+        rows.append(("plant derivative inside RK4 (the hot path)", f"{r['deriv_us']:.2f} us per call, "
+                     f"{r['derivs_per_flight']} calls per flight"))
+        rows.append(("in-process peak memory (max RSS)", f"{r['max_rss_mb']:.0f} MB"))
+
+    p, _ = run(["bench/bench_lockstep.py"])
+    r = last_json(p.stdout)
+    if r:
+        hop = r["raw_hop"]
+        rows.append(("lockstep node set, full ascent, real-time factor", f"{r['best_real_time_factor']:.1f}x"))
+        rows.append(("raw Zenoh hop measured in the same run (one-way p50 / p99)",
+                     f"{hop['one_way_p50_us']:.0f} / {hop['one_way_p99_us']:.0f} us"))
+
+    p, _ = run(["bench/bench_montecarlo.py", "--runs", "1000"], timeout=3600)
+    r = last_json(p.stdout)
+    if r:
+        rows.append(("Monte Carlo, 1,000 dispersed ascents to burnout, 2 threads",
+                     f"{r['wall_s']:.0f} s ({r['runs_per_s']:.2f} runs/s; target 120 s)"))
+
+    p, _ = run(["bench/bench_recorder.py"])
+    m = re.search(r"recorder throughput limit: ([\d,]+) msg/s", p.stdout)
+    if m:
+        rows.append(("recorder throughput limit", f"{m.group(1)} msg/s (the node set needs 315)"))
+
+    p, _ = run(["bench/bench_timing.py", "--duration", "30"])
+    r = last_json(p.stdout)
+    reps = r.get("runs") or r.get("reports") or ([r] if "nodes" in r else [])
+    if reps:
+        t = reps[-1]
+        jit = max(v["jitter_p99_ms"] for v in t["nodes"].values())
+        over = sum(v["overruns"] for v in t["nodes"].values())
+        rows.append(("real-time 30 s: worst node period jitter p99, overruns",
+                     f"{jit:.2f} ms, {over} overruns"))
+        rows.append(("real-time: sensor-to-actuator latency p50 / p99",
+                     f"{t['e2e_latency_ms']['p50']:.2f} / {t['e2e_latency_ms']['p99']:.2f} ms"))
+        f = t["floor"]
+        rows.append(("machine floor: Zenoh RTT p50 / p99, sleep lateness p99",
+                     f"{f['zenoh_rtt_p50_ms']:.2f} / {f['zenoh_rtt_p99_ms']:.2f} ms, {f['sleep_late_p99_ms']:.2f} ms"))
+
+    p, wall = run([str(ROOT / ".venv/bin/aresim") if (ROOT / ".venv/bin/aresim").exists() else "aresim",
+                   "linearize", "--time", "60"])
+    rows.append(("`aresim linearize --time 60` (whole command)", f"{wall:.2f} s"))
+
+    t0 = time.perf_counter()
+    p, wall = run(["-m", "aresim_cli", "checkcase", "--all"])
+    rows.append(("`aresim checkcase --all` (ten NESC cases, whole command)", f"{wall:.1f} s"))
+
+    print(f"\n## Benchmarks (load average {load0:.2f} before, {os.getloadavg()[0]:.2f} after, "
+          f"{os.cpu_count()} cores)\n")
+    print("| what | figure |\n|---|---|")
+    for what, fig in rows:
+        print(f"| {what} | {fig} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,770 @@
+"""Start the node set of a declarative TOML launch file, fly, stop, report.
+
+The launcher: checks the launch file, opens its own Zenoh session (a peer of the mesh, or the router
+of a multi-host run), starts every node as its own OS process (own session and process group, orphan
+guard armed in the child), waits until each is alive (liveliness tokens; a ``ready`` line on stdout
+for nodes that say so), starts the clock, watches the set until the flight ends, stops every
+process and prints a summary. A node that exits, loses its Zenoh session or stops sending its status
+heartbeat is named, the rest are stopped and the launch fails (exit 1) within the heartbeat timeout
+plus the stop timeout. Ctrl-C stops everything (exit 130). See docs/nodes.md.
+"""
+import importlib.util
+import json
+import os
+import secrets
+import shlex
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+LAUNCH_DIR = Path(__file__).resolve().parent
+DEFAULT_LAUNCH = LAUNCH_DIR / "reference.toml"
+CLOCKS = ("lockstep", "realtime")
+READY = ("token", "stdout")
+DATA_KEYS = ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command")
+
+
+class LaunchError(ValueError):
+    """A bad launch file or option; the text names the file and the field."""
+
+
+class NodeFailure(RuntimeError):
+    """A node died, left the network, stopped answering or stalled; the text names it."""
+
+
+@dataclass
+class NodeSpec:
+    name: str
+    module: str
+    args: list = field(default_factory=list)
+    rate_hz: float | None = None
+    phase_ms: float | None = None
+    ready: str = "token"
+    sink: bool = False
+    prefix: list = field(default_factory=list)
+    remote: bool = False
+    python: str = ""
+    env: dict = field(default_factory=dict)
+    connect: list | None = None
+    heartbeat_timeout_s: float | None = None
+
+
+@dataclass
+class LaunchSpec:
+    path: str
+    clock: str = "lockstep"
+    duration_s: float | None = None
+    vehicle: str = ""
+    wind: str = "none"
+    sensor_noise: bool = False
+    noise_seed: int = 1
+    startup_timeout_s: float = 300.0
+    heartbeat_timeout_s: float = 0.6
+    stall_timeout_s: float = 10.0
+    status_rate_hz: float = 10.0
+    settle_s: float = 0.2
+    stop_timeout_s: float = 1.0
+    sink_timeout_s: float = 120.0
+    realtime_lead_s: float = 0.5
+    zenoh_mode: str = "peer"
+    host: str = "127.0.0.1"
+    base_port: int = 7460
+    lowlatency: bool = False
+    router: dict | None = None
+    record_module: str = ""
+    nodes: list = field(default_factory=list)
+
+
+# --- launch file -----------------------------------------------------------------------------------------
+
+def _get(table, key, kinds, where, default):
+    if key not in table:
+        return default
+    v = table[key]
+    if kinds is float and isinstance(v, int) and not isinstance(v, bool):
+        v = float(v)
+    if not isinstance(v, kinds) or (kinds is not bool and isinstance(v, bool)):
+        raise LaunchError(f"{where}: field '{key}' has the wrong type ({type(v).__name__})")
+    return v
+
+
+def _strlist(table, key, where, default):
+    v = table.get(key, default)
+    if v is None:
+        return None
+    if not isinstance(v, list) or not all(isinstance(a, str) for a in v):
+        raise LaunchError(f"{where}: field '{key}' must be a list of strings")
+    return list(v)
+
+
+def load_spec(path=None):
+    """Read and check a launch file (default launch/reference.toml)."""
+    path = Path(path) if path else DEFAULT_LAUNCH
+    if not path.exists() and not path.is_absolute() and (LAUNCH_DIR / path.name).exists() and path.parent == Path("launch"):
+        path = LAUNCH_DIR / path.name
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as e:
+        raise LaunchError(f"cannot read launch file {path}: {e.strerror}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise LaunchError(f"{path.name}: not valid TOML: {e}") from None
+    known = {"launch", "zenoh", "record", "node"}
+    for k in data:
+        if k not in known:
+            raise LaunchError(f"{path.name}: unknown table '{k}' (launch, zenoh, record, node)")
+    s = LaunchSpec(path=str(path))
+    w = f"{path.name} [launch]"
+    lt = data.get("launch", {})
+    s.clock = _get(lt, "clock", str, w, s.clock)
+    s.duration_s = _get(lt, "duration_s", float, w, None)
+    s.vehicle = _get(lt, "vehicle", str, w, s.vehicle)
+    s.wind = _get(lt, "wind", str, w, s.wind)
+    s.sensor_noise = _get(lt, "sensor_noise", bool, w, s.sensor_noise)
+    s.noise_seed = _get(lt, "noise_seed", int, w, s.noise_seed)
+    for key in ("startup_timeout_s", "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s",
+                "stop_timeout_s", "sink_timeout_s", "realtime_lead_s"):
+        v = _get(lt, key, float, w, getattr(s, key))
+        if not v > 0:
+            raise LaunchError(f"{w}: field '{key}' must be positive")
+        setattr(s, key, v)
+    if s.status_rate_hz < 1.0:
+        raise LaunchError(f"{w}: field 'status_rate_hz' must be at least 1 Hz")
+    if s.heartbeat_timeout_s < 3.0 / s.status_rate_hz:
+        raise LaunchError(f"{w}: 'heartbeat_timeout_s' must cover 3 status periods ({3.0 / s.status_rate_hz:.2f} s)")
+    zt = data.get("zenoh", {})
+    w = f"{path.name} [zenoh]"
+    s.zenoh_mode = _get(zt, "mode", str, w, s.zenoh_mode)
+    if s.zenoh_mode not in ("peer", "client"):
+        raise LaunchError(f"{w}: 'mode' must be peer or client, got {s.zenoh_mode!r}")
+    s.host = _get(zt, "host", str, w, s.host)
+    s.base_port = _get(zt, "base_port", int, w, s.base_port)
+    s.lowlatency = _get(zt, "lowlatency", bool, w, s.lowlatency)
+    if "router" in zt:
+        r = zt["router"]
+        if not isinstance(r, dict):
+            raise LaunchError(f"{w}: 'router' must be a table with 'listen' and 'connect'")
+        s.router = {"listen": _strlist(r, "listen", w + " router", []),
+                    "connect": _strlist(r, "connect", w + " router", [])}
+        if not s.router["listen"] or not s.router["connect"]:
+            raise LaunchError(f"{w}: 'router' needs 'listen' (the launcher's router) and 'connect' (the nodes')")
+    elif s.zenoh_mode == "client":
+        raise LaunchError(f"{w}: mode 'client' needs a [zenoh.router]")
+    rt = data.get("record", {})
+    s.record_module = _get(rt, "module", str, f"{path.name} [record]", "")
+    nodes = data.get("node", [])
+    if not isinstance(nodes, list) or not nodes:
+        raise LaunchError(f"{path.name}: no [[node]] entries")
+    names = set()
+    for i, nt in enumerate(nodes):
+        s.nodes.append(_node(nt, f"{path.name} [[node]] #{i + 1}"))
+        if s.nodes[-1].name in names:
+            raise LaunchError(f"{path.name}: node name '{s.nodes[-1].name}' used twice")
+        names.add(s.nodes[-1].name)
+    check_spec(s)
+    return s
+
+
+_NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
+              "env", "connect", "heartbeat_timeout_s"}
+
+
+def _node(nt, where):
+    for k in nt:
+        if k not in _NODE_KEYS:
+            raise LaunchError(f"{where}: unknown field '{k}'")
+    name = _get(nt, "name", str, where, "")
+    if not name or "/" in name or "*" in name or name == "launcher" or not name.replace("_", "").replace("-", "").isalnum():
+        raise LaunchError(f"{where}: 'name' must be a word (letters, digits, - and _), not 'launcher'")
+    where = f"{where} ({name})"
+    module = _get(nt, "module", str, where, "")
+    if not module:
+        raise LaunchError(f"{where}: missing field 'module'")
+    n = NodeSpec(name=name, module=module)
+    n.args = _strlist(nt, "args", where, [])
+    n.rate_hz = _get(nt, "rate_hz", float, where, None)
+    n.phase_ms = _get(nt, "phase_ms", float, where, None)
+    if n.rate_hz is not None and not n.rate_hz > 0:
+        raise LaunchError(f"{where}: 'rate_hz' must be positive")
+    n.ready = _get(nt, "ready", str, where, "token")
+    if n.ready not in READY:
+        raise LaunchError(f"{where}: 'ready' must be token or stdout")
+    n.sink = _get(nt, "sink", bool, where, False)
+    n.prefix = _strlist(nt, "prefix", where, [])
+    n.remote = _get(nt, "remote", bool, where, False)
+    if n.remote and not n.prefix:
+        raise LaunchError(f"{where}: a remote node needs a 'prefix' (e.g. [\"ssh\", \"host\", \"--\"])")
+    n.python = _get(nt, "python", str, where, "")
+    env = nt.get("env", {})
+    if not isinstance(env, dict) or not all(isinstance(v, str) for v in env.values()):
+        raise LaunchError(f"{where}: 'env' must be a table of strings")
+    n.env = dict(env)
+    n.connect = _strlist(nt, "connect", where, None)
+    n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
+    return n
+
+
+def check_spec(s):
+    if s.clock not in CLOCKS:
+        raise LaunchError(f"{Path(s.path).name}: clock must be lockstep or realtime, got {s.clock!r}")
+    if s.duration_s is not None and not (0 < s.duration_s <= 600):
+        raise LaunchError(f"{Path(s.path).name}: duration_s must be in (0, 600] s")
+    if not any(not n.sink for n in s.nodes):
+        raise LaunchError(f"{Path(s.path).name}: no flight node (every node is a sink)")
+    if s.router is None and not (1 <= s.base_port <= 65535 - len(s.nodes) - 2):
+        raise LaunchError(f"{Path(s.path).name}: base_port {s.base_port} out of range")
+
+
+def recorder_node(spec, out):
+    """The node entry that --record adds: nodes.recorder when present, else nodes.basic_recorder."""
+    module = spec.record_module
+    if not module:
+        module = "nodes.recorder" if importlib.util.find_spec("nodes.recorder") else "nodes.basic_recorder"
+    args = ["--out", str(out)]
+    ready, hb = "token", None
+    if module == "nodes.recorder":
+        ready, hb = "stdout", 3.5  # it says "ready" on stdout and sends its status at 1 Hz
+        args += ["--launch-file", str(spec.path)]
+        if spec.vehicle:
+            args += ["--vehicle", spec.vehicle]
+    return NodeSpec(name="recorder", module=module, args=args, ready=ready, sink=True, heartbeat_timeout_s=hb)
+
+
+def viewer_node(mode, hz=30.0):
+    """The node entry that --rerun adds: nodes.viewer (Rerun logging, downsampled; never blocks publishers)."""
+    from nodes.viewer import viewer_node_args
+    from recording.rerun_log import parse_mode
+    try:
+        parse_mode(mode)
+    except ValueError as e:
+        raise LaunchError(f"--rerun: {e}") from None
+    return NodeSpec(name="viewer", module="nodes.viewer", args=viewer_node_args(mode, hz=hz), ready="stdout",
+                    sink=True, heartbeat_timeout_s=0.0)  # it sends no status: exit and token only
+
+
+# --- processes -------------------------------------------------------------------------------------------
+
+class Child:
+    def __init__(self, spec, index):
+        self.spec = spec
+        self.name = spec.name
+        self.index = index
+        self.proc = None
+        self.ready_line = threading.Event()
+        self.reader = None
+        self.pid = None
+
+    @property
+    def local(self):
+        """A child of the launcher on this machine (directly or through ``ip netns exec``)."""
+        return not self.spec.remote
+
+    def alive(self):
+        return self.proc is not None and self.proc.poll() is None
+
+    def signal(self, sig):
+        if self.alive():
+            try:
+                os.kill(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def exit_text(self):
+        rc = self.proc.returncode
+        if rc is None:
+            return "running"
+        if rc < 0:
+            try:
+                return f"killed by {signal.Signals(-rc).name}"
+            except ValueError:
+                return f"killed by signal {-rc}"
+        return f"exited with status {rc}"
+
+
+def _forward(child, stream, out):
+    for raw in iter(stream.readline, b""):
+        line = raw.decode("utf-8", "replace").rstrip("\n")
+        if line.strip() == "ready":
+            child.ready_line.set()
+            continue
+        text = line if line.startswith("[") else f"[{child.name}] {line}"
+        try:
+            print(text, file=out, flush=True)
+        except ValueError:
+            break
+    stream.close()
+
+
+def port_free(host, port):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def free_port_base(n, host="127.0.0.1"):
+    """A base port with n free consecutive ports (for tests and concurrent runs)."""
+    for _ in range(200):
+        with socket.socket() as s:
+            s.bind((host, 0))
+            base = s.getsockname()[1]
+        if base + n < 65535 and all(port_free(host, base + i) for i in range(n)):
+            return base
+    raise LaunchError("no free port range found")
+
+
+# --- the launch ------------------------------------------------------------------------------------------
+
+class Launch:
+    def __init__(self, spec, out=sys.stderr, summary_path=None):
+        self.spec = spec
+        self.out = out
+        self.summary_path = summary_path
+        self.run_id = secrets.token_hex(4)
+        self.children = [Child(n, i + 1) for i, n in enumerate(spec.nodes)]
+        self.by_name = {c.name: c for c in self.children}
+        self.lock = threading.Lock()
+        self.alive = set()
+        self.lost = []
+        self.status = {}      # name -> (monotonic rx, decoded status)
+        self.pids = {}        # name -> set of pids seen in status
+        self.done = {}        # name -> report
+        self.stopping = False
+        self.session = None
+        self.monitor = {}     # topic -> list of (stamp_ns, frame, rx_ns) in realtime
+        self.monitor_rejected = {}
+        self._held = []
+
+    def say(self, text):
+        print(f"aresim launch: {text}", file=self.out, flush=True)
+
+    def key(self, *parts):
+        return "/".join(("aresctl", self.run_id) + parts)
+
+    # zenoh
+    def endpoints(self):
+        """(launcher session spec, {name: node session spec})."""
+        s = self.spec
+        if s.router is not None:
+            mine = {"mode": "router", "listen": s.router["listen"], "lowlatency": s.lowlatency}
+            nodes = {}
+            for c in self.children:
+                ns = {"mode": s.zenoh_mode, "connect": c.spec.connect or s.router["connect"],
+                      "lowlatency": s.lowlatency}
+                if s.zenoh_mode == "peer":
+                    ns["listen"] = []
+                nodes[c.name] = ns
+            return mine, nodes
+        eps = [f"tcp/{s.host}:{s.base_port + i}" for i in range(len(self.children) + 1)]
+        mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": s.lowlatency}
+        nodes = {c.name: {"mode": "peer", "listen": [eps[c.index]], "connect": c.spec.connect or eps[:c.index],
+                          "lowlatency": s.lowlatency} for c in self.children}
+        return mine, nodes
+
+    def open_session(self, mine):
+        import zenoh
+        from nodes.common import zenoh_open
+        if self.spec.router is None:
+            for i in range(len(self.children) + 1):
+                if not port_free(self.spec.host, self.spec.base_port + i):
+                    raise LaunchError(f"port {self.spec.base_port + i} on {self.spec.host} is in use "
+                                      "(another launch?): choose another --port-base")
+        try:
+            self.session = zenoh_open(mine)
+        except zenoh.ZError as e:
+            raise LaunchError(f"cannot open the launcher's Zenoh session: {e}") from None
+        ses = self.session
+        self._held.append(ses.liveliness().declare_token(self.key("up", "launcher")))
+        self._held.append(ses.liveliness().declare_subscriber(self.key("alive", "*"), self._on_alive, history=True))
+        self._held.append(ses.declare_subscriber(self.key("done", "*"), self._on_done))
+        self._held.append(ses.declare_subscriber("ares/*/status", self._on_status))
+        if self.spec.clock == "realtime":
+            for k in DATA_KEYS:
+                self.monitor[k] = []
+                self._held.append(ses.declare_subscriber(k, self._monitor_cb(k)))
+        import zenoh as _z
+        self._start_pub = ses.declare_publisher(self.key("start"), congestion_control=_z.CongestionControl.BLOCK,
+                                                reliability=_z.Reliability.RELIABLE)
+
+    def _on_alive(self, sample):
+        import zenoh
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        with self.lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(name)
+            elif name in self.alive:
+                self.alive.discard(name)
+                if not self.stopping:
+                    self.lost.append((time.monotonic(), name))
+
+    def _on_done(self, sample):
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        try:
+            rep = json.loads(sample.payload.to_bytes())
+        except ValueError:
+            return
+        with self.lock:
+            self.done[name] = rep
+            self.done[name]["_rx"] = time.monotonic()
+
+    def _on_status(self, sample):
+        from messages.types import STATUS, MessageError, decode
+        key = str(sample.key_expr)
+        try:
+            m = decode(STATUS, sample.payload.to_bytes(), key)
+        except MessageError:
+            return
+        name = key.split("/")[1]
+        with self.lock:
+            self.status[name] = (time.monotonic(), m)
+            self.pids.setdefault(name, set()).add(m["pid"])
+
+    def _monitor_cb(self, key):
+        """Realtime: note (publish stamp, frame, receipt) of every well-formed message of a channel."""
+        from messages.types import MessageError, type_for_key
+        from nodes.common import Codec
+        buf = self.monitor[key]
+        codec = Codec(type_for_key(key))
+
+        def cb(sample):
+            rx = time.time_ns()
+            try:
+                m = codec.decode(sample.payload.to_bytes(), key)
+            except MessageError:
+                self.monitor_rejected[key] = self.monitor_rejected.get(key, 0) + 1
+                return
+            buf.append((m["stamp_ns"], m["frame"], rx))
+        return cb
+
+    # processes
+    def spawn(self, node_specs):
+        s = self.spec
+        peers = ",".join(["launcher"] + [c.name for c in self.children])
+        for c in self.children:
+            n = c.spec
+            env = {"ARESIM_RUN_ID": self.run_id, "ARESIM_NODE": n.name, "ARESIM_CLOCK": s.clock,
+                   "ARESIM_PEERS": peers, "ARESIM_ZENOH": json.dumps(node_specs[n.name]),
+                   "ARESIM_STATUS_HZ": str(s.status_rate_hz), "ARESIM_WIND": s.wind,
+                   "ARESIM_SENSOR_NOISE": "1" if s.sensor_noise else "0", "ARESIM_NOISE_SEED": str(s.noise_seed),
+                   "ARESIM_LAUNCH_FILE": str(Path(s.path).resolve()), "PYTHONUNBUFFERED": "1"}
+            if s.vehicle:
+                env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
+            env.update(n.env)
+            args = list(n.args)
+            if n.rate_hz is not None:
+                args += ["--rate-hz", repr(n.rate_hz)]
+            if n.phase_ms is not None:
+                args += ["--phase-ms", repr(n.phase_ms)]
+            py = n.python or sys.executable
+            if not n.remote:  # our child: it dies with us (PR_SET_PDEATHSIG, armed in the node)
+                env["ARESIM_PARENT_PID"] = str(os.getpid())
+            if n.prefix:  # a network namespace or another host: the context travels on the command line
+                cmd = list(n.prefix) + ["env"] + [f"{k}={v}" for k, v in env.items()] + [py, "-m", n.module] + args
+                penv = dict(os.environ)
+            else:
+                cmd = [py, "-m", n.module] + args
+                penv = dict(os.environ)
+                penv.update(env)
+            try:
+                c.proc = subprocess.Popen(cmd, env=penv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                          stderr=subprocess.STDOUT, start_new_session=True)
+            except OSError as e:
+                raise LaunchError(f"cannot start node '{n.name}' ({shlex.join(cmd[:3])}): {e.strerror}") from None
+            c.pid = c.proc.pid
+            c.reader = threading.Thread(target=_forward, args=(c, c.proc.stdout, self.out), daemon=True)
+            c.reader.start()
+
+    def check_health(self, now, started):
+        """Raise NodeFailure naming the first node that died, left or stopped answering."""
+        for c in self.children:
+            if c.proc.poll() is not None:
+                raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}")
+        with self.lock:
+            lost = list(self.lost)
+            status = dict(self.status)
+        if lost:
+            c = self.by_name.get(lost[0][1])
+            if c is not None and c.local:  # it is probably exiting: name the exit, not the symptom
+                try:
+                    c.proc.wait(0.2)
+                    raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}")
+                except subprocess.TimeoutExpired:
+                    pass
+            raise NodeFailure(f"node '{lost[0][1]}' left the Zenoh network (its liveliness token is gone)")
+        if started is not None:
+            for c in self.children:
+                hb = c.spec.heartbeat_timeout_s
+                hb = self.spec.heartbeat_timeout_s if hb is None else hb
+                if hb <= 0:  # this node sends no status: exit and token only
+                    continue
+                last = status.get(c.name, (started, None))[0]
+                last = max(last, started)
+                if now - last > hb:
+                    raise NodeFailure(f"node '{c.name}' (pid {c.pid}) stopped answering: no status for "
+                                      f"{now - last:.2f} s (heartbeat timeout {hb:g} s)")
+
+    def wait_ready(self):
+        t0 = time.monotonic()
+        want_tok = {c.name for c in self.children if c.spec.ready == "token"}
+        want_out = [c for c in self.children if c.spec.ready == "stdout"]
+        last_note = t0
+        while True:
+            now = time.monotonic()
+            self.check_health(now, None)
+            with self.lock:
+                missing = sorted(want_tok - self.alive)
+            missing += [c.name for c in want_out if not c.ready_line.is_set()]
+            if not missing:
+                return now - t0
+            if now - t0 > self.spec.startup_timeout_s:
+                raise NodeFailure(f"node(s) not alive after {self.spec.startup_timeout_s:g} s: {', '.join(missing)}")
+            if now - last_note > 15.0:
+                self.say(f"waiting for {', '.join(missing)} (numba compiles on a first run) ...")
+                last_note = now
+            time.sleep(0.02)
+
+    def fly(self):
+        s = self.spec
+        flight = [c for c in self.children if not c.spec.sink]
+        t0_ns = time.time_ns() + (round(s.realtime_lead_s * 1e9) if s.clock == "realtime" else 0)
+        self._start_pub.put(json.dumps({"t0_ns": t0_ns, "duration_s": s.duration_s, "clock": s.clock}).encode())
+        started = time.monotonic()
+        self.t_start = time.perf_counter() + (t0_ns - time.time_ns()) * 1e-9  # realtime: the clock's t0
+        last_progress, progress = started, -1
+        while True:
+            now = time.monotonic()
+            self.check_health(now, started)
+            with self.lock:
+                done = all(c.name in self.done for c in flight)
+                prog = sum(m["cycles"] for _t, m in self.status.values())
+            if done:
+                self.t_end = time.perf_counter()
+                return
+            if prog != progress:
+                progress, last_progress = prog, now
+            elif s.clock == "lockstep" and now - last_progress > s.stall_timeout_s:
+                with self.lock:
+                    frames = {n: m["frame"] for n, (_t, m) in self.status.items()}
+                raise NodeFailure(f"lockstep stalled: no progress for {s.stall_timeout_s:g} s; frames {frames}")
+            time.sleep(0.01)
+
+    def stop(self, failed):
+        """Stop the flight nodes, then the sinks (after a drain when the flight completed). Ctrl-C
+        is ignored meanwhile: a second one must not leave processes behind."""
+        prev = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            self._stop(failed)
+        finally:
+            for sig, h in prev.items():
+                signal.signal(sig, h)
+
+    def _stop(self, failed):
+        self.stopping = True
+        s = self.spec
+        flight = [c for c in self.children if not c.spec.sink]
+        sinks = [c for c in self.children if c.spec.sink]
+        first = self.children if failed else flight
+        for c in first:
+            c.signal(signal.SIGCONT)
+            c.signal(signal.SIGTERM)
+        try:
+            self.session.put(self.key("stop"), b"{}")
+        except Exception:  # noqa: BLE001
+            pass
+        self._reap(first, s.stop_timeout_s)
+        if not failed and sinks:
+            time.sleep(0.3)  # let the last messages reach the recorder before it stops subscribing
+            for c in sinks:
+                c.signal(signal.SIGTERM)
+            t = time.monotonic()
+            while any(c.alive() for c in sinks) and time.monotonic() - t < s.sink_timeout_s:
+                time.sleep(0.02)
+        self._reap(self.children, 0.0)
+        for c in self.children:
+            if c.reader is not None:
+                c.reader.join(0.5)
+
+    def _reap(self, children, timeout):
+        end = time.monotonic() + timeout
+        while any(c.alive() for c in children) and time.monotonic() < end:
+            time.sleep(0.01)
+        late = [c for c in children if c.alive()]
+        for c in late:
+            c.signal(signal.SIGKILL)
+        if late and timeout > 0:
+            self.say(f"killed {', '.join(c.name for c in late)} (still running {timeout:g} s after SIGTERM)")
+        for c in children:
+            if c.proc is not None:
+                try:
+                    c.proc.wait(2.0)
+                except subprocess.TimeoutExpired:
+                    pass
+
+    def close(self):
+        """Close the session, bounded in time (a hung close must not hang the launch)."""
+        if self.session is None:
+            return
+
+        def close():
+            try:
+                self.session.close()
+            except Exception:  # noqa: BLE001
+                pass
+        t = threading.Thread(target=close, daemon=True)
+        t.start()
+        t.join(2.0)
+
+    # the whole thing
+    def run(self):
+        """Returns (exit status, summary dict)."""
+        summary = {"clock": self.spec.clock, "launch_file": self.spec.path, "run_id": self.run_id}
+        mine, nodes = self.endpoints()
+        self.open_session(mine)
+        failed = None
+        code = 0
+        try:
+            self.say(f"{len(self.children)} nodes ({', '.join(c.name for c in self.children)}), clock "
+                     f"{self.spec.clock}, Zenoh {'router ' + ','.join(mine['listen']) if self.spec.router else 'peer mesh on ' + self.spec.host}")
+            self.spawn(nodes)
+            t_ready = self.wait_ready()
+            summary["startup_s"] = round(t_ready, 3)
+            self.say(f"all {len(self.children)} nodes alive after {t_ready:.1f} s; starting the {self.spec.clock} clock")
+            time.sleep(self.spec.settle_s)
+            self.fly()
+        except NodeFailure as e:
+            failed = str(e)
+            self.t_detect = time.monotonic()
+            self.say(f"FAILED: {failed}; stopping the node set")
+            code = 1
+        except KeyboardInterrupt:
+            failed = "interrupted"
+            self.say("interrupted: stopping the node set")
+            code = 130
+        finally:
+            self.stop(code == 1)  # Ctrl-C: orderly, the recorder keeps everything up to the stop
+        left = [c.name for c in self.children if c.alive()]
+        summary.update(self.summarize(failed))
+        summary["left_running"] = left
+        self.close()
+        if self.summary_path:
+            Path(self.summary_path).write_text(json.dumps(summary, indent=1, default=str))
+        return code, summary
+
+    # summary
+    def summarize(self, failed):
+        out = {"failed": failed, "pids": {n: sorted(p) for n, p in self.pids.items()}, "nodes": {}}
+        for name, rep in self.done.items():
+            out["nodes"][name] = {k: v for k, v in rep.items() if not k.startswith("_")}
+        dyn = next((r for r in self.done.values() if "n_frames" in r), None)
+        if not failed and dyn is not None:
+            wall = self.t_end - self.t_start
+            sim = dyn["n_frames"] * dyn["dt_s"]
+            out.update({"frames": dyn["n_frames"], "sim_s": sim, "wall_s": wall, "real_time_factor": sim / wall})
+            self.say(f"flew {dyn['n_frames']} frames ({sim:.2f} s) in {wall:.2f} s wall: "
+                     f"{sim / wall:.2f}x real time ({self.spec.clock})")
+        for name, rep in sorted(out["nodes"].items()):
+            lat = "; ".join(f"{k.split('/', 1)[1]} latency p50 {v['p50']:.0f} us p99 {v['p99']:.0f} us"
+                            for k, v in rep.get("hop_latency_us", {}).items() if v.get("n"))
+            extra = ""
+            if "wake_late_us" in rep and rep["wake_late_us"].get("n"):
+                extra = f", wake late p50 {rep['wake_late_us']['p50']:.0f} us p99 {rep['wake_late_us']['p99']:.0f} us"
+            self.say(f"  {name:<10} pid {rep['pid']:>7} cycles {rep['cycles']:>6} overruns {rep['overruns']} "
+                     f"rejected {sum(rep['rejected'].values())} stale {rep.get('stale_inputs', 0)} cpu {rep.get('cpu_s', 0):.2f} s{extra}"
+                     f"{'; ' + lat if lat else ''}")
+        if self.monitor and not failed:
+            out["channels"] = self.channel_stats()
+            for k, st in out["channels"].items():
+                if st.get("n", 0) > 1:
+                    self.say(f"  {k:<22} {st['n']:>6} msgs {st['rate_hz']:.3f} Hz (nominal {st['nominal_hz']:g}, "
+                             f"{st['rate_error_pct']:+.3f} %), period jitter std {st['jitter_std_us']:.0f} us "
+                             f"p99 {st['jitter_p99_us']:.0f} us max {st['jitter_max_us']:.0f} us, "
+                             f"missing frames {st['missing_frames']}")
+        out["distinct_pids"] = len({p for ps in self.pids.values() for p in ps})
+        return out
+
+    def channel_stats(self):
+        nominal = {}
+        for name, rep in self.done.items():
+            rate = rep.get("rate_hz")
+            for k in rep.get("published", {}):
+                if rate:
+                    nominal[k] = rate
+        res = {}
+        for k, buf in self.monitor.items():
+            if len(buf) < 2:
+                res[k] = {"n": len(buf)}
+                continue
+            a = np.array(buf, dtype=np.int64)
+            stamps, frames, rx = a[:, 0], a[:, 1], a[:, 2]
+            nom = nominal.get(k, 0.0)
+            rate = (len(a) - 1) / ((stamps[-1] - stamps[0]) * 1e-9)
+            d = np.diff(stamps) * 1e-3
+            per = 1e6 / nom if nom else float(np.median(d))
+            dev = np.abs(d - per)
+            step = int(np.median(np.diff(frames))) if len(frames) > 1 else 1
+            expected = (frames[-1] - frames[0]) // max(step, 1) + 1
+            rx_rate = (len(a) - 1) / ((rx[-1] - rx[0]) * 1e-9)
+            res[k] = {"n": int(len(a)), "rate_hz": rate, "rx_rate_hz": rx_rate, "nominal_hz": nom,
+                      "rate_error_pct": (rate / nom - 1.0) * 100 if nom else 0.0,
+                      "jitter_std_us": float(np.std(d)), "jitter_p99_us": float(np.percentile(dev, 99)),
+                      "jitter_max_us": float(dev.max()), "missing_frames": int(expected - len(a)),
+                      "rejected": self.monitor_rejected.get(k, 0),
+                      "latency_p50_us": float(np.percentile((rx - stamps) * 1e-3, 50)),
+                      "latency_p99_us": float(np.percentile((rx - stamps) * 1e-3, 99))}
+        return res
+
+
+def recording_counts(path):
+    """Messages per topic of a finished MCAP file (from its summary), or None."""
+    try:
+        from mcap.reader import make_reader
+        with open(path, "rb") as f:
+            s = make_reader(f).get_summary()
+        if s is None or s.statistics is None:
+            return None
+        return {s.channels[cid].topic: int(n) for cid, n in s.statistics.channel_message_counts.items()}
+    except Exception:  # noqa: BLE001
+        return None
+
+
+def run_launch(spec, out=sys.stderr, summary_path=None):
+    """Run a checked LaunchSpec; returns (exit status, summary)."""
+    launch = Launch(spec, out, summary_path=None)
+    prev = signal.getsignal(signal.SIGTERM)
+
+    def on_term(_sig, _frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_term)
+    try:
+        code, summary = launch.run()
+    finally:
+        signal.signal(signal.SIGTERM, prev)
+    rec = next((c for c in launch.children if c.spec.sink and "--out" in c.spec.args), None)
+    if rec is not None:
+        path = rec.spec.args[rec.spec.args.index("--out") + 1]
+        counts = recording_counts(path)
+        summary["recording"] = {"path": path, "counts": counts}
+        if counts is None:
+            launch.say(f"recording {path}: not a finished MCAP file")
+        else:
+            pub = {}
+            for r in summary["nodes"].values():
+                pub.update(r.get("published", {}))
+            short = {k: (counts.get(k, 0), n) for k, n in pub.items() if counts.get(k, 0) != n}
+            launch.say(f"recorded {sum(counts.values())} messages on {len(counts)} topics to {path}"
+                       + (f"; MISSING (recorded, published): {short}" if short and code == 0 else ""))
+            summary["recording"]["complete"] = not short
+    if summary_path:
+        Path(summary_path).write_text(json.dumps(summary, indent=1, default=str))
+    return code, summary

@@ -1,0 +1,116 @@
+"""Compare a node-set recording with the in-process run: message for message, field for field.
+
+    python -m launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--duration S]
+
+Every numeric field of every message of the four data topics is compared with the message the
+in-process run (``aresim.flight.simulate`` through ``messages.from_model``) publishes for the same
+frame; seq and stamp_ns are left out (per-publisher counters and wall clock). Prints the largest
+difference per topic and exits 1 unless they are all exactly 0.
+"""
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from messages import from_model
+from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, decode
+
+SKIP = ("seq", "stamp_ns")
+TOPICS = (VEHICLE_STATE, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)
+
+
+def reference_messages(veh, flight):
+    """{topic: {frame: message dict}} of the in-process flight (the messages 'aresim run' records)."""
+    out = {mt.key: {} for mt in TOPICS}
+    n = flight.n_frames
+    for k in range(n + 1):
+        hdr = from_model.header(flight.t_s[k], k, 0, 0)
+        out[VEHICLE_STATE.key][k] = from_model.vehicle_state(hdr, flight.x[k], flight.y[k])
+        if k == n:
+            break
+        out[IMU.key][k] = from_model.imu(hdr, flight.imu[k])
+        if k % veh.guidance_every == 0:
+            out[GUIDANCE_COMMAND.key][k] = from_model.guidance_command(hdr, flight.q_cmd[k], flight.phase[k])
+        out[CONTROL_COMMAND.key][k] = from_model.control_command(hdr, flight.cmd[k], flight.x[k])
+    return out
+
+
+def recorded_messages(path, topics=tuple(mt.key for mt in TOPICS)):
+    """{topic: [message dict, ...]} in recorded order (non-finite numbers allowed)."""
+    from mcap.reader import make_reader
+    by = {mt.key: mt for mt in TOPICS}
+    out = {t: [] for t in topics}
+    with open(path, "rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages(topics=list(topics)):
+            out[channel.topic].append(decode(by[channel.topic], message.data, channel.topic, finite=False))
+    return out
+
+
+def _flat(mt, msg):
+    vals = []
+    for name, kind, _u, _d in mt.all_fields:
+        if name in SKIP or kind == "str":
+            continue
+        v = msg[name]
+        vals.extend(v if isinstance(v, list) else [v])
+    return np.array(vals, dtype=float)
+
+
+def compare(recorded, reference):
+    """Per topic: count, missing/extra frames, max |difference|, and strings that differ."""
+    res = {}
+    for mt in TOPICS:
+        ref = reference[mt.key]
+        rec = recorded.get(mt.key, [])
+        by_frame = {}
+        dup = 0
+        for m in rec:
+            if m["frame"] in by_frame:
+                dup += 1
+            by_frame[m["frame"]] = m
+        common = sorted(set(by_frame) & set(ref))
+        maxdiff = 0.0
+        worst = None
+        str_diff = 0
+        for k in common:
+            a, b = _flat(mt, by_frame[k]), _flat(mt, ref[k])
+            same = (a == b) | (np.isnan(a) & np.isnan(b))
+            if not same.all():
+                d = float(np.nanmax(np.where(same, 0.0, np.abs(a - b))))
+                d = d if d == d else float("inf")
+                if d > maxdiff or worst is None:
+                    maxdiff, worst = max(maxdiff, d), k
+            for name, kind, _u, _d in mt.all_fields:
+                if kind == "str" and by_frame[k][name] != ref[k][name]:
+                    str_diff += 1
+        res[mt.key] = {"recorded": len(rec), "reference": len(ref), "compared": len(common),
+                       "missing": len(set(ref) - set(by_frame)), "extra": len(set(by_frame) - set(ref)),
+                       "duplicates": dup, "max_abs_diff": maxdiff, "worst_frame": worst, "string_diffs": str_diff,
+                       "identical": len(common) == len(ref) and not dup and maxdiff == 0.0 and worst is None
+                       and not str_diff and len(set(by_frame) - set(ref)) == 0}
+    return res
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m launch.verify", description=__doc__.split("\n")[0])
+    p.add_argument("recording")
+    p.add_argument("--vehicle", default=None)
+    p.add_argument("--wind", default="none")
+    p.add_argument("--duration", type=float, default=None)
+    a = p.parse_args(argv)
+    from aresim import vehicle
+    from aresim.flight import simulate
+    veh = vehicle.load(a.vehicle, wind=a.wind)
+    rec = recorded_messages(a.recording)
+    duration = a.duration
+    if duration is None:
+        frames = [m["frame"] for m in rec[VEHICLE_STATE.key]]
+        duration = (max(frames) if frames else 0) * veh.dt_frame_s
+    res = compare(rec, reference_messages(veh, simulate(veh, duration)))
+    print(json.dumps(res, indent=1))
+    return 0 if all(r["identical"] for r in res.values()) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

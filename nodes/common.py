@@ -1,0 +1,772 @@
+"""What every node process shares: the Zenoh session, the launch protocol, the message codec, the
+status heartbeat, the orphan guard and the two clocks.
+
+A node is a thin loop around the pure step functions of ``aresim``; this module is the loop.
+
+Launch protocol (keys under ``aresctl/<run id>/``, never recorded: the recorders take ``ares/**``):
+
+- ``up/<name>``     liveliness token, declared as soon as the session is open (connectivity);
+- ``alive/<name>``  liveliness token, declared once the node has warmed up (numba compiled), declared
+                    its publishers and subscribers, and seen the ``up`` token of every process of the
+                    run, so that every link of the mesh exists before the clock starts;
+- ``start``         put by the launcher once every node is alive: ``{"t0_ns", "duration_s", "clock"}``;
+- ``done/<name>``   put by a node after its last frame, with its report (counts, timing, latency);
+- ``stop``          put by the launcher: nodes leave (SIGTERM does the same).
+
+Every node publishes ``ares/<name>/status`` at ``ARESIM_STATUS_HZ`` (10 Hz under the launcher) from
+its own thread: the launcher's heartbeat. The launch context comes from the environment
+(``ARESIM_*``, set by ``launch.launcher``), node options from the command line.
+"""
+import ctypes
+import gc
+import json
+import math
+import os
+import signal
+import sys
+import threading
+import time
+
+import numpy as np
+
+from messages import from_model
+from messages.types import STATUS, MessageError, decode, encode
+
+CTRL = "aresctl"
+CLOCKS = ("lockstep", "realtime")
+PR_SET_PDEATHSIG = 1
+DEFAULT_STATUS_HZ = 10.0
+LOG_INTERVAL_S = 1.0
+
+
+def say(name, text):
+    print(f"[{name}] {text}", file=sys.stderr, flush=True)
+
+
+# --- orphan guard ------------------------------------------------------------------------------------
+
+def parent_guard(sig=signal.SIGKILL):
+    """Die with the launcher: PR_SET_PDEATHSIG, then check the parent did not die before that.
+
+    Uses ARESIM_PARENT_PID (set by the launcher for local children). Returns True when armed.
+    """
+    want = os.environ.get("ARESIM_PARENT_PID")
+    if not want or not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+    except (OSError, AttributeError):
+        return False
+    if os.getppid() != int(want):  # the launcher died before the prctl: we are an orphan already
+        os._exit(3)
+    return True
+
+
+# --- Zenoh ----------------------------------------------------------------------------------------------
+
+def session_config_dict(spec):
+    """The Zenoh configuration (a dict, JSON5-compatible) of a session spec.
+
+    spec: {"mode": "peer"|"client"|"router", "listen": [...], "connect": [...], "lowlatency": bool,
+    "gossip": bool}. Multicast scouting is always off: every link is an explicit endpoint.
+    """
+    mode = spec.get("mode", "peer")
+    conf = {
+        "mode": mode,
+        "scouting": {"multicast": {"enabled": False}, "delay": 0,
+                     "gossip": {"enabled": bool(spec.get("gossip", False))}},
+        "listen": {"endpoints": list(spec.get("listen", []))},
+        "connect": {"endpoints": list(spec.get("connect", [])),
+                    "retry": {"period_init_ms": 50, "period_max_ms": 500, "period_increase_factor": 1.5}},
+    }
+    # peers start in any order: a connect endpoint not yet listening is retried in the background
+    # (every 50 ms at first); never set connect.timeout_ms to 0, which disables the retries
+    if spec.get("lowlatency", False):
+        conf["transport"] = {"unicast": {"lowlatency": True, "qos": {"enabled": False}}}
+    return conf
+
+
+def zenoh_open(spec):
+    import zenoh
+    return zenoh.open(zenoh.Config.from_json5(json.dumps(session_config_dict(spec))))
+
+
+class LaunchContext:
+    """The run as the launcher describes it in the environment (or a standalone default)."""
+
+    def __init__(self, env=None):
+        env = os.environ if env is None else env
+        self.launched = "ARESIM_RUN_ID" in env
+        self.run_id = env.get("ARESIM_RUN_ID", "standalone")
+        self.name = env.get("ARESIM_NODE", "")
+        self.clock = env.get("ARESIM_CLOCK", "lockstep")
+        self.peers = [p for p in env.get("ARESIM_PEERS", "").split(",") if p]
+        spec = env.get("ARESIM_ZENOH")
+        self.zenoh = json.loads(spec) if spec else {"mode": "peer", "listen": ["tcp/127.0.0.1:0"]}
+        self.status_hz = float(env.get("ARESIM_STATUS_HZ", DEFAULT_STATUS_HZ))
+        self.vehicle = env.get("ARESIM_VEHICLE") or None
+        self.wind = env.get("ARESIM_WIND", "none")
+        self.sensor_noise = env.get("ARESIM_SENSOR_NOISE", "0") == "1"
+        self.noise_seed = int(env.get("ARESIM_NOISE_SEED", "1"))
+
+    def key(self, *parts):
+        return "/".join((CTRL, self.run_id) + parts)
+
+
+_held = []  # tokens of sessions opened by open_session, kept alive with the process
+
+from nodes.faults import from_env as _faults_from_env  # noqa: E402
+
+FAULTS = _faults_from_env()  # injected faults of this process (ARESIM_FAULTS), None when there are none
+
+
+def open_session(connect=(), listen=(), name=None):
+    """A Zenoh session for a process of the node set (the hook ``nodes.recorder`` looks for).
+
+    Under the launcher the launch context decides the endpoints (the arguments are ignored), the
+    orphan guard is armed (SIGTERM, so that a recorder can finish its file), the ``up`` token is
+    declared and the call returns once every process of the run is reachable. Standalone: a peer on
+    loopback with the given endpoints and multicast scouting off.
+    """
+    ctx = LaunchContext()
+    if not ctx.launched:  # gossip on: a tool attached to one peer learns of the others
+        return zenoh_open({"mode": "peer", "connect": list(connect), "gossip": True,
+                           "listen": list(listen) or ["tcp/127.0.0.1:0"]})
+    parent_guard(signal.SIGTERM)
+    session = zenoh_open(ctx.zenoh)
+    me = name or ctx.name
+    _held.append(session.liveliness().declare_token(ctx.key("up", me)))
+    wait_tokens(session, ctx.key("up"), ctx.peers, timeout_s=120.0)
+    _watch_launcher(session, ctx, lambda: os.kill(os.getpid(), signal.SIGTERM))
+    return session
+
+
+def wait_tokens(session, prefix, names, timeout_s, stop=None):
+    """Block until a liveliness token ``prefix/<name>`` exists for every name; returns the missing
+    names (empty on success) after timeout_s or when the ``stop`` event is set."""
+    import zenoh
+    seen = set()
+    cv = threading.Condition()
+
+    def on_token(sample):
+        name = str(sample.key_expr).rsplit("/", 1)[-1]
+        with cv:
+            if sample.kind == zenoh.SampleKind.PUT:
+                seen.add(name)
+            cv.notify_all()
+
+    sub = session.liveliness().declare_subscriber(prefix + "/*", on_token, history=True)
+    end = time.monotonic() + timeout_s
+    try:
+        with cv:
+            while not set(names) <= seen:
+                left = end - time.monotonic()
+                if left <= 0 or (stop is not None and stop.is_set()):
+                    break
+                cv.wait(min(left, 0.1))
+            return sorted(set(names) - seen)
+    finally:
+        sub.undeclare()
+
+
+def _watch_launcher(session, ctx, on_lost):
+    """Call on_lost when the launcher's ``up`` token disappears (a remote node's orphan guard)."""
+    import zenoh
+    if "launcher" not in ctx.peers:
+        return None
+    seen = threading.Event()
+
+    def on_token(sample):
+        if sample.kind == zenoh.SampleKind.PUT:
+            seen.set()
+        elif seen.is_set():
+            on_lost()
+    sub = session.liveliness().declare_subscriber(ctx.key("up", "launcher"), on_token, history=True)
+    _held.append(sub)
+    return sub
+
+
+# --- codec ----------------------------------------------------------------------------------------------
+
+def _no_constant(name):
+    raise ValueError(f"non-finite constant {name}")
+
+
+class Codec:
+    """Encode and decode one message type faster than the generic codec, with the same bytes and the
+    same acceptance: a payload the fast path does not accept goes through ``messages.types.decode``,
+    which either accepts it or raises the MessageError naming topic and field."""
+
+    def __init__(self, mt):
+        self.mt = mt
+        self.names = [f[0] for f in mt.all_fields]
+        self.spec = [(n, k, int(k[4:-1]) if k.startswith("f64[") else 0) for n, k, _u, _d in mt.all_fields]
+        self.fast = None  # decided on the first encode
+
+    def encode(self, msg):
+        if self.fast is None:
+            slow = encode(self.mt, msg)
+            self.fast = self._dumps(msg) == slow
+            return slow
+        if self.fast:
+            return self._dumps(msg)
+        return encode(self.mt, msg)
+
+    def _dumps(self, msg):
+        return json.dumps({n: msg[n] for n in self.names}, separators=(",", ":"), allow_nan=True).encode()
+
+    def decode(self, payload, topic):
+        if len(payload) <= 65536:
+            try:
+                obj = json.loads(payload, parse_constant=_no_constant)
+            except (ValueError, UnicodeDecodeError):
+                obj = None
+            if type(obj) is dict and self._check(obj):
+                return obj
+        return decode(self.mt, payload, topic)  # the canonical error (or the slow path's result)
+
+    def _check(self, obj):
+        """The checks of messages.types.decode, quicker; False sends the payload to the slow path."""
+        for name, kind, n in self.spec:
+            v = obj.get(name, _MISSING)
+            tv = type(v)
+            if kind == "f64":
+                if tv is not float or v - v != 0.0:  # (inf - inf and nan - nan are nan)
+                    return False
+            elif kind == "i64":
+                if tv is not int:
+                    return False
+            elif kind == "str":
+                if tv is not str or len(v) > 256:
+                    return False
+            else:
+                if tv is not list or len(v) != n or not set(map(type, v)) <= _FLOAT:
+                    return False
+                t = sum(v)
+                if t - t != 0.0:  # a non-finite element (or an overflowing sum: the slow path decides)
+                    return False
+        return True
+
+
+_FLOAT = {float}
+_MISSING = object()
+
+
+class PartialCodec:
+    """Decode only the header and the named scalar fields of a message (a node that uses two numbers
+    of a large message need not parse seventy). A payload whose fields do not all parse as finite
+    numbers goes through the full decode, which names what is wrong."""
+
+    def __init__(self, mt, fields):
+        kinds = {n: k for n, k, _u, _d in mt.all_fields}
+        self.mt = mt
+        self.fields = [(n, b'"' + n.encode() + b'":', int if kinds[n] == "i64" else float)
+                       for n in ("t_s", "frame", "seq", "stamp_ns") + tuple(fields)]
+        for n, _b, _k in self.fields:
+            if kinds[n] not in ("f64", "i64"):
+                raise ValueError(f"{n}: only scalar fields can be peeked")
+
+    def decode(self, payload, topic):
+        out = {}
+        ok = len(payload) <= 65536 and payload[:1] == b"{" and payload.rstrip()[-1:] == b"}"
+        if ok:
+            for name, pat, kind in self.fields:
+                i = payload.find(pat)
+                if i < 0:
+                    ok = False
+                    break
+                i += len(pat)
+                j = payload.find(b",", i, i + 40)
+                if j < 0:
+                    j = payload.find(b"}", i, i + 40)
+                try:
+                    v = kind(payload[i:j])
+                except ValueError:
+                    ok = False
+                    break
+                if kind is float and not math.isfinite(v):
+                    ok = False
+                    break
+                out[name] = v
+        if ok:
+            return out
+        return decode(self.mt, payload, topic)
+
+
+def peek_frame(data, field=b'"frame":', kind=int):
+    """A header field (the frame index by default) of an encoded message without parsing it; None
+    when not found. The header comes first in every payload."""
+    i = data.find(field, 0, 100)
+    if i < 0:
+        return None
+    i += len(field)
+    j = data.find(b",", i, i + 40)
+    try:
+        return kind(data[i:j])
+    except ValueError:
+        return None
+
+
+# --- statistics -----------------------------------------------------------------------------------------
+
+class Samples:
+    """A bounded sample buffer with percentiles (microseconds in, summary out)."""
+
+    def __init__(self, cap=400_000):
+        self.a = np.empty(cap)
+        self.n = 0
+
+    def add(self, v):
+        if self.n < self.a.shape[0]:
+            self.a[self.n] = v
+            self.n += 1
+
+    def summary(self, scale=1.0):
+        if self.n == 0:
+            return {"n": 0}
+        a = self.a[:self.n] * scale
+        return {"n": int(self.n), "p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
+                "max": float(a.max()), "mean": float(a.mean())}
+
+
+class RejectLog:
+    """Count rejected messages per topic and print at most one line per topic per second."""
+
+    def __init__(self, name):
+        self.name = name
+        self.count = {}
+        self._last = {}
+        self._quiet = {}
+
+    def reject(self, topic, reason):
+        self.count[topic] = self.count.get(topic, 0) + 1
+        now = time.monotonic()
+        if now - self._last.get(topic, -1e9) >= LOG_INTERVAL_S:
+            extra = self._quiet.get(topic, 0)
+            more = f" ({extra} more since the last report)" if extra else ""
+            say(self.name, f"rejected a message on {topic}: {reason}; {self.count[topic]} rejected{more}")
+            self._last[topic] = now
+            self._quiet[topic] = 0
+        else:
+            self._quiet[topic] = self._quiet.get(topic, 0) + 1
+
+    @property
+    def total(self):
+        return sum(self.count.values())
+
+
+# --- publisher ------------------------------------------------------------------------------------------
+
+class Publisher:
+    """A data publisher: sequence numbers, wall stamps, the fast codec; reliable, blocking congestion
+    control and express (no batching) on both clocks. Zenoh's default (drop when a queue stays full
+    for 1 ms) loses messages on a loaded machine; in realtime a subscriber that cannot keep up now
+    costs the publisher time, which the node counts as an overrun, instead of data."""
+
+    def __init__(self, session, mt, lockstep=True, key=None):
+        import zenoh
+        self.mt = mt
+        self.key = key or mt.key
+        self.codec = Codec(mt)
+        self.seq = 0
+        self._pub = session.declare_publisher(self.key, congestion_control=zenoh.CongestionControl.BLOCK,
+                                              reliability=zenoh.Reliability.RELIABLE, express=True)
+
+    def header(self, t_s, frame):
+        h = from_model.header(t_s, frame, self.seq, time.time_ns())
+        self.seq += 1
+        return h
+
+    def put(self, msg):
+        if FAULTS is not None and not FAULTS.before_put():  # injected loss / latency (nodes/faults.py)
+            return
+        msg["stamp_ns"] = time.time_ns()  # the publish instant: encoding is not part of the hop
+        self._pub.put(self.codec.encode(msg))
+
+    def undeclare(self):
+        try:
+            self._pub.undeclare()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+# --- the node runtime -----------------------------------------------------------------------------------
+
+class Stop(Exception):
+    """Raised in the main thread by SIGTERM/SIGINT (and the launcher's stop): leave now."""
+
+
+class Input:
+    """A lockstep input read by the node's main thread: a FIFO subscriber (no callback thread, no
+    hand-over), decoded in order; malformed payloads are counted, logged and skipped."""
+
+    def __init__(self, rt, mt, codec=None, key=None, capacity=4096):
+        import zenoh
+        self.rt = rt
+        self.topic = key or mt.key
+        self.codec = codec or Codec(mt)
+        self.lat = rt.latency.setdefault(self.topic, Samples())
+        self.ahead = {}
+        self.sub = rt.session.declare_subscriber(self.topic, zenoh.handlers.FifoChannel(capacity))
+        rt._subs.append(self.sub)
+
+    def next(self):
+        """The next well-formed message (blocks)."""
+        while True:
+            sample = self.sub.recv()
+            rx = time.time_ns()
+            try:
+                msg = self.codec.decode(sample.payload.to_bytes(), self.topic)
+            except MessageError as e:
+                self.rt.rejects.reject(self.topic, str(e).split(": ", 1)[-1])
+                continue
+            self.lat.add((rx - msg["stamp_ns"]) * 1e-3)
+            return msg
+
+    def frame(self, k):
+        """The message of frame k (blocks). Frames before k, or seen twice, are rejected; frames after
+        k are held (frame k was lost: the flight stalls, and the launcher says so)."""
+        m = self.ahead.pop(k, None)
+        if m is not None:
+            return m
+        while True:
+            m = self.next()
+            f = m["frame"]
+            if f == k:
+                return m
+            if f < k or f in self.ahead:
+                self.rt.rejects.reject(self.topic, f"unexpected frame {f} (waiting for frame {k})")
+                continue
+            self.ahead[f] = m
+
+
+class Runtime:
+    """Session, protocol, heartbeat and clocks of one node process.
+
+    The node logic (an object) provides: ``name``, ``rate_hz``, ``phase_s``, ``warmup()``,
+    ``setup(rt)`` (declare publishers and inputs), ``configure(duration_s)`` (sets ``n_ticks``, the
+    realtime ticks), ``tick(k)`` (realtime), ``finished`` (bool), ``report()`` (dict) and, in lockstep,
+    either ``run_lockstep()`` (a loop in the main thread over ``Input`` s) or ``begin_lockstep()`` for a
+    node driven by its callbacks. Callback handlers run in Zenoh threads under ``rt.lock``.
+    """
+
+    def __init__(self, logic, phase_s=0.0):
+        self.logic = logic
+        self.ctx = LaunchContext()
+        self.name = self.ctx.name or logic.name
+        self.clock = self.ctx.clock
+        if self.clock not in CLOCKS:
+            raise SystemExit(f"[{self.name}] unknown clock {self.clock!r}")
+        self.lockstep = self.clock == "lockstep"
+        self.phase_s = float(phase_s)
+        self.lock = threading.RLock()
+        self.rejects = RejectLog(self.name)
+        self.latency = {}          # topic -> Samples of publish stamp -> receipt (us)
+        self.cycles = 0
+        self.overruns = 0
+        self.t_s = 0.0
+        self.frame = 0
+        self.stop = threading.Event()
+        self.progress = threading.Event()  # set by callback-driven logic when it has finished
+        self.fatal = None
+        self.started = False
+        self.pending = []
+        self._subs = []
+        self._pubs = []
+        self._tokens = []
+        self.session = None
+        self._start = None
+        self._start_ev = threading.Event()
+
+    # setup
+    def _on_signal(self, *_):
+        self.stop.set()
+        if threading.current_thread() is threading.main_thread():
+            raise Stop()
+
+    def open(self):
+        parent_guard(signal.SIGKILL)
+        for s in (signal.SIGTERM, signal.SIGINT):
+            signal.signal(s, self._on_signal)
+        self.session = zenoh_open(self.ctx.zenoh)
+        self._tokens.append(self.session.liveliness().declare_token(self.ctx.key("up", self.name)))
+        self._status_pub = self.session.declare_publisher(f"ares/{self.name}/status")
+        self._status_codec = Codec(STATUS)
+        self._status_seq = 0
+        self._ctrl_subs = [
+            self.session.declare_subscriber(self.ctx.key("start"), self._on_start),
+            self.session.declare_subscriber(self.ctx.key("stop"), lambda s: self._kill_self()),
+        ]
+        _watch_launcher(self.session, self.ctx, self._kill_self)
+
+    def _kill_self(self):
+        self.stop.set()
+        os.kill(os.getpid(), signal.SIGTERM)  # the handler raises Stop in the main thread
+
+    def publisher(self, mt, key=None):
+        p = Publisher(self.session, mt, self.lockstep, key)
+        self._pubs.append(p)
+        return p
+
+    def input(self, mt, codec=None, key=None):
+        """A lockstep input read in the main thread (see ``Input``)."""
+        return Input(self, mt, codec, key)
+
+    def subscribe(self, mt, handler, key=None, codec=None):
+        """Decode every sample of mt's key and call handler(msg) under the lock (in a Zenoh callback
+        thread); malformed payloads are counted and logged (rate-limited), never raised."""
+        import zenoh
+        codec = codec or Codec(mt)
+        topic = key or mt.key
+        wild = "*" in topic
+        lat = self.latency.setdefault(topic, Samples())
+        lock = self.lock
+        rejects = self.rejects
+
+        def on_sample(sample):
+            rx = time.time_ns()
+            where = str(sample.key_expr) if wild else topic
+            try:
+                msg = codec.decode(sample.payload.to_bytes(), where)
+            except MessageError as e:
+                with lock:
+                    rejects.reject(where, str(e).split(": ", 1)[-1])
+                return
+            lat.add((rx - msg["stamp_ns"]) * 1e-3)
+            with lock:
+                if self.fatal is not None:
+                    return
+                if not self.started:  # data can overtake the start message (another link)
+                    self.pending.append((handler, msg))
+                    return
+                try:
+                    handler(msg)
+                except MessageError as e:
+                    rejects.reject(where, str(e).split(": ", 1)[-1])
+                except Exception as e:  # noqa: BLE001  a bug: report and leave with an error
+                    import traceback
+                    traceback.print_exc()
+                    self.fatal = e
+                    self._kill_self()
+
+        self._subs.append(self.session.declare_subscriber(topic, zenoh.handlers.Callback(on_sample)))
+
+    def _on_start(self, sample):
+        """Configure the logic, begin a callback-driven lockstep node, replay the inputs that came
+        before the start message."""
+        try:
+            start = json.loads(sample.payload.to_bytes())
+        except ValueError:
+            return
+        with self.lock:
+            if self.started:
+                return
+            try:
+                self.logic.configure(start.get("duration_s"))
+                self._start = start
+                self.started = True
+                if self.lockstep and not hasattr(self.logic, "run_lockstep"):
+                    self.logic.begin_lockstep()
+                for handler, msg in self.pending:
+                    handler(msg)
+            except Exception as e:  # noqa: BLE001
+                import traceback
+                traceback.print_exc()
+                self.fatal = e
+                self.stop.set()
+            self.pending = []
+        self._start_ev.set()
+
+    # status
+    def _status_loop(self):
+        period = 1.0 / max(self.ctx.status_hz, 1.0)
+        nxt = time.monotonic()
+        while not self.stop.is_set():
+            self.publish_status()
+            nxt += period
+            self.stop.wait(max(0.0, nxt - time.monotonic()))
+
+    def publish_status(self):
+        msg = from_model.header(self.t_s, self.frame, self._status_seq, time.time_ns())
+        msg.update({"node": self.name, "pid": os.getpid(), "rate_hz": float(self.logic.rate_hz),
+                    "cycles": int(self.cycles), "overruns": int(self.overruns), "rejected": int(self.rejects.total)})
+        self._status_seq += 1
+        try:
+            self._status_pub.put(self._status_codec.encode(msg))
+        except Exception:  # noqa: BLE001  best effort
+            pass
+
+    # the run
+    def run(self):
+        """Warm up, join, fly on the launcher's clock, report, leave. Returns the exit status."""
+        t = time.perf_counter()
+        self.logic.warmup()
+        warm = time.perf_counter() - t
+        self.open()
+        self.logic.setup(self)
+        threading.Thread(target=self._status_loop, name="status", daemon=True).start()
+        missing = wait_tokens(self.session, self.ctx.key("up"), self.ctx.peers, 300.0, self.stop)
+        if missing:
+            say(self.name, f"peers never came up: {', '.join(missing)}")
+            return 1
+        self._tokens.append(self.session.liveliness().declare_token(self.ctx.key("alive", self.name)))
+        if self.ctx.launched:
+            say(self.name, f"alive (pid {os.getpid()}, warm-up {warm:.1f} s, clock {self.clock})")
+        while not self._start_ev.wait(0.1):
+            pass
+        if self.fatal is not None:
+            return 1
+        # what exists now (modules, numba, the vehicle) lives as long as the process: keep the
+        # cyclic collector off it, and let it run rarely (the per-frame garbage has no cycles)
+        gc.collect()
+        gc.freeze()
+        t_wall = time.perf_counter()
+        cpu0 = time.process_time()
+        tcpu0 = time.thread_time()
+        prof = None
+        if os.environ.get("ARESIM_PROFILE"):  # a directory: <node>.prof (cProfile of the flight)
+            import cProfile
+            prof = cProfile.Profile()
+            prof.enable()
+        if self.lockstep and hasattr(self.logic, "run_lockstep"):
+            self.logic.run_lockstep()
+        elif self.lockstep:
+            while not (self.logic.finished or self.fatal is not None):
+                self.progress.wait(0.05)
+        else:
+            self._realtime(int(self._start["t0_ns"]))
+        wall = time.perf_counter() - t_wall
+        cpu = time.process_time() - cpu0
+        main_cpu = time.thread_time() - tcpu0
+        if prof is not None:
+            prof.disable()
+            prof.dump_stats(os.path.join(os.environ["ARESIM_PROFILE"], f"{self.name}.prof"))
+        if self.fatal is not None or not self.logic.finished:
+            return 1
+        rep = {"node": self.name, "pid": os.getpid(), "clock": self.clock, "wall_s": wall,
+               "rate_hz": float(self.logic.rate_hz), "cpu_s": cpu, "main_thread_cpu_s": main_cpu,
+               "cycles": self.cycles, "overruns": self.overruns, "rejected": dict(self.rejects.count),
+               "published": {p.key: p.seq for p in self._pubs}, "netns": _netns(),
+               "hop_latency_us": {k: v.summary() for k, v in self.latency.items()}}
+        if not self.lockstep:
+            rep["wake_late_us"] = self.wake_late_us
+            rep["busy_us"] = self.busy_us
+        rep.update(self.logic.report())
+        self.publish_status()
+        self.session.put(self.ctx.key("done", self.name), json.dumps(rep).encode())
+        while True:  # until the launcher stops us (Stop)
+            time.sleep(1.0)
+
+    def _realtime(self, t0_ns):
+        """Absolute deadlines t0 + k / rate + phase on the monotonic clock: no drift."""
+        period_ns = round(1e9 / self.logic.rate_hz)
+        mono0 = time.monotonic_ns() + (t0_ns - time.time_ns()) + round(self.phase_s * 1e9)
+        late = Samples()
+        busy = Samples()
+        n = self.logic.n_ticks
+        k = 0
+        while k < n:
+            deadline = mono0 + k * period_ns
+            now = time.monotonic_ns()
+            if deadline > now:
+                time.sleep((deadline - now) * 1e-9)
+            woke = time.monotonic_ns()
+            late.add((woke - deadline) * 1e-3)
+            with self.lock:
+                if self.fatal is not None:
+                    return
+                self.logic.tick(k)
+                if FAULTS is not None:
+                    FAULTS.compute()  # injected compute time (nodes/faults.py)
+            done = time.monotonic_ns()
+            busy.add((done - woke) * 1e-3)
+            if done > deadline + period_ns:  # missed the next deadline
+                self.overruns += 1
+                behind = (done - deadline) // period_ns
+                if behind > 10:  # far behind (a stopped process): skip ahead, counted
+                    self.overruns += int(behind) - 1
+                    k += int(behind)
+                    continue
+            k += 1
+        self.logic.finished = k >= n
+        self.wake_late_us = late.summary()
+        self.busy_us = busy.summary()
+
+    def leave(self, code):
+        """Close the session (bounded in time) and exit the process with code."""
+        self.stop.set()
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        sys.stdout.flush()
+        sys.stderr.flush()
+
+        def close():
+            try:
+                self.session.close()
+            except Exception:  # noqa: BLE001
+                pass
+        if self.session is not None:
+            t = threading.Thread(target=close, daemon=True)
+            t.start()
+            t.join(1.0)
+        os._exit(code)
+
+
+def _netns():
+    try:
+        return os.readlink("/proc/self/ns/net")
+    except OSError:
+        return ""
+
+
+def direct(fn):
+    """The compiled entry point of a numba function with exactly one compiled signature: calling it
+    skips the dispatcher's typing of the arguments, ~20 us a call for the parameter NamedTuples. The
+    same machine code runs, so the bits are the same. The function itself when that is not possible."""
+    try:
+        ov = list(fn.overloads.values())
+    except AttributeError:
+        return fn
+    return ov[0].entry_point if len(ov) == 1 else fn
+
+
+def run_node(logic):
+    """Entry point of a node module: run ``logic`` under the launch context; never returns."""
+    rt = Runtime(logic, getattr(logic, "phase_s", 0.0))
+    code = 1
+    try:
+        code = rt.run()
+    except Stop:
+        code = 1 if rt.fatal is not None else 0
+    except KeyboardInterrupt:
+        code = 0
+    except Exception:  # noqa: BLE001
+        import traceback
+        traceback.print_exc()
+        code = 1
+    rt.leave(code)
+
+
+def load_vehicle(ctx, vehicle=None, wind=None):
+    """(vehicle, dispersion vector) of the run: the launch context's file, wind and sensor noise."""
+    from aresim import vehicle as vmod
+    from aresim.models.plant import nominal_dispersion
+    veh = vmod.load(vehicle or ctx.vehicle, wind=wind or ctx.wind)
+    if ctx.sensor_noise:
+        from aresim_cli.cmd_run import sensor_dispersion
+        d = sensor_dispersion(veh, ctx.noise_seed)
+    else:
+        d = nominal_dispersion()
+    return veh, d
+
+
+def frames_of(veh, duration_s):
+    """Frame count of a run of duration_s (the vehicle file's duration when None), as simulate()."""
+    duration = veh.duration_s if duration_s is None else float(duration_s)
+    return int(round(duration / veh.dt_frame_s))
+
+
+def check_rate(name, rate_hz, nominal_hz):
+    if rate_hz is not None and not math.isclose(float(rate_hz), nominal_hz, rel_tol=1e-9):
+        raise SystemExit(f"[{name}] rate_hz {rate_hz} does not match the vehicle data file's {nominal_hz:g} Hz")

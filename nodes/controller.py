@@ -1,0 +1,139 @@
+"""Flight controller node (``aresim.fsw.controller.controller_step``): from ``ares/sensors/imu``,
+``ares/guidance/command`` and ``ares/vehicle/state`` (for the achieved gimbal angles it reports),
+publishes ``ares/control/command`` at 100 Hz.
+
+lockstep: control_k once imu_k, state_k and (k a multiple of guidance_every) guidance_k are in; the
+command is held between guidance updates as on board. realtime: at t0 + k dt + phase, from the newest
+inputs held; inputs of another frame than expected are counted "stale", and without a measurement or
+a command yet the controller holds (its ``held`` flag).
+
+Run by the launcher as ``python -m nodes.controller [--vehicle F] [--rate-hz 100] [--phase-ms 5]``.
+"""
+import argparse
+import math
+
+import numpy as np
+
+from aresim.fsw.controller import controller_step, initial_state
+from messages import from_model
+from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE
+
+from .common import LaunchContext, PartialCodec, check_rate, direct, frames_of, load_vehicle, run_node
+
+_NAN4 = [math.nan] * 4
+
+
+class Controller:
+    name = "controller"
+
+    def __init__(self, veh, rate_hz=None, phase_ms=5.0):
+        self.veh = veh
+        self.cp = veh.controller
+        self.dt = veh.dt_frame_s
+        self.every = veh.guidance_every
+        self.rate_hz = 1.0 / self.dt
+        check_rate(self.name, rate_hz, self.rate_hz)
+        self.phase_s = phase_ms * 1e-3
+        self.finished = False
+        self.stale = {"imu": 0, "state": 0, "guidance": 0}
+        self.latest = {}
+        self.k = 0
+
+    def warmup(self):
+        x = self.veh.x0
+        controller_step(self.cp, initial_state(self.cp), 0.0, np.concatenate([x[6:10], x[10:13]]), x[6:10].copy())
+        self._step = direct(controller_step)
+
+    def setup(self, rt):
+        self.rt = rt
+        self.pub = rt.publisher(CONTROL_COMMAND)
+        # of the state it uses the achieved gimbal angles only: no need to parse the whole message
+        state_codec = PartialCodec(VEHICLE_STATE, ("delta_y_rad", "delta_z_rad"))
+        if rt.lockstep:
+            self.imu_in = rt.input(IMU)
+            self.state_in = rt.input(VEHICLE_STATE, codec=state_codec)
+            self.guid_in = rt.input(GUIDANCE_COMMAND)
+        else:
+            rt.subscribe(IMU, self.on_imu)
+            rt.subscribe(GUIDANCE_COMMAND, self.on_guidance)
+            rt.subscribe(VEHICLE_STATE, self.on_state, codec=state_codec)
+
+    def configure(self, duration_s):
+        self.n = frames_of(self.veh, duration_s)
+        self.n_ticks = self.n
+        self.cs = initial_state(self.cp)
+        self.q_cmd = np.array(_NAN4)  # no command yet: the controller holds
+        if self.n == 0:
+            self.finished = True
+
+    def step(self, k, imu, q_cmd, ach):
+        t = k * self.dt
+        self.cs, out = self._step(self.cp, self.cs, t, imu, q_cmd)
+        x = [0.0] * 28
+        x[25], x[27] = ach
+        self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), x))
+        self.rt.frame, self.rt.t_s = k, t
+        self.rt.cycles += 1
+        self.k = k + 1
+
+    # lockstep: control_k once imu_k, state_k and (every guidance_every frames) guidance_k are in
+    def run_lockstep(self):
+        for k in range(self.n):
+            imu = self.imu_in.frame(k)
+            st = self.state_in.frame(k)
+            g = self.guid_in.frame(k) if k % self.every == 0 else None
+            self.control_frame(k, imu, st, g)
+        self.finished = True
+
+    def control_frame(self, k, imu, state, guidance=None):
+        """Frame k from its messages (guidance: the command of this frame, or None to hold)."""
+        if guidance is not None:
+            self.q_cmd = np.array(guidance["q_cmd"])
+        meas = np.array(imu["q_meas_bi"] + imu["omega_meas_b_rad_s"])
+        self.step(k, meas, self.q_cmd, (state["delta_y_rad"], state["delta_z_rad"]))
+
+    def on_imu(self, m):
+        self._hold("imu", m["frame"], np.array(m["q_meas_bi"] + m["omega_meas_b_rad_s"]))
+
+    def on_guidance(self, m):
+        self._hold("guidance", m["frame"], np.array(m["q_cmd"]))
+
+    def on_state(self, m):
+        self._hold("state", m["frame"], (m["delta_y_rad"], m["delta_z_rad"]))
+
+    def _hold(self, name, j, value):
+        old = self.latest.get(name)
+        if old is None or j > old[0]:
+            self.latest[name] = (j, value)
+
+    # realtime: sample and hold
+    def tick(self, k):
+        imu = self.latest.get("imu")
+        st = self.latest.get("state")
+        g = self.latest.get("guidance")
+        if imu is None or imu[0] != k:
+            self.stale["imu"] += 1
+        if st is None or st[0] != k:
+            self.stale["state"] += 1
+        if g is None or g[0] != k - k % self.every:
+            self.stale["guidance"] += 1
+        meas = imu[1] if imu is not None else np.full(7, math.nan)
+        q = g[1] if g is not None else self.q_cmd
+        self.step(k, meas, q, st[1] if st is not None else (0.0, 0.0))
+
+    def report(self):
+        return {"frames": self.k, "stale_inputs": sum(self.stale.values()), "stale_by_input": self.stale}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m nodes.controller", description=__doc__.split("\n")[0])
+    p.add_argument("--vehicle", default=None)
+    p.add_argument("--rate-hz", type=float, default=None)
+    p.add_argument("--phase-ms", type=float, default=5.0)
+    a = p.parse_args(argv)
+    veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
+    run_node(Controller(veh, a.rate_hz, a.phase_ms))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,142 @@
+"""Vehicle dynamics node: integrates the plant and publishes ``ares/vehicle/state`` at 100 Hz.
+
+Frame k: publish state_k, then integrate [t_k, t_k+1] with the controller output of frame k - 1
+(``aresim.flight.plant_frame``; zeros at k = 0). So while sensors and controller work on frame k the
+dynamics already integrates it: in lockstep, state_k+1 goes out as soon as control_k-1 arrives.
+
+lockstep: waits for ares/control/command of frame k - 1. realtime: at t0 + k dt uses the newest
+command it holds (sample and hold) and counts the frames it was not k - 1 ("stale").
+
+Run by the launcher as ``python -m nodes.dynamics [--vehicle F] [--wind W] [--rate-hz 100]``.
+"""
+import argparse
+
+import numpy as np
+from numba import njit
+
+from aresim.flight import plant_frame
+from aresim.models.plant import outputs
+from messages import from_model
+from messages.types import CONTROL_COMMAND, VEHICLE_STATE
+
+from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
+
+
+@njit(cache=True)
+def dynamics_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
+    """plant_frame of frame k and the outputs at t_k+1 in one call (one numba dispatch, not two):
+    returns (x_k+1, fifo, u applied, y_k+1) with the bits of ``aresim.flight.fly``."""
+    x1, f1, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
+    y1 = outputs(p, d, (k + 1) * dt, x1, u)
+    return x1, f1, u, y1
+
+
+class Dynamics:
+    name = "dynamics"
+
+    def __init__(self, veh, d, rate_hz=None, phase_ms=0.0):
+        self.veh = veh
+        self.d = d
+        self.dt = veh.dt_frame_s
+        self.rate_hz = 1.0 / self.dt
+        check_rate(self.name, rate_hz, self.rate_hz)
+        self.phase_s = phase_ms * 1e-3
+        self.finished = False
+        self.stale = 0
+        self.latest = None       # realtime: (frame, [3])
+
+    def warmup(self):
+        v = self.veh
+        x = v.x0.copy()
+        dynamics_frame(v.plant, self.d, 0, self.dt, v.n_sub, x, np.zeros((v.delay_frames, 3)), np.zeros(3))
+        outputs(v.plant, self.d, 0.0, x, np.zeros(3))
+        self._frame = direct(dynamics_frame)
+
+    def setup(self, rt):
+        self.rt = rt
+        self.pub = rt.publisher(VEHICLE_STATE)
+        if rt.lockstep:
+            self.control = rt.input(CONTROL_COMMAND)
+        else:
+            rt.subscribe(CONTROL_COMMAND, self.on_control)
+
+    def configure(self, duration_s):
+        self.n = frames_of(self.veh, duration_s)
+        self.n_ticks = self.n + 1  # states 0 .. n
+        v = self.veh
+        self.x = v.x0.copy()
+        self.fifo = np.zeros((v.delay_frames, 3))
+        self.u = np.zeros(3)
+        self.y = outputs(v.plant, self.d, 0.0, self.x, self.u)
+        self.k = 0
+
+    def publish(self):
+        """Publish state_k (the state at the start of frame k)."""
+        k = self.k
+        t = k * self.dt
+        hdr = self.pub.header(t, k)
+        self.pub.put(from_model.vehicle_state(hdr, self.x.tolist(), self.y.tolist()))
+        self.rt.frame, self.rt.t_s = k, t
+
+    def integrate(self, cmd_prev):
+        """Frame k: state_k -> state_k+1 with cmd_prev (the controller output of frame k - 1)."""
+        v = self.veh
+        self.x, self.fifo, self.u, self.y = self._frame(v.plant, self.d, self.k, self.dt, v.n_sub, self.x,
+                                                           self.fifo, cmd_prev)
+        self.k += 1
+        self.rt.cycles += 1
+
+    # lockstep: state_k+1 as soon as control_k-1 is in
+    def run_lockstep(self):
+        self.publish()
+        for k in range(self.n):
+            if k == 0:
+                cmd = np.zeros(3)
+            else:
+                m = self.control.frame(k - 1)
+                cmd = np.array([m["delta_y_rad"], m["delta_z_rad"], m["t_rcs_ftlbf"]])
+            self.integrate(cmd)
+            self.publish()
+        self.finished = True
+
+    # realtime: sample and hold
+    def on_control(self, m):
+        j = m["frame"]
+        if self.latest is None or j > self.latest[0]:
+            self.latest = (j, np.array([m["delta_y_rad"], m["delta_z_rad"], m["t_rcs_ftlbf"]]))
+
+    def tick(self, k):
+        if k != self.k:  # ticks were skipped: the plant can only integrate frame by frame
+            while self.k < k:
+                self.integrate(self._held(self.k))
+        self.publish()
+        if k < self.n:
+            self.integrate(self._held(k))
+
+    def _held(self, k):
+        if k == 0:
+            return np.zeros(3)
+        if self.latest is None:
+            self.stale += 1
+            return np.zeros(3)
+        if self.latest[0] != k - 1:
+            self.stale += 1
+        return self.latest[1]
+
+    def report(self):
+        return {"frames": self.k, "n_frames": self.n, "dt_s": self.dt, "stale_inputs": self.stale}
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m nodes.dynamics", description=__doc__.split("\n")[0])
+    p.add_argument("--vehicle", default=None, help="vehicle data file (default: the launch context's)")
+    p.add_argument("--wind", default=None, help="wind profile (default: the launch context's)")
+    p.add_argument("--rate-hz", type=float, default=None, help="must equal the vehicle's frame rate")
+    p.add_argument("--phase-ms", type=float, default=0.0, help="realtime: offset of the tick in the frame")
+    a = p.parse_args(argv)
+    veh, d = load_vehicle(LaunchContext(), a.vehicle, a.wind)
+    run_node(Dynamics(veh, d, a.rate_hz, a.phase_ms))
+
+
+if __name__ == "__main__":
+    main()

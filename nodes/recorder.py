@@ -1,0 +1,499 @@
+"""Recorder node: subscribes ``ares/**`` on Zenoh and writes every message to MCAP.
+
+- One channel per topic, its JSON Schema registered once; the payload bytes exactly as received.
+- Log time = wall-clock receive time; publish time = sim time (the payload's ``t_s``, in ns).
+- Chunked (zstd); the chunk in progress is closed and pushed to the OS every ``--flush-interval``
+  seconds (0.05 s) and whenever a new channel appears, so a SIGKILL loses at most that much:
+  ``aresim recover`` rebuilds an indexed file from what is on disk.
+- A metadata record ``aresim.run`` holds the run's configuration (launch file, vehicle data file and
+  its sha256, package version, git commit); the vehicle data file (and the launch file) are attached.
+- SIGINT/SIGTERM, or ``--duration``, end the file properly; a second metadata record
+  ``aresim.recorder`` then holds the per-topic counts and the sequence gaps seen (messages missed).
+- Keys of no known message type are counted and skipped; a payload of a known key that does not
+  decode from its schema is counted as rejected and skipped, so every recorded message decodes.
+
+The Zenoh callback only appends (key, bytes, receive time) to a queue: it never blocks a
+publisher. A writer thread validates and writes.
+
+Run as ``python -m nodes.recorder --out FILE`` (the launcher) or ``aresim record --out FILE``.
+"""
+import argparse
+import collections
+import hashlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+MODULE = "nodes.recorder"
+DEFAULT_TOPICS = ("ares/**",)
+DEFAULT_FLUSH_S = 0.05
+DEFAULT_CHUNK = 256 * 1024
+QUEUE_MAX = 2_000_000
+
+
+# --- Zenoh session (loopback peer, no multicast scouting) --------------------------------------------
+
+def add_zenoh_args(p):
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh endpoint to listen on (repeatable; default tcp/127.0.0.1:0)")
+
+
+def zenoh_config(connect=(), listen=()):
+    """A peer-mode config on loopback with multicast scouting off (JSON5 text)."""
+    for ep in list(connect) + list(listen):
+        host = ep.split("/", 1)[-1].rsplit(":", 1)[0].strip("[]")
+        if host not in ("127.0.0.1", "localhost", "::1") and not host.startswith("127."):
+            raise ValueError(f"endpoint {ep!r} is not on loopback")
+    conf = {"mode": "peer", "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": True}},
+            "listen": {"endpoints": list(listen) or ["tcp/127.0.0.1:0"]}}
+    if connect:
+        conf["connect"] = {"endpoints": list(connect)}
+    return json.dumps(conf)
+
+
+def open_session(connect=(), listen=()):
+    """Open a Zenoh session: the shared helper of nodes/common.py when there is one, else ours."""
+    import zenoh
+    try:
+        from nodes import common  # the node set's shared helper (issue 4), when present
+        opener = getattr(common, "open_session", None)
+    except ImportError:
+        opener = None
+    if opener is not None:
+        try:
+            return opener(connect=list(connect), listen=list(listen))
+        except TypeError:
+            pass
+    return zenoh.open(zenoh.Config.from_json5(zenoh_config(connect, listen)))
+
+
+def join_launch(session, name, stop):
+    """Under the launcher (ARESIM_RUN_ID set): declare the ``alive/<name>`` liveliness token of the
+    launch protocol (nodes/common.py) and set ``stop`` when the launcher puts ``stop``. Returns the
+    objects to keep alive (an empty list when standalone)."""
+    run_id = os.environ.get("ARESIM_RUN_ID")
+    if not run_id:
+        return []
+    base = f"aresctl/{run_id}"
+    held = [session.declare_subscriber(f"{base}/stop", lambda _s: stop.set())]
+    try:
+        held.append(session.liveliness().declare_token(f"{base}/alive/{name}"))
+    except Exception:  # noqa: BLE001
+        pass
+    return held
+
+
+def node_name(default):
+    return os.environ.get("ARESIM_NODE") or default
+
+
+# --- run configuration --------------------------------------------------------------------------------
+
+def default_vehicle_path():
+    return str(Path(__file__).resolve().parent.parent / "aresim" / "data" / "ares_i.toml")
+
+
+def git_commit():
+    """(commit, dirty) of the source tree, or ("", "") outside git; ARESIM_GIT_COMMIT overrides."""
+    env = os.environ.get("ARESIM_GIT_COMMIT")
+    if env:
+        return env, os.environ.get("ARESIM_GIT_DIRTY", "")
+    root = Path(__file__).resolve().parent.parent
+    try:
+        c = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                           timeout=5)
+        if c.returncode != 0:
+            return "", ""
+        d = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                           capture_output=True, text=True, timeout=5)
+        return c.stdout.strip(), ("1" if d.stdout.strip() else "0")
+    except (OSError, subprocess.SubprocessError):
+        return "", ""
+
+
+def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT_TOPICS):
+    """(metadata dict, attachments) describing the run being recorded."""
+    try:
+        from importlib.metadata import version
+        pkg = version("aresim")
+    except Exception:  # noqa: BLE001
+        pkg = "unknown"
+    vehicle_path = vehicle_path or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()
+    launch_file = launch_file or os.environ.get("ARESIM_LAUNCH_FILE")
+    commit, dirty = git_commit()
+    meta = {"recorder": "nodes.recorder", "aresim_version": pkg, "git_commit": commit, "git_dirty": dirty,
+            "start_wall_ns": str(time.time_ns()), "topics": " ".join(topics), "host": "node set",
+            "command": " ".join(sys.argv)}
+    attachments = []
+    vdata = Path(vehicle_path).read_bytes()
+    meta["vehicle_file"] = str(vehicle_path)
+    meta["vehicle_sha256"] = hashlib.sha256(vdata).hexdigest()
+    attachments.append((Path(vehicle_path).name, vdata))
+    if launch_file:
+        ldata = Path(launch_file).read_bytes()
+        meta["launch_file"] = str(launch_file)
+        meta["launch_sha256"] = hashlib.sha256(ldata).hexdigest()
+        meta["launch_text"] = ldata.decode("utf-8", "replace")
+        attachments.append(("launch/" + Path(launch_file).name, ldata))
+    for k, v in (extra or {}).items():
+        meta[str(k)] = str(v)
+    return meta, attachments
+
+
+# --- payload check ------------------------------------------------------------------------------------
+
+_SPECS = {}
+
+
+def check_payload(mt, data):
+    """The parsed message when ``data`` decodes as ``mt`` (the checks of ``messages.types.decode``
+    with non-finite numbers allowed), else None. About twice as fast as ``decode``: it converts
+    nothing, it only looks."""
+    from messages.types import MAX_PAYLOAD
+    spec = _SPECS.get(mt.name)
+    if spec is None:
+        spec = _SPECS[mt.name] = [(n, k, int(k[4:-1]) if k.startswith("f64[") else 0)
+                                  for n, k, _u, _d in mt.all_fields]
+    if len(data) > MAX_PAYLOAD:
+        return None
+    try:
+        obj = json.loads(data)
+    except (ValueError, UnicodeDecodeError):
+        return None
+    if type(obj) is not dict:
+        return None
+    for name, kind, n in spec:
+        v = obj.get(name, _SPECS)
+        if v is _SPECS:
+            return None
+        tv = type(v)
+        if kind == "f64":
+            if tv is not float and tv is not int:
+                return None
+        elif kind == "i64":
+            if tv is not int:
+                return None
+        elif kind == "str":
+            if tv is not str or len(v) > 256:
+                return None
+        else:
+            if tv is not list or len(v) != n:
+                return None
+            for a in v:
+                ta = type(a)
+                if ta is not float and ta is not int:
+                    return None
+    return obj
+
+
+# --- the recorder -----------------------------------------------------------------------------------
+
+class Recorder:
+    """Zenoh subscriber -> queue -> writer thread -> McapRecorder."""
+
+    def __init__(self, session, out, topics=DEFAULT_TOPICS, metadata=None, attachments=(),
+                 flush_interval=DEFAULT_FLUSH_S, chunk_size=DEFAULT_CHUNK, validate=True, name="recorder",
+                 status=True):
+        from recording.writer import McapRecorder
+        self.session = session
+        self.out = str(out)
+        self.topics = tuple(topics)
+        self.flush_interval = float(flush_interval)
+        self.validate = validate
+        self.name = name
+        self._q = collections.deque()
+        self._stop = threading.Event()
+        self._done = threading.Event()
+        self._lock = threading.Lock()
+        self.rec = McapRecorder(self.out, metadata=metadata, attachments=attachments, chunk_size=chunk_size,
+                                flush_new_channels=True)
+        self.rec.flush()  # header, metadata and attachments on disk before the first message
+        self.received = 0
+        self.written = 0
+        self.unknown = collections.Counter()
+        self.rejected = collections.Counter()
+        self.overflow = 0
+        self.missed = collections.Counter()    # sequence-number gaps per topic
+        self.restarts = collections.Counter()  # sequence numbers going back (a publisher restarted)
+        self._last_seq = {}
+        self._owner = {}                       # key -> index of the first pattern matching it
+        self.first_rx_ns = None
+        self.last_write_ns = None
+        self.busy_s = 0.0                      # writer-thread time with a non-empty queue
+        self.error = None
+        self.last_t_s = 0.0
+        self.last_frame = 0
+        self.t_start = time.monotonic()
+        self._subs = []
+        self._thread = threading.Thread(target=self._writer, name="mcap-writer", daemon=True)
+        self._thread.start()
+        for i, pat in enumerate(self.topics):
+            self._subs.append(session.declare_subscriber(pat, self._make_callback(i)))
+        self._status_pub = None
+        self._status_seq = 0
+        if status:
+            self._status_pub = session.declare_publisher(f"ares/{name}/status")
+
+    def _make_callback(self, index):
+        q = self._q
+        multi = len(self.topics) > 1
+        owner = self._owner
+        patterns = self.topics
+        now = time.time_ns
+
+        def on_sample(sample):
+            t = now()
+            key = str(sample.key_expr)
+            if multi:  # overlapping patterns: the first pattern that matches owns the key
+                o = owner.get(key)
+                if o is None:
+                    from recording.reader import key_matches
+                    o = next((j for j, p in enumerate(patterns) if key_matches(p, key)), index)
+                    owner[key] = o
+                if o != index:
+                    return
+            if len(q) >= QUEUE_MAX:
+                self.overflow += 1
+                return
+            q.append((key, sample.payload.to_bytes(), t))
+        return on_sample
+
+    # writer thread
+    def _writer(self):
+        try:
+            self._write_loop()
+        except Exception as e:  # noqa: BLE001  (disk full, ...): say so, stop writing, let close() finish
+            self.error = f"{type(e).__name__}: {e}"
+            print(f"recorder: writer stopped: {self.error}", file=sys.stderr, flush=True)
+        finally:
+            self._done.set()
+
+    def _write_loop(self):
+        from messages.types import type_for_key
+        from recording.reader import header_fields, sim_time_ns
+        q = self._q
+        types = {}
+        last_flush = time.monotonic()
+        dirty = False
+        busy_since = None
+        while True:
+            try:
+                key, data, rx_ns = q.popleft()
+                if busy_since is None:
+                    busy_since = time.perf_counter()
+            except IndexError:
+                if busy_since is not None:  # the queue ran dry: account the time spent draining it
+                    self.busy_s += time.perf_counter() - busy_since
+                    busy_since = None
+                if dirty and time.monotonic() - last_flush >= self.flush_interval:
+                    with self._lock:
+                        self.rec.flush()
+                    last_flush = time.monotonic()
+                    dirty = False
+                if self._stop.is_set():
+                    break
+                time.sleep(0.002)
+                continue
+            self.received += 1
+            if self.first_rx_ns is None:
+                self.first_rx_ns = rx_ns
+            mt = types.get(key, 0)
+            if mt == 0:
+                mt = types[key] = type_for_key(key)
+            if mt is None:
+                self.unknown[key] += 1
+                continue
+            t_s = seq = None
+            if not self.validate:
+                t_s, seq = header_fields(data)
+            if t_s is None or seq is None:
+                msg = check_payload(mt, data)
+                if msg is None:
+                    self.rejected[key] += 1
+                    continue
+                t_s, seq = msg["t_s"], msg["seq"]
+            last = self._last_seq.get(key)
+            if last is not None:
+                if seq > last + 1:
+                    self.missed[key] += seq - last - 1
+                elif seq <= last:
+                    self.restarts[key] += 1
+            self._last_seq[key] = seq
+            if 0.0 <= t_s < 1e9:  # (NaN fails too)
+                self.last_t_s = t_s
+                pub_ns = sim_time_ns(t_s)
+            else:
+                pub_ns = rx_ns
+            with self._lock:
+                self.rec.write(key, data, rx_ns, pub_ns, seq)
+            self.written += 1
+            self.last_write_ns = time.time_ns()
+            dirty = True
+            if time.monotonic() - last_flush >= self.flush_interval:
+                with self._lock:
+                    self.rec.flush()
+                last_flush = time.monotonic()
+                dirty = False
+
+    def publish_status(self, rate_hz=1.0):
+        if self._status_pub is None:
+            return
+        from messages.types import STATUS, encode
+        msg = {"t_s": self.last_t_s, "frame": self.last_frame, "seq": self._status_seq, "stamp_ns": time.time_ns(),
+               "node": self.name, "pid": os.getpid(), "rate_hz": float(rate_hz), "cycles": self.written,
+               "overruns": self.overflow, "rejected": sum(self.rejected.values())}
+        self._status_seq += 1
+        try:
+            self._status_pub.put(encode(STATUS, msg))
+        except Exception:  # noqa: BLE001  status is best effort
+            pass
+
+    def stats(self):
+        return {"received": self.received, "written": self.written, "counts": dict(self.rec.count),
+                "unknown_keys": dict(self.unknown), "rejected": dict(self.rejected),
+                "missed_by_seq": dict(self.missed), "seq_restarts": dict(self.restarts),
+                "overflow": self.overflow, "queued": len(self._q), "busy_s": round(self.busy_s, 4),
+                "elapsed_s": round(time.monotonic() - self.t_start, 3),
+                "first_rx_ns": self.first_rx_ns or 0, "last_write_ns": self.last_write_ns or 0,
+                "error": self.error or ""}
+
+    def close(self):
+        """Stop subscribing, drain the queue, write the statistics record and finish the file."""
+        for s in self._subs:
+            try:
+                s.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        self._subs = []
+        if self._status_pub is not None:
+            try:
+                self._status_pub.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+            self._status_pub = None
+        self._stop.set()
+        self._done.wait()
+        st = self.stats()
+        try:
+            # every value JSON-encoded (numbers, dicts, strings alike)
+            self.rec.add_metadata("aresim.recorder", {k: json.dumps(v) for k, v in st.items()})
+            self.rec.close()
+        except OSError as e:
+            st["error"] = st["error"] or f"{type(e).__name__}: {e}"
+        return st
+
+
+# --- command line -----------------------------------------------------------------------------------
+
+def build_parser(p=None):
+    p = p or argparse.ArgumentParser(prog="python -m nodes.recorder", description=__doc__.split("\n")[0])
+    p.add_argument("--out", required=True, help="MCAP file to write")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall)")
+    p.add_argument("--topics", nargs="+", default=list(DEFAULT_TOPICS), metavar="PATTERN",
+                   help="Zenoh key expressions to record (default ares/**)")
+    p.add_argument("--vehicle", default=None, help="vehicle data file to describe and attach "
+                   "(default $ARESIM_VEHICLE or aresim/data/ares_i.toml)")
+    p.add_argument("--launch-file", default=None, help="launch file of the run (default $ARESIM_LAUNCH_FILE)")
+    p.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE", help="extra run metadata")
+    p.add_argument("--flush-interval", type=float, default=DEFAULT_FLUSH_S,
+                   help="seconds between chunk flushes (what a crash can lose; default 0.05)")
+    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="max uncompressed chunk bytes")
+    p.add_argument("--no-validate", action="store_true", help="skip the schema check of each payload")
+    p.add_argument("--name", default=None, help="node name (status key ares/<name>/status; default "
+                   "$ARESIM_NODE or recorder)")
+    p.add_argument("--no-status", action="store_true", help="publish no status messages")
+    p.add_argument("--quiet", action="store_true")
+    add_zenoh_args(p)
+    return p
+
+
+def recorder_node_args(out, launch_file=None, vehicle=None):
+    """Arguments of ``python -m nodes.recorder`` for the launcher (Zenoh options are the launcher's)."""
+    args = ["--out", str(out)]
+    if launch_file:
+        args += ["--launch-file", str(launch_file)]
+    if vehicle:
+        args += ["--vehicle", str(vehicle)]
+    return args
+
+
+def run(args):
+    """Record until SIGINT/SIGTERM or --duration; returns the statistics dict."""
+    extra = {}
+    for kv in args.meta:
+        if "=" not in kv:
+            raise ValueError(f"--meta takes KEY=VALUE, got {kv!r}")
+        k, v = kv.split("=", 1)
+        extra[k] = v
+    meta, attachments = run_metadata(args.vehicle, args.launch_file, extra, tuple(args.topics))
+    out = Path(args.out)
+    if out.parent and not out.parent.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+    stop = threading.Event()
+
+    def on_signal(signum, _frame):
+        stop.set()
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    name = args.name or node_name("recorder")
+    session = open_session(args.connect, args.listen)
+    held = []
+    try:
+        rec = Recorder(session, out, args.topics, meta, attachments, args.flush_interval, args.chunk_size,
+                       validate=not args.no_validate, name=name, status=not args.no_status)
+        held = join_launch(session, name, stop)
+        status_period = 1.0 / max(0.1, float(os.environ.get("ARESIM_STATUS_HZ", "1")))
+        say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))
+        say(f"aresim record: recording {' '.join(args.topics)} to {out}")
+        print("ready", flush=True)  # for whoever waits on our stdout (launcher, tests)
+        t_end = None if args.duration is None else time.monotonic() + args.duration
+        next_status = time.monotonic()
+        while not stop.is_set():
+            now = time.monotonic()
+            if t_end is not None and now >= t_end:
+                break
+            if now >= next_status:
+                rec.publish_status(1.0 / status_period)
+                next_status = now + status_period
+            stop.wait(0.05 if t_end is None else max(0.0, min(0.05, t_end - now)))
+        st = rec.close()
+    finally:
+        for h in held:
+            try:
+                h.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        try:
+            session.close()
+        except Exception:  # noqa: BLE001
+            pass
+        for s, h in old.items():
+            signal.signal(s, h)
+    total_missed = sum(st["missed_by_seq"].values())
+    say(f"aresim record: wrote {st['written']} messages on {len(st['counts'])} topics to {out} "
+        f"(missed by seq {total_missed}, unknown keys {sum(st['unknown_keys'].values())}, "
+        f"rejected {sum(st['rejected'].values())}, overflow {st['overflow']})")
+    if st["error"]:
+        print(f"aresim record: error: {st['error']}", file=sys.stderr)
+    return st
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        st = run(args)
+    except (ValueError, OSError) as e:
+        print(f"recorder: error: {e}", file=sys.stderr)
+        return 2
+    return 1 if st["error"] else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,168 @@
+"""Viewer node: subscribes ``ares/**`` on Zenoh and logs to Rerun (``recording.rerun_log``).
+
+It never slows the loop: the Zenoh callback keeps at most ``--hz`` messages per topic and second of
+sim time (30 by default; a cheap header read, no JSON parse) and appends them to a bounded queue
+that drops its oldest entry when full; a logging thread decodes and logs. Publishers are never
+blocked.
+
+Modes (``--rerun``): ``serve`` (a web viewer on 127.0.0.1, its URL printed on stderr),
+``spawn`` (a native viewer; needs a display), ``save:PATH`` (an .rrd file), ``off``.
+
+The launcher starts it as ``python -m nodes.viewer`` with ``viewer_node_args(mode)``.
+"""
+import argparse
+import collections
+import signal
+import sys
+import threading
+import time
+
+MODULE = "nodes.viewer"
+DEFAULT_HZ = 30.0
+QUEUE_LEN = 512
+
+
+def viewer_node_args(mode="serve", hz=DEFAULT_HZ, web_port=None, grpc_port=None):
+    """Arguments of ``python -m nodes.viewer`` (the launcher adds its Zenoh endpoint options)."""
+    args = ["--rerun", str(mode), "--hz", f"{hz:g}"]
+    if web_port:
+        args += ["--web-port", str(web_port)]
+    if grpc_port:
+        args += ["--grpc-port", str(grpc_port)]
+    return args
+
+
+class LiveViewer:
+    def __init__(self, session, logger, topics=("ares/**",), hz=DEFAULT_HZ, queue_len=QUEUE_LEN):
+        self.logger = logger
+        self.topics = logger.TOPICS
+        self.period = 1.0 / hz if hz > 0 else 0.0
+        self._q = collections.deque(maxlen=queue_len)
+        self._slot = {}
+        self.received = 0
+        self.queued = 0
+        self.dropped = 0
+        self.logged = 0
+        self._stop = threading.Event()
+        self._wake = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="rerun-log", daemon=True)
+        self._thread.start()
+        self._subs = [session.declare_subscriber(t, self._on_sample) for t in topics]
+
+    def _on_sample(self, sample):
+        from recording.reader import header_fields
+        self.received += 1
+        key = str(sample.key_expr)
+        if key not in self.topics:
+            return
+        data = sample.payload.to_bytes()
+        if key != "ares/guidance/command" and self.period:
+            t_s, _ = header_fields(data)
+            if t_s is None:
+                return
+            slot = int(t_s // self.period)
+            if self._slot.get(key) == slot:
+                return
+            self._slot[key] = slot
+        if len(self._q) == self._q.maxlen:
+            self.dropped += 1
+        self._q.append((key, data))
+        self.queued += 1
+        self._wake.set()
+
+    def _run(self):
+        from messages.types import decode, type_for_key
+        while not self._stop.is_set() or self._q:
+            try:
+                key, data = self._q.popleft()
+            except IndexError:
+                self._wake.wait(0.05)
+                self._wake.clear()
+                continue
+            mt = type_for_key(key)
+            if mt is None:
+                continue
+            try:
+                msg = decode(mt, data, key, finite=False)
+            except ValueError:
+                continue
+            try:
+                self.logger.log(key, msg)
+                self.logged += 1
+            except Exception as e:  # noqa: BLE001  a viewer problem must not stop the node
+                print(f"viewer: rerun log failed: {e}", file=sys.stderr)
+
+    def close(self):
+        for s in self._subs:
+            try:
+                s.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        self._stop.set()
+        self._wake.set()
+        self._thread.join(timeout=10)
+
+
+def build_parser(p=None):
+    from nodes.recorder import add_zenoh_args
+    p = p or argparse.ArgumentParser(prog="python -m nodes.viewer", description=__doc__.split("\n")[0])
+    p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve, save:PATH or off (default serve)")
+    p.add_argument("--hz", type=float, default=DEFAULT_HZ, help="messages per topic per second of sim time (30)")
+    p.add_argument("--topics", nargs="+", default=["ares/**"], metavar="PATTERN")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall)")
+    p.add_argument("--web-port", type=int, default=None, help="web viewer HTTP port (serve; default: free port)")
+    p.add_argument("--grpc-port", type=int, default=None, help="Rerun gRPC proxy port (serve/spawn; default: free)")
+    p.add_argument("--keep-serving", action="store_true",
+                   help="on exit leave the served web viewer running (serve mode)")
+    add_zenoh_args(p)
+    return p
+
+
+def run(args):
+    from nodes.recorder import join_launch, node_name, open_session
+    from recording.rerun_log import RerunLogger, parse_mode, start_rerun
+    parse_mode(args.rerun)
+    stop = threading.Event()
+    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
+    if viewer.url:
+        print(f"viewer: Rerun web viewer at {viewer.url}", file=sys.stderr, flush=True)
+    logger = RerunLogger(viewer.rec, hz=0.0)  # the node rate-limits before the queue
+    logger.setup()
+    session = open_session(args.connect, args.listen)
+    live = LiveViewer(session, logger, args.topics, args.hz)
+    held = join_launch(session, node_name("viewer"), stop)
+    print("ready", flush=True)
+    t_end = None if args.duration is None else time.monotonic() + args.duration
+    try:
+        while not stop.is_set():
+            if t_end is not None and time.monotonic() >= t_end:
+                break
+            stop.wait(0.1)
+    finally:
+        for h in held:
+            try:
+                h.undeclare()
+            except Exception:  # noqa: BLE001
+                pass
+        live.close()
+        session.close()
+        viewer.close(keep_serving=args.keep_serving)
+        for s, h in old.items():
+            signal.signal(s, h)
+    print(f"viewer: received {live.received}, logged {live.logged}, dropped {live.dropped}", file=sys.stderr)
+    return {"received": live.received, "logged": live.logged, "dropped": live.dropped, "url": viewer.url}
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        run(args)
+    except (ValueError, RuntimeError, OSError) as e:
+        print(f"viewer: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

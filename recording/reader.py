@@ -1,0 +1,196 @@
+"""Reading aresim MCAP files: messages with their schemas, in file or time order, from complete files
+and from files cut short by a crash (no summary, a torn last chunk).
+
+Also the small helpers shared by the recorder, replay and viewer: Zenoh-style key matching and a
+fast read of the message header (``t_s``, ``seq``) without parsing the whole JSON payload.
+"""
+import re
+from typing import NamedTuple
+
+from mcap.exceptions import McapError
+from mcap.reader import make_reader
+from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+
+
+class Recorded(NamedTuple):
+    """One recorded message: bytes exactly as written, with its channel's schema."""
+    topic: str
+    data: bytes
+    log_time: int       # ns, wall-clock receive time
+    publish_time: int   # ns, sim time
+    sequence: int
+    schema_name: str
+    schema_encoding: str
+    schema_data: bytes
+    message_encoding: str
+
+
+# --- keys -------------------------------------------------------------------------------------------
+
+def key_matches(pattern, key):
+    """True when a concrete key (``ares/vehicle/state``) is matched by a Zenoh key expression:
+    ``*`` stands for one chunk, ``**`` for any number of chunks (zero included); ``$*`` inside a
+    chunk for any characters of that chunk."""
+    return _match(pattern.split("/"), key.split("/"))
+
+
+def _match(p, k):
+    if not p:
+        return not k
+    head = p[0]
+    if head == "**":
+        return any(_match(p[1:], k[i:]) for i in range(len(k) + 1))
+    if not k:
+        return False
+    if head == "*" or head == k[0] or ("$*" in head and re.fullmatch(
+            ".*".join(re.escape(s) for s in head.split("$*")), k[0])):
+        return _match(p[1:], k[1:])
+    return False
+
+
+def matches_any(patterns, key):
+    return patterns is None or any(key_matches(p, key) for p in patterns)
+
+
+# --- header ------------------------------------------------------------------------------------------
+
+_T_S = re.compile(rb'"t_s":\s*(-?(?:[0-9][0-9.eE+\-]*|Infinity)|NaN)')
+_SEQ = re.compile(rb'"seq":\s*(-?[0-9]+)')
+
+
+def header_fields(payload):
+    """(t_s, seq) of an encoded message, read without a full JSON parse; None when absent."""
+    m = _T_S.search(payload, 0, 200)
+    if m is None:
+        m = _T_S.search(payload)
+    s = _SEQ.search(payload, 0, 400)
+    if s is None:
+        s = _SEQ.search(payload)
+    try:
+        t = float(m.group(1)) if m else None
+    except ValueError:
+        t = None
+    return t, (int(s.group(1)) if s else None)
+
+
+def sim_time_ns(t_s):
+    """Publish time of a message of sim time t_s, as every aresim MCAP writer stores it."""
+    return round(t_s * 1e9)
+
+
+# --- reading -----------------------------------------------------------------------------------------
+
+def has_summary(path):
+    with open(path, "rb") as f:
+        try:
+            return make_reader(f).get_summary() is not None
+        except McapError:
+            return False
+        except Exception:  # noqa: BLE001  a torn file may fail anywhere in the footer parse
+            return False
+
+
+def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file"):
+    """Yield Recorded messages. ``topics``: key expressions (None = all); ``start_ns``/``end_ns``
+    bound the publish (sim) time, inclusive. ``order``: "file" (as written: receive order),
+    "log" (log time) or "publish" (sim time, stable)."""
+    def keep(msg):
+        return ((start_ns is None or msg.publish_time >= start_ns)
+                and (end_ns is None or msg.publish_time <= end_ns)
+                and matches_any(topics, msg.topic))
+
+    if order not in ("file", "log", "publish"):
+        raise ValueError(f"order must be file, log or publish, not {order!r}")
+    if order == "file":
+        for msg in _stream(path):
+            if keep(msg):
+                yield msg
+        return
+    msgs = [m for m in _stream(path) if keep(m)]
+    key = (lambda m: m.log_time) if order == "log" else (lambda m: m.publish_time)
+    msgs.sort(key=key)
+    yield from msgs
+
+
+def _stream(path, report=None):
+    """Messages in file order from a sequential read of the records; stops quietly at a torn end
+    (``report``, a dict, then gets ``truncated`` and the error text)."""
+    schemas, channels = {}, {}
+    with open(path, "rb") as f:
+        reader = StreamReader(f, skip_magic=False, emit_chunks=False, validate_crcs=True)
+        it = reader.records
+        while True:
+            try:
+                rec = next(it)
+            except StopIteration:
+                break
+            except Exception as e:  # noqa: BLE001  truncated record, bad CRC, torn chunk
+                if report is not None:
+                    report["truncated"] = True
+                    report["error"] = f"{type(e).__name__}: {e}"
+                break
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                ch = channels.get(rec.channel_id)
+                if ch is None:
+                    if report is not None:
+                        report["orphans"] = report.get("orphans", 0) + 1
+                    continue
+                sc = schemas.get(ch.schema_id)
+                yield Recorded(ch.topic, rec.data, rec.log_time, rec.publish_time, rec.sequence,
+                               sc.name if sc else "", sc.encoding if sc else "", sc.data if sc else b"",
+                               ch.message_encoding)
+            elif isinstance(rec, (DataEnd, Footer)):
+                break
+
+
+def iter_records(path, report=None):
+    """Every record of the data section in file order (schemas, channels, messages, metadata,
+    attachments); stops at a torn end. Used by recovery."""
+    with open(path, "rb") as f:
+        reader = StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True)
+        it = reader.records
+        while True:
+            try:
+                rec = next(it)
+            except StopIteration:
+                return
+            except Exception as e:  # noqa: BLE001
+                if report is not None:
+                    report["truncated"] = True
+                    report["error"] = f"{type(e).__name__}: {e}"
+                return
+            if isinstance(rec, (DataEnd, Footer)):
+                return
+            yield rec
+
+
+def info(path):
+    """Channels, message counts, sim-time span, metadata and attachments of a recording (complete or
+    not): a dict."""
+    report = {}
+    counts, first, last = {}, None, None
+    schemas = {}
+    for m in _stream(path, report):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+        schemas[m.topic] = m.schema_name
+        first = m.publish_time if first is None else min(first, m.publish_time)
+        last = m.publish_time if last is None else max(last, m.publish_time)
+    metadata, attachments = {}, []
+    for rec in iter_records(path):
+        if isinstance(rec, Metadata):
+            metadata[rec.name] = dict(rec.metadata)
+        elif isinstance(rec, Attachment):
+            attachments.append((rec.name, len(rec.data)))
+    return {"path": str(path), "complete": has_summary(path), "counts": counts, "schemas": schemas,
+            "messages": sum(counts.values()), "t_first_s": None if first is None else first / 1e9,
+            "t_last_s": None if last is None else last / 1e9, "metadata": metadata,
+            "attachments": attachments, "truncated": report.get("truncated", False)}
+
+
+__all__ = ["Recorded", "key_matches", "matches_any", "header_fields", "sim_time_ns", "has_summary",
+           "read_messages", "iter_records", "info"]

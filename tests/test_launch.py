@@ -1,0 +1,305 @@
+"""The node set as separate OS processes over Zenoh, started by ``aresim launch``.
+
+Each test starts the launcher as a subprocess (its own port range) and checks what it promises:
+lockstep bit-identical to the in-process run, realtime rates, failure detection within 2 s with
+every process gone, no orphans when the launcher itself is killed, clean Ctrl-C, malformed messages
+rejected and counted without harm.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from hil_util import START_TIMEOUT, Proc
+from launch.launcher import free_port_base, recording_counts
+from launch.verify import compare, recorded_messages, reference_messages
+
+ROOT = Path(__file__).resolve().parent.parent
+
+INJECT = r"""
+import json, sys, time
+sys.path.insert(0, %(root)r)
+from nodes.common import zenoh_open
+base, n, count = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+s = zenoh_open({"mode": "peer", "listen": [],
+                "connect": ["tcp/127.0.0.1:%%d" %% (base + i) for i in range(n)]})
+time.sleep(0.5)
+bad = [b"garbage", b'{"t_s": 1.0}', b'[1,2,3]', b'{"t_s":1.0,"frame":3,"seq":0,"stamp_ns":0,"q_meas_bi":[1,2]}']
+for i in range(count):
+    for key in ("ares/vehicle/state", "ares/sensors/imu", "ares/control/command", "ares/guidance/command"):
+        s.put(key, bad[i %% len(bad)])
+    time.sleep(0.01)
+print("injected", flush=True)
+time.sleep(0.5)
+"""
+
+
+class Launch(Proc):
+    """``aresim launch`` in a subprocess, its output in a file (see ``hil_util.Proc``)."""
+
+    def __init__(self, tmp_path, *args, port_base=None):
+        self.base = port_base or free_port_base(8)
+        self.summary = tmp_path / "summary.json"
+        super().__init__(tmp_path, "launch", "--port-base", str(self.base), "--summary", str(self.summary), *args)
+
+    def summary_json(self):
+        return json.loads(self.summary.read_text())
+
+
+def running(pid):
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def processes_of_run(run_id):
+    """pids of every process whose environment carries this run id (an orphan would)."""
+    found = []
+    want = f"ARESIM_RUN_ID={run_id}".encode()
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                if want in Path(f"/proc/{d}/environ").read_bytes().split(b"\0") and running(int(d)):
+                    found.append(int(d))
+            except OSError:
+                pass
+    return found
+
+
+def run_id_of(launch):
+    for pid in launch.children().values():
+        for item in Path(f"/proc/{pid}/environ").read_bytes().split(b"\0"):
+            if item.startswith(b"ARESIM_RUN_ID="):
+                return item.split(b"=", 1)[1].decode()
+    raise AssertionError("no run id")
+
+
+def inject(base, n, count=20):
+    code = INJECT % {"root": str(ROOT)}
+    return subprocess.Popen([sys.executable, "-c", code, str(base), str(n), str(count)], stdout=subprocess.PIPE,
+                            text=True)
+
+
+def status_pids(path):
+    from mcap.reader import make_reader
+    pids = {}
+    with open(path, "rb") as f:
+        for _s, ch, msg in make_reader(f).iter_messages():
+            if ch.topic.endswith("/status"):
+                m = json.loads(msg.data)
+                pids.setdefault(m["node"], set()).add(m["pid"])
+    return pids
+
+
+# --- lockstep ---------------------------------------------------------------------------------------------
+
+def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, veh, nominal_flight):
+    """128 s in lockstep, recorded, with malformed messages injected mid-flight: every message of the
+    four data topics equals the in-process run's (max difference 0), the malformed ones are rejected
+    and counted by the nodes, and >= 4 distinct pids publish status."""
+    rec = tmp_path / "lockstep.mcap"
+    la = Launch(tmp_path, "--clock", "lockstep", "--record", str(rec))
+    la.wait_for("starting the lockstep clock")
+    inj = inject(la.base, 6)
+    rc = la.wait()
+    inj.wait(30)
+    log = la.text()
+    assert rc == 0, log
+    s = la.summary_json()
+    assert s["frames"] == 12800 and s["sim_s"] == pytest.approx(128.0)
+    print(f"lockstep: 128 s in {s['wall_s']:.2f} s wall = {s['real_time_factor']:.1f}x real time")
+    assert s["real_time_factor"] > 2.0
+    res = compare(recorded_messages(rec), reference_messages(veh, nominal_flight))
+    for key, r in res.items():
+        assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
+    assert res["ares/vehicle/state"]["compared"] == 12801
+    pids = status_pids(rec)
+    assert {"dynamics", "sensors", "guidance", "controller"} <= set(pids)
+    assert len({p for ps in pids.values() for p in ps}) >= 4
+    assert s["distinct_pids"] >= 4
+    # the injected payloads reached the nodes (before or during the flight) and were rejected, counted
+    rejected = {n: sum(r["rejected"].values()) for n, r in s["nodes"].items()}
+    if "injected" in inj.stdout.read():
+        assert rejected["sensors"] > 0 and rejected["dynamics"] > 0 and rejected["controller"] > 0, rejected
+        assert "rejected a message on ares/vehicle/state" in log
+    assert s["recording"]["complete"], s["recording"]
+    assert not s["left_running"]
+
+
+def test_basic_recorder_and_short_lockstep(tmp_path, veh):
+    """The fallback recorder records a short lockstep flight completely (bit-identical too)."""
+    from aresim.flight import simulate
+    cfg = tmp_path / "basic.toml"
+    cfg.write_text((ROOT / "launch" / "reference.toml").read_text() + '\n[record]\nmodule = "nodes.basic_recorder"\n')
+    rec = tmp_path / "basic.mcap"
+    la = Launch(tmp_path, "--config", str(cfg), "--duration", "5", "--record", str(rec))
+    rc = la.wait()
+    assert rc == 0, la.text()
+    counts = recording_counts(rec)
+    assert counts["ares/vehicle/state"] == 501 and counts["ares/control/command"] == 500
+    assert counts["ares/guidance/command"] == 50 and counts["ares/sensors/imu"] == 500
+    res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, 5.0)))
+    assert all(r["identical"] for r in res.values()), res
+
+
+def test_lockstep_with_wind_and_sensor_noise_is_bit_identical(tmp_path):
+    """The wind profile and the sensor noise reach every node: gust wind, noise seed 7."""
+    from aresim import vehicle
+    from aresim.flight import simulate
+    from aresim_cli.cmd_run import sensor_dispersion
+    rec = tmp_path / "gust.mcap"
+    la = Launch(tmp_path, "--duration", "4", "--wind", "gust", "--sensor-noise", "--noise-seed", "7",
+                "--record", str(rec))
+    assert la.wait() == 0, la.text()
+    veh = vehicle.load(wind="gust")
+    ref = simulate(veh, 4.0, sensor_dispersion(veh, 7))
+    res = compare(recorded_messages(rec), reference_messages(veh, ref))
+    assert all(r["identical"] for r in res.values()), res
+    nominal = simulate(vehicle.load(), 4.0)  # and it is not the nominal flight
+    assert (ref.imu[:400] != nominal.imu[:400]).any()
+
+
+# --- realtime ---------------------------------------------------------------------------------------------
+
+def _check_rates(s, tol=0.01):
+    ch = s["channels"]
+    nominal = {"ares/vehicle/state": 100.0, "ares/sensors/imu": 100.0, "ares/control/command": 100.0,
+               "ares/guidance/command": 10.0}
+    for key, rate in nominal.items():
+        c = ch[key]
+        assert c["nominal_hz"] == rate
+        assert abs(c["rate_hz"] / rate - 1.0) < tol, (key, c)
+        for k in ("jitter_std_us", "jitter_p99_us", "jitter_max_us"):
+            assert c[k] >= 0.0
+        assert c["missing_frames"] == 0, (key, c)
+        print(f"{key}: {c['rate_hz']:.3f} Hz, period jitter std {c['jitter_std_us']:.0f} us, "
+              f"p99 {c['jitter_p99_us']:.0f} us, max {c['jitter_max_us']:.0f} us")
+
+
+def _check_schedule(s, rec, veh, duration):
+    """With every input fresh (no stale one) realtime follows the lockstep schedule: same bits."""
+    from aresim.flight import simulate
+    stale = {n: r.get("stale_inputs", 0) for n, r in s["nodes"].items()}
+    print(f"stale inputs: {stale}")
+    if not any(stale.values()):
+        res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, duration)))
+        assert all(r["identical"] for r in res.values()), res
+
+
+def test_realtime_short_run_holds_the_rates(tmp_path, veh):
+    rec = tmp_path / "rt.mcap"
+    la = Launch(tmp_path, "--clock", "realtime", "--duration", "6", "--record", str(rec))
+    la.wait_for("starting the realtime clock")
+    inj = inject(la.base, 6, count=10)
+    rc = la.wait()
+    inj.wait(30)
+    assert rc == 0, la.text()
+    s = la.summary_json()
+    _check_rates(s)
+    assert s["real_time_factor"] == pytest.approx(1.0, abs=0.02)
+    assert s["nodes"]["dynamics"]["wake_late_us"]["n"] == 601
+    assert s["recording"]["complete"]
+    if "injected" in inj.stdout.read():
+        assert sum(sum(r["rejected"].values()) for r in s["nodes"].values()) > 0
+    _check_schedule(s, rec, veh, 6.0)
+
+
+@pytest.mark.slow
+def test_realtime_30s_rates_within_one_percent(tmp_path, veh):
+    rec = tmp_path / "rt.mcap"
+    la = Launch(tmp_path, "--clock", "realtime", "--duration", "30", "--record", str(rec))
+    rc = la.wait()
+    assert rc == 0, la.text()
+    s = la.summary_json()
+    _check_rates(s)
+    assert s["recording"]["complete"]
+    _check_schedule(s, rec, veh, 30.0)
+
+
+# --- failures ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("module", ["nodes.dynamics", "nodes.sensors", "nodes.guidance", "nodes.controller",
+                                    "recorder"])
+def test_sigkill_of_any_node_fails_the_launch_within_2s(tmp_path, module):
+    la = Launch(tmp_path, "--clock", "lockstep", "--record", str(tmp_path / "k.mcap"))
+    la.wait_for("starting the lockstep clock")
+    time.sleep(0.5)
+    kids = la.children()
+    rec = next(m for m in kids if "recorder" in m)
+    mod = rec if module == "recorder" else module
+    pids = list(kids.values())
+    run_id = run_id_of(la)
+    t0 = time.monotonic()
+    os.kill(kids[mod], signal.SIGKILL)
+    rc = la.wait(10)
+    dt = la.t_exit - t0
+    log = la.text()
+    name = "recorder" if module == "recorder" else module.split(".")[1]
+    assert rc != 0
+    assert dt < 2.0, (dt, log)
+    assert f"FAILED: node '{name}'" in log and "SIGKILL" in log, log
+    assert not [p for p in pids if running(p)], log
+    assert not processes_of_run(run_id)
+    print(f"SIGKILL {name}: launch exited {rc} after {dt:.2f} s")
+
+
+def test_sigstopped_node_is_named_and_killed_within_2s(tmp_path):
+    la = Launch(tmp_path, "--clock", "lockstep")
+    la.wait_for("starting the lockstep clock")
+    time.sleep(0.3)
+    kids = la.children()
+    t0 = time.monotonic()
+    os.kill(kids["nodes.controller"], signal.SIGSTOP)
+    rc = la.wait(10)
+    dt = la.t_exit - t0
+    log = la.text()
+    assert rc != 0 and dt < 2.0, (dt, log)
+    assert "FAILED: node 'controller'" in log and "stopped answering" in log, log
+    assert not [p for p in kids.values() if running(p)]
+    print(f"SIGSTOP controller: launch exited {rc} after {dt:.2f} s")
+
+
+def test_killing_the_launcher_leaves_no_orphans(tmp_path):
+    la = Launch(tmp_path, "--clock", "lockstep", "--record", str(tmp_path / "o.mcap"))
+    la.wait_for("starting the lockstep clock")
+    kids = la.children()
+    run_id = run_id_of(la)
+    la.proc.kill()
+    la.proc.wait()
+    end = time.monotonic() + 3.0
+    while time.monotonic() < end and processes_of_run(run_id):
+        time.sleep(0.05)
+    assert not processes_of_run(run_id), kids
+    assert not [p for p in kids.values() if running(p)]
+
+
+def test_ctrl_c_stops_everything_cleanly(tmp_path):
+    rec = tmp_path / "c.mcap"
+    la = Launch(tmp_path, "--clock", "realtime", "--duration", "60", "--record", str(rec))
+    la.wait_for("starting the realtime clock")
+    time.sleep(2.0)
+    kids = la.children()
+    la.proc.send_signal(signal.SIGINT)
+    rc = la.wait(60)
+    assert rc == 130, la.text()
+    assert "interrupted" in la.text()
+    assert not [p for p in kids.values() if running(p)]
+    counts = recording_counts(rec)  # the recorder finished its file
+    assert counts is not None and counts.get("ares/vehicle/state", 0) > 100
+
+
+def test_startup_failure_is_named(tmp_path):
+    cfg = tmp_path / "broken.toml"
+    cfg.write_text((ROOT / "launch" / "reference.toml").read_text() +
+                   '\n[[node]]\nname = "ghost"\nmodule = "nodes.does_not_exist"\n')
+    la = Launch(tmp_path, "--config", str(cfg))
+    rc = la.wait(120)
+    assert rc == 1
+    assert "FAILED: node 'ghost'" in la.text() and "exited with status 1" in la.text()

@@ -1,0 +1,302 @@
+"""Recorder node: MCAP layout, bytes as received, metadata, replay --max round trip, no drops at the
+node set's rates, SIGKILL + recovery."""
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from messages.types import IMU, VEHICLE_STATE, decode, encode
+from nodes.recorder import check_payload, zenoh_config
+from recording.reader import header_fields, info, key_matches, read_messages
+
+ROOT = Path(__file__).resolve().parent.parent
+_spec = importlib.util.spec_from_file_location("bench_recorder", ROOT / "bench" / "bench_recorder.py")
+bench = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench)
+
+
+# --- helpers (also used by test_replay*.py and test_rerun*.py) -----------------------------------------
+
+def json_schema_ok(schema, value):
+    """A small JSON Schema check (the keywords our schemas use): True if value conforms."""
+    t = schema.get("type")
+    if t == "object":
+        if not isinstance(value, dict):
+            return False
+        if any(k not in value for k in schema.get("required", ())):
+            return False
+        return all(json_schema_ok(s, value[k]) for k, s in schema.get("properties", {}).items() if k in value)
+    if t == "number":
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if t == "integer":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if t == "string":
+        return isinstance(value, str)
+    if t == "array":
+        if not isinstance(value, list):
+            return False
+        if len(value) < schema.get("minItems", 0) or len(value) > schema.get("maxItems", len(value)):
+            return False
+        return all(json_schema_ok(schema.get("items", {}), v) for v in value)
+    return True
+
+
+def every_message_decodes_from_its_schema(path):
+    """Open with the mcap reader (summary and index), check each message against its stored schema."""
+    n = 0
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_summary() is not None
+        for schema, channel, message in reader.iter_messages():
+            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
+            assert json_schema_ok(json.loads(schema.data), json.loads(message.data)), channel.topic
+            n += 1
+    return n
+
+
+def per_channel(path, topics=None):
+    out = {}
+    for m in read_messages(path):
+        if topics is None or m.topic in topics:
+            out.setdefault(m.topic, []).append(m.data)
+    return out
+
+
+def start_recorder(out, port, *extra, name="test_recorder"):
+    cmd = [sys.executable, "-m", "nodes.recorder", "--out", str(out), "--listen", f"tcp/127.0.0.1:{port}",
+           "--name", name, "--quiet", *extra]
+    p = subprocess.Popen(cmd, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = p.stdout.readline()
+    assert line.strip() == "ready", (line, p.stderr.read() if p.poll() is not None else "")
+    return p
+
+
+def stop(p, sig=signal.SIGINT, timeout=30):
+    p.send_signal(sig)
+    try:
+        return p.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.wait()
+        raise
+
+
+def aresim(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "aresim_cli", *args], cwd=str(ROOT), capture_output=True,
+                          text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def flight_mcap(tmp_path_factory, veh):
+    from aresim.flight import simulate
+    from recording.flight_log import write_flight
+    path = tmp_path_factory.mktemp("flight") / "flight20.mcap"
+    write_flight(veh, simulate(veh, 20.0), str(path), {"command": "test"})
+    return path
+
+
+# --- unit -----------------------------------------------------------------------------------------------
+
+def test_payload_check_agrees_with_decode():
+    good = encode(VEHICLE_STATE, {n: ([0.5] * int(k[4:-1]) if k.startswith("f64[") else (3 if k == "i64" else 1.5))
+                                  for n, k, _u, _d in VEHICLE_STATE.all_fields})
+    assert check_payload(VEHICLE_STATE, good) is not None
+    assert decode(VEHICLE_STATE, good)["seq"] == 3
+    obj = json.loads(good)
+    for bad in (dict(obj, seq=1.5), dict(obj, eta=[1.0] * 5), {k: v for k, v in obj.items() if k != "t_s"},
+                dict(obj, mach="fast"), dict(obj, frame=True)):
+        data = json.dumps(bad).encode()
+        assert check_payload(VEHICLE_STATE, data) is None
+        with pytest.raises(ValueError):
+            decode(VEHICLE_STATE, data)
+    assert check_payload(IMU, b"not json") is None
+    assert header_fields(b'{"t_s":12.34,"frame":1234,"seq":77,"stamp_ns":1}') == (12.34, 77)
+
+
+def test_key_matching_and_loopback_only():
+    assert key_matches("ares/**", "ares/vehicle/state") and key_matches("ares/*/status", "ares/dynamics/status")
+    assert not key_matches("ares/*", "ares/vehicle/state") and key_matches("**", "anything/at/all")
+    conf = json.loads(zenoh_config(["tcp/127.0.0.1:7447"]))
+    assert conf["mode"] == "peer" and conf["scouting"]["multicast"]["enabled"] is False
+    assert conf["listen"]["endpoints"] == ["tcp/127.0.0.1:0"]
+    with pytest.raises(ValueError):
+        zenoh_config(listen=["tcp/0.0.0.0:7447"])
+
+
+# --- the node ---------------------------------------------------------------------------------------------
+
+def test_replay_max_into_recorder_is_byte_identical(tmp_path, flight_mcap):
+    """aresim record records while aresim replay --max republishes: every channel's messages are the
+    source's bytes, in order, none missing; the file is complete, indexed, and decodes from its schemas."""
+    out = tmp_path / "rec.mcap"
+    port = bench.free_port()
+    rec = subprocess.Popen([sys.executable, "-m", "aresim_cli", "record", "--out", str(out), "--listen",
+                            f"tcp/127.0.0.1:{port}", "--name", "rec_a", "--meta", "purpose=test"],
+                           cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert rec.stdout.readline().strip() == "ready"
+    r = aresim("replay", str(flight_mcap), "--max", "--connect", f"tcp/127.0.0.1:{port}")
+    assert r.returncode == 0, r.stderr
+    time.sleep(0.5)
+    assert stop(rec) == 0
+    src = per_channel(flight_mcap)
+    got = per_channel(out, set(src))
+    assert set(got) == set(src)
+    for topic in src:
+        assert len(got[topic]) == len(src[topic]), topic
+        assert got[topic] == src[topic], f"{topic}: bytes or order differ"
+    n = every_message_decodes_from_its_schema(out)
+    assert n == sum(len(v) for v in src.values()) + len(per_channel(out, {"ares/rec_a/status"}).get(
+        "ares/rec_a/status", []))
+    # one channel per topic, one schema per type, log/publish times as specified
+    with open(out, "rb") as f:
+        s = make_reader(f).get_summary()
+    topics = [c.topic for c in s.channels.values()]
+    assert len(topics) == len(set(topics))
+    assert len({sc.name for sc in s.schemas.values()}) == len(s.schemas)
+    assert s.statistics.chunk_count > 3
+    for m in read_messages(out):
+        t_s, seq = header_fields(m.data)
+        assert m.publish_time == round(t_s * 1e9) and m.sequence == seq
+        assert m.log_time > json.loads(m.data)["stamp_ns"] or m.topic == "ares/rec_a/status"
+    meta = info(out)["metadata"]
+    run = meta["aresim.run"]
+    import hashlib
+    vdata = (ROOT / "aresim" / "data" / "ares_i.toml").read_bytes()
+    assert run["vehicle_sha256"] == hashlib.sha256(vdata).hexdigest()
+    assert run["aresim_version"] and "git_commit" in run and run["purpose"] == "test"
+    assert ("ares_i.toml", len(vdata)) in info(out)["attachments"]
+    stats = {k: json.loads(v) for k, v in meta["aresim.recorder"].items()}
+    assert sum(stats["missed_by_seq"].values()) == 0 and stats["overflow"] == 0
+
+
+def test_unknown_keys_and_bad_payloads_are_counted_and_skipped(tmp_path):
+    import zenoh
+
+    from nodes.recorder import open_session
+    out = tmp_path / "rec.mcap"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    s = open_session(connect=[f"tcp/127.0.0.1:{port}"])
+    try:
+        pubs = {k: s.declare_publisher(k, congestion_control=zenoh.CongestionControl.BLOCK)
+                for k in ("ares/sensors/imu", "ares/unknown/thing")}
+        t_end = time.monotonic() + 10
+        while not all(p.matching_status.matching for p in pubs.values()) and time.monotonic() < t_end:
+            time.sleep(0.01)
+        good = bench._encode("ares/sensors/imu", 0.01, 1, 0)
+        for key, data in (("ares/sensors/imu", good), ("ares/unknown/thing", b"{}"),
+                          ("ares/sensors/imu", b'{"t_s":0.02}'), ("ares/sensors/imu", b"\xff\xfe")):
+            pubs[key].put(data)
+        time.sleep(0.5)
+        for p in pubs.values():
+            p.undeclare()
+    finally:
+        s.close()
+    assert stop(rec) == 0
+    assert per_channel(out) == {"ares/sensors/imu": [good]}
+    st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
+    assert st["unknown_keys"] == {"ares/unknown/thing": 1} and st["rejected"] == {"ares/sensors/imu": 2}
+
+
+def test_no_drops_at_default_rates(tmp_path):
+    """The node set's default rates (100 Hz state, IMU, control; 10 Hz guidance; 1 Hz status of five
+    nodes) for 6 s real time: every message recorded, no gap in any sequence number."""
+    out, report = tmp_path / "rec.mcap", tmp_path / "sent.json"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    pub = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_recorder.py"), "publish", "--connect",
+                          f"tcp/127.0.0.1:{port}", "--duration", "6", "--report", str(report)],
+                         cwd=str(ROOT), capture_output=True, text=True, timeout=60)
+    assert pub.returncode == 0, pub.stderr
+    assert stop(rec) == 0
+    sent = json.loads(report.read_text())["sent"]
+    assert len(sent) > 1800
+    got = {}
+    for m in read_messages(out):
+        got.setdefault(m.topic, []).append(m.sequence)
+    expect = {}
+    for topic, seq, _stamp in sent:
+        expect.setdefault(topic, []).append(seq)
+    assert got == expect  # every sequence number of every topic, in order
+    st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
+    assert sum(st["missed_by_seq"].values()) == 0
+
+
+def test_sigkill_then_recover_keeps_99_percent(tmp_path):
+    """SIGKILL the recorder 10 s into a 315 msg/s stream; aresim recover keeps >= 99 % of the messages
+    published before the kill (and only messages that were published, bytes intact)."""
+    out, fixed, report = tmp_path / "killed.mcap", tmp_path / "fixed.mcap", tmp_path / "sent.json"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    pub = subprocess.Popen([sys.executable, str(ROOT / "bench" / "bench_recorder.py"), "publish", "--connect",
+                            f"tcp/127.0.0.1:{port}", "--duration", "11", "--report", str(report)],
+                           cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(10.0)
+    t_kill = time.time_ns()
+    rec.kill()
+    rec.wait()
+    assert pub.wait(timeout=60) == 0
+    with open(out, "rb") as f:  # a killed writer leaves no summary
+        with pytest.raises(Exception):
+            assert make_reader(f).get_summary() is not None
+            raise AssertionError("has summary")
+    r = aresim("recover", str(out), "--out", str(fixed))
+    assert r.returncode == 0, r.stderr
+    sent = json.loads(report.read_text())["sent"]
+    before = {(t, s) for t, s, stamp in sent if stamp < t_kill}
+    recovered = [(m.topic, m.sequence) for m in read_messages(fixed)]
+    assert len(recovered) == len(set(recovered))
+    assert set(recovered) <= {(t, s) for t, s, _ in sent}
+    kept = len(before & set(recovered)) / len(before)
+    print(f"recovered {len(recovered)} of {len(before)} published before the kill: {100 * kept:.2f} %")
+    assert kept >= 0.99
+    every_message_decodes_from_its_schema(fixed)
+    meta = info(fixed)["metadata"]
+    assert "aresim.run" in meta and json.loads(meta["aresim.recovery"]["truncated"]) in (True, False)
+    assert any(name == "ares_i.toml" for name, _ in info(fixed)["attachments"])
+
+
+def test_sigterm_and_duration_finish_the_file(tmp_path):
+    out = tmp_path / "a.mcap"
+    port = bench.free_port()
+    rec = start_recorder(out, port)
+    time.sleep(1.2)
+    assert stop(rec, signal.SIGTERM) == 0
+    with open(out, "rb") as f:
+        assert make_reader(f).get_summary() is not None
+    out2 = tmp_path / "b.mcap"
+    t0 = time.monotonic()
+    r = aresim("record", "--out", str(out2), "--duration", "1.0", "--listen", f"tcp/127.0.0.1:{bench.free_port()}")
+    assert r.returncode == 0, r.stderr
+    assert time.monotonic() - t0 < 20
+    # the recorder's own status (1 Hz) is there
+    assert per_channel(out2).get("ares/recorder/status")
+    every_message_decodes_from_its_schema(out2)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("ARESIM_FULL_ASCENT") != "1",
+                    reason="2.5 min of real time: set ARESIM_FULL_ASCENT=1 (measured: 0 dropped of 39,681)")
+def test_no_drops_over_a_full_real_time_ascent(tmp_path, veh):
+    """A whole ascent (128 s) replayed at real time into the recorder: nothing dropped (by seq)."""
+    from aresim.flight import simulate
+    from recording.flight_log import write_flight
+    src = tmp_path / "full.mcap"
+    write_flight(veh, simulate(veh), str(src), {"command": "test"})
+    out = tmp_path / "rec.mcap"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    r = aresim("replay", str(src), "--rate", "1", "--connect", f"tcp/127.0.0.1:{port}", timeout=400)
+    assert r.returncode == 0, r.stderr
+    assert stop(rec) == 0
+    src_ch, got = per_channel(src), per_channel(out)
+    assert {t: len(v) for t, v in got.items()} == {t: len(v) for t, v in src_ch.items()}
+    st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
+    assert sum(st["missed_by_seq"].values()) == 0

@@ -1,0 +1,117 @@
+"""Replay timing, selection, loop and progress; reader and recovery of torn files in process."""
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from mcap.reader import make_reader
+
+from recording.reader import has_summary, info, read_messages
+from recording.recover import recover
+from test_recorder import ROOT, aresim, bench, flight_mcap, per_channel, start_recorder, stop  # noqa: F401
+
+
+def test_rate_and_window(tmp_path, flight_mcap):
+    """--rate 4 over sim time [2, 6] s takes about 1 s of wall time and sends exactly that window."""
+    out = tmp_path / "rec.mcap"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    t0 = time.monotonic()
+    r = aresim("replay", str(flight_mcap), "--rate", "4", "--start", "2", "--end", "6", "--connect",
+               f"tcp/127.0.0.1:{port}", "--progress")
+    wall = time.monotonic() - t0
+    assert r.returncode == 0, r.stderr
+    time.sleep(0.3)
+    assert stop(rec) == 0
+    assert "replay [" in r.stderr and "rate 4x" in r.stderr  # the progress line
+    src = [m for m in read_messages(flight_mcap) if 2.0 <= m.publish_time / 1e9 <= 6.0]
+    got = list(read_messages(out))
+    assert len(got) == len(src) == 4 * 310 + 4  # frames 200..599, and at t = 6 s all four topics
+    assert min(m.publish_time for m in got) == 2_000_000_000 and max(m.publish_time for m in got) == 6_000_000_000
+    # recorded timing: receive times follow the sim timeline / 4
+    span = (got[-1].log_time - got[0].log_time) / 1e9
+    assert 0.95 <= span <= 1.3, span
+    assert wall < 8
+
+
+def test_timeline_is_sim_time_not_log_time(tmp_path, flight_mcap):
+    """The in-process flight was written in 0.1 s of wall time; replay at rate 10 of 1 s of sim time
+    still takes 0.1 s per sim second, as the publish times say."""
+    from recording.replay import replay
+    t0 = time.monotonic()
+    res = replay(flight_mcap, None, rate=10.0, start_s=0.0, end_s=1.0, progress=None)
+    wall = time.monotonic() - t0
+    assert res["published"] == 314 and 0.09 <= wall <= 2.0  # log times span ~10 ms: 1 ms at 10x
+
+
+def test_topics_filter_and_loop(tmp_path, flight_mcap):
+    out = tmp_path / "rec.mcap"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    p = subprocess.Popen([sys.executable, "-m", "aresim_cli", "replay", str(flight_mcap), "--rate", "20", "--end",
+                          "0.5", "--loop", "--topics", "ares/guidance/*", "--connect", f"tcp/127.0.0.1:{port}"],
+                         cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(2.5)
+    p.send_signal(signal.SIGINT)
+    assert p.wait(timeout=20) == 0
+    time.sleep(0.3)
+    assert stop(rec) == 0
+    got = per_channel(out)
+    assert set(got) == {"ares/guidance/command"}
+    assert len(got["ares/guidance/command"]) >= 12  # several passes of the 6 guidance messages
+    one_pass = [m.data for m in read_messages(flight_mcap, topics=["ares/guidance/*"], end_ns=500_000_000)]
+    assert got["ares/guidance/command"][:12] == one_pass * 2
+
+
+def test_replay_errors(flight_mcap):
+    r = aresim("replay", "/nonexistent.mcap")
+    assert r.returncode == 2 and "no such file" in r.stderr
+    r = aresim("replay", str(ROOT / "pyproject.toml"), "--max", "--no-publish")
+    assert r.returncode == 2 and "not an MCAP" in r.stderr
+    r = aresim("replay", str(flight_mcap), "--no-publish", "--start", "500")
+    assert r.returncode == 2 and "no message in the selection" in r.stderr
+    r = aresim("replay", str(flight_mcap), "--rerun", "bogus", "--no-publish")
+    assert r.returncode == 2 and "--rerun must be" in r.stderr
+    r = aresim("recover", str(ROOT / "pyproject.toml"), "--out", "/tmp/x.mcap")
+    assert r.returncode == 2 and "not an MCAP" in r.stderr
+
+
+def test_recover_torn_files_keeps_a_prefix(tmp_path, flight_mcap):
+    """Cut a recorder-style file (small chunks) anywhere: recovery keeps every whole chunk before the
+    cut, bytes and times intact, and writes a complete file."""
+    from recording.writer import McapRecorder
+    src = list(read_messages(flight_mcap))
+    path = tmp_path / "small_chunks.mcap"
+    rec = McapRecorder(str(path), metadata={"k": "v"}, attachments=[("a.toml", b"x = 1\n")], flush_new_channels=True)
+    rec.flush()
+    for i, m in enumerate(src):
+        rec.write(m.topic, m.data, m.log_time, m.publish_time, m.sequence)
+        if i % 16 == 15:
+            rec.flush()
+    rec.close()
+    data = path.read_bytes()
+    whole = recover(path, tmp_path / "whole.mcap")
+    assert whole["messages"] == len(src) and not whole["truncated"]
+    for frac in (0.9, 0.5, 0.2371):
+        cut = tmp_path / f"cut{frac}.mcap"
+        cut.write_bytes(data[: int(len(data) * frac)])
+        assert not has_summary(cut)
+        out = tmp_path / f"fixed{frac}.mcap"
+        rep = recover(cut, out)
+        assert rep["truncated"]
+        got = list(read_messages(out))
+        assert [(m.topic, m.data, m.log_time, m.publish_time, m.sequence) for m in got] == \
+            [(m.topic, m.data, m.log_time, m.publish_time, m.sequence) for m in src[: len(got)]]
+        assert len(got) >= frac * len(src) - 16 * 3 - 60
+        with open(out, "rb") as f:
+            assert make_reader(f).get_summary().statistics.message_count == len(got)
+        meta = info(out)
+        assert meta["metadata"]["aresim.run"] == {"k": "v"} and meta["attachments"] == [("a.toml", 6)]
+    # reading a torn file directly stops quietly at the tear
+    assert 0 < len(list(read_messages(tmp_path / "cut0.5.mcap"))) < len(src)
+
+
+def test_recover_refuses_same_file(tmp_path, flight_mcap):
+    with pytest.raises(ValueError):
+        recover(flight_mcap, flight_mcap)

@@ -1,0 +1,218 @@
+"""Rerun logging: the .rrd of a flight (checked with the rerun CLI), attitude maths, the live viewer
+node (save and serve modes, downsampling), and the served web viewer rendering in headless Chromium."""
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from recording.rerun_log import (dcm_bi, disable_analytics, launch_frame, log_mcap_to_rrd, parse_mode, quat_xyzw,
+                                 rerun_cli, rerun_env)
+from recording.reader import read_messages
+from test_recorder import ROOT, aresim, bench, flight_mcap  # noqa: F401
+
+
+def rrd_entities(path):
+    """{entity path: (rows, set of columns)} of the data store of an .rrd, from `rerun rrd print`."""
+    r = subprocess.run([rerun_cli(), "rrd", "print", str(path)], capture_output=True, text=True, env=rerun_env(),
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = {}
+    for m in re.finditer(r"with (\d+) rows \([^)]*\) - (\S+) - data columns: \[([^\]]*)\]", r.stdout):
+        rows, ent, cols = int(m.group(1)), m.group(2), set(m.group(3).split())
+        n, c = out.get(ent, (0, set()))
+        out[ent] = (n + rows, c | cols)
+    return out
+
+
+def rrd_verify(path):
+    r = subprocess.run([rerun_cli(), "rrd", "verify", str(path)], capture_output=True, text=True, env=rerun_env(),
+                       timeout=120)
+    return r.returncode, r.stdout + r.stderr
+
+
+@pytest.fixture(scope="module")
+def flight_rrd(tmp_path_factory, flight_mcap):
+    path = tmp_path_factory.mktemp("rrd") / "flight20.rrd"
+    n = log_mcap_to_rrd(flight_mcap, path)
+    return path, n
+
+
+def test_rrd_verifies_and_holds_attitude_gimbal_and_bending(flight_rrd):
+    path, n = flight_rrd
+    rc, text = rrd_verify(path)
+    assert rc == 0, text
+    ents = rrd_entities(path)
+    rows, cols = ents["/world/vehicle"]
+    assert "Transform3D:quaternion" in cols and 590 <= rows <= 610  # 30 Hz of 20 s
+    assert "Transform3D:quaternion" in ents["/world/command"][1]
+    assert "Mesh3D:vertex_positions" in ents["/world/vehicle/body"][1]
+    assert "LineStrips3D:strips" in ents["/world/vehicle/bent"][1]
+    for e in ("/gimbal/command", "/gimbal/achieved", "/bending/eta", "/bending/eta_dot", "/attitude_error",
+              "/rates", "/flight/altitude_kft", "/flight/mach", "/flight/qbar_psf", "/flight/aero_angles"):
+        rows, cols = ents[e]
+        assert "Scalars:scalars" in cols and 590 <= rows <= 610, (e, rows, cols)
+        assert "SeriesLines:names" in ents[e][1]  # the static style: one name per series
+    assert "TextLog:text" in ents["/guidance/phase"][1] and ents["/guidance/phase"][0] >= 2  # phase changes
+    assert n == 601 + 600 + 200  # state and control at 30 Hz, guidance at 10 Hz
+
+
+def _iso_s(text):
+    m = re.fullmatch(r"P(?:0D)?(?:T(?:(\d+)H)?(?:(\d+)M)?(?:([\d.]+)S)?)?", text)
+    h, mi, sec = (float(g) if g else 0.0 for g in m.groups())
+    return 3600 * h + 60 * mi + sec
+
+
+def test_gimbal_series_match_the_recording(flight_rrd, flight_mcap):
+    """The logged values are the recorded ones, in degrees (read back with `rerun rrd print -vvv`)."""
+    path, _ = flight_rrd
+    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", "/gimbal/achieved"],
+                       capture_output=True, text=True, env=rerun_env(), timeout=120)
+    assert r.returncode == 0
+    num = r"[-+0-9.eE]+"
+    logged = {round(_iso_s(t) * 100): (float(a), float(b))
+              for t, a, b in re.findall(rf"(P[0-9DTHMS.]+)\s+┆\s+\[({num}), ({num})\]", r.stdout)}
+    truth = {round(m.publish_time / 1e7): tuple(np.degrees([json.loads(m.data)["delta_y_rad"],
+                                                              json.loads(m.data)["delta_z_rad"]]))
+             for m in read_messages(flight_mcap, topics=["ares/vehicle/state"])}
+    assert len(logged) > 590
+    assert max(abs(v[0]) for v in logged.values()) > 0.01
+    for k, (a, b) in logged.items():
+        assert abs(a - truth[k][0]) <= 1e-12 * max(1.0, abs(a)) and abs(b - truth[k][1]) <= 1e-12 * max(1.0, abs(b))
+
+
+def test_attitude_in_the_launch_frame(flight_mcap):
+    """At lift-off the nose (body x) points up in the launch frame; quaternions are unit and match."""
+    state = [json.loads(m.data) for m in read_messages(flight_mcap, topics=["ares/vehicle/state"])]
+    frame = launch_frame(state[0]["r_eci_ft"])
+    assert np.allclose(frame @ frame.T, np.eye(3), atol=1e-12)
+    c_lb = frame @ dcm_bi(state[0]["q_bi"]).T
+    assert c_lb[2, 0] > 0.9999  # body x along up
+    for s in state[::200]:
+        m = frame @ dcm_bi(s["q_bi"]).T
+        q = quat_xyzw(m)
+        x, y, z, w = q
+        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        assert np.allclose(r, m, atol=1e-9)
+    # after the pitch programme starts the nose has tilted away from up
+    assert (frame @ dcm_bi(state[-1]["q_bi"]).T)[2, 0] < np.cos(np.radians(1.0))
+
+
+def test_modes_and_analytics():
+    assert parse_mode("save:/tmp/a.rrd") == ("save", "/tmp/a.rrd") and parse_mode("serve") == ("serve", None)
+    for bad in ("save:", "web", ""):
+        with pytest.raises(ValueError):
+            parse_mode(bad)
+    from nodes.viewer import viewer_node_args
+    assert viewer_node_args("serve") == ["--rerun", "serve", "--hz", "30"]
+    disable_analytics()
+    cfg = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config") / "rerun" / "analytics.json"
+    assert json.loads(cfg.read_text())["analytics_enabled"] is False
+
+
+def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flight_mcap):
+    """The viewer node in save mode behind a 5x replay: the replay takes its nominal time, the .rrd
+    verifies, holds <= 30 Hz of sim time per series."""
+    rrd = tmp_path / "live.rrd"
+    port = bench.free_port()
+    v = subprocess.Popen([sys.executable, "-m", "nodes.viewer", "--rerun", f"save:{rrd}", "--listen",
+                          f"tcp/127.0.0.1:{port}"], cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    assert v.stdout.readline().strip() == "ready"
+    t0 = time.monotonic()
+    r = aresim("replay", str(flight_mcap), "--rate", "5", "--connect", f"tcp/127.0.0.1:{port}")
+    wall = time.monotonic() - t0
+    assert r.returncode == 0, r.stderr
+    time.sleep(0.5)
+    v.send_signal(2)
+    assert v.wait(timeout=30) == 0
+    stats = re.search(r"received (\d+), logged (\d+), dropped (\d+)", v.stderr.read())
+    received, logged, dropped = map(int, stats.groups())
+    print(f"viewer: received {received}, logged {logged}, dropped {dropped}; replay wall {wall:.2f} s")
+    assert received == 6201  # it saw everything ...
+    assert wall < 4.0 + 3.0  # ... and the 4 s replay ran on time (plus process start)
+    rc, text = rrd_verify(rrd)
+    assert rc == 0, text
+    ents = rrd_entities(rrd)
+    rows, cols = ents["/world/vehicle"]
+    assert "Transform3D:quaternion" in cols and rows <= 610  # 30 Hz of sim time at most
+    assert rows + dropped >= 590  # what it did not log it dropped (queue full), never waited for
+    assert ents["/bending/eta"][0] <= 610 and ents["/gimbal/command"][0] <= 610
+
+
+def test_replay_to_rerun_save(tmp_path, flight_mcap):
+    rrd = tmp_path / "replay.rrd"
+    r = aresim("replay", str(flight_mcap), "--max", "--no-publish", "--end", "5", "--rerun", f"save:{rrd}")
+    assert r.returncode == 0, r.stderr
+    assert rrd_verify(rrd)[0] == 0
+    rows, cols = rrd_entities(rrd)["/world/vehicle"]
+    assert "Transform3D:quaternion" in cols and 145 <= rows <= 155
+
+
+def _browser():
+    exe = shutil.which("chromium") or shutil.which("chromium-browser")
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        return None, "python playwright is not installed (pip install playwright)"
+    if not exe:
+        return None, "no chromium (apt-get install chromium)"
+    return exe, ""
+
+
+@pytest.mark.skipif(_browser()[0] is None, reason=_browser()[1] or "no browser")
+def test_served_web_viewer_renders_in_headless_chromium(tmp_path, flight_mcap):
+    """--rerun serve: the web viewer (bound to 127.0.0.1) renders the vehicle and the plots: after
+    ~20 s the screenshot shows the ghost colour of the commanded-attitude model and many colours."""
+    from PIL import Image
+    from playwright.sync_api import sync_playwright
+    port = bench.free_port()
+    v = subprocess.Popen([sys.executable, "-m", "nodes.viewer", "--rerun", "serve", "--listen", f"tcp/127.0.0.1:{port}"],
+                         cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert v.stdout.readline().strip() == "ready"
+        url = None
+        t_end = time.monotonic() + 10
+        while url is None and time.monotonic() < t_end:
+            line = v.stderr.readline()
+            m = re.search(r"(http://127\.0\.0\.1:\d+/\S*)", line)
+            url = m.group(1) if m else None
+        assert url, "no viewer URL"
+        listening = subprocess.run(["ss", "-ltnp"], capture_output=True, text=True).stdout if shutil.which("ss") else ""
+        for line in listening.splitlines():
+            if "rerun" in line:
+                assert "127.0.0.1:" in line.split()[3], line  # nothing beyond loopback
+        r = aresim("replay", str(flight_mcap), "--rate", "5", "--end", "10", "--connect", f"tcp/127.0.0.1:{port}")
+        assert r.returncode == 0, r.stderr
+        shot = tmp_path / "viewer.png"
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=_browser()[0], headless=True,
+                                  args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
+            try:
+                page = b.new_page(viewport={"width": 1600, "height": 900})
+                page.goto(url)
+                time.sleep(20)
+                page.screenshot(path=str(shot))
+            finally:
+                b.close()
+        img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+        colours = len({tuple(c) for c in img[::4, ::4].reshape(-1, 3)})
+        ghost = (abs(img[..., 0] - 125) < 25) & (abs(img[..., 1] - 198) < 25) & (abs(img[..., 2] - 250) < 20)
+        print(f"screenshot {shot}: {colours} colours, {int(ghost.sum())} ghost-blue pixels")
+        assert colours > 200
+        assert ghost.sum() > 2000  # the commanded-attitude model is drawn
+    finally:
+        v.send_signal(2)
+        try:
+            v.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            v.kill()
+            v.wait()

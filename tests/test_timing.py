@@ -1,0 +1,91 @@
+"""The timing analysis of ``aresim timing`` (launch/timing.py): pure functions on arrays."""
+import numpy as np
+import pytest
+
+from launch import timing
+
+
+def test_rate_and_period_jitter():
+    st = np.arange(101, dtype=np.int64) * 10_000_000 + 1_700_000_000_000_000_000
+    assert timing.rate_hz(st) == pytest.approx(100.0)
+    assert np.allclose(timing.period_jitter_ms(st, 100.0), 0.0)
+    st2 = st.copy()
+    st2[50] += 300_000  # one tick 0.3 ms late: two periods off by 0.3 ms
+    j = timing.period_jitter_ms(st2, 100.0)
+    assert j.max() == pytest.approx(0.3) and np.sum(j > 1e-9) == 2
+    assert timing.rate_hz(st[:1]) == 0.0 and timing.period_jitter_ms(st[:1], 100.0).size == 0
+
+
+def test_latency_and_percentiles():
+    st = np.arange(1000, dtype=np.int64) * 10_000_000
+    rx = st + 250_000
+    rx[-1] += 5_000_000
+    s = timing.pct(timing.latency_ms(st, rx))
+    assert s["p50"] == pytest.approx(0.25) and s["max"] == pytest.approx(5.25) and s["n"] == 1000
+    assert timing.pct([])["n"] == 0 and timing.pct([])["p99"] is None
+
+
+def test_seq_gaps_dropped_and_late():
+    assert timing.seq_gaps([0, 1, 2, 3]) == (0, 0)
+    assert timing.seq_gaps([0, 1, 4, 5]) == (2, 0)
+    assert timing.seq_gaps([0, 2, 1, 3]) == (0, 1)
+    assert timing.seq_gaps([0, 1, 1, 2]) == (0, 1)  # a duplicate is "late", not a drop
+    assert timing.seq_gaps([]) == (0, 0)
+
+
+def test_e2e_matches_frames():
+    fi = np.array([0, 1, 2, 3, 5])
+    si = fi * 10_000_000
+    fc = np.array([1, 0, 2, 3, 4])  # out of order; frame 4 has no imu, frame 5 no command
+    rc = fc * 10_000_000 + 3_000_000 + fc * 1000
+    f, ms = timing.e2e_ms(fi, si, fc, rc)
+    assert list(f) == [0, 1, 2, 3]
+    assert np.allclose(ms, 3.0 + np.array([0, 1, 2, 3]) * 1e-3)
+
+
+def test_peek_header():
+    from messages import from_model
+    from messages.types import IMU, encode
+    m = from_model.imu(from_model.header(12.340000000000001, 1234, 77, 1_734_155_555_123_456_789), [0.0] * 7)
+    assert timing.peek_header(encode(IMU, m)) == (1234, 77, 1_734_155_555_123_456_789)
+    assert timing.peek_header(b"garbage") is None
+    assert timing.peek_header(b'{"frame":"x","seq":1,"stamp_ns":2}') is None
+
+
+def test_sleep_lateness_with_a_fake_clock():
+    t = [0]
+
+    def clock():
+        return t[0]
+
+    def sleep(s):
+        t[0] += round(s * 1e9) + 100_000  # wakes 100 us late
+    late = timing.sleep_lateness_us(0.01, 5, clock, sleep)
+    assert np.allclose(late, 100.0)
+
+
+def test_analyse_report_keys():
+    n = 200
+    st = 1_700_000_000_000_000_000 + np.arange(n, dtype=np.int64) * 10_000_000
+    imu = np.stack([st + 2_000_000, np.arange(n), np.arange(n), st + 2_300_000], axis=1)
+    ctl = np.stack([st + 5_000_000, np.arange(n), np.arange(n), st + 5_250_000], axis=1)
+    ctl = np.delete(ctl, [10, 11], axis=0)  # two commands lost
+    rep = {"sensors": {"rate_hz": 100.0, "published": {"ares/sensors/imu": n}, "cycles": n, "overruns": 0,
+                       "wake_late_us": {"n": n, "p50": 80.0, "p99": 400.0, "max": 900.0},
+                       "busy_us": {"n": n, "p50": 200.0, "p99": 500.0, "max": 700.0}, "rejected": {}},
+           "controller": {"rate_hz": 100.0, "published": {"ares/control/command": n}, "cycles": n, "overruns": 1,
+                          "rejected": {"ares/sensors/imu": 3},
+                          "hop_latency_us": {"ares/sensors/imu": {"n": n, "p50": 150.0, "p99": 300.0, "max": 400.0}}}}
+    r = timing.analyse({"ares/sensors/imu": imu, "ares/control/command": ctl}, rep, 2.0,
+                       {"rtt_us": [200.0, 250.0, 600.0], "sleep_late_us": [100.0, 300.0]})
+    assert r["duration_s"] == 2.0
+    s = r["nodes"]["sensors"]
+    assert s["rate_hz"] == pytest.approx(100.0) and s["jitter_p99_ms"] == pytest.approx(0.4)
+    assert s["compute_p99_ms"] == pytest.approx(0.5) and s["overruns"] == 0
+    assert r["nodes"]["controller"]["rejected"] == 3 and r["nodes"]["controller"]["overruns"] == 1
+    li = r["links"]["ares/control/command"]
+    assert li["dropped"] == 2 and li["not_received"] == 2 and li["latency_p50_ms"] == pytest.approx(0.25)
+    assert r["links"]["ares/sensors/imu"]["receivers"]["controller"]["latency_p99_ms"] == pytest.approx(0.3)
+    assert r["e2e_latency_ms"]["n"] == n - 2 and r["e2e_latency_ms"]["p99"] == pytest.approx(3.25)
+    assert set(r["floor"]) >= {"zenoh_rtt_p50_ms", "zenoh_rtt_p99_ms", "sleep_late_p99_ms"}
+    assert "end to end" in timing.table(r)
