@@ -11,6 +11,8 @@ Run by the launcher as ``python -m nodes.controller [--vehicle F] [--rate-hz 100
 """
 import argparse
 import math
+import sys
+import time
 
 import numpy as np
 
@@ -26,7 +28,15 @@ _NAN4 = [math.nan] * 4
 class Controller:
     name = "controller"
 
-    def __init__(self, veh, rate_hz=None, phase_ms=5.0):
+    def __init__(self, veh, rate_hz=None, phase_ms=5.0, stale_limit=5, stale_policy="hold"):
+        if stale_policy not in ("hold", "zero"):
+            raise ValueError(f"controller: --stale-policy must be hold or zero, got {stale_policy!r}")
+        if stale_limit < 1:
+            raise ValueError(f"controller: --stale-limit must be at least 1 cycle, got {stale_limit}")
+        self.stale_limit = int(stale_limit)
+        self.stale_policy = stale_policy
+        self.stale_actions = 0
+        self._last_stale_note = -1e9
         self.veh = veh
         self.cp = veh.controller
         self.dt = veh.dt_frame_s
@@ -66,9 +76,12 @@ class Controller:
         if self.n == 0:
             self.finished = True
 
-    def step(self, k, imu, q_cmd, ach):
+    def step(self, k, imu, q_cmd, ach, zero=False):
         t = k * self.dt
         self.cs, out = self._step(self.cp, self.cs, t, imu, q_cmd)
+        if zero:  # stale-sensor policy "zero": centre the gimbal, no RCS torque
+            out[0:3] = 0.0
+            out[7] = 1.0
         x = [0.0] * 28
         x[25], x[27] = ach
         self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), x))
@@ -118,11 +131,27 @@ class Controller:
         if g is None or g[0] != k - k % self.every:
             self.stale["guidance"] += 1
         meas = imu[1] if imu is not None else np.full(7, math.nan)
+        zero = False
+        age = None if imu is None else k - imu[0]
+        if imu is not None and age > self.stale_limit:
+            # the measurement is more than stale_limit cycles old: act on the policy and say so
+            self.stale_actions += 1
+            if self.stale_policy == "zero":
+                zero = True
+            meas = np.full(7, math.nan)  # the flight software holds its last command on invalid input
+            now = time.monotonic()
+            if now - self._last_stale_note > 1.0:
+                self._last_stale_note = now
+                print(f"controller: sensor data {age} cycles old at frame {k} (limit {self.stale_limit}): "
+                      f"{'zeroing' if zero else 'holding'} the gimbal command ({self.stale_actions} cycles so far)",
+                      file=sys.stderr, flush=True)
         q = g[1] if g is not None else self.q_cmd
-        self.step(k, meas, q, st[1] if st is not None else (0.0, 0.0))
+        self.step(k, meas, q, st[1] if st is not None else (0.0, 0.0), zero)
 
     def report(self):
-        return {"frames": self.k, "stale_inputs": sum(self.stale.values()), "stale_by_input": self.stale}
+        return {"frames": self.k, "stale_inputs": sum(self.stale.values()), "stale_by_input": self.stale,
+                "stale_policy": self.stale_policy, "stale_limit_cycles": self.stale_limit,
+                "stale_policy_cycles": self.stale_actions}
 
 
 def main(argv=None):
@@ -130,9 +159,13 @@ def main(argv=None):
     p.add_argument("--vehicle", default=None)
     p.add_argument("--rate-hz", type=float, default=None)
     p.add_argument("--phase-ms", type=float, default=5.0)
+    p.add_argument("--stale-limit", type=int, default=5,
+                   help="realtime: sensor data older than this many cycles triggers the stale policy")
+    p.add_argument("--stale-policy", choices=("hold", "zero"), default="hold",
+                   help="on stale sensor data hold the last gimbal command or zero it (default hold)")
     a = p.parse_args(argv)
     veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
-    run_node(Controller(veh, a.rate_hz, a.phase_ms))
+    run_node(Controller(veh, a.rate_hz, a.phase_ms, a.stale_limit, a.stale_policy))
 
 
 if __name__ == "__main__":
