@@ -61,6 +61,7 @@ else:
             rtt.append(time.perf_counter_ns() - t0)
         time.sleep(0.0005)
     pub.put(b"stop")
+    time.sleep(0.3)  # let the stop reach the pong before the session goes away with the process
     rtt.sort()
     print(json.dumps({"rtt_p50_us": rtt[len(rtt) // 2] / 1e3, "rtt_p99_us": rtt[int(len(rtt) * 0.99)] / 1e3}))
 os._exit(0)
@@ -77,7 +78,11 @@ def raw_hop(n=3000, config=None):
     pong.stdout.readline()
     out = subprocess.run([sys.executable, "-c", code, "ping", str(port), str(n), ll], capture_output=True,
                          text=True, timeout=120)
-    pong.wait(10)
+    try:
+        pong.wait(10)
+    except subprocess.TimeoutExpired:  # the stop message was lost: the figures are in already
+        pong.kill()
+        pong.wait()
     r = json.loads(out.stdout.strip().splitlines()[-1])
     r["one_way_p50_us"] = r["rtt_p50_us"] / 2
     r["one_way_p99_us"] = r["rtt_p99_us"] / 2
