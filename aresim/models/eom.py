@@ -20,23 +20,6 @@ def inertia_matrix(ixx, iyy, izz, ixy, ixz, iyz):
 
 
 @njit(cache=True)
-def solve3(a, b):
-    """a^-1 b for a symmetric positive-definite 3x3 by cofactors (cheaper than LAPACK here)."""
-    c00 = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
-    c01 = a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]
-    c02 = a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]
-    c11 = a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]
-    c12 = a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]
-    c22 = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
-    det = a[0, 0] * c00 + a[0, 1] * (a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]) + a[0, 2] * (a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0])
-    out = np.empty(3)
-    out[0] = (c00 * b[0] + c01 * b[1] + c02 * b[2]) / det
-    out[1] = (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det
-    out[2] = (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det
-    return out
-
-
-@njit(cache=True)
 def matvec(m, v):
     """m @ v for small dense arrays, written out: numba would call BLAS, which costs more here."""
     out = np.zeros(m.shape[0])
@@ -45,18 +28,6 @@ def matvec(m, v):
         for j in range(m.shape[1]):
             acc += m[i, j] * v[j]
         out[i] = acc
-    return out
-
-
-@njit(cache=True)
-def tmatvec(m, v):
-    """m.T @ v, written out like ``matvec``."""
-    out = np.zeros(m.shape[1])
-    for j in range(m.shape[1]):
-        acc = 0.0
-        for i in range(m.shape[0]):
-            acc += m[i, j] * v[i]
-        out[j] = acc
     return out
 
 
