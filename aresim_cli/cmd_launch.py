@@ -31,7 +31,7 @@ def register(sub):
 
 
 def run(args):
-    from launch.launcher import (LaunchError, check_spec, free_port_base, load_spec, recorder_node, run_launch,
+    from launch.launcher import (LaunchError, check_spec, load_spec, recorder_node, run_launch, set_port_base,
                                  viewer_node)
 
     try:
@@ -54,13 +54,7 @@ def run(args):
         if args.noise_seed is not None:
             spec.noise_seed = args.noise_seed
         if args.port_base is not None:
-            if args.port_base == "auto":
-                spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
-            else:
-                try:
-                    spec.base_port = int(args.port_base)
-                except ValueError:
-                    raise LaunchError(f"--port-base must be a port number or 'auto', got {args.port_base!r}") from None
+            set_port_base(spec, args.port_base)
         if args.record:
             out = Path(args.record)
             out.parent.mkdir(parents=True, exist_ok=True)

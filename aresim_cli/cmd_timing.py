@@ -53,7 +53,7 @@ def apply_faults(spec, items):
 
 
 def run(args):
-    from launch.launcher import LaunchError, check_spec, free_port_base, load_spec
+    from launch.launcher import LaunchError, check_spec, load_spec, set_port_base
     from launch.timing import run_timing, table
     try:
         spec = load_spec(args.config)
@@ -62,13 +62,7 @@ def run(args):
             raise LaunchError(f"--duration must be positive, got {args.duration:g}")
         spec.duration_s = args.duration
         if spec.router is None:
-            if args.port_base == "auto":
-                spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
-            else:
-                try:
-                    spec.base_port = int(args.port_base)
-                except ValueError:
-                    raise LaunchError(f"--port-base must be a port number or 'auto', got {args.port_base!r}") from None
+            set_port_base(spec, args.port_base)
         apply_faults(spec, args.fault)
         check_spec(spec)
         from aresim.vehicle import load as load_vehicle

@@ -237,6 +237,17 @@ def recorder_node(spec, out):
     return NodeSpec(name="recorder", module=module, args=args, ready=ready, sink=True, heartbeat_timeout_s=hb)
 
 
+def set_port_base(spec, value):
+    """Apply a --port-base option: a port number, or 'auto' for free loopback ports."""
+    if value == "auto":
+        spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
+        return
+    try:
+        spec.base_port = int(value)
+    except ValueError:
+        raise LaunchError(f"--port-base must be a port number or 'auto', got {value!r}") from None
+
+
 def viewer_node(mode, hz=30.0):
     """The node entry that --rerun adds: nodes.viewer (Rerun logging, downsampled; never blocks publishers)."""
     from nodes.viewer import viewer_node_args

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from hil_util import START_TIMEOUT, Proc
+from hil_util import START_TIMEOUT, Proc, processes_of_run, run_id_of, running
 from launch.launcher import free_port_base, recording_counts
 from launch.verify import compare, recorded_messages, reference_messages
 
@@ -49,36 +49,6 @@ class Launch(Proc):
 
     def summary_json(self):
         return json.loads(self.summary.read_text())
-
-
-def running(pid):
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return False
-    return stat.rsplit(")", 1)[1].split()[0] != "Z"
-
-
-def processes_of_run(run_id):
-    """pids of every process whose environment carries this run id (an orphan would)."""
-    found = []
-    want = f"ARESIM_RUN_ID={run_id}".encode()
-    for d in os.listdir("/proc"):
-        if d.isdigit():
-            try:
-                if want in Path(f"/proc/{d}/environ").read_bytes().split(b"\0") and running(int(d)):
-                    found.append(int(d))
-            except OSError:
-                pass
-    return found
-
-
-def run_id_of(launch):
-    for pid in launch.children().values():
-        for item in Path(f"/proc/{pid}/environ").read_bytes().split(b"\0"):
-            if item.startswith(b"ARESIM_RUN_ID="):
-                return item.split(b"=", 1)[1].decode()
-    raise AssertionError("no run id")
 
 
 def inject(base, n, count=20):
@@ -235,7 +205,7 @@ def test_sigkill_of_any_node_fails_the_launch_within_2s(tmp_path, module):
     rec = next(m for m in kids if "recorder" in m)
     mod = rec if module == "recorder" else module
     pids = list(kids.values())
-    run_id = run_id_of(la)
+    run_id = run_id_of(la.children().values())
     t0 = time.monotonic()
     os.kill(kids[mod], signal.SIGKILL)
     rc = la.wait(10)
@@ -270,7 +240,7 @@ def test_killing_the_launcher_leaves_no_orphans(tmp_path):
     la = Launch(tmp_path, "--clock", "lockstep", "--record", str(tmp_path / "o.mcap"))
     la.wait_for("starting the lockstep clock")
     kids = la.children()
-    run_id = run_id_of(la)
+    run_id = run_id_of(la.children().values())
     la.proc.kill()
     la.proc.wait()
     end = time.monotonic() + 3.0
