@@ -2,7 +2,7 @@
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim_cli.main import UserError, add_fault_options
 
 
 def register(sub):
@@ -27,12 +27,13 @@ def register(sub):
     p.add_argument("--sensor-noise", action="store_true",
                    help="the instrument unit's noise and bias of the vehicle file, as 'aresim run --sensor-noise'")
     p.add_argument("--noise-seed", type=int, default=None, help="seed of the sensor noise")
+    add_fault_options(p)
     p.set_defaults(func=run)
 
 
 def run(args):
-    from launch.launcher import (LaunchError, check_spec, load_spec, recorder_node, run_launch, set_port_base,
-                                 viewer_node)
+    from launch.launcher import (LaunchError, apply_fault_options, check_spec, load_spec, recorder_node, run_launch,
+                                 set_port_base, viewer_node)
 
     try:
         spec = load_spec(args.config)
@@ -65,6 +66,7 @@ def run(args):
             if args.rerun.startswith("save:"):
                 Path(args.rerun[5:]).parent.mkdir(parents=True, exist_ok=True)
             spec.nodes.append(viewer_node(args.rerun))
+        apply_fault_options(spec, args.fault, args.restart)
         check_spec(spec)
         # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts
         from aresim.vehicle import load as load_vehicle

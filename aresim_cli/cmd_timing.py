@@ -5,7 +5,7 @@ import json
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim_cli.main import UserError, add_fault_options
 
 
 def register(sub):
@@ -17,43 +17,15 @@ def register(sub):
     p.add_argument("--config", default=None, metavar="FILE", help="launch file (default launch/reference.toml)")
     p.add_argument("--port-base", default="auto", metavar="PORT",
                    help="first TCP port of the loopback mesh (default 'auto': a free range)")
-    p.add_argument("--fault", action="append", default=[], metavar="NODE:KEY=VALUE",
-                   help="inject a fault (nodes/faults.py): compute_ms (extra compute per tick), drop (loss "
-                        "probability of each publish), delay_ms (sleep before each publish); repeatable")
+    add_fault_options(p)
+    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+                   help="run the nodes SCHED_FIFO at priority N (1..99; 0 = off; default: the launch file's)")
     p.add_argument("--no-floor", action="store_true", help="skip the Zenoh ping-pong and sleep-loop floor")
     p.set_defaults(func=run)
 
 
-def apply_faults(spec, items):
-    """--fault NODE:KEY=VALUE into the node's ARESIM_FAULTS environment (merged with the launch file's)."""
-    import json
-
-    from launch.launcher import LaunchError
-    from nodes.faults import FaultError, parse
-    by = {n.name: n for n in spec.nodes}
-    want = {}
-    for item in items:
-        node, _, kv = item.partition(":")
-        key, eq, val = kv.partition("=")
-        if not eq or node not in by:
-            raise LaunchError(f"--fault {item!r}: want NODE:KEY=VALUE with NODE one of {', '.join(by)}")
-        try:
-            want.setdefault(node, {})[key] = float(val)
-        except ValueError:
-            raise LaunchError(f"--fault {item!r}: {val!r} is not a number") from None
-    for name, n in by.items():
-        try:
-            d = parse(n.env["ARESIM_FAULTS"], f"node '{name}' env ARESIM_FAULTS") if n.env.get("ARESIM_FAULTS") else {}
-            d.update(want.get(name, {}))
-            if d:
-                parse(json.dumps(d), f"--fault {name}")
-                n.env["ARESIM_FAULTS"] = json.dumps(d)
-        except FaultError as e:
-            raise LaunchError(str(e)) from None
-
-
 def run(args):
-    from launch.launcher import LaunchError, check_spec, load_spec, set_port_base
+    from launch.launcher import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
     from launch.timing import run_timing, table
     try:
         spec = load_spec(args.config)
@@ -63,7 +35,11 @@ def run(args):
         spec.duration_s = args.duration
         if spec.router is None:
             set_port_base(spec, args.port_base)
-        apply_faults(spec, args.fault)
+        apply_fault_options(spec, args.fault, args.restart)
+        if args.rt_priority is not None:
+            if not 0 <= args.rt_priority <= 99:
+                raise LaunchError(f"--rt-priority must be 0..99, got {args.rt_priority}")
+            spec.rt_priority = args.rt_priority
         check_spec(spec)
         from aresim.vehicle import load as load_vehicle
         load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process

@@ -12,6 +12,17 @@ class UserError(Exception):
     """A problem with the user's input: printed without a traceback, exit status 2."""
 
 
+def add_fault_options(p):
+    """--fault and --restart of `aresim launch` and `aresim timing` (launch/faults.py, docs/hil.md)."""
+    p.add_argument("--fault", action="append", default=[], metavar="NODE:KEY=VALUE",
+                   help="inject a fault, as a [[fault]] table of the launch file: compute_ms (busy time per tick), "
+                        "drop (loss probability of each publish), delay_ms (sleep before each publish), "
+                        "link_delay_ms / link_jitter_ms (delay line on the node's Zenoh links), kill_at_s / "
+                        "stop_at_s (SIGKILL / SIGSTOP at that flight time); repeatable")
+    p.add_argument("--restart", choices=("never", "on-failure"), default=None,
+                   help="restart policy of every flight node (realtime clock; default: the launch file's, never)")
+
+
 def build_parser():
     parser = argparse.ArgumentParser(prog="aresim", description="Ares-I ascent simulation and analysis")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")

@@ -1,12 +1,14 @@
 """Benchmark: the real-time timing of the node set (``aresim timing``), repeated.
 
-    python bench/bench_timing.py [--duration S] [--repeat N] [--json FILE]
+    python bench/bench_timing.py [--duration S] [--repeat N] [--json FILE] [--load N] [--rt-priority P]
 
 Each repeat flies the node set on the realtime clock for --duration seconds (default 30) with the
 observer and the floor (raw Zenoh round trip, 100 Hz sleep-loop lateness in a separate process,
 measured during the same run), prints the table and one summary line; the last line is a JSON
 object with every repeat's report. The machine's load average is printed with every run: on a
-2-core machine other jobs show directly in the jitter and the floor.
+2-core machine other jobs show directly in the jitter and the floor. ``--load N`` runs N busy
+loops (ordinary priority) beside the node set for the whole run: what SCHED_FIFO (``--rt-priority``,
+default the launch file's 10; 0 = off) buys on a loaded machine.
 """
 import argparse
 import json
@@ -19,11 +21,22 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def one(duration):
+BUSY = "import time\nend = time.monotonic() + {s}\nwhile time.monotonic() < end:\n    pass\n"
+
+
+def one(duration, load=0, rt_priority=None):
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "t.json"
-        p = subprocess.run([sys.executable, "-m", "aresim_cli", "timing", "--duration", f"{duration:g}",
-                            "--json", str(out)], cwd=ROOT, capture_output=True, text=True)
+        cmd = [sys.executable, "-m", "aresim_cli", "timing", "--duration", f"{duration:g}", "--json", str(out)]
+        if rt_priority is not None:
+            cmd += ["--rt-priority", str(rt_priority)]
+        hogs = [subprocess.Popen([sys.executable, "-c", BUSY.format(s=duration + 120)]) for _ in range(load)]
+        try:
+            p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        finally:
+            for h in hogs:
+                h.kill()
+                h.wait()
         if p.returncode != 0 or not out.exists():
             print(p.stderr[-3000:], file=sys.stderr)
             raise SystemExit(f"aresim timing failed ({p.returncode})")
@@ -39,7 +52,8 @@ def line(r):
     lat = max(v["latency_p99_ms"] for v in r["links"].values())
     drop = sum(v["dropped"] for v in r["links"].values())
     e, f = r["e2e_latency_ms"], r["floor"]
-    return (f"{r['duration_s']:g} s, load {r['load_average'][0]:.2f}: node jitter p99 max {jit:.3f} ms, compute p99 max "
+    return (f"{r['duration_s']:g} s, load {r['load_average'][0]:.2f}, {r.get('busy_loops', 0)} busy loops, "
+            f"{next(iter(n.values())).get('sched')}: node jitter p99 max {jit:.3f} ms, compute p99 max "
             f"{cmp_:.3f} ms, overruns {ovr}, link latency p99 max {lat:.3f} ms, dropped {drop}, e2e p50 {e['p50']:.3f} "
             f"p99 {e['p99']:.3f} ms; floor: zenoh rtt p50 {f['zenoh_rtt_p50_ms']:.3f} p99 {f['zenoh_rtt_p99_ms']:.3f} ms, "
             f"sleep late p99 {f['sleep_late_p99_ms']:.3f} ms")
@@ -50,10 +64,13 @@ def main():
     ap.add_argument("--duration", type=float, default=30.0)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--load", type=int, default=0, help="busy loops beside the node set")
+    ap.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO priority (0 = off)")
     a = ap.parse_args()
     reps = []
     for i in range(a.repeat):
-        r = one(a.duration)
+        r = one(a.duration, a.load, a.rt_priority)
+        r["busy_loops"] = a.load
         reps.append(r)
         print(f"run {i + 1}: {line(r)}", flush=True)
     if a.json:

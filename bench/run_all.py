@@ -70,20 +70,25 @@ def main():
     if m:
         rows.append(("recorder throughput limit", f"{m.group(1)} msg/s (the node set needs 315)"))
 
-    p, _ = run(["bench/bench_timing.py", "--duration", "30"])
-    r = last_json(p.stdout)
-    reps = r.get("runs") or r.get("reports") or ([r] if "nodes" in r else [])
-    if reps:
+    for label, args in (("real-time 60 s (`aresim timing --duration 60`)", ["--duration", "60"]),
+                        ("real-time 20 s beside 2 busy loops, SCHED_FIFO 10", ["--duration", "20", "--load", "2"]),
+                        ("real-time 20 s beside 2 busy loops, ordinary scheduler",
+                         ["--duration", "20", "--load", "2", "--rt-priority", "0"])):
+        p, _ = run(["bench/bench_timing.py", *args])
+        r = last_json(p.stdout)
+        reps = r.get("runs") or []
+        if not reps:
+            continue
         t = reps[-1]
         jit = max(v["jitter_p99_ms"] for v in t["nodes"].values())
         over = sum(v["overruns"] for v in t["nodes"].values())
-        rows.append(("real-time 30 s: worst node period jitter p99, overruns",
-                     f"{jit:.2f} ms, {over} overruns"))
-        rows.append(("real-time: sensor-to-actuator latency p50 / p99",
-                     f"{t['e2e_latency_ms']['p50']:.2f} / {t['e2e_latency_ms']['p99']:.2f} ms"))
-        f = t["floor"]
-        rows.append(("machine floor: Zenoh RTT p50 / p99, sleep lateness p99",
-                     f"{f['zenoh_rtt_p50_ms']:.2f} / {f['zenoh_rtt_p99_ms']:.2f} ms, {f['sleep_late_p99_ms']:.2f} ms"))
+        stall = sum(v.get("overruns_in_machine_stalls", 0) for v in t["nodes"].values())
+        e, f = t["e2e_latency_ms"], t["floor"]
+        rows.append((f"{label}: worst node jitter p99; overruns (in machine stalls); sensor-to-actuator p50 / p99",
+                     f"{jit:.2f} ms; {over} ({stall}); {e['p50']:.2f} / {e['p99']:.2f} ms"))
+        rows.append((f"{label}: machine floor, Zenoh RTT p50 / p99, sleep lateness p99, host steal",
+                     f"{f['zenoh_rtt_p50_ms']:.2f} / {f['zenoh_rtt_p99_ms']:.2f} ms, {f['sleep_late_p99_ms']:.2f} ms, "
+                     f"{f.get('cpu_steal_pct', 0):.1f} %"))
 
     p, wall = run([str(ROOT / ".venv/bin/aresim") if (ROOT / ".venv/bin/aresim").exists() else "aresim",
                    "linearize", "--time", "60"])

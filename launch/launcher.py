@@ -29,6 +29,7 @@ LAUNCH_DIR = Path(__file__).resolve().parent
 DEFAULT_LAUNCH = LAUNCH_DIR / "reference.toml"
 CLOCKS = ("lockstep", "realtime")
 READY = ("token", "stdout")
+RESTART = ("never", "on-failure")
 DATA_KEYS = ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command")
 
 
@@ -38,6 +39,10 @@ class LaunchError(ValueError):
 
 class NodeFailure(RuntimeError):
     """A node died, left the network, stopped answering or stalled; the text names it."""
+
+    def __init__(self, text, node=None):
+        super().__init__(text)
+        self.node = node
 
 
 @dataclass
@@ -55,6 +60,8 @@ class NodeSpec:
     env: dict = field(default_factory=dict)
     connect: list | None = None
     heartbeat_timeout_s: float | None = None
+    restart: str | None = None       # never | on-failure; None: the [launch] default
+    max_restarts: int | None = None
 
 
 @dataclass
@@ -79,8 +86,19 @@ class LaunchSpec:
     base_port: int = 7460
     lowlatency: bool = False
     router: dict | None = None
+    security: dict | None = None     # [zenoh.security] (launch/security.py), applied to every session
     record_module: str = ""
+    restart: str = "never"
+    max_restarts: int = 3
+    rt_priority: int = 0             # realtime: SCHED_FIFO priority of the nodes (0 = the ordinary scheduler)
+    restart_grace_s: float = 60.0
     nodes: list = field(default_factory=list)
+    faults: dict = field(default_factory=dict)   # node name -> checked fault table (launch/faults.py)
+
+    def restart_policy(self, node):
+        """(policy, max restarts) of a NodeSpec."""
+        pol = node.restart if node.restart is not None else self.restart
+        return pol, (node.max_restarts if node.max_restarts is not None else self.max_restarts)
 
 
 # --- launch file -----------------------------------------------------------------------------------------
@@ -116,10 +134,10 @@ def load_spec(path=None):
         raise LaunchError(f"cannot read launch file {path}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise LaunchError(f"{path.name}: not valid TOML: {e}") from None
-    known = {"launch", "zenoh", "record", "node"}
+    known = {"launch", "zenoh", "record", "node", "fault"}
     for k in data:
         if k not in known:
-            raise LaunchError(f"{path.name}: unknown table '{k}' (launch, zenoh, record, node)")
+            raise LaunchError(f"{path.name}: unknown table '{k}' (launch, zenoh, record, node, fault)")
     s = LaunchSpec(path=str(path))
     w = f"{path.name} [launch]"
     lt = data.get("launch", {})
@@ -135,12 +153,31 @@ def load_spec(path=None):
         if not v > 0:
             raise LaunchError(f"{w}: field '{key}' must be positive")
         setattr(s, key, v)
+    s.restart = _get(lt, "restart", str, w, s.restart)
+    if s.restart not in RESTART:
+        raise LaunchError(f"{w}: field 'restart' must be never or on-failure, got {s.restart!r}")
+    s.max_restarts = _get(lt, "max_restarts", int, w, s.max_restarts)
+    if s.max_restarts < 0:
+        raise LaunchError(f"{w}: field 'max_restarts' must be >= 0")
+    s.restart_grace_s = _get(lt, "restart_grace_s", float, w, s.restart_grace_s)
+    s.rt_priority = _get(lt, "rt_priority", int, w, s.rt_priority)
+    if not 0 <= s.rt_priority <= 99:
+        raise LaunchError(f"{w}: field 'rt_priority' must be 0 (off) or a SCHED_FIFO priority 1..99")
     if s.status_rate_hz < 1.0:
         raise LaunchError(f"{w}: field 'status_rate_hz' must be at least 1 Hz")
     if s.heartbeat_timeout_s < 3.0 / s.status_rate_hz:
         raise LaunchError(f"{w}: 'heartbeat_timeout_s' must cover 3 status periods ({3.0 / s.status_rate_hz:.2f} s)")
     zt = data.get("zenoh", {})
     w = f"{path.name} [zenoh]"
+    for k in zt:
+        if k not in _ZENOH_KEYS:
+            raise LaunchError(f"{w}: unknown field '{k}' ({', '.join(sorted(_ZENOH_KEYS))})")
+    if "security" in zt:
+        from launch.security import SecurityError, parse_security
+        try:
+            s.security = parse_security(zt["security"], f"{path.name} [zenoh.security]", base=path.parent)
+        except SecurityError as e:
+            raise LaunchError(str(e)) from None
     s.zenoh_mode = _get(zt, "mode", str, w, s.zenoh_mode)
     if s.zenoh_mode not in ("peer", "client"):
         raise LaunchError(f"{w}: 'mode' must be peer or client, got {s.zenoh_mode!r}")
@@ -168,12 +205,28 @@ def load_spec(path=None):
         if s.nodes[-1].name in names:
             raise LaunchError(f"{path.name}: node name '{s.nodes[-1].name}' used twice")
         names.add(s.nodes[-1].name)
+    faults = data.get("fault", [])
+    if not isinstance(faults, list):
+        raise LaunchError(f"{path.name}: 'fault' must be an array of tables ([[fault]])")
+    for i, ft in enumerate(faults):
+        add_fault(s, ft, f"{path.name} [[fault]] #{i + 1}")
     check_spec(s)
     return s
 
 
+def add_fault(spec, table, where):
+    """Check one fault table and merge it into spec.faults (several tables for one node merge)."""
+    from launch.faults import FaultSpecError, check_fault
+    try:
+        name, f = check_fault(table, where)
+    except FaultSpecError as e:
+        raise LaunchError(str(e)) from None
+    spec.faults.setdefault(name, {}).update(f)
+
+
+_ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security"}
 _NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
-              "env", "connect", "heartbeat_timeout_s"}
+              "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts"}
 
 
 def _node(nt, where):
@@ -208,6 +261,18 @@ def _node(nt, where):
     n.env = dict(env)
     n.connect = _strlist(nt, "connect", where, None)
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
+    n.restart = _get(nt, "restart", str, where, None)
+    if n.restart is not None and n.restart not in RESTART:
+        raise LaunchError(f"{where}: field 'restart' must be never or on-failure, got {n.restart!r}")
+    n.max_restarts = _get(nt, "max_restarts", int, where, None)
+    if n.max_restarts is not None and n.max_restarts < 0:
+        raise LaunchError(f"{where}: field 'max_restarts' must be >= 0")
+    if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
+        from nodes.faults import FaultError, parse
+        try:
+            parse(n.env["ARESIM_FAULTS"], f"{where}: env ARESIM_FAULTS")
+        except FaultError as e:
+            raise LaunchError(str(e)) from None
     return n
 
 
@@ -220,6 +285,17 @@ def check_spec(s):
         raise LaunchError(f"{Path(s.path).name}: no flight node (every node is a sink)")
     if s.router is None and not (1 <= s.base_port <= 65535 - len(s.nodes) - 2):
         raise LaunchError(f"{Path(s.path).name}: base_port {s.base_port} out of range")
+    fname = Path(s.path).name
+    for n in s.nodes:
+        pol, _m = s.restart_policy(n)
+        if pol == "on-failure" and not n.sink and s.clock != "realtime":
+            raise LaunchError(f"{fname}: node '{n.name}': restart on-failure needs the realtime clock (a lockstep "
+                              "run replays the in-process simulation bit for bit: a node brought back mid-run cannot rejoin it)")
+    from launch.faults import check_against
+    try:
+        check_against(s.faults, {n.name: n for n in s.nodes}, s.clock, fname, mesh=s.router is None)
+    except ValueError as e:
+        raise LaunchError(str(e)) from None
 
 
 def recorder_node(spec, out):
@@ -248,6 +324,23 @@ def set_port_base(spec, value):
         raise LaunchError(f"--port-base must be a port number or 'auto', got {value!r}") from None
 
 
+def apply_fault_options(spec, faults=(), restart=None):
+    """--fault NODE:KEY=VALUE items (as [[fault]] tables) and --restart POLICY (every node's default)."""
+    from launch.faults import FaultSpecError, parse_option
+    for item in faults:
+        try:
+            table = parse_option(item)
+        except FaultSpecError as e:
+            raise LaunchError(str(e)) from None
+        add_fault(spec, table, f"--fault {item!r}")
+    if restart is not None:
+        if restart not in RESTART:
+            raise LaunchError(f"--restart must be never or on-failure, got {restart!r}")
+        spec.restart = restart
+        for n in spec.nodes:
+            n.restart = None if not n.sink else n.restart
+
+
 def viewer_node(mode, hz=30.0):
     """The node entry that --rerun adds: nodes.viewer (Rerun logging, downsampled; never blocks publishers)."""
     from nodes.viewer import viewer_node_args
@@ -271,6 +364,10 @@ class Child:
         self.ready_line = threading.Event()
         self.reader = None
         self.pid = None
+        self.pids = []
+        self.restarts = 0
+        self.restarting_since = None   # monotonic time of the respawn while the node comes back
+        self.back_at = None            # monotonic time it came back (heartbeat and tokens count from then)
 
     @property
     def local(self):
@@ -355,6 +452,10 @@ class Launch:
         self.monitor = {}     # topic -> list of (stamp_ns, frame, rx_ns) in realtime
         self.monitor_rejected = {}
         self._held = []
+        self.restart_log = []   # one entry per restart (summary "restarts")
+        self.injected = []      # signals sent by the fault plan (summary "faults_injected")
+        self.last_state = None  # newest ares/vehicle/state payload (realtime): a restarted dynamics resumes from it
+        self.relays = []        # launch/linkem.py processes of link faults
 
     def say(self, text):
         print(f"aresim launch: {text}", file=self.out, flush=True)
@@ -366,20 +467,23 @@ class Launch:
     def endpoints(self):
         """(launcher session spec, {name: node session spec})."""
         s = self.spec
+        sec = {"security": s.security} if s.security else {}
         if s.router is not None:
-            mine = {"mode": "router", "listen": s.router["listen"], "lowlatency": s.lowlatency}
+            mine = {"mode": "router", "listen": s.router["listen"], "lowlatency": s.lowlatency, **sec}
             nodes = {}
             for c in self.children:
                 ns = {"mode": s.zenoh_mode, "connect": c.spec.connect or s.router["connect"],
-                      "lowlatency": s.lowlatency}
+                      "lowlatency": s.lowlatency, **sec}
                 if s.zenoh_mode == "peer":
                     ns["listen"] = []
                 nodes[c.name] = ns
             return mine, nodes
-        eps = [f"tcp/{s.host}:{s.base_port + i}" for i in range(len(self.children) + 1)]
-        mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": s.lowlatency}
+        from launch.security import uses_tls
+        scheme = "tls" if s.security and uses_tls(s.security) else "tcp"
+        eps = [f"{scheme}/{s.host}:{s.base_port + i}" for i in range(len(self.children) + 1)]
+        mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": s.lowlatency, **sec}
         nodes = {c.name: {"mode": "peer", "listen": [eps[c.index]], "connect": c.spec.connect or eps[:c.index],
-                          "lowlatency": s.lowlatency} for c in self.children}
+                          "lowlatency": s.lowlatency, **sec} for c in self.children}
         return mine, nodes
 
     def open_session(self, mine):
@@ -399,6 +503,8 @@ class Launch:
         self._held.append(ses.liveliness().declare_subscriber(self.key("alive", "*"), self._on_alive, history=True))
         self._held.append(ses.declare_subscriber(self.key("done", "*"), self._on_done))
         self._held.append(ses.declare_subscriber("ares/*/status", self._on_status))
+        if any(self.spec.restart_policy(c.spec)[0] == "on-failure" for c in self.children):
+            self._held.append(ses.declare_subscriber("ares/vehicle/state", self._on_state_keep))
         if self.spec.clock == "realtime":
             for k in DATA_KEYS:
                 self.monitor[k] = []
@@ -417,6 +523,9 @@ class Launch:
                 self.alive.discard(name)
                 if not self.stopping:
                     self.lost.append((time.monotonic(), name))
+
+    def _on_state_keep(self, sample):
+        self.last_state = sample.payload.to_bytes()
 
     def _on_done(self, sample):
         name = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -457,72 +566,212 @@ class Launch:
             buf.append((m["stamp_ns"], m["frame"], rx))
         return cb
 
+    # link faults: a delaying relay (launch/linkem.py) on every Zenoh link of the node
+    def start_links(self, nodes):
+        """Route every link of each link-faulted node through a relay process; rewrites ``nodes``."""
+        import tempfile
+        s = self.spec
+        used = set(range(s.base_port, s.base_port + len(self.children) + 2))
+        for name, f in s.faults.items():
+            if not {"link_delay_ms", "link_jitter_ms"} & f.keys():
+                continue
+            pairs = []
+
+            def relay_for(ep):
+                scheme, _, addr = ep.partition("/")
+                host, _, port = addr.rpartition(":")
+                rp = free_port_base(1, host)
+                while rp in used:
+                    rp = free_port_base(1, host)
+                used.add(rp)
+                pairs.append((f"{host}:{rp}", f"{host}:{port}"))
+                return f"{scheme}/{host}:{rp}"
+            me = nodes[name]
+            me["connect"] = [relay_for(ep) for ep in me["connect"]]   # the node's own connections
+            if me["listen"]:                                          # and every connection to it
+                inbound = relay_for(me["listen"][0])
+                for other, ns in nodes.items():
+                    if other != name:
+                        ns["connect"] = [inbound if ep == me["listen"][0] else ep for ep in ns["connect"]]
+            stats = tempfile.NamedTemporaryFile(prefix=f"linkem-{name}-", suffix=".json", delete=False)
+            stats.close()
+            cmd = [sys.executable, "-m", "launch.linkem", "--delay-ms", repr(f.get("link_delay_ms", 0.0)),
+                   "--jitter-ms", repr(f.get("link_jitter_ms", 0.0)), "--seed", str(int(f.get("seed", 1))),
+                   "--stats", stats.name]
+            for lis, to in pairs:
+                cmd += ["--listen", lis, "--to", to]
+            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    env=dict(os.environ, ARESIM_PARENT_PID=str(os.getpid())), start_new_session=True)
+            line = proc.stdout.readline().decode().strip()
+            if line != "ready":
+                err = proc.stderr.read().decode().strip() if proc.poll() is not None else "no ready line"
+                proc.kill()
+                raise LaunchError(f"link fault of node '{name}': the relay did not start: {err}")
+            self.relays.append((name, proc, stats.name))
+            self.say(f"link fault: every Zenoh link of node '{name}' through a relay adding "
+                     f"{f.get('link_delay_ms', 0.0):g} +- {f.get('link_jitter_ms', 0.0):g} ms ({len(pairs)} links)")
+
+    def stop_links(self):
+        out = {}
+        for name, proc, stats in self.relays:
+            proc.terminate()
+            try:
+                proc.wait(5.0)
+                out[name] = json.loads(Path(stats).read_text())
+            except (subprocess.TimeoutExpired, ValueError, OSError):
+                proc.kill()
+            Path(stats).unlink(missing_ok=True)
+        self.relays = []
+        return out
+
     # processes
     def spawn(self, node_specs):
+        self.node_specs = node_specs
+        for c in self.children:
+            self.spawn_one(c)
+
+    def spawn_one(self, c):
+        """Start (or restart) the process of one node."""
+        from launch.faults import node_env
         s = self.spec
         peers = ",".join(["launcher"] + [c.name for c in self.children])
-        for c in self.children:
-            n = c.spec
-            env = {"ARESIM_RUN_ID": self.run_id, "ARESIM_NODE": n.name, "ARESIM_CLOCK": s.clock,
-                   "ARESIM_PEERS": peers, "ARESIM_ZENOH": json.dumps(node_specs[n.name]),
-                   "ARESIM_STATUS_HZ": str(s.status_rate_hz), "ARESIM_WIND": s.wind,
-                   "ARESIM_SENSOR_NOISE": "1" if s.sensor_noise else "0", "ARESIM_NOISE_SEED": str(s.noise_seed),
-                   "ARESIM_LAUNCH_FILE": str(Path(s.path).resolve()), "PYTHONUNBUFFERED": "1"}
-            if s.vehicle:
-                env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
-            env.update(n.env)
-            args = list(n.args)
-            if n.rate_hz is not None:
-                args += ["--rate-hz", repr(n.rate_hz)]
-            if n.phase_ms is not None:
-                args += ["--phase-ms", repr(n.phase_ms)]
-            py = n.python or sys.executable
-            if not n.remote:  # our child: it dies with us (PR_SET_PDEATHSIG, armed in the node)
-                env["ARESIM_PARENT_PID"] = str(os.getpid())
-            if n.prefix:  # a network namespace or another host: the context travels on the command line
-                cmd = list(n.prefix) + ["env"] + [f"{k}={v}" for k, v in env.items()] + [py, "-m", n.module] + args
-                penv = dict(os.environ)
-            else:
-                cmd = [py, "-m", n.module] + args
-                penv = dict(os.environ)
-                penv.update(env)
-            try:
-                c.proc = subprocess.Popen(cmd, env=penv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                          stderr=subprocess.STDOUT, start_new_session=True)
-            except OSError as e:
-                raise LaunchError(f"cannot start node '{n.name}' ({shlex.join(cmd[:3])}): {e.strerror}") from None
-            c.pid = c.proc.pid
-            c.reader = threading.Thread(target=_forward, args=(c, c.proc.stdout, self.out), daemon=True)
-            c.reader.start()
+        n = c.spec
+        env = {"ARESIM_RUN_ID": self.run_id, "ARESIM_NODE": n.name, "ARESIM_CLOCK": s.clock,
+               "ARESIM_PEERS": peers, "ARESIM_ZENOH": json.dumps(self.node_specs[n.name]),
+               "ARESIM_STATUS_HZ": str(s.status_rate_hz), "ARESIM_WIND": s.wind,
+               "ARESIM_SENSOR_NOISE": "1" if s.sensor_noise else "0", "ARESIM_NOISE_SEED": str(s.noise_seed),
+               "ARESIM_LAUNCH_FILE": str(Path(s.path).resolve()), "PYTHONUNBUFFERED": "1"}
+        if s.rt_priority and s.clock == "realtime" and not n.sink:
+            env["ARESIM_RT_PRIORITY"] = str(s.rt_priority)
+        if s.vehicle:
+            env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
+        env.update(n.env)
+        faults = node_env(s.faults, n)
+        if faults:
+            env["ARESIM_FAULTS"] = faults
+        args = list(n.args)
+        if n.rate_hz is not None:
+            args += ["--rate-hz", repr(n.rate_hz)]
+        if n.phase_ms is not None:
+            args += ["--phase-ms", repr(n.phase_ms)]
+        py = n.python or sys.executable
+        if not n.remote:  # our child: it dies with us (PR_SET_PDEATHSIG, armed in the node)
+            env["ARESIM_PARENT_PID"] = str(os.getpid())
+        if n.prefix:  # a network namespace or another host: the context travels on the command line
+            cmd = list(n.prefix) + ["env"] + [f"{k}={v}" for k, v in env.items()] + [py, "-m", n.module] + args
+            penv = dict(os.environ)
+        else:
+            cmd = [py, "-m", n.module] + args
+            penv = dict(os.environ)
+            penv.update(env)
+        try:
+            c.proc = subprocess.Popen(cmd, env=penv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                                      stderr=subprocess.STDOUT, start_new_session=True)
+        except OSError as e:
+            raise LaunchError(f"cannot start node '{n.name}' ({shlex.join(cmd[:3])}): {e.strerror}") from None
+        c.pid = c.proc.pid
+        c.pids.append(c.pid)
+        c.reader = threading.Thread(target=_forward, args=(c, c.proc.stdout, self.out), daemon=True)
+        c.reader.start()
 
     def check_health(self, now, started):
         """Raise NodeFailure naming the first node that died, left or stopped answering."""
         for c in self.children:
             if c.proc.poll() is not None:
-                raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}")
+                raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}", c.name)
         with self.lock:
-            lost = list(self.lost)
+            lost = [(t, n) for t, n in self.lost if n not in self.by_name or self._counts(self.by_name[n], t)]
             status = dict(self.status)
         if lost:
             c = self.by_name.get(lost[0][1])
             if c is not None and c.local:  # it is probably exiting: name the exit, not the symptom
                 try:
                     c.proc.wait(0.2)
-                    raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}")
+                    raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}", c.name)
                 except subprocess.TimeoutExpired:
                     pass
-            raise NodeFailure(f"node '{lost[0][1]}' left the Zenoh network (its liveliness token is gone)")
+            raise NodeFailure(f"node '{lost[0][1]}' left the Zenoh network (its liveliness token is gone)",
+                              lost[0][1])
         if started is not None:
             for c in self.children:
                 hb = c.spec.heartbeat_timeout_s
                 hb = self.spec.heartbeat_timeout_s if hb is None else hb
-                if hb <= 0:  # this node sends no status: exit and token only
+                if hb <= 0 or c.restarting_since is not None:  # no status sent / coming back
                     continue
                 last = status.get(c.name, (started, None))[0]
-                last = max(last, started)
+                last = max(last, started, c.back_at or started)
                 if now - last > hb:
                     raise NodeFailure(f"node '{c.name}' (pid {c.pid}) stopped answering: no status for "
-                                      f"{now - last:.2f} s (heartbeat timeout {hb:g} s)")
+                                      f"{now - last:.2f} s (heartbeat timeout {hb:g} s)", c.name)
+
+    @staticmethod
+    def _counts(c, t):
+        """A lost token at time t is a failure of c unless it is the old process of a restart."""
+        if c.restarting_since is not None:
+            return False
+        return c.back_at is None or t > c.back_at
+
+    # restart policy
+    def try_restart(self, failure, now):
+        """Restart the failed node if its policy says so; False when the failure stands."""
+        c = self.by_name.get(failure.node)
+        if c is None or c.spec.sink or not c.local or c.restarting_since is not None:
+            return False
+        policy, most = self.spec.restart_policy(c.spec)
+        if policy != "on-failure":
+            return False
+        if c.restarts >= most:
+            self.say(f"node '{c.name}' failed after {c.restarts} restart(s): max_restarts {most} reached")
+            return False
+        old = c.pid
+        c.signal(signal.SIGKILL)  # no SIGCONT first: a frozen node woken would catch up and publish once more
+        try:
+            c.proc.wait(2.0)
+        except subprocess.TimeoutExpired:
+            return False
+        c.restarts += 1
+        flight_s = time.perf_counter() - self.t_start
+        self.say(f"restarting node '{c.name}' (restart {c.restarts} of {most}) at {flight_s:.2f} s of flight "
+                 f"after: {failure}")
+        with self.lock:
+            self.alive.discard(c.name)
+            self.status.pop(c.name, None)
+        c.ready_line.clear()
+        c.restarting_since = now
+        self.restart_log.append({"node": c.name, "reason": str(failure), "old_pid": old, "at_flight_s": flight_s,
+                                 "restart": c.restarts})
+        self.spawn_one(c)
+        return True
+
+    def poll_restarts(self, now):
+        """A restarted node that is alive again gets the start message (with the plant state to resume from)."""
+        for c in self.children:
+            if c.restarting_since is None:
+                continue
+            with self.lock:
+                up = c.name in self.alive and (c.spec.ready != "stdout" or c.ready_line.is_set())
+            if up:
+                start = dict(self.start_msg)
+                if self.last_state is not None:
+                    start["resume"] = {"ares/vehicle/state": json.loads(self.last_state)}
+                self._start_pub.put(json.dumps(start).encode())
+                down = now - c.restarting_since
+                c.restarting_since, c.back_at = None, now
+                self.restart_log[-1].update({"new_pid": c.pid, "down_s": round(down, 3),
+                                             "back_at_flight_s": time.perf_counter() - self.t_start})
+                self.say(f"node '{c.name}' is back (pid {c.pid}) after {down:.2f} s")
+            elif now - c.restarting_since > self.spec.restart_grace_s:
+                raise NodeFailure(f"node '{c.name}' did not come back within {self.spec.restart_grace_s:g} s "
+                                  "of its restart")
+
+    def inject(self, flight_s):
+        """Send the fault plan's signals that are due."""
+        while self.plan and self.plan[0][0] <= flight_s:
+            at, name, sig = self.plan.pop(0)
+            c = self.by_name[name]
+            self.say(f"fault: {sig} to node '{name}' (pid {c.pid}) at {flight_s:.2f} s of flight")
+            c.signal(getattr(signal, sig))
+            self.injected.append({"node": name, "signal": sig, "at_flight_s": round(flight_s, 4), "pid": c.pid})
 
     def wait_ready(self):
         t0 = time.monotonic()
@@ -547,14 +796,24 @@ class Launch:
     def fly(self):
         s = self.spec
         flight = [c for c in self.children if not c.spec.sink]
+        from launch.faults import signal_plan
+        self.plan = signal_plan(s.faults)
         t0_ns = time.time_ns() + (round(s.realtime_lead_s * 1e9) if s.clock == "realtime" else 0)
-        self._start_pub.put(json.dumps({"t0_ns": t0_ns, "duration_s": s.duration_s, "clock": s.clock}).encode())
+        self.start_msg = {"t0_ns": t0_ns, "duration_s": s.duration_s, "clock": s.clock}
+        self._start_pub.put(json.dumps(self.start_msg).encode())
         started = time.monotonic()
         self.t_start = time.perf_counter() + (t0_ns - time.time_ns()) * 1e-9  # realtime: the clock's t0
         last_progress, progress = started, -1
         while True:
             now = time.monotonic()
-            self.check_health(now, started)
+            self.inject(time.perf_counter() - self.t_start)
+            try:
+                self.check_health(now, started)
+            except NodeFailure as e:
+                if not self.try_restart(e, now):
+                    raise
+                continue
+            self.poll_restarts(now)
             with self.lock:
                 done = all(c.name in self.done for c in flight)
                 prog = sum(m["cycles"] for _t, m in self.status.values())
@@ -646,6 +905,7 @@ class Launch:
         try:
             self.say(f"{len(self.children)} nodes ({', '.join(c.name for c in self.children)}), clock "
                      f"{self.spec.clock}, Zenoh {'router ' + ','.join(mine['listen']) if self.spec.router else 'peer mesh on ' + self.spec.host}")
+            self.start_links(nodes)
             self.spawn(nodes)
             t_ready = self.wait_ready()
             summary["startup_s"] = round(t_ready, 3)
@@ -655,6 +915,8 @@ class Launch:
         except NodeFailure as e:
             failed = str(e)
             self.t_detect = time.monotonic()
+            if hasattr(self, "t_start"):
+                summary["failed_at_flight_s"] = time.perf_counter() - self.t_start
             self.say(f"FAILED: {failed}; stopping the node set")
             code = 1
         except KeyboardInterrupt:
@@ -664,7 +926,10 @@ class Launch:
         finally:
             self.stop(code == 1)  # Ctrl-C: orderly, the recorder keeps everything up to the stop
         left = [c.name for c in self.children if c.alive()]
+        links = self.stop_links()
         summary.update(self.summarize(failed))
+        if links:
+            summary["link_faults"] = links
         summary["left_running"] = left
         self.close()
         if self.summary_path:
@@ -673,7 +938,9 @@ class Launch:
 
     # summary
     def summarize(self, failed):
-        out = {"failed": failed, "pids": {n: sorted(p) for n, p in self.pids.items()}, "nodes": {}}
+        out = {"failed": failed, "pids": {n: sorted(p) for n, p in self.pids.items()}, "nodes": {},
+               "restarts": self.restart_log, "faults_injected": self.injected,
+               "faults": self.spec.faults}
         for name, rep in self.done.items():
             out["nodes"][name] = {k: v for k, v in rep.items() if not k.startswith("_")}
         dyn = next((r for r in self.done.values() if "n_frames" in r), None)

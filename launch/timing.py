@@ -75,21 +75,29 @@ def seq_gaps(seq):
     return dropped, late
 
 
-def e2e_ms(imu_frames, imu_stamps_ns, ctl_frames, ctl_rx_ns):
-    """End-to-end latency per frame: the control command of frame k (computed from imu k) received,
-    minus the stamp of imu k. Frames present in only one stream are skipped. Returns (frames, ms)."""
+def e2e_ms(imu_frames, imu_stamps_ns, ctl_frames, ctl_rx_ns, ctl_imu_frames=None):
+    """End-to-end latency per sample: the first control command computed from imu sample j
+    received, minus the stamp of imu j. ``ctl_imu_frames``: the sample each command used (its
+    ``imu_frame``; -1 none); default: command k used sample k. Samples no command used, and
+    commands of no sample, are skipped. Returns (imu frames, ms)."""
     fi = np.asarray(imu_frames, dtype=np.int64)
     si = np.asarray(imu_stamps_ns, dtype=np.int64)
-    fc = np.asarray(ctl_frames, dtype=np.int64)
+    fc = np.asarray(ctl_frames if ctl_imu_frames is None else ctl_imu_frames, dtype=np.int64)
     rc = np.asarray(ctl_rx_ns, dtype=np.int64)
+    order = np.argsort(rc, kind="stable")  # the first command to use a sample wins
+    fc, rc = fc[order], rc[order]
+    keep = fc >= 0
+    fc, rc = fc[keep], rc[keep]
     _, ii = np.unique(fi, return_index=True)  # first arrival of each frame
     _, ic = np.unique(fc, return_index=True)
     common, a, b = np.intersect1d(fi[ii], fc[ic], return_indices=True)
     return common, (rc[ic][b] - si[ii][a]) * NS_MS
 
 
-def sleep_lateness_us(period_s, n, clock=time.monotonic_ns, sleep=time.sleep):
-    """Run a sleep loop on absolute deadlines; the lateness of every wake-up (us)."""
+def sleep_lateness_us(period_s, n, clock=time.monotonic_ns, sleep=time.sleep, stalls=None):
+    """Run a sleep loop on absolute deadlines; the lateness of every wake-up (us). ``stalls``, a
+    list, gets (deadline ns, lateness ns) of every wake-up later than one period: the machine
+    stalled this process (and probably every other) then."""
     period = round(period_s * 1e9)
     t0 = clock() + period
     out = np.empty(n)
@@ -98,8 +106,22 @@ def sleep_lateness_us(period_s, n, clock=time.monotonic_ns, sleep=time.sleep):
         now = clock()
         if d > now:
             sleep((d - now) * 1e-9)
-        out[k] = (clock() - d) * 1e-3
+        late = clock() - d
+        out[k] = late * 1e-3
+        if stalls is not None and late > period:
+            stalls.append((d, late))
     return out
+
+
+def in_stalls(deadlines_ns, stalls, period_ns):
+    """How many of the deadlines fall in a machine stall: within one period before a stalled
+    wake-up's deadline up to one period after that wake-up (monotonic clock, shared by processes)."""
+    if not len(deadlines_ns) or not stalls:
+        return 0
+    st = np.asarray(stalls, dtype=np.int64).reshape(-1, 2)
+    lo, hi = st[:, 0] - period_ns, st[:, 0] + st[:, 1] + period_ns
+    d = np.asarray(deadlines_ns, dtype=np.int64)
+    return int(np.sum(np.any((d[:, None] >= lo[None, :]) & (d[:, None] <= hi[None, :]), axis=1)))
 
 
 # --- the report -----------------------------------------------------------------------------------------
@@ -109,7 +131,12 @@ def _ms(summary_us, key):
     return None if v is None else v * 1e-3
 
 
-def analyse(streams, reports, duration_s, floor=None, nominal=None):
+def ctl_imu_frames(used, frames):
+    """The imu_frame of each control command from a {frame: imu_frame} map (-1 where unknown)."""
+    return np.array([used.get(int(f), -1) for f in frames], dtype=np.int64)
+
+
+def analyse(streams, reports, duration_s, floor=None, nominal=None, ctl_used=None):
     """The timing report (the JSON of ``aresim timing``).
 
     streams: {topic: array (n, 4) int64 of (stamp_ns, frame, seq, rx_ns) in arrival order};
@@ -143,9 +170,11 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None):
                         "not_received": (sent - len(np.unique(a[:, 2]))) if sent is not None else None,
                         "receivers": recv}
     nodes = {}
+    stalls = (floor or {}).get("stalls_mono_ns", [])
     for name, rep in sorted(reports.items()):
         wl = rep.get("wake_late_us", {})
         busy = rep.get("busy_us", {})
+        wait = rep.get("input_wait_us")
         topics = list(rep.get("published", {}))
         topic = topics[0] if topics else None
         rate = links[topic]["rate_hz"] if topic in links else (rep["cycles"] / rep["wall_s"] if rep.get("wall_s") else 0.0)
@@ -154,23 +183,42 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None):
                        "overruns": rep.get("overruns"), "compute_p50_ms": _ms(busy, "p50"),
                        "compute_p99_ms": _ms(busy, "p99"), "compute_max_ms": _ms(busy, "max"),
                        "stale_inputs": rep.get("stale_inputs", 0),
-                       "rejected": sum(rep.get("rejected", {}).values()), "cpu_s": rep.get("cpu_s")}
-    e2e = {"p50": None, "p99": None, "max": None, "n": 0}
+                       "rejected": sum(rep.get("rejected", {}).values()), "cpu_s": rep.get("cpu_s"),
+                       "sched": rep.get("sched")}
+        if wait:
+            nodes[name].update({"input_wait_p50_ms": _ms(wait, "p50"), "input_wait_p99_ms": _ms(wait, "p99")})
+        if floor is not None and rep.get("rate_hz"):
+            nodes[name]["overruns_in_machine_stalls"] = in_stalls(rep.get("overrun_deadlines_mono_ns", []), stalls,
+                                                                  round(1e9 / rep["rate_hz"]))
+    e2e = obs = {"p50": None, "p99": None, "max": None, "n": 0}
+    path = "imu stamp (frame k) -> control command of frame k received by the observer"
     imu, ctl = streams.get("ares/sensors/imu"), streams.get("ares/control/command")
     if imu is not None and ctl is not None and len(imu) and len(ctl):
         imu = np.asarray(imu, dtype=np.int64).reshape(-1, 4)
         ctl = np.asarray(ctl, dtype=np.int64).reshape(-1, 4)
-        _f, ms = e2e_ms(imu[:, 1], imu[:, 0], ctl[:, 1], ctl[:, 3])
-        e2e = pct(ms)
+        used = ctl_imu_frames(ctl_used, ctl[:, 1]) if ctl_used is not None else None
+        _f, ms = e2e_ms(imu[:, 1], imu[:, 0], ctl[:, 1], ctl[:, 3], used)
+        e2e = obs = pct(ms)
+        # the actuator's side: the dynamics node's own receipt of each command, when it reports them
+        rx = next((np.asarray(r["control_rx_ns"], dtype=np.int64) for r in reports.values() if r.get("control_rx_ns")),
+                  None)
+        used_d = next((np.asarray(r["control_imu_frame"], dtype=np.int64) for r in reports.values()
+                       if r.get("control_imu_frame")), None)
+        if rx is not None:
+            frames = np.nonzero(rx)[0]
+            _f, ms = e2e_ms(imu[:, 1], imu[:, 0], frames, rx[frames], used_d[frames] if used_d is not None else None)
+            e2e = pct(ms)
+            path = "imu stamp (frame k) -> control command of frame k received by the dynamics node"
     out = {"duration_s": duration_s, "nodes": nodes, "links": links,
-           "e2e_latency_ms": {"p50": e2e["p50"], "p99": e2e["p99"], "max": e2e["max"], "n": e2e["n"],
-                              "path": "imu stamp (frame k) -> control command of frame k received"}}
+           "e2e_latency_ms": {"p50": e2e["p50"], "p99": e2e["p99"], "max": e2e["max"], "n": e2e["n"], "path": path,
+                              "observer_p50": obs["p50"], "observer_p99": obs["p99"]}}
     if floor is not None:
         rtt = pct(np.asarray(floor.get("rtt_us", []), dtype=float) * 1e-3)
         sl = pct(np.asarray(floor.get("sleep_late_us", []), dtype=float) * 1e-3)
         out["floor"] = {"zenoh_rtt_p50_ms": rtt["p50"], "zenoh_rtt_p99_ms": rtt["p99"], "zenoh_rtt_max_ms": rtt["max"],
                         "zenoh_rtt_n": rtt["n"], "sleep_late_p50_ms": sl["p50"], "sleep_late_p99_ms": sl["p99"],
-                        "sleep_late_max_ms": sl["max"], "sleep_n": sl["n"]}
+                        "sleep_late_max_ms": sl["max"], "sleep_n": sl["n"], "machine_stalls": len(stalls),
+                        "machine_stall_max_ms": max((b for _a, b in stalls), default=0) * 1e-6}
     return out
 
 
@@ -196,13 +244,22 @@ def table(rep):
             lines.append(f"  -> {rn:<19}{r['n']:>7}{_f(r['latency_p50_ms'], 9)}{_f(r['latency_p99_ms'], 9)}"
                          f"{_f(r['latency_max_ms'], 9)}   (the node's own receipt)")
     e = rep["e2e_latency_ms"]
-    lines += ["", f"end to end (imu_k stamp -> control_k received, {e['n']} frames): p50 {_f(e['p50'], 0)} ms, "
-                  f"p99 {_f(e['p99'], 0)} ms, max {_f(e['max'], 0)} ms"]
+    lines += ["", f"end to end ({e['path'].replace('imu stamp (frame k) -> control command of frame k', 'imu_k stamp -> control_k')}, "
+                  f"{e['n']} frames): p50 {_f(e['p50'], 0)} ms, p99 {_f(e['p99'], 0)} ms, max {_f(e['max'], 0)} ms"
+                  + (f"; at the observer p50 {_f(e['observer_p50'], 0)} p99 {_f(e['observer_p99'], 0)} ms"
+                     if e.get("observer_p50") is not None and e["observer_p50"] != e["p50"] else "")]
     fl = rep.get("floor")
+    over = {n: (v["overruns"], v["overruns_in_machine_stalls"]) for n, v in rep["nodes"].items()
+            if v.get("overruns") and "overruns_in_machine_stalls" in v}
+    if over:
+        lines += ["", f"overruns inside machine stalls (the floor's own 100 Hz loop woke > 1 period late at the same "
+                      f"moment: {fl['machine_stalls']} stalls, longest {fl['machine_stall_max_ms']:.1f} ms): "
+                  + ", ".join(f"{n} {b} of {a}" for n, (a, b) in over.items())]
     if fl:
         lines.append(f"floor: zenoh round trip p50 {_f(fl['zenoh_rtt_p50_ms'], 0)} ms p99 {_f(fl['zenoh_rtt_p99_ms'], 0)} ms "
                      f"({fl['zenoh_rtt_n']} pings); 100 Hz sleep wakes late p50 {_f(fl['sleep_late_p50_ms'], 0)} ms "
-                     f"p99 {_f(fl['sleep_late_p99_ms'], 0)} ms max {_f(fl['sleep_late_max_ms'], 0)} ms")
+                     f"p99 {_f(fl['sleep_late_p99_ms'], 0)} ms max {_f(fl['sleep_late_max_ms'], 0)} ms"
+                     + (f"; CPU time stolen by the host {fl['cpu_steal_pct']:.2f} %" if "cpu_steal_pct" in fl else ""))
     return "\n".join(lines)
 
 
@@ -269,10 +326,20 @@ class Pinger:
         self.session.put(self.key + "/stop", b"")
 
 
-def start_floor(port, run_id):
-    """The floor process (a child that dies with us)."""
+def cpu_times():
+    """(steal, total) jiffies of all CPUs from /proc/stat, or None: the time a virtual machine's
+    host gave to others, which no process inside can win back."""
+    try:
+        f = [int(v) for v in open("/proc/stat").readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    return (f[7] if len(f) > 7 else 0), sum(f[:8])
+
+
+def start_floor(port, run_id, rt_priority=0):
+    """The floor process (a child that dies with us), on the nodes' scheduler."""
     import subprocess
-    env = dict(os.environ, ARESIM_PARENT_PID=str(os.getpid()))
+    env = dict(os.environ, ARESIM_PARENT_PID=str(os.getpid()), ARESIM_RT_PRIORITY=str(rt_priority))
     env.pop("ARESIM_RUN_ID", None)
     return subprocess.Popen([sys.executable, "-m", "launch.timing", "floor", "--port", str(port), "--id", run_id],
                             env=env, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, start_new_session=True)
@@ -280,8 +347,9 @@ def start_floor(port, run_id):
 
 def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
     """Echo pings; run a sleep loop from the go to the stop; print {"sleep_late_us": [...]}."""
-    from nodes.common import parent_guard, zenoh_open
+    from nodes.common import parent_guard, realtime_scheduling, zenoh_open
     parent_guard()
+    realtime_scheduling(os.environ.get("ARESIM_RT_PRIORITY"), "floor")
     s = zenoh_open({"mode": "peer", "listen": [f"tcp/127.0.0.1:{port}"], "lowlatency": True})
     key = f"aresfloor/{run_id}"
     pong = s.declare_publisher(key + "/pong", express=True)
@@ -293,12 +361,12 @@ def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
             s.declare_subscriber(key + "/stop", lambda _s: stop.set())]
     print("ready", flush=True)
     go.wait(max_s)
-    late = []
+    late, stalls = [], []
     period = 1.0 / rate_hz
     end = time.monotonic() + max_s
     while not stop.is_set() and time.monotonic() < end:
-        late.extend(sleep_lateness_us(period, 10).tolist())
-    sys.stdout.write(json.dumps({"sleep_late_us": late}) + "\n")
+        late.extend(sleep_lateness_us(period, 10, stalls=stalls).tolist())
+    sys.stdout.write(json.dumps({"sleep_late_us": late, "stalls_mono_ns": stalls}) + "\n")
     sys.stdout.flush()
     del subs
     os._exit(0)
@@ -323,6 +391,21 @@ if __name__ == "__main__":
 _HDR = (b'"frame":', b'"seq":', b'"stamp_ns":')
 
 
+def peek_frame_field(data, field):
+    """An integer field of an encoded message, found from the end (None when absent or malformed)."""
+    i = data.rfind(field)
+    if i < 0:
+        return None
+    i += len(field)
+    m = i
+    while m < len(data) and data[m] not in b",}":
+        m += 1
+    try:
+        return int(data[i:m])
+    except ValueError:
+        return None
+
+
 def peek_header(data):
     """(frame, seq, stamp_ns) of an encoded message without parsing it; None when malformed."""
     from nodes.common import peek_frame
@@ -345,6 +428,7 @@ def _timing_launch_class():
         def __init__(self, spec, out=sys.stderr):
             super().__init__(spec, out)
             self.streams = {}
+            self.ctl_used = {}   # control frame -> the imu frame it was computed from
             self.unparsed = 0
             self.pinger = None
 
@@ -362,6 +446,10 @@ def _timing_launch_class():
                 self.unparsed += 1
                 return
             self.streams.setdefault(key, []).append((h[2], h[0], h[1], rx))
+            if key == "ares/control/command":
+                j = peek_frame_field(sample.payload.to_bytes(), b'"imu_frame":')
+                if j is not None:
+                    self.ctl_used.setdefault(h[0], j)
 
         def fly(self):
             if self.pinger is not None:
@@ -392,6 +480,9 @@ def run_timing(spec, out=sys.stderr, floor=True):
     import signal
     from launch.launcher import free_port_base
     spec.clock = "realtime"
+    if spec.rt_priority:  # the observer and the pinger measure on the nodes' scheduler too
+        from nodes.common import realtime_scheduling
+        realtime_scheduling(spec.rt_priority, "aresim timing")
     launch = _timing_launch_class()(spec, out)
     proc = pinger = None
     if floor:
@@ -399,7 +490,7 @@ def run_timing(spec, out=sys.stderr, floor=True):
         port = free_port_base(1)
         while port in used:
             port = free_port_base(1)
-        proc = start_floor(port, launch.run_id)
+        proc = start_floor(port, launch.run_id, spec.rt_priority)
         if _read_line(proc.stdout, 120.0, lambda s: s == "ready") is None:
             proc.kill()
             proc = None
@@ -414,10 +505,12 @@ def run_timing(spec, out=sys.stderr, floor=True):
     def on_term(_sig, _frame):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, on_term)
+    cpu0 = cpu_times()
     try:
         code, summary = launch.run()
     finally:
         signal.signal(signal.SIGTERM, prev)
+        cpu1 = cpu_times()
         fl = None
         if pinger is not None:
             pinger.stop()
@@ -438,10 +531,14 @@ def run_timing(spec, out=sys.stderr, floor=True):
         return code, None, summary
     streams = {k: np.array(v, dtype=np.int64).reshape(-1, 4) for k, v in launch.streams.items()}
     duration = summary.get("sim_s", spec.duration_s)
-    rep = analyse(streams, summary["nodes"], duration, fl)
+    rep = analyse(streams, summary["nodes"], duration, fl, ctl_used=launch.ctl_used)
     rep["unparsed_messages"] = launch.unparsed
     rep["startup_s"] = summary.get("startup_s")
     rep["real_time_factor"] = summary.get("real_time_factor")
+    if cpu0 and cpu1 and cpu1[1] > cpu0[1] and rep.get("floor"):
+        rep["floor"]["cpu_steal_pct"] = 100.0 * (cpu1[0] - cpu0[0]) / (cpu1[1] - cpu0[1])
+    if summary.get("link_faults"):
+        rep["link_faults"] = summary["link_faults"]
     rep["load_average"] = list(os.getloadavg())
     rep["cpus"] = os.cpu_count()
     return code, rep, summary

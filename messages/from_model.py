@@ -47,9 +47,10 @@ def imu(hdr, meas):
     return m
 
 
-def control_command(hdr, out, x):
+def control_command(hdr, out, x, imu_frame=None):
+    """imu_frame: the frame of the measurement used; None = this frame's (lockstep, in process)."""
     m = dict(hdr)
     m.update({"delta_y_rad": float(out[0]), "delta_z_rad": float(out[1]), "t_rcs_ftlbf": float(out[2]),
               "q_err": _vec(out[3:7]), "delta_y_achieved_rad": float(x[25]), "delta_z_achieved_rad": float(x[27]),
-              "held": int(out[7])})
+              "held": int(out[7]), "imu_frame": int(hdr["frame"] if imu_frame is None else imu_frame)})
     return m

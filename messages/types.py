@@ -162,6 +162,7 @@ CONTROL_COMMAND = MessageType("aresim.ControlCommand", "ares/control/command", (
     ("delta_y_achieved_rad", "f64", "rad", "achieved pitch gimbal angle at this frame's start"),
     ("delta_z_achieved_rad", "f64", "rad", "achieved yaw gimbal angle at this frame's start"),
     ("held", "i64", "", "1 when the inputs were invalid or stale and the previous command was held"),
+    ("imu_frame", "i64", "", "frame of the imu sample this command was computed from (-1: none yet)"),
 ), "Flight controller output, eq. 47-49")
 
 STATUS = MessageType("aresim.NodeStatus", "ares/{node}/status", (

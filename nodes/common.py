@@ -69,7 +69,7 @@ def session_config_dict(spec):
     """The Zenoh configuration (a dict, JSON5-compatible) of a session spec.
 
     spec: {"mode": "peer"|"client"|"router", "listen": [...], "connect": [...], "lowlatency": bool,
-    "gossip": bool}. Multicast scouting is always off: every link is an explicit endpoint.
+    "gossip": bool, "security": a checked [zenoh.security] table (launch/security.py)}. Multicast scouting is always off: every link is an explicit endpoint.
     """
     mode = spec.get("mode", "peer")
     conf = {
@@ -84,6 +84,9 @@ def session_config_dict(spec):
     # (every 50 ms at first); never set connect.timeout_ms to 0, which disables the retries
     if spec.get("lowlatency", False):
         conf["transport"] = {"unicast": {"lowlatency": True, "qos": {"enabled": False}}}
+    if spec.get("security"):  # [zenoh.security] of the launch file: user/password, TLS, mTLS
+        from launch.security import apply_security
+        apply_security(conf, spec["security"], {"router": "router", "client": "node"}.get(mode, "peer"))
     return conf
 
 
@@ -487,6 +490,7 @@ class Runtime:
 
     def open(self):
         parent_guard(signal.SIGKILL)
+        self.rt_sched = realtime_scheduling(os.environ.get("ARESIM_RT_PRIORITY"), self.name)
         for s in (signal.SIGTERM, signal.SIGINT):
             signal.signal(s, self._on_signal)
         self.session = zenoh_open(self.ctx.zenoh)
@@ -534,6 +538,7 @@ class Runtime:
                     rejects.reject(where, str(e).split(": ", 1)[-1])
                 return
             lat.add((rx - msg["stamp_ns"]) * 1e-3)
+            msg["_rx_ns"] = rx
             with lock:
                 if self.fatal is not None:
                     return
@@ -564,6 +569,8 @@ class Runtime:
                 return
             try:
                 self.logic.configure(start.get("duration_s"))
+                if start.get("resume") and hasattr(self.logic, "resume"):  # a restart in mid-flight
+                    self.logic.resume(start["resume"])
                 self._start = start
                 self.started = True
                 if self.lockstep and not hasattr(self.logic, "run_lockstep"):
@@ -650,8 +657,13 @@ class Runtime:
                "published": {p.key: p.seq for p in self._pubs}, "netns": _netns(),
                "hop_latency_us": {k: v.summary() for k, v in self.latency.items()}}
         if not self.lockstep:
+            rep["first_tick"] = self.first_tick
+            rep["sched"] = self.rt_sched
+            rep["overrun_deadlines_mono_ns"] = self.overrun_deadlines
             rep["wake_late_us"] = self.wake_late_us
             rep["busy_us"] = self.busy_us
+            if self.input_wait_us is not None:
+                rep["input_wait_us"] = self.input_wait_us
         rep.update(self.logic.report())
         self.publish_status()
         self.session.put(self.ctx.key("done", self.name), json.dumps(rep).encode())
@@ -664,8 +676,14 @@ class Runtime:
         mono0 = time.monotonic_ns() + (t0_ns - time.time_ns()) + round(self.phase_s * 1e9)
         late = Samples()
         busy = Samples()
+        waited = Samples()
+        # a node may wait (outside the lock, bounded) for the input of the frame it is about to compute
+        await_inputs = getattr(self.logic, "await_inputs", None)
         n = self.logic.n_ticks
-        k = 0
+        # ticks already in the past (a node restarted in mid-flight): join at the next one
+        k = max(0, -(-(time.monotonic_ns() - mono0) // period_ns))
+        self.first_tick = k
+        self.overrun_deadlines = []  # monotonic ns (one clock for every process: the timing report matches them)
         while k < n:
             deadline = mono0 + k * period_ns
             now = time.monotonic_ns()
@@ -673,6 +691,11 @@ class Runtime:
                 time.sleep((deadline - now) * 1e-9)
             woke = time.monotonic_ns()
             late.add((woke - deadline) * 1e-3)
+            if await_inputs is not None:
+                await_inputs(k, deadline + period_ns)
+                got = time.monotonic_ns()
+                waited.add((got - woke) * 1e-3)
+                woke = got  # compute time counts from the input's arrival
             with self.lock:
                 if self.fatal is not None:
                     return
@@ -683,6 +706,8 @@ class Runtime:
             busy.add((done - woke) * 1e-3)
             if done > deadline + period_ns:  # missed the next deadline
                 self.overruns += 1
+                if len(self.overrun_deadlines) < 10_000:
+                    self.overrun_deadlines.append(deadline)
                 behind = (done - deadline) // period_ns
                 if behind > 10:  # far behind (a stopped process): skip ahead, counted
                     self.overruns += int(behind) - 1
@@ -692,6 +717,7 @@ class Runtime:
         self.logic.finished = k >= n
         self.wake_late_us = late.summary()
         self.busy_us = busy.summary()
+        self.input_wait_us = waited.summary() if await_inputs is not None else None
 
     def leave(self, code):
         """Close the session (bounded in time) and exit the process with code."""
@@ -711,6 +737,23 @@ class Runtime:
             t.start()
             t.join(1.0)
         os._exit(code)
+
+
+def realtime_scheduling(priority, name):
+    """SCHED_FIFO at ``priority`` for this process and the threads it starts from now on (Zenoh's
+    among them), memory locked, as on a HIL rig: the node's ticks and receipts then preempt the
+    ordinary processes of the machine. Returns what was obtained; a refusal is said, not fatal."""
+    if not priority or int(priority) <= 0:
+        return "SCHED_OTHER"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, AttributeError) as e:
+        say(name, f"SCHED_FIFO priority {priority} refused ({e}); running on the ordinary scheduler")
+        return "SCHED_OTHER"
+    import ctypes
+    libc = ctypes.CDLL(None, use_errno=True)
+    locked = libc.mlockall(3) == 0  # MCL_CURRENT | MCL_FUTURE: no page fault in the loop
+    return f"SCHED_FIFO {int(priority)}" + (" mlockall" if locked else "")
 
 
 def _netns():

@@ -12,6 +12,7 @@ Run by the launcher as ``python -m nodes.controller [--vehicle F] [--rate-hz 100
 import argparse
 import math
 import sys
+import threading
 import time
 
 import numpy as np
@@ -28,11 +29,16 @@ _NAN4 = [math.nan] * 4
 class Controller:
     name = "controller"
 
-    def __init__(self, veh, rate_hz=None, phase_ms=5.0, stale_limit=5, stale_policy="hold"):
+    def __init__(self, veh, rate_hz=None, phase_ms=5.0, stale_limit=5, stale_policy="hold", input_wait_ms=0.0):
         if stale_policy not in ("hold", "zero"):
             raise ValueError(f"controller: --stale-policy must be hold or zero, got {stale_policy!r}")
         if stale_limit < 1:
             raise ValueError(f"controller: --stale-limit must be at least 1 cycle, got {stale_limit}")
+        if not 0.0 <= input_wait_ms < 1e3 / (rate_hz or 100.0):
+            raise ValueError(f"controller: --input-wait-ms must be in [0, one period), got {input_wait_ms}")
+        self.input_wait_ns = round(input_wait_ms * 1e6)
+        self._want = None
+        self._arrived = threading.Event()
         self.stale_limit = int(stale_limit)
         self.stale_policy = stale_policy
         self.stale_actions = 0
@@ -76,7 +82,7 @@ class Controller:
         if self.n == 0:
             self.finished = True
 
-    def step(self, k, imu, q_cmd, ach, zero=False):
+    def step(self, k, imu, q_cmd, ach, zero=False, imu_frame=None):
         t = k * self.dt
         self.cs, out = self._step(self.cp, self.cs, t, imu, q_cmd)
         if zero:  # stale-sensor policy "zero": centre the gimbal, no RCS torque
@@ -84,7 +90,7 @@ class Controller:
             out[7] = 1.0
         x = [0.0] * 28
         x[25], x[27] = ach
-        self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), x))
+        self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), x, imu_frame))
         self.rt.frame, self.rt.t_s = k, t
         self.rt.cycles += 1
         self.k = k + 1
@@ -107,6 +113,24 @@ class Controller:
 
     def on_imu(self, m):
         self._hold("imu", m["frame"], np.array(m["q_meas_bi"] + m["omega_meas_b_rad_s"]))
+        if self._want is not None and m["frame"] >= self._want:
+            self._arrived.set()
+
+    def await_inputs(self, k, next_deadline_ns):
+        """Realtime, before tick k (outside the runtime's lock): wait up to input_wait_ms, and never
+        past the next deadline, for the imu sample of frame k, so that the command follows the
+        sample by its compute time rather than by a fixed phase margin."""
+        if not self.input_wait_ns:
+            return
+        with self.rt.lock:
+            imu = self.latest.get("imu")
+            if imu is not None and imu[0] >= k:
+                return
+            self._want = k
+            self._arrived.clear()
+        limit = min(time.monotonic_ns() + self.input_wait_ns, next_deadline_ns - 500_000)
+        self._arrived.wait(max(0.0, (limit - time.monotonic_ns()) * 1e-9))
+        self._want = None
 
     def on_guidance(self, m):
         self._hold("guidance", m["frame"], np.array(m["q_cmd"]))
@@ -146,12 +170,13 @@ class Controller:
                       f"{'zeroing' if zero else 'holding'} the gimbal command ({self.stale_actions} cycles so far)",
                       file=sys.stderr, flush=True)
         q = g[1] if g is not None else self.q_cmd
-        self.step(k, meas, q, st[1] if st is not None else (0.0, 0.0), zero)
+        self.step(k, meas, q, st[1] if st is not None else (0.0, 0.0), zero,
+                  imu[0] if imu is not None and not math.isnan(meas[0]) else -1)
 
     def report(self):
         return {"frames": self.k, "stale_inputs": sum(self.stale.values()), "stale_by_input": self.stale,
                 "stale_policy": self.stale_policy, "stale_limit_cycles": self.stale_limit,
-                "stale_policy_cycles": self.stale_actions}
+                "stale_policy_cycles": self.stale_actions, "input_wait_ms": self.input_wait_ns * 1e-6}
 
 
 def main(argv=None):
@@ -163,9 +188,16 @@ def main(argv=None):
                    help="realtime: sensor data older than this many cycles triggers the stale policy")
     p.add_argument("--stale-policy", choices=("hold", "zero"), default="hold",
                    help="on stale sensor data hold the last gimbal command or zero it (default hold)")
+    p.add_argument("--input-wait-ms", type=float, default=0.0,
+                   help="realtime: after its tick, wait up to this long for the imu sample of the frame "
+                        "(default 0: use the newest sample held)")
     a = p.parse_args(argv)
     veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
-    run_node(Controller(veh, a.rate_hz, a.phase_ms, a.stale_limit, a.stale_policy))
+    try:
+        ctl = Controller(veh, a.rate_hz, a.phase_ms, a.stale_limit, a.stale_policy, a.input_wait_ms)
+    except ValueError as e:
+        raise SystemExit(str(e)) from None
+    run_node(ctl)
 
 
 if __name__ == "__main__":

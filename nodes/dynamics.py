@@ -44,6 +44,7 @@ class Dynamics:
         self.finished = False
         self.stale = 0
         self.latest = None       # realtime: (frame, [3])
+        self.resumed_from = None
 
     def warmup(self):
         v = self.veh
@@ -69,6 +70,24 @@ class Dynamics:
         self.u = np.zeros(3)
         self.y = outputs(v.plant, self.d, 0.0, self.x, self.u)
         self.k = 0
+        self.control_rx = np.zeros(self.n + 1, dtype=np.int64)
+        self.control_imu = np.full(self.n + 1, -1, dtype=np.int64)
+
+    def resume(self, last):
+        """Continue a flight from the newest state the launcher saw (a restart of this node): the
+        gimbal rates and the actuator's command queue, which the message does not carry, start at zero."""
+        m = last.get(VEHICLE_STATE.key)
+        if m is None:
+            return
+        x = self.veh.x0.copy()
+        for name, a, b in (("r_eci_ft", 0, 3), ("v_eci_ft_s", 3, 6), ("q_bi", 6, 10), ("omega_b_rad_s", 10, 13),
+                           ("eta", 13, 19), ("eta_dot", 19, 25)):
+            x[a:b] = m[name]
+        x[25], x[26], x[27], x[28] = m["delta_y_rad"], 0.0, m["delta_z_rad"], 0.0
+        self.x, self.k = x, int(m["frame"])
+        self.u = np.array([m["delta_y_rad"], m["delta_z_rad"], 0.0])
+        self.y = outputs(self.veh.plant, self.d, self.k * self.dt, self.x, self.u)
+        self.resumed_from = self.k
 
     def publish(self):
         """Publish state_k (the state at the start of frame k)."""
@@ -102,6 +121,9 @@ class Dynamics:
     # realtime: sample and hold
     def on_control(self, m):
         j = m["frame"]
+        if 0 <= j < len(self.control_rx) and not self.control_rx[j]:
+            self.control_rx[j] = m.get("_rx_ns", 0)  # first receipt: the end-to-end latency of the timing report
+            self.control_imu[j] = m["imu_frame"]
         if self.latest is None or j > self.latest[0]:
             self.latest = (j, np.array([m["delta_y_rad"], m["delta_z_rad"], m["t_rcs_ftlbf"]]))
 
@@ -124,7 +146,10 @@ class Dynamics:
         return self.latest[1]
 
     def report(self):
-        return {"frames": self.k, "n_frames": self.n, "dt_s": self.dt, "stale_inputs": self.stale}
+        return {"frames": self.k, "n_frames": self.n, "dt_s": self.dt, "stale_inputs": self.stale,
+                "resumed_from_frame": self.resumed_from,
+                "control_rx_ns": self.control_rx.tolist() if not self.rt.lockstep else [],
+                "control_imu_frame": self.control_imu.tolist() if not self.rt.lockstep else []}
 
 
 def main(argv=None):

@@ -140,6 +140,16 @@ BAD_LAUNCH = [
     ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nrate_hz = "fast"\n', ["rate_hz"]),
     ('[zenoh]\nbase_port = 70000\n[[node]]\nname = "a"\nmodule = "nodes.sensors"\n', ["base_port", "70000"]),
     ('[zenoh]\nmode = "router"\n[[node]]\nname = "a"\nmodule = "nodes.sensors"\n', ["mode", "router"]),
+    ('[launch]\nrestart = "always"\n', ["restart", "always"]),
+    ('[launch]\nrestart = "on-failure"\n', ["on-failure", "realtime"]),
+    ('[[fault]]\nnode = "zz"\ndelay_ms = 1.0\n', ["unknown node", "zz"]),
+    ('[[fault]]\nnode = "a"\nwarp = 1\n', ["unknown field", "warp"]),
+    ('[[fault]]\nnode = "a"\ndrop = 0.1\n', ["drop", "realtime"]),
+    ('[[fault]]\nnode = "a"\ndrop = 2.0\n', ["drop", "probability"]),
+    ('[[fault]]\nnode = "a"\nkill_at_s = -1\n', ["kill_at_s", ">= 0"]),
+    ('[[fault]]\ndrop = 0.1\n', ["node"]),
+    ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nenv = { ARESIM_FAULTS = "{bad" }\n', ["ARESIM_FAULTS", "not JSON"]),
+    ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nmax_restarts = -2\n', ["max_restarts"]),
 ]
 
 

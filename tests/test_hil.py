@@ -57,9 +57,10 @@ def test_realtime_run_meets_every_deadline(timing_run):
         # the 10 Hz guidance command has ~100 periods: its p99 is its worst stall (seen 40 ms)
         assert li["period_jitter_p99_ms"] < (20.0 if li["nominal_hz"] >= 50 else 150.0), (topic, li)
     e = rep["e2e_latency_ms"]
-    # imu at 2 ms into the frame, the controller at 3.2 ms: 1.2 ms by the schedule, plus the hop
+    # the controller waits for the imu sample of its frame: two hops and its compute (~0.9 ms)
     assert e["n"] >= round(DURATION * 100) - 2
-    assert 1.0 < e["p50"] < 4.0 and e["p99"] < 25.0, e
+    assert 0.2 < e["p50"] < 4.0 and e["p99"] < 25.0, e
+    assert rep["nodes"]["controller"]["input_wait_p50_ms"] < 5.0
     fl = rep["floor"]
     assert fl["zenoh_rtt_n"] > 50 and 0 < fl["zenoh_rtt_p50_ms"] < 2.0 and fl["zenoh_rtt_p99_ms"] < 50.0, fl
     assert fl["sleep_n"] > 100 and fl["sleep_late_p50_ms"] < 1.0 and fl["sleep_late_p99_ms"] < 20.0, fl

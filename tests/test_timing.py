@@ -89,3 +89,46 @@ def test_analyse_report_keys():
     assert r["e2e_latency_ms"]["n"] == n - 2 and r["e2e_latency_ms"]["p99"] == pytest.approx(3.25)
     assert set(r["floor"]) >= {"zenoh_rtt_p50_ms", "zenoh_rtt_p99_ms", "sleep_late_p99_ms"}
     assert "end to end" in timing.table(r)
+
+
+def test_overruns_are_matched_to_machine_stalls():
+    from launch.timing import in_stalls, sleep_lateness_us
+    p = 10_000_000
+    stalls = [(1_000 * p, 25 * p // 10)]  # the floor's wake-up due at 10 s came 25 ms late
+    # due 1 period before, inside, 1 period after the late wake-up: in; 3 periods before / after: out
+    deadlines = [999 * p, 1_001 * p, 1_003 * p, 997 * p, 1_004 * p]
+    assert in_stalls(deadlines, stalls, p) == 3
+    assert in_stalls([], stalls, p) == 0 and in_stalls(deadlines, [], p) == 0
+    # a fake clock: the third sleep overshoots by 3 periods; that wake-up and the next (2 periods
+    # late, no sleep) are stalls, the one after (1 period late) is not
+    t = [0]
+    seen = []
+
+    def clock():
+        return t[0]
+
+    def sleep(s):
+        t[0] += round(s * 1e9) + (3 * p if len(seen) == 2 else 0)
+        seen.append(s)
+    got = []
+    late = sleep_lateness_us(0.01, 5, clock=clock, sleep=sleep, stalls=got)
+    assert late[2] == 3 * p * 1e-3 and got == [(3 * p, 3 * p), (4 * p, 2 * p)], (late, got)
+
+
+def test_e2e_pairs_each_sample_with_the_first_command_that_used_it():
+    from launch.timing import e2e_ms, peek_frame_field
+    ms = 1_000_000
+    imu_f = np.array([0, 1, 2, 3])
+    imu_st = imu_f * 10 * ms
+    # commands 0..3; command 2 reused sample 1 (stale), command 3 used sample 3, none used sample 2
+    ctl_f = np.array([0, 1, 2, 3])
+    ctl_rx = ctl_f * 10 * ms + 1 * ms
+    used = np.array([0, 1, 1, 3])
+    f, lat = e2e_ms(imu_f, imu_st, ctl_f, ctl_rx, used)
+    assert f.tolist() == [0, 1, 3] and np.allclose(lat, [1.0, 1.0, 1.0])
+    f, lat = e2e_ms(imu_f, imu_st, ctl_f, ctl_rx, np.array([-1, 0, 0, 2]))  # each command a sample behind
+    assert f.tolist() == [0, 2] and np.allclose(lat, [11.0, 11.0])
+    f, lat = e2e_ms(imu_f, imu_st, ctl_f, ctl_rx)  # default: command k used sample k
+    assert f.tolist() == [0, 1, 2, 3] and np.allclose(lat, 1.0)
+    assert peek_frame_field(b'{"frame":3,"held":0,"imu_frame":17}', b'"imu_frame":') == 17
+    assert peek_frame_field(b'{"frame":3}', b'"imu_frame":') is None

@@ -1,0 +1,96 @@
+"""The ``[[fault]]`` tables of a launch file (and ``--fault NODE:KEY=VALUE``): what is injected where.
+
+Three kinds, told apart by key:
+
+- in the node (``nodes/faults.py``, through its ``ARESIM_FAULTS`` environment): ``compute_ms`` (busy
+  time added to every realtime tick), ``drop`` (probability that a data publish is lost),
+  ``delay_ms`` (sleep before every data publish), ``seed``;
+- on the node's Zenoh links (``launch/linkem.py``, a delaying TCP relay on every link of the node):
+  ``link_delay_ms``, ``link_jitter_ms``;
+- by the launcher, to the node's process: ``kill_at_s`` (SIGKILL) and ``stop_at_s`` (SIGSTOP), in
+  seconds of flight after the clock started.
+
+Everything is checked before any process starts; an error names the table and the field.
+"""
+import json
+import math
+
+from nodes.faults import KEYS as NODE_KEYS
+
+LINK_KEYS = {"link_delay_ms", "link_jitter_ms"}
+SIGNAL_KEYS = {"kill_at_s", "stop_at_s"}
+ALL_KEYS = NODE_KEYS | LINK_KEYS | SIGNAL_KEYS
+REALTIME_ONLY = {"compute_ms": "it is added to realtime ticks only",
+                 "drop": "a lockstep node waits for every message: a lost one stalls the run"}
+
+
+class FaultSpecError(ValueError):
+    pass
+
+
+def check_fault(table, where):
+    """(node name, {key: number}) of one fault table."""
+    if not isinstance(table, dict):
+        raise FaultSpecError(f"{where}: must be a table")
+    node = table.get("node")
+    if not isinstance(node, str) or not node:
+        raise FaultSpecError(f"{where}: missing field 'node' (the name of the faulted node)")
+    where = f"{where} ({node})"
+    out = {}
+    for k, v in table.items():
+        if k == "node":
+            continue
+        if k not in ALL_KEYS:
+            raise FaultSpecError(f"{where}: unknown field '{k}' ({', '.join(sorted(ALL_KEYS))})")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise FaultSpecError(f"{where}: field '{k}' must be a number >= 0, got {v!r}")
+        out[k] = float(v) if k != "seed" else int(v)
+    if out.get("drop", 0.0) > 1.0:
+        raise FaultSpecError(f"{where}: field 'drop' is a probability (0..1)")
+    if not out:
+        raise FaultSpecError(f"{where}: no fault given")
+    return node, out
+
+
+def parse_option(item):
+    """``NODE:KEY=VALUE`` (``--fault``) as a fault table."""
+    node, _, kv = item.partition(":")
+    key, eq, val = kv.partition("=")
+    if not node or not eq:
+        raise FaultSpecError(f"--fault {item!r}: want NODE:KEY=VALUE")
+    try:
+        num = float(val)
+    except ValueError:
+        raise FaultSpecError(f"--fault {item!r}: {val!r} is not a number") from None
+    return {"node": node, key: num}
+
+
+def check_against(faults, nodes, clock, where, mesh=True):
+    """Faults that name an unknown node, or cannot act on this clock or node, are errors."""
+    for name, f in faults.items():
+        if name not in nodes:
+            raise FaultSpecError(f"{where}: fault for unknown node '{name}' (nodes: {', '.join(nodes)})")
+        if f.get("link_jitter_ms", 0.0) > f.get("link_delay_ms", 0.0):
+            raise FaultSpecError(f"{where}: fault 'link_jitter_ms' of node '{name}' must not exceed its 'link_delay_ms'")
+        if clock != "realtime":
+            for k, why in REALTIME_ONLY.items():
+                if k in f:
+                    raise FaultSpecError(f"{where}: fault '{k}' of node '{name}' needs the realtime clock ({why})")
+        if LINK_KEYS & f.keys() and (nodes[name].prefix or nodes[name].connect or not mesh):
+            raise FaultSpecError(f"{where}: link faults of node '{name}' act on the loopback peer mesh only "
+                                 "(not on a node with 'prefix' or 'connect')")
+
+
+def node_env(faults, node):
+    """The ARESIM_FAULTS text of a NodeSpec: its env's faults with the fault tables' node keys over them."""
+    from nodes.faults import parse
+    d = parse(node.env["ARESIM_FAULTS"]) if node.env.get("ARESIM_FAULTS") else {}
+    d.update({k: v for k, v in faults.get(node.name, {}).items() if k in NODE_KEYS})
+    return json.dumps(d) if d else None
+
+
+def signal_plan(faults):
+    """[(flight seconds, node, signal name)] in time order."""
+    plan = [(f[k], name, "SIGKILL" if k == "kill_at_s" else "SIGSTOP")
+            for name, f in faults.items() for k in SIGNAL_KEYS if k in f]
+    return sorted(plan)
