@@ -347,9 +347,9 @@ def start_floor(port, run_id, rt_priority=0):
 
 def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
     """Echo pings; run a sleep loop from the go to the stop; print {"sleep_late_us": [...]}."""
-    from nodes.common import parent_guard, realtime_scheduling, zenoh_open
+    from nodes.common import boost_this_thread, parent_guard, realtime_scheduling, zenoh_open
     parent_guard()
-    realtime_scheduling(os.environ.get("ARESIM_RT_PRIORITY"), "floor")
+    sched = realtime_scheduling(os.environ.get("ARESIM_RT_PRIORITY"), "floor")
     s = zenoh_open({"mode": "peer", "listen": [f"tcp/127.0.0.1:{port}"], "lowlatency": True})
     key = f"aresfloor/{run_id}"
     pong = s.declare_publisher(key + "/pong", express=True)
@@ -361,6 +361,7 @@ def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
             s.declare_subscriber(key + "/stop", lambda _s: stop.set())]
     print("ready", flush=True)
     go.wait(max_s)
+    boost_this_thread(sched)  # the sleep loop above the pong thread, as a node's tick loop
     late, stalls = [], []
     period = 1.0 / rate_hz
     end = time.monotonic() + max_s

@@ -642,6 +642,7 @@ class Runtime:
             while not (self.logic.finished or self.fatal is not None):
                 self.progress.wait(0.05)
         else:
+            boost_this_thread(self.rt_sched)
             self._realtime(int(self._start["t0_ns"]))
         wall = time.perf_counter() - t_wall
         cpu = time.process_time() - cpu0
@@ -754,6 +755,19 @@ def realtime_scheduling(priority, name):
     libc = ctypes.CDLL(None, use_errno=True)
     locked = libc.mlockall(3) == 0  # MCL_CURRENT | MCL_FUTURE: no page fault in the loop
     return f"SCHED_FIFO {int(priority)}" + (" mlockall" if locked else "")
+
+
+def boost_this_thread(sched):
+    """Under SCHED_FIFO, raise the calling thread (the tick loop) one priority above the process's
+    other threads (Zenoh's, which inherited the process's): at equal FIFO priority a busy Zenoh
+    thread would hold the core the tick is due on until it blocked."""
+    if not sched.startswith("SCHED_FIFO"):
+        return
+    prio = int(sched.split()[1]) + 1
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # Linux: the calling thread
+    except OSError:
+        pass
 
 
 def _netns():
