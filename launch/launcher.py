@@ -91,6 +91,7 @@ class LaunchSpec:
     restart: str = "never"
     max_restarts: int = 3
     rt_priority: int = 0             # realtime: SCHED_FIFO priority of the nodes (0 = the ordinary scheduler)
+    cpu_latency_us: int = -1         # realtime: PM QoS CPU wake-up latency bound held for the run (-1 = none)
     restart_grace_s: float = 60.0
     nodes: list = field(default_factory=list)
     faults: dict = field(default_factory=dict)   # node name -> checked fault table (launch/faults.py)
@@ -161,6 +162,9 @@ def load_spec(path=None):
         raise LaunchError(f"{w}: field 'max_restarts' must be >= 0")
     s.restart_grace_s = _get(lt, "restart_grace_s", float, w, s.restart_grace_s)
     s.rt_priority = _get(lt, "rt_priority", int, w, s.rt_priority)
+    s.cpu_latency_us = _get(lt, "cpu_latency_us", int, w, s.cpu_latency_us)
+    if s.cpu_latency_us < -1:
+        raise LaunchError(f"{w}: field 'cpu_latency_us' must be -1 (off) or a latency >= 0 us")
     if not 0 <= s.rt_priority <= 99:
         raise LaunchError(f"{w}: field 'rt_priority' must be 0 (off) or a SCHED_FIFO priority 1..99")
     if s.status_rate_hz < 1.0:
@@ -485,6 +489,26 @@ class Launch:
         nodes = {c.name: {"mode": "peer", "listen": [eps[c.index]], "connect": c.spec.connect or eps[:c.index],
                           "lowlatency": s.lowlatency, **sec} for c in self.children}
         return mine, nodes
+
+    def hold_cpu_latency(self):
+        """Realtime: ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep every CPU's wake-up
+        latency under cpu_latency_us for as long as the file stays open, as cyclictest does: on this
+        virtual machine an idle vCPU otherwise halts and wakes 0.1-0.3 ms late, which every hop pays."""
+        if self.spec.clock != "realtime" or self.spec.cpu_latency_us < 0:
+            return
+        import struct
+        try:
+            self._qos = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+            os.write(self._qos, struct.pack("i", self.spec.cpu_latency_us))
+            self.qos_held_us = self.spec.cpu_latency_us
+        except OSError as e:
+            self._qos = None
+            self.say(f"cpu_latency_us: /dev/cpu_dma_latency not writable ({e.strerror}); CPUs may idle deeply")
+
+    def release_cpu_latency(self):
+        if getattr(self, "_qos", None) is not None:
+            os.close(self._qos)
+            self._qos = None
 
     def open_session(self, mine):
         import zenoh
@@ -898,6 +922,7 @@ class Launch:
     def run(self):
         """Returns (exit status, summary dict)."""
         summary = {"clock": self.spec.clock, "launch_file": self.spec.path, "run_id": self.run_id}
+        self.qos_held_us = None
         mine, nodes = self.endpoints()
         self.open_session(mine)
         failed = None
@@ -905,6 +930,7 @@ class Launch:
         try:
             self.say(f"{len(self.children)} nodes ({', '.join(c.name for c in self.children)}), clock "
                      f"{self.spec.clock}, Zenoh {'router ' + ','.join(mine['listen']) if self.spec.router else 'peer mesh on ' + self.spec.host}")
+            self.hold_cpu_latency()
             self.start_links(nodes)
             self.spawn(nodes)
             t_ready = self.wait_ready()
@@ -926,6 +952,8 @@ class Launch:
         finally:
             self.stop(code == 1)  # Ctrl-C: orderly, the recorder keeps everything up to the stop
         left = [c.name for c in self.children if c.alive()]
+        self.release_cpu_latency()
+        summary["cpu_latency_held_us"] = self.qos_held_us
         links = self.stop_links()
         summary.update(self.summarize(failed))
         if links:

@@ -260,6 +260,8 @@ def table(rep):
                      f"({fl['zenoh_rtt_n']} pings); 100 Hz sleep wakes late p50 {_f(fl['sleep_late_p50_ms'], 0)} ms "
                      f"p99 {_f(fl['sleep_late_p99_ms'], 0)} ms max {_f(fl['sleep_late_max_ms'], 0)} ms"
                      + (f"; CPU time stolen by the host {fl['cpu_steal_pct']:.2f} %" if "cpu_steal_pct" in fl else ""))
+        if rep.get("cpu_latency_held_us") is not None:
+            lines.append(f"(CPU wake-up latency held at {rep['cpu_latency_held_us']} us for the run: PM QoS)")
     return "\n".join(lines)
 
 
@@ -540,6 +542,7 @@ def run_timing(spec, out=sys.stderr, floor=True):
         rep["floor"]["cpu_steal_pct"] = 100.0 * (cpu1[0] - cpu0[0]) / (cpu1[1] - cpu0[1])
     if summary.get("link_faults"):
         rep["link_faults"] = summary["link_faults"]
+    rep["cpu_latency_held_us"] = summary.get("cpu_latency_held_us")
     rep["load_average"] = list(os.getloadavg())
     rep["cpus"] = os.cpu_count()
     return code, rep, summary

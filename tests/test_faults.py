@@ -144,3 +144,32 @@ def test_link_delay_on_the_controller_links(tmp_path):
     print(f"\nlink +20 ms on the controller: imu -> controller p50 {to_ctl['latency_p50_ms']:.2f} ms, "
           f"command -> dynamics p50 {to_dyn['latency_p50_ms']:.2f} ms, e2e p50 {rep['e2e_latency_ms']['p50']:.1f} ms, "
           f"state -> sensors p50 {bypass['latency_p50_ms']:.2f} ms")
+
+
+def test_sensor_outage_triggers_the_controllers_stale_policy(tmp_path):
+    """The sensors killed at 2 s and restarted: while no imu sample comes the controller, past its
+    stale limit (3 cycles), zeroes the gimbal command (policy zero), flags it held and says so; once
+    the sensors are back it flies on fresh samples. Checked in the recording."""
+    text = (_launch_file(tmp_path, '[[fault]]\nnode = "sensors"\nkill_at_s = 2.0\n').read_text()
+            .replace('args = ["--input-wait-ms", "5"]',
+                     'args = ["--input-wait-ms", "5", "--stale-limit", "3", "--stale-policy", "zero"]', 1))
+    cfg = tmp_path / "outage.toml"
+    cfg.write_text(text)
+    rec = tmp_path / "run.mcap"
+    la = launch(tmp_path, "--config", str(cfg), "--duration", "8", "--record", str(rec), "--restart", "on-failure")
+    rc = la.wait(400)
+    log = la.text()
+    assert rc == 0, log
+    assert "zeroing the gimbal command" in log, log
+    s = la.summary()
+    (r,) = s["restarts"]
+    c = s["nodes"]["controller"]
+    assert r["node"] == "sensors" and c["stale_policy"] == "zero", (r, c)
+    cmds = [json.loads(m.data) for m in read_messages(rec, topics=["ares/control/command"])]
+    out = [m for m in cmds if r["at_flight_s"] + 0.1 < m["t_s"] < r["back_at_flight_s"] - 0.1]
+    assert len(out) > 20 and all(m["held"] == 1 and m["delta_y_rad"] == 0.0 and m["delta_z_rad"] == 0.0
+                                 for m in out), out[:3]
+    assert c["stale_policy_cycles"] >= len(out)
+    late = [m for m in cmds if m["t_s"] > r["back_at_flight_s"] + 0.5]
+    assert late and all(m["held"] == 0 and m["imu_frame"] >= m["frame"] - 1 for m in late), late[:3]
+    print(f"\nsensors down {r['down_s']:.2f} s: {c['stale_policy_cycles']} zeroed commands, fresh after")
