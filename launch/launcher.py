@@ -91,7 +91,7 @@ class LaunchSpec:
     restart: str = "never"
     max_restarts: int = 3
     rt_priority: int = 0             # realtime: SCHED_FIFO priority of the nodes (0 = the ordinary scheduler)
-    cpu_latency_us: int = -1         # realtime: PM QoS CPU wake-up latency bound held for the run (-1 = none)
+    cpu_latency_us: int = -1         # PM QoS CPU wake-up latency bound held for the run (-1 = none)
     restart_grace_s: float = 60.0
     nodes: list = field(default_factory=list)
     faults: dict = field(default_factory=dict)   # node name -> checked fault table (launch/faults.py)
@@ -491,10 +491,11 @@ class Launch:
         return mine, nodes
 
     def hold_cpu_latency(self):
-        """Realtime: ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep every CPU's wake-up
-        latency under cpu_latency_us for as long as the file stays open, as cyclictest does: on this
-        virtual machine an idle vCPU otherwise halts and wakes 0.1-0.3 ms late, which every hop pays."""
-        if self.spec.clock != "realtime" or self.spec.cpu_latency_us < 0:
+        """Ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep every CPU's wake-up latency under
+        cpu_latency_us for as long as the file stays open, as cyclictest does: on this virtual
+        machine an idle vCPU otherwise halts and wakes 0.1-0.3 ms late, which every hop pays (in
+        realtime the latency, in lockstep the speed: 14.6x -> 23.8x real time measured)."""
+        if self.spec.cpu_latency_us < 0:
             return
         import struct
         try:
