@@ -909,15 +909,8 @@ class Launch:
         """Close the session, bounded in time (a hung close must not hang the launch)."""
         if self.session is None:
             return
-
-        def close():
-            try:
-                self.session.close()
-            except Exception:  # noqa: BLE001
-                pass
-        t = threading.Thread(target=close, daemon=True)
-        t.start()
-        t.join(2.0)
+        from nodes.common import close_quietly, run_bounded
+        run_bounded(lambda: close_quietly(self.session), 2.0)
 
     # the whole thing
     def run(self):

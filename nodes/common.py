@@ -517,6 +517,14 @@ class Runtime:
         """A lockstep input read in the main thread (see ``Input``)."""
         return Input(self, mt, codec, key)
 
+    def consume(self, mt, handler, codec=None):
+        """An input of the node on either clock: lockstep, an ``Input`` read frame by frame in the
+        main thread (returned); realtime, a subscription calling handler(msg) (returns None)."""
+        if self.lockstep:
+            return self.input(mt, codec)
+        self.subscribe(mt, handler, codec=codec)
+        return None
+
     def subscribe(self, mt, handler, key=None, codec=None):
         """Decode every sample of mt's key and call handler(msg) under the lock (in a Zenoh callback
         thread); malformed payloads are counted and logged (rate-limited), never raised."""
@@ -728,15 +736,8 @@ class Runtime:
         sys.stdout.flush()
         sys.stderr.flush()
 
-        def close():
-            try:
-                self.session.close()
-            except Exception:  # noqa: BLE001
-                pass
         if self.session is not None:
-            t = threading.Thread(target=close, daemon=True)
-            t.start()
-            t.join(1.0)
+            run_bounded(lambda: close_quietly(self.session), 1.0)
         os._exit(code)
 
 
@@ -768,6 +769,33 @@ def boost_this_thread(sched):
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(prio))  # Linux: the calling thread
     except OSError:
         pass
+
+
+def run_bounded(fn, timeout_s):
+    """Call fn() in a daemon thread and wait at most timeout_s for it: a Zenoh undeclare or close
+    that hangs (undeclare waits for callbacks in flight) must not hang the process. True when done."""
+    t = threading.Thread(target=fn, daemon=True)
+    t.start()
+    t.join(timeout_s)
+    return not t.is_alive()
+
+
+def close_quietly(session):
+    try:
+        session.close()
+    except Exception:  # noqa: BLE001
+        pass
+
+
+def undeclare_all(handles):
+    """Undeclare Zenoh subscribers / publishers, best effort (the session may be closing)."""
+    for h in handles:
+        if h is None:
+            continue
+        try:
+            h.undeclare()
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def _netns():

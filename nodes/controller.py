@@ -65,14 +65,9 @@ class Controller:
         self.pub = rt.publisher(CONTROL_COMMAND)
         # of the state it uses the achieved gimbal angles only: no need to parse the whole message
         state_codec = PartialCodec(VEHICLE_STATE, ("delta_y_rad", "delta_z_rad"))
-        if rt.lockstep:
-            self.imu_in = rt.input(IMU)
-            self.state_in = rt.input(VEHICLE_STATE, codec=state_codec)
-            self.guid_in = rt.input(GUIDANCE_COMMAND)
-        else:
-            rt.subscribe(IMU, self.on_imu)
-            rt.subscribe(GUIDANCE_COMMAND, self.on_guidance)
-            rt.subscribe(VEHICLE_STATE, self.on_state, codec=state_codec)
+        self.imu_in = rt.consume(IMU, self.on_imu)
+        self.state_in = rt.consume(VEHICLE_STATE, self.on_state, codec=state_codec)
+        self.guid_in = rt.consume(GUIDANCE_COMMAND, self.on_guidance)
 
     def configure(self, duration_s):
         self.n = frames_of(self.veh, duration_s)

@@ -56,10 +56,7 @@ class Dynamics:
     def setup(self, rt):
         self.rt = rt
         self.pub = rt.publisher(VEHICLE_STATE)
-        if rt.lockstep:
-            self.control = rt.input(CONTROL_COMMAND)
-        else:
-            rt.subscribe(CONTROL_COMMAND, self.on_control)
+        self.control = rt.consume(CONTROL_COMMAND, self.on_control)
 
     def configure(self, duration_s):
         self.n = frames_of(self.veh, duration_s)

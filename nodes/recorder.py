@@ -29,6 +29,8 @@ import threading
 import time
 from pathlib import Path
 
+from nodes.common import close_quietly, run_bounded, undeclare_all
+
 MODULE = "nodes.recorder"
 DEFAULT_TOPICS = ("ares/**",)
 DEFAULT_FLUSH_S = 0.05
@@ -232,6 +234,7 @@ class Recorder:
         self.last_frame = 0
         self.t_start = time.monotonic()
         self._subs = []
+        self._closing = False
         self._thread = threading.Thread(target=self._writer, name="mcap-writer", daemon=True)
         self._thread.start()
         for i, pat in enumerate(self.topics):
@@ -249,6 +252,8 @@ class Recorder:
         now = time.time_ns
 
         def on_sample(sample):
+            if self._closing:
+                return
             t = now()
             key = str(sample.key_expr)
             if multi:  # overlapping patterns: the first pattern that matches owns the key
@@ -366,18 +371,10 @@ class Recorder:
 
     def close(self):
         """Stop subscribing, drain the queue, write the statistics record and finish the file."""
-        for s in self._subs:
-            try:
-                s.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
-        self._subs = []
-        if self._status_pub is not None:
-            try:
-                self._status_pub.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
-            self._status_pub = None
+        self._closing = True  # callbacks in flight from here on drop their sample
+        handles = self._subs + [self._status_pub]
+        run_bounded(lambda: undeclare_all(handles), 2.0)
+        self._subs, self._status_pub = [], None
         self._stop.set()
         self._done.wait()
         st = self.stats()
@@ -465,15 +462,7 @@ def run(args):
             stop.wait(0.05 if t_end is None else max(0.0, min(0.05, t_end - now)))
         st = rec.close()
     finally:
-        for h in held:
-            try:
-                h.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
-        try:
-            session.close()
-        except Exception:  # noqa: BLE001
-            pass
+        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 3.0)
         for s, h in old.items():
             signal.signal(s, h)
     total_missed = sum(st["missed_by_seq"].values())

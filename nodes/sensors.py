@@ -55,10 +55,7 @@ class Sensors:
     def setup(self, rt):
         self.rt = rt
         self.pub = rt.publisher(IMU)
-        if rt.lockstep:
-            self.state = rt.input(VEHICLE_STATE)
-        else:
-            rt.subscribe(VEHICLE_STATE, self.on_state)
+        self.state = rt.consume(VEHICLE_STATE, self.on_state)
 
     def configure(self, duration_s):
         self.n = frames_of(self.veh, duration_s)

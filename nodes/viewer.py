@@ -17,6 +17,8 @@ import sys
 import threading
 import time
 
+from nodes.common import close_quietly, run_bounded, undeclare_all
+
 MODULE = "nodes.viewer"
 DEFAULT_HZ = 30.0
 QUEUE_LEN = 512
@@ -93,11 +95,8 @@ class LiveViewer:
                 print(f"viewer: rerun log failed: {e}", file=sys.stderr)
 
     def close(self):
-        for s in self._subs:
-            try:
-                s.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
+        subs = self._subs
+        run_bounded(lambda: undeclare_all(subs), 2.0)
         self._stop.set()
         self._wake.set()
         self._thread.join(timeout=10)
@@ -140,13 +139,9 @@ def run(args):
                 break
             stop.wait(0.1)
     finally:
-        for h in held:
-            try:
-                h.undeclare()
-            except Exception:  # noqa: BLE001
-                pass
+        undeclare_all(held)
         live.close()
-        session.close()
+        run_bounded(lambda: close_quietly(session), 2.0)
         viewer.close(keep_serving=args.keep_serving)
         for s, h in old.items():
             signal.signal(s, h)

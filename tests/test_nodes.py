@@ -169,6 +169,9 @@ class FakeRT:
     def subscribe(self, *a, **k):
         pass
 
+    def consume(self, mt, handler, codec=None):
+        return self.input(mt, codec)
+
 
 def test_node_logic_follows_the_in_process_schedule(veh):
     """The four nodes' step logic, fed each other's decoded messages frame by frame in one process,
