@@ -371,10 +371,10 @@ class Recorder:
 
     def close(self):
         """Stop subscribing, drain the queue, write the statistics record and finish the file."""
-        self._closing = True  # callbacks in flight from here on drop their sample
-        handles = self._subs + [self._status_pub]
-        run_bounded(lambda: undeclare_all(handles), 2.0)
-        self._subs, self._status_pub = [], None
+        # no undeclare: it waits for the callbacks in flight and, with a peer just killed, for its
+        # link to time out (seen: a recorder not finished 3 s after its launcher was SIGKILLed);
+        # the subscribers drop their samples from here on and go with the session
+        self._closing = True
         self._stop.set()
         self._done.wait()
         st = self.stats()
@@ -462,7 +462,7 @@ def run(args):
             stop.wait(0.05 if t_end is None else max(0.0, min(0.05, t_end - now)))
         st = rec.close()
     finally:
-        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 3.0)
+        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 1.0)
         for s, h in old.items():
             signal.signal(s, h)
     total_missed = sum(st["missed_by_seq"].values())
@@ -485,4 +485,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)  # the file is finished: do not wait on Zenoh's teardown at interpreter exit

@@ -53,6 +53,8 @@ class LiveViewer:
 
     def _on_sample(self, sample):
         from recording.reader import header_fields
+        if self._stop.is_set():  # closing: the subscribers are not undeclared, their samples are dropped
+            return
         self.received += 1
         key = str(sample.key_expr)
         if key not in self.topics:
@@ -95,9 +97,7 @@ class LiveViewer:
                 print(f"viewer: rerun log failed: {e}", file=sys.stderr)
 
     def close(self):
-        subs = self._subs
-        run_bounded(lambda: undeclare_all(subs), 2.0)
-        self._stop.set()
+        self._stop.set()  # no undeclare (see nodes/recorder.py Recorder.close): the session takes them
         self._wake.set()
         self._thread.join(timeout=10)
 
@@ -139,9 +139,8 @@ def run(args):
                 break
             stop.wait(0.1)
     finally:
-        undeclare_all(held)
         live.close()
-        run_bounded(lambda: close_quietly(session), 2.0)
+        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 1.0)
         viewer.close(keep_serving=args.keep_serving)
         for s, h in old.items():
             signal.signal(s, h)
