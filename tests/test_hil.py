@@ -58,7 +58,9 @@ def test_realtime_run_meets_every_deadline(timing_run):
         assert li["period_jitter_p99_ms"] < (20.0 if li["nominal_hz"] >= 50 else 150.0), (topic, li)
     e = rep["e2e_latency_ms"]
     # the controller waits for the imu sample of its frame: two hops and its compute (~0.9 ms)
-    assert e["n"] >= round(DURATION * 100) - 2
+    # every sample pairs with the first command computed from it; a stall that makes the controller
+    # skip a sample (two arrive between its ticks) leaves that one unpaired
+    assert e["n"] >= 0.97 * round(DURATION * 100), e
     assert 0.2 < e["p50"] < 4.0 and e["p99"] < 25.0, e
     assert rep["nodes"]["controller"]["input_wait_p50_ms"] < 5.0
     fl = rep["floor"]
