@@ -36,6 +36,7 @@ DEFAULT_TOPICS = ("ares/**",)
 DEFAULT_FLUSH_S = 0.05
 DEFAULT_CHUNK = 256 * 1024
 QUEUE_MAX = 2_000_000
+QUIET_S = 0.15   # close(): the recorder stops taking samples once none has come for this long
 
 
 # --- Zenoh session (loopback peer, no multicast scouting) --------------------------------------------
@@ -235,6 +236,7 @@ class Recorder:
         self.t_start = time.monotonic()
         self._subs = []
         self._closing = False
+        self._last_rx_ns = 0
         self._thread = threading.Thread(target=self._writer, name="mcap-writer", daemon=True)
         self._thread.start()
         for i, pat in enumerate(self.topics):
@@ -255,6 +257,7 @@ class Recorder:
             if self._closing:
                 return
             t = now()
+            self._last_rx_ns = t
             key = str(sample.key_expr)
             if multi:  # overlapping patterns: the first pattern that matches owns the key
                 o = owner.get(key)
@@ -374,6 +377,10 @@ class Recorder:
         # no undeclare: it waits for the callbacks in flight and, with a peer just killed, for its
         # link to time out (seen: a recorder not finished 3 s after its launcher was SIGKILLed);
         # the subscribers drop their samples from here on and go with the session
+        # what is still on its way is kept: wait until nothing has come for QUIET_S (at most 1 s)
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end and time.time_ns() - self._last_rx_ns < QUIET_S * 1e9:
+            time.sleep(0.02)
         self._closing = True
         self._stop.set()
         self._done.wait()
