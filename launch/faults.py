@@ -78,7 +78,7 @@ def check_against(faults, nodes, clock, where, mesh=True):
                     raise FaultSpecError(f"{where}: fault '{k}' of node '{name}' needs the realtime clock ({why})")
         if LINK_KEYS & f.keys() and (nodes[name].prefix or nodes[name].connect or not mesh):
             raise FaultSpecError(f"{where}: link faults of node '{name}' act on the loopback peer mesh only "
-                                 "(not on a node with 'prefix' or 'connect')")
+                                 "(not through a router, nor on a node with 'prefix' or 'connect')")
 
 
 def node_env(faults, node):

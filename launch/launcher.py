@@ -115,6 +115,17 @@ def _get(table, key, kinds, where, default):
     return v
 
 
+def _restart_fields(table, where, policy, most):
+    """The 'restart' policy and 'max_restarts' of a [launch] or [[node]] table (None: not given)."""
+    policy = _get(table, "restart", str, where, policy)
+    if policy is not None and policy not in RESTART:
+        raise LaunchError(f"{where}: field 'restart' must be never or on-failure, got {policy!r}")
+    most = _get(table, "max_restarts", int, where, most)
+    if most is not None and most < 0:
+        raise LaunchError(f"{where}: field 'max_restarts' must be >= 0")
+    return policy, most
+
+
 def _strlist(table, key, where, default):
     v = table.get(key, default)
     if v is None:
@@ -154,12 +165,7 @@ def load_spec(path=None):
         if not v > 0:
             raise LaunchError(f"{w}: field '{key}' must be positive")
         setattr(s, key, v)
-    s.restart = _get(lt, "restart", str, w, s.restart)
-    if s.restart not in RESTART:
-        raise LaunchError(f"{w}: field 'restart' must be never or on-failure, got {s.restart!r}")
-    s.max_restarts = _get(lt, "max_restarts", int, w, s.max_restarts)
-    if s.max_restarts < 0:
-        raise LaunchError(f"{w}: field 'max_restarts' must be >= 0")
+    s.restart, s.max_restarts = _restart_fields(lt, w, s.restart, s.max_restarts)
     s.restart_grace_s = _get(lt, "restart_grace_s", float, w, s.restart_grace_s)
     s.rt_priority = _get(lt, "rt_priority", int, w, s.rt_priority)
     s.cpu_latency_us = _get(lt, "cpu_latency_us", int, w, s.cpu_latency_us)
@@ -265,12 +271,7 @@ def _node(nt, where):
     n.env = dict(env)
     n.connect = _strlist(nt, "connect", where, None)
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
-    n.restart = _get(nt, "restart", str, where, None)
-    if n.restart is not None and n.restart not in RESTART:
-        raise LaunchError(f"{where}: field 'restart' must be never or on-failure, got {n.restart!r}")
-    n.max_restarts = _get(nt, "max_restarts", int, where, None)
-    if n.max_restarts is not None and n.max_restarts < 0:
-        raise LaunchError(f"{where}: field 'max_restarts' must be >= 0")
+    n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
     if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
         from nodes.faults import FaultError, parse
         try:
@@ -341,8 +342,9 @@ def apply_fault_options(spec, faults=(), restart=None):
         if restart not in RESTART:
             raise LaunchError(f"--restart must be never or on-failure, got {restart!r}")
         spec.restart = restart
-        for n in spec.nodes:
-            n.restart = None if not n.sink else n.restart
+        for n in spec.nodes:  # over any per-node policy of the launch file
+            if not n.sink:
+                n.restart = None
 
 
 def viewer_node(mode, hz=30.0):
@@ -368,8 +370,8 @@ class Child:
         self.ready_line = threading.Event()
         self.reader = None
         self.pid = None
-        self.pids = []
         self.restarts = 0
+        self.restart_entry = None      # its entry in the launch's restart log, while it comes back
         self.restarting_since = None   # monotonic time of the respawn while the node comes back
         self.back_at = None            # monotonic time it came back (heartbeat and tokens count from then)
 
@@ -695,7 +697,6 @@ class Launch:
         except OSError as e:
             raise LaunchError(f"cannot start node '{n.name}' ({shlex.join(cmd[:3])}): {e.strerror}") from None
         c.pid = c.proc.pid
-        c.pids.append(c.pid)
         c.reader = threading.Thread(target=_forward, args=(c, c.proc.stdout, self.out), daemon=True)
         c.reader.start()
 
@@ -763,8 +764,9 @@ class Launch:
             self.status.pop(c.name, None)
         c.ready_line.clear()
         c.restarting_since = now
-        self.restart_log.append({"node": c.name, "reason": str(failure), "old_pid": old, "at_flight_s": flight_s,
-                                 "restart": c.restarts})
+        c.restart_entry = {"node": c.name, "reason": str(failure), "old_pid": old, "at_flight_s": flight_s,
+                           "restart": c.restarts}
+        self.restart_log.append(c.restart_entry)
         self.spawn_one(c)
         return True
 
@@ -782,8 +784,8 @@ class Launch:
                 self._start_pub.put(json.dumps(start).encode())
                 down = now - c.restarting_since
                 c.restarting_since, c.back_at = None, now
-                self.restart_log[-1].update({"new_pid": c.pid, "down_s": round(down, 3),
-                                             "back_at_flight_s": time.perf_counter() - self.t_start})
+                c.restart_entry.update({"new_pid": c.pid, "down_s": round(down, 3),
+                                        "back_at_flight_s": time.perf_counter() - self.t_start})
                 self.say(f"node '{c.name}' is back (pid {c.pid}) after {down:.2f} s")
             elif now - c.restarting_since > self.spec.restart_grace_s:
                 raise NodeFailure(f"node '{c.name}' did not come back within {self.spec.restart_grace_s:g} s "

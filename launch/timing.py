@@ -394,21 +394,6 @@ if __name__ == "__main__":
 _HDR = (b'"frame":', b'"seq":', b'"stamp_ns":')
 
 
-def peek_frame_field(data, field):
-    """An integer field of an encoded message, found from the end (None when absent or malformed)."""
-    i = data.rfind(field)
-    if i < 0:
-        return None
-    i += len(field)
-    m = i
-    while m < len(data) and data[m] not in b",}":
-        m += 1
-    try:
-        return int(data[i:m])
-    except ValueError:
-        return None
-
-
 def peek_header(data):
     """(frame, seq, stamp_ns) of an encoded message without parsing it; None when malformed."""
     from nodes.common import peek_frame
@@ -423,6 +408,7 @@ def peek_header(data):
 
 def _timing_launch_class():
     from launch.launcher import Launch
+    from nodes.common import peek_frame
 
     class TimingLaunch(Launch):
         """The launcher, plus a subscriber on ares/** noting (stamp_ns, frame, seq, receipt ns) of
@@ -450,7 +436,7 @@ def _timing_launch_class():
                 return
             self.streams.setdefault(key, []).append((h[2], h[0], h[1], rx))
             if key == "ares/control/command":
-                j = peek_frame_field(sample.payload.to_bytes(), b'"imu_frame":')
+                j = peek_frame(sample.payload.to_bytes(), b'"imu_frame":', last=True)  # the last field
                 if j is not None:
                     self.ctl_used.setdefault(h[0], j)
 

@@ -1,5 +1,7 @@
 """Message dicts from the model's arrays: the one mapping used by the in-process run and the nodes,
 so that both publish the same fields with the same bits."""
+import numpy as np
+
 from aresim.fsw.guidance import PHASES
 from aresim.models.plant import OUTPUT_NAMES
 
@@ -33,6 +35,21 @@ def vehicle_state(hdr, x, y):
         "euler_deg": _vec(y[_Y["euler_phi_deg"]:_Y["euler_psi_deg"] + 1]),
     })
     return m
+
+
+def state_vector(m):
+    """The plant state array of a vehicle/state message, the inverse of ``vehicle_state`` (the
+    actuator rates, not published, are 0: the instrument unit does not see them)."""
+    x = np.zeros(29)
+    x[0:3] = m["r_eci_ft"]
+    x[3:6] = m["v_eci_ft_s"]
+    x[6:10] = m["q_bi"]
+    x[10:13] = m["omega_b_rad_s"]
+    x[13:19] = m["eta"]
+    x[19:25] = m["eta_dot"]
+    x[25] = m["delta_y_rad"]
+    x[27] = m["delta_z_rad"]
+    return x
 
 
 def guidance_command(hdr, q_cmd, phase_id):

@@ -297,14 +297,15 @@ class PartialCodec:
         return decode(self.mt, payload, topic)
 
 
-def peek_frame(data, field=b'"frame":', kind=int):
+def peek_frame(data, field=b'"frame":', kind=int, last=False):
     """A header field (the frame index by default) of an encoded message without parsing it; None
-    when not found. The header comes first in every payload."""
-    i = data.find(field, 0, 100)
+    when not found. The header comes first in every payload; ``last``: a field that comes last
+    (searched from the end, ended by the closing brace)."""
+    i = data.rfind(field) if last else data.find(field, 0, 100)
     if i < 0:
         return None
     i += len(field)
-    j = data.find(b",", i, i + 40)
+    j = data.find(b"}" if last else b",", i, i + 40)
     try:
         return kind(data[i:j])
     except ValueError:

@@ -76,12 +76,7 @@ class Dynamics:
         m = last.get(VEHICLE_STATE.key)
         if m is None:
             return
-        x = self.veh.x0.copy()
-        for name, a, b in (("r_eci_ft", 0, 3), ("v_eci_ft_s", 3, 6), ("q_bi", 6, 10), ("omega_b_rad_s", 10, 13),
-                           ("eta", 13, 19), ("eta_dot", 19, 25)):
-            x[a:b] = m[name]
-        x[25], x[26], x[27], x[28] = m["delta_y_rad"], 0.0, m["delta_z_rad"], 0.0
-        self.x, self.k = x, int(m["frame"])
+        self.x, self.k = from_model.state_vector(m), int(m["frame"])
         self.u = np.array([m["delta_y_rad"], m["delta_z_rad"], 0.0])
         self.y = outputs(self.veh.plant, self.d, self.k * self.dt, self.x, self.u)
         self.resumed_from = self.k

@@ -8,28 +8,13 @@ Run by the launcher as ``python -m nodes.sensors [--vehicle F] [--rate-hz 100] [
 """
 import argparse
 
-import numpy as np
 
 from aresim.fsw.sensors import sensor_sample
 from messages import from_model
+from messages.from_model import state_vector
 from messages.types import IMU, VEHICLE_STATE
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
-
-
-def state_vector(m):
-    """The plant state array of a vehicle/state message (the actuator rates, not published, are 0:
-    the instrument unit does not see them)."""
-    x = np.zeros(29)
-    x[0:3] = m["r_eci_ft"]
-    x[3:6] = m["v_eci_ft_s"]
-    x[6:10] = m["q_bi"]
-    x[10:13] = m["omega_b_rad_s"]
-    x[13:19] = m["eta"]
-    x[19:25] = m["eta_dot"]
-    x[25] = m["delta_y_rad"]
-    x[27] = m["delta_z_rad"]
-    return x
 
 
 class Sensors:

@@ -116,7 +116,8 @@ def test_overruns_are_matched_to_machine_stalls():
 
 
 def test_e2e_pairs_each_sample_with_the_first_command_that_used_it():
-    from launch.timing import e2e_ms, peek_frame_field
+    from launch.timing import e2e_ms
+    from nodes.common import peek_frame
     ms = 1_000_000
     imu_f = np.array([0, 1, 2, 3])
     imu_st = imu_f * 10 * ms
@@ -130,5 +131,5 @@ def test_e2e_pairs_each_sample_with_the_first_command_that_used_it():
     assert f.tolist() == [0, 2] and np.allclose(lat, [11.0, 11.0])
     f, lat = e2e_ms(imu_f, imu_st, ctl_f, ctl_rx)  # default: command k used sample k
     assert f.tolist() == [0, 1, 2, 3] and np.allclose(lat, 1.0)
-    assert peek_frame_field(b'{"frame":3,"held":0,"imu_frame":17}', b'"imu_frame":') == 17
-    assert peek_frame_field(b'{"frame":3}', b'"imu_frame":') is None
+    assert peek_frame(b'{"frame":3,"held":0,"imu_frame":17}', b'"imu_frame":', last=True) == 17
+    assert peek_frame(b'{"frame":3}', b'"imu_frame":', last=True) is None
