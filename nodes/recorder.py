@@ -377,8 +377,8 @@ class Recorder:
         # no undeclare: it waits for the callbacks in flight and, with a peer just killed, for its
         # link to time out (seen: a recorder not finished 3 s after its launcher was SIGKILLed);
         # the subscribers drop their samples from here on and go with the session
-        # what is still on its way is kept: wait until nothing has come for QUIET_S (at most 1 s)
-        end = time.monotonic() + 1.0
+        # what is still on its way is kept: wait until nothing has come for QUIET_S (at most 0.5 s)
+        end = time.monotonic() + 0.5
         while time.monotonic() < end and time.time_ns() - self._last_rx_ns < QUIET_S * 1e9:
             time.sleep(0.02)
         self._closing = True
@@ -469,7 +469,9 @@ def run(args):
             stop.wait(0.05 if t_end is None else max(0.0, min(0.05, t_end - now)))
         st = rec.close()
     finally:
-        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 1.0)
+        # the file is finished: the session's close is a courtesy (with a peer just killed it can wait
+        # for the link), so it gets 0.3 s: a recorder whose launcher died must be gone within ~1 s
+        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 0.3)
         for s, h in old.items():
             signal.signal(s, h)
     total_missed = sum(st["missed_by_seq"].values())
