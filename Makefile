@@ -1,28 +1,53 @@
-# aresim: make run (the reference ascent), make test, make bench
+# aresim: make run (the reference ascent), make test, make bench; make lock refreshes requirements.lock
 PY := .venv/bin/python
 STAMP := $(shell date +%Y%m%d-%H%M%S)
+RECORDINGS ?= recordings
+RUN_ARGS ?=
 
-.PHONY: run test bench venv clean
+.PHONY: run test test-latest bench venv lock clean
 
 venv: .venv/.installed
 
-.venv/.installed: pyproject.toml
+# Every package, transitive and build-time ones included, comes from the hashed lock; the project itself
+# is installed without dependency resolution, then the numba cache is filled so that no later command
+# pays for compilation.
+.venv/.installed: pyproject.toml requirements.lock
 	python3 -m venv .venv
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q --require-hashes --no-deps -r requirements.lock
+	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
+	$(PY) -m aresim_cli compile
 	touch $@
 
 # the node set flies the reference ascent in lockstep (bit-identical to `aresim run`), recorded to
 # MCAP with a matching Rerun file, then the paper's figures are drawn from the recording
+# (RECORDINGS and RUN_ARGS let the test suite fly the same command briefly into a scratch folder)
 run: venv
-	$(PY) -m aresim_cli launch --clock lockstep --record recordings/$(STAMP).mcap --rerun save:recordings/$(STAMP).rrd --port-base auto
-	$(PY) -m aresim_cli plot recordings/$(STAMP).mcap --out recordings/$(STAMP)-figures
+	$(PY) -m aresim_cli launch --clock lockstep --record $(RECORDINGS)/$(STAMP).mcap \
+	  --rerun save:$(RECORDINGS)/$(STAMP).rrd --port-base auto $(RUN_ARGS)
+	$(PY) -m aresim_cli plot $(RECORDINGS)/$(STAMP).mcap --out $(RECORDINGS)/$(STAMP)-figures
 
 test: venv
 	$(PY) -m pytest -q
+
+# the suite against the newest releases that pyproject.toml allows, in a separate environment: run it
+# before refreshing the lock, and whenever a dependency has a new release
+test-latest:
+	rm -rf .venv-latest
+	python3 -m venv .venv-latest
+	.venv-latest/bin/python -m pip install -q --upgrade pip
+	.venv-latest/bin/python -m pip install -q --upgrade -e '.[test]'
+	.venv-latest/bin/python -m aresim_cli compile
+	.venv-latest/bin/python -m pytest -q
+
+# regenerates requirements.lock (newest releases within pyproject.toml's ranges, with hashes) using uv
+lock:
+	python3 -m venv .venv-tools
+	.venv-tools/bin/python -m pip install -q 'uv>=0.9,<1'
+	printf 'setuptools>=77\n' | .venv-tools/bin/uv pip compile pyproject.toml - --extra test \
+	  --generate-hashes --universal --python-version 3.11 --no-header -o requirements.lock
 
 bench: venv
 	$(PY) bench/run_all.py
 
 clean:
-	rm -rf .venv build *.egg-info
+	rm -rf .venv .venv-latest .venv-tools build *.egg-info

@@ -37,6 +37,15 @@ def plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
 
 
 @njit(cache=True)
+def dynamics_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
+    """plant_frame of frame k and the outputs at t_k+1 in one call (one numba dispatch, not two):
+    returns (x_k+1, fifo, u applied, y_k+1) with the bits of ``fly``. The dynamics node's step."""
+    x1, f1, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
+    y1 = outputs(p, d, (k + 1) * dt, x1, u)
+    return x1, f1, u, y1
+
+
+@njit(cache=True)
 def fly_frames(p, gp, cp, d, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo, carry,
                rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u):
     """Fly frames k0 .. k1 - 1 from the state in rec_x[k0], writing frame k's records at row k.

@@ -61,10 +61,8 @@ def run(args):
     from aresim.checkcases.validate import evaluate, write_csv
 
     have_ref, where = available()
-    if args.plots and not have_ref:
-        raise UserError(f"--plots overlays the reference sims: {where}")
-    if not have_ref:
-        print(f"aresim checkcase: {where}; comparison skipped", file=sys.stderr)
+    if not have_ref:  # only when ARESIM_NESC_DIR names a folder without the data: the package ships them
+        raise UserError(str(where))
     for d in (args.plots, args.out_dir):
         if d:
             Path(d).mkdir(parents=True, exist_ok=True)
@@ -72,7 +70,7 @@ def run(args):
     all_passed = True
     for n in numbers:
         try:
-            res = evaluate(n, damping_rates=args.damping_rates, with_reference=have_ref)
+            res = evaluate(n, damping_rates=args.damping_rates)
         except (FileNotFoundError, ValueError) as e:  # a reference folder or CSV missing or malformed
             raise UserError(str(e)) from None
         out = (Path(args.out) if args.out else Path(f"checkcase_{n:02d}.csv")) if not args.all else (
@@ -87,13 +85,9 @@ def run(args):
             from aresim.checkcases.plots import plot_case
             for png in plot_case(res, args.plots):
                 print(f"aresim checkcase: wrote {png}", file=sys.stderr)
-        if have_ref:
-            all_passed &= res.passed
-            rows.append(res)
-        else:
-            print(f"case {n}: flown in {res.run_time_s:.3f} s")
-    if rows:
-        _table(rows)
+        all_passed &= res.passed
+        rows.append(res)
+    _table(rows)
     return 0 if all_passed else 1
 
 

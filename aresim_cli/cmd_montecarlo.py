@@ -69,8 +69,7 @@ def run(args):
                 raise
             raise UserError(f"cannot reach the Dask scheduler {args.scheduler}: {e}") from None
         st, files = mc.write_results(res, out, plots=not args.no_plots,
-                                     extra_meta={"command": f"aresim montecarlo {camp.path} --runs {runs} "
-                                                                f"--seed {seed} --first {args.first} --duration {duration!r}"})
+                                     extra_meta={"command": args.command_line})
     except mc.CampaignError as e:
         raise UserError(str(e)) from None
     print(mc.report_text(st), end="")

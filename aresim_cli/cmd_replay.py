@@ -57,7 +57,7 @@ def run(args):
     logger = None
     viewer = None
     if args.rerun != "off":
-        from recording.rerun_log import RerunLogger, parse_mode, start_rerun
+        from recording.rerun_log import RerunLogger, parse_mode, recorded_vehicle, start_rerun
         try:
             parse_mode(args.rerun)
         except ValueError as e:
@@ -66,7 +66,7 @@ def run(args):
             viewer = start_rerun(args.rerun, app_id="aresim-replay")
         except (RuntimeError, OSError) as e:
             raise UserError(str(e)) from None
-        logger = RerunLogger(viewer.rec, hz=args.rerun_hz)
+        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, vehicle_toml=recorded_vehicle(args.file))
         logger.setup()
         if viewer.url:
             print(f"aresim replay: Rerun web viewer at {viewer.url}", file=sys.stderr)

@@ -55,7 +55,7 @@ def run(args):
     if not args.no_record:
         out = Path(args.out) if args.out else Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap")
         out.parent.mkdir(parents=True, exist_ok=True)
-        counts = write_flight(veh, flight, str(out), {"command": "aresim run", "duration_s": duration,
+        counts = write_flight(veh, flight, str(out), {"command": args.command_line, "duration_s": duration,
                                                       "wind": args.wind})
         say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)")
     if args.plots:

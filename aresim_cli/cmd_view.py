@@ -60,14 +60,15 @@ def run(args):
     if kind == "off":
         raise UserError("--rerun off shows nothing")
     from recording.reader import read_messages
-    from recording.rerun_log import RerunLogger, start_rerun
+    from recording.rerun_log import RerunLogger, recorded_vehicle, start_rerun
     from messages.types import decode, type_for_key
     try:
         viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     except (RuntimeError, OSError) as e:
         raise UserError(str(e)) from None
     try:
-        logger = RerunLogger(viewer.rec, hz=args.hz, batch=140)  # columns of ~2 s: arrive in time order
+        # columns of ~2 s: arrive in time order
+        logger = RerunLogger(viewer.rec, hz=args.hz, vehicle_toml=recorded_vehicle(path), batch=140)
         logger.setup()
         for m in read_messages(path):
             if logger.wants(m.topic, m.publish_time / 1e9):

@@ -8,6 +8,11 @@ import sys
 import aresim_cli
 
 
+# the commands that run compiled code: a cold cache is filled first, with a progress line per target
+COMPILED = frozenset(("run", "launch", "montecarlo", "checkcase", "linearize", "margins", "timing",
+                      "timing-effect"))
+
+
 class UserError(Exception):
     """A problem with the user's input: printed without a traceback, exit status 2."""
 
@@ -34,8 +39,13 @@ def build_parser():
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
+    from aresim.provenance import command_line
+    args.command_line = command_line(["aresim", *(sys.argv[1:] if argv is None else argv)])
     from aresim.vehicle import VehicleDataError
     try:
+        if args.command in COMPILED:
+            from aresim.warm import ensure_compiled
+            ensure_compiled(lambda line: print(line, file=sys.stderr, flush=True))
         return int(args.func(args) or 0)
     except (UserError, VehicleDataError) as e:
         print(f"aresim {args.command}: error: {e}", file=sys.stderr)

@@ -917,7 +917,7 @@ class Launch:
     # the whole thing
     def run(self):
         """Returns (exit status, summary dict)."""
-        summary = {"clock": self.spec.clock, "launch_file": self.spec.path, "run_id": self.run_id}
+        summary = {"clock": self.spec.clock, "launch_file": Path(self.spec.path).name, "run_id": self.run_id}
         self.qos_held_us = None
         mine, nodes = self.endpoints()
         self.open_session(mine)

@@ -12,23 +12,13 @@ Run by the launcher as ``python -m nodes.dynamics [--vehicle F] [--wind W] [--ra
 import argparse
 
 import numpy as np
-from numba import njit
 
-from aresim.flight import plant_frame
+from aresim.flight import dynamics_frame
 from aresim.models.plant import outputs
 from messages import from_model
 from messages.types import CONTROL_COMMAND, VEHICLE_STATE
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
-
-
-@njit(cache=True)
-def dynamics_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
-    """plant_frame of frame k and the outputs at t_k+1 in one call (one numba dispatch, not two):
-    returns (x_k+1, fifo, u applied, y_k+1) with the bits of ``aresim.flight.fly``."""
-    x1, f1, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
-    y1 = outputs(p, d, (k + 1) * dt, x1, u)
-    return x1, f1, u, y1
 
 
 class Dynamics:

@@ -19,7 +19,6 @@ Run as ``python -m nodes.recorder --out FILE`` (the launcher) or ``aresim record
 """
 import argparse
 import collections
-import hashlib
 import json
 import os
 import signal
@@ -29,6 +28,7 @@ import threading
 import time
 from pathlib import Path
 
+from aresim.provenance import command_line, file_ref
 from nodes.common import close_quietly, run_bounded, undeclare_all
 
 MODULE = "nodes.recorder"
@@ -133,18 +133,16 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
     commit, dirty = git_commit()
     meta = {"recorder": "nodes.recorder", "aresim_version": pkg, "git_commit": commit, "git_dirty": dirty,
             "start_wall_ns": str(time.time_ns()), "topics": " ".join(topics), "host": "node set",
-            "command": " ".join(sys.argv)}
+            "command": command_line(sys.argv, "python -m nodes.recorder")}
     attachments = []
     vdata = Path(vehicle_path).read_bytes()
-    meta["vehicle_file"] = str(vehicle_path)
-    meta["vehicle_sha256"] = hashlib.sha256(vdata).hexdigest()
-    attachments.append((Path(vehicle_path).name, vdata))
+    meta["vehicle_file"], meta["vehicle_sha256"] = file_ref(vehicle_path, vdata)
+    attachments.append((meta["vehicle_file"], vdata))
     if launch_file:
         ldata = Path(launch_file).read_bytes()
-        meta["launch_file"] = str(launch_file)
-        meta["launch_sha256"] = hashlib.sha256(ldata).hexdigest()
+        meta["launch_file"], meta["launch_sha256"] = file_ref(launch_file, ldata)
         meta["launch_text"] = ldata.decode("utf-8", "replace")
-        attachments.append(("launch/" + Path(launch_file).name, ldata))
+        attachments.append(("launch/" + meta["launch_file"], ldata))
     for k, v in (extra or {}).items():
         meta[str(k)] = str(v)
     return meta, attachments

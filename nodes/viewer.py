@@ -12,10 +12,12 @@ The launcher starts it as ``python -m nodes.viewer`` with ``viewer_node_args(mod
 """
 import argparse
 import collections
+import os
 import signal
 import sys
 import threading
 import time
+from pathlib import Path
 
 from nodes.common import close_quietly, run_bounded, undeclare_all
 
@@ -126,7 +128,9 @@ def run(args):
     viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     if viewer.url:
         print(f"viewer: Rerun web viewer at {viewer.url}", file=sys.stderr, flush=True)
-    logger = RerunLogger(viewer.rec, hz=0.0)  # the node rate-limits before the queue
+    vehicle = os.environ.get("ARESIM_VEHICLE")  # the run's vehicle file, set by the launcher
+    logger = RerunLogger(viewer.rec, hz=0.0,  # the node rate-limits before the queue
+                         vehicle_toml=Path(vehicle).read_bytes() if vehicle else None)
     logger.setup()
     session = open_session(args.connect, args.listen)
     live = LiveViewer(session, logger, args.topics, args.hz)

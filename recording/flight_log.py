@@ -1,6 +1,7 @@
 """Write an in-process flight to MCAP with the same channels, fields and rates as the node set."""
 import time
 
+from aresim.provenance import file_ref
 from messages import from_model
 from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, encode
 
@@ -30,7 +31,7 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
 
 def run_metadata(veh, config):
     import aresim
-    meta = {"vehicle_name": veh.name, "vehicle_file": veh.path, "vehicle_sha256": veh.sha256,
+    meta = {"vehicle_name": veh.name, "vehicle_file": file_ref(veh.path)[0], "vehicle_sha256": veh.sha256,
             "aresim_version": getattr(aresim, "__version__", "0"), "host": "in-process"}
     meta.update({k: str(v) for k, v in config.items()})
     return meta
@@ -41,7 +42,7 @@ def write_flight(veh, flight, path, config=None):
     with open(veh.path, "rb") as fh:
         vdata = fh.read()
     rec = McapRecorder(path, metadata=run_metadata(veh, config or {}),
-                       attachments=[(veh.path.rsplit("/", 1)[-1], vdata)])
+                       attachments=[(file_ref(veh.path, vdata)[0], vdata)])
     try:
         for key, payload, stamp, t_s in flight_messages(veh, flight):
             rec.write(key, payload, stamp, round(t_s * 1e9))

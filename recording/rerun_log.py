@@ -281,13 +281,14 @@ class BentShape:
         return np.stack([self.x + 0 * d[0], d[1], d[2]], axis=1).astype(np.float32)
 
 
-def _vehicle_flex(vehicle_path=None):
-    """phi (3, 6), the mode shapes at the gimbal, from the vehicle data file (eq. 59)."""
+def _vehicle_flex(vehicle_toml=None):
+    """phi (3, 6), the mode shapes at the gimbal, from the vehicle data file's text (eq. 59; default:
+    the reference vehicle)."""
     try:
         import tomllib
-        path = vehicle_path or str(Path(__file__).resolve().parent.parent / "aresim" / "data" / "ares_i.toml")
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
+        if vehicle_toml is None:
+            vehicle_toml = (Path(__file__).resolve().parent.parent / "aresim" / "data" / "ares_i.toml").read_bytes()
+        doc = tomllib.loads(vehicle_toml.decode("utf-8"))
         phi = np.asarray(doc["flex"]["phi"]["value"], float)
         if phi.shape == (3, 6):
             return phi
@@ -377,9 +378,23 @@ def default_blueprint():
                 row_shares=[5, 1]),
             rrb.Grid(*series, grid_columns=3),
             column_shares=[2, 3]),
-        rrb.TimePanel(state="collapsed", timeline="sim_time", play_state="following"),
+        rrb.TimePanel(state="collapsed", timeline="sim_time"),
         collapse_panels=True,
     )
+
+
+def recorded_vehicle(mcap_path):
+    """The vehicle data file attached to a recording (named by its ``vehicle_file`` metadata), or None."""
+    from mcap.records import Attachment, Metadata
+
+    from .reader import iter_records
+    name, files = None, {}
+    for rec in iter_records(mcap_path):
+        if isinstance(rec, Metadata) and rec.name == "aresim.run":
+            name = rec.metadata.get("vehicle_file")
+        elif isinstance(rec, Attachment):
+            files[rec.name] = rec.data
+    return files.get(name)
 
 
 # --- the logger ------------------------------------------------------------------------------------------
@@ -408,7 +423,7 @@ class RerunLogger:
         "/flight/aero_angles": (("alpha", "beta"), ((230, 80, 80), (80, 120, 240)), None),
     }
 
-    def __init__(self, rec, hz=30.0, vehicle_path=None, batch=0):
+    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0):
         self.rec = rec
         # batch = N > 0: buffer scalars and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
@@ -421,7 +436,7 @@ class RerunLogger:
         self._phase = None
         self._cmd_dir = None
         self._setup_done = False
-        self._vehicle_path = vehicle_path
+        self._vehicle_toml = vehicle_toml
         self._bent = None
         self.logged = 0
 
@@ -466,7 +481,7 @@ class RerunLogger:
             if widths:
                 kw["widths"] = list(widths)
             log(path, rr.SeriesLines(**kw), static=True)
-        self._bent = BentShape(_vehicle_flex(self._vehicle_path), cg_station_ft)
+        self._bent = BentShape(_vehicle_flex(self._vehicle_toml), cg_station_ft)
         self._setup_done = True
 
     def _time(self, t_s):
@@ -567,16 +582,7 @@ def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
 
     from .reader import read_messages
     viewer = start_rerun(f"save:{rrd_path}", app_id=app_id)
-    vehicle = None
-    try:
-        from .reader import info
-        meta = info(mcap_path)["metadata"].get("aresim.run", {})
-        vp = meta.get("vehicle_file")
-        if vp and Path(vp).is_file():
-            vehicle = vp
-    except Exception:  # noqa: BLE001
-        pass
-    logger = RerunLogger(viewer.rec, hz=hz, vehicle_path=vehicle, batch=2000)
+    logger = RerunLogger(viewer.rec, hz=hz, vehicle_toml=recorded_vehicle(mcap_path), batch=2000)
     logger.setup()
     for m in read_messages(mcap_path):
         if not logger.wants(m.topic, m.publish_time / 1e9):

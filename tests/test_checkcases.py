@@ -14,8 +14,7 @@ widest point of the band, CASES.md section 5), stated here so that a change show
     case 6-8 altitude band 0.9 ft (margin 0.09 ft); V_D band 0.14 ft/s
     case 9-10 altitude band 4.3 ft (margin 0.43 ft); position 4.9 ft; pitch 4.3e-4 deg (case 10)
 
-The reference data live outside the repository (``../shared/reference/nesc`` or
-``$ARESIM_NESC_DIR``); tests that need them are skipped, with the reason, when they are absent.
+The reference data ship in ``aresim/data/nesc/reference`` (``$ARESIM_NESC_DIR`` overrides it).
 """
 import dataclasses
 import math
@@ -33,8 +32,6 @@ from aresim.models.atmosphere import atmos
 from aresim.models.earth import gravity_eci
 from aresim.models.quat import euler123, from_dcm
 
-HAVE_REF, REF_WHY = available()
-needs_ref = pytest.mark.skipif(not HAVE_REF, reason=str(REF_WHY))
 RUN_LIMIT_S = 5.0  # issue 7: each case under 5 s (numba compile excluded: validate.timed_fly warms up)
 
 
@@ -52,7 +49,6 @@ def _failures(res):
 # ---------------------------------------------------------------------------------------------
 # the check-cases themselves
 
-@needs_ref
 @pytest.mark.parametrize("number", CASE_NUMBERS)
 def test_case_inside_full_envelope(results, number):
     r = results[number]
@@ -60,19 +56,16 @@ def test_case_inside_full_envelope(results, number):
     assert _failures(r.full) == []
 
 
-@needs_ref
 @pytest.mark.parametrize("number", CASE_NUMBERS)
 def test_case_inside_envelope_without_outliers(results, number):
     assert _failures(results[number].core) == []
 
 
-@needs_ref
 @pytest.mark.parametrize("number", CASE_NUMBERS)
 def test_case_run_time(results, number):
     assert results[number].run_time_s < RUN_LIMIT_S
 
 
-@needs_ref
 def test_headline_values_at_30s(results):
     # CASES.md section 3, "check values from the data at t = 30 s" (medians of the sims)
     end = {n: r.rec[-1] for n, r in results.items()}
@@ -87,7 +80,6 @@ def test_headline_values_at_30s(results):
     assert math.radians(end[10][COL["longitude_deg"]]) * 20925646.33 == pytest.approx(-28.7, abs=0.1)
 
 
-@needs_ref
 def test_case3_with_earth_relative_damping_also_inside():
     # the alternative reading of the damping rates (sim_05, sim_06) must also lie in the band
     r = evaluate(3, damping_rates="earth")
@@ -117,27 +109,23 @@ def _fly_compare(setup):
     return compare.compare_case(fly(setup), ref, False)
 
 
-@needs_ref
 def test_point_mass_gravity_fails_case1():
     res = _fly_compare(_modified(1, earth={"j2": 0.0}))
     assert res["altitudeMsl_ft"].max_dev == pytest.approx(23.4, abs=0.1)  # J2 matters 23 ft in 30 s
     assert not res["feVelocity_ft_s_Z"].passed
 
 
-@needs_ref
 def test_paper_earth_rate_fails_case1():
     # 7.2921e-5 rad/s (the Ares-I paper's rounding) instead of 7.292115e-5: eastward drift too small
     res = _fly_compare(_modified(1, earth={"omega_e_rad_s": 7.2921e-5}))
     assert not res["feVelocity_ft_s_Y"].passed
 
 
-@needs_ref
 def test_half_percent_drag_fails_case6():
     res = _fly_compare(_modified(6, body={"cd": 0.1005}))
     assert res["altitudeMsl_ft"].max_dev > 2.0
 
 
-@needs_ref
 def test_inertia_error_fails_case2():
     s = load_case(2)
     inertia = s.params.body.inertia_slug_ft2.copy()
@@ -147,7 +135,6 @@ def test_inertia_error_fails_case2():
     assert not res["eulerAngle_deg_Roll"].passed
 
 
-@needs_ref
 def test_damping_error_fails_case3():
     res = _fly_compare(_modified(3, body={"cm_q": -1.05}))
     assert res["eulerAngle_deg_Yaw"].max_dev > 0.1
@@ -173,7 +160,6 @@ def test_envelope_rule_on_synthetic_data():
 # ---------------------------------------------------------------------------------------------
 # inputs, conventions and the reference completion
 
-@needs_ref
 def test_vehicle_files_match_daveml():
     import tomllib
     from aresim.checkcases.dml import constants
@@ -195,7 +181,6 @@ def test_vehicle_files_match_daveml():
             assert all(m[k] == 0.0 for k in ("CL", "CY", "Cl", "Cm", "Cn"))
 
 
-@needs_ref
 def test_identities():
     """The identities ``reference.complete`` uses hold on the sims that write both sides."""
     for n in (1, 5, 9, 10):
@@ -301,23 +286,34 @@ def test_cli_writes_nesc_csv(tmp_path, capsys):
     from aresim_cli.main import main
     out = tmp_path / "case6.csv"
     rc = main(["checkcase", "6", "--out", str(out)])
-    assert rc == 0  # all cases pass, or no reference (comparison skipped)
+    assert rc == 0
     header = out.read_text().splitlines()[0].split(",")
     assert header == list(COLUMNS)
     data = np.loadtxt(out, delimiter=",", skiprows=1)
     assert data.shape == (301, len(COLUMNS))
     assert data[0, COL["altitudeMsl_ft"]] == pytest.approx(30000.0, abs=1e-6)
     assert data[-1, COL["time"]] == pytest.approx(30.0)
-    if HAVE_REF:
-        assert "pass  pass" in capsys.readouterr().out
+    assert "pass  pass" in capsys.readouterr().out
 
 
-@needs_ref
 def test_cli_plots(tmp_path):
     from aresim_cli.main import main
     assert main(["checkcase", "1", "--plots", str(tmp_path), "--out", str(tmp_path / "c1.csv")]) == 0
     for name in ("checkcase_01.png", "checkcase_01_dev.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_shipped_reference_is_the_published_data():
+    """Every shipped file, decompressed, has the SHA-256 of its published original."""
+    import hashlib
+    from aresim.checkcases.reference import SHIPPED, read_bytes
+    assert available() == (True, SHIPPED)
+    sums = [line.split() for line in (SHIPPED / "SHA256SUMS").read_text().splitlines()]
+    assert len(sums) == 48  # 44 trajectories of cases 1-10 and 4 DAVE-ML models
+    for digest, name in sums:
+        stored = SHIPPED / name if (SHIPPED / name).exists() else SHIPPED / (name + ".gz")
+        assert hashlib.sha256(read_bytes(stored)).hexdigest() == digest, name
+    assert sum(len(load_reference(n).sims) for n in CASE_NUMBERS) == 44
 
 
 def test_missing_reference_is_reported(tmp_path, monkeypatch, capsys):
@@ -326,4 +322,5 @@ def test_missing_reference_is_reported(tmp_path, monkeypatch, capsys):
     ok, why = available()
     assert not ok and "ARESIM_NESC_DIR" in why
     assert main(["checkcase", "1", "--plots", str(tmp_path / "p")]) == 2
+    assert main(["checkcase", "--all"]) == 2
     assert "Traceback" not in capsys.readouterr().err

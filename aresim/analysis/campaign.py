@@ -186,8 +186,9 @@ class Campaign:
 
     def metadata(self):
         """Key facts for result files (all strings)."""
-        return {"campaign_name": self.name, "campaign_file": self.path, "campaign_sha256": self.sha256,
-                "vehicle_file": self.vehicle_path, "vehicle_sha256": self.vehicle_sha256, "wind": self.wind}
+        return {"campaign_name": self.name, "campaign_file": Path(self.path).name, "campaign_sha256": self.sha256,
+                "vehicle_file": Path(self.vehicle_path).name, "vehicle_sha256": self.vehicle_sha256,
+                "wind": self.wind}
 
 
 _VEHICLE_CACHE = {}

@@ -529,7 +529,7 @@ def statistics(results):
     nonfinite = [int(runs[j]) for j, r in enumerate(rows) if r["nonfinite"]]
     lower = float(beta.ppf(0.05, k, n - k + 1)) if k > 0 else 0.0
     frac = k / n
-    return {"campaign": c.name, "campaign_file": c.path, "campaign_sha256": c.sha256, "seed": results.seed,
+    return {"campaign": c.name, "campaign_file": Path(c.path).name, "campaign_sha256": c.sha256, "seed": results.seed,
             "first_run": int(runs[0]), "n_runs": int(n), "duration_s": results.duration_s,
             "wall_s": results.wall_s, "runs_per_s": n / results.wall_s if results.wall_s > 0 else None,
             "where": results.where, "n_pass": k, "pass_fraction": frac, "pass_fraction_lower95": lower,

@@ -1,9 +1,12 @@
 """The NESC reference trajectories: where they live and how to read them.
 
-The folder defaults to ``<repo>/../shared/reference/nesc`` (CI clones the repository beside a copy
-of ``shared/``) and can be moved with the environment variable ``ARESIM_NESC_DIR``.
+The trajectories ship with the package (``aresim/data/nesc/reference``, gzip-compressed, with their
+source and SHA-256 sums in its README); the environment variable ``ARESIM_NESC_DIR`` points the
+comparison at another copy, plain or compressed.
 """
 import csv
+import gzip
+import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -11,14 +14,14 @@ from pathlib import Path
 import numpy as np
 
 ENV_VAR = "ARESIM_NESC_DIR"
-REPO_ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = Path(__file__).resolve().parents[1] / "data" / "nesc" / "reference"
 N_ROWS = 301  # t = 0.0, 0.1, ... 30.0 s
 
 
 def nesc_dir():
     """Path of the NESC reference folder (it may not exist; see ``available``)."""
     env = os.environ.get(ENV_VAR)
-    return Path(env) if env else (REPO_ROOT.parent / "shared" / "reference" / "nesc")
+    return Path(env) if env else SHIPPED
 
 
 def available():
@@ -58,9 +61,14 @@ class Reference:
         return ids, np.array([self.sims[s][column] for s in ids])
 
 
+def read_bytes(path):
+    """The published bytes of a reference file, whether stored plain or as ``.gz``."""
+    path = Path(path)
+    return gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
+
+
 def _read_csv(path):
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
+    rows = list(csv.reader(io.StringIO(read_bytes(path).decode("ascii"), newline="")))
     header = [h.strip() for h in rows[0]]
     data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
     return {name: data[:, i] for i, name in enumerate(header)}
@@ -81,13 +89,15 @@ def load_reference(number, root=None):
     folder = folders[0]
     sims = {}
     t_ref = np.round(np.arange(N_ROWS) * 0.1, 10)
-    for path in sorted(folder.glob(f"Atmos_{number:02d}_sim_*.csv")):
+    for path in sorted(folder.glob(f"Atmos_{number:02d}_sim_*.csv*")):
+        if path.suffix not in (".csv", ".gz"):
+            continue
         cols = _read_csv(path)
         t = cols["time"]
         # every sim writes t = 0.0 ... 30.0 every 0.1 s (sim_06 ends at 30.00000000001368)
         if t.shape != t_ref.shape or np.max(np.abs(t - t_ref)) > 1e-6:
             raise ValueError(f"{path.name}: times are not 0.0 to 30.0 s every 0.1 s")
-        sims[path.stem.rsplit("_", 1)[1]] = cols
+        sims[path.name.split(".")[0].rsplit("_", 1)[1]] = cols
     if not sims:
         raise FileNotFoundError(f"no Atmos_{number:02d}_sim_*.csv in {folder}")
     return Reference(number, folder, t_ref, sims)
