@@ -18,6 +18,9 @@ def _numba_cache_dir():
     """
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
+    # numba names its cache entries by the source file's full path, so two checkouts of the same
+    # sources hold different entries: the folder (and ``aresim.warm``'s completion mark) is per checkout
+    h.update(str(root).encode())
     for part in ("models", "fsw", "flight.py", "checkcases"):
         p = root / part
         for f in sorted(p.rglob("*.py")) if p.is_dir() else [p]:
