@@ -4,7 +4,7 @@ STAMP := $(shell date +%Y%m%d-%H%M%S)
 RECORDINGS ?= recordings
 RUN_ARGS ?=
 
-.PHONY: run test test-latest bench venv lock clean
+.PHONY: run test test-latest bench venv lock proto clean
 
 venv: .venv/.installed
 
@@ -15,16 +15,16 @@ venv: .venv/.installed
 	python3 -m venv .venv
 	$(PY) -m pip install -q --require-hashes --no-deps -r requirements.lock
 	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
-	$(PY) -m aresim_cli compile
+	$(PY) -m aresim.cli compile
 	touch $@
 
 # the node set flies the reference ascent in lockstep (bit-identical to `aresim run`), recorded to
 # MCAP with a matching Rerun file, then the paper's figures are drawn from the recording
 # (RECORDINGS and RUN_ARGS let the test suite fly the same command briefly into a scratch folder)
 run: venv
-	$(PY) -m aresim_cli launch --clock lockstep --record $(RECORDINGS)/$(STAMP).mcap \
+	$(PY) -m aresim.cli launch --clock lockstep --record $(RECORDINGS)/$(STAMP).mcap \
 	  --rerun save:$(RECORDINGS)/$(STAMP).rrd --port-base auto $(RUN_ARGS)
-	$(PY) -m aresim_cli plot $(RECORDINGS)/$(STAMP).mcap --out $(RECORDINGS)/$(STAMP)-figures
+	$(PY) -m aresim.cli plot $(RECORDINGS)/$(STAMP).mcap --out $(RECORDINGS)/$(STAMP)-figures
 
 test: venv
 	$(PY) -m pytest -q
@@ -36,7 +36,7 @@ test-latest:
 	python3 -m venv .venv-latest
 	.venv-latest/bin/python -m pip install -q --upgrade pip
 	.venv-latest/bin/python -m pip install -q --upgrade -e '.[test]'
-	.venv-latest/bin/python -m aresim_cli compile
+	.venv-latest/bin/python -m aresim.cli compile
 	.venv-latest/bin/python -m pytest -q
 
 # regenerates requirements.lock (newest releases within pyproject.toml's ranges, with hashes) using uv
@@ -45,6 +45,11 @@ lock:
 	.venv-tools/bin/python -m pip install -q 'uv>=0.9,<1'
 	printf 'setuptools>=77\n' | .venv-tools/bin/uv pip compile pyproject.toml - --extra test \
 	  --generate-hashes --universal --python-version 3.11 --no-header -o requirements.lock
+
+# regenerates messages/aresim_pb2.py from the contract messages/aresim.proto (grpcio-tools' protoc;
+# tests/test_contract.py fails while the committed file differs from what this writes)
+proto: venv
+	$(PY) -m aresim.messages.generate
 
 bench: venv
 	$(PY) bench/run_all.py

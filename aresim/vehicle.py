@@ -199,6 +199,19 @@ def _wind(doc, profile, ep_lat_deg=None):
     return WindParams(alt, north, east, 0.0, 0.0, 1.0, 0.0)
 
 
+def earth_rotation(path=None):
+    """The Earth's rate (rad/s) of a vehicle file, without loading the whole vehicle (for tools that
+    only draw frames, such as the recorder)."""
+    path = Path(path) if path is not None else DEFAULT_VEHICLE
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise VehicleDataError(f"cannot read vehicle file {path}: {e.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
+    return DataDoc(data, path.name).num("earth.omega_e_rad_s")
+
+
 def load(path=None, wind="none"):
     """Read, check and derive a vehicle. Raises VehicleDataError naming the field on bad data."""
     path = Path(path) if path is not None else DEFAULT_VEHICLE

@@ -1,5 +1,5 @@
 import sys
 
-from aresim_cli.main import main
+from aresim.cli.main import main
 
 sys.exit(main())

@@ -10,7 +10,7 @@ input. The reference folder is ``../shared/reference/nesc`` beside the repositor
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 GROUP_UNITS = (("altitude", "ft"), ("position", "ft"), ("velocity", "ft/s"), ("euler", "deg"), ("rates", "deg/s"))
 

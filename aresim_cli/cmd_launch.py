@@ -2,7 +2,7 @@
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError, add_fault_options
+from aresim.cli.main import UserError, add_fault_options
 
 
 def register(sub):
@@ -32,7 +32,7 @@ def register(sub):
 
 
 def run(args):
-    from launch.launcher import (LaunchError, apply_fault_options, check_spec, load_spec, recorder_node, run_launch,
+    from aresim.launch.launcher import (LaunchError, apply_fault_options, check_spec, load_spec, recorder_node, run_launch,
                                  set_port_base, viewer_node)
 
     try:

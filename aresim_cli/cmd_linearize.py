@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):

@@ -16,7 +16,7 @@ import math
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 COLS = (("t_s", "t(s)", "{:5.0f}"), ("axis", "axis", "{:>5}"), ("stable", "stab", "{!s:>5}"),
         ("wc_rad_s", "wc", "{:5.2f}"), ("pm_deg", "PM", "{:5.1f}"), ("gm_low_db", "GMlo", "{:5.1f}"),

@@ -5,7 +5,7 @@ import sys
 import time
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):

@@ -1,7 +1,7 @@
 """``aresim plot FILE --out DIR``: Figs. 3-20 of the paper from any recording."""
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):
@@ -12,7 +12,7 @@ def register(sub):
 
 
 def run(args):
-    from recording.plots import plot_recording
+    from aresim.recording.plots import plot_recording
     if not Path(args.file).is_file():
         raise UserError(f"no such recording: {args.file}")
     try:

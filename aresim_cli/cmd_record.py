@@ -1,9 +1,9 @@
 """``aresim record --out FILE``: record the node set's Zenoh traffic to MCAP until SIGINT or --duration."""
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):
-    from nodes.recorder import build_parser
+    from aresim.nodes.recorder import build_parser
     p = sub.add_parser("record", help="record ares/** from Zenoh to an MCAP file",
                        description="Record Zenoh messages to MCAP: one channel per topic, the bytes as "
                                    "received, log time = receive time, publish time = sim time. "
@@ -13,7 +13,7 @@ def register(sub):
 
 
 def run(args):
-    from nodes.recorder import run as record
+    from aresim.nodes.recorder import run as record
     if args.duration is not None and args.duration <= 0:
         raise UserError("--duration must be > 0")
     if args.flush_interval <= 0:

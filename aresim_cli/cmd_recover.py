@@ -2,7 +2,7 @@
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):
@@ -13,7 +13,7 @@ def register(sub):
 
 
 def run(args):
-    from recording.recover import recover
+    from aresim.recording.recover import recover
     src = Path(args.input)
     if not src.is_file():
         raise UserError(f"no such file: {src}")

@@ -4,11 +4,11 @@ import sys
 import threading
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):
-    from nodes.recorder import add_zenoh_args
+    from aresim.nodes.recorder import add_zenoh_args
     p = sub.add_parser("replay", help="republish an MCAP recording on Zenoh (and/or show it in Rerun)",
                        description="Republish the recorded bytes on their topics, timed by the recorded "
                                    "sim time (publish time) scaled by --rate, or as fast as possible "
@@ -33,8 +33,8 @@ def register(sub):
 
 
 def run(args):
-    from recording.reader import info
-    from recording.replay import replay
+    from aresim.recording.reader import info
+    from aresim.recording.replay import replay
     path = Path(args.file)
     if not path.is_file():
         raise UserError(f"no such file: {path}")
@@ -57,7 +57,7 @@ def run(args):
     logger = None
     viewer = None
     if args.rerun != "off":
-        from recording.rerun_log import RerunLogger, parse_mode, recorded_vehicle, start_rerun
+        from aresim.recording.rerun_log import RerunLogger, parse_mode, recorded_vehicle, start_rerun
         try:
             parse_mode(args.rerun)
         except ValueError as e:
@@ -72,7 +72,7 @@ def run(args):
             print(f"aresim replay: Rerun web viewer at {viewer.url}", file=sys.stderr)
     session = None
     if not args.no_publish:
-        from nodes.recorder import open_session
+        from aresim.nodes.recorder import open_session
         try:
             session = open_session(args.connect, args.listen)
         except ValueError as e:

@@ -3,7 +3,7 @@ import sys
 import time
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):
@@ -29,7 +29,7 @@ def run(args):
     from aresim import vehicle
     from aresim.flight import simulate
 
-    from recording.flight_log import write_flight
+    from aresim.recording.flight_log import write_flight
 
     from aresim.vehicle import WIND_PROFILES
     if args.wind not in WIND_PROFILES:
@@ -38,7 +38,7 @@ def run(args):
         raise UserError("--duration must be in (0, 600] s")
     camp = None
     if args.campaign is not None or args.case is not None or args.seed is not None or args.summary:
-        from aresim_cli.cmd_montecarlo import campaign_case
+        from aresim.cli.cmd_montecarlo import campaign_case
         camp, seed, veh, d, duration = campaign_case(args)
         args.wind = camp.wind
     else:
@@ -61,12 +61,12 @@ def run(args):
     if args.plots:
         if out is None:
             raise UserError("--plots draws from the recording: drop --no-record")
-        from recording.plots import plot_recording
+        from aresim.recording.plots import plot_recording
         files = plot_recording(str(out), args.plots)
         say(f"aresim run: wrote {len(files)} figures to {args.plots}")
     _summary(flight)
     if camp is not None:
-        from aresim_cli.cmd_montecarlo import finish_case
+        from aresim.cli.cmd_montecarlo import finish_case
         finish_case(args, camp, seed, veh, flight, d, duration)
     return 0
 

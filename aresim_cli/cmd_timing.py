@@ -5,7 +5,7 @@ import json
 import sys
 from pathlib import Path
 
-from aresim_cli.main import UserError, add_fault_options
+from aresim.cli.main import UserError, add_fault_options
 
 
 def register(sub):
@@ -25,8 +25,8 @@ def register(sub):
 
 
 def run(args):
-    from launch.launcher import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
-    from launch.timing import run_timing, table
+    from aresim.launch.launcher import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
+    from aresim.launch.timing import run_timing, table
     try:
         spec = load_spec(args.config)
         spec.clock = "realtime"

@@ -1,7 +1,7 @@
 """``aresim timing-effect``: peak attitude error and gimbal against injected loop delay and loss."""
 import json
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):

@@ -10,11 +10,11 @@ import sys
 import threading
 from pathlib import Path
 
-from aresim_cli.main import UserError
+from aresim.cli.main import UserError
 
 
 def register(sub):
-    from nodes.recorder import add_zenoh_args
+    from aresim.nodes.recorder import add_zenoh_args
     p = sub.add_parser("view", help="Rerun view: live from Zenoh, or of an MCAP recording",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", nargs="?", default=None, help="MCAP recording (omit for the live viewer)")
@@ -29,7 +29,7 @@ def register(sub):
 
 
 def run(args):
-    from recording.rerun_log import parse_mode
+    from aresim.recording.rerun_log import parse_mode
     try:
         kind, _ = parse_mode(args.rerun)
     except ValueError as e:
@@ -37,7 +37,7 @@ def run(args):
     if args.file is None:
         if args.rrd:
             raise UserError("--rrd needs a recording (aresim view RUN.mcap --rrd RUN.rrd)")
-        from nodes.viewer import run as live
+        from aresim.nodes.viewer import run as live
         args.topics = ["ares/**"]
         args.keep_serving = False
         try:
@@ -51,7 +51,7 @@ def run(args):
     with open(path, "rb") as f:
         if f.read(8) != b"\x89MCAP0\r\n":
             raise UserError(f"{path} is not an MCAP file (bad magic)")
-    from recording.rerun_log import log_mcap_to_rrd
+    from aresim.recording.rerun_log import log_mcap_to_rrd
     if args.rrd or kind == "save":
         out = args.rrd or args.rerun[5:]
         n = log_mcap_to_rrd(path, out, hz=args.hz)
@@ -59,9 +59,9 @@ def run(args):
         return 0
     if kind == "off":
         raise UserError("--rerun off shows nothing")
-    from recording.reader import read_messages
-    from recording.rerun_log import RerunLogger, recorded_vehicle, start_rerun
-    from messages.types import decode, type_for_key
+    from aresim.recording.reader import read_messages
+    from aresim.recording.rerun_log import RerunLogger, recorded_vehicle, start_rerun
+    from aresim.messages.types import decode, type_for_key
     try:
         viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     except (RuntimeError, OSError) as e:
@@ -73,7 +73,7 @@ def run(args):
         for m in read_messages(path):
             if logger.wants(m.topic, m.publish_time / 1e9):
                 try:
-                    logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic, finite=False))
+                    logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
                 except ValueError:
                     pass
         logger.flush()

@@ -5,7 +5,7 @@ import importlib
 import pkgutil
 import sys
 
-import aresim_cli
+import aresim.cli
 
 
 # the commands that run compiled code: a cold cache is filled first, with a progress line per target
@@ -31,8 +31,8 @@ def add_fault_options(p):
 def build_parser():
     parser = argparse.ArgumentParser(prog="aresim", description="Ares-I ascent simulation and analysis")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in sorted(m.name for m in pkgutil.iter_modules(aresim_cli.__path__) if m.name.startswith("cmd_")):
-        importlib.import_module(f"aresim_cli.{mod}").register(sub)
+    for mod in sorted(m.name for m in pkgutil.iter_modules(aresim.cli.__path__) if m.name.startswith("cmd_")):
+        importlib.import_module(f"aresim.cli.{mod}").register(sub)
     return parser
 
 

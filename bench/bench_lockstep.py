@@ -31,7 +31,7 @@ PING = r'''
 import json, os, sys, time
 import zenoh
 sys.path.insert(0, %(root)r)
-from nodes.common import zenoh_open
+from aresim.nodes.common import zenoh_open
 role, port, n, ll = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4] == "1"
 spec = {"mode": "peer", "lowlatency": ll,
         "listen": ["tcp/127.0.0.1:%%d" %% (port + (role == "pong"))],
@@ -69,7 +69,7 @@ os._exit(0)
 
 
 def raw_hop(n=3000, config=None):
-    from launch.launcher import free_port_base, load_spec
+    from aresim.launch.launcher import free_port_base, load_spec
     port = free_port_base(2)
     ll = "1" if load_spec(config).lowlatency else "0"
     code = PING % {"root": str(ROOT)}
@@ -92,7 +92,7 @@ def raw_hop(n=3000, config=None):
 def flight(record, duration, config=None):
     with tempfile.TemporaryDirectory() as tmp:
         summ = Path(tmp) / "summary.json"
-        cmd = [sys.executable, "-m", "aresim_cli", "launch", "--clock", "lockstep", "--port-base", "auto",
+        cmd = [sys.executable, "-m", "aresim.cli", "launch", "--clock", "lockstep", "--port-base", "auto",
                "--summary", str(summ)]
         if record:
             cmd += ["--record", str(Path(tmp) / "run.mcap")]

@@ -1,4 +1,4 @@
-"""Recorder throughput: how many messages per second ``nodes.recorder`` takes in and writes.
+"""Recorder throughput: how many messages per second ``aresim.nodes.recorder`` takes in and writes.
 
     python bench/bench_recorder.py [--messages N]          # the benchmark (prints msg/s)
     python bench/bench_recorder.py publish --connect EP ... # the synthetic publisher it (and tests) use
@@ -35,7 +35,8 @@ def _sample(mt, t_s, frame, seq, stamp):
     """A plausible message of a type (values vary with t so that compression is realistic)."""
     import math
     msg = {"t_s": t_s, "frame": frame, "seq": seq, "stamp_ns": stamp}
-    for name, kind, _u, _d in mt.fields:
+    for f in mt.body:
+        name, kind = f.name, f.kind
         if kind == "f64":
             msg[name] = math.sin(0.37 * t_s + len(name)) * 1.234567891e3
         elif kind == "i64":
@@ -43,13 +44,12 @@ def _sample(mt, t_s, frame, seq, stamp):
         elif kind == "str":
             msg[name] = "pitch_program" if name == "phase" else "node"
         else:
-            n = int(kind[4:-1])
-            msg[name] = [math.cos(0.11 * t_s * (i + 1) + len(name)) * 0.7071067811865476 for i in range(n)]
+            msg[name] = [math.cos(0.11 * t_s * (i + 1) + len(name)) * 0.7071067811865476 for i in range(f.count)]
     return msg
 
 
 def _encode(key, t_s, frame, seq):
-    from messages.types import STATUS, encode, type_for_key
+    from aresim.messages.types import STATUS, encode, type_for_key
     mt = type_for_key(key)
     msg = _sample(mt, t_s, frame, seq, time.time_ns())
     if mt is STATUS:
@@ -69,7 +69,8 @@ def publish(connect, rates=None, duration=5.0, blast=0, report=None, status=True
     """Publish synthetic messages; returns the list of (topic, seq, stamp_ns) sent."""
     import zenoh
 
-    from nodes.recorder import open_session
+    from aresim.messages.types import decode, type_for_key
+    from aresim.nodes.recorder import open_session
     rates = dict(DEFAULT_RATES if rates is None else rates)
     keys = list(rates) + ([f"ares/{n}/status" for n in STATUS_NODES] if status else [])
     for k in keys[len(rates):]:
@@ -118,7 +119,7 @@ def publish(connect, rates=None, duration=5.0, blast=0, report=None, status=True
                 t_s = nxt[k] - t0
                 frame = int(round(t_s * 100))
                 data = _encode(k, t_s, frame, seq[k])
-                stamp = int(json.loads(data)["stamp_ns"])
+                stamp = decode(type_for_key(k), data)["stamp_ns"]
                 pubs[k].put(data)
                 sent.append((k, seq[k], stamp))
                 seq[k] += 1
@@ -141,7 +142,7 @@ def free_port():
 
 def start_recorder(out, port, extra=()):
     """The recorder as a subprocess listening on 127.0.0.1:port; returns once it subscribes."""
-    cmd = [sys.executable, "-m", "nodes.recorder", "--out", str(out), "--listen", f"tcp/127.0.0.1:{port}",
+    cmd = [sys.executable, "-m", "aresim.nodes.recorder", "--out", str(out), "--listen", f"tcp/127.0.0.1:{port}",
            "--name", "bench_recorder", "--quiet", *extra]
     p = subprocess.Popen(cmd, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = p.stdout.readline()
@@ -152,16 +153,15 @@ def start_recorder(out, port, extra=()):
 
 
 def recorder_stats(path):
-    from recording.reader import info
+    from aresim.recording.reader import info
     meta = info(path)["metadata"]["aresim.recorder"]
     return {k: json.loads(v) for k, v in meta.items()}
 
 
 def bench_writer(n=20000):
     """Writing path alone (check + MCAP write + 0.05 s flushes), in process: msg/s."""
-    from messages.types import type_for_key
-    from nodes.recorder import check_payload
-    from recording.writer import McapRecorder
+    from aresim.messages.types import parse, type_for_key
+    from aresim.recording.writer import McapRecorder
     keys = ["ares/vehicle/state", "ares/sensors/imu", "ares/control/command"] * 10 + ["ares/guidance/command"]
     msgs = [(keys[i % len(keys)], _encode(keys[i % len(keys)], i * 0.001, i, i)) for i in range(n)]
     with tempfile.TemporaryDirectory() as d:
@@ -169,8 +169,8 @@ def bench_writer(n=20000):
         t0 = time.perf_counter()
         last = t0
         for i, (k, data) in enumerate(msgs):
-            m = check_payload(type_for_key(k), data)
-            rec.write(k, data, time.time_ns(), round(m["t_s"] * 1e9), m["seq"])
+            m = parse(type_for_key(k), data, k)
+            rec.write(k, data, time.time_ns(), round(m.t_s * 1e9), m.seq)
             now = time.perf_counter()
             if now - last >= 0.05:
                 rec.flush()

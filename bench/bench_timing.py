@@ -27,7 +27,7 @@ BUSY = "import time\nend = time.monotonic() + {s}\nwhile time.monotonic() < end:
 def one(duration, load=0, rt_priority=None):
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "t.json"
-        cmd = [sys.executable, "-m", "aresim_cli", "timing", "--duration", f"{duration:g}", "--json", str(out)]
+        cmd = [sys.executable, "-m", "aresim.cli", "timing", "--duration", f"{duration:g}", "--json", str(out)]
         if rt_priority is not None:
             cmd += ["--rt-priority", str(rt_priority)]
         hogs = [subprocess.Popen([sys.executable, "-c", BUSY.format(s=duration + 120)]) for _ in range(load)]

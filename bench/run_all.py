@@ -95,7 +95,7 @@ def main():
     rows.append(("`aresim linearize --time 60` (whole command)", f"{wall:.2f} s"))
 
     t0 = time.perf_counter()
-    p, wall = run(["-m", "aresim_cli", "checkcase", "--all"])
+    p, wall = run(["-m", "aresim.cli", "checkcase", "--all"])
     rows.append(("`aresim checkcase --all` (ten NESC cases, whole command)", f"{wall:.1f} s"))
 
     print(f"\n## Benchmarks (load average {load0:.2f} before, {os.getloadavg()[0]:.2f} after, "

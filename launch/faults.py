@@ -15,7 +15,7 @@ Everything is checked before any process starts; an error names the table and th
 import json
 import math
 
-from nodes.faults import KEYS as NODE_KEYS
+from aresim.nodes.faults import KEYS as NODE_KEYS
 
 LINK_KEYS = {"link_delay_ms", "link_jitter_ms"}
 SIGNAL_KEYS = {"kill_at_s", "stop_at_s"}
@@ -83,7 +83,7 @@ def check_against(faults, nodes, clock, where, mesh=True):
 
 def node_env(faults, node):
     """The ARESIM_FAULTS text of a NodeSpec: its env's faults with the fault tables' node keys over them."""
-    from nodes.faults import parse
+    from aresim.nodes.faults import parse
     d = parse(node.env["ARESIM_FAULTS"]) if node.env.get("ARESIM_FAULTS") else {}
     d.update({k: v for k, v in faults.get(node.name, {}).items() if k in NODE_KEYS})
     return json.dumps(d) if d else None

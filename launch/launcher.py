@@ -8,7 +8,6 @@ process and prints a summary. A node that exits, loses its Zenoh session or stop
 heartbeat is named, the rest are stopped and the launch fails (exit 1) within the heartbeat timeout
 plus the stop timeout. Ctrl-C stops everything (exit 130). See docs/nodes.md.
 """
-import importlib.util
 import json
 import os
 import secrets
@@ -183,7 +182,7 @@ def load_spec(path=None):
         if k not in _ZENOH_KEYS:
             raise LaunchError(f"{w}: unknown field '{k}' ({', '.join(sorted(_ZENOH_KEYS))})")
     if "security" in zt:
-        from launch.security import SecurityError, parse_security
+        from aresim.launch.security import SecurityError, parse_security
         try:
             s.security = parse_security(zt["security"], f"{path.name} [zenoh.security]", base=path.parent)
         except SecurityError as e:
@@ -226,7 +225,7 @@ def load_spec(path=None):
 
 def add_fault(spec, table, where):
     """Check one fault table and merge it into spec.faults (several tables for one node merge)."""
-    from launch.faults import FaultSpecError, check_fault
+    from aresim.launch.faults import FaultSpecError, check_fault
     try:
         name, f = check_fault(table, where)
     except FaultSpecError as e:
@@ -273,7 +272,7 @@ def _node(nt, where):
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
     n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
     if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
-        from nodes.faults import FaultError, parse
+        from aresim.nodes.faults import FaultError, parse
         try:
             parse(n.env["ARESIM_FAULTS"], f"{where}: env ARESIM_FAULTS")
         except FaultError as e:
@@ -296,7 +295,7 @@ def check_spec(s):
         if pol == "on-failure" and not n.sink and s.clock != "realtime":
             raise LaunchError(f"{fname}: node '{n.name}': restart on-failure needs the realtime clock (a lockstep "
                               "run replays the in-process simulation bit for bit: a node brought back mid-run cannot rejoin it)")
-    from launch.faults import check_against
+    from aresim.launch.faults import check_against
     try:
         check_against(s.faults, {n.name: n for n in s.nodes}, s.clock, fname, mesh=s.router is None)
     except ValueError as e:
@@ -304,13 +303,11 @@ def check_spec(s):
 
 
 def recorder_node(spec, out):
-    """The node entry that --record adds: nodes.recorder when present, else nodes.basic_recorder."""
-    module = spec.record_module
-    if not module:
-        module = "nodes.recorder" if importlib.util.find_spec("nodes.recorder") else "nodes.basic_recorder"
+    """The node entry that --record adds: aresim.nodes.recorder unless [record] names another module."""
+    module = spec.record_module or "aresim.nodes.recorder"
     args = ["--out", str(out)]
     ready, hb = "token", None
-    if module == "nodes.recorder":
+    if module == "aresim.nodes.recorder":
         ready, hb = "stdout", 3.5  # it says "ready" on stdout and sends its status at 1 Hz
         args += ["--launch-file", str(spec.path)]
         if spec.vehicle:
@@ -331,7 +328,7 @@ def set_port_base(spec, value):
 
 def apply_fault_options(spec, faults=(), restart=None):
     """--fault NODE:KEY=VALUE items (as [[fault]] tables) and --restart POLICY (every node's default)."""
-    from launch.faults import FaultSpecError, parse_option
+    from aresim.launch.faults import FaultSpecError, parse_option
     for item in faults:
         try:
             table = parse_option(item)
@@ -348,14 +345,14 @@ def apply_fault_options(spec, faults=(), restart=None):
 
 
 def viewer_node(mode, hz=30.0):
-    """The node entry that --rerun adds: nodes.viewer (Rerun logging, downsampled; never blocks publishers)."""
-    from nodes.viewer import viewer_node_args
-    from recording.rerun_log import parse_mode
+    """The node entry that --rerun adds: aresim.nodes.viewer (Rerun logging, downsampled; never blocks publishers)."""
+    from aresim.nodes.viewer import viewer_node_args
+    from aresim.recording.rerun_log import parse_mode
     try:
         parse_mode(mode)
     except ValueError as e:
         raise LaunchError(f"--rerun: {e}") from None
-    return NodeSpec(name="viewer", module="nodes.viewer", args=viewer_node_args(mode, hz=hz), ready="stdout",
+    return NodeSpec(name="viewer", module="aresim.nodes.viewer", args=viewer_node_args(mode, hz=hz), ready="stdout",
                     sink=True, heartbeat_timeout_s=0.0)  # it sends no status: exit and token only
 
 
@@ -484,7 +481,7 @@ class Launch:
                     ns["listen"] = []
                 nodes[c.name] = ns
             return mine, nodes
-        from launch.security import uses_tls
+        from aresim.launch.security import uses_tls
         scheme = "tls" if s.security and uses_tls(s.security) else "tcp"
         eps = [f"{scheme}/{s.host}:{s.base_port + i}" for i in range(len(self.children) + 1)]
         mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": s.lowlatency, **sec}
@@ -515,7 +512,7 @@ class Launch:
 
     def open_session(self, mine):
         import zenoh
-        from nodes.common import zenoh_open
+        from aresim.nodes.common import zenoh_open
         if self.spec.router is None:
             for i in range(len(self.children) + 1):
                 if not port_free(self.spec.host, self.spec.base_port + i):
@@ -565,7 +562,7 @@ class Launch:
             self.done[name]["_rx"] = time.monotonic()
 
     def _on_status(self, sample):
-        from messages.types import STATUS, MessageError, decode
+        from aresim.messages.types import STATUS, MessageError, decode
         key = str(sample.key_expr)
         try:
             m = decode(STATUS, sample.payload.to_bytes(), key)
@@ -578,19 +575,18 @@ class Launch:
 
     def _monitor_cb(self, key):
         """Realtime: note (publish stamp, frame, receipt) of every well-formed message of a channel."""
-        from messages.types import MessageError, type_for_key
-        from nodes.common import Codec
+        from aresim.messages.types import MessageError, parse, type_for_key
         buf = self.monitor[key]
-        codec = Codec(type_for_key(key))
+        mt = type_for_key(key)
 
         def cb(sample):
             rx = time.time_ns()
             try:
-                m = codec.decode(sample.payload.to_bytes(), key)
+                m = parse(mt, sample.payload.to_bytes(), key)
             except MessageError:
                 self.monitor_rejected[key] = self.monitor_rejected.get(key, 0) + 1
                 return
-            buf.append((m["stamp_ns"], m["frame"], rx))
+            buf.append((m.stamp_ns, m.frame, rx))
         return cb
 
     # link faults: a delaying relay (launch/linkem.py) on every Zenoh link of the node
@@ -622,7 +618,7 @@ class Launch:
                         ns["connect"] = [inbound if ep == me["listen"][0] else ep for ep in ns["connect"]]
             stats = tempfile.NamedTemporaryFile(prefix=f"linkem-{name}-", suffix=".json", delete=False)
             stats.close()
-            cmd = [sys.executable, "-m", "launch.linkem", "--delay-ms", repr(f.get("link_delay_ms", 0.0)),
+            cmd = [sys.executable, "-m", "aresim.launch.linkem", "--delay-ms", repr(f.get("link_delay_ms", 0.0)),
                    "--jitter-ms", repr(f.get("link_jitter_ms", 0.0)), "--seed", str(int(f.get("seed", 1))),
                    "--stats", stats.name]
             for lis, to in pairs:
@@ -659,7 +655,7 @@ class Launch:
 
     def spawn_one(self, c):
         """Start (or restart) the process of one node."""
-        from launch.faults import node_env
+        from aresim.launch.faults import node_env
         s = self.spec
         peers = ",".join(["launcher"] + [c.name for c in self.children])
         n = c.spec
@@ -780,7 +776,11 @@ class Launch:
             if up:
                 start = dict(self.start_msg)
                 if self.last_state is not None:
-                    start["resume"] = {"ares/vehicle/state": json.loads(self.last_state)}
+                    from aresim.messages.types import MessageError, VEHICLE_STATE, decode
+                    try:
+                        start["resume"] = {VEHICLE_STATE.key: decode(VEHICLE_STATE, self.last_state)}
+                    except MessageError:
+                        pass  # resumes from the file's initial state
                 self._start_pub.put(json.dumps(start).encode())
                 down = now - c.restarting_since
                 c.restarting_since, c.back_at = None, now
@@ -823,7 +823,7 @@ class Launch:
     def fly(self):
         s = self.spec
         flight = [c for c in self.children if not c.spec.sink]
-        from launch.faults import signal_plan
+        from aresim.launch.faults import signal_plan
         self.plan = signal_plan(s.faults)
         t0_ns = time.time_ns() + (round(s.realtime_lead_s * 1e9) if s.clock == "realtime" else 0)
         self.start_msg = {"t0_ns": t0_ns, "duration_s": s.duration_s, "clock": s.clock}
@@ -911,7 +911,7 @@ class Launch:
         """Close the session, bounded in time (a hung close must not hang the launch)."""
         if self.session is None:
             return
-        from nodes.common import close_quietly, run_bounded
+        from aresim.nodes.common import close_quietly, run_bounded
         run_bounded(lambda: close_quietly(self.session), 2.0)
 
     # the whole thing

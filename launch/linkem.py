@@ -1,6 +1,6 @@
 """Link emulator: a user-space TCP relay that adds latency and jitter between one node and the rest.
 
-    python -m launch.linkem --listen 127.0.0.1:7500 --to 127.0.0.1:7447 [--listen A --to B ...] \\
+    python -m aresim.launch.linkem --listen 127.0.0.1:7500 --to 127.0.0.1:7447 [--listen A --to B ...] \\
         --delay-ms 10 [--jitter-ms 2] [--seed 0] [--stats linkem.json]
 
 Why user space: ``tc netem`` is absent from this kernel ("Specified qdisc kind is unknown"), and a
@@ -168,7 +168,7 @@ async def serve(relay, stats_file):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m launch.linkem", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.launch.linkem", description=__doc__.splitlines()[0])
     p.error = lambda message: p.exit(2, f"linkem: error: {message}\n")  # one line, no usage block
     for opt, what in (("--listen", "accept on"), ("--to", "connect to (pairs match in order)")):
         p.add_argument(opt, type=parse_addr, action="append", required=True, help=f"HOST:PORT to {what}")
@@ -186,7 +186,7 @@ def main(argv=None):
     remote = [host for host, _ in a.listen if not is_loopback(host)]
     if remote and not a.allow_remote:
         p.error(f"argument --listen: {remote[0]} is not loopback (pass --allow-remote to listen there)")
-    from nodes.common import parent_guard
+    from aresim.nodes.common import parent_guard
     parent_guard(signal.SIGTERM)  # started by the launcher: leave with it (ARESIM_PARENT_PID)
     relay = Relay(list(zip(a.listen, a.to)), a.delay_ms * 1e-3, a.jitter_ms * 1e-3, a.seed)
     try:

@@ -1,7 +1,7 @@
 """Simulated hosts on one Linux machine: network namespaces on a bridge, for multi-host launches.
 
-    sudo python -m launch.netns up [N]    # N namespaces aresim_h1..N on bridge aresim_br0 (default 2)
-    sudo python -m launch.netns down
+    sudo python -m aresim.launch.netns up [N]    # N namespaces aresim_h1..N on bridge aresim_br0 (default 2)
+    sudo python -m aresim.launch.netns down
 
 Layout (``launch/multihost.toml`` uses it): the bridge ``aresim_br0`` holds 10.77.0.1/24 in the root
 namespace (where the launcher and its Zenoh router run); namespace ``aresim_hI`` has ``eth0`` =
@@ -69,7 +69,7 @@ def main(argv=None):
         else:
             down()
     except RuntimeError as e:
-        print(f"launch.netns: {e}", file=sys.stderr)
+        print(f"aresim.launch.netns: {e}", file=sys.stderr)
         return 1
     return 0
 

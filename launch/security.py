@@ -85,7 +85,7 @@ def apply_security(conf, sec, role):
     Parameters
     ----------
     conf : dict
-        A configuration as built by ``nodes.common.session_config_dict``; changed in place, and
+        A configuration as built by ``aresim.nodes.common.session_config_dict``; changed in place, and
         whatever it already holds under ``transport`` is kept.
     sec : dict
         The result of :func:`parse_security`.

@@ -4,7 +4,7 @@ floor (a raw Zenoh ping-pong and a 100 Hz sleep loop measured during the same ru
 What is measured where (see docs/hil.md):
 
 - per node: the wake-up lateness of every tick (period jitter of the node's own loop), the compute
-  time of every tick (busy) and the overruns come from the node itself (``nodes.common.Runtime``
+  time of every tick (busy) and the overruns come from the node itself (``aresim.nodes.common.Runtime``
   measures them and puts them in its ``done`` report); the achieved rate is the rate of the node's
   publish stamps as an observer sees them;
 - per link: the one-way latency from the header's ``stamp_ns`` (wall clock, publisher) to the receipt
@@ -16,7 +16,7 @@ What is measured where (see docs/hil.md):
   dynamics' own receipt time of the command is its ``hop_latency_us``, which is added per frame
   as a check).
 
-``python -m launch.timing floor --port P --id ID`` is the floor process (run by ``aresim timing``).
+``python -m aresim.launch.timing floor --port P --id ID`` is the floor process (run by ``aresim timing``).
 """
 import argparse
 import json
@@ -140,7 +140,7 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None, ctl_used=Non
     """The timing report (the JSON of ``aresim timing``).
 
     streams: {topic: array (n, 4) int64 of (stamp_ns, frame, seq, rx_ns) in arrival order};
-    reports: {node: done report of nodes.common.Runtime}; floor: {"rtt_us": [...], "sleep_late_us": [...]}.
+    reports: {node: done report of aresim.nodes.common.Runtime}; floor: {"rtt_us": [...], "sleep_late_us": [...]}.
     """
     nominal = dict(nominal or {})
     pub_of = {}
@@ -271,7 +271,7 @@ class Pinger:
     """Zenoh round trips from this process to the floor process (a thread, every period_s)."""
 
     def __init__(self, port, run_id, period_s=0.02):
-        from nodes.common import zenoh_open
+        from aresim.nodes.common import zenoh_open
         self.session = zenoh_open({"mode": "peer", "listen": [], "connect": [f"tcp/127.0.0.1:{port}"],
                                    "lowlatency": True})
         self.key = f"aresfloor/{run_id}"
@@ -343,13 +343,13 @@ def start_floor(port, run_id, rt_priority=0):
     import subprocess
     env = dict(os.environ, ARESIM_PARENT_PID=str(os.getpid()), ARESIM_RT_PRIORITY=str(rt_priority))
     env.pop("ARESIM_RUN_ID", None)
-    return subprocess.Popen([sys.executable, "-m", "launch.timing", "floor", "--port", str(port), "--id", run_id],
+    return subprocess.Popen([sys.executable, "-m", "aresim.launch.timing", "floor", "--port", str(port), "--id", run_id],
                             env=env, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, start_new_session=True)
 
 
 def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
     """Echo pings; run a sleep loop from the go to the stop; print {"sleep_late_us": [...]}."""
-    from nodes.common import boost_this_thread, parent_guard, realtime_scheduling, zenoh_open
+    from aresim.nodes.common import boost_this_thread, parent_guard, realtime_scheduling, zenoh_open
     parent_guard()
     sched = realtime_scheduling(os.environ.get("ARESIM_RT_PRIORITY"), "floor")
     s = zenoh_open({"mode": "peer", "listen": [f"tcp/127.0.0.1:{port}"], "lowlatency": True})
@@ -376,7 +376,7 @@ def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m launch.timing")
+    p = argparse.ArgumentParser(prog="python -m aresim.launch.timing")
     sub = p.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("floor", help="the floor process of aresim timing")
     f.add_argument("--port", type=int, required=True)
@@ -391,24 +391,21 @@ if __name__ == "__main__":
 
 # --- the run: the launcher with an observer on ares/** and the floor beside it ---------------------------
 
-_HDR = (b'"frame":', b'"seq":', b'"stamp_ns":')
-
-
-def peek_header(data):
-    """(frame, seq, stamp_ns) of an encoded message without parsing it; None when malformed."""
-    from nodes.common import peek_frame
-    out = []
-    for pat in _HDR:
-        v = peek_frame(data, pat)
-        if v is None:
-            return None
-        out.append(v)
-    return tuple(out)
+def peek_header(key, data):
+    """(frame, seq, stamp_ns, message) of a data payload, None when it does not meet the contract."""
+    from aresim.messages.types import MessageError, parse, type_for_key
+    mt = type_for_key(key)
+    if mt is None:
+        return None
+    try:
+        m = parse(mt, data, key)
+    except MessageError:
+        return None
+    return m.frame, m.seq, m.stamp_ns, m
 
 
 def _timing_launch_class():
-    from launch.launcher import Launch
-    from nodes.common import peek_frame
+    from aresim.launch.launcher import Launch
 
     class TimingLaunch(Launch):
         """The launcher, plus a subscriber on ares/** noting (stamp_ns, frame, seq, receipt ns) of
@@ -430,15 +427,13 @@ def _timing_launch_class():
             key = str(sample.key_expr)
             if key.endswith("/status"):
                 return
-            h = peek_header(sample.payload.to_bytes())
+            h = peek_header(key, sample.payload.to_bytes())
             if h is None:
                 self.unparsed += 1
                 return
             self.streams.setdefault(key, []).append((h[2], h[0], h[1], rx))
             if key == "ares/control/command":
-                j = peek_frame(sample.payload.to_bytes(), b'"imu_frame":', last=True)  # the last field
-                if j is not None:
-                    self.ctl_used.setdefault(h[0], j)
+                self.ctl_used.setdefault(h[0], h[3].imu_frame)
 
         def fly(self):
             if self.pinger is not None:
@@ -467,10 +462,10 @@ def run_timing(spec, out=sys.stderr, floor=True):
     """Fly the checked realtime LaunchSpec with the observer (and the floor); returns
     (exit status, timing report or None, launcher summary)."""
     import signal
-    from launch.launcher import free_port_base
+    from aresim.launch.launcher import free_port_base
     spec.clock = "realtime"
     if spec.rt_priority:  # the observer and the pinger measure on the nodes' scheduler too
-        from nodes.common import realtime_scheduling
+        from aresim.nodes.common import realtime_scheduling
         realtime_scheduling(spec.rt_priority, "aresim timing")
     launch = _timing_launch_class()(spec, out)
     proc = pinger = None

@@ -1,9 +1,9 @@
 """Compare a node-set recording with the in-process run: message for message, field for field.
 
-    python -m launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--duration S]
+    python -m aresim.launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--duration S]
 
 Every numeric field of every message of the four data topics is compared with the message the
-in-process run (``aresim.flight.simulate`` through ``messages.from_model``) publishes for the same
+in-process run (``aresim.flight.simulate`` through ``aresim.messages.from_model``) publishes for the same
 frame; seq and stamp_ns are left out (per-publisher counters and wall clock). Prints the largest
 difference per topic and exits 1 unless they are all exactly 0.
 """
@@ -13,8 +13,8 @@ import sys
 
 import numpy as np
 
-from messages import from_model
-from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, decode
+from aresim.messages import from_model
+from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, decode
 
 SKIP = ("seq", "stamp_ns")
 TOPICS = (VEHICLE_STATE, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)
@@ -32,7 +32,7 @@ def reference_messages(veh, flight):
         out[IMU.key][k] = from_model.imu(hdr, flight.imu[k])
         if k % veh.guidance_every == 0:
             out[GUIDANCE_COMMAND.key][k] = from_model.guidance_command(hdr, flight.q_cmd[k], flight.phase[k])
-        out[CONTROL_COMMAND.key][k] = from_model.control_command(hdr, flight.cmd[k], flight.x[k])
+        out[CONTROL_COMMAND.key][k] = from_model.control_command(hdr, flight.cmd[k])
     return out
 
 
@@ -43,7 +43,7 @@ def recorded_messages(path, topics=tuple(mt.key for mt in TOPICS)):
     out = {t: [] for t in topics}
     with open(path, "rb") as f:
         for _schema, channel, message in make_reader(f).iter_messages(topics=list(topics)):
-            out[channel.topic].append(decode(by[channel.topic], message.data, channel.topic, finite=False))
+            out[channel.topic].append(decode(by[channel.topic], message.data, channel.topic))
     return out
 
 
@@ -93,7 +93,7 @@ def compare(recorded, reference):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m launch.verify", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.launch.verify", description=__doc__.split("\n")[0])
     p.add_argument("recording")
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default="none")

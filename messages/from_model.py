@@ -21,7 +21,7 @@ def vehicle_state(hdr, x, y):
     m.update({
         "r_eci_ft": _vec(x[0:3]), "v_eci_ft_s": _vec(x[3:6]), "q_bi": _vec(x[6:10]),
         "omega_b_rad_s": _vec(x[10:13]), "eta": _vec(x[13:19]), "eta_dot": _vec(x[19:25]),
-        "delta_y_rad": float(x[25]), "delta_z_rad": float(x[27]),
+        "delta_y_achieved_rad": float(x[25]), "delta_z_achieved_rad": float(x[27]),
         "mass_slug": float(y[_Y["mass_slug"]]), "weight_lbf": float(y[_Y["weight_lbf"]]),
         "cg_ft": _vec(y[_Y["cg_x_ft"]:_Y["cg_z_ft"] + 1]),
         "inertia_slugft2": _vec(y[_Y["ixx_slugft2"]:_Y["iyz_slugft2"] + 1]),
@@ -47,8 +47,8 @@ def state_vector(m):
     x[10:13] = m["omega_b_rad_s"]
     x[13:19] = m["eta"]
     x[19:25] = m["eta_dot"]
-    x[25] = m["delta_y_rad"]
-    x[27] = m["delta_z_rad"]
+    x[25] = m["delta_y_achieved_rad"]
+    x[27] = m["delta_z_achieved_rad"]
     return x
 
 
@@ -64,10 +64,15 @@ def imu(hdr, meas):
     return m
 
 
-def control_command(hdr, out, x, imu_frame=None):
+def control_command(hdr, out, imu_frame=None):
     """imu_frame: the frame of the measurement used; None = this frame's (lockstep, in process)."""
     m = dict(hdr)
-    m.update({"delta_y_rad": float(out[0]), "delta_z_rad": float(out[1]), "t_rcs_ftlbf": float(out[2]),
-              "q_err": _vec(out[3:7]), "delta_y_achieved_rad": float(x[25]), "delta_z_achieved_rad": float(x[27]),
-              "held": int(out[7]), "imu_frame": int(hdr["frame"] if imu_frame is None else imu_frame)})
+    m.update({"delta_y_cmd_rad": float(out[0]), "delta_z_cmd_rad": float(out[1]), "t_rcs_cmd_ftlbf": float(out[2]),
+              "q_err": _vec(out[3:7]), "held": int(out[7]),
+              "imu_frame": int(hdr["frame"] if imu_frame is None else imu_frame)})
     return m
+
+
+def command_vector(m):
+    """(delta_y, delta_z, T_rcs) of a control/command message: the plant's actuator input."""
+    return np.array([m["delta_y_cmd_rad"], m["delta_z_cmd_rad"], m["t_rcs_cmd_ftlbf"]])

@@ -1,181 +1,260 @@
-"""Every message of aresim: its Zenoh key, fields with units, JSON Schema and codec, in one place.
+"""Every message of aresim, built from the contract ``messages/aresim.proto``: its Zenoh key, its fields
+with units (read from the .proto's field options), the one codec and the one validator.
 
-Encoding: JSON (UTF-8) with one JSON Schema per channel, which Foxglove decodes. Floats are written
-with Python's shortest round-trip repr, so a decoded float is bit-identical to the encoded one.
-Every message carries ``t_s`` (sim time), ``frame`` (the frame index k, t_s = k dt), ``seq``
-(per-publisher sequence number) and ``stamp_ns`` (wall-clock publish time, ns since the epoch).
+Encoding: Protocol Buffers (proto3). A double travels as its 8 IEEE bytes, so a decoded float is
+bit-identical to the encoded one; the MCAP schema of a channel is the .proto's FileDescriptorSet, so
+Foxglove and the MCAP tools decode every recording. Every message carries ``t_s`` (sim time),
+``frame`` (the frame index k, t_s = k dt), ``seq`` (per-publisher sequence number) and ``stamp_ns``
+(wall-clock publish time, integer ns since the epoch).
+
+The validator adds what the wire format leaves open, at publish and at receipt alike: every field
+present, repeated fields of their declared length, every number finite, strings short. A violation is
+a ``MessageError`` naming the topic and the field.
 """
-import json
-import math
 from dataclasses import dataclass
 
-HEADER = (
-    ("t_s", "f64", "s", "simulation time of the sample"),
-    ("frame", "i64", "", "frame index k, t_s = k * frame period"),
-    ("seq", "i64", "", "sequence number of this publisher, from 0"),
-    ("stamp_ns", "i64", "ns", "wall-clock publish time, ns since the Unix epoch"),
-)
+from google.protobuf import descriptor_pb2
+from google.protobuf.message import DecodeError
+
+from . import aresim_pb2 as pb
+
+HEADER_NAMES = ("t_s", "frame", "seq", "stamp_ns")
+MAX_PAYLOAD = 65536
+MAX_STRING = 64
+_KIND = {"double": "f64", "int64": "i64", "string": "str"}
+_TYPE_NAME = {1: "double", 3: "int64", 9: "string"}
+
+
+class MessageError(ValueError):
+    """A payload or a message that does not meet the contract; the text names topic and field."""
+
+
+@dataclass(frozen=True)
+class Field:
+    name: str
+    kind: str    # "f64", "i64", "str" or "f64[N]"
+    unit: str
+    doc: str
+    count: int   # elements of a repeated field, 0 for a scalar
 
 
 @dataclass(frozen=True)
 class MessageType:
-    name: str
+    """One message of the contract and the Zenoh key it travels on."""
+    name: str          # full protobuf name, the MCAP schema name: "aresim.VehicleState"
     key: str
-    fields: tuple  # (name, kind, unit, description); kind "f64", "f64[N]", "i64", "str"
+    cls: type
+    fields: tuple      # Field, header included, in field-number order
     description: str
 
     @property
+    def body(self):
+        """The fields after the header."""
+        return self.fields[len(HEADER_NAMES):]
+
+    @property
     def all_fields(self):
-        return HEADER + self.fields
-
-    def schema(self):
-        props = {}
-        for name, kind, unit, desc in self.all_fields:
-            text = f"{desc} [{unit}]" if unit else desc
-            if kind == "f64":
-                props[name] = {"type": "number", "description": text}
-            elif kind == "i64":
-                props[name] = {"type": "integer", "description": text}
-            elif kind == "str":
-                props[name] = {"type": "string", "description": text}
-            else:
-                n = int(kind[4:-1])
-                props[name] = {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n,
-                               "description": text}
-        return {"$schema": "https://json-schema.org/draft/2020-12/schema", "title": self.name,
-                "description": self.description, "type": "object", "properties": props,
-                "required": [f[0] for f in self.all_fields]}
-
-    def schema_bytes(self):
-        return json.dumps(self.schema(), separators=(",", ":")).encode()
+        """(name, kind, unit, description) of every field: the one-row-per-field table of the docs."""
+        return tuple((f.name, f.kind, f.unit, f.doc) for f in self.fields)
 
 
-class MessageError(ValueError):
-    """A payload that does not decode as its topic's message; the text names topic and field."""
+def _message_type(proto_name, key):
+    cls = getattr(pb, proto_name)
+    desc = cls.DESCRIPTOR
+    fields = []
+    for fd in sorted(desc.fields, key=lambda f: f.number):
+        opts = fd.GetOptions()
+        count = opts.Extensions[pb.count]
+        base = _KIND[_TYPE_NAME[fd.type]]
+        repeated = fd.is_repeated
+        if repeated != (count > 0):
+            raise RuntimeError(f"aresim.proto: {desc.name}.{fd.name}: a repeated field needs (aresim.count)")
+        fields.append(Field(fd.name, f"{base}[{count}]" if repeated else base, opts.Extensions[pb.unit],
+                            opts.Extensions[pb.doc], count))
+    if tuple(f.name for f in fields[:4]) != HEADER_NAMES:
+        raise RuntimeError(f"aresim.proto: {desc.name} must start with the header {HEADER_NAMES}")
+    return MessageType(desc.full_name, key, cls, tuple(fields), desc.GetOptions().Extensions[pb.summary])
 
 
-def encode(mt, msg):
-    """Bytes of a message dict (fields in schema order). Floats round-trip exactly."""
-    out = {}
-    for name, kind, _unit, _d in mt.all_fields:
-        v = msg[name]
-        if kind == "f64":
-            out[name] = float(v)
-        elif kind == "i64":
-            out[name] = int(v)
-        elif kind == "str":
-            out[name] = str(v)
-        else:
-            out[name] = [float(a) for a in v]
-    return json.dumps(out, separators=(",", ":"), allow_nan=True).encode()
+def file_descriptor_set():
+    """The contract as a serialized FileDescriptorSet (aresim.proto and what it imports): the MCAP
+    schema of every channel, which is what Foxglove's protobuf decoder expects."""
+    fds = descriptor_pb2.FileDescriptorSet()
+    seen = set()
+
+    def add(fd):
+        if fd.name in seen:
+            return
+        seen.add(fd.name)
+        for dep in fd.dependencies:
+            add(dep)
+        fds.file.add().ParseFromString(fd.serialized_pb)
+    add(pb.DESCRIPTOR)
+    return fds.SerializeToString()
 
 
-MAX_PAYLOAD = 65536
+# --- the validator --------------------------------------------------------------------------------------
+
+def _bad_number(where, f, v):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return MessageError(f"{where}: field '{f.name}' must {'hold numbers only' if f.count else 'be a number'}")
+    return MessageError(f"{where}: field '{f.name}' {'holds a non-finite number' if f.count else 'is not finite'}")
 
 
-def decode(mt, payload, topic=None, finite=True):
-    """Parse and check a payload; raises MessageError naming the topic and the offending field."""
-    where = topic or mt.key
-    if len(payload) > MAX_PAYLOAD:
-        raise MessageError(f"{where}: payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
-    try:
-        obj = json.loads(bytes(payload))
-    except (ValueError, UnicodeDecodeError) as e:
-        raise MessageError(f"{where}: not JSON ({type(e).__name__})") from None
-    if not isinstance(obj, dict):
-        raise MessageError(f"{where}: not a JSON object")
-    out = {}
-    for name, kind, _unit, _d in mt.all_fields:
-        if name not in obj:
-            raise MessageError(f"{where}: missing field '{name}'")
-        v = obj[name]
-        if kind == "f64":
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise MessageError(f"{where}: field '{name}' must be a number")
-            v = float(v)
-            if finite and not math.isfinite(v):
-                raise MessageError(f"{where}: field '{name}' is not finite")
-        elif kind == "i64":
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise MessageError(f"{where}: field '{name}' must be an integer")
-        elif kind == "str":
-            if not isinstance(v, str) or len(v) > 256:
-                raise MessageError(f"{where}: field '{name}' must be a short string")
-        else:
-            n = int(kind[4:-1])
-            if not isinstance(v, list) or len(v) != n:
-                raise MessageError(f"{where}: field '{name}' must be an array of {n} numbers")
+def _check_fields(mt, get, where):
+    """The contract's checks on a message read through ``get(field) -> value or None`` (absent)."""
+    for f in mt.fields:
+        v = get(f)
+        if v is None:
+            raise MessageError(f"{where}: missing field '{f.name}'")
+        if f.count:
+            if len(v) != f.count:
+                raise MessageError(f"{where}: field '{f.name}' must be an array of {f.count} numbers")
             for a in v:
-                if isinstance(a, bool) or not isinstance(a, (int, float)):
-                    raise MessageError(f"{where}: field '{name}' must hold numbers only")
-                if finite and not math.isfinite(a):
-                    raise MessageError(f"{where}: field '{name}' holds a non-finite number")
-            v = [float(a) for a in v]
-        out[name] = v
+                if isinstance(a, bool) or not isinstance(a, (int, float)) or a - a != 0.0:
+                    raise _bad_number(where, f, a)
+        elif f.kind == "f64":
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or v - v != 0.0:
+                raise _bad_number(where, f, v)
+        elif f.kind == "i64":
+            if isinstance(v, bool) or not isinstance(v, int) or not -2 ** 63 <= v < 2 ** 63:
+                raise MessageError(f"{where}: field '{f.name}' must be a 64-bit integer")
+        elif not isinstance(v, str) or len(v.encode()) > MAX_STRING:
+            raise MessageError(f"{where}: field '{f.name}' must be a string of at most {MAX_STRING} bytes")
+
+
+def check(mt, msg, topic=None):
+    """Raise MessageError unless the dict ``msg`` meets the contract of ``mt`` (what ``encode`` does
+    first). Extra keys are errors too: a misspelt field is never dropped silently."""
+    where = topic or mt.key
+    if not isinstance(msg, dict):
+        raise MessageError(f"{where}: a message is a dict of fields, got {type(msg).__name__}")
+    extra = set(msg) - {f.name for f in mt.fields}
+    if extra:
+        raise MessageError(f"{where}: unknown field '{sorted(extra)[0]}'")
+    _check_fields(mt, lambda f: msg.get(f.name), where)
+
+
+def _compile(mt):
+    """(fast_encode, fast_decode, fast_check) of one message type: the contract's checks unrolled into straight
+    code, the way protoc writes per-message code, because a generic loop over thirty fields costs more
+    than the protobuf work itself. Each returns None where the generic path must decide (and name the
+    error; fast_check says False): a field missing or of the wrong length, a non-finite sum (an element is NaN or infinite,
+    or finite ones overflowed), a type the protobuf constructor refuses."""
+    doubles = [f for f in mt.fields if f.kind.startswith("f64")]
+    terms = " + ".join(f"sum(m.{f.name})" if f.count else f"m.{f.name}" for f in doubles) or "0.0"
+    lengths = " and ".join(f"len(m.{f.name}) == {f.count}" for f in mt.fields if f.count) or "True"
+    scalars = [f.name for f in mt.fields if not f.count]
+    present = " and ".join(f"m.HasField({n!r})" for n in scalars) or "True"
+    d_terms = " + ".join(f"sum(d[{f.name!r}])" if f.count else f"d[{f.name!r}]" for f in doubles) or "0.0"
+    d_lengths = " and ".join(f"len(d[{f.name!r}]) == {f.count}" for f in mt.fields if f.count) or "True"
+    # exact scalar types: the protobuf constructor would take True for a double or an int
+    py = {"f64": "float", "i64": "int", "str": "str"}
+    d_types = " and ".join(f"type(d[{f.name!r}]) is {py[f.kind]}" for f in mt.fields if not f.count) or "True"
+    strings = [f.name for f in mt.fields if f.kind == "str"]
+    d_strings = " and ".join(f"len(d[{n!r}].encode()) <= {MAX_STRING}" for n in strings) or "True"
+    m_strings = " and ".join(f"len(m.{n}.encode()) <= {MAX_STRING}" for n in strings) or "True"
+    reps = [f.name for f in mt.fields if f.count]
+    grab = "".join(f"\n    {n} = list(m.{n})" for n in reps)
+    l_lengths = " and ".join(f"len({f.name}) == {f.count}" for f in mt.fields if f.count) or "True"
+    l_terms = " + ".join(f"sum({f.name})" if f.count else f"m.{f.name}" for f in doubles) or "0.0"
+    l_dict = ", ".join(f"{f.name!r}: " + (f.name if f.count else f"m.{f.name}") for f in mt.fields)
+    src = f"""
+def fast_check(m):
+    if not ({present} and {lengths} and {m_strings}):
+        return False
+    s = {terms}
+    return s - s == 0.0
+
+def fast_decode(m):{grab}
+    if not ({present} and {l_lengths} and {m_strings}):
+        return None
+    s = {l_terms}
+    if s - s != 0.0:
+        return None
+    return {{{l_dict}}}
+
+def fast_encode(d):
+    if len(d) != {len(mt.fields)}:
+        return None
+    try:
+        if not ({d_types} and {d_lengths} and {d_strings}):
+            return None
+        s = {d_terms}
+        if s - s != 0.0:
+            return None
+        return cls(**d).SerializeToString()
+    except (KeyError, TypeError, ValueError):
+        return None
+"""
+    env = {"cls": mt.cls}
+    exec(compile(src, f"<aresim codec {mt.name}>", "exec"), env)  # noqa: S102 (our own descriptor's code)
+    return env["fast_encode"], env["fast_decode"], env["fast_check"]
+
+
+_FAST = {}
+
+
+def _fast(mt):
+    f = _FAST.get(mt.name)
+    if f is None:
+        f = _FAST[mt.name] = _compile(mt)
+    return f
+
+
+def encode(mt, msg, topic=None):
+    """Bytes of a message dict, after the contract's checks."""
+    out = _fast(mt)[0](msg) if type(msg) is dict else None
+    if out is None:
+        check(mt, msg, topic)  # raises, naming the field
+        out = mt.cls(**msg).SerializeToString()
     return out
 
 
-VEHICLE_STATE = MessageType("aresim.VehicleState", "ares/vehicle/state", (
-    ("r_eci_ft", "f64[3]", "ft", "cg position, Earth-centred inertial frame"),
-    ("v_eci_ft_s", "f64[3]", "ft/s", "inertial velocity, ECI components"),
-    ("q_bi", "f64[4]", "", "attitude quaternion of the body frame w.r.t. ECI, scalar last"),
-    ("omega_b_rad_s", "f64[3]", "rad/s", "body angular rates p, q, r"),
-    ("eta", "f64[6]", "in", "bending-mode coordinates (modal, inches as in Fig. 17)"),
-    ("eta_dot", "f64[6]", "in/s", "bending-mode rates"),
-    ("delta_y_rad", "f64", "rad", "achieved pitch gimbal angle"),
-    ("delta_z_rad", "f64", "rad", "achieved yaw gimbal angle"),
-    ("mass_slug", "f64", "slug", "vehicle mass"),
-    ("weight_lbf", "f64", "lbf", "mass times standard gravity (Fig. 8)"),
-    ("cg_ft", "f64[3]", "ft", "centre of gravity, structure frame (origin at the top, x aft)"),
-    ("inertia_slugft2", "f64[6]", "slug*ft^2", "Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the cg"),
-    ("altitude_ft", "f64", "ft", "geodetic altitude above the ellipsoid"),
-    ("latitude_deg", "f64", "deg", "geodetic latitude"),
-    ("longitude_deg", "f64", "deg", "longitude"),
-    ("v_rel_ft_s", "f64", "ft/s", "speed relative to the rotating Earth (Fig. 4)"),
-    ("mach", "f64", "", "air-relative speed over the speed of sound"),
-    ("qbar_psf", "f64", "lbf/ft^2", "dynamic pressure 0.5 rho Vm^2"),
-    ("alpha_rad", "f64", "rad", "angle of attack, eq. 28"),
-    ("beta_rad", "f64", "rad", "sideslip angle, eq. 29"),
-    ("thrust_lbf", "f64", "lbf", "total thrust, eq. 41"),
-    ("base_force_lbf", "f64", "lbf", "base force F_base of eq. 25"),
-    ("x_cp_ft", "f64", "ft", "centre of pressure from the top of the vehicle, eq. 61"),
-    ("wind_b_ft_s", "f64[3]", "ft/s", "wind velocity in body axes"),
-    ("vm_b_ft_s", "f64[3]", "ft/s", "air-stream velocity in body axes, eq. 24"),
-    ("euler_deg", "f64[3]", "deg", "1-2-3 Euler angles phi, theta, psi of eq. 10 (w.r.t. ECI)"),
-), "Plant state at the start of a frame and the flight condition derived from it")
+def _from_wire(mt, payload, where):
+    if len(payload) > MAX_PAYLOAD:
+        raise MessageError(f"{where}: payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")
+    try:
+        return mt.cls.FromString(bytes(payload))
+    except (DecodeError, RuntimeWarning, ValueError) as e:
+        raise MessageError(f"{where}: not a valid {mt.name} payload ({type(e).__name__})") from None
 
-GUIDANCE_COMMAND = MessageType("aresim.GuidanceCommand", "ares/guidance/command", (
-    ("q_cmd", "f64[4]", "", "commanded attitude quaternion w.r.t. ECI, scalar last"),
-    ("phase", "str", "", "guidance phase: vertical_rise, roll, pitch_program, hold"),
-), "Commanded attitude of the guidance program (Fig. 13)")
 
-IMU = MessageType("aresim.Imu", "ares/sensors/imu", (
-    ("q_meas_bi", "f64[4]", "", "attitude measured at the instrument unit (bending slope included), scalar last"),
-    ("omega_meas_b_rad_s", "f64[3]", "rad/s", "rates measured at the instrument unit (bending rate, noise and bias included)"),
-), "Instrument-unit measurement, eq. 51-52")
+def _check_parsed(mt, m, where):
+    _check_fields(mt, lambda f: getattr(m, f.name) if f.count or m.HasField(f.name) else None, where)
 
-CONTROL_COMMAND = MessageType("aresim.ControlCommand", "ares/control/command", (
-    ("delta_y_rad", "f64", "rad", "pitch gimbal command (after bending filters and limit)"),
-    ("delta_z_rad", "f64", "rad", "yaw gimbal command"),
-    ("t_rcs_ftlbf", "f64", "ft*lbf", "RCS roll torque command"),
-    ("q_err", "f64[4]", "", "attitude-error quaternion of eq. 45 from the measured attitude"),
-    ("delta_y_achieved_rad", "f64", "rad", "achieved pitch gimbal angle at this frame's start"),
-    ("delta_z_achieved_rad", "f64", "rad", "achieved yaw gimbal angle at this frame's start"),
-    ("held", "i64", "", "1 when the inputs were invalid or stale and the previous command was held"),
-    ("imu_frame", "i64", "", "frame of the imu sample this command was computed from (-1: none yet)"),
-), "Flight controller output, eq. 47-49")
 
-STATUS = MessageType("aresim.NodeStatus", "ares/{node}/status", (
-    ("node", "str", "", "node name"),
-    ("pid", "i64", "", "operating-system process id"),
-    ("rate_hz", "f64", "Hz", "configured rate"),
-    ("cycles", "i64", "", "cycles run"),
-    ("overruns", "i64", "", "missed deadlines"),
-    ("rejected", "i64", "", "rejected (malformed) messages"),
-), "Node health, published at 1 Hz or more")
+def parse(mt, payload, topic=None):
+    """The protobuf message of a payload, after the contract's checks (raises MessageError)."""
+    where = topic or mt.key
+    m = _from_wire(mt, payload, where)
+    if not _fast(mt)[2](m):
+        _check_parsed(mt, m, where)
+    return m
+
+
+def decode(mt, payload, topic=None):
+    """The dict of a payload (repeated fields as lists), after the contract's checks."""
+    where = topic or mt.key
+    m = _from_wire(mt, payload, where)
+    d = _fast(mt)[1](m)
+    if d is None:
+        _check_parsed(mt, m, where)  # raises, naming the field, unless a finite sum overflowed
+        d = {f.name: (list(getattr(m, f.name)) if f.count else getattr(m, f.name)) for f in mt.fields}
+    return d
+
+
+# --- the topics ----------------------------------------------------------------------------------------
+
+VEHICLE_STATE = _message_type("VehicleState", "ares/vehicle/state")
+GUIDANCE_COMMAND = _message_type("GuidanceCommand", "ares/guidance/command")
+IMU = _message_type("Imu", "ares/sensors/imu")
+CONTROL_COMMAND = _message_type("ControlCommand", "ares/control/command")
+STATUS = _message_type("NodeStatus", "ares/{node}/status")
 
 ALL = (VEHICLE_STATE, GUIDANCE_COMMAND, IMU, CONTROL_COMMAND)
 BY_KEY = {m.key: m for m in ALL}
+BY_NAME = {m.name: m for m in ALL + (STATUS,)}
 
 
 def type_for_key(key):

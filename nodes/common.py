@@ -1,5 +1,6 @@
-"""What every node process shares: the Zenoh session, the launch protocol, the message codec, the
-status heartbeat, the orphan guard and the two clocks.
+"""What every node process shares: the Zenoh session, the launch protocol, the status heartbeat, the
+orphan guard and the two clocks. Messages go through the contract's one codec
+(``aresim.messages.types``).
 
 A node is a thin loop around the pure step functions of ``aresim``; this module is the loop.
 
@@ -15,7 +16,7 @@ Launch protocol (keys under ``aresctl/<run id>/``, never recorded: the recorders
 
 Every node publishes ``ares/<name>/status`` at ``ARESIM_STATUS_HZ`` (10 Hz under the launcher) from
 its own thread: the launcher's heartbeat. The launch context comes from the environment
-(``ARESIM_*``, set by ``launch.launcher``), node options from the command line.
+(``ARESIM_*``, set by ``aresim.launch.launcher``), node options from the command line.
 """
 import ctypes
 import gc
@@ -29,8 +30,8 @@ import time
 
 import numpy as np
 
-from messages import from_model
-from messages.types import STATUS, MessageError, decode, encode
+from aresim.messages import from_model
+from aresim.messages.types import STATUS, MessageError, decode, encode
 
 CTRL = "aresctl"
 CLOCKS = ("lockstep", "realtime")
@@ -85,9 +86,22 @@ def session_config_dict(spec):
     if spec.get("lowlatency", False):
         conf["transport"] = {"unicast": {"lowlatency": True, "qos": {"enabled": False}}}
     if spec.get("security"):  # [zenoh.security] of the launch file: user/password, TLS, mTLS
-        from launch.security import apply_security
+        from aresim.launch.security import apply_security
         apply_security(conf, spec["security"], {"router": "router", "client": "node"}.get(mode, "peer"))
     return conf
+
+
+def is_loopback_endpoint(ep):
+    """Whether a Zenoh endpoint (``tcp/127.0.0.1:7447``, ``udp/[::1]:7447``, ``tcp/localhost:0``)
+    names this machine's loopback interface."""
+    import ipaddress
+    host = ep.split("/", 1)[-1].split("#", 1)[0].rsplit(":", 1)[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 
 def zenoh_open(spec):
@@ -119,13 +133,13 @@ class LaunchContext:
 
 _held = []  # tokens of sessions opened by open_session, kept alive with the process
 
-from nodes.faults import from_env as _faults_from_env  # noqa: E402
+from aresim.nodes.faults import from_env as _faults_from_env  # noqa: E402
 
 FAULTS = _faults_from_env()  # injected faults of this process (ARESIM_FAULTS), None when there are none
 
 
 def open_session(connect=(), listen=(), name=None):
-    """A Zenoh session for a process of the node set (the hook ``nodes.recorder`` looks for).
+    """A Zenoh session for a process of the node set (the hook ``aresim.nodes.recorder`` looks for).
 
     Under the launcher the launch context decides the endpoints (the arguments are ignored), the
     orphan guard is armed (SIGTERM, so that a recorder can finish its file), the ``up`` token is
@@ -134,6 +148,9 @@ def open_session(connect=(), listen=(), name=None):
     """
     ctx = LaunchContext()
     if not ctx.launched:  # gossip on: a tool attached to one peer learns of the others
+        for ep in list(connect) + list(listen):
+            if not is_loopback_endpoint(ep):
+                raise ValueError(f"endpoint {ep!r} is not on loopback (standalone tools talk to this machine only)")
         return zenoh_open({"mode": "peer", "connect": list(connect), "gossip": True,
                            "listen": list(listen) or ["tcp/127.0.0.1:0"]})
     parent_guard(signal.SIGTERM)
@@ -190,128 +207,6 @@ def _watch_launcher(session, ctx, on_lost):
     return sub
 
 
-# --- codec ----------------------------------------------------------------------------------------------
-
-def _no_constant(name):
-    raise ValueError(f"non-finite constant {name}")
-
-
-class Codec:
-    """Encode and decode one message type faster than the generic codec, with the same bytes and the
-    same acceptance: a payload the fast path does not accept goes through ``messages.types.decode``,
-    which either accepts it or raises the MessageError naming topic and field."""
-
-    def __init__(self, mt):
-        self.mt = mt
-        self.names = [f[0] for f in mt.all_fields]
-        self.spec = [(n, k, int(k[4:-1]) if k.startswith("f64[") else 0) for n, k, _u, _d in mt.all_fields]
-        self.fast = None  # decided on the first encode
-
-    def encode(self, msg):
-        if self.fast is None:
-            slow = encode(self.mt, msg)
-            self.fast = self._dumps(msg) == slow
-            return slow
-        if self.fast:
-            return self._dumps(msg)
-        return encode(self.mt, msg)
-
-    def _dumps(self, msg):
-        return json.dumps({n: msg[n] for n in self.names}, separators=(",", ":"), allow_nan=True).encode()
-
-    def decode(self, payload, topic):
-        if len(payload) <= 65536:
-            try:
-                obj = json.loads(payload, parse_constant=_no_constant)
-            except (ValueError, UnicodeDecodeError):
-                obj = None
-            if type(obj) is dict and self._check(obj):
-                return obj
-        return decode(self.mt, payload, topic)  # the canonical error (or the slow path's result)
-
-    def _check(self, obj):
-        """The checks of messages.types.decode, quicker; False sends the payload to the slow path."""
-        for name, kind, n in self.spec:
-            v = obj.get(name, _MISSING)
-            tv = type(v)
-            if kind == "f64":
-                if tv is not float or v - v != 0.0:  # (inf - inf and nan - nan are nan)
-                    return False
-            elif kind == "i64":
-                if tv is not int:
-                    return False
-            elif kind == "str":
-                if tv is not str or len(v) > 256:
-                    return False
-            else:
-                if tv is not list or len(v) != n or not set(map(type, v)) <= _FLOAT:
-                    return False
-                t = sum(v)
-                if t - t != 0.0:  # a non-finite element (or an overflowing sum: the slow path decides)
-                    return False
-        return True
-
-
-_FLOAT = {float}
-_MISSING = object()
-
-
-class PartialCodec:
-    """Decode only the header and the named scalar fields of a message (a node that uses two numbers
-    of a large message need not parse seventy). A payload whose fields do not all parse as finite
-    numbers goes through the full decode, which names what is wrong."""
-
-    def __init__(self, mt, fields):
-        kinds = {n: k for n, k, _u, _d in mt.all_fields}
-        self.mt = mt
-        self.fields = [(n, b'"' + n.encode() + b'":', int if kinds[n] == "i64" else float)
-                       for n in ("t_s", "frame", "seq", "stamp_ns") + tuple(fields)]
-        for n, _b, _k in self.fields:
-            if kinds[n] not in ("f64", "i64"):
-                raise ValueError(f"{n}: only scalar fields can be peeked")
-
-    def decode(self, payload, topic):
-        out = {}
-        ok = len(payload) <= 65536 and payload[:1] == b"{" and payload.rstrip()[-1:] == b"}"
-        if ok:
-            for name, pat, kind in self.fields:
-                i = payload.find(pat)
-                if i < 0:
-                    ok = False
-                    break
-                i += len(pat)
-                j = payload.find(b",", i, i + 40)
-                if j < 0:
-                    j = payload.find(b"}", i, i + 40)
-                try:
-                    v = kind(payload[i:j])
-                except ValueError:
-                    ok = False
-                    break
-                if kind is float and not math.isfinite(v):
-                    ok = False
-                    break
-                out[name] = v
-        if ok:
-            return out
-        return decode(self.mt, payload, topic)
-
-
-def peek_frame(data, field=b'"frame":', kind=int, last=False):
-    """A header field (the frame index by default) of an encoded message without parsing it; None
-    when not found. The header comes first in every payload; ``last``: a field that comes last
-    (searched from the end, ended by the closing brace)."""
-    i = data.rfind(field) if last else data.find(field, 0, 100)
-    if i < 0:
-        return None
-    i += len(field)
-    j = data.find(b"}" if last else b",", i, i + 40)
-    try:
-        return kind(data[i:j])
-    except ValueError:
-        return None
-
-
 # --- statistics -----------------------------------------------------------------------------------------
 
 class Samples:
@@ -363,7 +258,7 @@ class RejectLog:
 # --- publisher ------------------------------------------------------------------------------------------
 
 class Publisher:
-    """A data publisher: sequence numbers, wall stamps, the fast codec; reliable, blocking congestion
+    """A data publisher: sequence numbers, wall stamps, the contract's codec; reliable, blocking congestion
     control and express (no batching) on both clocks. Zenoh's default (drop when a queue stays full
     for 1 ms) loses messages on a loaded machine; in realtime a subscriber that cannot keep up now
     costs the publisher time, which the node counts as an overrun, instead of data."""
@@ -372,7 +267,6 @@ class Publisher:
         import zenoh
         self.mt = mt
         self.key = key or mt.key
-        self.codec = Codec(mt)
         self.seq = 0
         self._pub = session.declare_publisher(self.key, congestion_control=zenoh.CongestionControl.BLOCK,
                                               reliability=zenoh.Reliability.RELIABLE, express=True)
@@ -386,7 +280,7 @@ class Publisher:
         if FAULTS is not None and not FAULTS.before_put():  # injected loss / latency (nodes/faults.py)
             return
         msg["stamp_ns"] = time.time_ns()  # the publish instant: encoding is not part of the hop
-        self._pub.put(self.codec.encode(msg))
+        self._pub.put(encode(self.mt, msg, self.key))
 
     def undeclare(self):
         try:
@@ -405,11 +299,11 @@ class Input:
     """A lockstep input read by the node's main thread: a FIFO subscriber (no callback thread, no
     hand-over), decoded in order; malformed payloads are counted, logged and skipped."""
 
-    def __init__(self, rt, mt, codec=None, key=None, capacity=4096):
+    def __init__(self, rt, mt, key=None, capacity=4096):
         import zenoh
         self.rt = rt
+        self.mt = mt
         self.topic = key or mt.key
-        self.codec = codec or Codec(mt)
         self.lat = rt.latency.setdefault(self.topic, Samples())
         self.ahead = {}
         self.sub = rt.session.declare_subscriber(self.topic, zenoh.handlers.FifoChannel(capacity))
@@ -421,7 +315,7 @@ class Input:
             sample = self.sub.recv()
             rx = time.time_ns()
             try:
-                msg = self.codec.decode(sample.payload.to_bytes(), self.topic)
+                msg = decode(self.mt, sample.payload.to_bytes(), self.topic)
             except MessageError as e:
                 self.rt.rejects.reject(self.topic, str(e).split(": ", 1)[-1])
                 continue
@@ -497,7 +391,6 @@ class Runtime:
         self.session = zenoh_open(self.ctx.zenoh)
         self._tokens.append(self.session.liveliness().declare_token(self.ctx.key("up", self.name)))
         self._status_pub = self.session.declare_publisher(f"ares/{self.name}/status")
-        self._status_codec = Codec(STATUS)
         self._status_seq = 0
         self._ctrl_subs = [
             self.session.declare_subscriber(self.ctx.key("start"), self._on_start),
@@ -514,23 +407,22 @@ class Runtime:
         self._pubs.append(p)
         return p
 
-    def input(self, mt, codec=None, key=None):
+    def input(self, mt, key=None):
         """A lockstep input read in the main thread (see ``Input``)."""
-        return Input(self, mt, codec, key)
+        return Input(self, mt, key)
 
-    def consume(self, mt, handler, codec=None):
+    def consume(self, mt, handler):
         """An input of the node on either clock: lockstep, an ``Input`` read frame by frame in the
         main thread (returned); realtime, a subscription calling handler(msg) (returns None)."""
         if self.lockstep:
-            return self.input(mt, codec)
-        self.subscribe(mt, handler, codec=codec)
+            return self.input(mt)
+        self.subscribe(mt, handler)
         return None
 
-    def subscribe(self, mt, handler, key=None, codec=None):
+    def subscribe(self, mt, handler, key=None):
         """Decode every sample of mt's key and call handler(msg) under the lock (in a Zenoh callback
         thread); malformed payloads are counted and logged (rate-limited), never raised."""
         import zenoh
-        codec = codec or Codec(mt)
         topic = key or mt.key
         wild = "*" in topic
         lat = self.latency.setdefault(topic, Samples())
@@ -541,7 +433,7 @@ class Runtime:
             rx = time.time_ns()
             where = str(sample.key_expr) if wild else topic
             try:
-                msg = codec.decode(sample.payload.to_bytes(), where)
+                msg = decode(mt, sample.payload.to_bytes(), where)
             except MessageError as e:
                 with lock:
                     rejects.reject(where, str(e).split(": ", 1)[-1])
@@ -609,7 +501,7 @@ class Runtime:
                     "cycles": int(self.cycles), "overruns": int(self.overruns), "rejected": int(self.rejects.total)})
         self._status_seq += 1
         try:
-            self._status_pub.put(self._status_codec.encode(msg))
+            self._status_pub.put(encode(STATUS, msg))
         except Exception:  # noqa: BLE001  best effort
             pass
 
@@ -840,7 +732,7 @@ def load_vehicle(ctx, vehicle=None, wind=None):
     from aresim.models.plant import nominal_dispersion
     veh = vmod.load(vehicle or ctx.vehicle, wind=wind or ctx.wind)
     if ctx.sensor_noise:
-        from aresim_cli.cmd_run import sensor_dispersion
+        from aresim.cli.cmd_run import sensor_dispersion
         d = sensor_dispersion(veh, ctx.noise_seed)
     else:
         d = nominal_dispersion()

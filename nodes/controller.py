@@ -1,13 +1,12 @@
-"""Flight controller node (``aresim.fsw.controller.controller_step``): from ``ares/sensors/imu``,
-``ares/guidance/command`` and ``ares/vehicle/state`` (for the achieved gimbal angles it reports),
-publishes ``ares/control/command`` at 100 Hz.
+"""Flight controller node (``aresim.fsw.controller.controller_step``): from what a flight computer
+sees, ``ares/sensors/imu`` and ``ares/guidance/command``, publishes ``ares/control/command`` at 100 Hz.
 
-lockstep: control_k once imu_k, state_k and (k a multiple of guidance_every) guidance_k are in; the
+lockstep: control_k once imu_k and (k a multiple of guidance_every) guidance_k are in; the
 command is held between guidance updates as on board. realtime: at t0 + k dt + phase, from the newest
 inputs held; inputs of another frame than expected are counted "stale", and without a measurement or
 a command yet the controller holds (its ``held`` flag).
 
-Run by the launcher as ``python -m nodes.controller [--vehicle F] [--rate-hz 100] [--phase-ms 5]``.
+Run by the launcher as ``python -m aresim.nodes.controller [--vehicle F] [--rate-hz 100] [--phase-ms 5]``.
 """
 import argparse
 import math
@@ -18,10 +17,10 @@ import time
 import numpy as np
 
 from aresim.fsw.controller import controller_step, initial_state
-from messages import from_model
-from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE
+from aresim.messages import from_model
+from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU
 
-from .common import LaunchContext, PartialCodec, check_rate, direct, frames_of, load_vehicle, run_node
+from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
 _NAN4 = [math.nan] * 4
 
@@ -51,7 +50,7 @@ class Controller:
         check_rate(self.name, rate_hz, self.rate_hz)
         self.phase_s = phase_ms * 1e-3
         self.finished = False
-        self.stale = {"imu": 0, "state": 0, "guidance": 0}
+        self.stale = {"imu": 0, "guidance": 0}
         self.latest = {}
         self.k = 0
 
@@ -63,10 +62,7 @@ class Controller:
     def setup(self, rt):
         self.rt = rt
         self.pub = rt.publisher(CONTROL_COMMAND)
-        # of the state it uses the achieved gimbal angles only: no need to parse the whole message
-        state_codec = PartialCodec(VEHICLE_STATE, ("delta_y_rad", "delta_z_rad"))
         self.imu_in = rt.consume(IMU, self.on_imu)
-        self.state_in = rt.consume(VEHICLE_STATE, self.on_state, codec=state_codec)
         self.guid_in = rt.consume(GUIDANCE_COMMAND, self.on_guidance)
 
     def configure(self, duration_s):
@@ -77,34 +73,31 @@ class Controller:
         if self.n == 0:
             self.finished = True
 
-    def step(self, k, imu, q_cmd, ach, zero=False, imu_frame=None):
+    def step(self, k, imu, q_cmd, zero=False, imu_frame=None):
         t = k * self.dt
         self.cs, out = self._step(self.cp, self.cs, t, imu, q_cmd)
         if zero:  # stale-sensor policy "zero": centre the gimbal, no RCS torque
             out[0:3] = 0.0
             out[7] = 1.0
-        x = [0.0] * 28
-        x[25], x[27] = ach
-        self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), x, imu_frame))
+        self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), imu_frame))
         self.rt.frame, self.rt.t_s = k, t
         self.rt.cycles += 1
         self.k = k + 1
 
-    # lockstep: control_k once imu_k, state_k and (every guidance_every frames) guidance_k are in
+    # lockstep: control_k once imu_k and (every guidance_every frames) guidance_k are in
     def run_lockstep(self):
         for k in range(self.n):
             imu = self.imu_in.frame(k)
-            st = self.state_in.frame(k)
             g = self.guid_in.frame(k) if k % self.every == 0 else None
-            self.control_frame(k, imu, st, g)
+            self.control_frame(k, imu, g)
         self.finished = True
 
-    def control_frame(self, k, imu, state, guidance=None):
+    def control_frame(self, k, imu, guidance=None):
         """Frame k from its messages (guidance: the command of this frame, or None to hold)."""
         if guidance is not None:
             self.q_cmd = np.array(guidance["q_cmd"])
         meas = np.array(imu["q_meas_bi"] + imu["omega_meas_b_rad_s"])
-        self.step(k, meas, self.q_cmd, (state["delta_y_rad"], state["delta_z_rad"]))
+        self.step(k, meas, self.q_cmd)
 
     def on_imu(self, m):
         self._hold("imu", m["frame"], np.array(m["q_meas_bi"] + m["omega_meas_b_rad_s"]))
@@ -130,9 +123,6 @@ class Controller:
     def on_guidance(self, m):
         self._hold("guidance", m["frame"], np.array(m["q_cmd"]))
 
-    def on_state(self, m):
-        self._hold("state", m["frame"], (m["delta_y_rad"], m["delta_z_rad"]))
-
     def _hold(self, name, j, value):
         old = self.latest.get(name)
         if old is None or j > old[0]:
@@ -141,12 +131,9 @@ class Controller:
     # realtime: sample and hold
     def tick(self, k):
         imu = self.latest.get("imu")
-        st = self.latest.get("state")
         g = self.latest.get("guidance")
         if imu is None or imu[0] != k:
             self.stale["imu"] += 1
-        if st is None or st[0] != k:
-            self.stale["state"] += 1
         if g is None or g[0] != k - k % self.every:
             self.stale["guidance"] += 1
         meas = imu[1] if imu is not None else np.full(7, math.nan)
@@ -165,8 +152,7 @@ class Controller:
                       f"{'zeroing' if zero else 'holding'} the gimbal command ({self.stale_actions} cycles so far)",
                       file=sys.stderr, flush=True)
         q = g[1] if g is not None else self.q_cmd
-        self.step(k, meas, q, st[1] if st is not None else (0.0, 0.0), zero,
-                  imu[0] if imu is not None and not math.isnan(meas[0]) else -1)
+        self.step(k, meas, q, zero, imu[0] if imu is not None and not math.isnan(meas[0]) else -1)
 
     def report(self):
         return {"frames": self.k, "stale_inputs": sum(self.stale.values()), "stale_by_input": self.stale,
@@ -175,7 +161,7 @@ class Controller:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m nodes.controller", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.nodes.controller", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--rate-hz", type=float, default=None)
     p.add_argument("--phase-ms", type=float, default=5.0)

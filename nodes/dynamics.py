@@ -7,7 +7,7 @@ dynamics already integrates it: in lockstep, state_k+1 goes out as soon as contr
 lockstep: waits for ares/control/command of frame k - 1. realtime: at t0 + k dt uses the newest
 command it holds (sample and hold) and counts the frames it was not k - 1 ("stale").
 
-Run by the launcher as ``python -m nodes.dynamics [--vehicle F] [--wind W] [--rate-hz 100]``.
+Run by the launcher as ``python -m aresim.nodes.dynamics [--vehicle F] [--wind W] [--rate-hz 100]``.
 """
 import argparse
 
@@ -15,8 +15,8 @@ import numpy as np
 
 from aresim.flight import dynamics_frame
 from aresim.models.plant import outputs
-from messages import from_model
-from messages.types import CONTROL_COMMAND, VEHICLE_STATE
+from aresim.messages import from_model
+from aresim.messages.types import CONTROL_COMMAND, VEHICLE_STATE
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
@@ -67,7 +67,7 @@ class Dynamics:
         if m is None:
             return
         self.x, self.k = from_model.state_vector(m), int(m["frame"])
-        self.u = np.array([m["delta_y_rad"], m["delta_z_rad"], 0.0])
+        self.u = np.array([m["delta_y_achieved_rad"], m["delta_z_achieved_rad"], 0.0])
         self.y = outputs(self.veh.plant, self.d, self.k * self.dt, self.x, self.u)
         self.resumed_from = self.k
 
@@ -95,7 +95,7 @@ class Dynamics:
                 cmd = np.zeros(3)
             else:
                 m = self.control.frame(k - 1)
-                cmd = np.array([m["delta_y_rad"], m["delta_z_rad"], m["t_rcs_ftlbf"]])
+                cmd = from_model.command_vector(m)
             self.integrate(cmd)
             self.publish()
         self.finished = True
@@ -107,7 +107,7 @@ class Dynamics:
             self.control_rx[j] = m.get("_rx_ns", 0)  # first receipt: the end-to-end latency of the timing report
             self.control_imu[j] = m["imu_frame"]
         if self.latest is None or j > self.latest[0]:
-            self.latest = (j, np.array([m["delta_y_rad"], m["delta_z_rad"], m["t_rcs_ftlbf"]]))
+            self.latest = (j, from_model.command_vector(m))
 
     def tick(self, k):
         if k != self.k:  # ticks were skipped: the plant can only integrate frame by frame
@@ -135,7 +135,7 @@ class Dynamics:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m nodes.dynamics", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.nodes.dynamics", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None, help="vehicle data file (default: the launch context's)")
     p.add_argument("--wind", default=None, help="wind profile (default: the launch context's)")
     p.add_argument("--rate-hz", type=float, default=None, help="must equal the vehicle's frame rate")

@@ -7,13 +7,13 @@ nodes report in their ``ares/<node>/status`` (so it takes no per-frame input and
 nothing); the controller holds the commands until their frame. realtime: at t0 + j / rate + phase,
 the command of frame j * guidance_every from its own clock.
 
-Run by the launcher as ``python -m nodes.guidance [--vehicle F] [--rate-hz 10] [--phase-ms 1]``.
+Run by the launcher as ``python -m aresim.nodes.guidance [--vehicle F] [--rate-hz 10] [--phase-ms 1]``.
 """
 import argparse
 
 from aresim.fsw.guidance import guidance_step
-from messages import from_model
-from messages.types import GUIDANCE_COMMAND, STATUS
+from aresim.messages import from_model
+from aresim.messages.types import GUIDANCE_COMMAND, STATUS
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
@@ -81,7 +81,7 @@ class Guidance:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m nodes.guidance", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.nodes.guidance", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--rate-hz", type=float, default=None)
     p.add_argument("--phase-ms", type=float, default=1.0)

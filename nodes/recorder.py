@@ -15,7 +15,7 @@
 The Zenoh callback only appends (key, bytes, receive time) to a queue: it never blocks a
 publisher. A writer thread validates and writes.
 
-Run as ``python -m nodes.recorder --out FILE`` (the launcher) or ``aresim record --out FILE``.
+Run as ``python -m aresim.nodes.recorder --out FILE`` (the launcher) or ``aresim record --out FILE``.
 """
 import argparse
 import collections
@@ -29,9 +29,9 @@ import time
 from pathlib import Path
 
 from aresim.provenance import command_line, file_ref
-from nodes.common import close_quietly, run_bounded, undeclare_all
+from aresim.nodes.common import LaunchContext, close_quietly, open_session, run_bounded, undeclare_all
 
-MODULE = "nodes.recorder"
+MODULE = "aresim.nodes.recorder"
 DEFAULT_TOPICS = ("ares/**",)
 DEFAULT_FLUSH_S = 0.05
 DEFAULT_CHUNK = 256 * 1024
@@ -46,35 +46,6 @@ def add_zenoh_args(p):
                    help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
     p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh endpoint to listen on (repeatable; default tcp/127.0.0.1:0)")
-
-
-def zenoh_config(connect=(), listen=()):
-    """A peer-mode config on loopback with multicast scouting off (JSON5 text)."""
-    for ep in list(connect) + list(listen):
-        host = ep.split("/", 1)[-1].rsplit(":", 1)[0].strip("[]")
-        if host not in ("127.0.0.1", "localhost", "::1") and not host.startswith("127."):
-            raise ValueError(f"endpoint {ep!r} is not on loopback")
-    conf = {"mode": "peer", "scouting": {"multicast": {"enabled": False}, "gossip": {"enabled": True}},
-            "listen": {"endpoints": list(listen) or ["tcp/127.0.0.1:0"]}}
-    if connect:
-        conf["connect"] = {"endpoints": list(connect)}
-    return json.dumps(conf)
-
-
-def open_session(connect=(), listen=()):
-    """Open a Zenoh session: the shared helper of nodes/common.py when there is one, else ours."""
-    import zenoh
-    try:
-        from nodes import common  # the node set's shared helper (issue 4), when present
-        opener = getattr(common, "open_session", None)
-    except ImportError:
-        opener = None
-    if opener is not None:
-        try:
-            return opener(connect=list(connect), listen=list(listen))
-        except TypeError:
-            pass
-    return zenoh.open(zenoh.Config.from_json5(zenoh_config(connect, listen)))
 
 
 def join_launch(session, name, stop):
@@ -100,7 +71,8 @@ def node_name(default):
 # --- run configuration --------------------------------------------------------------------------------
 
 def default_vehicle_path():
-    return str(Path(__file__).resolve().parent.parent / "aresim" / "data" / "ares_i.toml")
+    from aresim.vehicle import DEFAULT_VEHICLE
+    return str(DEFAULT_VEHICLE)
 
 
 def git_commit():
@@ -131,9 +103,9 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
     vehicle_path = vehicle_path or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()
     launch_file = launch_file or os.environ.get("ARESIM_LAUNCH_FILE")
     commit, dirty = git_commit()
-    meta = {"recorder": "nodes.recorder", "aresim_version": pkg, "git_commit": commit, "git_dirty": dirty,
+    meta = {"recorder": "aresim.nodes.recorder", "aresim_version": pkg, "git_commit": commit, "git_dirty": dirty,
             "start_wall_ns": str(time.time_ns()), "topics": " ".join(topics), "host": "node set",
-            "command": command_line(sys.argv, "python -m nodes.recorder")}
+            "command": command_line(sys.argv, "python -m aresim.nodes.recorder")}
     attachments = []
     vdata = Path(vehicle_path).read_bytes()
     meta["vehicle_file"], meta["vehicle_sha256"] = file_ref(vehicle_path, vdata)
@@ -148,73 +120,27 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
     return meta, attachments
 
 
-# --- payload check ------------------------------------------------------------------------------------
-
-_SPECS = {}
-
-
-def check_payload(mt, data):
-    """The parsed message when ``data`` decodes as ``mt`` (the checks of ``messages.types.decode``
-    with non-finite numbers allowed), else None. About twice as fast as ``decode``: it converts
-    nothing, it only looks."""
-    from messages.types import MAX_PAYLOAD
-    spec = _SPECS.get(mt.name)
-    if spec is None:
-        spec = _SPECS[mt.name] = [(n, k, int(k[4:-1]) if k.startswith("f64[") else 0)
-                                  for n, k, _u, _d in mt.all_fields]
-    if len(data) > MAX_PAYLOAD:
-        return None
-    try:
-        obj = json.loads(data)
-    except (ValueError, UnicodeDecodeError):
-        return None
-    if type(obj) is not dict:
-        return None
-    for name, kind, n in spec:
-        v = obj.get(name, _SPECS)
-        if v is _SPECS:
-            return None
-        tv = type(v)
-        if kind == "f64":
-            if tv is not float and tv is not int:
-                return None
-        elif kind == "i64":
-            if tv is not int:
-                return None
-        elif kind == "str":
-            if tv is not str or len(v) > 256:
-                return None
-        else:
-            if tv is not list or len(v) != n:
-                return None
-            for a in v:
-                ta = type(a)
-                if ta is not float and ta is not int:
-                    return None
-    return obj
-
-
 # --- the recorder -----------------------------------------------------------------------------------
 
 class Recorder:
     """Zenoh subscriber -> queue -> writer thread -> McapRecorder."""
 
     def __init__(self, session, out, topics=DEFAULT_TOPICS, metadata=None, attachments=(),
-                 flush_interval=DEFAULT_FLUSH_S, chunk_size=DEFAULT_CHUNK, validate=True, name="recorder",
-                 status=True):
-        from recording.writer import McapRecorder
+                 flush_interval=DEFAULT_FLUSH_S, chunk_size=DEFAULT_CHUNK, name="recorder", status=True,
+                 sim_log_time=False, omega_e_rad_s=None):
+        from aresim.recording.writer import McapRecorder
         self.session = session
         self.out = str(out)
         self.topics = tuple(topics)
         self.flush_interval = float(flush_interval)
-        self.validate = validate
+        self.sim_log_time = bool(sim_log_time)  # log time = sim time (a lockstep run), else receipt
         self.name = name
         self._q = collections.deque()
         self._stop = threading.Event()
         self._done = threading.Event()
         self._lock = threading.Lock()
         self.rec = McapRecorder(self.out, metadata=metadata, attachments=attachments, chunk_size=chunk_size,
-                                flush_new_channels=True)
+                                flush_new_channels=True, omega_e_rad_s=omega_e_rad_s)
         self.rec.flush()  # header, metadata and attachments on disk before the first message
         self.received = 0
         self.written = 0
@@ -260,7 +186,7 @@ class Recorder:
             if multi:  # overlapping patterns: the first pattern that matches owns the key
                 o = owner.get(key)
                 if o is None:
-                    from recording.reader import key_matches
+                    from aresim.recording.reader import key_matches
                     o = next((j for j, p in enumerate(patterns) if key_matches(p, key)), index)
                     owner[key] = o
                 if o != index:
@@ -282,8 +208,8 @@ class Recorder:
             self._done.set()
 
     def _write_loop(self):
-        from messages.types import type_for_key
-        from recording.reader import header_fields, sim_time_ns
+        from aresim.messages.types import VEHICLE_STATE, MessageError, parse, type_for_key
+        from aresim.recording.reader import sim_time_ns
         q = self._q
         types = {}
         last_flush = time.monotonic()
@@ -316,15 +242,12 @@ class Recorder:
             if mt is None:
                 self.unknown[key] += 1
                 continue
-            t_s = seq = None
-            if not self.validate:
-                t_s, seq = header_fields(data)
-            if t_s is None or seq is None:
-                msg = check_payload(mt, data)
-                if msg is None:
-                    self.rejected[key] += 1
-                    continue
-                t_s, seq = msg["t_s"], msg["seq"]
+            try:
+                msg = parse(mt, data, key)
+            except MessageError:
+                self.rejected[key] += 1
+                continue
+            t_s, seq = msg.t_s, msg.seq
             last = self._last_seq.get(key)
             if last is not None:
                 if seq > last + 1:
@@ -332,13 +255,14 @@ class Recorder:
                 elif seq <= last:
                     self.restarts[key] += 1
             self._last_seq[key] = seq
-            if 0.0 <= t_s < 1e9:  # (NaN fails too)
+            if 0.0 <= t_s < 1e9:
                 self.last_t_s = t_s
                 pub_ns = sim_time_ns(t_s)
             else:
                 pub_ns = rx_ns
             with self._lock:
-                self.rec.write(key, data, rx_ns, pub_ns, seq)
+                self.rec.write(key, data, pub_ns if self.sim_log_time else rx_ns, pub_ns, seq,
+                               msg if key == VEHICLE_STATE.key else None)
             self.written += 1
             self.last_write_ns = time.time_ns()
             dirty = True
@@ -351,7 +275,7 @@ class Recorder:
     def publish_status(self, rate_hz=1.0):
         if self._status_pub is None:
             return
-        from messages.types import STATUS, encode
+        from aresim.messages.types import STATUS, encode
         msg = {"t_s": self.last_t_s, "frame": self.last_frame, "seq": self._status_seq, "stamp_ns": time.time_ns(),
                "node": self.name, "pid": os.getpid(), "rate_hz": float(rate_hz), "cycles": self.written,
                "overruns": self.overflow, "rejected": sum(self.rejected.values())}
@@ -395,7 +319,7 @@ class Recorder:
 # --- command line -----------------------------------------------------------------------------------
 
 def build_parser(p=None):
-    p = p or argparse.ArgumentParser(prog="python -m nodes.recorder", description=__doc__.split("\n")[0])
+    p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.recorder", description=__doc__.split("\n")[0])
     p.add_argument("--out", required=True, help="MCAP file to write")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall)")
     p.add_argument("--topics", nargs="+", default=list(DEFAULT_TOPICS), metavar="PATTERN",
@@ -407,7 +331,6 @@ def build_parser(p=None):
     p.add_argument("--flush-interval", type=float, default=DEFAULT_FLUSH_S,
                    help="seconds between chunk flushes (what a crash can lose; default 0.05)")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="max uncompressed chunk bytes")
-    p.add_argument("--no-validate", action="store_true", help="skip the schema check of each payload")
     p.add_argument("--name", default=None, help="node name (status key ares/<name>/status; default "
                    "$ARESIM_NODE or recorder)")
     p.add_argument("--no-status", action="store_true", help="publish no status messages")
@@ -417,7 +340,7 @@ def build_parser(p=None):
 
 
 def recorder_node_args(out, launch_file=None, vehicle=None):
-    """Arguments of ``python -m nodes.recorder`` for the launcher (Zenoh options are the launcher's)."""
+    """Arguments of ``python -m aresim.nodes.recorder`` for the launcher (Zenoh options are the launcher's)."""
     args = ["--out", str(out)]
     if launch_file:
         args += ["--launch-file", str(launch_file)]
@@ -434,7 +357,13 @@ def run(args):
             raise ValueError(f"--meta takes KEY=VALUE, got {kv!r}")
         k, v = kv.split("=", 1)
         extra[k] = v
-    meta, attachments = run_metadata(args.vehicle, args.launch_file, extra, tuple(args.topics))
+    from aresim.vehicle import VehicleDataError, earth_rotation
+    vehicle_path = args.vehicle or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()
+    try:
+        earth_rotation(vehicle_path)
+    except VehicleDataError as e:
+        raise ValueError(str(e)) from None
+    meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics))
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -448,8 +377,10 @@ def run(args):
     session = open_session(args.connect, args.listen)
     held = []
     try:
+        ctx = LaunchContext()
         rec = Recorder(session, out, args.topics, meta, attachments, args.flush_interval, args.chunk_size,
-                       validate=not args.no_validate, name=name, status=not args.no_status)
+                       name=name, status=not args.no_status, sim_log_time=ctx.launched and ctx.clock == "lockstep",
+                       omega_e_rad_s=earth_rotation(vehicle_path))
         held = join_launch(session, name, stop)
         status_period = 1.0 / max(0.1, float(os.environ.get("ARESIM_STATUS_HZ", "1")))
         say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))

@@ -4,15 +4,15 @@
 lockstep: imu_k from state_k, for k = 0 .. n - 1. realtime: at t0 + k dt + phase, the measurement of
 the newest state held (counted "stale" when it is not state_k); the noise sample index is k.
 
-Run by the launcher as ``python -m nodes.sensors [--vehicle F] [--rate-hz 100] [--phase-ms 2]``.
+Run by the launcher as ``python -m aresim.nodes.sensors [--vehicle F] [--rate-hz 100] [--phase-ms 2]``.
 """
 import argparse
 
 
 from aresim.fsw.sensors import sensor_sample
-from messages import from_model
-from messages.from_model import state_vector
-from messages.types import IMU, VEHICLE_STATE
+from aresim.messages import from_model
+from aresim.messages.from_model import state_vector
+from aresim.messages.types import IMU, VEHICLE_STATE
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
@@ -81,7 +81,7 @@ class Sensors:
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m nodes.sensors", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.nodes.sensors", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default=None)
     p.add_argument("--rate-hz", type=float, default=None)

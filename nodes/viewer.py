@@ -1,4 +1,4 @@
-"""Viewer node: subscribes ``ares/**`` on Zenoh and logs to Rerun (``recording.rerun_log``).
+"""Viewer node: subscribes ``ares/**`` on Zenoh and logs to Rerun (``aresim.recording.rerun_log``).
 
 It never slows the loop: the Zenoh callback keeps at most ``--hz`` messages per topic and second of
 sim time (30 by default; a cheap header read, no JSON parse) and appends them to a bounded queue
@@ -8,7 +8,7 @@ blocked.
 Modes (``--rerun``): ``serve`` (a web viewer on 127.0.0.1, its URL printed on stderr),
 ``spawn`` (a native viewer; needs a display), ``save:PATH`` (an .rrd file), ``off``.
 
-The launcher starts it as ``python -m nodes.viewer`` with ``viewer_node_args(mode)``.
+The launcher starts it as ``python -m aresim.nodes.viewer`` with ``viewer_node_args(mode)``.
 """
 import argparse
 import collections
@@ -19,15 +19,15 @@ import threading
 import time
 from pathlib import Path
 
-from nodes.common import close_quietly, run_bounded, undeclare_all
+from aresim.nodes.common import close_quietly, run_bounded, undeclare_all
 
-MODULE = "nodes.viewer"
+MODULE = "aresim.nodes.viewer"
 DEFAULT_HZ = 30.0
 QUEUE_LEN = 512
 
 
 def viewer_node_args(mode="serve", hz=DEFAULT_HZ, web_port=None, grpc_port=None):
-    """Arguments of ``python -m nodes.viewer`` (the launcher adds its Zenoh endpoint options)."""
+    """Arguments of ``python -m aresim.nodes.viewer`` (the launcher adds its Zenoh endpoint options)."""
     args = ["--rerun", str(mode), "--hz", f"{hz:g}"]
     if web_port:
         args += ["--web-port", str(web_port)]
@@ -54,43 +54,36 @@ class LiveViewer:
         self._subs = [session.declare_subscriber(t, self._on_sample) for t in topics]
 
     def _on_sample(self, sample):
-        from recording.reader import header_fields
+        from aresim.messages.types import MessageError, decode, type_for_key
         if self._stop.is_set():  # closing: the subscribers are not undeclared, their samples are dropped
             return
         self.received += 1
         key = str(sample.key_expr)
-        if key not in self.topics:
+        mt = type_for_key(key)
+        if key not in self.topics or mt is None:
             return
-        data = sample.payload.to_bytes()
+        try:
+            msg = decode(mt, sample.payload.to_bytes(), key)
+        except MessageError:
+            return
         if key != "ares/guidance/command" and self.period:
-            t_s, _ = header_fields(data)
-            if t_s is None:
-                return
-            slot = int(t_s // self.period)
+            slot = int(msg["t_s"] // self.period)
             if self._slot.get(key) == slot:
                 return
             self._slot[key] = slot
         if len(self._q) == self._q.maxlen:
             self.dropped += 1
-        self._q.append((key, data))
+        self._q.append((key, msg))
         self.queued += 1
         self._wake.set()
 
     def _run(self):
-        from messages.types import decode, type_for_key
         while not self._stop.is_set() or self._q:
             try:
-                key, data = self._q.popleft()
+                key, msg = self._q.popleft()
             except IndexError:
                 self._wake.wait(0.05)
                 self._wake.clear()
-                continue
-            mt = type_for_key(key)
-            if mt is None:
-                continue
-            try:
-                msg = decode(mt, data, key, finite=False)
-            except ValueError:
                 continue
             try:
                 self.logger.log(key, msg)
@@ -105,8 +98,8 @@ class LiveViewer:
 
 
 def build_parser(p=None):
-    from nodes.recorder import add_zenoh_args
-    p = p or argparse.ArgumentParser(prog="python -m nodes.viewer", description=__doc__.split("\n")[0])
+    from aresim.nodes.recorder import add_zenoh_args
+    p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.viewer", description=__doc__.split("\n")[0])
     p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve, save:PATH or off (default serve)")
     p.add_argument("--hz", type=float, default=DEFAULT_HZ, help="messages per topic per second of sim time (30)")
     p.add_argument("--topics", nargs="+", default=["ares/**"], metavar="PATTERN")
@@ -120,8 +113,8 @@ def build_parser(p=None):
 
 
 def run(args):
-    from nodes.recorder import join_launch, node_name, open_session
-    from recording.rerun_log import RerunLogger, parse_mode, start_rerun
+    from aresim.nodes.recorder import join_launch, node_name, open_session
+    from aresim.recording.rerun_log import RerunLogger, parse_mode, start_rerun
     parse_mode(args.rerun)
     stop = threading.Event()
     old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}

@@ -2,21 +2,22 @@
 import time
 
 from aresim.provenance import file_ref
-from messages import from_model
-from messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, encode
+from aresim.messages import from_model
+from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, encode
 
 from .writer import McapRecorder
 
 
 def flight_messages(veh, flight, wall_ns=time.time_ns):
-    """Yield (key, payload, stamp_ns, t_s) for every message of a flight, in publication order."""
+    """Yield (key, message dict, payload, t_s) for every message of a flight, in publication order."""
     seq = {VEHICLE_STATE.key: 0, IMU.key: 0, GUIDANCE_COMMAND.key: 0, CONTROL_COMMAND.key: 0}
 
     def emit(mt, build, k, *args):
         stamp = wall_ns()
         hdr = from_model.header(flight.t_s[k], k, seq[mt.key], stamp)
         seq[mt.key] += 1
-        return mt.key, encode(mt, build(hdr, *args)), stamp, flight.t_s[k]
+        msg = build(hdr, *args)
+        return mt.key, msg, encode(mt, msg), flight.t_s[k]
 
     n = flight.n_frames
     for k in range(n + 1):
@@ -26,7 +27,7 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
         yield emit(IMU, from_model.imu, k, flight.imu[k])
         if k % veh.guidance_every == 0:
             yield emit(GUIDANCE_COMMAND, from_model.guidance_command, k, flight.q_cmd[k], flight.phase[k])
-        yield emit(CONTROL_COMMAND, from_model.control_command, k, flight.cmd[k], flight.x[k])
+        yield emit(CONTROL_COMMAND, from_model.control_command, k, flight.cmd[k])
 
 
 def run_metadata(veh, config):
@@ -42,10 +43,11 @@ def write_flight(veh, flight, path, config=None):
     with open(veh.path, "rb") as fh:
         vdata = fh.read()
     rec = McapRecorder(path, metadata=run_metadata(veh, config or {}),
-                       attachments=[(file_ref(veh.path, vdata)[0], vdata)])
+                       attachments=[(file_ref(veh.path, vdata)[0], vdata)], omega_e_rad_s=veh.plant.earth.omega_e_rad_s)
     try:
-        for key, payload, stamp, t_s in flight_messages(veh, flight):
-            rec.write(key, payload, stamp, round(t_s * 1e9))
+        for key, msg, payload, t_s in flight_messages(veh, flight):
+            t_ns = round(t_s * 1e9)  # the sim clock: log time is sim time
+            rec.write(key, payload, t_ns, t_ns, msg["seq"], msg if key == VEHICLE_STATE.key else None)
     finally:
         rec.close()
     return dict(rec.count)

@@ -137,7 +137,7 @@ def _f18(plt, s, g, c):
 
 @fig(19, "Gimbal angles")
 def _f19(plt, s, g, c):
-    return _stack(plt, s["t_s"], [np.degrees(s["delta_y_rad"]), np.degrees(s["delta_z_rad"])],
+    return _stack(plt, s["t_s"], [np.degrees(s["delta_y_achieved_rad"]), np.degrees(s["delta_z_achieved_rad"])],
                   ["Pitch Gimbal Angle (deg)", "Yaw Gimbal Angle (deg)"], "Time (s)")
 
 

@@ -17,13 +17,21 @@ class Recorded(NamedTuple):
     """One recorded message: bytes exactly as written, with its channel's schema."""
     topic: str
     data: bytes
-    log_time: int       # ns, wall-clock receive time
+    log_time: int       # ns: sim time (in process, lockstep) or receive time (realtime)
     publish_time: int   # ns, sim time
     sequence: int
     schema_name: str
     schema_encoding: str
     schema_data: bytes
     message_encoding: str
+
+    def decode(self):
+        """The message as a dict (the contract's codec; raises MessageError naming topic and field)."""
+        from aresim.messages.types import MessageError, decode, type_for_key
+        mt = type_for_key(self.topic)
+        if mt is None:
+            raise MessageError(f"{self.topic}: not an aresim topic")
+        return decode(mt, self.data, self.topic)
 
 
 # --- keys -------------------------------------------------------------------------------------------
@@ -51,27 +59,6 @@ def _match(p, k):
 
 def matches_any(patterns, key):
     return patterns is None or any(key_matches(p, key) for p in patterns)
-
-
-# --- header ------------------------------------------------------------------------------------------
-
-_T_S = re.compile(rb'"t_s":\s*(-?(?:[0-9][0-9.eE+\-]*|Infinity)|NaN)')
-_SEQ = re.compile(rb'"seq":\s*(-?[0-9]+)')
-
-
-def header_fields(payload):
-    """(t_s, seq) of an encoded message, read without a full JSON parse; None when absent."""
-    m = _T_S.search(payload, 0, 200)
-    if m is None:
-        m = _T_S.search(payload)
-    s = _SEQ.search(payload, 0, 400)
-    if s is None:
-        s = _SEQ.search(payload)
-    try:
-        t = float(m.group(1)) if m else None
-    except ValueError:
-        t = None
-    return t, (int(s.group(1)) if s else None)
 
 
 def sim_time_ns(t_s):
@@ -192,5 +179,5 @@ def info(path):
             "attachments": attachments, "truncated": report.get("truncated", False)}
 
 
-__all__ = ["Recorded", "key_matches", "matches_any", "header_fields", "sim_time_ns", "has_summary",
+__all__ = ["Recorded", "key_matches", "matches_any", "sim_time_ns", "has_summary",
            "read_messages", "iter_records", "info"]

@@ -1,5 +1,6 @@
-"""Replay an aresim MCAP on Zenoh: the recorded bytes, republished on their topics with the recorded
-timing (the sim-time timeline: publish time) scaled by a rate, or as fast as possible.
+"""Replay an aresim MCAP on Zenoh: the recorded bytes of the contract's channels, republished on their
+topics with the recorded timing (the sim-time timeline: publish time) scaled by a rate, or as fast
+as possible.
 
 Messages go out in file order (the recorder's receive order), each no earlier than
 ``start + (publish_time - t0) / rate``; the schedule never runs backwards, so a message whose sim
@@ -66,14 +67,18 @@ def wait_for_subscribers(pubs, timeout_s):
 def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=None, loop=False, topics=None,
            logger=None, progress=False, stop=None, wait_s=0.0, linger_s=0.3):
     """Republish a recording. ``session``: an open Zenoh session (None: publish nothing, e.g. to only
-    feed ``logger``, a ``recording.rerun_log.RerunLogger``). Returns {"published": n, "per_topic": {...},
+    feed ``logger``, a ``aresim.recording.rerun_log.RerunLogger``). Returns {"published": n, "per_topic": {...},
     "wall_s": s, "loops": k}."""
     if not max_speed and not (rate and rate > 0):
         raise ValueError("rate must be > 0 (or use max_speed)")
     stop = stop or threading.Event()
     start_ns = None if start_s is None else round(start_s * 1e9)
     end_ns = None if end_s is None else round(end_s * 1e9)
-    msgs = list(read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns))
+    from aresim.messages.types import type_for_key
+    # the contract's channels only: the derived ones (the Foxglove transform) are the recorder's
+    # work from the vehicle state, and a live recorder derives them again
+    msgs = [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns)
+            if type_for_key(m.topic) is not None]
     per_topic = {}
     out = {"published": 0, "per_topic": per_topic, "wall_s": 0.0, "loops": 0, "matched": None}
     if not msgs:
@@ -90,14 +95,14 @@ def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=No
         prog.enabled = False
     decode_msg = None
     if logger is not None:
-        from messages.types import decode as _decode, type_for_key
+        from aresim.messages.types import decode as _decode, type_for_key
 
         def decode_msg(m):
             mt = type_for_key(m.topic)
             if mt is None:
                 return None
             try:
-                return _decode(mt, m.data, m.topic, finite=False)
+                return _decode(mt, m.data, m.topic)
             except ValueError:
                 return None
     wall_start = time.monotonic()

@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .site_frame import dcm_bi, launch_frame, quat_xyzw
+
 # --- Rerun analytics off, the rerun CLI ----------------------------------------------------------
 
 _ANALYTICS_DONE = False
@@ -287,7 +289,8 @@ def _vehicle_flex(vehicle_toml=None):
     try:
         import tomllib
         if vehicle_toml is None:
-            vehicle_toml = (Path(__file__).resolve().parent.parent / "aresim" / "data" / "ares_i.toml").read_bytes()
+            from aresim.vehicle import DEFAULT_VEHICLE
+            vehicle_toml = DEFAULT_VEHICLE.read_bytes()
         doc = tomllib.loads(vehicle_toml.decode("utf-8"))
         phi = np.asarray(doc["flex"]["phi"]["value"], float)
         if phi.shape == (3, 6):
@@ -298,48 +301,6 @@ def _vehicle_flex(vehicle_toml=None):
     phi[2, 0::2] = (0.00628, -0.00626, 0.00768)
     phi[1, 1::2] = (0.00628, -0.00626, -0.00767)
     return phi
-
-
-# --- attitude ------------------------------------------------------------------------------------------
-
-def dcm_bi(q):
-    """C^{B/I} (inertial -> body components) of a scalar-last quaternion, as aresim.models.quat.dcm."""
-    q1, q2, q3, q4 = q
-    return np.array([
-        [1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 + q3 * q4), 2 * (q1 * q3 - q2 * q4)],
-        [2 * (q1 * q2 - q3 * q4), 1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 + q1 * q4)],
-        [2 * (q1 * q3 + q2 * q4), 2 * (q2 * q3 - q1 * q4), 1 - 2 * (q1 * q1 + q2 * q2)]])
-
-
-def launch_frame(r_eci):
-    """C^{L/I}: rows east, north, up at the position r_eci (ECI, z the Earth's axis)."""
-    up = np.asarray(r_eci, float)
-    up = up / np.linalg.norm(up)
-    east = np.cross([0.0, 0.0, 1.0], up)
-    if np.linalg.norm(east) < 1e-9:
-        east = np.array([1.0, 0.0, 0.0])
-    east /= np.linalg.norm(east)
-    north = np.cross(up, east)
-    return np.vstack([east, north, up])
-
-
-def quat_xyzw(m):
-    """Unit quaternion (x, y, z, w) of a rotation matrix (active: v_parent = m v_child)."""
-    t = np.trace(m)
-    if t > 0:
-        s = math.sqrt(t + 1.0) * 2
-        w, x, y, z = 0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
-        w, x, y, z = (m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
-    elif m[1, 1] > m[2, 2]:
-        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
-        w, x, y, z = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s
-    else:
-        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
-        w, x, y, z = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s
-    q = np.array([x, y, z, w])
-    return q / np.linalg.norm(q)
 
 
 def error_angles_deg(q_err):
@@ -400,7 +361,7 @@ def recorded_vehicle(mcap_path):
 # --- the logger ------------------------------------------------------------------------------------------
 
 class RerunLogger:
-    """Log decoded aresim messages (dicts of ``messages.types.decode``) to a RecordingStream."""
+    """Log decoded aresim messages (dicts of ``aresim.messages.types.decode``) to a RecordingStream."""
 
     TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
 
@@ -542,7 +503,7 @@ class RerunLogger:
             c_lb = self._frame @ dcm_bi(m["q_bi"]).T
             self._rotation("/world/vehicle", t, quat_xyzw(c_lb))
             sc("/rates", t, *np.degrees(m["omega_b_rad_s"]))
-            sc("/gimbal/achieved", t, math.degrees(m["delta_y_rad"]), math.degrees(m["delta_z_rad"]))
+            sc("/gimbal/achieved", t, math.degrees(m["delta_y_achieved_rad"]), math.degrees(m["delta_z_achieved_rad"]))
             sc("/bending/eta", t, *m["eta"])
             sc("/bending/eta_dot", t, *m["eta_dot"])
             if self._bent is not None:
@@ -567,7 +528,7 @@ class RerunLogger:
                 self._phase = m["phase"]
         elif topic == "ares/control/command":
             sc("/attitude_error", t, *error_angles_deg(m["q_err"]))
-            sc("/gimbal/command", t, math.degrees(m["delta_y_rad"]), math.degrees(m["delta_z_rad"]))
+            sc("/gimbal/command", t, math.degrees(m["delta_y_cmd_rad"]), math.degrees(m["delta_z_cmd_rad"]))
         else:
             return
         self.logged += 1
@@ -578,7 +539,7 @@ class RerunLogger:
 def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
     """Write an .rrd with the Rerun view of an MCAP recording (sim_time timeline, default
     blueprint). Returns the number of messages logged."""
-    from messages.types import decode, type_for_key
+    from aresim.messages.types import decode, type_for_key
 
     from .reader import read_messages
     viewer = start_rerun(f"save:{rrd_path}", app_id=app_id)
@@ -591,7 +552,7 @@ def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
         if mt is None:
             continue
         try:
-            d = decode(mt, m.data, m.topic, finite=False)
+            d = decode(mt, m.data, m.topic)
         except ValueError:
             continue
         logger.log(m.topic, d)

@@ -1,19 +1,31 @@
-"""MCAP writing: one channel per topic with its JSON Schema registered once, chunked and compressed.
+"""MCAP writing: one channel per topic, protobuf-encoded, with the contract's FileDescriptorSet as the
+schema of every message (registered once per message type), chunked and zstd-compressed.
 
-Log time is the wall-clock time the message was received (or produced, in process); publish time is
-the sim time, as the recorder issue asks, so tools can order by either.
+Publish time is the sim time. Log time is the sim time too where the run's clock is sim time (in
+process, lockstep), so that a 20 s flight spans 20 s in Foxglove; in a real-time run it is the time
+the recorder received the message.
 """
 import json
 
 from mcap.writer import CompressionType, Writer
 
-from messages.types import type_for_key
+from aresim.messages.types import file_descriptor_set, type_for_key
+
+
+_FDS = []
+
+
+def _contract_fds():
+    if not _FDS:
+        _FDS.append(file_descriptor_set())
+    return _FDS[0]
 
 
 class McapRecorder:
     """Append encoded messages to an MCAP file, registering schemas and channels on first use."""
 
-    def __init__(self, path, metadata=None, attachments=(), chunk_size=1 << 20, flush_new_channels=False):
+    def __init__(self, path, metadata=None, attachments=(), chunk_size=1 << 20, flush_new_channels=False,
+                 omega_e_rad_s=None):
         self._f = open(path, "wb")
         self._flush_new_channels = flush_new_channels
         self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
@@ -21,34 +33,59 @@ class McapRecorder:
         self._schemas = {}
         self._channels = {}
         self.count = {}
+        self._site = None
+        if omega_e_rad_s is not None:  # every vehicle state also as foxglove.FrameTransform (foxglove.py)
+            from .foxglove import SiteTransform
+            self._site = SiteTransform(omega_e_rad_s)
         if metadata:
             self._w.add_metadata("aresim.run", {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in metadata.items()})
         for name, data in attachments:
             self._w.add_attachment(create_time=0, log_time=0, name=name, media_type="application/toml", data=data)
 
     def channel(self, key):
-        if key not in self._channels:
+        ch = self._channels.get(key)
+        if ch is None:
             mt = type_for_key(key)
             if mt is None:
                 raise KeyError(f"no message type for topic {key}")
-            if mt.name not in self._schemas:
-                self._schemas[mt.name] = self._w.register_schema(name=mt.name, encoding="jsonschema",
-                                                                 data=mt.schema_bytes())
-            self._channels[key] = self._w.register_channel(topic=key, message_encoding="json",
-                                                           schema_id=self._schemas[mt.name])
+            ch = self.register(key, mt.name)
+        return ch
+
+    def register(self, key, schema_name, fds=None):
+        """Register a protobuf channel (``fds``: its FileDescriptorSet, default the contract's)."""
+        if schema_name not in self._schemas:
+            self._schemas[schema_name] = self._w.register_schema(
+                name=schema_name, encoding="protobuf", data=fds if fds is not None else _contract_fds())
+        if key not in self._channels:
+            self._channels[key] = self._w.register_channel(topic=key, message_encoding="protobuf",
+                                                           schema_id=self._schemas[schema_name])
             self.count[key] = 0
         return self._channels[key]
 
-    def write(self, key, payload, log_time_ns, publish_time_ns, sequence=0):
+    def write(self, key, payload, log_time_ns, publish_time_ns, sequence=0, state=None):
+        """Append a message. ``state``: the decoded vehicle state (dict or protobuf), for its transform
+        (written when the recorder was given the Earth's rate of the run)."""
         new = key not in self._channels
         ch = self.channel(key)
         self._w.add_message(channel_id=ch, log_time=int(log_time_ns), data=bytes(payload),
                             publish_time=int(publish_time_ns), sequence=int(sequence) & 0xFFFFFFFF)
         self.count[key] += 1
+        if state is not None and self._site is not None:
+            self._write_transform(log_time_ns, publish_time_ns, sequence, state)
         if new and self._flush_new_channels:
             # A channel's first chunk carries its schema and channel records: put it on disk at once,
             # so that a file cut short by a crash still declares every channel it holds messages of.
             self.flush()
+
+    def _write_transform(self, log_time_ns, publish_time_ns, sequence, state):
+        from . import foxglove
+        new = foxglove.TOPIC not in self._channels
+        if new:
+            self.register(foxglove.TOPIC, foxglove.SCHEMA, foxglove.schema_bytes())
+        self._w.add_message(channel_id=self._channels[foxglove.TOPIC], log_time=int(log_time_ns),
+                            data=self._site.payload(publish_time_ns, state), publish_time=int(publish_time_ns),
+                            sequence=int(sequence) & 0xFFFFFFFF)
+        self.count[foxglove.TOPIC] += 1
 
     def add_metadata(self, name, data):
         """A further metadata record (string values), e.g. statistics written before close()."""

@@ -2,12 +2,11 @@
 
     python tests/fuzz_inject.py BASE_PORT N_PORTS COUNT SECONDS SEED
 
-Kinds, in turn: random bytes, truncated JSON of a valid message, wrong types (string, bool, null,
-float frame, short array, nested object), oversized (> 64 KiB), NaN / Inf / 1e999 inside otherwise
-valid JSON, missing fields, a JSON array. Every payload is invalid for its topic; its frame is -1
-(never newer than a real one), so that a node that parses only part of a message (the controller
-reads two fields of the state) is not disturbed by one it may accept. Prints one JSON line
-{"sent": {topic: n}, "oversized": {topic: n}, "kinds": {kind: n}} at the end.
+Kinds, in turn: random bytes, a valid message cut short, a field sent with the wrong wire type,
+oversized (> 64 KiB, an unknown field), NaN / Inf in a number or an array, a missing field, an array
+of the wrong length, a string too long. Every payload is invalid for its topic; its frame is -1
+(never newer than a real one). Prints one JSON line {"sent": {topic: n}, "oversized": {topic: n},
+"kinds": {kind: n}} at the end.
 
 ``FUZZ_KINDS=random,truncated,...`` restricts the kinds; ``FUZZ_DUMP=1`` prints the (length, kind)
 of every payload on ares/vehicle/state first.
@@ -17,6 +16,7 @@ delivered (and now and then a neighbouring one with it); without the oversized k
 arrives.
 """
 import json
+import math
 import os
 import random
 import sys
@@ -25,23 +25,23 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from messages.types import ALL, STATUS  # noqa: E402
-from nodes.common import zenoh_open  # noqa: E402
+from aresim.messages.types import ALL, STATUS  # noqa: E402
+from aresim.nodes.common import zenoh_open  # noqa: E402
 
 NODES = ("dynamics", "sensors", "guidance", "controller")
 
 
 def valid(mt, node=None):
     m = {}
-    for name, kind, _u, _d in mt.all_fields:
-        if kind == "f64":
-            m[name] = 0.5
-        elif kind == "i64":
-            m[name] = 1
-        elif kind == "str":
-            m[name] = node or "x"
+    for f in mt.fields:
+        if f.count:
+            m[f.name] = [0.25] * f.count
+        elif f.kind == "f64":
+            m[f.name] = 0.5
+        elif f.kind == "i64":
+            m[f.name] = 1
         else:
-            m[name] = [0.25] * int(kind[4:-1])
+            m[f.name] = node or "x"
     m["frame"] = -1
     m["stamp_ns"] = time.time_ns()
     if "q_meas_bi" in m:
@@ -49,43 +49,71 @@ def valid(mt, node=None):
     return m
 
 
+def raw(mt, m):
+    """Wire bytes of a dict without the contract's checks (what a foreign publisher can send)."""
+    pb = mt.cls()
+    for k, v in m.items():
+        if isinstance(v, list):
+            getattr(pb, k).extend(v)
+        else:
+            setattr(pb, k, v)
+    return pb.SerializeToString()
+
+
+def _varint(n):
+    out = bytearray()
+    while True:
+        b, n = n & 0x7F, n >> 7
+        out.append(b | (0x80 if n else 0))
+        if not n:
+            return bytes(out)
+
+
 def mutate(rng, mt, kind, node=None):
     m = valid(mt, node)
-    fields = [f for f in mt.all_fields if f[0] != "frame"]
-    name, fk, _u, _d = rng.choice(fields)
+    fields = [f for f in mt.fields if f.name != "frame"]
+    f = rng.choice(fields)
+    number = mt.cls.DESCRIPTOR.fields_by_name[f.name].number
     if kind == "random":
         return rng.randbytes(rng.randint(0, 2000))
     if kind == "truncated":
-        b = json.dumps(m).encode()
+        b = raw(mt, m)
         return b[:rng.randint(0, len(b) - 1)]
-    if kind == "wrong_type":
-        bad = {"f64": ["abc", True, None, [1.0], {"a": 1}], "i64": ["1", 1.5, False, None],
-               "str": [1, None, ["a"], "x" * 300]}.get(fk, [[1.0], "abc", [True] * 3, [None] * 3, 5.0])
-        if fk.startswith("f64["):
-            n = int(fk[4:-1])
-            bad = [[0.0] * (n - 1), [0.0] * (n + 1), ["a"] * n, [True] * n, 5.0]
-        m[name] = rng.choice(bad)
-        if rng.random() < 0.2:
-            m["frame"] = -1.0  # a float frame
-        return json.dumps(m).encode()
+    if kind == "wrong_type":  # the field again, as a varint where a double or a length-delimited value goes
+        del m[f.name]
+        wire = 0 if f.kind != "i64" else 5
+        value = _varint(7) if wire == 0 else b"\x00\x00\x80\x3f"
+        return raw(mt, m) + _varint(number << 3 | wire) + value
     if kind == "oversized":
-        m["pad"] = "x" * (65536 + rng.randint(1, 50_000))
-        return json.dumps(m).encode()
+        pad = rng.randbytes(65536 + rng.randint(1, 50_000))
+        return raw(mt, m) + _varint(999 << 3 | 2) + _varint(len(pad)) + pad
     if kind == "nonfinite":
-        bad = rng.choice(["NaN", "Infinity", "-Infinity", "1e999"])
-        fs = [f for f in fields if f[1].startswith("f64")]
-        name, fk, _u, _d = rng.choice(fs)
-        m[name] = "@@" if fk == "f64" else ["@@"] + [0.0] * (int(fk[4:-1]) - 1)
-        return json.dumps(m).replace('"@@"', bad).encode()
+        f = rng.choice([x for x in fields if x.kind.startswith("f64")])
+        bad = rng.choice([math.nan, math.inf, -math.inf])
+        m[f.name] = [bad] + [0.0] * (f.count - 1) if f.count else bad
+        return raw(mt, m)
     if kind == "missing":
-        del m[name]
-        return json.dumps(m).encode()
-    if kind == "array":
-        return json.dumps(list(m.values())).encode()
+        del m[f.name]
+        return raw(mt, m)
+    if kind == "length":
+        arrays = [x for x in fields if x.count] or [f]
+        f = rng.choice(arrays)
+        if not f.count:  # a message without arrays: drop a field instead
+            del m[f.name]
+        else:
+            m[f.name] = [0.0] * rng.choice([0, f.count - 1, f.count + 1, 3 * f.count])
+        return raw(mt, m)
+    if kind == "long_string":
+        strings = [x for x in fields if x.kind == "str"]
+        if not strings:  # a message without strings: a field cut in its middle
+            b = raw(mt, m)
+            return b[:-1]
+        m[rng.choice(strings).name] = "x" * rng.randint(65, 400)
+        return raw(mt, m)
     raise ValueError(kind)
 
 
-KINDS = ("random", "truncated", "wrong_type", "oversized", "nonfinite", "missing", "array")
+KINDS = ("random", "truncated", "wrong_type", "oversized", "nonfinite", "missing", "length", "long_string")
 
 
 def main():

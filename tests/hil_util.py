@@ -7,19 +7,19 @@ import sys
 import time
 from pathlib import Path
 
-from launch.launcher import free_port_base
+from aresim.launch.launcher import free_port_base
 
 ROOT = Path(__file__).resolve().parent.parent
 START_TIMEOUT = 400.0  # a cold numba cache compiles for 30-60 s per process (more on a loaded machine)
 
 
 class Proc:
-    """``python -m aresim_cli ARGS`` in a subprocess, stdout+stderr in a file."""
+    """``python -m aresim.cli ARGS`` in a subprocess, stdout+stderr in a file."""
 
     def __init__(self, tmp_path, *args, name="launch"):
         self.log = tmp_path / f"{name}.log"
         self._f = open(self.log, "w")
-        self.proc = subprocess.Popen([sys.executable, "-m", "aresim_cli", *args], cwd=ROOT, stdout=self._f,
+        self.proc = subprocess.Popen([sys.executable, "-m", "aresim.cli", *args], cwd=ROOT, stdout=self._f,
                                      stderr=subprocess.STDOUT)
         self.t_exit = None
 

@@ -273,7 +273,7 @@ def test_columns_are_the_nesc_names():
 # command line
 
 def test_cli_rejects_bad_case_number(capsys):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     for bad in ("0", "11", "x"):
         assert main(["checkcase", bad]) == 2
         err = capsys.readouterr().err
@@ -283,7 +283,7 @@ def test_cli_rejects_bad_case_number(capsys):
 
 
 def test_cli_writes_nesc_csv(tmp_path, capsys):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     out = tmp_path / "case6.csv"
     rc = main(["checkcase", "6", "--out", str(out)])
     assert rc == 0
@@ -297,7 +297,7 @@ def test_cli_writes_nesc_csv(tmp_path, capsys):
 
 
 def test_cli_plots(tmp_path):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     assert main(["checkcase", "1", "--plots", str(tmp_path), "--out", str(tmp_path / "c1.csv")]) == 0
     for name in ("checkcase_01.png", "checkcase_01_dev.png"):
         assert (tmp_path / name).stat().st_size > 10_000
@@ -317,7 +317,7 @@ def test_shipped_reference_is_the_published_data():
 
 
 def test_missing_reference_is_reported(tmp_path, monkeypatch, capsys):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     monkeypatch.setenv("ARESIM_NESC_DIR", str(tmp_path / "nowhere"))
     ok, why = available()
     assert not ok and "ARESIM_NESC_DIR" in why

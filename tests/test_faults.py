@@ -10,7 +10,7 @@ import json
 import pytest
 
 from hil_util import Proc, launch
-from recording.reader import read_messages
+from aresim.recording.reader import read_messages
 
 pytestmark = [pytest.mark.hil, pytest.mark.slow]
 
@@ -40,7 +40,7 @@ def test_killed_node_with_restart_never_stops_the_run_and_the_recording_keeps_ev
     assert 0 <= detect < 2.0, detect
     assert s["restarts"] == []
     assert s["recording"]["counts"] is not None, "the recording was not finished"
-    msgs = [json.loads(m.data) for m in read_messages(rec, topics=["ares/vehicle/state"])]
+    msgs = [m.decode() for m in read_messages(rec, topics=["ares/vehicle/state"])]
     frames, seqs = [m["frame"] for m in msgs], [m["seq"] for m in msgs]
     assert seqs == list(range(len(seqs))), "a state message is missing from the recording"
     assert frames[0] == 0 and frames[-1] >= 300, (frames[0], frames[-1])  # >= 3 s of flight at 100 Hz
@@ -165,9 +165,9 @@ def test_sensor_outage_triggers_the_controllers_stale_policy(tmp_path):
     (r,) = s["restarts"]
     c = s["nodes"]["controller"]
     assert r["node"] == "sensors" and c["stale_policy"] == "zero", (r, c)
-    cmds = [json.loads(m.data) for m in read_messages(rec, topics=["ares/control/command"])]
+    cmds = [m.decode() for m in read_messages(rec, topics=["ares/control/command"])]
     out = [m for m in cmds if r["at_flight_s"] + 0.1 < m["t_s"] < r["back_at_flight_s"] - 0.1]
-    assert len(out) > 20 and all(m["held"] == 1 and m["delta_y_rad"] == 0.0 and m["delta_z_rad"] == 0.0
+    assert len(out) > 20 and all(m["held"] == 1 and m["delta_y_cmd_rad"] == 0.0 and m["delta_z_cmd_rad"] == 0.0
                                  for m in out), out[:3]
     assert c["stale_policy_cycles"] >= len(out)
     late = [m for m in cmds if m["t_s"] > r["back_at_flight_s"] + 0.5]

@@ -31,7 +31,7 @@ def _recorded(path):
 
 @pytest.mark.hil
 def test_malformed_payloads_on_every_topic_are_rejected_and_counted(tmp_path):
-    from messages.types import CONTROL_COMMAND, STATUS, VEHICLE_STATE, decode
+    from aresim.messages.types import CONTROL_COMMAND, STATUS, VEHICLE_STATE, decode
     seconds = max(6.0, COUNT / 1500.0)
     duration = seconds + 5.0
     rec = tmp_path / "fuzz.mcap"
@@ -67,9 +67,12 @@ def test_malformed_payloads_on_every_topic_are_rejected_and_counted(tmp_path):
     lost = {t: close(n, t) for n, t in (("sensors", "ares/vehicle/state"), ("dynamics", "ares/control/command"),
                                          ("controller", "ares/sensors/imu"), ("controller", "ares/guidance/command"))}
     print(f"not delivered (oversized on the low-latency transport): {lost} of oversized {over}")
-    # the controller parses the header and two fields of the state: it rejects the payloads that
-    # break those (the rest it cannot see, and their frame -1 is never used)
-    assert 0 < rej["controller"].get("ares/vehicle/state", 0) <= sent["ares/vehicle/state"], rej
+    # the controller sees only what a flight computer sees: it never subscribes to the true state
+    assert "ares/vehicle/state" not in rej["controller"], rej
+    # the recorder applies the same contract: what it refused is counted, nothing invalid is written
+    from aresim.recording.reader import info
+    rec_rej = json.loads(info(rec)["metadata"]["aresim.recorder"]["rejected"])
+    assert all(sent[t] - 2 * over[t] <= rec_rej.get(t, 0) <= sent[t] for t in sent), (rec_rej, sent)
     msgs = _recorded(rec)
     # the status heartbeat carries the counts: they rise during the run
     for node, topic in (("sensors", "ares/vehicle/state"), ("dynamics", "ares/control/command")):
@@ -82,37 +85,22 @@ def test_malformed_payloads_on_every_topic_are_rejected_and_counted(tmp_path):
             if m["node"] == node and m["pid"] > 0 and m["frame"] >= 0:
                 sts.append(m["rejected"])
         assert sts[0] < sts[-1] and sts[-1] == rej[node][topic], (node, sts[0], sts[-1])
-    # NaN / Inf never reaches the actuator: every command the controller published (frame >= 0;
-    # the injected ones carry frame -1 and the recorder keeps what decodes, non-finite included) is
-    # finite, and so is every gimbal angle the dynamics applied
+    # nothing malformed reached the recording: every recorded message meets the contract (finite
+    # numbers included), and every one is a real one (the injected ones carry frame -1)
     n = round(duration * 100)
-    cmds = [decode(CONTROL_COMMAND, d, finite=False) for d in msgs["ares/control/command"]
-            if _decodes(CONTROL_COMMAND, d)]
-    real = [m for m in cmds if m["frame"] >= 0]
-    assert len(real) >= 0.99 * n, (len(real), n)  # realtime publishers drop rather than block: nearly all
-    for m in real:
-        for k in ("delta_y_rad", "delta_z_rad", "t_rcs_ftlbf", "delta_y_achieved_rad", "delta_z_achieved_rad"):
-            assert math.isfinite(m[k]), m
-    states = [decode(VEHICLE_STATE, d, finite=False) for d in msgs["ares/vehicle/state"] if _decodes(VEHICLE_STATE, d)]
-    real = [m for m in states if m["frame"] >= 0]
-    assert len(real) >= 0.99 * n
-    assert all(math.isfinite(m["delta_y_rad"]) and math.isfinite(m["delta_z_rad"]) for m in real)
-
-
-def _decodes(mt, data):
-    from messages.types import MessageError, decode
-    try:
-        decode(mt, data, finite=False)
-        return True
-    except MessageError:
-        return False
+    cmds = [decode(CONTROL_COMMAND, d) for d in msgs["ares/control/command"]]
+    assert len(cmds) >= 0.99 * n and all(m["frame"] >= 0 for m in cmds), (len(cmds), n)
+    assert all(math.isfinite(m[k]) for m in cmds for k in ("delta_y_cmd_rad", "delta_z_cmd_rad", "t_rcs_cmd_ftlbf"))
+    states = [decode(VEHICLE_STATE, d) for d in msgs["ares/vehicle/state"]]
+    assert len(states) >= 0.99 * n and all(m["frame"] >= 0 for m in states)
+    print(f"recorder rejected: {rec_rej}")
 
 
 # --- bad input before anything starts --------------------------------------------------------------------
 
 def _cli(*args, timeout=120):
     t = time.monotonic()
-    p = subprocess.run([sys.executable, "-m", "aresim_cli", *args], cwd=ROOT, capture_output=True, text=True,
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", *args], cwd=ROOT, capture_output=True, text=True,
                        timeout=timeout)
     return p, time.monotonic() - t
 
@@ -134,12 +122,12 @@ BAD_LAUNCH = [
     ('[launch]\nheartbeat_timeout_s = -1.0\n', ["heartbeat_timeout_s", "positive"]),
     ('[launch\nclock = "realtime"\n', ["not valid TOML"]),
     ('[lunch]\n', ["unknown table", "lunch"]),
-    ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nrate = 100\n', ["unknown field", "rate"]),
-    ('[[node]]\nname = "a b"\nmodule = "nodes.sensors"\n', ["name"]),
+    ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nrate = 100\n', ["unknown field", "rate"]),
+    ('[[node]]\nname = "a b"\nmodule = "aresim.nodes.sensors"\n', ["name"]),
     ('[[node]]\nname = "a"\n', ["module"]),
-    ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nrate_hz = "fast"\n', ["rate_hz"]),
-    ('[zenoh]\nbase_port = 70000\n[[node]]\nname = "a"\nmodule = "nodes.sensors"\n', ["base_port", "70000"]),
-    ('[zenoh]\nmode = "router"\n[[node]]\nname = "a"\nmodule = "nodes.sensors"\n', ["mode", "router"]),
+    ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nrate_hz = "fast"\n', ["rate_hz"]),
+    ('[zenoh]\nbase_port = 70000\n[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\n', ["base_port", "70000"]),
+    ('[zenoh]\nmode = "router"\n[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\n', ["mode", "router"]),
     ('[launch]\nrestart = "always"\n', ["restart", "always"]),
     ('[launch]\nrestart = "on-failure"\n', ["on-failure", "realtime"]),
     ('[[fault]]\nnode = "zz"\ndelay_ms = 1.0\n', ["unknown node", "zz"]),
@@ -148,15 +136,15 @@ BAD_LAUNCH = [
     ('[[fault]]\nnode = "a"\ndrop = 2.0\n', ["drop", "probability"]),
     ('[[fault]]\nnode = "a"\nkill_at_s = -1\n', ["kill_at_s", ">= 0"]),
     ('[[fault]]\ndrop = 0.1\n', ["node"]),
-    ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nenv = { ARESIM_FAULTS = "{bad" }\n', ["ARESIM_FAULTS", "not JSON"]),
-    ('[[node]]\nname = "a"\nmodule = "nodes.sensors"\nmax_restarts = -2\n', ["max_restarts"]),
+    ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nenv = { ARESIM_FAULTS = "{bad" }\n', ["ARESIM_FAULTS", "not JSON"]),
+    ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nmax_restarts = -2\n', ["max_restarts"]),
 ]
 
 
 @pytest.mark.parametrize("text,words", BAD_LAUNCH, ids=[w[0] for _t, w in BAD_LAUNCH])
 def test_bad_launch_file_is_one_clear_line(tmp_path, text, words):
     cfg = tmp_path / "bad.toml"
-    cfg.write_text(text if "[[node]]" in text or "TOML" in words[0] else text + '\n[[node]]\nname = "a"\nmodule = "nodes.sensors"\n')
+    cfg.write_text(text if "[[node]]" in text or "TOML" in words[0] else text + '\n[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\n')
     p, dt = _cli("launch", "--config", str(cfg), "--port-base", "auto")
     err = _one_line_error(p, *words)
     assert "bad.toml" in err or "not valid TOML" in err, err

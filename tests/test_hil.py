@@ -73,7 +73,7 @@ def _start_realtime(tmp_path, duration="60"):
     la.wait_for("starting the realtime clock")
     time.sleep(1.0)  # the realtime clock starts realtime_lead_s after the start message
     kids = la.children()
-    assert {f"nodes.{n}" for n in NODES} <= set(kids), kids
+    assert {f"aresim.nodes.{n}" for n in NODES} <= set(kids), kids
     return la, kids
 
 
@@ -81,7 +81,7 @@ def test_sigkill_in_realtime_fails_within_2s_naming_the_node(tmp_path):
     la, kids = _start_realtime(tmp_path)
     run_id = run_id_of(kids.values())
     t0 = time.monotonic()
-    os.kill(kids["nodes.sensors"], signal.SIGKILL)
+    os.kill(kids["aresim.nodes.sensors"], signal.SIGKILL)
     rc = la.wait(15)
     dt = la.t_exit - t0
     log = la.text()
@@ -97,7 +97,7 @@ def test_sigstop_in_realtime_is_detected_by_the_heartbeat(tmp_path):
     la, kids = _start_realtime(tmp_path)
     run_id = run_id_of(kids.values())
     t0 = time.monotonic()
-    os.kill(kids["nodes.dynamics"], signal.SIGSTOP)
+    os.kill(kids["aresim.nodes.dynamics"], signal.SIGSTOP)
     rc = la.wait(15)
     dt = la.t_exit - t0
     log = la.text()

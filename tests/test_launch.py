@@ -15,21 +15,23 @@ from pathlib import Path
 
 import pytest
 
-from hil_util import START_TIMEOUT, Proc, processes_of_run, run_id_of, running
-from launch.launcher import free_port_base, recording_counts
-from launch.verify import compare, recorded_messages, reference_messages
+from hil_util import Proc, processes_of_run, run_id_of, running
+from aresim.launch.launcher import free_port_base, recording_counts
+from aresim.launch.verify import compare, recorded_messages, reference_messages
 
 ROOT = Path(__file__).resolve().parent.parent
 
 INJECT = r"""
 import json, sys, time
 sys.path.insert(0, %(root)r)
-from nodes.common import zenoh_open
+from aresim.nodes.common import zenoh_open
 base, n, count = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 s = zenoh_open({"mode": "peer", "listen": [],
                 "connect": ["tcp/127.0.0.1:%%d" %% (base + i) for i in range(n)]})
 time.sleep(0.5)
-bad = [b"garbage", b'{"t_s": 1.0}', b'[1,2,3]', b'{"t_s":1.0,"frame":3,"seq":0,"stamp_ns":0,"q_meas_bi":[1,2]}']
+# not protobuf, a header alone, a float where the frame goes, a quaternion of 2 elements
+bad = [b"\xff\xffgarbage", bytes.fromhex("09000000000000f03f"), bytes.fromhex("09000000000000f03f11"),
+       bytes.fromhex("09000000000000f03f1003180020002a100000000000000000000000000000f03f")]
 for i in range(count):
     for key in ("ares/vehicle/state", "ares/sensors/imu", "ares/control/command", "ares/guidance/command"):
         s.put(key, bad[i %% len(bad)])
@@ -59,11 +61,13 @@ def inject(base, n, count=20):
 
 def status_pids(path):
     from mcap.reader import make_reader
+
+    from aresim.messages.types import STATUS, decode
     pids = {}
     with open(path, "rb") as f:
         for _s, ch, msg in make_reader(f).iter_messages():
             if ch.topic.endswith("/status"):
-                m = json.loads(msg.data)
+                m = decode(STATUS, msg.data)
                 pids.setdefault(m["node"], set()).add(m["pid"])
     return pids
 
@@ -103,27 +107,11 @@ def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, v
     assert not s["left_running"]
 
 
-def test_basic_recorder_and_short_lockstep(tmp_path, veh):
-    """The fallback recorder records a short lockstep flight completely (bit-identical too)."""
-    from aresim.flight import simulate
-    cfg = tmp_path / "basic.toml"
-    cfg.write_text((ROOT / "launch" / "reference.toml").read_text() + '\n[record]\nmodule = "nodes.basic_recorder"\n')
-    rec = tmp_path / "basic.mcap"
-    la = Launch(tmp_path, "--config", str(cfg), "--duration", "5", "--record", str(rec))
-    rc = la.wait()
-    assert rc == 0, la.text()
-    counts = recording_counts(rec)
-    assert counts["ares/vehicle/state"] == 501 and counts["ares/control/command"] == 500
-    assert counts["ares/guidance/command"] == 50 and counts["ares/sensors/imu"] == 500
-    res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, 5.0)))
-    assert all(r["identical"] for r in res.values()), res
-
-
 def test_lockstep_with_wind_and_sensor_noise_is_bit_identical(tmp_path):
     """The wind profile and the sensor noise reach every node: gust wind, noise seed 7."""
     from aresim import vehicle
     from aresim.flight import simulate
-    from aresim_cli.cmd_run import sensor_dispersion
+    from aresim.cli.cmd_run import sensor_dispersion
     rec = tmp_path / "gust.mcap"
     la = Launch(tmp_path, "--duration", "4", "--wind", "gust", "--sensor-noise", "--noise-seed", "7",
                 "--record", str(rec))
@@ -195,8 +183,8 @@ def test_realtime_30s_rates_within_one_percent(tmp_path, veh):
 
 # --- failures ---------------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("module", ["nodes.dynamics", "nodes.sensors", "nodes.guidance", "nodes.controller",
-                                    "recorder"])
+@pytest.mark.parametrize("module", ["aresim.nodes.dynamics", "aresim.nodes.sensors", "aresim.nodes.guidance",
+                                    "aresim.nodes.controller", "recorder"])
 def test_sigkill_of_any_node_fails_the_launch_within_2s(tmp_path, module):
     la = Launch(tmp_path, "--clock", "lockstep", "--record", str(tmp_path / "k.mcap"))
     la.wait_for("starting the lockstep clock")
@@ -211,7 +199,7 @@ def test_sigkill_of_any_node_fails_the_launch_within_2s(tmp_path, module):
     rc = la.wait(10)
     dt = la.t_exit - t0
     log = la.text()
-    name = "recorder" if module == "recorder" else module.split(".")[1]
+    name = "recorder" if module == "recorder" else module.rsplit(".", 1)[1]
     assert rc != 0
     assert dt < 2.0, (dt, log)
     assert f"FAILED: node '{name}'" in log and "SIGKILL" in log, log
@@ -226,7 +214,7 @@ def test_sigstopped_node_is_named_and_killed_within_2s(tmp_path):
     time.sleep(0.3)
     kids = la.children()
     t0 = time.monotonic()
-    os.kill(kids["nodes.controller"], signal.SIGSTOP)
+    os.kill(kids["aresim.nodes.controller"], signal.SIGSTOP)
     rc = la.wait(10)
     dt = la.t_exit - t0
     log = la.text()
@@ -268,7 +256,7 @@ def test_ctrl_c_stops_everything_cleanly(tmp_path):
 def test_startup_failure_is_named(tmp_path):
     cfg = tmp_path / "broken.toml"
     cfg.write_text((ROOT / "launch" / "reference.toml").read_text() +
-                   '\n[[node]]\nname = "ghost"\nmodule = "nodes.does_not_exist"\n')
+                   '\n[[node]]\nname = "ghost"\nmodule = "aresim.nodes.does_not_exist"\n')
     la = Launch(tmp_path, "--config", str(cfg))
     rc = la.wait(120)
     assert rc == 1

@@ -8,8 +8,8 @@ import subprocess
 
 import pytest
 
-from launch.launcher import free_port_base, recording_counts
-from launch.verify import compare, recorded_messages, reference_messages
+from aresim.launch.launcher import free_port_base, recording_counts
+from aresim.launch.verify import compare, recorded_messages, reference_messages
 
 from test_launch import ROOT, Launch
 
@@ -24,7 +24,7 @@ def _netns_possible():
 
 @pytest.fixture
 def hosts():
-    from launch import netns
+    from aresim.launch import netns
     if not _netns_possible():
         pytest.skip("network namespaces need root and iproute2")
     names = netns.up(2)

@@ -107,7 +107,7 @@ def test_numeric_steps_converge(veh, op60):
 
 
 def test_cli_linearize_json(tmp_path):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     buf = io.StringIO()
     png = tmp_path / "pz.png"
     with redirect_stdout(buf):
@@ -124,6 +124,6 @@ def test_cli_linearize_json(tmp_path):
 
 
 def test_cli_linearize_bad_time():
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     assert main(["linearize", "--time", "400"]) == 2
     assert main(["linearize", "--time", "nan"]) == 2

@@ -1,4 +1,4 @@
-"""launch.linkem: the order-preserving schedule, the CLI, TCP round trips, a Zenoh link through it."""
+"""aresim.launch.linkem: the order-preserving schedule, the CLI, TCP round trips, a Zenoh link through it."""
 import json
 import os
 import random
@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from launch import linkem
+from aresim.launch import linkem
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -24,7 +24,7 @@ def free_port():
 
 
 def start_relay(*args):
-    proc = subprocess.Popen([sys.executable, "-m", "launch.linkem", *map(str, args)], cwd=ROOT,
+    proc = subprocess.Popen([sys.executable, "-m", "aresim.launch.linkem", *map(str, args)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     if line.strip() != "ready":
@@ -128,7 +128,7 @@ def test_bad_arguments(argv, option, capsys):
 
 
 def test_bad_arguments_process_no_traceback():
-    r = subprocess.run([sys.executable, "-m", "launch.linkem", "--listen", "1", "--to", "2",
+    r = subprocess.run([sys.executable, "-m", "aresim.launch.linkem", "--listen", "1", "--to", "2",
                         "--delay-ms", "fast"], cwd=ROOT, capture_output=True, text=True, timeout=10)
     assert r.returncode == 2 and "--delay-ms" in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
@@ -206,7 +206,7 @@ def test_two_pairs_burst_order_and_sigint(tmp_path):
 def test_listen_in_use_exits_2():
     with socket.create_server(("127.0.0.1", 0)) as busy:
         argv = ["--listen", str(busy.getsockname()[1]), "--to", "2", "--delay-ms", "1"]
-        r = subprocess.run([sys.executable, "-m", "launch.linkem", *argv], cwd=ROOT,
+        r = subprocess.run([sys.executable, "-m", "aresim.launch.linkem", *argv], cwd=ROOT,
                            capture_output=True, text=True, timeout=10)
     assert r.returncode == 2 and "--listen" in r.stderr and "Traceback" not in r.stderr
 
@@ -238,7 +238,7 @@ def test_refused_target_then_retry():
 
 def test_zenoh_link_latency():
     zenoh = pytest.importorskip("zenoh")
-    from nodes.common import session_config_dict
+    from aresim.nodes.common import session_config_dict
 
     delay = 20.0
     pa, pr = free_port(), free_port()

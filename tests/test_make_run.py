@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from recording.reader import has_summary, info
+from aresim.recording.reader import has_summary, info
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA_TOPICS = ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command")

@@ -80,7 +80,7 @@ def test_doublet_nonlinear_matches_linear(veh):
 
 
 def test_cli_margins(tmp_path):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     buf = io.StringIO()
     with redirect_stdout(buf):
         rc = main(["margins", "--step", "60", "--axes", "pitch", "--out", str(tmp_path)])
@@ -93,6 +93,6 @@ def test_cli_margins(tmp_path):
 
 
 def test_cli_margins_bad_input():
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     assert main(["margins", "--step", "0"]) == 2
     assert main(["margins", "--axes", "roll"]) == 2

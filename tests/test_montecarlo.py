@@ -235,7 +235,7 @@ def test_case_summary_json(tmp_path, camp, batch):
 # ---------------------------------------------------------------------------------- CLI
 
 def test_cli_montecarlo(tmp_path, capsys):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     out = tmp_path / "mc"
     assert main(["montecarlo", "--runs", "3", "--seed", "11", "--duration", str(T_S), "--out", str(out),
                  "--no-plots", "--quiet"]) == 0
@@ -251,7 +251,7 @@ def test_cli_montecarlo(tmp_path, capsys):
 
 
 def test_cli_montecarlo_campaign_file_and_errors(tmp_path, capsys):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     local = tmp_path / "camp.toml"
     shutil.copy(REFERENCE_CAMPAIGN, local)  # vehicle = "ares_i.toml" falls back to the data directory
     assert main(["montecarlo", str(local), "--runs", "1", "--duration", "0.5", "--out", str(tmp_path / "o"),
@@ -263,7 +263,7 @@ def test_cli_montecarlo_campaign_file_and_errors(tmp_path, capsys):
 
 
 def test_cli_run_case_matches_batch(tmp_path, batch):
-    from aresim_cli.main import build_parser, main
+    from aresim.cli.main import build_parser, main
     if "--campaign" not in build_parser()._subparsers._group_actions[0].choices["run"].format_help():
         pytest.skip("aresim run has no --campaign yet (cmd_run.py patch of issue 8 not applied)")
     out = tmp_path / "case.json"

@@ -52,7 +52,7 @@ def test_dask_by_address_and_offset(client):
 
 
 def test_cli_scheduler(client, tmp_path):
-    from aresim_cli.main import main
+    from aresim.cli.main import main
     out = tmp_path / "mc"
     assert main(["montecarlo", "--runs", "2", "--seed", "21", "--duration", str(T_S), "--out", str(out),
                  "--scheduler", client.scheduler.address, "--chunk", "1", "--no-plots", "--quiet"]) == 0

@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from messages.types import IMU, VEHICLE_STATE, decode, encode
-from nodes.recorder import check_payload, zenoh_config
-from recording.reader import header_fields, info, key_matches, read_messages
+from aresim.messages.types import ALL, decode, type_for_key
+from aresim.nodes.common import is_loopback_endpoint
+from aresim.recording.reader import info, key_matches, read_messages
 
 ROOT = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location("bench_recorder", ROOT / "bench" / "bench_recorder.py")
@@ -24,39 +24,22 @@ _spec.loader.exec_module(bench)
 
 # --- helpers (also used by test_replay*.py and test_rerun*.py) -----------------------------------------
 
-def json_schema_ok(schema, value):
-    """A small JSON Schema check (the keywords our schemas use): True if value conforms."""
-    t = schema.get("type")
-    if t == "object":
-        if not isinstance(value, dict):
-            return False
-        if any(k not in value for k in schema.get("required", ())):
-            return False
-        return all(json_schema_ok(s, value[k]) for k, s in schema.get("properties", {}).items() if k in value)
-    if t == "number":
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    if t == "integer":
-        return isinstance(value, int) and not isinstance(value, bool)
-    if t == "string":
-        return isinstance(value, str)
-    if t == "array":
-        if not isinstance(value, list):
-            return False
-        if len(value) < schema.get("minItems", 0) or len(value) > schema.get("maxItems", len(value)):
-            return False
-        return all(json_schema_ok(schema.get("items", {}), v) for v in value)
-    return True
-
-
 def every_message_decodes_from_its_schema(path):
-    """Open with the mcap reader (summary and index), check each message against its stored schema."""
+    """Open with the mcap reader (summary and index) and decode every message with the MCAP project's
+    protobuf decoder from the schema stored in the file; the values equal aresim's own decode."""
+    from mcap_protobuf.decoder import DecoderFactory
     n = 0
     with open(path, "rb") as f:
-        reader = make_reader(f)
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
         assert reader.get_summary() is not None
-        for schema, channel, message in reader.iter_messages():
-            assert schema.encoding == "jsonschema" and channel.message_encoding == "json"
-            assert json_schema_ok(json.loads(schema.data), json.loads(message.data)), channel.topic
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            assert schema.encoding == "protobuf" and channel.message_encoding == "protobuf"
+            mt = type_for_key(channel.topic)
+            if mt is not None:
+                ours = decode(mt, message.data, channel.topic)
+                assert schema.name == mt.name
+                assert all(list(getattr(decoded, k)) == v if isinstance(v, list) else getattr(decoded, k) == v
+                           for k, v in ours.items()), channel.topic
             n += 1
     return n
 
@@ -70,7 +53,7 @@ def per_channel(path, topics=None):
 
 
 def start_recorder(out, port, *extra, name="test_recorder"):
-    cmd = [sys.executable, "-m", "nodes.recorder", "--out", str(out), "--listen", f"tcp/127.0.0.1:{port}",
+    cmd = [sys.executable, "-m", "aresim.nodes.recorder", "--out", str(out), "--listen", f"tcp/127.0.0.1:{port}",
            "--name", name, "--quiet", *extra]
     p = subprocess.Popen(cmd, cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     line = p.stdout.readline()
@@ -89,14 +72,14 @@ def stop(p, sig=signal.SIGINT, timeout=30):
 
 
 def aresim(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "aresim_cli", *args], cwd=str(ROOT), capture_output=True,
+    return subprocess.run([sys.executable, "-m", "aresim.cli", *args], cwd=str(ROOT), capture_output=True,
                           text=True, timeout=timeout)
 
 
 @pytest.fixture(scope="module")
 def flight_mcap(tmp_path_factory, veh):
     from aresim.flight import simulate
-    from recording.flight_log import write_flight
+    from aresim.recording.flight_log import write_flight
     path = tmp_path_factory.mktemp("flight") / "flight20.mcap"
     write_flight(veh, simulate(veh, 20.0), str(path), {"command": "test"})
     return path
@@ -104,30 +87,13 @@ def flight_mcap(tmp_path_factory, veh):
 
 # --- unit -----------------------------------------------------------------------------------------------
 
-def test_payload_check_agrees_with_decode():
-    good = encode(VEHICLE_STATE, {n: ([0.5] * int(k[4:-1]) if k.startswith("f64[") else (3 if k == "i64" else 1.5))
-                                  for n, k, _u, _d in VEHICLE_STATE.all_fields})
-    assert check_payload(VEHICLE_STATE, good) is not None
-    assert decode(VEHICLE_STATE, good)["seq"] == 3
-    obj = json.loads(good)
-    for bad in (dict(obj, seq=1.5), dict(obj, eta=[1.0] * 5), {k: v for k, v in obj.items() if k != "t_s"},
-                dict(obj, mach="fast"), dict(obj, frame=True)):
-        data = json.dumps(bad).encode()
-        assert check_payload(VEHICLE_STATE, data) is None
-        with pytest.raises(ValueError):
-            decode(VEHICLE_STATE, data)
-    assert check_payload(IMU, b"not json") is None
-    assert header_fields(b'{"t_s":12.34,"frame":1234,"seq":77,"stamp_ns":1}') == (12.34, 77)
-
-
 def test_key_matching_and_loopback_only():
     assert key_matches("ares/**", "ares/vehicle/state") and key_matches("ares/*/status", "ares/dynamics/status")
     assert not key_matches("ares/*", "ares/vehicle/state") and key_matches("**", "anything/at/all")
-    conf = json.loads(zenoh_config(["tcp/127.0.0.1:7447"]))
-    assert conf["mode"] == "peer" and conf["scouting"]["multicast"]["enabled"] is False
-    assert conf["listen"]["endpoints"] == ["tcp/127.0.0.1:0"]
-    with pytest.raises(ValueError):
-        zenoh_config(listen=["tcp/0.0.0.0:7447"])
+    for ep in ("tcp/127.0.0.1:7447", "udp/127.3.4.5:1", "tcp/[::1]:7447", "tcp/localhost:0"):
+        assert is_loopback_endpoint(ep), ep
+    for ep in ("tcp/0.0.0.0:7447", "tcp/[::]:7447", "tcp/10.0.0.1:7447", "tcp/example.org:7447", "garbage"):
+        assert not is_loopback_endpoint(ep), ep
 
 
 # --- the node ---------------------------------------------------------------------------------------------
@@ -137,7 +103,7 @@ def test_replay_max_into_recorder_is_byte_identical(tmp_path, flight_mcap):
     source's bytes, in order, none missing; the file is complete, indexed, and decodes from its schemas."""
     out = tmp_path / "rec.mcap"
     port = bench.free_port()
-    rec = subprocess.Popen([sys.executable, "-m", "aresim_cli", "record", "--out", str(out), "--listen",
+    rec = subprocess.Popen([sys.executable, "-m", "aresim.cli", "record", "--out", str(out), "--listen",
                             f"tcp/127.0.0.1:{port}", "--name", "rec_a", "--meta", "purpose=test"],
                            cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert rec.stdout.readline().strip() == "ready"
@@ -161,10 +127,10 @@ def test_replay_max_into_recorder_is_byte_identical(tmp_path, flight_mcap):
     assert len(topics) == len(set(topics))
     assert len({sc.name for sc in s.schemas.values()}) == len(s.schemas)
     assert s.statistics.chunk_count > 3
-    for m in read_messages(out):
-        t_s, seq = header_fields(m.data)
-        assert m.publish_time == round(t_s * 1e9) and m.sequence == seq
-        assert m.log_time > json.loads(m.data)["stamp_ns"] or m.topic == "ares/rec_a/status"
+    for m in read_messages(out, topics=[mt.key for mt in ALL] + ["ares/rec_a/status"]):
+        d = m.decode()
+        assert m.publish_time == round(d["t_s"] * 1e9) and m.sequence == d["seq"]
+        assert m.log_time > d["stamp_ns"] or m.topic == "ares/rec_a/status"  # receive time (standalone)
     meta = info(out)["metadata"]
     run = meta["aresim.run"]
     import hashlib
@@ -179,7 +145,7 @@ def test_replay_max_into_recorder_is_byte_identical(tmp_path, flight_mcap):
 def test_unknown_keys_and_bad_payloads_are_counted_and_skipped(tmp_path):
     import zenoh
 
-    from nodes.recorder import open_session
+    from aresim.nodes.recorder import open_session
     out = tmp_path / "rec.mcap"
     port = bench.free_port()
     rec = start_recorder(out, port, "--no-status")
@@ -224,6 +190,7 @@ def test_no_drops_at_default_rates(tmp_path):
     expect = {}
     for topic, seq, _stamp in sent:
         expect.setdefault(topic, []).append(seq)
+    expect["ares/vehicle/transform"] = expect["ares/vehicle/state"]  # one derived transform per state
     assert got == expect  # every sequence number of every topic, in order
     st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
     assert sum(st["missed_by_seq"].values()) == 0
@@ -251,7 +218,7 @@ def test_sigkill_then_recover_keeps_99_percent(tmp_path):
     assert r.returncode == 0, r.stderr
     sent = json.loads(report.read_text())["sent"]
     before = {(t, s) for t, s, stamp in sent if stamp < t_kill}
-    recovered = [(m.topic, m.sequence) for m in read_messages(fixed)]
+    recovered = [(m.topic, m.sequence) for m in read_messages(fixed) if m.topic != "ares/vehicle/transform"]
     assert len(recovered) == len(set(recovered))
     assert set(recovered) <= {(t, s) for t, s, _ in sent}
     kept = len(before & set(recovered)) / len(before)
@@ -287,7 +254,7 @@ def test_sigterm_and_duration_finish_the_file(tmp_path):
 def test_no_drops_over_a_full_real_time_ascent(tmp_path, veh):
     """A whole ascent (128 s) replayed at real time into the recorder: nothing dropped (by seq)."""
     from aresim.flight import simulate
-    from recording.flight_log import write_flight
+    from aresim.recording.flight_log import write_flight
     src = tmp_path / "full.mcap"
     write_flight(veh, simulate(veh), str(src), {"command": "test"})
     out = tmp_path / "rec.mcap"

@@ -1,5 +1,4 @@
 """aresim run: MCAP channels, schemas, exact float round trip, CLI behaviour."""
-import json
 import subprocess
 import sys
 
@@ -7,8 +6,8 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from messages.types import ALL, decode, type_for_key
-from recording.flight_log import write_flight
+from aresim.messages.types import ALL, VEHICLE_STATE, decode, file_descriptor_set, type_for_key
+from aresim.recording.flight_log import write_flight
 
 
 @pytest.fixture(scope="module")
@@ -23,20 +22,22 @@ def short_recording(tmp_path_factory, veh):
 def test_channels_rates_and_schemas(short_recording):
     path, f, counts = short_recording
     assert counts == {"ares/vehicle/state": 301, "ares/sensors/imu": 300, "ares/guidance/command": 30,
-                      "ares/control/command": 300}
+                      "ares/control/command": 300, "ares/vehicle/transform": 301}
     with open(path, "rb") as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
-        assert {s.name for s in summary.schemas.values()} == {m.name for m in ALL}
-        assert all(s.encoding == "jsonschema" for s in summary.schemas.values())
+        assert {s.name for s in summary.schemas.values()} == {m.name for m in ALL} | {"foxglove.FrameTransform"}
+        assert all(s.encoding == "protobuf" for s in summary.schemas.values())
         n = 0
-        for schema, channel, message in reader.iter_messages():
+        for schema, channel, message in reader.iter_messages(topics=[mt.key for mt in ALL]):
             mt = type_for_key(channel.topic)
-            assert json.loads(schema.data)["title"] == mt.name
-            decode(mt, message.data, channel.topic)
-            assert message.publish_time == round(json.loads(message.data)["t_s"] * 1e9)
+            assert schema.data == file_descriptor_set()
+            assert schema.name == mt.name and channel.message_encoding == "protobuf"
+            d = decode(mt, message.data, channel.topic)
+            # in process the clock is the sim clock: log time and publish time are both sim time
+            assert message.publish_time == message.log_time == round(d["t_s"] * 1e9)
             n += 1
-        assert n == sum(counts.values())
+        assert n == sum(counts.values()) - counts["ares/vehicle/transform"]
         meta = list(reader.iter_metadata())
         assert meta and "vehicle_sha256" in meta[0].metadata
         assert [a.name for a in reader.iter_attachments()] == ["ares_i.toml"]
@@ -45,7 +46,7 @@ def test_channels_rates_and_schemas(short_recording):
 def test_floats_round_trip_exactly(short_recording):
     path, f, _ = short_recording
     with open(path, "rb") as fh:
-        states = [json.loads(m.data) for _s, _c, m in make_reader(fh).iter_messages(topics=["ares/vehicle/state"])]
+        states = [decode(VEHICLE_STATE, m.data) for _s, _c, m in make_reader(fh).iter_messages(topics=["ares/vehicle/state"])]
     r = np.array([s["r_eci_ft"] for s in states])
     assert np.array_equal(r, f.x[:, 0:3])
     eta = np.array([s["eta"] for s in states])
@@ -54,11 +55,11 @@ def test_floats_round_trip_exactly(short_recording):
 
 def test_cli_run_and_plot(tmp_path):
     out = tmp_path / "r.mcap"
-    r = subprocess.run([sys.executable, "-m", "aresim_cli", "run", "--duration", "2", "--out", str(out)],
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "run", "--duration", "2", "--out", str(out)],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert "altitude_ft=" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "aresim_cli", "plot", str(out), "--out", str(tmp_path / "figs")],
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "plot", str(out), "--out", str(tmp_path / "figs")],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert len(list((tmp_path / "figs").glob("fig*.png"))) == 18
@@ -71,7 +72,59 @@ def test_cli_run_and_plot(tmp_path):
     (["plot", "/nonexistent.mcap", "--out", "/tmp/x"], "no such recording"),
 ])
 def test_cli_bad_input_is_one_line(args, needle):
-    r = subprocess.run([sys.executable, "-m", "aresim_cli", *args], capture_output=True, text=True, timeout=300)
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", *args], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2
     assert needle in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_foxglove_transform_channel_is_the_flight_seen_from_the_pad(tmp_path, veh):
+    """Every vehicle state also goes out as foxglove.FrameTransform (launch_site -> body, metres), in
+    Foxglove's own schema: at lift-off at the origin, nose up; then up by the altitude gained (less
+    the Earth's curvature over the ground covered), toward the flight azimuth of 45 deg."""
+    import math
+
+    from mcap_protobuf.decoder import DecoderFactory
+
+    from aresim.flight import simulate
+    path = tmp_path / "tf.mcap"
+    counts = write_flight(veh, simulate(veh, 60.0), str(path))
+    assert counts["ares/vehicle/transform"] == counts["ares/vehicle/state"] == 6001
+    states, tfs = {}, {}
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, ch, m, d in reader.iter_decoded_messages(topics=["ares/vehicle/state", "ares/vehicle/transform"]):
+            (tfs if ch.topic.endswith("transform") else states)[m.log_time] = d
+            if ch.topic.endswith("transform"):
+                assert schema.name == "foxglove.FrameTransform" and schema.encoding == "protobuf"
+                assert (d.parent_frame_id, d.child_frame_id) == ("launch_site", "body")
+                assert d.timestamp.seconds * 10**9 + d.timestamp.nanos == m.log_time
+    assert tfs.keys() == states.keys()
+    t0 = tfs[0]
+    assert (t0.translation.x, t0.translation.y, t0.translation.z) == (0.0, 0.0, 0.0)
+    q = t0.rotation  # the body x axis (nose) in the site frame: straight up at lift-off
+    nose_up = 2 * (q.x * q.z - q.w * q.y)  # third row, first column of the rotation matrix
+    assert nose_up == pytest.approx(1.0, abs=1e-3)
+    alt0_m = states[0].altitude_ft * 0.3048
+    for t_ns in (20 * 10**9, 40 * 10**9, 60 * 10**9):
+        p, s = tfs[t_ns].translation, states[t_ns]
+        ground = math.hypot(p.x, p.y)
+        drop = ground ** 2 / (2 * 6.37e6)  # the curvature under the ground covered
+        assert p.z == pytest.approx(s.altitude_ft * 0.3048 - alt0_m - drop, abs=2.0 + 0.1 * drop)
+        if ground > 1500:  # the track: 42 deg at 20-40 s, 44 deg at 60 s, 44.9 deg at burnout (measured)
+            assert math.degrees(math.atan2(p.x, p.y)) == pytest.approx(45.0, abs=2.0)
+
+
+def test_site_pose_by_quaternions_equals_the_matrix_product():
+    from aresim.recording.site_frame import SiteFrame, quat_xyzw
+    rng = np.random.default_rng(7)
+    site = SiteFrame(7.2921e-5, 28.6, [1.8e7, 8.0e6, 1.0e7])
+    for _ in range(500):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        r, t = rng.normal(size=3) * 2e7, rng.uniform(0.0, 200.0)
+        p, qq = site.pose(t, r, q)
+        p_ref, m_ref = site.pose_matrix(t, r, q)
+        q_ref = quat_xyzw(m_ref)
+        assert np.abs(np.array(p) - p_ref).max() < 1e-7  # ft, on 2e7 ft
+        assert min(np.abs(np.array(qq) - q_ref).max(), np.abs(np.array(qq) + q_ref).max()) < 1e-14

@@ -7,8 +7,8 @@ import time
 import pytest
 from mcap.reader import make_reader
 
-from recording.reader import has_summary, info, read_messages
-from recording.recover import recover
+from aresim.recording.reader import has_summary, info, read_messages
+from aresim.recording.recover import recover
 from test_recorder import ROOT, aresim, bench, flight_mcap, per_channel, start_recorder, stop  # noqa: F401
 
 
@@ -27,7 +27,8 @@ def test_rate_and_window(tmp_path, flight_mcap):
     assert "replay [" in r.stderr and "rate 4x" in r.stderr  # the progress line
     src = [m for m in read_messages(flight_mcap) if 2.0 <= m.publish_time / 1e9 <= 6.0]
     got = list(read_messages(out))
-    assert len(got) == len(src) == 4 * 310 + 4  # frames 200..599, and at t = 6 s all four topics
+    # frames 200..599 and at t = 6 s all four topics, and the recorder's transform of every state
+    assert len(got) == len(src) == 4 * 410 + 5
     assert min(m.publish_time for m in got) == 2_000_000_000 and max(m.publish_time for m in got) == 6_000_000_000
     # recorded timing: receive times follow the sim timeline / 4
     span = (got[-1].log_time - got[0].log_time) / 1e9
@@ -38,7 +39,7 @@ def test_rate_and_window(tmp_path, flight_mcap):
 def test_timeline_is_sim_time_not_log_time(tmp_path, flight_mcap):
     """The in-process flight was written in 0.1 s of wall time; replay at rate 10 of 1 s of sim time
     still takes 0.1 s per sim second, as the publish times say."""
-    from recording.replay import replay
+    from aresim.recording.replay import replay
     t0 = time.monotonic()
     res = replay(flight_mcap, None, rate=10.0, start_s=0.0, end_s=1.0, progress=None)
     wall = time.monotonic() - t0
@@ -49,7 +50,7 @@ def test_topics_filter_and_loop(tmp_path, flight_mcap):
     out = tmp_path / "rec.mcap"
     port = bench.free_port()
     rec = start_recorder(out, port, "--no-status")
-    p = subprocess.Popen([sys.executable, "-m", "aresim_cli", "replay", str(flight_mcap), "--rate", "20", "--end",
+    p = subprocess.Popen([sys.executable, "-m", "aresim.cli", "replay", str(flight_mcap), "--rate", "20", "--end",
                           "0.5", "--loop", "--topics", "ares/guidance/*", "--connect", f"tcp/127.0.0.1:{port}"],
                          cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(2.5)
@@ -80,8 +81,8 @@ def test_replay_errors(flight_mcap):
 def test_recover_torn_files_keeps_a_prefix(tmp_path, flight_mcap):
     """Cut a recorder-style file (small chunks) anywhere: recovery keeps every whole chunk before the
     cut, bytes and times intact, and writes a complete file."""
-    from recording.writer import McapRecorder
-    src = list(read_messages(flight_mcap))
+    from aresim.recording.writer import McapRecorder
+    src = [m for m in read_messages(flight_mcap) if m.topic != "ares/vehicle/transform"]
     path = tmp_path / "small_chunks.mcap"
     rec = McapRecorder(str(path), metadata={"k": "v"}, attachments=[("a.toml", b"x = 1\n")], flush_new_channels=True)
     rec.flush()

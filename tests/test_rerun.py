@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from recording.rerun_log import (dcm_bi, disable_analytics, launch_frame, log_mcap_to_rrd, parse_mode, quat_xyzw,
-                                 rerun_cli, rerun_env)
-from recording.reader import read_messages
+from aresim.recording.rerun_log import disable_analytics, log_mcap_to_rrd, parse_mode, rerun_cli, rerun_env
+from aresim.recording.site_frame import dcm_bi, launch_frame, quat_xyzw
+from aresim.recording.reader import read_messages
 from test_recorder import ROOT, aresim, bench, flight_mcap  # noqa: F401
 
 
@@ -78,8 +78,8 @@ def test_gimbal_series_match_the_recording(flight_rrd, flight_mcap):
     num = r"[-+0-9.eE]+"
     logged = {round(_iso_s(t) * 100): (float(a), float(b))
               for t, a, b in re.findall(rf"(P[0-9DTHMS.]+)\s+┆\s+\[({num}), ({num})\]", r.stdout)}
-    truth = {round(m.publish_time / 1e7): tuple(np.degrees([json.loads(m.data)["delta_y_rad"],
-                                                              json.loads(m.data)["delta_z_rad"]]))
+    truth = {round(m.publish_time / 1e7): tuple(np.degrees([m.decode()["delta_y_achieved_rad"],
+                                                              m.decode()["delta_z_achieved_rad"]]))
              for m in read_messages(flight_mcap, topics=["ares/vehicle/state"])}
     assert len(logged) > 590
     assert max(abs(v[0]) for v in logged.values()) > 0.01
@@ -89,7 +89,7 @@ def test_gimbal_series_match_the_recording(flight_rrd, flight_mcap):
 
 def test_attitude_in_the_launch_frame(flight_mcap):
     """At lift-off the nose (body x) points up in the launch frame; quaternions are unit and match."""
-    state = [json.loads(m.data) for m in read_messages(flight_mcap, topics=["ares/vehicle/state"])]
+    state = [m.decode() for m in read_messages(flight_mcap, topics=["ares/vehicle/state"])]
     frame = launch_frame(state[0]["r_eci_ft"])
     assert np.allclose(frame @ frame.T, np.eye(3), atol=1e-12)
     c_lb = frame @ dcm_bi(state[0]["q_bi"]).T
@@ -111,7 +111,7 @@ def test_modes_and_analytics():
     for bad in ("save:", "web", ""):
         with pytest.raises(ValueError):
             parse_mode(bad)
-    from nodes.viewer import viewer_node_args
+    from aresim.nodes.viewer import viewer_node_args
     assert viewer_node_args("serve") == ["--rerun", "serve", "--hz", "30"]
     disable_analytics()
     cfg = Path(os.environ.get("XDG_CONFIG_HOME") or Path.home() / ".config") / "rerun" / "analytics.json"
@@ -123,7 +123,7 @@ def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flig
     verifies, holds <= 30 Hz of sim time per series."""
     rrd = tmp_path / "live.rrd"
     port = bench.free_port()
-    v = subprocess.Popen([sys.executable, "-m", "nodes.viewer", "--rerun", f"save:{rrd}", "--listen",
+    v = subprocess.Popen([sys.executable, "-m", "aresim.nodes.viewer", "--rerun", f"save:{rrd}", "--listen",
                           f"tcp/127.0.0.1:{port}"], cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     assert v.stdout.readline().strip() == "ready"
@@ -175,7 +175,7 @@ def test_served_web_viewer_renders_in_headless_chromium(tmp_path, flight_mcap):
     from PIL import Image
     from playwright.sync_api import sync_playwright
     port = bench.free_port()
-    v = subprocess.Popen([sys.executable, "-m", "nodes.viewer", "--rerun", "serve", "--listen", f"tcp/127.0.0.1:{port}"],
+    v = subprocess.Popen([sys.executable, "-m", "aresim.nodes.viewer", "--rerun", "serve", "--listen", f"tcp/127.0.0.1:{port}"],
                          cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert v.stdout.readline().strip() == "ready"

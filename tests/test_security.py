@@ -1,4 +1,4 @@
-"""Zenoh security (launch.security): user/password authentication, TLS with mutual authentication and
+"""Zenoh security (aresim.launch.security): user/password authentication, TLS with mutual authentication and
 access control, proved with real sessions on loopback in this one process (forking a process that
 holds a Zenoh session hangs), plus the checks of the ``[zenoh.security]`` table."""
 import json
@@ -11,8 +11,8 @@ import pytest
 
 zenoh = pytest.importorskip("zenoh")
 
-from launch.security import SecurityError, apply_security, make_test_pki, parse_security  # noqa: E402
-from nodes.common import session_config_dict  # noqa: E402
+from aresim.launch.security import SecurityError, apply_security, make_test_pki, parse_security  # noqa: E402
+from aresim.nodes.common import session_config_dict  # noqa: E402
 
 ARRIVE_S = 5.0   # a sample that should cross does so in milliseconds; this only bounds a failure
 SILENT_S = 1.5   # how long a refused link is watched; the positive control shows it is long enough

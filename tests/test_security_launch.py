@@ -12,7 +12,7 @@ pytestmark = [pytest.mark.hil, pytest.mark.slow]
 
 
 def _secured_launch_file(tmp_path):
-    from launch.security import make_test_pki
+    from aresim.launch.security import make_test_pki
     pki = make_test_pki(tmp_path / "pki")
     users = tmp_path / "users.txt"
     users.write_text("aresim:right-password\n")
@@ -37,7 +37,7 @@ def _watcher(port, sec):
     """A tool's session joining the mesh: it connects to the launcher and to every node."""
     import zenoh
 
-    from nodes.common import session_config_dict
+    from aresim.nodes.common import session_config_dict
     conf = session_config_dict({"mode": "peer", "listen": [], "security": sec,
                                 "connect": [f"tls/127.0.0.1:{port + i}" for i in range(5)]})
     ses = zenoh.open(zenoh.Config.from_json5(json.dumps(conf)))
@@ -48,7 +48,7 @@ def _watcher(port, sec):
 
 @pytest.mark.skipif(shutil.which("openssl") is None, reason="needs the openssl command for the test PKI")
 def test_secured_mesh_flies_and_refuses_wrong_credentials(tmp_path):
-    from launch.security import parse_security
+    from aresim.launch.security import parse_security
     cfg, pki, users = _secured_launch_file(tmp_path)
     la = launch(tmp_path, "--config", str(cfg), "--duration", "12")
     la.wait_for("starting the realtime clock")

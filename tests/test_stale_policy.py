@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from messages.types import CONTROL_COMMAND, decode, encode
-from nodes.controller import Controller
+from aresim.messages.types import CONTROL_COMMAND, decode, encode
+from aresim.nodes.controller import Controller
 
 
 class _Pub:
@@ -40,23 +40,21 @@ def test_stale_imu_holds_or_zeroes_the_gimbal(veh, policy):
     x = veh.x0
     qc = x[6:10].copy()
     c.latest["guidance"] = (0, qc)
-    c.latest["state"] = (0, (0.0, 0.0))
     # a small attitude error so that the command is not zero
     meas = np.concatenate([x[6:10] + np.array([0.0, 0.002, 0.0, 0.0]), x[10:13]])
     for k in range(10):
         if k < 4:  # the sensors stop after frame 3
             c.latest["imu"] = (k, meas)
-        c.latest["state"] = (k, (0.0, 0.0))
         c.tick(k)
     out = [decode(CONTROL_COMMAND, encode(CONTROL_COMMAND, m))
            for m in c.pub.sent]
-    fresh = out[3]["delta_y_rad"]
+    fresh = out[3]["delta_y_cmd_rad"]
     assert fresh != 0.0 and out[3]["held"] == 0
     for m in out[4:7]:  # 1-3 cycles old: within the limit, the controller still uses it
         assert m["held"] == 0
     for m in out[7:]:  # older than 3 cycles: the policy acts and says so in the held flag
         assert m["held"] == 1
-        assert m["delta_y_rad"] == (0.0 if policy == "zero" else out[6]["delta_y_rad"])
+        assert m["delta_y_cmd_rad"] == (0.0 if policy == "zero" else out[6]["delta_y_cmd_rad"])
     assert c.report()["stale_policy_cycles"] == 3
 
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from launch import timing
+from aresim.launch import timing
 
 
 def test_rate_and_period_jitter():
@@ -44,12 +44,13 @@ def test_e2e_matches_frames():
 
 
 def test_peek_header():
-    from messages import from_model
-    from messages.types import IMU, encode
+    from aresim.messages import from_model
+    from aresim.messages.types import IMU, encode
     m = from_model.imu(from_model.header(12.340000000000001, 1234, 77, 1_734_155_555_123_456_789), [0.0] * 7)
-    assert timing.peek_header(encode(IMU, m)) == (1234, 77, 1_734_155_555_123_456_789)
-    assert timing.peek_header(b"garbage") is None
-    assert timing.peek_header(b'{"frame":"x","seq":1,"stamp_ns":2}') is None
+    assert timing.peek_header(IMU.key, encode(IMU, m))[:3] == (1234, 77, 1_734_155_555_123_456_789)
+    assert timing.peek_header(IMU.key, b"garbage") is None
+    assert timing.peek_header(IMU.key, encode(IMU, m)[:-2]) is None
+    assert timing.peek_header("ares/no/such", encode(IMU, m)) is None
 
 
 def test_sleep_lateness_with_a_fake_clock():
@@ -92,7 +93,7 @@ def test_analyse_report_keys():
 
 
 def test_overruns_are_matched_to_machine_stalls():
-    from launch.timing import in_stalls, sleep_lateness_us
+    from aresim.launch.timing import in_stalls, sleep_lateness_us
     p = 10_000_000
     stalls = [(1_000 * p, 25 * p // 10)]  # the floor's wake-up due at 10 s came 25 ms late
     # due 1 period before, inside, 1 period after the late wake-up: in; 3 periods before / after: out
@@ -116,8 +117,7 @@ def test_overruns_are_matched_to_machine_stalls():
 
 
 def test_e2e_pairs_each_sample_with_the_first_command_that_used_it():
-    from launch.timing import e2e_ms
-    from nodes.common import peek_frame
+    from aresim.launch.timing import e2e_ms
     ms = 1_000_000
     imu_f = np.array([0, 1, 2, 3])
     imu_st = imu_f * 10 * ms
@@ -131,5 +131,3 @@ def test_e2e_pairs_each_sample_with_the_first_command_that_used_it():
     assert f.tolist() == [0, 2] and np.allclose(lat, [11.0, 11.0])
     f, lat = e2e_ms(imu_f, imu_st, ctl_f, ctl_rx)  # default: command k used sample k
     assert f.tolist() == [0, 1, 2, 3] and np.allclose(lat, 1.0)
-    assert peek_frame(b'{"frame":3,"held":0,"imu_frame":17}', b'"imu_frame":', last=True) == 17
-    assert peek_frame(b'{"frame":3}', b'"imu_frame":', last=True) is None

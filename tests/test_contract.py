@@ -1,0 +1,142 @@
+"""The message contract (messages/aresim.proto) and its one codec: bits, presence, lengths, finiteness,
+the names of what is wrong, and the .proto as the only definition."""
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from google.protobuf import descriptor_pb2
+
+from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, STATUS, VEHICLE_STATE, MessageError, check,
+                                   decode, encode, file_descriptor_set, parse)
+
+TYPES = ALL + (STATUS,)
+
+
+def sample_message(mt, seed=0):
+    rng = np.random.default_rng(seed)
+    m = {}
+    for f in mt.fields:
+        if f.count:
+            m[f.name] = [float(v) for v in rng.normal(size=f.count) * 1e4]
+        elif f.kind == "f64":
+            m[f.name] = float(rng.normal() * 1e4)
+        elif f.kind == "i64":
+            m[f.name] = int(rng.integers(-10**12, 10**12))
+        else:
+            m[f.name] = "pitch_program"
+    return m
+
+
+def test_committed_code_is_generated_from_the_proto():
+    p = subprocess.run([sys.executable, "-m", "aresim.messages.generate", "--check"], capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_fields_carry_units_and_lengths_from_the_proto():
+    f = {x.name: x for x in VEHICLE_STATE.fields}
+    assert tuple(x.name for x in VEHICLE_STATE.fields[:4]) == HEADER_NAMES
+    assert (f["r_eci_ft"].kind, f["r_eci_ft"].unit, f["r_eci_ft"].count) == ("f64[3]", "ft", 3)
+    assert (f["q_bi"].count, f["eta"].unit, f["stamp_ns"].kind) == (4, "in", "i64")
+    assert "scalar last" in f["q_bi"].doc
+    assert len(VEHICLE_STATE.fields) == 30 and VEHICLE_STATE.name == "aresim.VehicleState"
+    names = {x.name for x in CONTROL_COMMAND.fields}
+    assert {"delta_y_cmd_rad", "delta_z_cmd_rad", "t_rcs_cmd_ftlbf"} <= names
+    assert not names & {x.name for x in VEHICLE_STATE.body}  # a command and an achieved value never share a name
+
+
+@pytest.mark.parametrize("mt", TYPES, ids=lambda m: m.name)
+def test_round_trip_is_bit_exact(mt):
+    for seed in range(20):
+        m = sample_message(mt, seed)
+        m[mt.fields[0].name] = 0.1 + seed * 1e-17  # floats that JSON-like text would have to print exactly
+        b = encode(mt, m)
+        d = decode(mt, b)
+        assert d == m and [type(d[k]) for k in m] == [type(m[k]) for k in m]
+        assert parse(mt, b).SerializeToString() == b
+    # extreme values are values, not errors
+    m = sample_message(mt)
+    for f in mt.fields:
+        if f.kind == "f64":
+            m[f.name] = 1.7e308
+        elif f.kind == "i64":
+            m[f.name] = -2 ** 63
+    assert decode(mt, encode(mt, m)) == m
+
+
+def _bad_messages(mt):
+    good = sample_message(mt)
+    num = next(f.name for f in mt.fields if f.kind == "f64")
+    arr = next((f for f in mt.fields if f.count), None)
+    cases = {"missing": ({k: v for k, v in good.items() if k != "seq"}, "missing field 'seq'"),
+             "unknown": (dict(good, speed=1.0), "unknown field 'speed'"),
+             "nan": (dict(good, **{num: math.nan}), f"field '{num}' is not finite"),
+             "inf": (dict(good, **{num: -math.inf}), f"field '{num}' is not finite"),
+             "bool": (dict(good, **{num: True}), f"field '{num}' must be a number"),
+             "text": (dict(good, **{num: "1.0"}), f"field '{num}' must be a number"),
+             "float frame": (dict(good, frame=1.5), "field 'frame' must be a 64-bit integer"),
+             "big int": (dict(good, frame=2 ** 63), "field 'frame' must be a 64-bit integer")}
+    if arr is not None:
+        cases["short"] = (dict(good, **{arr.name: good[arr.name][:-1]}), f"'{arr.name}' must be an array of {arr.count}")
+        cases["nan in array"] = (dict(good, **{arr.name: [math.nan] * arr.count}), "holds a non-finite number")
+        cases["text in array"] = (dict(good, **{arr.name: ["x"] * arr.count}), "must hold numbers only")
+    return cases
+
+
+@pytest.mark.parametrize("mt", TYPES, ids=lambda m: m.name)
+def test_publish_refuses_what_breaks_the_contract_naming_topic_and_field(mt):
+    for what, (msg, words) in _bad_messages(mt).items():
+        with pytest.raises(MessageError) as e:
+            encode(mt, msg, "ares/some/topic")
+        assert str(e.value).startswith("ares/some/topic: ") and words in str(e.value), what
+        with pytest.raises(MessageError):
+            check(mt, msg)
+
+
+def _raw(mt, msg):
+    """The wire bytes of a message, bypassing the validator (what a foreign publisher may send)."""
+    m = mt.cls()
+    for k, v in msg.items():
+        if isinstance(v, list):
+            getattr(m, k).extend(v)
+        elif v is not None:
+            setattr(m, k, v)
+    return m.SerializeToString()
+
+
+@pytest.mark.parametrize("mt", TYPES, ids=lambda m: m.name)
+def test_receipt_refuses_what_breaks_the_contract_naming_topic_and_field(mt):
+    good = sample_message(mt)
+    num = next(f.name for f in mt.fields if f.kind == "f64")
+    arr = next((f for f in mt.fields if f.count), None)
+    cases = {"empty": (b"", "missing field"), "garbage": (b"\xff\xff\xff\xff", f"not a valid {mt.name} payload"),
+             "truncated": (encode(mt, good)[:-3], f"not a valid {mt.name} payload"),
+             "too big": (b"\x00" * 70000, "exceeds 65536"),
+             "missing": (_raw(mt, {k: v for k, v in good.items() if k != "frame"}), "missing field 'frame'"),
+             "nan": (_raw(mt, dict(good, **{num: math.nan})), f"field '{num}' is not finite")}
+    if arr is not None:
+        cases["long"] = (_raw(mt, dict(good, **{arr.name: good[arr.name] + [1.0]})), f"array of {arr.count}")
+        cases["inf in array"] = (_raw(mt, dict(good, **{arr.name: [math.inf] * arr.count})), "non-finite")
+    for what, (payload, words) in cases.items():
+        for fn in (decode, parse):
+            with pytest.raises(MessageError) as e:
+                fn(mt, payload, "ares/x")
+            assert str(e.value).startswith("ares/x: ") and words in str(e.value), (what, str(e.value))
+
+
+def test_schema_is_a_file_descriptor_set_with_the_contract():
+    fds = descriptor_pb2.FileDescriptorSet.FromString(file_descriptor_set())
+    names = [f.name for f in fds.file]
+    assert names == ["google/protobuf/descriptor.proto", "aresim.proto"]
+    messages = {m.name for m in fds.file[1].message_type}
+    assert messages == {"VehicleState", "GuidanceCommand", "Imu", "ControlCommand", "NodeStatus"}
+
+
+def test_payload_size_is_the_doubles_and_little_more():
+    m = sample_message(VEHICLE_STATE)
+    n_doubles = sum(f.count or 1 for f in VEHICLE_STATE.fields if f.kind.startswith("f64"))
+    # 8 bytes a double; a tag (1-2 bytes) per scalar; tag + length per array; 3 varints of <= 10 bytes
+    bound = 8 * n_doubles + 2 * 20 + 3 * 10 + 3 * 11
+    assert n_doubles == 59 and len(encode(VEHICLE_STATE, m)) <= bound
