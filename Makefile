@@ -46,10 +46,11 @@ lock:
 	printf 'setuptools>=77\n' | .venv-tools/bin/uv pip compile pyproject.toml - --extra test \
 	  --generate-hashes --universal --python-version 3.11 --no-header -o requirements.lock
 
-# regenerates messages/aresim_pb2.py from the contract messages/aresim.proto (grpcio-tools' protoc;
-# tests/test_contract.py fails while the committed file differs from what this writes)
+# regenerates messages/aresim_pb2.py (grpcio-tools' protoc) and messages/c/aresim_msgs.h from the
+# contract messages/aresim.proto; the tests fail while a committed file differs from what this writes
 proto: venv
 	$(PY) -m aresim.messages.generate
+	$(PY) -m aresim.messages.generate_c
 
 bench: venv
 	$(PY) bench/run_all.py

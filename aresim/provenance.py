@@ -39,6 +39,7 @@ def _portable_arg(arg, cwd):
 
 def command_line(argv, program=None, cwd=None):
     """A shell-quoted command line with every absolute path made portable (``portable_path``);
-    ``program`` replaces argv[0] (which is often an interpreter or a script path)."""
-    words = [program or Path(argv[0]).name] + [_portable_arg(a, cwd) for a in argv[1:]]
-    return shlex.join(words)
+    ``program`` (shell words, not quoted again) replaces argv[0], which is often an interpreter or a
+    script path."""
+    rest = shlex.join(_portable_arg(a, cwd) for a in argv[1:])
+    return (program or shlex.quote(Path(argv[0]).name)) + (" " + rest if rest else "")

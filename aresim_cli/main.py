@@ -53,6 +53,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         print(f"aresim {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output left (aresim info F --json | head): not an error
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

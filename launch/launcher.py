@@ -510,6 +510,18 @@ class Launch:
             os.close(self._qos)
             self._qos = None
 
+    def announce(self, mine, nodes):
+        """Put the run's loopback endpoints in the tools' registry (aresim.nodes.discovery), so that
+        ``aresim record``, ``topic``, ``view`` and ``replay`` started with no endpoint find it."""
+        from aresim.nodes import discovery
+        from aresim.nodes.common import is_loopback_endpoint
+        if self.spec.security:  # a secured run: the tools need its credentials, named explicitly
+            return
+        eps = [ep for spec in [mine, *nodes.values()] for ep in spec.get("listen", [])]
+        eps = [ep for ep in eps if ep.startswith("tcp/") and is_loopback_endpoint(ep)]
+        if eps:
+            discovery.register(eps)
+
     def open_session(self, mine):
         import zenoh
         from aresim.nodes.common import zenoh_open
@@ -921,6 +933,7 @@ class Launch:
         self.qos_held_us = None
         mine, nodes = self.endpoints()
         self.open_session(mine)
+        self.announce(mine, nodes)
         failed = None
         code = 0
         try:

@@ -144,15 +144,23 @@ def open_session(connect=(), listen=(), name=None):
     Under the launcher the launch context decides the endpoints (the arguments are ignored), the
     orphan guard is armed (SIGTERM, so that a recorder can finish its file), the ``up`` token is
     declared and the call returns once every process of the run is reachable. Standalone: a peer on
-    loopback with the given endpoints and multicast scouting off.
+    loopback (any other endpoint is refused) with multicast scouting off; it announces where it
+    listens in the registry of ``aresim.nodes.discovery`` and, given no endpoint at all, connects to
+    every node set and tool announced there.
     """
     ctx = LaunchContext()
     if not ctx.launched:  # gossip on: a tool attached to one peer learns of the others
+        from aresim.nodes import discovery
         for ep in list(connect) + list(listen):
             if not is_loopback_endpoint(ep):
                 raise ValueError(f"endpoint {ep!r} is not on loopback (standalone tools talk to this machine only)")
-        return zenoh_open({"mode": "peer", "connect": list(connect), "gossip": True,
-                           "listen": list(listen) or ["tcp/127.0.0.1:0"]})
+        if not connect and not listen:
+            connect, listen = discovery.known_endpoints(), [discovery.free_loopback_endpoint()]
+        session = zenoh_open({"mode": "peer", "connect": list(connect), "gossip": True,
+                              "listen": list(listen) or ["tcp/127.0.0.1:0"]})
+        if listen:
+            discovery.register(listen)
+        return session
     parent_guard(signal.SIGTERM)
     session = zenoh_open(ctx.zenoh)
     me = name or ctx.name

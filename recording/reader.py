@@ -161,10 +161,14 @@ def info(path):
     not): a dict."""
     report = {}
     counts, first, last = {}, None, None
-    schemas = {}
+    schemas, encodings, spans = {}, {}, {}
     for m in _stream(path, report):
         counts[m.topic] = counts.get(m.topic, 0) + 1
         schemas[m.topic] = m.schema_name
+        encodings[m.topic] = m.message_encoding
+        t = m.publish_time / 1e9
+        a, b = spans.get(m.topic, (t, t))
+        spans[m.topic] = (min(a, t), max(b, t))
         first = m.publish_time if first is None else min(first, m.publish_time)
         last = m.publish_time if last is None else max(last, m.publish_time)
     metadata, attachments = {}, []
@@ -174,6 +178,7 @@ def info(path):
         elif isinstance(rec, Attachment):
             attachments.append((rec.name, len(rec.data)))
     return {"path": str(path), "complete": has_summary(path), "counts": counts, "schemas": schemas,
+            "encodings": encodings, "spans": spans,
             "messages": sum(counts.values()), "t_first_s": None if first is None else first / 1e9,
             "t_last_s": None if last is None else last / 1e9, "metadata": metadata,
             "attachments": attachments, "truncated": report.get("truncated", False)}

@@ -1,5 +1,5 @@
-"""Replay an aresim MCAP on Zenoh: the recorded bytes of the contract's channels, republished on their
-topics with the recorded timing (the sim-time timeline: publish time) scaled by a rate, or as fast
+"""Replay an aresim MCAP on Zenoh: the recorded bytes of the data channels (state, imu, guidance,
+control), republished on their topics with the recorded timing (the sim-time timeline: publish time) scaled by a rate, or as fast
 as possible.
 
 Messages go out in file order (the recorder's receive order), each no earlier than
@@ -74,11 +74,11 @@ def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=No
     stop = stop or threading.Event()
     start_ns = None if start_s is None else round(start_s * 1e9)
     end_ns = None if end_s is None else round(end_s * 1e9)
-    from aresim.messages.types import type_for_key
-    # the contract's channels only: the derived ones (the Foxglove transform) are the recorder's
-    # work from the vehicle state, and a live recorder derives them again
-    msgs = [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns)
-            if type_for_key(m.topic) is not None]
+    from aresim.messages.types import BY_KEY
+    # the data channels only: a recorded ares/<node>/status was the health of processes long gone,
+    # and replayed it would mix with the live tools' own (a live recorder would count it as its
+    # missed messages); the Foxglove transform is the recorder's work, which a live recorder redoes
+    msgs = [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns) if m.topic in BY_KEY]
     per_topic = {}
     out = {"published": 0, "per_topic": per_topic, "wall_s": 0.0, "loops": 0, "matched": None}
     if not msgs:

@@ -1,0 +1,60 @@
+"""``aresim info FILE.mcap``: what a recording holds, as ``ros2 bag info`` says it: topics, message
+counts, rates, sim-time span, schemas and metadata."""
+import json
+import sys
+from pathlib import Path
+
+from aresim.cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("info", help="topics, counts, rates, duration and schemas of an MCAP recording")
+    p.add_argument("file", help="MCAP recording")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from aresim.recording.reader import info
+    path = Path(args.file)
+    if not path.is_file():
+        raise UserError(f"no such file: {path}")
+    with open(path, "rb") as f:
+        if f.read(8) != b"\x89MCAP0\r\n":
+            raise UserError(f"{path} is not an MCAP file (bad magic)")
+    rep = info(path)
+    if not rep["messages"]:
+        raise UserError(f"{path}: no readable message" + (" (the file is cut short: try aresim recover)"
+                                                           if rep["truncated"] else ""))
+    span = (rep["t_last_s"] - rep["t_first_s"]) if rep["t_first_s"] is not None else 0.0
+    rows = []
+    for topic in sorted(rep["counts"]):
+        n = rep["counts"][topic]
+        first, last = rep["spans"][topic]
+        rate = (n - 1) / (last - first) if n > 1 and last > first else None
+        rows.append({"topic": topic, "messages": n, "rate_hz": rate, "schema": rep["schemas"][topic],
+                     "encoding": rep["encodings"][topic]})
+    if args.json:
+        json.dump({"file": path.name, "complete": rep["complete"], "truncated": rep["truncated"],
+                   "messages": rep["messages"], "sim_time_s": [rep["t_first_s"], rep["t_last_s"]],
+                   "topics": rows, "metadata": rep["metadata"],
+                   "attachments": [{"name": n, "bytes": b} for n, b in rep["attachments"]]}, sys.stdout, indent=1)
+        print()
+        return 0
+    state = "complete" if rep["complete"] else ("cut short (aresim recover rebuilds it)" if rep["truncated"]
+                                                else "no summary (aresim recover rebuilds it)")
+    print(f"file:        {path.name} ({path.stat().st_size:,} bytes, {state})")
+    print(f"messages:    {rep['messages']:,}")
+    print(f"sim time:    {rep['t_first_s']:.3f} .. {rep['t_last_s']:.3f} s ({span:.3f} s)")
+    run_meta = rep["metadata"].get("aresim.run", {})
+    for key in ("vehicle_file", "command"):
+        if key in run_meta:
+            print(f"{key + ':':<13}{run_meta[key]}")
+    width = max(len(r["topic"]) for r in rows)
+    print(f"\n{'topic':<{width}}  {'messages':>9}  {'rate (Hz)':>9}  schema")
+    for r in rows:
+        rate = f"{r['rate_hz']:9.2f}" if r["rate_hz"] is not None else f"{'-':>9}"
+        print(f"{r['topic']:<{width}}  {r['messages']:>9,}  {rate}  {r['schema']} ({r['encoding']})")
+    if rep["attachments"]:
+        print("\nattachments: " + ", ".join(f"{n} ({b:,} bytes)" for n, b in rep["attachments"]))
+    return 0

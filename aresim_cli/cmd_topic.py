@@ -1,0 +1,152 @@
+"""``aresim topic list | echo TOPIC | hz TOPIC``: look at a running node set, as ``ros2 topic`` does.
+
+The binary messages are decoded with the contract's codec and printed as text: ``echo`` one message a
+line (field: value), ``hz`` the rate and period statistics over a sliding window, ``list`` every key
+seen in a listening window with its message type and rate.
+"""
+import math
+import signal
+import sys
+import threading
+import time
+
+from aresim.cli.main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("topic", help="list, echo or measure the rate of the node set's topics (ros2 topic)")
+    verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
+    lst = verbs.add_parser("list", help="the topics heard in a listening window, with type and rate")
+    lst.add_argument("--window", type=float, default=1.5, metavar="S", help="seconds to listen (default 1.5)")
+    echo = verbs.add_parser("echo", help="print each message of a topic, decoded")
+    echo.add_argument("topic", help="a key or key expression, e.g. ares/control/command")
+    echo.add_argument("--count", type=int, default=None, metavar="N", help="stop after N messages")
+    echo.add_argument("--fields", default=None, metavar="A,B", help="print only these fields")
+    echo.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    hz = verbs.add_parser("hz", help="the rate of a topic over a sliding window")
+    hz.add_argument("topic", help="a key, e.g. ares/sensors/imu")
+    hz.add_argument("--window", type=int, default=100, metavar="N", help="messages in the window (default 100)")
+    hz.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    for v in (lst, echo, hz):
+        v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+                       help="Zenoh endpoint of a node (default: the running node sets and tools on this machine)")
+    p.set_defaults(func=run)
+
+
+def _positive(name, v, integer=False):
+    if v is None:
+        return
+    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0) or (integer and int(v) != v):
+        raise UserError(f"--{name} must be a positive {'integer' if integer else 'number'}, got {v}")
+
+
+def _session(args):
+    from aresim.nodes.common import open_session
+    try:
+        return open_session(connect=args.connect)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+
+
+def _stop_event():
+    stop = threading.Event()
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, lambda *_: stop.set())
+    return stop
+
+
+def _format(msg, fields=None):
+    def val(v):
+        if isinstance(v, float):
+            return repr(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(repr(x) for x in v) + "]"
+        return str(v)
+    keys = fields or [k for k in msg if not k.startswith("_")]
+    return "  ".join(f"{k}: {val(msg[k])}" for k in keys)
+
+
+def run(args):
+    from aresim.messages.types import MessageError, decode, type_for_key
+    for name in ("window", "duration", "count"):
+        _positive(name, getattr(args, name, None), integer=name == "count" or (name == "window" and args.verb == "hz"))
+    stop = _stop_event()
+    session = _session(args)
+    lock = threading.Lock()
+    try:
+        if args.verb == "list":
+            seen = {}
+
+            def on(sample):
+                with lock:
+                    seen.setdefault(str(sample.key_expr), []).append(time.monotonic())
+            session.declare_subscriber("ares/**", on)
+            stop.wait(args.window)
+            if not seen:
+                print(f"aresim topic list: no message heard in {args.window:g} s (is a node set running?)",
+                      file=sys.stderr)
+                return 1
+            for key in sorted(seen):
+                t = seen[key]
+                mt = type_for_key(key)
+                rate = f"{(len(t) - 1) / (t[-1] - t[0]):8.2f} Hz" if len(t) > 1 and t[-1] > t[0] else "       - Hz"
+                print(f"{key:<28} {rate}  {mt.name if mt else '(not an aresim message)'}")
+            return 0
+        if args.verb == "echo":
+            fields = args.fields.split(",") if args.fields else None
+            mt0 = type_for_key(args.topic)
+            if fields and mt0 is not None:
+                names = {f.name for f in mt0.fields}
+                bad = [f for f in fields if f not in names]
+                if bad:
+                    raise UserError(f"--fields: {args.topic} has no field '{bad[0]}'")
+            count = [0]
+
+            def on(sample):
+                key = str(sample.key_expr)
+                mt = type_for_key(key)
+                if mt is None:
+                    return
+                try:
+                    line = _format(decode(mt, sample.payload.to_bytes(), key), fields)
+                except (MessageError, KeyError) as e:
+                    line = f"(rejected: {e})"
+                with lock:
+                    if args.count is not None and count[0] >= args.count:
+                        return
+                    count[0] += 1
+                    print(f"{key}  {line}", flush=True)
+                    if args.count is not None and count[0] >= args.count:
+                        stop.set()
+            session.declare_subscriber(args.topic, on)
+            stop.wait(args.duration)
+            return 0 if count[0] or args.duration else 1
+        # hz
+        times = []
+        state = {"next": time.monotonic() + 1.0}
+
+        def on(sample):
+            with lock:
+                times.append(time.monotonic())
+                del times[:-(args.window + 1)]
+        session.declare_subscriber(args.topic, on)
+        t_end = None if args.duration is None else time.monotonic() + args.duration
+        heard = False
+        while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
+            stop.wait(max(0.0, state["next"] - time.monotonic()))
+            state["next"] += 1.0
+            with lock:
+                t = list(times)
+            if len(t) < 2:
+                print(f"{args.topic}: no messages yet", flush=True)
+                continue
+            heard = True
+            d = [b - a for a, b in zip(t, t[1:])]
+            mean = sum(d) / len(d)
+            sd = math.sqrt(sum((x - mean) ** 2 for x in d) / len(d))
+            print(f"{args.topic}: average rate {1.0 / mean:.3f} Hz  min {min(d) * 1e3:.2f} ms  max {max(d) * 1e3:.2f} ms"
+                  f"  std dev {sd * 1e3:.3f} ms  window {len(d)}", flush=True)
+        return 0 if heard else 1
+    finally:
+        from aresim.nodes.common import close_quietly, run_bounded
+        run_bounded(lambda: close_quietly(session), 0.3)

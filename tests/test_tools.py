@@ -1,0 +1,122 @@
+"""The standalone tools as a user runs them: ``aresim info`` on a recording, ``aresim topic`` on a
+running node set, and record / replay that find each other with no endpoint options."""
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def aresim(*args, env=None, timeout=120):
+    return subprocess.run([sys.executable, "-m", "aresim.cli", *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.fixture()
+def registry(tmp_path, monkeypatch):
+    """A registry of our own, so that tools of other tests or of the user are not found."""
+    d = tmp_path / "registry"
+    monkeypatch.setenv("ARESIM_REGISTRY", str(d))
+    return {**os.environ, "ARESIM_REGISTRY": str(d), "RERUN_ANALYTICS": "false"}
+
+
+@pytest.fixture(scope="module")
+def flight5(tmp_path_factory):
+    out = tmp_path_factory.mktemp("f") / "f5.mcap"
+    r = aresim("run", "--duration", "5", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_info_lists_topics_counts_rates_and_schemas(flight5):
+    r = aresim("info", str(flight5))
+    assert r.returncode == 0, r.stderr
+    assert "sim time:    0.000 .. 5.000 s (5.000 s)" in r.stdout
+    lines = {ln.split()[0]: ln.split() for ln in r.stdout.splitlines() if ln.startswith("ares/")}
+    assert lines["ares/vehicle/state"][1:4] == ["501", "100.00", "aresim.VehicleState"]
+    assert lines["ares/guidance/command"][1:3] == ["50", "10.00"]
+    assert lines["ares/vehicle/transform"][3] == "foxglove.FrameTransform"
+    j = json.loads(aresim("info", str(flight5), "--json").stdout)
+    assert j["complete"] and j["messages"] == 501 * 2 + 500 * 2 + 50 and j["sim_time_s"] == [0.0, 5.0]
+
+
+def test_info_on_bad_files_is_one_line(tmp_path, flight5):
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(flight5.read_bytes()[:100])
+    text = tmp_path / "t.mcap"
+    text.write_text("hello\n")
+    for f, words in ((tmp_path / "none.mcap", "no such file"), (cut, "no readable message"), (text, "not an MCAP")):
+        r = aresim("info", str(f))
+        assert r.returncode == 2 and words in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+        assert "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
+    la = subprocess.Popen([sys.executable, "-m", "aresim.cli", "launch", "--clock", "realtime", "--duration", "12",
+                           "--port-base", "auto"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True, env=registry)
+    try:
+        for line in la.stdout:
+            if "starting the realtime clock" in line:
+                break
+        lst = aresim("topic", "list", "--window", "1.5", env=registry)
+        assert lst.returncode == 0, lst.stderr
+        rates = {ln.split()[0]: float(ln.split()[1]) for ln in lst.stdout.splitlines()}
+        assert rates["ares/vehicle/state"] == pytest.approx(100.0, rel=0.05)
+        assert rates["ares/guidance/command"] == pytest.approx(10.0, rel=0.2)
+        echo = aresim("topic", "echo", "ares/control/command", "--count", "3", "--fields", "frame,delta_y_cmd_rad,held",
+                      env=registry)
+        assert echo.returncode == 0, echo.stderr
+        rows = echo.stdout.strip().splitlines()
+        assert len(rows) == 3 and all(r.startswith("ares/control/command  frame: ") and "held: 0" in r for r in rows)
+        frames = [int(r.split("frame: ")[1].split()[0]) for r in rows]
+        assert frames == sorted(frames) and frames[-1] - frames[0] == 2
+        hz = aresim("topic", "hz", "ares/sensors/imu", "--duration", "2.2", env=registry)
+        assert hz.returncode == 0, hz.stderr
+        last = hz.stdout.strip().splitlines()[-1]
+        assert float(last.split("average rate ")[1].split()[0]) == pytest.approx(100.0, rel=0.02), last
+        bad = aresim("topic", "echo", "ares/control/command", "--fields", "speed", "--count", "1", env=registry)
+        assert bad.returncode == 2 and "has no field 'speed'" in bad.stderr
+    finally:
+        la.wait(timeout=60)
+    assert la.returncode == 0
+
+
+def test_record_and_replay_find_each_other_without_endpoints(tmp_path, registry, flight5):
+    out = tmp_path / "rec.mcap"
+    rec = subprocess.Popen([sys.executable, "-m", "aresim.cli", "record", "--out", str(out), "--duration", "8"],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=registry)
+    assert rec.stdout.readline().strip() == "ready"
+    assert len(list(Path(registry["ARESIM_REGISTRY"]).glob("*.json"))) == 1  # the recorder announced itself
+    r = aresim("replay", str(flight5), "--max", env=registry)
+    assert r.returncode == 0, r.stderr
+    rec.wait(timeout=30)
+    assert rec.returncode == 0, rec.stderr.read()
+    from aresim.recording.reader import info
+    i = info(out)
+    st = {k: json.loads(v) for k, v in i["metadata"]["aresim.recorder"].items()}
+    assert {t: i["counts"][t] for t in ("ares/vehicle/state", "ares/sensors/imu", "ares/control/command")} == \
+        {"ares/vehicle/state": 501, "ares/sensors/imu": 500, "ares/control/command": 500}
+    assert sum(st["missed_by_seq"].values()) == 0
+    assert not list(Path(registry["ARESIM_REGISTRY"]).glob("*.json"))  # and left the registry
+
+
+def test_replay_publishes_data_channels_only(tmp_path, registry):
+    """A node-set recording holds the nodes' status channels: replayed, they would mix with the live
+    tools' own; replay sends the four data topics."""
+    from aresim.recording.replay import replay
+    from aresim.recording.writer import McapRecorder
+    from aresim.messages.types import STATUS, encode
+    path = tmp_path / "with_status.mcap"
+    rec = McapRecorder(str(path))
+    msg = {"t_s": 0.0, "frame": 0, "seq": 0, "stamp_ns": 1, "node": "recorder", "pid": 1, "rate_hz": 1.0,
+           "cycles": 0, "overruns": 0, "rejected": 0}
+    rec.write("ares/recorder/status", encode(STATUS, msg), 0, 0)
+    rec.close()
+    assert replay(path, session=None, max_speed=True)["published"] == 0
