@@ -2,9 +2,8 @@
 counts, rates, sim-time span, schemas and metadata."""
 import json
 import sys
-from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, recording_path
 
 
 def register(sub):
@@ -16,12 +15,7 @@ def register(sub):
 
 def run(args):
     from aresim.recording.reader import info
-    path = Path(args.file)
-    if not path.is_file():
-        raise UserError(f"no such file: {path}")
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise UserError(f"{path} is not an MCAP file (bad magic)")
+    path = recording_path(args.file)
     rep = info(path)
     if not rep["messages"]:
         raise UserError(f"{path}: no readable message" + (" (the file is cut short: try aresim recover)"

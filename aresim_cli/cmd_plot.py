@@ -1,7 +1,6 @@
 """``aresim plot FILE --out DIR``: Figs. 3-20 of the paper from any recording."""
-from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, recording_path
 
 
 def register(sub):
@@ -13,10 +12,9 @@ def register(sub):
 
 def run(args):
     from aresim.recording.plots import plot_recording
-    if not Path(args.file).is_file():
-        raise UserError(f"no such recording: {args.file}")
+    path = recording_path(args.file)
     try:
-        files = plot_recording(args.file, args.out)
+        files = plot_recording(str(path), args.out)
     except ValueError as e:
         raise UserError(str(e)) from None
     print(f"wrote {len(files)} figures to {args.out}")

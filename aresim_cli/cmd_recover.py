@@ -2,7 +2,7 @@
 import sys
 from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, recording_path
 
 
 def register(sub):
@@ -14,14 +14,9 @@ def register(sub):
 
 def run(args):
     from aresim.recording.recover import recover
-    src = Path(args.input)
-    if not src.is_file():
-        raise UserError(f"no such file: {src}")
+    src = recording_path(args.input, "input")
     if src.resolve() == Path(args.out).resolve():
         raise UserError("--out must differ from the input file")
-    with open(src, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise UserError(f"{src} is not an MCAP file (bad magic)")
     rep = recover(src, args.out)
     topics = ", ".join(f"{t} {n}" for t, n in sorted(rep["per_topic"].items()))
     state = "truncated" if rep["truncated"] else "complete"

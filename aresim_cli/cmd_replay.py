@@ -2,9 +2,8 @@
 import signal
 import sys
 import threading
-from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, recording_path
 
 
 def register(sub):
@@ -35,16 +34,11 @@ def register(sub):
 def run(args):
     from aresim.recording.reader import info
     from aresim.recording.replay import replay
-    path = Path(args.file)
-    if not path.is_file():
-        raise UserError(f"no such file: {path}")
+    path = recording_path(args.file)
     if not args.max and not args.rate > 0:
         raise UserError("--rate must be > 0")
     if args.start is not None and args.end is not None and args.end < args.start:
         raise UserError("--end must not be before --start")
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise UserError(f"{path} is not an MCAP file (bad magic)")
     try:
         meta = info(path)
     except Exception as e:  # noqa: BLE001

@@ -8,9 +8,8 @@ import argparse
 import signal
 import sys
 import threading
-from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, recording_path
 
 
 def register(sub):
@@ -45,12 +44,7 @@ def run(args):
         except (RuntimeError, OSError, ValueError) as e:
             raise UserError(str(e)) from None
         return 0
-    path = Path(args.file)
-    if not path.is_file():
-        raise UserError(f"no such file: {path}")
-    with open(path, "rb") as f:
-        if f.read(8) != b"\x89MCAP0\r\n":
-            raise UserError(f"{path} is not an MCAP file (bad magic)")
+    path = recording_path(args.file)
     from aresim.recording.rerun_log import log_mcap_to_rrd
     if args.rrd or kind == "save":
         out = args.rrd or args.rerun[5:]

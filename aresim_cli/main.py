@@ -17,6 +17,23 @@ class UserError(Exception):
     """A problem with the user's input: printed without a traceback, exit status 2."""
 
 
+def recording_path(text, option="file"):
+    """The Path of an MCAP recording named on the command line, or UserError: missing, not a file,
+    unreadable, or not an MCAP file (its magic)."""
+    from pathlib import Path
+    path = Path(text)
+    if not path.is_file():
+        raise UserError(f"no such file: {path}" if not path.exists() else f"{option} {path} is not a file")
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except OSError as e:
+        raise UserError(f"cannot read {path}: {e.strerror}") from None
+    if head != b"\x89MCAP0\r\n":
+        raise UserError(f"{path} is not an MCAP file (bad magic)")
+    return path
+
+
 def add_fault_options(p):
     """--fault and --restart of `aresim launch` and `aresim timing` (launch/faults.py, docs/hil.md)."""
     p.add_argument("--fault", action="append", default=[], metavar="NODE:KEY=VALUE",

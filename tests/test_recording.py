@@ -69,7 +69,7 @@ def test_cli_run_and_plot(tmp_path):
     (["run", "--wind", "breeze"], "--wind must be one of"),
     (["run", "--duration", "-1"], "--duration"),
     (["run", "--vehicle", "/nonexistent.toml", "--duration", "1"], "cannot read vehicle file"),
-    (["plot", "/nonexistent.mcap", "--out", "/tmp/x"], "no such recording"),
+    (["plot", "/nonexistent.mcap", "--out", "/tmp/x"], "no such file"),
 ])
 def test_cli_bad_input_is_one_line(args, needle):
     r = subprocess.run([sys.executable, "-m", "aresim.cli", *args], capture_output=True, text=True, timeout=300)
