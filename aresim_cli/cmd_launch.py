@@ -27,13 +27,16 @@ def register(sub):
     p.add_argument("--sensor-noise", action="store_true",
                    help="the instrument unit's noise and bias of the vehicle file, as 'aresim run --sensor-noise'")
     p.add_argument("--noise-seed", type=int, default=None, help="seed of the sensor noise")
+    p.add_argument("--check", action="store_true",
+                   help="check the launch file whole (modules, graph, rates, ports, vehicle data), print the "
+                        "graph and exit without starting anything")
     add_fault_options(p)
     p.set_defaults(func=run)
 
 
 def run(args):
-    from aresim.launch.launcher import (LaunchError, apply_fault_options, check_spec, load_spec, recorder_node, run_launch,
-                                 set_port_base, viewer_node)
+    from aresim.launch.launcher import (LaunchError, apply_fault_options, check_graph, check_ports, check_spec,
+                                        load_spec, recorder_node, run_launch, set_port_base, viewer_node)
 
     try:
         spec = load_spec(args.config)
@@ -70,9 +73,14 @@ def run(args):
         check_spec(spec)
         # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts
         from aresim.vehicle import load as load_vehicle
-        load_vehicle(spec.vehicle or None, wind=spec.wind)
+        lines = check_graph(spec, load_vehicle(spec.vehicle or None, wind=spec.wind))
+        check_ports(spec)
     except (LaunchError, OSError) as e:
         raise UserError(str(e)) from None
+    if args.check:
+        print(f"{Path(spec.path).name}: {len(spec.nodes)} nodes, clock {spec.clock}; every check passed")
+        print("\n".join(lines))
+        return 0
     try:
         code, _summary = run_launch(spec, out=sys.stderr, summary_path=args.summary)
     except LaunchError as e:

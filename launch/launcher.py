@@ -58,6 +58,8 @@ class NodeSpec:
     python: str = ""
     env: dict = field(default_factory=dict)
     connect: list | None = None
+    inputs: list | None = None       # topic keys it reads / publishes (launch/graph.py); None: its module's
+    outputs: list | None = None
     heartbeat_timeout_s: float | None = None
     restart: str | None = None       # never | on-failure; None: the [launch] default
     max_restarts: int | None = None
@@ -235,7 +237,7 @@ def add_fault(spec, table, where):
 
 _ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security"}
 _NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
-              "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts"}
+              "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts", "inputs", "outputs"}
 
 
 def _node(nt, where):
@@ -269,6 +271,8 @@ def _node(nt, where):
         raise LaunchError(f"{where}: 'env' must be a table of strings")
     n.env = dict(env)
     n.connect = _strlist(nt, "connect", where, None)
+    n.inputs = _strlist(nt, "inputs", where, None)
+    n.outputs = _strlist(nt, "outputs", where, None)
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
     n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
     if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
@@ -278,6 +282,28 @@ def _node(nt, where):
         except FaultError as e:
             raise LaunchError(str(e)) from None
     return n
+
+
+def check_ports(spec):
+    """LaunchError unless every port of the loopback mesh (the launcher's and one per node) is free."""
+    if spec.router is None:
+        for i in range(len(spec.nodes) + 1):
+            if not port_free(spec.host, spec.base_port + i):
+                raise LaunchError(f"port {spec.base_port + i} on {spec.host} is in use "
+                                  "(another launch?): choose another --port-base")
+
+
+def check_graph(spec, vehicle):
+    """The run's graph (launch/graph.py) checked whole against the node modules and the vehicle data:
+    lines describing it, or LaunchError naming the node and the topic."""
+    from aresim.launch import graph
+    where = Path(spec.path).name
+    try:
+        g = graph.resolve(spec, where, vehicle)
+        owner = graph.check(g, where)
+    except graph.GraphError as e:
+        raise LaunchError(str(e)) from None
+    return graph.describe(spec, g, owner)
 
 
 def check_spec(s):
@@ -525,11 +551,7 @@ class Launch:
     def open_session(self, mine):
         import zenoh
         from aresim.nodes.common import zenoh_open
-        if self.spec.router is None:
-            for i in range(len(self.children) + 1):
-                if not port_free(self.spec.host, self.spec.base_port + i):
-                    raise LaunchError(f"port {self.spec.base_port + i} on {self.spec.host} is in use "
-                                      "(another launch?): choose another --port-base")
+        check_ports(self.spec)
         try:
             self.session = zenoh_open(mine)
         except zenoh.ZError as e:

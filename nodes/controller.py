@@ -25,6 +25,15 @@ from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, 
 _NAN4 = [math.nan] * 4
 
 
+# the node's graph (launch/graph.py checks a launch file against it before any process starts)
+INPUTS = (IMU.key, GUIDANCE_COMMAND.key)
+OUTPUTS = (CONTROL_COMMAND.key,)
+
+
+def nominal_rate_hz(veh):
+    """The rate the vehicle data sets for this node."""
+    return 1.0 / veh.dt_frame_s
+
 class Controller:
     name = "controller"
 
@@ -46,7 +55,7 @@ class Controller:
         self.cp = veh.controller
         self.dt = veh.dt_frame_s
         self.every = veh.guidance_every
-        self.rate_hz = 1.0 / self.dt
+        self.rate_hz = nominal_rate_hz(veh)
         check_rate(self.name, rate_hz, self.rate_hz)
         self.phase_s = phase_ms * 1e-3
         self.finished = False

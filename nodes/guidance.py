@@ -18,6 +18,15 @@ from aresim.messages.types import GUIDANCE_COMMAND, STATUS
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
 
+# the node's graph (launch/graph.py checks a launch file against it before any process starts)
+INPUTS = ("ares/*/status",)
+OUTPUTS = (GUIDANCE_COMMAND.key,)
+
+
+def nominal_rate_hz(veh):
+    """The rate the vehicle data sets for this node."""
+    return 1.0 / (veh.dt_frame_s * veh.guidance_every)
+
 class Guidance:
     name = "guidance"
 
@@ -26,7 +35,7 @@ class Guidance:
         self.gp = veh.guidance
         self.dt = veh.dt_frame_s
         self.every = veh.guidance_every
-        self.rate_hz = 1.0 / (self.dt * self.every)
+        self.rate_hz = nominal_rate_hz(veh)
         check_rate(self.name, rate_hz, self.rate_hz)
         self.phase_s = phase_ms * 1e-3
         self.finished = False

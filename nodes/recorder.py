@@ -33,6 +33,7 @@ from aresim.nodes.common import LaunchContext, close_quietly, open_session, run_
 
 MODULE = "aresim.nodes.recorder"
 DEFAULT_TOPICS = ("ares/**",)
+INPUTS, OUTPUTS = DEFAULT_TOPICS, ()  # the node's graph (launch/graph.py): it reads everything
 DEFAULT_FLUSH_S = 0.05
 DEFAULT_CHUNK = 256 * 1024
 QUEUE_MAX = 2_000_000

@@ -17,6 +17,15 @@ from aresim.messages.types import IMU, VEHICLE_STATE
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
 
+# the node's graph (launch/graph.py checks a launch file against it before any process starts)
+INPUTS = (VEHICLE_STATE.key,)
+OUTPUTS = (IMU.key,)
+
+
+def nominal_rate_hz(veh):
+    """The rate the vehicle data sets for this node."""
+    return 1.0 / veh.dt_frame_s
+
 class Sensors:
     name = "sensors"
 
@@ -25,7 +34,7 @@ class Sensors:
         self.d = d
         self.psi = veh.plant.flex.psi
         self.dt = veh.dt_frame_s
-        self.rate_hz = 1.0 / self.dt
+        self.rate_hz = nominal_rate_hz(veh)
         check_rate(self.name, rate_hz, self.rate_hz)
         self.phase_s = phase_ms * 1e-3
         self.finished = False

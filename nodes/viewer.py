@@ -22,6 +22,7 @@ from pathlib import Path
 from aresim.nodes.common import close_quietly, run_bounded, undeclare_all
 
 MODULE = "aresim.nodes.viewer"
+INPUTS, OUTPUTS = ("ares/**",), ()  # the node's graph (launch/graph.py): it shows what there is
 DEFAULT_HZ = 30.0
 QUEUE_LEN = 512
 

@@ -254,10 +254,22 @@ def test_ctrl_c_stops_everything_cleanly(tmp_path):
 
 
 def test_startup_failure_is_named(tmp_path):
+    """A node that exits while starting (here: an option its own check refuses) is named."""
+    cfg = tmp_path / "broken.toml"
+    text = (ROOT / "launch" / "reference.toml").read_text()
+    assert 'args = ["--input-wait-ms", "5"]' in text
+    cfg.write_text(text.replace('args = ["--input-wait-ms", "5"]', 'args = ["--stale-limit", "0"]'))
+    la = Launch(tmp_path, "--config", str(cfg))
+    rc = la.wait(120)
+    assert rc == 1
+    assert "FAILED: node 'controller'" in la.text() and "exited with status 1" in la.text()
+
+
+def test_a_missing_module_is_refused_before_anything_starts(tmp_path):
     cfg = tmp_path / "broken.toml"
     cfg.write_text((ROOT / "launch" / "reference.toml").read_text() +
                    '\n[[node]]\nname = "ghost"\nmodule = "aresim.nodes.does_not_exist"\n')
     la = Launch(tmp_path, "--config", str(cfg))
-    rc = la.wait(120)
-    assert rc == 1
-    assert "FAILED: node 'ghost'" in la.text() and "exited with status 1" in la.text()
+    assert la.wait(120) == 2
+    assert "broken.toml: node 'ghost': module 'aresim.nodes.does_not_exist' not found" in la.text()
+    assert "alive" not in la.text()

@@ -1,6 +1,7 @@
 """The node set's pieces in one process: the node logic against the in-process schedule, Zenoh
 configuration, launch files. The codec is in test_contract.py, the multi-process runs in test_launch*.py."""
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -177,3 +178,90 @@ def test_record_adds_a_recorder_node(tmp_path):
     assert n.module == "aresim.nodes.recorder" and n.ready == "stdout"
     s.record_module = "my_lab.recorder"
     assert recorder_node(s, "y.mcap").ready == "token"
+
+
+# --- the graph -----------------------------------------------------------------------------------------
+
+class RecordingRT(FakeRT):
+    """Notes the topics a node's setup() declares."""
+
+    def __init__(self):
+        super().__init__()
+        self.reads, self.writes = [], []
+
+    def publisher(self, mt):
+        self.writes.append(mt.key)
+        return super().publisher(mt)
+
+    def input(self, mt):
+        self.reads.append(mt.key)
+        return super().input(mt)
+
+    def subscribe(self, mt, handler, key=None):
+        self.reads.append(key or mt.key)
+
+
+@pytest.mark.parametrize("name", ["dynamics", "sensors", "guidance", "controller"])
+def test_each_node_declares_the_topics_its_setup_uses(veh, name):
+    import importlib
+
+    from aresim.models.plant import nominal_dispersion
+    mod = importlib.import_module(f"aresim.nodes.{name}")
+    cls = {"dynamics": "Dynamics", "sensors": "Sensors", "guidance": "Guidance", "controller": "Controller"}[name]
+    args = (veh, nominal_dispersion()) if name in ("dynamics", "sensors") else (veh,)
+    node = getattr(mod, cls)(*args)
+    for lockstep in (True, False):  # (guidance watches the others' progress in lockstep only)
+        rt = RecordingRT()
+        rt.lockstep = lockstep
+        node.setup(rt)
+        assert sorted(rt.writes) == sorted(mod.OUTPUTS)
+        assert set(rt.reads) <= set(mod.INPUTS) and (not lockstep or sorted(set(rt.reads)) == sorted(mod.INPUTS))
+    assert node.rate_hz == mod.nominal_rate_hz(veh) == (10.0 if name == "guidance" else 100.0)
+
+
+def test_launch_check_prints_the_graph_and_starts_nothing(tmp_path):
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--check", "--port-base", "auto"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    out = p.stdout.splitlines()
+    assert out[0] == "reference.toml: 4 nodes, clock lockstep; every check passed"
+    i = out.index("controller (aresim.nodes.controller, 100 Hz)")
+    assert out[i + 1:i + 4] == ["  -> ares/control/command  (read by dynamics)", "  <- ares/sensors/imu  (from sensors)",
+                                "  <- ares/guidance/command  (from guidance)"]
+
+
+def _with(text, old, new):
+    assert old in text
+    return text.replace(old, new, 1)
+
+
+@pytest.mark.parametrize("edit, words", [
+    (('module = "aresim.nodes.sensors"', 'module = "aresim.nodes.sensorz"'), ["sensors", "module 'aresim.nodes.sensorz' not found"]),
+    (('\nrate_hz = 10.0', '\nrate_hz = 20.0'), ["guidance", "rate_hz 20 does not match the vehicle data's 10 Hz"]),
+    (('outputs = ["ares/sensors/imu"]', 'outputs = ["ares/sensors/gps"]'), ["sensors", "'outputs'", "ares/sensors/imu"]),
+    (('inputs = ["ares/sensors/imu", "ares/guidance/command"]', 'inputs = ["ares/sensors/imu"]'),
+     ["controller", "'inputs'"]),
+])
+def test_a_broken_graph_is_refused_before_anything_starts(tmp_path, edit, words):
+    import subprocess
+    import sys
+    from aresim.launch.launcher import DEFAULT_LAUNCH
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(_with(Path(DEFAULT_LAUNCH).read_text(), *edit))
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--config", str(cfg), "--port-base", "auto"],
+                       capture_output=True, text=True, timeout=120)
+    err = p.stderr.strip()
+    assert p.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "bad.toml" in err and all(w in err for w in words), err
+    assert "alive" not in p.stderr and "starting" not in p.stderr
+
+
+def test_an_input_nobody_publishes_is_refused(tmp_path):
+    from aresim import vehicle
+    from aresim.launch.launcher import LaunchError, check_graph, load_spec
+    s = load_spec()
+    s.nodes = [n for n in s.nodes if n.name != "sensors"]
+    with pytest.raises(LaunchError, match="node 'controller' reads ares/sensors/imu, which no node publishes"):
+        check_graph(s, vehicle.load())
