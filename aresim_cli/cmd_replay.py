@@ -1,5 +1,4 @@
 """``aresim replay FILE``: republish a recording on Zenoh with its recorded timing, optionally to Rerun."""
-import signal
 import sys
 import threading
 
@@ -72,14 +71,14 @@ def run(args):
         except ValueError as e:
             raise UserError(str(e)) from None
     stop = threading.Event()
-    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    from aresim.nodes.common import stop_on_signals
+    restore = stop_on_signals(stop)
     try:
         res = replay(path, session, rate=args.rate, max_speed=args.max, start_s=args.start, end_s=args.end,
                      loop=args.loop, topics=args.topics, logger=logger, progress=True if args.progress else False,
                      stop=stop, wait_s=args.wait if session is not None else 0.0)
     finally:
-        for s, h in old.items():
-            signal.signal(s, h)
+        restore()
         if session is not None:
             session.close()
         if viewer is not None:

@@ -5,7 +5,6 @@ line (field: value), ``hz`` the rate and period statistics over a sliding window
 seen in a listening window with its message type and rate.
 """
 import math
-import signal
 import sys
 import threading
 import time
@@ -49,9 +48,9 @@ def _session(args):
 
 
 def _stop_event():
+    from aresim.nodes.common import stop_on_signals
     stop = threading.Event()
-    for s in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(s, lambda *_: stop.set())
+    stop_on_signals(stop)
     return stop
 
 

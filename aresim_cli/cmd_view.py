@@ -5,7 +5,6 @@
     aresim view RUN.mcap                serve the Rerun view of a recording (web viewer on 127.0.0.1)
 """
 import argparse
-import signal
 import sys
 import threading
 
@@ -75,14 +74,14 @@ def run(args):
         if viewer.url:
             print(f"aresim view: {path} at {viewer.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)
         stop = threading.Event()
-        old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+        from aresim.nodes.common import stop_on_signals
+        restore = stop_on_signals(stop)
         try:
             while not stop.wait(0.2):
                 if viewer.proc is not None and viewer.proc.poll() is not None:
                     break
         finally:
-            for s, h in old.items():
-                signal.signal(s, h)
+            restore()
     finally:
         viewer.close()
     return 0

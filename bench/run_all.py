@@ -51,6 +51,16 @@ def main():
                      f"{r['derivs_per_flight']} calls per flight"))
         rows.append(("in-process peak memory (max RSS)", f"{r['max_rss_mb']:.0f} MB"))
 
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        walls = []
+        for _ in range(3):  # warm: the first run may load the numba cache from disk
+            out = Path(d) / "run.mcap"
+            p, wall = run(["-m", "aresim.cli", "run", "--out", str(out)])
+            walls.append(wall)
+        rows.append(("`aresim run --out F.mcap`, whole warm command (128 s flight, recorded), best of 3",
+                     f"{min(walls):.2f} s ({128.0 / min(walls):.0f}x real time); the file {out.stat().st_size / 1e6:.1f} MB"))
+
     p, _ = run(["bench/bench_lockstep.py"])
     r = last_json(p.stdout)
     if r:

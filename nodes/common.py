@@ -44,6 +44,51 @@ def say(name, text):
     print(f"[{name}] {text}", file=sys.stderr, flush=True)
 
 
+# --- signals ------------------------------------------------------------------------------------------
+
+def stop_on_signals(event, signals=(signal.SIGINT, signal.SIGTERM), also=None):
+    """Set ``event`` on SIGINT/SIGTERM; returns a function that restores the previous handlers.
+
+    ``Event.set`` takes the event's lock, and a Python signal handler runs in the main thread between
+    two bytecodes, possibly while that thread holds the same lock inside ``Event.wait``: set from the
+    handler, the event deadlocks the process (seen: a recorder that never left after its launcher's
+    death, with two SIGTERMs in a row). So the handler only writes a byte to a pipe, and a thread
+    sets the event. The first signal is the one that counts: the handler then ignores the rest, which
+    would otherwise interrupt the shutdown it started (a storm of them nests handlers until Python's
+    recursion limit). ``also``, if given, is called in the handler (it must take no lock)."""
+    r, w = os.pipe()
+
+    def ignore(signum, _frame):  # (not SIG_IGN: a signal already in flight would raise "ignored due to race")
+        pass
+
+    def handler(signum, _frame):
+        for s in signals:
+            signal.signal(s, ignore)
+        try:
+            os.write(w, b"\0")
+        except OSError:
+            pass
+        if also is not None:
+            also()
+
+    def watch():
+        while True:
+            try:
+                if not os.read(r, 64):
+                    return
+            except OSError:
+                return
+            event.set()
+
+    threading.Thread(target=watch, name="signals", daemon=True).start()
+    old = {s: signal.signal(s, handler) for s in signals}
+
+    def restore():
+        for s, h in old.items():
+            signal.signal(s, h)
+    return restore
+
+
 # --- orphan guard ------------------------------------------------------------------------------------
 
 def parent_guard(sig=signal.SIGKILL):
@@ -386,16 +431,14 @@ class Runtime:
         self._start_ev = threading.Event()
 
     # setup
-    def _on_signal(self, *_):
-        self.stop.set()
-        if threading.current_thread() is threading.main_thread():
-            raise Stop()
+    @staticmethod
+    def _raise_stop():
+        raise Stop()  # in the main thread, where signal handlers run: leave whatever it was doing
 
     def open(self):
         parent_guard(signal.SIGKILL)
         self.rt_sched = realtime_scheduling(os.environ.get("ARESIM_RT_PRIORITY"), self.name)
-        for s in (signal.SIGTERM, signal.SIGINT):
-            signal.signal(s, self._on_signal)
+        stop_on_signals(self.stop, also=self._raise_stop)
         self.session = zenoh_open(self.ctx.zenoh)
         self._tokens.append(self.session.liveliness().declare_token(self.ctx.key("up", self.name)))
         self._status_pub = self.session.declare_publisher(f"ares/{self.name}/status")

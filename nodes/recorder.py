@@ -21,7 +21,6 @@ import argparse
 import collections
 import json
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -29,7 +28,8 @@ import time
 from pathlib import Path
 
 from aresim.provenance import command_line, file_ref
-from aresim.nodes.common import LaunchContext, close_quietly, open_session, run_bounded, undeclare_all
+from aresim.nodes.common import (LaunchContext, close_quietly, open_session, run_bounded, stop_on_signals,
+                                 undeclare_all)
 
 MODULE = "aresim.nodes.recorder"
 DEFAULT_TOPICS = ("ares/**",)
@@ -369,11 +369,7 @@ def run(args):
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
-
-    def on_signal(signum, _frame):
-        stop.set()
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    restore = stop_on_signals(stop)
     name = args.name or node_name("recorder")
     session = open_session(args.connect, args.listen)
     held = []
@@ -402,8 +398,7 @@ def run(args):
         # the file is finished: the session's close is a courtesy (with a peer just killed it can wait
         # for the link), so it gets 0.3 s: a recorder whose launcher died must be gone within ~1 s
         run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 0.3)
-        for s, h in old.items():
-            signal.signal(s, h)
+        restore()
     total_missed = sum(st["missed_by_seq"].values())
     say(f"aresim record: wrote {st['written']} messages on {len(st['counts'])} topics to {out} "
         f"(missed by seq {total_missed}, unknown keys {sum(st['unknown_keys'].values())}, "

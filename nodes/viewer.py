@@ -13,13 +13,12 @@ The launcher starts it as ``python -m aresim.nodes.viewer`` with ``viewer_node_a
 import argparse
 import collections
 import os
-import signal
 import sys
 import threading
 import time
 from pathlib import Path
 
-from aresim.nodes.common import close_quietly, run_bounded, undeclare_all
+from aresim.nodes.common import close_quietly, run_bounded, stop_on_signals, undeclare_all
 
 MODULE = "aresim.nodes.viewer"
 INPUTS, OUTPUTS = ("ares/**",), ()  # the node's graph (launch/graph.py): it shows what there is
@@ -118,7 +117,7 @@ def run(args):
     from aresim.recording.rerun_log import RerunLogger, parse_mode, start_rerun
     parse_mode(args.rerun)
     stop = threading.Event()
-    old = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+    restore = stop_on_signals(stop)
     viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     if viewer.url:
         print(f"viewer: Rerun web viewer at {viewer.url}", file=sys.stderr, flush=True)
@@ -140,8 +139,7 @@ def run(args):
         live.close()
         run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 1.0)
         viewer.close(keep_serving=args.keep_serving)
-        for s, h in old.items():
-            signal.signal(s, h)
+        restore()
     print(f"viewer: received {live.received}, logged {live.logged}, dropped {live.dropped}", file=sys.stderr)
     return {"received": live.received, "logged": live.logged, "dropped": live.dropped, "url": viewer.url}
 

@@ -265,3 +265,35 @@ def test_an_input_nobody_publishes_is_refused(tmp_path):
     s.nodes = [n for n in s.nodes if n.name != "sensors"]
     with pytest.raises(LaunchError, match="node 'controller' reads ares/sensors/imu, which no node publishes"):
         check_graph(s, vehicle.load())
+
+
+def test_a_burst_of_signals_never_deadlocks_the_stop_event():
+    """Setting an Event from a signal handler deadlocks when a second signal lands inside the first
+    handler's set() (a recorder hung that way after its launcher's death; the plain pattern hung in
+    5 of 20 such bursts here). stop_on_signals cannot: SIGINT and SIGTERM alternating for 0.3 s at
+    a process spinning on stop.wait, ten times, and its loop always ends at once, without a traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    code = ("import threading, sys\n"
+            "from aresim.nodes.common import stop_on_signals\n"
+            "stop = threading.Event(); stop_on_signals(stop)\n"
+            "print('ready', flush=True)\n"
+            "while not stop.wait(0.0001):\n    pass\n"
+            "print('left', flush=True)\n")
+    for _ in range(10):
+        p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert p.stdout.readline().strip() == "ready"
+        t_end = time.monotonic() + 0.3
+        while time.monotonic() < t_end and p.poll() is None:
+            try:
+                p.send_signal(signal.SIGINT)
+                p.send_signal(signal.SIGTERM)
+            except ProcessLookupError:
+                break
+        out, err = p.communicate(timeout=5)  # a deadlock times out here
+        # (the storm may outlast the main loop: a signal during the interpreter's own exit, once it has
+        # restored the default handlers, then ends the process by that signal: still after "left")
+        assert out.strip() == "left" and p.returncode in (0, -signal.SIGINT, -signal.SIGTERM), (p.returncode, err)
+        assert "Traceback" not in err, err
