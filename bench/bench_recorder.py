@@ -58,11 +58,12 @@ def _encode(key, t_s, frame, seq):
     return encode(mt, msg)
 
 
-def _restamp(payload, stamp):
-    """Replace the stamp_ns of an encoded message (fixed-width digits: same length)."""
-    i = payload.index(b'"stamp_ns":') + 11
-    j = payload.index(b",", i)
-    return payload[:i] + str(stamp).encode() + payload[j:]
+def _restamp(key, payload, stamp):
+    """The same message with another stamp_ns (re-serialized: the send loop stays cheap)."""
+    from aresim.messages.types import type_for_key
+    m = type_for_key(key).cls.FromString(payload)
+    m.stamp_ns = stamp
+    return m.SerializeToString()
 
 
 def publish(connect, rates=None, duration=5.0, blast=0, report=None, status=True, wait_s=5.0):
@@ -101,7 +102,7 @@ def publish(connect, rates=None, duration=5.0, blast=0, report=None, status=True
                 seq[k] += 1
             for k, s, data in payloads:
                 stamp = time.time_ns()
-                pubs[k].put(_restamp(data, stamp))
+                pubs[k].put(_restamp(k, data, stamp))
                 sent.append((k, s, stamp))
         else:
             t0 = time.monotonic()
