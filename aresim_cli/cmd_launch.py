@@ -2,6 +2,7 @@
 import sys
 from pathlib import Path
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError, add_fault_options
 
 
@@ -12,7 +13,7 @@ def register(sub):
     p.add_argument("--clock", choices=("realtime", "lockstep"), default=None,
                    help="realtime: fixed rates on wall time; lockstep: frame by frame, as fast as possible "
                         "and bit-identical to 'aresim run' (default: the launch file's)")
-    p.add_argument("--duration", type=float, default=None, help="seconds of flight (default: the vehicle file's)")
+    p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: the vehicle file's)")
     p.add_argument("--record", default=None, metavar="PATH", help="record every message to this MCAP file")
     p.add_argument("--config", default=None, metavar="FILE",
                    help="launch file (TOML; default launch/reference.toml)")
@@ -35,8 +36,18 @@ def register(sub):
 
 
 def run(args):
-    from aresim.launch.launcher import (LaunchError, apply_fault_options, check_graph, check_ports, check_spec,
-                                        load_spec, recorder_node, run_launch, set_port_base, viewer_node)
+    from aresim.launch.launcher import (
+        LaunchError,
+        apply_fault_options,
+        check_graph,
+        check_ports,
+        check_spec,
+        load_spec,
+        recorder_node,
+        run_launch,
+        set_port_base,
+        viewer_node,
+    )
 
     try:
         spec = load_spec(args.config)

@@ -5,6 +5,7 @@ import sys
 import time
 from pathlib import Path
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError
 
 
@@ -16,7 +17,7 @@ def register(sub):
     p.add_argument("--seed", type=int, default=None, help="campaign seed (default: the campaign's)")
     p.add_argument("--first", type=int, default=0, help="index of the first run (runs FIRST .. FIRST+N-1; default 0)")
     p.add_argument("--out", default=None, metavar="DIR", help="result folder (default montecarlo/<campaign>-<time>)")
-    p.add_argument("--duration", type=float, default=None, help="seconds of flight (default: the campaign's, else burnout)")
+    p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: the campaign's, else burnout)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="fly on this Dask cluster")
     p.add_argument("--threads", type=int, default=None, help="local threads (default: one per core)")
     p.add_argument("--chunk", type=int, default=None,

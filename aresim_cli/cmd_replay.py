@@ -2,6 +2,7 @@
 import sys
 import threading
 
+from aresim.argtypes import non_negative, positive
 from aresim.cli.main import UserError, recording_path
 
 
@@ -13,13 +14,13 @@ def register(sub):
                                    "with --max (reliable, blocking: nothing dropped).")
     p.add_argument("file", help="MCAP recording")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--rate", type=float, default=1.0, help="speed factor on the sim timeline (default 1)")
+    g.add_argument("--rate", type=positive, default=1.0, help="speed factor on the sim timeline (default 1)")
     g.add_argument("--max", action="store_true", help="as fast as possible, blocking QoS")
-    p.add_argument("--start", type=float, default=None, metavar="S", help="first sim time to replay (s)")
-    p.add_argument("--end", type=float, default=None, metavar="S", help="last sim time to replay (s)")
+    p.add_argument("--start", type=non_negative, default=None, metavar="S", help="first sim time to replay (s)")
+    p.add_argument("--end", type=non_negative, default=None, metavar="S", help="last sim time to replay (s)")
     p.add_argument("--loop", action="store_true", help="start again at the end, until SIGINT")
     p.add_argument("--topics", nargs="+", default=None, metavar="PATTERN", help="key expressions to replay")
-    p.add_argument("--wait", type=float, default=2.0, metavar="S",
+    p.add_argument("--wait", type=non_negative, default=2.0, metavar="S",
                    help="wait up to S seconds for subscribers before the first message (default 2)")
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="also log to Rerun: spawn, serve, save:PATH or off (default)")
@@ -50,7 +51,12 @@ def run(args):
     logger = None
     viewer = None
     if args.rerun != "off":
-        from aresim.recording.rerun_log import RerunLogger, parse_mode, recorded_vehicle, start_rerun
+        from aresim.recording.rerun_log import (
+            RerunLogger,
+            parse_mode,
+            recorded_vehicle,
+            start_rerun,
+        )
         try:
             parse_mode(args.rerun)
         except ValueError as e:

@@ -3,12 +3,13 @@ import sys
 import time
 from pathlib import Path
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError
 
 
 def register(sub):
     p = sub.add_parser("run", help="fly the reference ascent in process and record it")
-    p.add_argument("--duration", type=float, default=None, help="seconds of flight (default: to burnout)")
+    p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: to burnout)")
     p.add_argument("--out", default=None, help="MCAP file to write (default recordings/run-<time>.mcap)")
     p.add_argument("--plots", default=None, metavar="DIR", help="write Figs. 3-20 as PNG into DIR")
     p.add_argument("--wind", default="none", help="wind profile: none, design or gust")
@@ -26,11 +27,10 @@ def register(sub):
 
 
 def run(args):
-    from aresim import vehicle
-    from aresim.flight import simulate
-
     from aresim.recording.flight_log import write_flight
 
+    from aresim import vehicle
+    from aresim.flight import simulate
     from aresim.vehicle import WIND_PROFILES
     if args.wind not in WIND_PROFILES:
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
@@ -95,8 +95,9 @@ def sensor_dispersion(veh, seed):
 
 
 def _summary(flight):
-    from aresim.models.plant import OUTPUT_NAMES
     import numpy as np
+
+    from aresim.models.plant import OUTPUT_NAMES
     y = {n: flight.y[:, i] for i, n in enumerate(OUTPUT_NAMES)}
     k = flight.n_frames
     print(f"t_end_s={flight.t_s[k]:.2f} altitude_ft={y['altitude_ft'][k]:.0f} v_rel_ft_s={y['v_rel_ft_s'][k]:.1f} "

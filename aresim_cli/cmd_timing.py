@@ -5,6 +5,7 @@ import json
 import sys
 from pathlib import Path
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError, add_fault_options
 
 
@@ -12,7 +13,7 @@ def register(sub):
     p = sub.add_parser("timing", help="real-time timing of the node set (jitter, latency, overruns)",
                        description="Fly the node set on the realtime clock and report its timing as a table "
                                    "(and JSON). Exit 0 when the flight completed, 1 when a node failed.")
-    p.add_argument("--duration", type=float, default=10.0, help="seconds of flight (default 10)")
+    p.add_argument("--duration", type=positive, default=10.0, help="seconds of flight (default 10)")
     p.add_argument("--json", default=None, metavar="FILE", help="write the timing report to this JSON file")
     p.add_argument("--config", default=None, metavar="FILE", help="launch file (default launch/reference.toml)")
     p.add_argument("--port-base", default="auto", metavar="PORT",
@@ -25,7 +26,13 @@ def register(sub):
 
 
 def run(args):
-    from aresim.launch.launcher import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
+    from aresim.launch.launcher import (
+        LaunchError,
+        apply_fault_options,
+        check_spec,
+        load_spec,
+        set_port_base,
+    )
     from aresim.launch.timing import run_timing, table
     try:
         spec = load_spec(args.config)

@@ -1,12 +1,13 @@
 """``aresim timing-effect``: peak attitude error and gimbal against injected loop delay and loss."""
 import json
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError
 
 
 def register(sub):
     p = sub.add_parser("timing-effect", help="closed-loop effect of command delay and message loss")
-    p.add_argument("--duration", type=float, default=128.0, help="seconds of flight per case (default 128)")
+    p.add_argument("--duration", type=positive, default=128.0, help="seconds of flight per case (default 128)")
     p.add_argument("--wind", default="gust", help="wind profile (default gust: the design wind with its gust)")
     p.add_argument("--seed", type=int, default=1, help="seed of the message-loss draws")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")

@@ -9,6 +9,7 @@ import sys
 import threading
 import time
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError
 
 
@@ -16,16 +17,16 @@ def register(sub):
     p = sub.add_parser("topic", help="list, echo or measure the rate of the node set's topics (ros2 topic)")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
     lst = verbs.add_parser("list", help="the topics heard in a listening window, with type and rate")
-    lst.add_argument("--window", type=float, default=1.5, metavar="S", help="seconds to listen (default 1.5)")
+    lst.add_argument("--window", type=positive, default=1.5, metavar="S", help="seconds to listen (default 1.5)")
     echo = verbs.add_parser("echo", help="print each message of a topic, decoded")
     echo.add_argument("topic", help="a key or key expression, e.g. ares/control/command")
     echo.add_argument("--count", type=int, default=None, metavar="N", help="stop after N messages")
     echo.add_argument("--fields", default=None, metavar="A,B", help="print only these fields")
-    echo.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    echo.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
     hz = verbs.add_parser("hz", help="the rate of a topic over a sliding window")
     hz.add_argument("topic", help="a key, e.g. ares/sensors/imu")
     hz.add_argument("--window", type=int, default=100, metavar="N", help="messages in the window (default 100)")
-    hz.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
+    hz.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
     for v in (lst, echo, hz):
         v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                        help="Zenoh endpoint of a node (default: the running node sets and tools on this machine)")

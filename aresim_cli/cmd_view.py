@@ -8,6 +8,7 @@ import argparse
 import sys
 import threading
 
+from aresim.argtypes import positive
 from aresim.cli.main import UserError, recording_path
 
 
@@ -18,8 +19,8 @@ def register(sub):
     p.add_argument("file", nargs="?", default=None, help="MCAP recording (omit for the live viewer)")
     p.add_argument("--rrd", default=None, metavar="PATH", help="write an .rrd file instead of serving")
     p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve or save:PATH (default serve)")
-    p.add_argument("--hz", type=float, default=30.0, help="logging rate per topic, per second of sim time")
-    p.add_argument("--duration", type=float, default=None, help="live: stop after this many seconds")
+    p.add_argument("--hz", type=positive, default=30.0, help="logging rate per topic, per second of sim time")
+    p.add_argument("--duration", type=positive, default=None, help="live: stop after this many seconds")
     p.add_argument("--web-port", type=int, default=None)
     p.add_argument("--grpc-port", type=int, default=None)
     add_zenoh_args(p)
@@ -52,9 +53,9 @@ def run(args):
         return 0
     if kind == "off":
         raise UserError("--rerun off shows nothing")
+    from aresim.messages.types import decode, type_for_key
     from aresim.recording.reader import read_messages
     from aresim.recording.rerun_log import RerunLogger, recorded_vehicle, start_rerun
-    from aresim.messages.types import decode, type_for_key
     try:
         viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     except (RuntimeError, OSError) as e:

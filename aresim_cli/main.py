@@ -45,8 +45,16 @@ def add_fault_options(p):
                    help="restart policy of every flight node (realtime clock; default: the launch file's, never)")
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line naming the command and the option (its own prints the
+    usage first); exit status 2 as before. Subcommands' parsers are of this class too."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(prog="aresim", description="Ares-I ascent simulation and analysis")
+    parser = Parser(prog="aresim", description="Ares-I ascent simulation and analysis")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for mod in sorted(m.name for m in pkgutil.iter_modules(aresim.cli.__path__) if m.name.startswith("cmd_")):
         importlib.import_module(f"aresim.cli.{mod}").register(sub)

@@ -27,9 +27,10 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.provenance import command_line, file_ref
+from aresim.argtypes import positive
 from aresim.nodes.common import (LaunchContext, close_quietly, open_session, run_bounded, stop_on_signals,
                                  undeclare_all)
+from aresim.provenance import command_line, file_ref
 
 MODULE = "aresim.nodes.recorder"
 DEFAULT_TOPICS = ("ares/**",)
@@ -322,14 +323,14 @@ class Recorder:
 def build_parser(p=None):
     p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.recorder", description=__doc__.split("\n")[0])
     p.add_argument("--out", required=True, help="MCAP file to write")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall)")
+    p.add_argument("--duration", type=positive, default=None, help="stop after this many seconds (wall)")
     p.add_argument("--topics", nargs="+", default=list(DEFAULT_TOPICS), metavar="PATTERN",
                    help="Zenoh key expressions to record (default ares/**)")
     p.add_argument("--vehicle", default=None, help="vehicle data file to describe and attach "
                    "(default $ARESIM_VEHICLE or aresim/data/ares_i.toml)")
     p.add_argument("--launch-file", default=None, help="launch file of the run (default $ARESIM_LAUNCH_FILE)")
     p.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE", help="extra run metadata")
-    p.add_argument("--flush-interval", type=float, default=DEFAULT_FLUSH_S,
+    p.add_argument("--flush-interval", type=positive, default=DEFAULT_FLUSH_S,
                    help="seconds between chunk flushes (what a crash can lose; default 0.05)")
     p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="max uncompressed chunk bytes")
     p.add_argument("--name", default=None, help="node name (status key ares/<name>/status; default "

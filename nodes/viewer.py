@@ -18,6 +18,7 @@ import threading
 import time
 from pathlib import Path
 
+from aresim.argtypes import positive
 from aresim.nodes.common import close_quietly, run_bounded, stop_on_signals, undeclare_all
 
 MODULE = "aresim.nodes.viewer"
@@ -101,9 +102,9 @@ def build_parser(p=None):
     from aresim.nodes.recorder import add_zenoh_args
     p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.viewer", description=__doc__.split("\n")[0])
     p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve, save:PATH or off (default serve)")
-    p.add_argument("--hz", type=float, default=DEFAULT_HZ, help="messages per topic per second of sim time (30)")
+    p.add_argument("--hz", type=positive, default=DEFAULT_HZ, help="messages per topic per second of sim time (30)")
     p.add_argument("--topics", nargs="+", default=["ares/**"], metavar="PATTERN")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds (wall)")
+    p.add_argument("--duration", type=positive, default=None, help="stop after this many seconds (wall)")
     p.add_argument("--web-port", type=int, default=None, help="web viewer HTTP port (serve; default: free port)")
     p.add_argument("--grpc-port", type=int, default=None, help="Rerun gRPC proxy port (serve/spawn; default: free)")
     p.add_argument("--keep-serving", action="store_true",

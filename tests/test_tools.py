@@ -119,3 +119,19 @@ def test_replay_publishes_data_channels_only(tmp_path, registry):
     rec.write("ares/recorder/status", encode(STATUS, msg), 0, 0)
     rec.close()
     assert replay(path, session=None, max_speed=True)["published"] == 0
+
+
+@pytest.mark.parametrize("args, words", [
+    (["record", "--out", "x.mcap", "--duration", "nan"], "argument --duration: must be a finite number, got 'nan'"),
+    (["view", "x.mcap", "--duration", "-1"], "argument --duration: must be positive, got '-1'"),
+    (["run", "--duration", "inf"], "argument --duration: must be a finite number, got 'inf'"),
+    (["replay", "x.mcap", "--rate", "0"], "argument --rate: must be positive, got '0'"),
+    (["replay", "x.mcap", "--start", "-3"], "argument --start: must be >= 0, got '-3'"),
+    (["launch", "--duration", "ten"], "argument --duration: not a number: 'ten'"),
+    (["topic", "list", "--window", "0"], "argument --window: must be positive"),
+    (["nosuch"], "invalid choice: 'nosuch'"),
+])
+def test_bad_numbers_and_options_are_one_line(args, words):
+    r = aresim(*args)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and words in r.stderr, r.stderr
+    assert "usage" not in r.stderr and "Traceback" not in r.stderr
