@@ -76,9 +76,9 @@ def _message_type(proto_name, key):
     return MessageType(desc.full_name, key, cls, tuple(fields), desc.GetOptions().Extensions[pb.summary])
 
 
-def file_descriptor_set():
-    """The contract as a serialized FileDescriptorSet (aresim.proto and what it imports): the MCAP
-    schema of every channel, which is what Foxglove's protobuf decoder expects."""
+def descriptor_set(file_descriptor):
+    """A .proto file and what it imports, dependencies first, as a serialized FileDescriptorSet: the
+    form an MCAP protobuf schema takes, and what Foxglove's decoder expects."""
     fds = descriptor_pb2.FileDescriptorSet()
     seen = set()
 
@@ -89,8 +89,13 @@ def file_descriptor_set():
         for dep in fd.dependencies:
             add(dep)
         fds.file.add().ParseFromString(fd.serialized_pb)
-    add(pb.DESCRIPTOR)
+    add(file_descriptor)
     return fds.SerializeToString()
+
+
+def file_descriptor_set():
+    """The contract (aresim.proto) as the MCAP schema of every aresim channel."""
+    return descriptor_set(pb.DESCRIPTOR)
 
 
 # --- the validator --------------------------------------------------------------------------------------

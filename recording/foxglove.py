@@ -17,18 +17,9 @@ M_PER_FT = 0.3048  # exact, by definition of the international foot
 def schema_bytes():
     """The FrameTransform FileDescriptorSet (the maintained foxglove-schemas-protobuf package's)."""
     from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
-    from google.protobuf import descriptor_pb2
-    fds = descriptor_pb2.FileDescriptorSet()
-    seen = set()
 
-    def add(fd):
-        if fd.name not in seen:
-            seen.add(fd.name)
-            for dep in fd.dependencies:
-                add(dep)
-            fds.file.add().ParseFromString(fd.serialized_pb)
-    add(FrameTransform.DESCRIPTOR.file)
-    return fds.SerializeToString()
+    from aresim.messages.types import descriptor_set
+    return descriptor_set(FrameTransform.DESCRIPTOR.file)
 
 
 class SiteTransform:
