@@ -29,3 +29,44 @@ def non_negative(text):
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
     return v
+
+
+def _integer(text, lo, hi, words):
+    """An integer in [lo, hi] (hi None: no upper bound), else an error saying ``words``."""
+    try:
+        v = int(text, 10)
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < lo or (hi is not None and v > hi):
+        raise argparse.ArgumentTypeError(f"must be {words}, got {text!r}")
+    return v
+
+
+def count(text):
+    """An integer >= 0 (indices, counts)."""
+    return _integer(text, 0, None, ">= 0")
+
+
+def positive_int(text):
+    """An integer >= 1 (run counts, workers, sizes)."""
+    return _integer(text, 1, None, ">= 1")
+
+
+def seed(text):
+    """A random seed: an integer in [0, 2**63)."""
+    return _integer(text, 0, 2 ** 63 - 1, "in [0, 2**63)")
+
+
+def port(text):
+    """A TCP/UDP port number, 1..65535."""
+    return _integer(text, 1, 65535, "a port in 1..65535")
+
+
+def rt_priority(text):
+    """A SCHED_FIFO priority, 1..99, or 0 for none."""
+    return _integer(text, 0, 99, "a real-time priority in 0..99")
+
+
+def window(text):
+    """A message window for rates: an integer >= 2 (a rate needs two messages)."""
+    return _integer(text, 2, None, ">= 2")

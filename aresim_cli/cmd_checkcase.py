@@ -10,7 +10,7 @@ input. The reference folder is ``../shared/reference/nesc`` beside the repositor
 import sys
 from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, make_parent, output_path
 
 GROUP_UNITS = (("altitude", "ft"), ("position", "ft"), ("velocity", "ft/s"), ("euler", "deg"), ("rates", "deg/s"))
 
@@ -63,9 +63,11 @@ def run(args):
     have_ref, where = available()
     if not have_ref:  # only when ARESIM_NESC_DIR names a folder without the data: the package ships them
         raise UserError(str(where))
-    for d in (args.plots, args.out_dir):
-        if d:
-            Path(d).mkdir(parents=True, exist_ok=True)
+    dirs = [output_path(d, o, kind="dir") for d, o in ((args.plots, "--plots"), (args.out_dir, "--out-dir")) if d]
+    if args.out:
+        output_path(args.out, "--out")
+    for d in dirs:
+        d.mkdir(parents=True, exist_ok=True)
     rows = []
     all_passed = True
     for n in numbers:
@@ -77,7 +79,7 @@ def run(args):
             Path(args.out_dir) / f"checkcase_{n:02d}.csv" if args.out_dir else None)
         if out is not None:
             try:
-                write_csv(out, res.rec)
+                write_csv(make_parent(out), res.rec)
             except OSError as e:
                 raise UserError(f"cannot write {out}: {e.strerror}") from None
             print(f"aresim checkcase: wrote {out} ({res.rec.shape[0]} rows)", file=sys.stderr)

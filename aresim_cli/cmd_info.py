@@ -3,7 +3,7 @@ counts, rates, sim-time span, schemas and metadata."""
 import json
 import sys
 
-from aresim.cli.main import UserError, recording_path
+from aresim.cli.main import recording_path, say_read
 
 
 def register(sub):
@@ -18,8 +18,7 @@ def run(args):
     path = recording_path(args.file)
     rep = info(path)
     if not rep["messages"]:
-        raise UserError(f"{path}: no readable message" + (" (the file is cut short: try aresim recover)"
-                                                           if rep["truncated"] else ""))
+        say_read("info", path, rep["scan"])
     span = (rep["t_last_s"] - rep["t_first_s"]) if rep["t_first_s"] is not None else 0.0
     rows = []
     for topic in sorted(rep["counts"]):
@@ -30,6 +29,7 @@ def run(args):
                      "encoding": rep["encodings"][topic]})
     if args.json:
         json.dump({"file": path.name, "complete": rep["complete"], "truncated": rep["truncated"],
+                   "damage": rep["damage"], "lost_messages": rep["scan"].lost,
                    "messages": rep["messages"], "sim_time_s": [rep["t_first_s"], rep["t_last_s"]],
                    "topics": rows, "metadata": rep["metadata"],
                    "attachments": [{"name": n, "bytes": b} for n, b in rep["attachments"]]}, sys.stdout, indent=1)
@@ -39,6 +39,8 @@ def run(args):
                                                 else "no summary (aresim recover rebuilds it)")
     print(f"file:        {path.name} ({path.stat().st_size:,} bytes, {state})")
     print(f"messages:    {rep['messages']:,}")
+    if not rep["scan"].intact:
+        print(f"damage:      {rep['damage']}")
     print(f"sim time:    {rep['t_first_s']:.3f} .. {rep['t_last_s']:.3f} s ({span:.3f} s)")
     run_meta = rep["metadata"].get("aresim.run", {})
     for key in ("vehicle_file", "command"):

@@ -2,8 +2,8 @@
 import sys
 from pathlib import Path
 
-from aresim.argtypes import positive
-from aresim.cli.main import UserError, add_fault_options
+from aresim.argtypes import positive, seed
+from aresim.cli.main import UserError, add_fault_options, output_path, rerun_save_path
 
 
 def register(sub):
@@ -27,7 +27,7 @@ def register(sub):
     p.add_argument("--wind", default=None, help="wind profile: none, design or gust")
     p.add_argument("--sensor-noise", action="store_true",
                    help="the instrument unit's noise and bias of the vehicle file, as 'aresim run --sensor-noise'")
-    p.add_argument("--noise-seed", type=int, default=None, help="seed of the sensor noise")
+    p.add_argument("--noise-seed", type=seed, default=None, help="seed of the sensor noise")
     p.add_argument("--check", action="store_true",
                    help="check the launch file whole (modules, graph, rates, ports, vehicle data), print the "
                         "graph and exit without starting anything")
@@ -70,15 +70,15 @@ def run(args):
             spec.noise_seed = args.noise_seed
         if args.port_base is not None:
             set_port_base(spec, args.port_base)
+        if args.summary:
+            output_path(args.summary, "--summary")
         if args.record:
-            out = Path(args.record)
-            out.parent.mkdir(parents=True, exist_ok=True)
+            out = output_path(args.record, "--record")
             if any(n.name == "recorder" for n in spec.nodes):
                 raise LaunchError("--record: the launch file already has a node named 'recorder'")
             spec.nodes.append(recorder_node(spec, out))
         if args.rerun != "off":
-            if args.rerun.startswith("save:"):
-                Path(args.rerun[5:]).parent.mkdir(parents=True, exist_ok=True)
+            rerun_save_path(args.rerun)
             spec.nodes.append(viewer_node(args.rerun))
         apply_fault_options(spec, args.fault, args.restart)
         check_spec(spec)

@@ -15,6 +15,7 @@ import sys
 
 import numpy as np
 
+from aresim.argtypes import non_negative
 from aresim.cli.main import UserError
 
 
@@ -22,7 +23,7 @@ def register(sub):
     p = sub.add_parser("linearize", help="linear model (A, B, C, D) and pitch transfer function at a flight time",
                        description="Linearize the Ares-I about the nominal flight at --time T: print A, B, C, D, the "
                                    "poles and zeros and gain of 2q2e/delta_y in the form of eq. 100 of the paper.")
-    p.add_argument("--time", type=float, required=True, metavar="T", help="flight time in s (0 .. end of burn)")
+    p.add_argument("--time", type=non_negative, required=True, metavar="T", help="flight time in s (0 .. end of burn)")
     p.add_argument("--model", choices=("rigid", "flex"), default="flex",
                    help="rigid: eq. 83-95 (10 states); flex: eq. 96-99 (22 states, default)")
     p.add_argument("--source", choices=("analytic", "numeric"), default="analytic",

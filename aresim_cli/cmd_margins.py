@@ -14,9 +14,9 @@ import csv
 import json
 import math
 import sys
-from pathlib import Path
 
-from aresim.cli.main import UserError
+from aresim.argtypes import non_negative, positive
+from aresim.cli.main import UserError, output_path
 
 COLS = (("t_s", "t(s)", "{:5.0f}"), ("axis", "axis", "{:>5}"), ("stable", "stab", "{!s:>5}"),
         ("wc_rad_s", "wc", "{:5.2f}"), ("pm_deg", "PM", "{:5.1f}"), ("gm_low_db", "GMlo", "{:5.1f}"),
@@ -27,10 +27,10 @@ def register(sub):
     p = sub.add_parser("margins", help="stability margins of the pitch/yaw loops every few seconds of the ascent",
                        description="Frozen-time loop analysis every --step s from liftoff to burnout: rigid-body "
                                    "gain (low and high frequency) and phase margins, bending-mode stabilization.")
-    p.add_argument("--step", type=float, default=5.0, metavar="S", help="time between slices in s (default 5)")
+    p.add_argument("--step", type=positive, default=5.0, metavar="S", help="time between slices in s (default 5)")
     p.add_argument("--out", default=None, metavar="DIR", help="write margins.csv, margins.json, margins_vs_time.png")
     p.add_argument("--axes", default="pitch,yaw", help="comma-separated loops to analyse (pitch, yaw)")
-    p.add_argument("--bode-at", type=float, action="append", default=[], metavar="T",
+    p.add_argument("--bode-at", type=non_negative, action="append", default=[], metavar="T",
                    help="also write Bode and Nichols plots at flight time T into --out (repeatable)")
     p.add_argument("--vehicle", default=None, metavar="FILE.toml", help="vehicle data file")
     p.set_defaults(func=run)
@@ -57,13 +57,10 @@ def run(args):
     for t in args.bode_at:
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")
-    out = Path(args.out) if args.out else None
-    if out is not None:
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise UserError(f"cannot create {out}: {e.strerror}") from None
+    out = output_path(args.out, "--out", kind="dir") if args.out else None
     rows, skipped = mg.margins_table(veh, args.step, axes=axes)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     modes = sorted({k.split("_")[0] for r in rows for k in r if k.startswith("mode")})
     w = sys.stdout.write
     w(" ".join(f"{h:>5}" for _, h, _ in COLS) + "  " + "  ".join(f"{m:>14}" for m in modes) + "   meets\n")

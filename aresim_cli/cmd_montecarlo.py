@@ -5,24 +5,24 @@ import sys
 import time
 from pathlib import Path
 
-from aresim.argtypes import positive
-from aresim.cli.main import UserError
+from aresim.argtypes import count, positive, positive_int, seed
+from aresim.cli.main import UserError, output_path
 
 
 def register(sub):
     p = sub.add_parser("montecarlo", help="fly a Monte Carlo dispersion campaign (local cores or a Dask cluster)")
     p.add_argument("campaign", nargs="?", default=None,
                    help="campaign file (TOML; default: the shipped reference campaign, aresim/data/campaign_reference.toml)")
-    p.add_argument("--runs", type=int, default=None, help="number of runs (default: the campaign's)")
-    p.add_argument("--seed", type=int, default=None, help="campaign seed (default: the campaign's)")
-    p.add_argument("--first", type=int, default=0, help="index of the first run (runs FIRST .. FIRST+N-1; default 0)")
+    p.add_argument("--runs", type=positive_int, default=None, help="number of runs (default: the campaign's)")
+    p.add_argument("--seed", type=seed, default=None, help="campaign seed (default: the campaign's)")
+    p.add_argument("--first", type=count, default=0, help="index of the first run (runs FIRST .. FIRST+N-1; default 0)")
     p.add_argument("--out", default=None, metavar="DIR", help="result folder (default montecarlo/<campaign>-<time>)")
     p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: the campaign's, else burnout)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="fly on this Dask cluster")
-    p.add_argument("--threads", type=int, default=None, help="local threads (default: one per core)")
-    p.add_argument("--chunk", type=int, default=None,
+    p.add_argument("--threads", type=positive_int, default=None, help="local threads (default: one per core)")
+    p.add_argument("--chunk", type=positive_int, default=None,
                    help="runs per batch (local default: up to 4; Dask: runs per task, default 8)")
-    p.add_argument("--worker-threads", type=int, default=1,
+    p.add_argument("--worker-threads", type=positive_int, default=1,
                    help="threads each Dask task uses (default 1: start workers with --nthreads = cores)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--check", action="store_true", help="exit with status 1 when the campaign fails its requirements")
@@ -33,14 +33,6 @@ def register(sub):
 def run(args):
     from aresim.analysis import montecarlo as mc
 
-    for name in ("runs", "threads", "chunk", "worker_threads"):
-        v = getattr(args, name)
-        if v is not None and v < 1:
-            raise UserError(f"--{name.replace('_', '-')} must be at least 1")
-    if args.seed is not None and args.seed < 0:
-        raise UserError("--seed must be a non-negative integer")
-    if args.first < 0:
-        raise UserError("--first must be a non-negative integer")
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
     if args.scheduler is not None and "://" not in args.scheduler:
@@ -51,7 +43,8 @@ def run(args):
         seed = camp.default_seed if args.seed is None else args.seed
         veh = camp.load_vehicle()
         duration = mc.case_duration(camp, veh, args.duration)
-        out = Path(args.out) if args.out else Path("montecarlo") / f"{camp.name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        out = output_path(args.out or Path("montecarlo") / f"{camp.name}-{time.strftime('%Y%m%d-%H%M%S')}", "--out",
+                          kind="dir")
         where = args.scheduler or f"{args.threads or mc.default_threads()} local thread(s)"
         print(f"aresim montecarlo: campaign '{camp.name}' ({camp.path}), {len(camp.dispersions)} dispersions, "
               f"seed {seed}, runs {args.first}..{args.first + runs - 1}, {duration:g} s flights, on {where}",

@@ -1,6 +1,6 @@
 """``aresim plot FILE --out DIR``: Figs. 3-20 of the paper from any recording."""
 
-from aresim.cli.main import UserError, recording_path
+from aresim.cli.main import UserError, output_path, recording_path, say_read
 
 
 def register(sub):
@@ -12,10 +12,15 @@ def register(sub):
 
 def run(args):
     from aresim.recording.plots import plot_recording
+    from aresim.recording.scan import RecordingError, ScanReport
     path = recording_path(args.file)
+    out = output_path(args.out, "--out", kind="dir")
+    report = ScanReport()
     try:
-        files = plot_recording(str(path), args.out)
+        files = plot_recording(str(path), out, report=report, before_drawing=lambda: say_read("plot", path, report))
+    except RecordingError:
+        raise
     except ValueError as e:
         raise UserError(str(e)) from None
-    print(f"wrote {len(files)} figures to {args.out}")
+    print(f"wrote {len(files)} figures to {out}")
     return 0

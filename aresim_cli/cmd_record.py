@@ -1,5 +1,5 @@
 """``aresim record --out FILE``: record the node set's Zenoh traffic to MCAP until SIGINT or --duration."""
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, output_path
 
 
 def register(sub):
@@ -14,10 +14,7 @@ def register(sub):
 
 def run(args):
     from aresim.nodes.recorder import run as record
-    if args.duration is not None and args.duration <= 0:
-        raise UserError("--duration must be > 0")
-    if args.flush_interval <= 0:
-        raise UserError("--flush-interval must be > 0")
+    output_path(args.out, "--out")
     try:
         st = record(args)
     except ValueError as e:

@@ -1,8 +1,7 @@
 """``aresim recover IN --out OUT``: rebuild a complete MCAP from one cut short by a crash."""
 import sys
-from pathlib import Path
 
-from aresim.cli.main import UserError, recording_path
+from aresim.cli.main import UserError, output_path, recording_path
 
 
 def register(sub):
@@ -15,15 +14,13 @@ def register(sub):
 def run(args):
     from aresim.recording.recover import recover
     src = recording_path(args.input, "input")
-    if src.resolve() == Path(args.out).resolve():
+    out = output_path(args.out, "--out")
+    if src.resolve() == out.resolve():
         raise UserError("--out must differ from the input file")
-    rep = recover(src, args.out)
-    topics = ", ".join(f"{t} {n}" for t, n in sorted(rep["per_topic"].items()))
-    state = "truncated" if rep["truncated"] else "complete"
-    bad = f", {rep['bad_chunks']} bad chunk dropped" if rep["bad_chunks"] else ""
-    print(f"aresim recover: {src} ({state}): {rep['messages']} messages in {rep['chunks']} chunks"
-          f"{bad} -> {args.out}",
+    rep = recover(src, out)
+    lost = f", {rep['lost']:,} lost" if rep["lost"] else ""
+    print(f"aresim recover: {src}: {rep['damage']}; kept {rep['messages']:,} messages{lost} -> {out}",
           file=sys.stderr)
-    if topics:
-        print(f"aresim recover: {topics}", file=sys.stderr)
+    topics = ", ".join(f"{t} {n:,}" for t, n in sorted(rep["per_topic"].items()))
+    print(f"aresim recover: kept {topics}", file=sys.stderr)
     return 0

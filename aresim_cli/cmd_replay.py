@@ -3,7 +3,7 @@ import sys
 import threading
 
 from aresim.argtypes import non_negative, positive
-from aresim.cli.main import UserError, recording_path
+from aresim.cli.main import UserError, recording_path, say_read
 
 
 def register(sub):
@@ -24,7 +24,7 @@ def register(sub):
                    help="wait up to S seconds for subscribers before the first message (default 2)")
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="also log to Rerun: spawn, serve, save:PATH or off (default)")
-    p.add_argument("--rerun-hz", type=float, default=30.0, help="Rerun logging rate per topic (default 30)")
+    p.add_argument("--rerun-hz", type=positive, default=30.0, help="Rerun logging rate per topic (default 30)")
     p.add_argument("--no-publish", action="store_true", help="do not publish on Zenoh (Rerun only)")
     p.add_argument("--progress", action="store_true", help="show the progress line even off a terminal")
     add_zenoh_args(p)
@@ -39,15 +39,7 @@ def run(args):
         raise UserError("--rate must be > 0")
     if args.start is not None and args.end is not None and args.end < args.start:
         raise UserError("--end must not be before --start")
-    try:
-        meta = info(path)
-    except Exception as e:  # noqa: BLE001
-        raise UserError(f"{path}: not a readable MCAP file ({type(e).__name__})") from None
-    if meta["truncated"]:
-        print(f"aresim replay: {path} is cut short; replaying its {meta['messages']} readable messages "
-              f"(see aresim recover)", file=sys.stderr)
-    if not meta["messages"]:
-        raise UserError(f"{path} holds no readable message")
+    say_read("replay", path, info(path)["scan"])
     logger = None
     viewer = None
     if args.rerun != "off":

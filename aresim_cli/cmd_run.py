@@ -3,8 +3,8 @@ import sys
 import time
 from pathlib import Path
 
-from aresim.argtypes import positive
-from aresim.cli.main import UserError
+from aresim.argtypes import count, positive, seed
+from aresim.cli.main import UserError, make_parent, output_path
 
 
 def register(sub):
@@ -17,11 +17,11 @@ def register(sub):
     p.add_argument("--no-record", action="store_true", help="fly without writing MCAP")
     p.add_argument("--sensor-noise", action="store_true",
                    help="add the instrument unit's noise and bias of the vehicle file's [sensors] table")
-    p.add_argument("--noise-seed", type=int, default=1, help="seed of the sensor noise (with --sensor-noise)")
+    p.add_argument("--noise-seed", type=seed, default=1, help="seed of the sensor noise (with --sensor-noise)")
     p.add_argument("--campaign", default=None, metavar="F",
                    help="Monte Carlo campaign file of --case (default: the shipped reference campaign)")
-    p.add_argument("--seed", type=int, default=None, help="campaign seed (default: the campaign's)")
-    p.add_argument("--case", type=int, default=None, metavar="K", help="fly run K of the campaign alone")
+    p.add_argument("--seed", type=seed, default=None, help="campaign seed (default: the campaign's)")
+    p.add_argument("--case", type=count, default=None, metavar="K", help="fly run K of the campaign alone")
     p.add_argument("--summary", default=None, metavar="FILE.json", help="write run K's Monte Carlo summary row")
     p.set_defaults(func=run)
 
@@ -36,6 +36,14 @@ def run(args):
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
+    out = None
+    if not args.no_record:
+        out = output_path(args.out or Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap"), "--out")
+    elif args.plots:
+        raise UserError("--plots draws from the recording: drop --no-record")
+    plots = output_path(args.plots, "--plots", kind="dir") if args.plots else None
+    if args.summary:
+        output_path(args.summary, "--summary")
     camp = None
     if args.campaign is not None or args.case is not None or args.seed is not None or args.summary:
         from aresim.cli.cmd_montecarlo import campaign_case
@@ -51,19 +59,15 @@ def run(args):
     flight = simulate(veh, duration, d, progress=_progress if sys.stderr.isatty() else None)
     wall = time.perf_counter() - t0
     say(f"aresim run: flew {duration:.1f} s in {wall:.2f} s wall ({duration / wall:.0f}x real time)")
-    out = None
-    if not args.no_record:
-        out = Path(args.out) if args.out else Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap")
-        out.parent.mkdir(parents=True, exist_ok=True)
+    if out is not None:
+        make_parent(out)
         counts = write_flight(veh, flight, str(out), {"command": args.command_line, "duration_s": duration,
                                                       "wind": args.wind})
         say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)")
-    if args.plots:
-        if out is None:
-            raise UserError("--plots draws from the recording: drop --no-record")
+    if plots is not None:
         from aresim.recording.plots import plot_recording
-        files = plot_recording(str(out), args.plots)
-        say(f"aresim run: wrote {len(files)} figures to {args.plots}")
+        files = plot_recording(str(out), plots)
+        say(f"aresim run: wrote {len(files)} figures to {plots}")
     _summary(flight)
     if camp is not None:
         from aresim.cli.cmd_montecarlo import finish_case

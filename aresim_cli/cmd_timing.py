@@ -5,8 +5,8 @@ import json
 import sys
 from pathlib import Path
 
-from aresim.argtypes import positive
-from aresim.cli.main import UserError, add_fault_options
+from aresim.argtypes import positive, rt_priority
+from aresim.cli.main import UserError, add_fault_options, make_parent, output_path
 
 
 def register(sub):
@@ -19,7 +19,7 @@ def register(sub):
     p.add_argument("--port-base", default="auto", metavar="PORT",
                    help="first TCP port of the loopback mesh (default 'auto': a free range)")
     add_fault_options(p)
-    p.add_argument("--rt-priority", type=int, default=None, metavar="N",
+    p.add_argument("--rt-priority", type=rt_priority, default=None, metavar="N",
                    help="run the nodes SCHED_FIFO at priority N (1..99; 0 = off; default: the launch file's)")
     p.add_argument("--no-floor", action="store_true", help="skip the Zenoh ping-pong and sleep-loop floor")
     p.set_defaults(func=run)
@@ -44,14 +44,12 @@ def run(args):
             set_port_base(spec, args.port_base)
         apply_fault_options(spec, args.fault, args.restart)
         if args.rt_priority is not None:
-            if not 0 <= args.rt_priority <= 99:
-                raise LaunchError(f"--rt-priority must be 0..99, got {args.rt_priority}")
             spec.rt_priority = args.rt_priority
         check_spec(spec)
         from aresim.vehicle import load as load_vehicle
         load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
         if args.json:
-            Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+            output_path(args.json, "--json")
     except (LaunchError, OSError) as e:
         raise UserError(str(e)) from None
     try:
@@ -63,5 +61,6 @@ def run(args):
         return code
     print(table(rep))
     if args.json:
+        make_parent(args.json)
         Path(args.json).write_text(json.dumps(rep, indent=1))
     return code

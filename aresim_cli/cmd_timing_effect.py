@@ -1,36 +1,42 @@
 """``aresim timing-effect``: peak attitude error and gimbal against injected loop delay and loss."""
 import json
 
-from aresim.argtypes import positive
-from aresim.cli.main import UserError
+from aresim.argtypes import positive, seed
+from aresim.cli.main import UserError, make_parent, output_path
 
 
 def register(sub):
     p = sub.add_parser("timing-effect", help="closed-loop effect of command delay and message loss")
     p.add_argument("--duration", type=positive, default=128.0, help="seconds of flight per case (default 128)")
     p.add_argument("--wind", default="gust", help="wind profile (default gust: the design wind with its gust)")
-    p.add_argument("--seed", type=int, default=1, help="seed of the message-loss draws")
+    p.add_argument("--seed", type=seed, default=1, help="seed of the message-loss draws")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
     p.set_defaults(func=run)
 
 
 def run(args):
     from aresim import vehicle
-    from aresim.analysis.timing_effect import effect_table
-    if not 11.0 <= args.duration <= 600.0:
-        raise UserError("--duration must be in [11, 600] s (the pitch and yaw errors count after the roll)")
+    from aresim.analysis.timing_effect import T_FROM_S, T_TO_S, effect_table
+    if not T_FROM_S + 1.0 <= args.duration <= 600.0:
+        raise UserError(f"--duration must be in [{T_FROM_S + 1:g}, 600] s: the peaks are taken from "
+                        f"{T_FROM_S:g} s on (after the roll and the pitch-over kick), got {args.duration:g}")
+    if args.wind not in vehicle.WIND_PROFILES:
+        raise UserError(f"--wind must be one of {', '.join(vehicle.WIND_PROFILES)}, got {args.wind!r}")
+    if args.json:
+        output_path(args.json, "--json")
     veh = vehicle.load(wind=args.wind)
     rows, m = effect_table(veh, args.duration, seed=args.seed)
     print(f"closed-loop effect of loop timing ({args.wind} wind, {args.duration:g} s); predicted phase-margin "
           f"loss = omega_c * added delay, omega_c = {m.wc_rad_s:.2f} rad/s at 60 s (PM there {m.pm_deg:.1f} deg)")
-    print(f"peaks over 20-120 s (after the roll and the pitch-over kick, before the thrust tail-off)")
+    print(f"peaks over {T_FROM_S:g}-{min(T_TO_S, args.duration):g} s (after the roll and the pitch-over kick, "
+          f"before the thrust tail-off)")
     print(f"{'impairment':>14} {'peak att. err (deg)':>20} {'peak gimbal (deg)':>18} {'peak eta (in)':>14} "
           f"{'predicted PM loss (deg)':>24}")
     for kind, val, att, gim, eta, dpm in rows:
         label = f"delay +{val:g} ms" if kind == "delay_ms" else f"loss {val * 100:g} %"
         print(f"{label:>14} {att:20.3f} {gim:18.3f} {eta:14.2f} {dpm:24.2f}")
     if args.json:
-        with open(args.json, "w") as fh:
+        with open(make_parent(args.json), "w") as fh:
             json.dump({"wc_rad_s": m.wc_rad_s, "pm_deg_60s": m.pm_deg,
                        "rows": [dict(kind=k, value=v, att_err_max_deg=a, gimbal_max_deg=g, eta_max_in=e,
                                      predicted_pm_loss_deg=p) for k, v, a, g, e, p in rows]}, fh, indent=1)

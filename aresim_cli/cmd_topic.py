@@ -9,7 +9,7 @@ import sys
 import threading
 import time
 
-from aresim.argtypes import positive
+from aresim.argtypes import positive, positive_int, window
 from aresim.cli.main import UserError
 
 
@@ -20,12 +20,12 @@ def register(sub):
     lst.add_argument("--window", type=positive, default=1.5, metavar="S", help="seconds to listen (default 1.5)")
     echo = verbs.add_parser("echo", help="print each message of a topic, decoded")
     echo.add_argument("topic", help="a key or key expression, e.g. ares/control/command")
-    echo.add_argument("--count", type=int, default=None, metavar="N", help="stop after N messages")
+    echo.add_argument("--count", type=positive_int, default=None, metavar="N", help="stop after N messages")
     echo.add_argument("--fields", default=None, metavar="A,B", help="print only these fields")
     echo.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
     hz = verbs.add_parser("hz", help="the rate of a topic over a sliding window")
     hz.add_argument("topic", help="a key, e.g. ares/sensors/imu")
-    hz.add_argument("--window", type=int, default=100, metavar="N", help="messages in the window (default 100)")
+    hz.add_argument("--window", type=window, default=100, metavar="N", help="messages in the window (default 100)")
     hz.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
     for v in (lst, echo, hz):
         v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",

@@ -8,8 +8,8 @@ import argparse
 import sys
 import threading
 
-from aresim.argtypes import positive
-from aresim.cli.main import UserError, recording_path
+from aresim.argtypes import port, positive
+from aresim.cli.main import UserError, output_path, recording_path, rerun_save_path, say_read
 
 
 def register(sub):
@@ -21,8 +21,8 @@ def register(sub):
     p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve or save:PATH (default serve)")
     p.add_argument("--hz", type=positive, default=30.0, help="logging rate per topic, per second of sim time")
     p.add_argument("--duration", type=positive, default=None, help="live: stop after this many seconds")
-    p.add_argument("--web-port", type=int, default=None)
-    p.add_argument("--grpc-port", type=int, default=None)
+    p.add_argument("--web-port", type=port, default=None)
+    p.add_argument("--grpc-port", type=port, default=None)
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
@@ -45,9 +45,13 @@ def run(args):
             raise UserError(str(e)) from None
         return 0
     path = recording_path(args.file)
+    if args.duration is not None:
+        raise UserError("--duration is for the live viewer; a recording is shown whole")
+    out = output_path(args.rrd, "--rrd") if args.rrd else rerun_save_path(args.rerun)
+    from aresim.recording.reader import info
+    say_read("view", path, info(path)["scan"])
     from aresim.recording.rerun_log import log_mcap_to_rrd
-    if args.rrd or kind == "save":
-        out = args.rrd or args.rerun[5:]
+    if out is not None:
         n = log_mcap_to_rrd(path, out, hz=args.hz)
         print(f"aresim view: wrote {out} ({n} messages logged)", file=sys.stderr)
         return 0

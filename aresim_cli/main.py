@@ -29,9 +29,66 @@ def recording_path(text, option="file"):
             head = f.read(8)
     except OSError as e:
         raise UserError(f"cannot read {path}: {e.strerror}") from None
-    if head != b"\x89MCAP0\r\n":
+    if not head:
+        raise UserError(f"{path} is empty, not an MCAP file")
+    if head != b"\x89MCAP0\r\n"[:len(head)] or (len(head) == 8 and head != b"\x89MCAP0\r\n"):
         raise UserError(f"{path} is not an MCAP file (bad magic)")
     return path
+
+
+def output_path(text, option, kind="file"):
+    """The Path an output goes to, checked before any work starts, with nothing created (UserError
+    naming the option): ``kind`` "file" must not name a directory, "dir" must not name a file; the
+    nearest existing folder above must take a new file (tried, so that a read-only file system is
+    caught too). The writer creates missing folders (``make_parent``)."""
+    import os
+    import tempfile
+    from pathlib import Path
+    if not str(text).strip():
+        raise UserError(f"{option}: empty path")
+    path = Path(text)
+    if kind == "file":
+        if path.is_dir() or str(text).endswith(("/", os.sep)):
+            raise UserError(f"{option} {path} is a directory, not a file")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise UserError(f"{option} {path} is not writable")
+    elif path.exists() and not path.is_dir():
+        raise UserError(f"{option} {path} is a file, not a directory")
+    above = path if kind == "dir" else path.parent
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        raise UserError(f"{option} {path}: {above} is a file, not a directory")
+    try:
+        with tempfile.TemporaryFile(dir=above):
+            pass
+    except OSError as e:
+        raise UserError(f"{option} {path}: cannot write in {above}: {e.strerror}") from None
+    return path
+
+
+def make_parent(path):
+    """Create the folder an output file goes to (checked by ``output_path`` beforehand)."""
+    from pathlib import Path
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def rerun_save_path(mode, option="--rerun"):
+    """The checked output path of a ``save:PATH`` Rerun mode, or None for the other modes."""
+    if mode.startswith("save:"):
+        return output_path(mode[5:], f"{option} save:")
+    return None
+
+
+def say_read(command, path, report):
+    """One line on stderr saying how much of a recording was read and what was skipped (a
+    ``ScanReport``); not one message read is a UserError."""
+    damage = report.describe()
+    hint = "" if report.intact else "; aresim recover writes a complete file of what is readable"
+    if not report.messages:
+        raise UserError(f"{path} holds no message" if report.intact else f"{path}: no readable message ({damage}){hint}")
+    print(f"aresim {command}: read {report.messages:,} messages of {path} ({damage}){hint}", file=sys.stderr)
 
 
 def add_fault_options(p):
@@ -63,16 +120,20 @@ def build_parser():
 
 def main(argv=None):
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # a usage error (one line, printed) or --help: its status, as a return value
+        return e.code if isinstance(e.code, int) else 2
     from aresim.provenance import command_line
     args.command_line = command_line(["aresim", *(sys.argv[1:] if argv is None else argv)])
+    from aresim.recording.scan import RecordingError
     from aresim.vehicle import VehicleDataError
     try:
         if args.command in COMPILED:
             from aresim.warm import ensure_compiled
             ensure_compiled(lambda line: print(line, file=sys.stderr, flush=True))
         return int(args.func(args) or 0)
-    except (UserError, VehicleDataError) as e:
+    except (UserError, VehicleDataError, RecordingError) as e:
         print(f"aresim {args.command}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
@@ -82,6 +143,23 @@ def main(argv=None):
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except Exception as e:  # noqa: BLE001  a bug, not bad input: a short report, the trace on request
+        import os
+        if os.environ.get("ARESIM_DEBUG"):
+            raise
+        where = _innermost_frame(e)
+        print(f"aresim {args.command}: internal error: {type(e).__name__}: {e} (at {where}); this is a bug: "
+              f"please report it with the command line (ARESIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
+
+
+def _innermost_frame(exc):
+    import traceback
+    tb = traceback.extract_tb(exc.__traceback__)
+    if not tb:
+        return "?"
+    from pathlib import Path
+    return f"{Path(tb[-1].filename).name}:{tb[-1].lineno}"
 
 
 if __name__ == "__main__":

@@ -294,8 +294,9 @@ def check_ports(spec):
 
 
 def check_graph(spec, vehicle):
-    """The run's graph (launch/graph.py) checked whole against the node modules and the vehicle data:
-    lines describing it, or LaunchError naming the node and the topic."""
+    """The run's graph (launch/graph.py) checked whole against the node modules and the vehicle data,
+    and every node's args against its own options: lines describing the graph, or LaunchError naming
+    the node and the topic or option."""
     from aresim.launch import graph
     where = Path(spec.path).name
     try:
@@ -303,7 +304,35 @@ def check_graph(spec, vehicle):
         owner = graph.check(g, where)
     except graph.GraphError as e:
         raise LaunchError(str(e)) from None
+    for n in spec.nodes:
+        check_node_args(n, where)
     return graph.describe(spec, g, owner)
+
+
+def check_node_args(n, where):
+    """Parse a node's args with the options of its module (those that declare ``build_parser``), as the
+    node will: a bad value is named here, before any process starts."""
+    import importlib
+    if n.remote or n.prefix:
+        return  # another host's or namespace's installation parses them
+    try:
+        build = getattr(importlib.import_module(n.module), "build_parser", None)
+    except ImportError:
+        return  # graph.resolve names a module that does not import
+    if build is None:
+        return
+    parser = build()
+
+    def refuse(message):
+        raise LaunchError(f"{where}: node '{n.name}': args: {message}")
+
+    parser.error = refuse
+    argv = list(n.args)
+    if n.rate_hz is not None:
+        argv += ["--rate-hz", repr(n.rate_hz)]
+    if n.phase_ms is not None:
+        argv += ["--phase-ms", repr(n.phase_ms)]
+    parser.parse_args(argv)
 
 
 def check_spec(s):
@@ -1103,5 +1132,6 @@ def run_launch(spec, out=sys.stderr, summary_path=None):
                        + (f"; MISSING (recorded, published): {short}" if short and code == 0 else ""))
             summary["recording"]["complete"] = not short
     if summary_path:
+        Path(summary_path).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_path).write_text(json.dumps(summary, indent=1, default=str))
     return code, summary

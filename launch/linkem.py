@@ -23,6 +23,8 @@ import selectors
 import signal
 import sys
 
+from aresim.argtypes import non_negative, seed
+
 SPIN_S = 0.001   # the last SPIN_S before a release is a yield loop (covers the wake-up lag)
 QUEUE = 1024     # chunks held per direction before reading stops (back-pressure)
 SELECTOR = selectors.SelectSelector  # us timeouts (epoll: ms); FD_SETSIZE is plenty for a relay
@@ -172,9 +174,9 @@ def main(argv=None):
     p.error = lambda message: p.exit(2, f"linkem: error: {message}\n")  # one line, no usage block
     for opt, what in (("--listen", "accept on"), ("--to", "connect to (pairs match in order)")):
         p.add_argument(opt, type=parse_addr, action="append", required=True, help=f"HOST:PORT to {what}")
-    p.add_argument("--delay-ms", type=float, required=True, help="added one-way delay per chunk")
-    p.add_argument("--jitter-ms", type=float, default=0.0, help="uniform +- jitter on the delay")
-    p.add_argument("--seed", type=int, default=0, help="seed of the delay draws (deterministic)")
+    p.add_argument("--delay-ms", type=non_negative, required=True, help="added one-way delay per chunk")
+    p.add_argument("--jitter-ms", type=non_negative, default=0.0, help="uniform +- jitter on the delay")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the delay draws (deterministic)")
     p.add_argument("--stats", type=argparse.FileType("w"), help="write JSON stats here on exit")
     p.add_argument("--allow-remote", action="store_true", help="allow a non-loopback listen host")
     a = p.parse_args(argv)

@@ -27,6 +27,8 @@ import time
 
 import numpy as np
 
+from aresim.argtypes import port
+
 NS_MS = 1e-6
 
 
@@ -379,7 +381,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m aresim.launch.timing")
     sub = p.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("floor", help="the floor process of aresim timing")
-    f.add_argument("--port", type=int, required=True)
+    f.add_argument("--port", type=port, required=True)
     f.add_argument("--id", required=True)
     a = p.parse_args(argv)
     floor_main(a.port, a.id)

@@ -13,6 +13,7 @@ import sys
 
 import numpy as np
 
+from aresim.argtypes import positive
 from aresim.messages import from_model
 from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, decode
 
@@ -97,7 +98,7 @@ def main(argv=None):
     p.add_argument("recording")
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default="none")
-    p.add_argument("--duration", type=float, default=None)
+    p.add_argument("--duration", type=positive, default=None)
     a = p.parse_args(argv)
     from aresim import vehicle
     from aresim.flight import simulate

@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 
+from aresim.argtypes import non_negative, positive, positive_int
 from aresim.fsw.controller import controller_step, initial_state
 from aresim.messages import from_model
 from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU
@@ -169,18 +170,24 @@ class Controller:
                 "stale_policy_cycles": self.stale_actions, "input_wait_ms": self.input_wait_ns * 1e-6}
 
 
-def main(argv=None):
+def build_parser():
+    """The node's options (the launcher checks a launch file's args with it before starting)."""
     p = argparse.ArgumentParser(prog="python -m aresim.nodes.controller", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
-    p.add_argument("--rate-hz", type=float, default=None)
-    p.add_argument("--phase-ms", type=float, default=5.0)
-    p.add_argument("--stale-limit", type=int, default=5,
+    p.add_argument("--rate-hz", type=positive, default=None)
+    p.add_argument("--phase-ms", type=non_negative, default=5.0)
+    p.add_argument("--stale-limit", type=positive_int, default=5,
                    help="realtime: sensor data older than this many cycles triggers the stale policy")
     p.add_argument("--stale-policy", choices=("hold", "zero"), default="hold",
                    help="on stale sensor data hold the last gimbal command or zero it (default hold)")
-    p.add_argument("--input-wait-ms", type=float, default=0.0,
+    p.add_argument("--input-wait-ms", type=non_negative, default=0.0,
                    help="realtime: after its tick, wait up to this long for the imu sample of the frame "
                         "(default 0: use the newest sample held)")
+    return p
+
+
+def main(argv=None):
+    p = build_parser()
     a = p.parse_args(argv)
     veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
     try:

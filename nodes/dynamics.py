@@ -13,6 +13,7 @@ import argparse
 
 import numpy as np
 
+from aresim.argtypes import non_negative, positive
 from aresim.flight import dynamics_frame
 from aresim.models.plant import outputs
 from aresim.messages import from_model
@@ -143,12 +144,18 @@ class Dynamics:
                 "control_imu_frame": self.control_imu.tolist() if not self.rt.lockstep else []}
 
 
-def main(argv=None):
+def build_parser():
+    """The node's options (the launcher checks a launch file's args with it before starting)."""
     p = argparse.ArgumentParser(prog="python -m aresim.nodes.dynamics", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None, help="vehicle data file (default: the launch context's)")
     p.add_argument("--wind", default=None, help="wind profile (default: the launch context's)")
-    p.add_argument("--rate-hz", type=float, default=None, help="must equal the vehicle's frame rate")
-    p.add_argument("--phase-ms", type=float, default=0.0, help="realtime: offset of the tick in the frame")
+    p.add_argument("--rate-hz", type=positive, default=None, help="must equal the vehicle's frame rate")
+    p.add_argument("--phase-ms", type=non_negative, default=0.0, help="realtime: offset of the tick in the frame")
+    return p
+
+
+def main(argv=None):
+    p = build_parser()
     a = p.parse_args(argv)
     veh, d = load_vehicle(LaunchContext(), a.vehicle, a.wind)
     run_node(Dynamics(veh, d, a.rate_hz, a.phase_ms))

@@ -11,6 +11,7 @@ Run by the launcher as ``python -m aresim.nodes.guidance [--vehicle F] [--rate-h
 """
 import argparse
 
+from aresim.argtypes import non_negative, positive
 from aresim.fsw.guidance import guidance_step
 from aresim.messages import from_model
 from aresim.messages.types import GUIDANCE_COMMAND, STATUS
@@ -89,12 +90,18 @@ class Guidance:
         return {"frames": self.k}
 
 
-def main(argv=None):
+def build_parser():
+    """The node's options (the launcher checks a launch file's args with it before starting)."""
     p = argparse.ArgumentParser(prog="python -m aresim.nodes.guidance", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
-    p.add_argument("--rate-hz", type=float, default=None)
-    p.add_argument("--phase-ms", type=float, default=1.0)
-    p.add_argument("--lead-s", type=float, default=5.0, help="lockstep: how far ahead of the flight to command")
+    p.add_argument("--rate-hz", type=positive, default=None)
+    p.add_argument("--phase-ms", type=non_negative, default=1.0)
+    p.add_argument("--lead-s", type=positive, default=5.0, help="lockstep: how far ahead of the flight to command")
+    return p
+
+
+def main(argv=None):
+    p = build_parser()
     a = p.parse_args(argv)
     veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
     run_node(Guidance(veh, a.rate_hz, a.phase_ms, a.lead_s))

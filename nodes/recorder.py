@@ -27,7 +27,7 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.argtypes import positive
+from aresim.argtypes import positive, positive_int
 from aresim.nodes.common import (LaunchContext, close_quietly, open_session, run_bounded, stop_on_signals,
                                  undeclare_all)
 from aresim.provenance import command_line, file_ref
@@ -332,7 +332,7 @@ def build_parser(p=None):
     p.add_argument("--meta", action="append", default=[], metavar="KEY=VALUE", help="extra run metadata")
     p.add_argument("--flush-interval", type=positive, default=DEFAULT_FLUSH_S,
                    help="seconds between chunk flushes (what a crash can lose; default 0.05)")
-    p.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK, help="max uncompressed chunk bytes")
+    p.add_argument("--chunk-size", type=positive_int, default=DEFAULT_CHUNK, help="max uncompressed chunk bytes")
     p.add_argument("--name", default=None, help="node name (status key ares/<name>/status; default "
                    "$ARESIM_NODE or recorder)")
     p.add_argument("--no-status", action="store_true", help="publish no status messages")
@@ -365,6 +365,12 @@ def run(args):
         earth_rotation(vehicle_path)
     except VehicleDataError as e:
         raise ValueError(str(e)) from None
+    import zenoh
+    for pat in args.topics:  # before the file is opened: a pattern Zenoh refuses leaves nothing behind
+        try:
+            zenoh.KeyExpr(pat)
+        except Exception as e:  # noqa: BLE001  zenoh.ZError
+            raise ValueError(f"--topics: {pat!r} is not a valid Zenoh key expression ({e})") from None
     meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics))
     out = Path(args.out)
     if out.parent and not out.parent.exists():

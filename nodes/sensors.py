@@ -9,6 +9,7 @@ Run by the launcher as ``python -m aresim.nodes.sensors [--vehicle F] [--rate-hz
 import argparse
 
 
+from aresim.argtypes import non_negative, positive
 from aresim.fsw.sensors import sensor_sample
 from aresim.messages import from_model
 from aresim.messages.from_model import state_vector
@@ -89,12 +90,18 @@ class Sensors:
         return {"frames": self.k, "stale_inputs": self.stale}
 
 
-def main(argv=None):
+def build_parser():
+    """The node's options (the launcher checks a launch file's args with it before starting)."""
     p = argparse.ArgumentParser(prog="python -m aresim.nodes.sensors", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default=None)
-    p.add_argument("--rate-hz", type=float, default=None)
-    p.add_argument("--phase-ms", type=float, default=2.0)
+    p.add_argument("--rate-hz", type=positive, default=None)
+    p.add_argument("--phase-ms", type=non_negative, default=2.0)
+    return p
+
+
+def main(argv=None):
+    p = build_parser()
     a = p.parse_args(argv)
     veh, d = load_vehicle(LaunchContext(), a.vehicle, a.wind)
     run_node(Sensors(veh, d, a.rate_hz, a.phase_ms))

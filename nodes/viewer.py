@@ -18,7 +18,7 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.argtypes import positive
+from aresim.argtypes import port, positive
 from aresim.nodes.common import close_quietly, run_bounded, stop_on_signals, undeclare_all
 
 MODULE = "aresim.nodes.viewer"
@@ -105,8 +105,8 @@ def build_parser(p=None):
     p.add_argument("--hz", type=positive, default=DEFAULT_HZ, help="messages per topic per second of sim time (30)")
     p.add_argument("--topics", nargs="+", default=["ares/**"], metavar="PATTERN")
     p.add_argument("--duration", type=positive, default=None, help="stop after this many seconds (wall)")
-    p.add_argument("--web-port", type=int, default=None, help="web viewer HTTP port (serve; default: free port)")
-    p.add_argument("--grpc-port", type=int, default=None, help="Rerun gRPC proxy port (serve/spawn; default: free)")
+    p.add_argument("--web-port", type=port, default=None, help="web viewer HTTP port (serve; default: free port)")
+    p.add_argument("--grpc-port", type=port, default=None, help="Rerun gRPC proxy port (serve/spawn; default: free)")
     p.add_argument("--keep-serving", action="store_true",
                    help="on exit leave the served web viewer running (serve mode)")
     add_zenoh_args(p)

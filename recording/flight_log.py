@@ -38,12 +38,13 @@ def run_metadata(veh, config):
     return meta
 
 
-def write_flight(veh, flight, path, config=None):
+def write_flight(veh, flight, path, config=None, chunk_size=1 << 20):
     """Record a flight to an MCAP file; the vehicle data file is attached. Returns message counts."""
     with open(veh.path, "rb") as fh:
         vdata = fh.read()
     rec = McapRecorder(path, metadata=run_metadata(veh, config or {}),
-                       attachments=[(file_ref(veh.path, vdata)[0], vdata)], omega_e_rad_s=veh.plant.earth.omega_e_rad_s)
+                       attachments=[(file_ref(veh.path, vdata)[0], vdata)], omega_e_rad_s=veh.plant.earth.omega_e_rad_s,
+                       chunk_size=chunk_size)
     try:
         for key, msg, payload, t_s in flight_messages(veh, flight):
             t_ns = round(t_s * 1e9)  # the sim clock: log time is sim time

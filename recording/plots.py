@@ -147,15 +147,18 @@ def _f20(plt, s, g, c):
     return _stack(plt, s["t_s"], [i[:, 0], i[:, 1], i[:, 2]], ["Ixx (slug-ft2)", "Iyy (slug-ft2)", "Izz (slug-ft2)"])
 
 
-def plot_recording(path, out_dir):
-    """Draw Figs. 3-20 from an MCAP recording into out_dir; returns the PNG paths."""
+def plot_recording(path, out_dir, report=None, before_drawing=None):
+    """Draw Figs. 3-20 from an MCAP recording into out_dir; returns the PNG paths. ``report``: a
+    ScanReport of the read; ``before_drawing()`` is called once the recording is read."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from .tables import read_topics
 
-    data = read_topics(path)
+    data = read_topics(path, report=report)
+    if before_drawing is not None:
+        before_drawing()
     missing = [k for k in ("ares/vehicle/state", "ares/guidance/command", "ares/control/command") if k not in data]
     if missing:
         raise ValueError(f"{path}: recording lacks topic(s) {', '.join(missing)}")

@@ -1,16 +1,16 @@
 """Reading aresim MCAP files: messages with their schemas, in file or time order, from complete files
 and from files cut short by a crash (no summary, a torn last chunk).
 
-Also the small helpers shared by the recorder, replay and viewer: Zenoh-style key matching and a
-fast read of the message header (``t_s``, ``seq``) without parsing the whole JSON payload.
+Also the small helpers shared by the recorder, replay and viewer: Zenoh-style key matching.
 """
 import re
 from typing import NamedTuple
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
+
+from .scan import ScanReport, scan
 
 
 class Recorded(NamedTuple):
@@ -78,10 +78,11 @@ def has_summary(path):
             return False
 
 
-def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file"):
+def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file", report=None):
     """Yield Recorded messages. ``topics``: key expressions (None = all); ``start_ns``/``end_ns``
     bound the publish (sim) time, inclusive. ``order``: "file" (as written: receive order),
-    "log" (log time) or "publish" (sim time, stable)."""
+    "log" (log time) or "publish" (sim time, stable). ``report``: a ``scan.ScanReport`` that says
+    what was read and what was skipped (damage, a torn end)."""
     def keep(msg):
         return ((start_ns is None or msg.publish_time >= start_ns)
                 and (end_ns is None or msg.publish_time <= end_ns)
@@ -90,90 +91,62 @@ def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file"):
     if order not in ("file", "log", "publish"):
         raise ValueError(f"order must be file, log or publish, not {order!r}")
     if order == "file":
-        for msg in _stream(path):
+        for msg in _stream(path, report):
             if keep(msg):
                 yield msg
         return
-    msgs = [m for m in _stream(path) if keep(m)]
+    msgs = [m for m in _stream(path, report) if keep(m)]
     key = (lambda m: m.log_time) if order == "log" else (lambda m: m.publish_time)
     msgs.sort(key=key)
     yield from msgs
 
 
 def _stream(path, report=None):
-    """Messages in file order from a sequential read of the records; stops quietly at a torn end
-    (``report``, a dict, then gets ``truncated`` and the error text)."""
+    """Messages in file order, read past damage (``scan``)."""
     schemas, channels = {}, {}
-    with open(path, "rb") as f:
-        reader = StreamReader(f, skip_magic=False, emit_chunks=False, validate_crcs=True)
-        it = reader.records
-        while True:
-            try:
-                rec = next(it)
-            except StopIteration:
-                break
-            except Exception as e:  # noqa: BLE001  truncated record, bad CRC, torn chunk
-                if report is not None:
-                    report["truncated"] = True
-                    report["error"] = f"{type(e).__name__}: {e}"
-                break
-            if isinstance(rec, Schema):
-                schemas[rec.id] = rec
-            elif isinstance(rec, Channel):
-                channels[rec.id] = rec
-            elif isinstance(rec, Message):
-                ch = channels.get(rec.channel_id)
-                if ch is None:
-                    if report is not None:
-                        report["orphans"] = report.get("orphans", 0) + 1
-                    continue
-                sc = schemas.get(ch.schema_id)
-                yield Recorded(ch.topic, rec.data, rec.log_time, rec.publish_time, rec.sequence,
-                               sc.name if sc else "", sc.encoding if sc else "", sc.data if sc else b"",
-                               ch.message_encoding)
-            elif isinstance(rec, (DataEnd, Footer)):
-                break
+    for rec in scan(path, report):
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            channels[rec.id] = rec
+        elif isinstance(rec, Message):
+            ch = channels[rec.channel_id]
+            sc = schemas.get(ch.schema_id)
+            yield Recorded(ch.topic, rec.data, rec.log_time, rec.publish_time, rec.sequence,
+                           sc.name if sc else "", sc.encoding if sc else "", sc.data if sc else b"",
+                           ch.message_encoding)
 
 
 def iter_records(path, report=None):
     """Every record of the data section in file order (schemas, channels, messages, metadata,
-    attachments); stops at a torn end. Used by recovery."""
-    with open(path, "rb") as f:
-        reader = StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True)
-        it = reader.records
-        while True:
-            try:
-                rec = next(it)
-            except StopIteration:
-                return
-            except Exception as e:  # noqa: BLE001
-                if report is not None:
-                    report["truncated"] = True
-                    report["error"] = f"{type(e).__name__}: {e}"
-                return
-            if isinstance(rec, (DataEnd, Footer)):
-                return
-            yield rec
+    attachments), read past damage (``scan``). Used by recovery."""
+    yield from scan(path, report)
 
 
 def info(path):
     """Channels, message counts, sim-time span, metadata and attachments of a recording (complete or
-    not): a dict."""
-    report = {}
+    not, read past damage): a dict; ``scan`` is the ScanReport and ``damage`` its description."""
+    report = ScanReport()
     counts, first, last = {}, None, None
     schemas, encodings, spans = {}, {}, {}
-    for m in _stream(path, report):
-        counts[m.topic] = counts.get(m.topic, 0) + 1
-        schemas[m.topic] = m.schema_name
-        encodings[m.topic] = m.message_encoding
-        t = m.publish_time / 1e9
-        a, b = spans.get(m.topic, (t, t))
-        spans[m.topic] = (min(a, t), max(b, t))
-        first = m.publish_time if first is None else min(first, m.publish_time)
-        last = m.publish_time if last is None else max(last, m.publish_time)
     metadata, attachments = {}, []
-    for rec in iter_records(path):
-        if isinstance(rec, Metadata):
+    sc, ch = {}, {}
+    for rec in scan(path, report):
+        if isinstance(rec, Message):
+            c = ch[rec.channel_id]
+            counts[c.topic] = counts.get(c.topic, 0) + 1
+            schemas[c.topic] = sc[c.schema_id].name if c.schema_id in sc else ""
+            encodings[c.topic] = c.message_encoding
+            t = rec.publish_time / 1e9
+            a, b = spans.get(c.topic, (t, t))
+            spans[c.topic] = (min(a, t), max(b, t))
+            first = rec.publish_time if first is None else min(first, rec.publish_time)
+            last = rec.publish_time if last is None else max(last, rec.publish_time)
+        elif isinstance(rec, Schema):
+            sc[rec.id] = rec
+        elif isinstance(rec, Channel):
+            ch[rec.id] = rec
+        elif isinstance(rec, Metadata):
             metadata[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Attachment):
             attachments.append((rec.name, len(rec.data)))
@@ -181,7 +154,8 @@ def info(path):
             "encodings": encodings, "spans": spans,
             "messages": sum(counts.values()), "t_first_s": None if first is None else first / 1e9,
             "t_last_s": None if last is None else last / 1e9, "metadata": metadata,
-            "attachments": attachments, "truncated": report.get("truncated", False)}
+            "attachments": attachments, "truncated": report.truncated_at is not None, "scan": report,
+            "damage": report.describe()}
 
 
 __all__ = ["Recorded", "key_matches", "matches_any", "sim_time_ns", "has_summary",

@@ -1,19 +1,19 @@
 """Read an MCAP recording into per-topic column arrays (decoded with the contract's codec)."""
 import numpy as np
-from mcap.reader import make_reader
 
 from aresim.messages.types import decode, type_for_key
 
+from .reader import read_messages
 
-def read_topics(path, topics=None):
-    """{topic: {field: np.ndarray}} for every aresim channel (or the given topics), in log order."""
+
+def read_topics(path, topics=None, report=None):
+    """{topic: {field: np.ndarray}} for every aresim channel (or the given topics), in log order,
+    read past damage (``report``: a ScanReport of what was read and skipped)."""
     rows = {}
-    with open(path, "rb") as fh:
-        reader = make_reader(fh)
-        for _schema, channel, message in reader.iter_messages(topics=topics):
-            mt = type_for_key(channel.topic)
-            if mt is not None:
-                rows.setdefault(channel.topic, []).append(decode(mt, message.data, channel.topic))
+    for m in read_messages(path, topics=topics, order="log", report=report):
+        mt = type_for_key(m.topic)
+        if mt is not None:
+            rows.setdefault(m.topic, []).append(decode(mt, m.data, m.topic))
     out = {}
     for topic, msgs in rows.items():
         cols = {}

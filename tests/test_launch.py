@@ -253,16 +253,31 @@ def test_ctrl_c_stops_everything_cleanly(tmp_path):
     assert counts is not None and counts.get("ares/vehicle/state", 0) > 100
 
 
-def test_startup_failure_is_named(tmp_path):
-    """A node that exits while starting (here: an option its own check refuses) is named."""
+def test_a_bad_node_option_is_named_before_anything_starts(tmp_path):
+    """A node option its own parser refuses is named from the launch file, no process started."""
     cfg = tmp_path / "broken.toml"
     text = (ROOT / "launch" / "reference.toml").read_text()
     assert 'args = ["--input-wait-ms", "5"]' in text
     cfg.write_text(text.replace('args = ["--input-wait-ms", "5"]', 'args = ["--stale-limit", "0"]'))
     la = Launch(tmp_path, "--config", str(cfg))
     rc = la.wait(120)
+    assert rc == 2, la.text()
+    assert la.text().strip() == ("aresim launch: error: broken.toml: node 'controller': args: argument "
+                                 "--stale-limit: must be >= 1, got '0'"), la.text()
+
+
+def test_startup_failure_is_named(tmp_path):
+    """A node that exits while starting (here: a controller whose vehicle file vanished after the
+    launcher's checks) is named with its exit status."""
+    cfg = tmp_path / "late.toml"
+    text = (ROOT / "launch" / "reference.toml").read_text()
+    assert 'args = ["--input-wait-ms", "5"]' in text
+    cfg.write_text(text.replace('args = ["--input-wait-ms", "5"]',
+                                f'args = ["--input-wait-ms", "5", "--vehicle", "{tmp_path / "gone.toml"}"]'))
+    la = Launch(tmp_path, "--config", str(cfg))
+    rc = la.wait(120)
     assert rc == 1
-    assert "FAILED: node 'controller'" in la.text() and "exited with status 1" in la.text()
+    assert "FAILED: node 'controller'" in la.text() and "exited with status" in la.text()
 
 
 def test_a_missing_module_is_refused_before_anything_starts(tmp_path):

@@ -1,0 +1,293 @@
+"""Reading an MCAP file record by record, past damage: the one reader of the data section.
+
+The MCAP project's readers stop at the first record they cannot frame or whose CRC fails, which
+loses everything after one flipped byte; nothing in the ecosystem reads on from there, hence this
+walker. It frames each record itself (opcode, 64-bit length), parses it with the mcap package's own
+record classes, checks every chunk against its CRC, and after damage resynchronises on the next
+record that frames, parses and is followed by another that frames. A chunk that fails is skipped
+whole (its messages cannot be trusted); the message-index records that follow it say how many
+messages, and of which channel, were lost with it.
+
+``scan(path)`` yields the records of the data section in file order, chunks opened (Schema, Channel,
+Message, Metadata, Attachment), after the schemas and channels that a complete file repeats in its
+summary, and fills a ``ScanReport``.
+"""
+import mmap
+import re
+import struct
+import zlib
+from dataclasses import dataclass, field
+from io import BytesIO
+
+from mcap.data_stream import ReadDataStream
+from mcap.opcode import Opcode
+from mcap.records import (Attachment, Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex,
+                          Metadata, Schema)
+
+MAGIC = b"\x89MCAP0\r\n"
+_FRAME = struct.Struct("<BQ")
+_PARSERS = {
+    Opcode.HEADER: Header.read, Opcode.SCHEMA: Schema.read, Opcode.CHANNEL: Channel.read,
+    Opcode.CHUNK: Chunk.read, Opcode.MESSAGE_INDEX: MessageIndex.read, Opcode.ATTACHMENT: Attachment.read,
+    Opcode.METADATA: Metadata.read, Opcode.DATA_END: DataEnd.read, Opcode.FOOTER: Footer.read,
+}
+_SUMMARY_OPS = frozenset((Opcode.CHUNK_INDEX, Opcode.ATTACHMENT_INDEX, Opcode.STATISTICS, Opcode.METADATA_INDEX,
+                          Opcode.SUMMARY_OFFSET))
+_KNOWN = frozenset(_PARSERS) | _SUMMARY_OPS | {Opcode.MESSAGE}
+# where a read may pick up again after damage: records with enough structure to be told from noise
+_RESYNC = re.compile(b"[" + bytes((Opcode.SCHEMA, Opcode.CHANNEL, Opcode.CHUNK, Opcode.MESSAGE_INDEX,
+                                   Opcode.ATTACHMENT, Opcode.METADATA, Opcode.DATA_END)) + b"]")
+
+
+class RecordingError(ValueError):
+    """A recording that cannot be used: the message names the file and what is wrong."""
+
+
+class NotMcap(RecordingError):
+    """The file does not start with the MCAP magic."""
+
+
+class NoMessages(RecordingError):
+    """Not one message of the file is readable."""
+
+
+@dataclass
+class ScanReport:
+    """What a scan read and what it could not."""
+    size_bytes: int = 0
+    messages: int = 0
+    chunks: int = 0
+    bad_chunks: int = 0
+    damaged: list = field(default_factory=list)  # (offset, bytes) of every region skipped
+    lost: int = 0                                 # messages of skipped chunks, from their indexes
+    lost_per_channel: dict = field(default_factory=dict)
+    truncated_at: int | None = None               # offset where the data section stops, if it is cut
+    data_end: bool = False                        # the writer finished the data section
+    orphans: int = 0                              # messages whose channel record is not in the file
+    topics: dict = field(default_factory=dict)    # channel id -> topic, as declared
+    schemas: set = field(default_factory=set)     # schema ids declared
+
+    @property
+    def intact(self):
+        return not self.damaged and not self.bad_chunks and self.truncated_at is None and self.data_end
+
+    def describe(self):
+        """One clause: "intact", or what was skipped and lost."""
+        if self.intact:
+            return "intact"
+        parts = []
+        if self.bad_chunks:
+            parts.append(f"{self.bad_chunks} chunk{'s' if self.bad_chunks != 1 else ''} failing the CRC skipped")
+        if self.damaged:
+            parts.append(f"{len(self.damaged)} unreadable region{'s' if len(self.damaged) != 1 else ''} "
+                         f"({sum(b for _, b in self.damaged):,} bytes) skipped")
+        if self.lost:
+            per = ", ".join(f"{self.topics.get(c, f'channel {c}')} {k}" for c, k in sorted(self.lost_per_channel.items()))
+            # an unframed region may have taken message indexes with it: then the count is a floor
+            parts.append(f"{'at least ' if self.damaged else ''}{self.lost:,} messages lost ({per})")
+        elif self.damaged:
+            parts.append("the number of messages lost is unknown (their indexes are gone too)")
+        if self.orphans:
+            parts.append(f"{self.orphans:,} messages of undeclared channels dropped")
+        if self.truncated_at is not None:
+            parts.append(f"cut short at byte {self.truncated_at:,} of {self.size_bytes:,}")
+        elif not self.data_end:
+            parts.append("no end-of-data record")
+        return "; ".join(parts)
+
+
+def _parse(buf, pos, n):
+    """(record, end) of a record framed at pos, or None when it does not frame or parse."""
+    if pos + 9 > n:
+        return None
+    op, length = _FRAME.unpack_from(buf, pos)
+    end = pos + 9 + length
+    if op not in _KNOWN or end > n:
+        return None
+    if op in _SUMMARY_OPS:
+        return (op, None), end
+    content = buf[pos + 9:end]
+    try:
+        stream = ReadDataStream(BytesIO(content))
+        rec = Message.read(stream, length) if op == Opcode.MESSAGE else _PARSERS[op](stream)
+        if stream.count > length:
+            return None
+        if op == Opcode.MESSAGE_INDEX and stream.count != length:
+            return None
+    except Exception:  # noqa: BLE001  (EndOfFile, UnicodeDecodeError, struct.error): not a record
+        return None
+    return (op, rec), end
+
+
+def _open_chunk(chunk):
+    """The records inside a chunk, or None when it fails its CRC or cannot be decompressed/framed."""
+    try:
+        if chunk.compression == "zstd":
+            import zstandard
+            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        elif chunk.compression == "lz4":
+            import lz4.frame
+            data = lz4.frame.decompress(chunk.data)
+        elif chunk.compression == "":
+            data = chunk.data
+        else:
+            return None
+    except Exception:  # noqa: BLE001  corrupt compressed data
+        return None
+    if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc):
+        return None
+    out, pos, n = [], 0, len(data)
+    while pos < n:
+        if pos + 9 > n:
+            return None
+        op, length = _FRAME.unpack_from(data, pos)
+        end = pos + 9 + length
+        if end > n:
+            return None
+        stream = ReadDataStream(BytesIO(data[pos + 9:end]))
+        try:
+            if op == Opcode.MESSAGE:
+                out.append(Message.read(stream, length))
+            elif op == Opcode.CHANNEL:
+                out.append(Channel.read(stream))
+            elif op == Opcode.SCHEMA:
+                out.append(Schema.read(stream))
+        except Exception:  # noqa: BLE001
+            return None
+        pos = end
+    return out
+
+
+def _good(buf, pos, n):
+    """A record at pos that frames and parses, is not a bad chunk, and is followed by one that frames
+    (or by the end of the file): a safe place to pick the read up again."""
+    got = _parse(buf, pos, n)
+    if got is None:
+        return None
+    (op, rec), end = got
+    if op == Opcode.CHUNK and _open_chunk(rec) is None:
+        return None
+    if op == Opcode.DATA_END:
+        nxt = _parse(buf, end, n)
+        return got if nxt is not None and nxt[0][0] == Opcode.FOOTER else None
+    if end < n and _parse(buf, end, n) is None:
+        return None
+    return got
+
+
+def _resync(buf, pos, n):
+    for m in _RESYNC.finditer(buf, pos):
+        got = _good(buf, m.start(), n)
+        if got is not None:
+            return m.start(), got
+    return None, None
+
+
+def scan(path, report=None):
+    """Yield the data section's records (chunks opened) of the MCAP file at ``path``; damage is skipped
+    and described in ``report`` (a ScanReport). Raises NotMcap for a file without the magic."""
+    report = ScanReport() if report is None else report
+    with open(path, "rb") as f:
+        size = f.seek(0, 2)
+        report.size_bytes = size
+        if size < len(MAGIC):
+            f.seek(0)
+            head = f.read()
+            if MAGIC.startswith(head) and head:
+                report.truncated_at = size
+                return
+            raise NotMcap(f"{path} is not an MCAP file ({'empty' if not head else 'bad magic'})")
+        buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    try:
+        if buf[:8] != MAGIC:
+            raise NotMcap(f"{path} is not an MCAP file (bad magic)")
+        for rec in _summary_declarations(buf, size):
+            yield from _take(rec, report)
+        yield from _walk(buf, size, report)
+    finally:
+        buf.close()
+
+
+def _summary_declarations(buf, n):
+    """The schemas and channels that a complete file repeats in its summary section (found from the
+    footer): with them, a channel whose declaring chunk is damaged still has its other messages read."""
+    fpos = n - len(MAGIC) - 29  # the footer record: opcode, length, 20 bytes of content
+    if fpos < len(MAGIC) or buf[n - len(MAGIC):n] != MAGIC:
+        return []
+    got = _parse(buf, fpos, n - len(MAGIC))
+    if got is None or got[0][0] != Opcode.FOOTER:
+        return []
+    pos = got[0][1].summary_start
+    if not len(MAGIC) < pos < fpos:
+        return []
+    out = []
+    while pos < fpos:
+        got = _parse(buf, pos, fpos)
+        if got is None:
+            break
+        (op, rec), pos = got
+        if op in (Opcode.SCHEMA, Opcode.CHANNEL):
+            out.append(rec)
+    return out
+
+
+def _walk(buf, n, report):
+    pos = len(MAGIC)
+    lost_after = False  # message indexes that follow now belong to a chunk that was skipped
+    while pos < n:
+        got = _parse(buf, pos, n)
+        if got is not None and got[0][0] == Opcode.CHUNK:
+            inner = _open_chunk(got[0][1])
+            if inner is None:
+                report.bad_chunks += 1
+                lost_after = True
+                pos = got[1]
+                continue
+        elif got is None or (got[1] < n and _parse(buf, got[1], n) is None and got[0][0] != Opcode.FOOTER):
+            # the record here does not frame (or the next does not, so its length is suspect)
+            j, got = _resync(buf, pos + 1, n)
+            if j is None:
+                report.truncated_at = pos
+                return
+            report.damaged.append((pos, j - pos))
+            lost_after = True
+            pos = j
+            continue
+        (op, rec), end = got
+        pos = end
+        if op == Opcode.CHUNK:
+            report.chunks += 1
+            lost_after = False
+            for r in inner:
+                yield from _take(r, report)
+        elif op == Opcode.MESSAGE_INDEX:
+            if lost_after:
+                k = len(rec.records)
+                report.lost += k
+                report.lost_per_channel[rec.channel_id] = report.lost_per_channel.get(rec.channel_id, 0) + k
+        elif op == Opcode.DATA_END:
+            report.data_end = True
+            return
+        elif op == Opcode.FOOTER:
+            return
+        elif op == Opcode.MESSAGE:
+            lost_after = False
+            yield from _take(rec, report)
+        elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA, Opcode.ATTACHMENT):
+            yield from _take(rec, report)
+    report.truncated_at = n if not report.data_end else None
+
+
+def _take(rec, report):
+    if isinstance(rec, Message):
+        if rec.channel_id not in report.topics:
+            report.orphans += 1
+            return
+        report.messages += 1
+    elif isinstance(rec, Schema):
+        report.schemas.add(rec.id)
+    elif isinstance(rec, Channel):
+        if rec.schema_id and rec.schema_id not in report.schemas:
+            return  # its schema was lost: its messages cannot be decoded, they count as orphans
+        report.topics[rec.id] = rec.topic
+    yield rec

@@ -1,0 +1,227 @@
+"""Damaged recordings: read as far as they are readable, every skip reported, nothing invented.
+
+A small flight is recorded with small chunks; copies of it are cut, bit-flipped and holed, by hand
+and by Hypothesis, and read by ``scan``, ``recover`` and the commands that read MCAP.
+"""
+import io
+import re
+from contextlib import redirect_stderr, redirect_stdout
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
+
+from aresim import vehicle
+from aresim.cli.main import main
+from aresim.flight import simulate
+from aresim.recording.flight_log import write_flight
+from aresim.recording.reader import has_summary, read_messages
+from aresim.recording.recover import recover
+from aresim.recording.scan import NoMessages, NotMcap, ScanReport, scan
+from mcap.records import Message
+
+CHUNK = 16 * 1024
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory):
+    """A 4 s flight in about twenty chunks, its bytes, its messages and its chunk table."""
+    path = tmp_path_factory.mktemp("dmg") / "clean.mcap"
+    veh = vehicle.load()
+    write_flight(veh, simulate(veh, 4.0), path, {"command": "test"}, chunk_size=CHUNK)
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    msgs = {(m.topic, m.log_time, m.data) for m in read_messages(path)}
+    chunks = sorted((c.chunk_start_offset, c.chunk_length, c.message_start_time, c.message_end_time)
+                    for c in summary.chunk_indexes)
+    return Clean((path, path.read_bytes(), msgs, chunks))
+
+
+class Clean(tuple):
+    """(path, bytes, messages, chunks), with a repr short enough for Hypothesis' reports."""
+
+    def __repr__(self):
+        return f"<clean recording {self[0].name}: {len(self[2])} messages in {len(self[3])} chunks>"
+
+
+def run_cli(*args):
+    """aresim in process: (exit status, stdout, stderr); an exception escaping main fails the test."""
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        code = main(list(args))
+    return code, out.getvalue(), err.getvalue()
+
+
+def messages_in(path, report=None):
+    return [(m.topic, m.log_time, m.data) for m in read_messages(path, report=report)]
+
+
+def test_an_intact_file_reads_whole(clean):
+    path, _data, msgs, chunks = clean
+    rep = ScanReport()
+    got = messages_in(path, rep)
+    assert rep.intact and rep.describe() == "intact"
+    assert len(got) == len(msgs) == rep.messages and len(chunks) >= 10 and rep.chunks == len(chunks)
+
+
+def chunk_messages(data, start, topics):
+    """The (topic, log_time, data) of the messages in the chunk record at byte ``start``."""
+    from aresim.recording.scan import _open_chunk, _parse
+    (_op, chunk), _end = _parse(data, start, len(data))
+    return {(topics[m.channel_id], m.log_time, m.data) for m in _open_chunk(chunk) if isinstance(m, Message)}
+
+
+@pytest.mark.parametrize("which", [1, "middle", -2])
+def test_recover_keeps_every_message_outside_one_damaged_chunk(tmp_path, clean, which):
+    path, data, msgs, chunks = clean
+    k = len(chunks) // 2 if which == "middle" else which
+    start, length, _t0, _t1 = chunks[k]
+    with open(path, "rb") as f:
+        topics = {i: c.topic for i, c in make_reader(f).get_summary().channels.items()}
+    in_chunk = chunk_messages(data, start, topics)
+    bad = bytearray(data)
+    bad[start + length // 2:start + length // 2 + 8] = b"\xa5" * 8  # inside the chunk's compressed data
+    src = tmp_path / "bad.mcap"
+    src.write_bytes(bytes(bad))
+    rep = recover(src, tmp_path / "out.mcap")
+    kept = set(messages_in(tmp_path / "out.mcap"))
+    assert has_summary(tmp_path / "out.mcap")
+    assert rep["bad_chunks"] == 1 and in_chunk and kept == msgs - in_chunk
+    assert rep["lost"] == len(in_chunk) and rep["messages"] == len(msgs) - len(in_chunk)
+
+
+def test_a_hole_and_a_cut_are_skipped_and_counted(tmp_path, clean):
+    path, data, msgs, chunks = clean
+    start, length, _a, _b = chunks[5]
+    holed = tmp_path / "hole.mcap"
+    holed.write_bytes(data[:start + 100] + data[start + length + 500:])
+    rep = ScanReport()
+    got = set(messages_in(holed, rep))
+    assert got < msgs and rep.damaged and 0 < rep.lost <= len(msgs) - len(got), rep
+    assert "unreadable region" in rep.describe() and "at least 74 messages lost" in rep.describe(), rep.describe()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[:chunks[7][0] + 50])
+    rep = ScanReport()
+    got = set(messages_in(cut, rep))
+    assert got < msgs and rep.truncated_at is not None and "cut short at byte" in rep.describe()
+
+
+def test_nothing_readable_is_an_error_not_an_empty_success(tmp_path, clean):
+    _path, data, _msgs, chunks = clean
+    for name, blob in (("head.mcap", data[:100]), ("magic.mcap", data[:8])):
+        f = tmp_path / name
+        f.write_bytes(blob)
+        with pytest.raises(NoMessages):
+            recover(f, tmp_path / "r.mcap")
+        assert not (tmp_path / "r.mcap").exists() and not (tmp_path / "r.mcap.part").exists()
+        for args in (("info", str(f)), ("recover", str(f), "--out", str(tmp_path / "r.mcap")),
+                     ("view", str(f), "--rrd", str(tmp_path / "v.rrd")),
+                     ("plot", str(f), "--out", str(tmp_path / "figs"))):
+            code, _out, err = run_cli(*args)
+            assert code == 2 and "no readable message" in err and len(err.strip().splitlines()) == 1, (args, err)
+        assert not (tmp_path / "v.rrd").exists() and not (tmp_path / "figs").exists()
+    text = tmp_path / "text.mcap"
+    text.write_bytes(b"hello\n" * 9)
+    with pytest.raises(NotMcap):
+        list(scan(text))
+
+
+damage = st.one_of(
+    st.tuples(st.just("cut"), st.floats(0.0, 1.0)),
+    st.tuples(st.just("flip"), st.lists(st.tuples(st.floats(0.0, 1.0), st.integers(1, 255)), min_size=1, max_size=6)),
+    st.tuples(st.just("hole"), st.floats(0.0, 1.0), st.integers(1, 40_000)),
+)
+
+
+def _damaged(data, d):
+    n = len(data)
+    if d[0] == "cut":
+        return data[:int(d[1] * n)]
+    if d[0] == "flip":
+        b = bytearray(data)
+        for where, mask in d[1]:
+            b[min(n - 1, int(where * n))] ^= mask
+        return bytes(b)
+    a = int(d[1] * n)
+    return data[:a] + data[a + d[2]:]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(d=damage)
+def test_damaged_files_never_give_invented_messages_or_a_false_complete_file(tmp_path, clean, d):
+    _path, data, msgs, _chunks = clean
+    src = tmp_path / "d.mcap"
+    src.write_bytes(_damaged(data, d))
+    out = tmp_path / "r.mcap"
+    out.unlink(missing_ok=True)
+    rep = ScanReport()
+    try:
+        got = messages_in(src, rep)
+    except NotMcap:
+        assert _damaged(data, d)[:8] != data[:8]
+        return
+    assert set(got) <= msgs  # a message that is read is a message that was written, bit for bit
+    assert rep.messages == len(got)
+    if len(got) < len(msgs):
+        assert not rep.intact and rep.describe() != "intact"
+    try:
+        r = recover(src, out)
+    except NoMessages:
+        assert not got and not out.exists()
+        return
+    assert has_summary(out) and set(messages_in(out)) == set(got) and r["messages"] == len(got)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(d=damage, command=st.sampled_from(["info", "recover", "view"]))
+def test_commands_on_damaged_files_exit_0_or_2_with_one_line(tmp_path, clean, d, command):
+    _path, data, _msgs, _chunks = clean
+    src = tmp_path / "d.mcap"
+    src.write_bytes(_damaged(data, d))
+    extra = {"info": [], "recover": ["--out", str(tmp_path / "r.mcap")], "view": ["--rrd", str(tmp_path / "v.rrd")]}
+    code, _out, err = run_cli(command, str(src), *extra[command])
+    assert code in (0, 2), err
+    assert "Traceback" not in err and "internal error" not in err
+    if code == 2:
+        assert len(err.strip().splitlines()) == 1 and err.startswith(f"aresim {command}: error: "), err
+    else:
+        assert re.search(r"(read|kept) [\d,]+ messages|messages:", err + _out), err
+
+
+OUTPUTS = [
+    ("run", "--duration", "1", "--out", "{bad}/a.mcap"),
+    ("run", "--duration", "1", "--out", "{dir}"),
+    ("run", "--duration", "1", "--out", "{tmp}/a.mcap", "--plots", "{file}"),
+    ("recover", "{rec}", "--out", "{bad}/r.mcap"),
+    ("plot", "{rec}", "--out", "{file}"),
+    ("view", "{rec}", "--rrd", "{bad}/v.rrd"),
+    ("view", "{rec}", "--rerun", "save:{dir}"),
+    ("montecarlo", "--runs", "2", "--out", "{file}"),
+    ("launch", "--duration", "1", "--record", "{bad}/l.mcap"),
+    ("launch", "--duration", "1", "--summary", "{dir}"),
+    ("record", "--out", "{bad}/rec.mcap", "--duration", "1"),
+    ("timing-effect", "--duration", "30", "--json", "{bad}/t.json"),
+    ("margins", "--out", "{file}"),
+    ("checkcase", "1", "--out", "{bad}/c.csv"),
+]
+
+
+@pytest.mark.parametrize("args", OUTPUTS, ids=lambda a: " ".join(a[:1] + a[-2:-1]))
+def test_unwritable_outputs_are_refused_before_any_work(tmp_path, clean, args):
+    file = tmp_path / "plain.txt"
+    file.write_text("x")
+    names = {"bad": str(file), "dir": str(tmp_path), "file": str(file), "tmp": str(tmp_path), "rec": str(clean[0])}
+    argv = [a.format(**names) for a in args]
+    code, _out, err = run_cli(*argv)
+    option = next(a for i, a in enumerate(args) if a.startswith("--")
+                  and any(k in args[i + 1] for k in ("{bad}", "{dir}", "{file}")))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert option.split()[0] in err and ("is a file" in err or "is a directory" in err), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain.txt"]
+
+
+def test_scan_yields_records_in_file_order(clean):
+    path, _data, _msgs, _chunks = clean
+    times = [r.log_time for r in scan(path) if isinstance(r, Message)]
+    assert times and times[0] == 0
