@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .fields import unknown_field
 from .models.atmosphere import build_table
 from .models.earth import EarthParams
 from .models.plant import ActuatorParams, PlantParams
@@ -199,6 +200,30 @@ def _wind(doc, profile, ep_lat_deg=None):
     return WindParams(alt, north, east, 0.0, 0.0, 1.0, 0.0)
 
 
+def _reference_layout():
+    """{section: set of field names} of the packaged reference vehicle file: the fields a vehicle file
+    may have (``meta`` is free)."""
+    if not _LAYOUT:
+        ref = tomllib.loads(DEFAULT_VEHICLE.read_text())
+        _LAYOUT.update({sec: set(t) for sec, t in ref.items() if isinstance(t, dict)})
+    return _LAYOUT
+
+
+_LAYOUT = {}
+
+
+def _check_known(data, name):
+    layout = _reference_layout()
+    msg = unknown_field(data, layout, name)
+    for sec, table in data.items():
+        if msg is not None:
+            break
+        if sec != "meta" and isinstance(table, dict):
+            msg = unknown_field(table, layout[sec], f"{name} [{sec}]")
+    if msg is not None:
+        raise VehicleDataError(msg)
+
+
 def earth_rotation(path=None):
     """The Earth's rate (rad/s) of a vehicle file, without loading the whole vehicle (for tools that
     only draw frames, such as the recorder)."""
@@ -224,6 +249,7 @@ def load(path=None, wind="none"):
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
     doc = DataDoc(data, path.name)
+    _check_known(data, path.name)
 
     # Earth; the Greenwich angle at t = 0 puts r(0) at the launch longitude
     r0 = doc.arr("initial.r_eci_ft", shape=(3,))
@@ -274,8 +300,11 @@ def load(path=None, wind="none"):
         raise VehicleDataError(f"{path.name}: principal moments in 'mass.inertia_*' must be positive")
     cg = cg0[None, :] + fb[:, None] * (cg1 - cg0)[None, :]
     inertia = i0[None, :] + fb[:, None] * (i1 - i0)[None, :]
+    gimbal_limit = doc.num("propulsion.gimbal_limit_deg", True)
+    if gimbal_limit > 45.0:
+        raise VehicleDataError(f"{path.name}: field 'propulsion.gimbal_limit_deg' must be in (0, 45] deg, got {gimbal_limit:g}")
     pm = PropMassParams(DTAU_S, mdot, pe_peak * frac, m0 - burned, cg, inertia, ve, ae,
-                        doc.num("propulsion.gimbal_station_ft"), math.radians(doc.num("propulsion.gimbal_limit_deg", True)),
+                        doc.num("propulsion.gimbal_station_ft"), math.radians(gimbal_limit),
                         doc.num("propulsion.rcs_torque_max_ftlbf", True))
 
     # flexible modes

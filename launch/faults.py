@@ -15,6 +15,7 @@ Everything is checked before any process starts; an error names the table and th
 import json
 import math
 
+from aresim.fields import unknown_field
 from aresim.nodes.faults import KEYS as NODE_KEYS
 
 LINK_KEYS = {"link_delay_ms", "link_jitter_ms"}
@@ -40,8 +41,9 @@ def check_fault(table, where):
     for k, v in table.items():
         if k == "node":
             continue
-        if k not in ALL_KEYS:
-            raise FaultSpecError(f"{where}: unknown field '{k}' ({', '.join(sorted(ALL_KEYS))})")
+        msg = unknown_field({k: v}, ALL_KEYS, where)
+        if msg is not None:
+            raise FaultSpecError(msg)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise FaultSpecError(f"{where}: field '{k}' must be a number >= 0, got {v!r}")
         out[k] = float(v) if k != "seed" else int(v)

@@ -9,6 +9,7 @@ heartbeat is named, the rest are stopped and the launch fails (exit 1) within th
 plus the stop timeout. Ctrl-C stops everything (exit 130). See docs/nodes.md.
 """
 import json
+import math
 import os
 import secrets
 import shlex
@@ -23,6 +24,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from aresim.fields import check_fields
 
 LAUNCH_DIR = Path(__file__).resolve().parent
 DEFAULT_LAUNCH = LAUNCH_DIR / "reference.toml"
@@ -113,6 +116,8 @@ def _get(table, key, kinds, where, default):
         v = float(v)
     if not isinstance(v, kinds) or (kinds is not bool and isinstance(v, bool)):
         raise LaunchError(f"{where}: field '{key}' has the wrong type ({type(v).__name__})")
+    if kinds is float and not math.isfinite(v):
+        raise LaunchError(f"{where}: field '{key}' must be a finite number, got {v}")
     return v
 
 
@@ -147,13 +152,11 @@ def load_spec(path=None):
         raise LaunchError(f"cannot read launch file {path}: {e.strerror}") from None
     except tomllib.TOMLDecodeError as e:
         raise LaunchError(f"{path.name}: not valid TOML: {e}") from None
-    known = {"launch", "zenoh", "record", "node", "fault"}
-    for k in data:
-        if k not in known:
-            raise LaunchError(f"{path.name}: unknown table '{k}' (launch, zenoh, record, node, fault)")
+    check_fields(data, {"launch", "zenoh", "record", "node", "fault"}, path.name, LaunchError)
     s = LaunchSpec(path=str(path))
     w = f"{path.name} [launch]"
-    lt = data.get("launch", {})
+    lt = _table(data, "launch", path.name)
+    check_fields(lt, _LAUNCH_KEYS, w, LaunchError)
     s.clock = _get(lt, "clock", str, w, s.clock)
     s.duration_s = _get(lt, "duration_s", float, w, None)
     s.vehicle = _get(lt, "vehicle", str, w, s.vehicle)
@@ -178,11 +181,9 @@ def load_spec(path=None):
         raise LaunchError(f"{w}: field 'status_rate_hz' must be at least 1 Hz")
     if s.heartbeat_timeout_s < 3.0 / s.status_rate_hz:
         raise LaunchError(f"{w}: 'heartbeat_timeout_s' must cover 3 status periods ({3.0 / s.status_rate_hz:.2f} s)")
-    zt = data.get("zenoh", {})
+    zt = _table(data, "zenoh", path.name)
     w = f"{path.name} [zenoh]"
-    for k in zt:
-        if k not in _ZENOH_KEYS:
-            raise LaunchError(f"{w}: unknown field '{k}' ({', '.join(sorted(_ZENOH_KEYS))})")
+    check_fields(zt, _ZENOH_KEYS, w, LaunchError)
     if "security" in zt:
         from aresim.launch.security import SecurityError, parse_security
         try:
@@ -205,13 +206,16 @@ def load_spec(path=None):
             raise LaunchError(f"{w}: 'router' needs 'listen' (the launcher's router) and 'connect' (the nodes')")
     elif s.zenoh_mode == "client":
         raise LaunchError(f"{w}: mode 'client' needs a [zenoh.router]")
-    rt = data.get("record", {})
+    rt = _table(data, "record", path.name)
+    check_fields(rt, {"module"}, f"{path.name} [record]", LaunchError)
     s.record_module = _get(rt, "module", str, f"{path.name} [record]", "")
     nodes = data.get("node", [])
     if not isinstance(nodes, list) or not nodes:
         raise LaunchError(f"{path.name}: no [[node]] entries")
     names = set()
     for i, nt in enumerate(nodes):
+        if not isinstance(nt, dict):
+            raise LaunchError(f"{path.name}: [[node]] #{i + 1} must be a table")
         s.nodes.append(_node(nt, f"{path.name} [[node]] #{i + 1}"))
         if s.nodes[-1].name in names:
             raise LaunchError(f"{path.name}: node name '{s.nodes[-1].name}' used twice")
@@ -235,15 +239,24 @@ def add_fault(spec, table, where):
     spec.faults.setdefault(name, {}).update(f)
 
 
+_LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "sensor_noise", "noise_seed", "startup_timeout_s",
+                "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s", "stop_timeout_s",
+                "sink_timeout_s", "realtime_lead_s", "restart", "max_restarts", "restart_grace_s", "rt_priority",
+                "cpu_latency_us"}
 _ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security"}
 _NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
               "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts", "inputs", "outputs"}
 
 
+def _table(data, name, where):
+    t = data.get(name, {})
+    if not isinstance(t, dict):
+        raise LaunchError(f"{where}: '{name}' must be a table ([{name}])")
+    return t
+
+
 def _node(nt, where):
-    for k in nt:
-        if k not in _NODE_KEYS:
-            raise LaunchError(f"{where}: unknown field '{k}'")
+    check_fields(nt, _NODE_KEYS, where, LaunchError)
     name = _get(nt, "name", str, where, "")
     if not name or "/" in name or "*" in name or name == "launcher" or not name.replace("_", "").replace("-", "").isalnum():
         raise LaunchError(f"{where}: 'name' must be a word (letters, digits, - and _), not 'launcher'")

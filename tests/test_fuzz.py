@@ -121,7 +121,10 @@ BAD_LAUNCH = [
     ('[launch]\nduration_s = "ten"\n', ["duration_s", "wrong type"]),
     ('[launch]\nheartbeat_timeout_s = -1.0\n', ["heartbeat_timeout_s", "positive"]),
     ('[launch\nclock = "realtime"\n', ["not valid TOML"]),
-    ('[lunch]\n', ["unknown table", "lunch"]),
+    ('[lunch]\n', ["unknown field 'lunch'", "did you mean 'launch'?"]),
+    ('[launch]\nclok = "lockstep"\n', ["[launch]: unknown field 'clok'", "did you mean 'clock'?"]),
+    ('[launch]\nstall_timeout_s = nan\n', ["stall_timeout_s", "finite"]),
+    ('[record]\nmodul = "x"\n', ["[record]: unknown field 'modul'"]),
     ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nrate = 100\n', ["unknown field", "rate"]),
     ('[[node]]\nname = "a b"\nmodule = "aresim.nodes.sensors"\n', ["name"]),
     ('[[node]]\nname = "a"\n', ["module"]),
@@ -167,7 +170,7 @@ def test_bad_vehicle_data_is_named_before_anything_starts(tmp_path):
     for cmd in ("launch", "timing"):
         p, _dt = _cli(cmd, "--vehicle" if cmd == "launch" else "--config", str(bad) if cmd == "launch" else
                       str(_launch_with_vehicle(tmp_path, bad)), "--port-base", "auto", "--duration", "1")
-        _one_line_error(p, "bad_vehicle.toml", "earth.j2")
+        _one_line_error(p, "bad_vehicle.toml [earth]: unknown field 'j2_typo' (did you mean 'j2'?)")
     bad.write_text(src.replace("value = 20925646.0", 'value = "big"', 1))
     p, _dt = _cli("launch", "--vehicle", str(bad), "--port-base", "auto", "--duration", "1")
     _one_line_error(p, "bad_vehicle.toml", "earth.re_ft")

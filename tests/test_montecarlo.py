@@ -122,7 +122,7 @@ noise_seed = { dist = "seed" }
 
 
 @pytest.mark.parametrize("body, words", [
-    ('[dispersions]\nca_scal = { dist = "normal", mean = 1.0, sigma = 0.1 }\n', ["ca_scal", "unknown dispersion"]),
+    ('[dispersions]\nca_scal = { dist = "normal", mean = 1.0, sigma = 0.1 }\n', ["unknown field 'ca_scal'", "did you mean 'ca_scale'?"]),
     ('[dispersions]\nca_scale = { dist = "gauss", mean = 1.0, sigma = 0.1 }\n', ["dispersions.ca_scale.dist"]),
     ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0 }\n', ["dispersions.ca_scale", "sigma"]),
     ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0, sigma = 0.1 }\n', ["ca_scale", "positive"]),
@@ -130,7 +130,9 @@ noise_seed = { dist = "seed" }
     ('[dispersions]\ncg_y_ft = { dist = "uniform", low = 0.0, high = 1.0, unit = "deg" }\n', ["cg_y_ft.unit"]),
     ('[campaign]\nwind = "design"\n[dispersions]\ngust_extra_ft_s = { dist = "uniform", low = 0.0, high = 1.0 }\n',
      ["gust_extra_ft_s", "gust"]),
-    ('[requirements]\nqbar_peak = { max = 700.0 }\n', ["requirements.qbar_peak"]),
+    ('[requirements]\nqbar_peak = { max = 700.0 }\n', ["[requirements]: unknown field 'qbar_peak'"]),
+    ('[campaign]\nrun = 5\n', ["[campaign]: unknown field 'run' (did you mean 'runs'?)"]),
+    ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0, sigam = 0.1 }\n', ["did you mean 'sigma'?"]),
     ('[requirements]\nqbar_max_psf = { limit = 700.0 }\n', ["requirements.qbar_max_psf"]),
     ('[campaign]\nvehicle = "nope.toml"\n', ["nope.toml"]),
     ('[campaign\n', ["not valid TOML"]),

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..fields import check_fields
 from ..models.plant import DISP_NAMES, N_DISP, nominal_dispersion
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -228,20 +229,17 @@ def _num(name, where, v):
 
 def _dispersion(fname, name, spec):
     where = f"dispersions.{name}"
-    if name not in DISP_NAMES:
-        raise CampaignError(f"{fname}: unknown dispersion '{name}' (known: {', '.join(DISP_NAMES)})")
+    check_fields({name: 0}, DISP_NAMES, f"{fname} [dispersions]", CampaignError)
     if not isinstance(spec, dict):
         raise CampaignError(f"{fname}: '{where}' must be a table with 'dist'")
     dist = spec.get("dist")
     if dist not in DISTRIBUTIONS:
         raise CampaignError(f"{fname}: '{where}.dist' must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
     req, opt = _KEYS[dist]
+    check_fields(spec, req | opt | _COMMON, f"{fname} [{where}] ({dist})", CampaignError)
     missing = req - spec.keys()
     if missing:
         raise CampaignError(f"{fname}: '{where}' ({dist}) lacks {', '.join(sorted(missing))}")
-    extra = spec.keys() - req - opt - _COMMON
-    if extra:
-        raise CampaignError(f"{fname}: '{where}' ({dist}) has unknown keys {', '.join(sorted(extra))}")
     unit = spec.get("unit")
     factor = 1.0
     if unit is not None:
@@ -297,13 +295,12 @@ def load_campaign(path=None):
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise CampaignError(f"{fname}: not valid TOML: {e}") from None
 
-    known = {"campaign", "dispersions", "requirements", "summary", "report"}
-    extra = data.keys() - known
-    if extra:
-        raise CampaignError(f"{fname}: unknown tables {', '.join(sorted(extra))} (known: {', '.join(sorted(known))})")
+    check_fields(data, {"campaign", "dispersions", "requirements", "summary", "report"}, fname, CampaignError)
     c = data.get("campaign", {})
     if not isinstance(c, dict):
         raise CampaignError(f"{fname}: 'campaign' must be a table")
+    check_fields(c, {"name", "description", "vehicle", "wind", "duration_s", "integration_step_s", "pass_fraction",
+                     "runs", "seed"}, f"{fname} [campaign]", CampaignError)
 
     # vehicle: relative to the campaign file, then to the packaged data directory
     vname = c.get("vehicle")
@@ -341,10 +338,6 @@ def load_campaign(path=None):
     for key, v in (("runs", runs), ("seed", seed)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "runs" else 0):
             raise CampaignError(f"{fname}: 'campaign.{key}' must be a {'positive' if key == 'runs' else 'non-negative'} integer")
-    unknown = c.keys() - {"name", "description", "vehicle", "wind", "duration_s", "integration_step_s",
-                          "pass_fraction", "runs", "seed"}
-    if unknown:
-        raise CampaignError(f"{fname}: unknown keys in 'campaign': {', '.join(sorted(unknown))}")
 
     disp = data.get("dispersions", {})
     if not isinstance(disp, dict):
@@ -361,25 +354,26 @@ def load_campaign(path=None):
         raise CampaignError(f"{fname}: 'requirements' must be a table")
     for metric, spec in rq.items():
         where = f"requirements.{metric}"
-        if metric not in SUMMARY_FIELDS:
-            raise CampaignError(f"{fname}: '{where}': unknown summary field (known: {', '.join(SUMMARY_FIELDS)})")
+        check_fields({metric: 0}, SUMMARY_FIELDS, f"{fname} [requirements]", CampaignError)
         if not isinstance(spec, dict) or not ({"max", "min"} & spec.keys()):
             raise CampaignError(f"{fname}: '{where}' must be a table with 'max' and/or 'min'")
-        extra = spec.keys() - {"max", "min", "source"}
-        if extra:
-            raise CampaignError(f"{fname}: '{where}' has unknown keys {', '.join(sorted(extra))}")
+        check_fields(spec, {"max", "min", "source"}, f"{fname} [{where}]", CampaignError)
         hi = _num(fname, f"{where}.max", spec["max"]) if "max" in spec else None
         lo = _num(fname, f"{where}.min", spec["min"]) if "min" in spec else None
         reqs.append(Requirement(metric, hi, lo, str(spec.get("source", ""))))
 
     s = data.get("summary", {})
+    if not isinstance(s, dict):
+        raise CampaignError(f"{fname}: 'summary' must be a table")
+    check_fields(s, {"alpha_qbar_min_psf", "source"}, f"{fname} [summary]", CampaignError)
     alpha_floor = _num(fname, "summary.alpha_qbar_min_psf", s.get("alpha_qbar_min_psf", 0.0))
     if alpha_floor < 0 or s.keys() - {"alpha_qbar_min_psf", "source"}:
         raise CampaignError(f"{fname}: 'summary' takes alpha_qbar_min_psf (>= 0) only")
 
     r = data.get("report", {})
-    if r.keys() - {"percentiles", "worst", "scatter"}:
-        raise CampaignError(f"{fname}: 'report' takes percentiles, worst and scatter")
+    if not isinstance(r, dict):
+        raise CampaignError(f"{fname}: 'report' must be a table")
+    check_fields(r, {"percentiles", "worst", "scatter"}, f"{fname} [report]", CampaignError)
     pct = r.get("percentiles", [0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865])
     if not isinstance(pct, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                             and 0 <= v <= 100 for v in pct):
