@@ -206,6 +206,13 @@ def load_spec(path=None):
             raise LaunchError(f"{w}: 'router' needs 'listen' (the launcher's router) and 'connect' (the nodes')")
     elif s.zenoh_mode == "client":
         raise LaunchError(f"{w}: mode 'client' needs a [zenoh.router]")
+    from aresim.nodes.common import is_loopback_endpoint
+    allow = _get(zt, "allow_network", bool, w, False)
+    eps = [f"tcp/{s.host}:0"] + (s.router["listen"] + s.router["connect"] if s.router else [])
+    off = [ep for ep in eps if not is_loopback_endpoint(ep)]
+    if off and not allow:
+        raise LaunchError(f"{w}: {off[0]} is not on loopback; set allow_network = true to listen or connect "
+                          "beyond this machine")
     rt = _table(data, "record", path.name)
     check_fields(rt, {"module"}, f"{path.name} [record]", LaunchError)
     s.record_module = _get(rt, "module", str, f"{path.name} [record]", "")
@@ -243,7 +250,7 @@ _LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "sensor_noise", "noise
                 "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s", "stop_timeout_s",
                 "sink_timeout_s", "realtime_lead_s", "restart", "max_restarts", "restart_grace_s", "rt_priority",
                 "cpu_latency_us"}
-_ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security"}
+_ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security", "allow_network"}
 _NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
               "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts", "inputs", "outputs"}
 

@@ -125,6 +125,7 @@ BAD_LAUNCH = [
     ('[launch]\nclok = "lockstep"\n', ["[launch]: unknown field 'clok'", "did you mean 'clock'?"]),
     ('[launch]\nstall_timeout_s = nan\n', ["stall_timeout_s", "finite"]),
     ('[record]\nmodul = "x"\n', ["[record]: unknown field 'modul'"]),
+    ('[zenoh]\nhost = "0.0.0.0"\n', ["tcp/0.0.0.0:0 is not on loopback", "allow_network = true"]),
     ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nrate = 100\n', ["unknown field", "rate"]),
     ('[[node]]\nname = "a b"\nmodule = "aresim.nodes.sensors"\n', ["name"]),
     ('[[node]]\nname = "a"\n', ["module"]),

@@ -150,7 +150,7 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[[node]]\nname='a'\nmodule='m'\nargs = 'x'\n", "'args' must be a list of strings"),
     ("[launch]\nheartbeat_timeout_s = 0.1\n[[node]]\nname='a'\nmodule='m'\n", "heartbeat_timeout_s"),
     ("[launch\n", "not valid TOML"),
-    ("[nodes]\n", "unknown table 'nodes'"),
+    ("[nodes]\n", "unknown field 'nodes' (did you mean 'node'?)"),
 ])
 def test_launch_file_errors_name_the_field(tmp_path, text, error):
     from aresim.launch.launcher import LaunchError, load_spec
