@@ -523,6 +523,7 @@ class Launch:
         self.alive = set()
         self.lost = []
         self.status = {}      # name -> (monotonic rx, decoded status)
+        self.sink_failure = None
         self.pids = {}        # name -> set of pids seen in status
         self.done = {}        # name -> report
         self.stopping = False
@@ -968,11 +969,35 @@ class Launch:
                 c.signal(signal.SIGTERM)
             t = time.monotonic()
             while any(c.alive() for c in sinks) and time.monotonic() - t < s.sink_timeout_s:
+                frozen = self._frozen(sinks, t)
+                if frozen is not None:
+                    c, quiet = frozen
+                    c.signal(signal.SIGKILL)
+                    self.sink_failure = (f"node '{c.name}' (pid {c.pid}) froze while finishing: no status for "
+                                         f"{quiet:.2f} s (heartbeat timeout {self._heartbeat(c):g} s); killed")
+                    self.say(f"FAILED: {self.sink_failure}")
                 time.sleep(0.02)
         self._reap(self.children, 0.0)
         for c in self.children:
             if c.reader is not None:
                 c.reader.join(0.5)
+
+    def _heartbeat(self, c):
+        hb = c.spec.heartbeat_timeout_s
+        return self.spec.heartbeat_timeout_s if hb is None else hb
+
+    def _frozen(self, sinks, since):
+        """(sink, seconds quiet) of a live sink that has sent no status for its heartbeat timeout (a
+        stopped or hung recorder finishes nothing: waiting the whole sink timeout would only hide it)."""
+        now = time.monotonic()
+        for c in sinks:
+            hb = self._heartbeat(c)
+            if hb <= 0 or not c.alive():
+                continue
+            last = self.status.get(c.name, (since, None))[0]
+            if now - last > hb and now - since > hb:
+                return c, now - last
+        return None
 
     def _reap(self, children, timeout):
         end = time.monotonic() + timeout
@@ -1031,6 +1056,9 @@ class Launch:
             code = 130
         finally:
             self.stop(code == 1)  # Ctrl-C: orderly, the recorder keeps everything up to the stop
+        if self.sink_failure and code == 0:
+            failed, code = self.sink_failure, 1
+            summary["failed_at_flight_s"] = None
         left = [c.name for c in self.children if c.alive()]
         self.release_cpu_latency()
         summary["cpu_latency_held_us"] = self.qos_held_us
@@ -1138,19 +1166,16 @@ def run_launch(spec, out=sys.stderr, summary_path=None):
         signal.signal(signal.SIGTERM, prev)
     rec = next((c for c in launch.children if c.spec.sink and "--out" in c.spec.args), None)
     if rec is not None:
+        from aresim.launch.recording_report import recording_report
         path = rec.spec.args[rec.spec.args.index("--out") + 1]
-        counts = recording_counts(path)
-        summary["recording"] = {"path": path, "counts": counts}
-        if counts is None:
-            launch.say(f"recording {path}: not a finished MCAP file")
-        else:
-            pub = {}
-            for r in summary["nodes"].values():
-                pub.update(r.get("published", {}))
-            short = {k: (counts.get(k, 0), n) for k, n in pub.items() if counts.get(k, 0) != n}
-            launch.say(f"recorded {sum(counts.values())} messages on {len(counts)} topics to {path}"
-                       + (f"; MISSING (recorded, published): {short}" if short and code == 0 else ""))
-            summary["recording"]["complete"] = not short
+        pub, restarted = {}, set()
+        for name, r in summary["nodes"].items():
+            pub.update(r.get("published", {}))
+            if any(e.get("node") == name for e in summary.get("restarts", []) if isinstance(e, dict)):
+                restarted.update(r.get("published", {}))
+        lines, summary["recording"] = recording_report(path, pub, restarted)
+        for line in lines:
+            launch.say(line)
     if summary_path:
         Path(summary_path).parent.mkdir(parents=True, exist_ok=True)
         Path(summary_path).write_text(json.dumps(summary, indent=1, default=str))

@@ -38,6 +38,7 @@ INPUTS, OUTPUTS = DEFAULT_TOPICS, ()  # the node's graph (launch/graph.py): it r
 DEFAULT_FLUSH_S = 0.05
 DEFAULT_CHUNK = 256 * 1024
 QUEUE_MAX = 2_000_000
+GAPS_KEPT = 20   # gaps listed per topic in the statistics (all are counted)
 QUIET_S = 0.15   # close(): the recorder stops taking samples once none has come for this long
 
 
@@ -152,6 +153,8 @@ class Recorder:
         self.missed = collections.Counter()    # sequence-number gaps per topic
         self.restarts = collections.Counter()  # sequence numbers going back (a publisher restarted)
         self._last_seq = {}
+        self._last_t = {}
+        self.gaps = collections.defaultdict(list)  # topic -> [t_before_s, t_after_s, missing], the first GAPS_KEPT
         self._owner = {}                       # key -> index of the first pattern matching it
         self.first_rx_ns = None
         self.last_write_ns = None
@@ -254,9 +257,12 @@ class Recorder:
             if last is not None:
                 if seq > last + 1:
                     self.missed[key] += seq - last - 1
+                    if len(self.gaps[key]) < GAPS_KEPT:
+                        self.gaps[key].append([self._last_t.get(key, 0.0), t_s, seq - last - 1])
                 elif seq <= last:
                     self.restarts[key] += 1
             self._last_seq[key] = seq
+            self._last_t[key] = t_s
             if 0.0 <= t_s < 1e9:
                 self.last_t_s = t_s
                 pub_ns = sim_time_ns(t_s)
@@ -290,7 +296,8 @@ class Recorder:
     def stats(self):
         return {"received": self.received, "written": self.written, "counts": dict(self.rec.count),
                 "unknown_keys": dict(self.unknown), "rejected": dict(self.rejected),
-                "missed_by_seq": dict(self.missed), "seq_restarts": dict(self.restarts),
+                "missed_by_seq": dict(self.missed), "gaps": {k: list(v) for k, v in self.gaps.items()},
+                "seq_restarts": dict(self.restarts),
                 "overflow": self.overflow, "queued": len(self._q), "busy_s": round(self.busy_s, 4),
                 "elapsed_s": round(time.monotonic() - self.t_start, 3),
                 "first_rx_ns": self.first_rx_ns or 0, "last_write_ns": self.last_write_ns or 0,

@@ -89,7 +89,9 @@ class ScanReport:
             parts.append("the number of messages lost is unknown (their indexes are gone too)")
         if self.orphans:
             parts.append(f"{self.orphans:,} messages of undeclared channels dropped")
-        if self.truncated_at is not None:
+        if self.truncated_at is not None and self.truncated_at >= self.size_bytes:
+            parts.append("no end-of-data record after the last one (the writer did not finish)")
+        elif self.truncated_at is not None:
             parts.append(f"cut short at byte {self.truncated_at:,} of {self.size_bytes:,}")
         elif not self.data_end:
             parts.append("no end-of-data record")

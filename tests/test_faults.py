@@ -39,7 +39,7 @@ def test_killed_node_with_restart_never_stops_the_run_and_the_recording_keeps_ev
     detect = s["failed_at_flight_s"] - inj[0]["at_flight_s"]
     assert 0 <= detect < 2.0, detect
     assert s["restarts"] == []
-    assert s["recording"]["counts"] is not None, "the recording was not finished"
+    assert s["recording"]["finished"], "the recording was not finished"
     msgs = [m.decode() for m in read_messages(rec, topics=["ares/vehicle/state"])]
     frames, seqs = [m["frame"] for m in msgs], [m["seq"] for m in msgs]
     assert seqs == list(range(len(seqs))), "a state message is missing from the recording"
@@ -77,11 +77,13 @@ def test_frozen_dynamics_is_restarted_and_resumes_the_flight(tmp_path):
             .replace('name = "dynamics"\n', 'name = "dynamics"\nrestart = "on-failure"\nmax_restarts = 1\n', 1))
     cfg = tmp_path / "frozen.toml"
     cfg.write_text(text + '\n[[fault]]\nnode = "dynamics"\nstop_at_s = 2.0\n')
-    la = launch(tmp_path, "--config", str(cfg), "--duration", "8")
+    la = launch(tmp_path, "--config", str(cfg), "--duration", "8", "--record", str(tmp_path / "r.mcap"))
     rc = la.wait(400)
     log = la.text()
     assert rc == 0, log
     s = la.summary()
+    # the restarted publisher's own count covers its new process only: no false "MISSING"
+    assert s["recording"]["finished"] and "MISSING" not in log, log
     (r,) = s["restarts"]
     (inj,) = s["faults_injected"]
     t_stop = inj["at_flight_s"]  # 2.0 s, later when the launcher's own loop was held up
@@ -93,6 +95,28 @@ def test_frozen_dynamics_is_restarted_and_resumes_the_flight(tmp_path):
     assert d["frames"] == 800 and s["frames"] == 800, d
     print(f"\ndynamics frozen at 2.0 s, restarted at {r['at_flight_s']:.2f} s, back after {r['down_s']:.2f} s, "
           f"resumed from frame {d['resumed_from_frame']}")
+
+
+def test_a_frozen_recorder_is_named_and_the_losses_reported_per_channel(tmp_path):
+    """SIGSTOP of the recorder halfway: the launcher names the frozen recorder instead of waiting for
+    it (exit 1), says the file is not finished and how to recover it, and per channel how many
+    messages are missing; the recovered file keeps every message up to the freeze."""
+    rec = tmp_path / "run.mcap"
+    la = launch(tmp_path, "--config", str(_launch_file(tmp_path, "")), "--duration", "6", "--record", str(rec),
+                "--fault", "recorder:stop_at_s=3")
+    rc = la.wait(120)
+    log = la.text()
+    assert rc == 1, log
+    assert "FAILED: node 'recorder'" in log and "froze while finishing" in log, log
+    assert f"aresim recover {rec} --out" in log and "is not finished" in log, log
+    s = la.summary()
+    ch = s["recording"]["channels"]["ares/vehicle/state"]
+    assert ch["published"] == 601 and 250 <= ch["missing"] <= 350 and ch["recorded"] + ch["missing"] == 601, ch
+    assert "MISSING on ares/vehicle/state" in log and not s["recording"]["finished"]
+    from aresim.recording.recover import recover
+    rep = recover(rec, tmp_path / "fixed.mcap")
+    seqs = [m.decode()["seq"] for m in read_messages(tmp_path / "fixed.mcap", topics=["ares/vehicle/state"])]
+    assert seqs == list(range(ch["recorded"])) and rep["messages"] > 0
 
 
 def test_max_restarts_bounds_the_policy(tmp_path):

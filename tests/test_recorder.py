@@ -171,6 +171,33 @@ def test_unknown_keys_and_bad_payloads_are_counted_and_skipped(tmp_path):
     assert st["unknown_keys"] == {"ares/unknown/thing": 1} and st["rejected"] == {"ares/sensors/imu": 2}
 
 
+def test_sequence_gaps_are_counted_and_located(tmp_path):
+    """A publisher that skips sequence numbers: the recorder's statistics give each gap, between the
+    sim times of the messages on either side, and the number missing."""
+    import zenoh
+
+    from aresim.nodes.recorder import open_session
+    out = tmp_path / "rec.mcap"
+    port = bench.free_port()
+    rec = start_recorder(out, port, "--no-status")
+    s = open_session(connect=[f"tcp/127.0.0.1:{port}"])
+    try:
+        pub = s.declare_publisher("ares/sensors/imu", congestion_control=zenoh.CongestionControl.BLOCK)
+        t_end = time.monotonic() + 10
+        while not pub.matching_status.matching and time.monotonic() < t_end:
+            time.sleep(0.01)
+        for seq in (0, 1, 2, 5, 6, 10):  # 3-4 and 7-9 never sent
+            pub.put(bench._encode("ares/sensors/imu", seq * 0.01, seq, seq))
+        time.sleep(0.5)
+        pub.undeclare()
+    finally:
+        s.close()
+    assert stop(rec) == 0
+    st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
+    assert st["missed_by_seq"] == {"ares/sensors/imu": 5}
+    assert st["gaps"] == {"ares/sensors/imu": [[0.02, 0.05, 2], [0.06, 0.1, 3]]}
+
+
 def test_no_drops_at_default_rates(tmp_path):
     """The node set's default rates (100 Hz state, IMU, control; 10 Hz guidance; 1 Hz status of five
     nodes) for 6 s real time: every message recorded, no gap in any sequence number."""

@@ -1,0 +1,53 @@
+"""What the launcher says of a run's recording: complete or cut short, and per channel how many
+messages are missing and where, from the recorder's sequence-number accounting (its statistics
+record) and the publishers' own counts."""
+import json
+from pathlib import Path
+
+
+def recording_report(path, published, restarted=()):
+    """(lines, summary dict) for the MCAP file a run's recorder wrote.
+
+    ``published``: {topic: messages the publisher counted}; ``restarted``: topics whose publisher was
+    restarted (its count covers the last process only, so only the sequence gaps say what is missing).
+    """
+    from aresim.recording.reader import info
+    from aresim.recording.scan import RecordingError
+    path = Path(path)
+    if not path.exists():
+        return [f"recording {path}: no file was written"], {"path": str(path), "complete": False}
+    try:
+        rep = info(path)
+    except RecordingError as e:
+        return [f"recording {path}: {e}"], {"path": str(path), "complete": False}
+    stats = {k: _json(v) for k, v in rep["metadata"].get("aresim.recorder", {}).items()}
+    gaps, missed = stats.get("gaps") or {}, stats.get("missed_by_seq") or {}
+    channels, lines = {}, []
+    for topic in sorted(set(rep["counts"]) | set(published)):
+        n = rep["counts"].get(topic, 0)
+        pub = published.get(topic)
+        short = pub - n if pub is not None and topic not in restarted else 0
+        lost = max(short, int(missed.get(topic, 0)))
+        channels[topic] = {"recorded": n, "published": pub, "missing": lost, "gaps": gaps.get(topic, [])}
+        if lost > 0:
+            where = ", ".join(f"{a:.2f}-{b:.2f} s ({k})" for a, b, k in gaps.get(topic, [])[:5])
+            lines.append(f"  MISSING on {topic}: {lost} of {pub if pub is not None else '?'} messages"
+                         + (f"; gaps at {where}" if where else ""))
+    total = sum(rep["counts"].values())
+    if rep["complete"]:
+        head = f"recorded {total} messages on {len(rep['counts'])} topics to {path}"
+    else:
+        ends = ", ".join(f"{t} {b:.2f} s" for t, (_a, b) in sorted(rep["spans"].items()))
+        head = (f"recording {path} is not finished (its recorder was stopped or killed): {rep['damage']}; "
+                f"{total} messages readable, the channels end at {ends}; aresim recover {path} --out "
+                f"{path.with_name(path.stem + '-recovered.mcap')} writes a complete file")
+    summary = {"path": str(path), "complete": bool(rep["complete"]) and not any(c["missing"] for c in channels.values()),
+               "finished": bool(rep["complete"]), "counts": rep["counts"], "channels": channels}
+    return [head] + lines, summary
+
+
+def _json(v):
+    try:
+        return json.loads(v)
+    except (TypeError, ValueError):
+        return v
