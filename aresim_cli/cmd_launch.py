@@ -54,6 +54,8 @@ def run(args):
         if args.clock:
             spec.clock = args.clock
         if args.duration is not None:
+            if args.duration > 600:
+                raise LaunchError(f"--duration must be at most 600 s, got {args.duration:g}")
             spec.duration_s = args.duration
         if args.vehicle:
             if not Path(args.vehicle).exists():

@@ -37,8 +37,8 @@ def run(args):
     try:
         spec = load_spec(args.config)
         spec.clock = "realtime"
-        if not args.duration > 0:
-            raise LaunchError(f"--duration must be positive, got {args.duration:g}")
+        if args.duration > 600:
+            raise LaunchError(f"--duration must be at most 600 s, got {args.duration:g}")
         spec.duration_s = args.duration
         if spec.router is None:
             set_port_base(spec, args.port_base)

@@ -160,7 +160,12 @@ def load_spec(path=None):
     s.clock = _get(lt, "clock", str, w, s.clock)
     s.duration_s = _get(lt, "duration_s", float, w, None)
     s.vehicle = _get(lt, "vehicle", str, w, s.vehicle)
+    if s.vehicle and not Path(s.vehicle).is_file():
+        raise LaunchError(f"{w}: field 'vehicle': no such file {s.vehicle}")
     s.wind = _get(lt, "wind", str, w, s.wind)
+    from aresim.vehicle import WIND_PROFILES
+    if s.wind not in WIND_PROFILES:
+        raise LaunchError(f"{w}: field 'wind' must be one of {', '.join(WIND_PROFILES)}, got {s.wind!r}")
     s.sensor_noise = _get(lt, "sensor_noise", bool, w, s.sensor_noise)
     s.noise_seed = _get(lt, "noise_seed", int, w, s.noise_seed)
     for key in ("startup_timeout_s", "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s",
@@ -265,8 +270,10 @@ def _table(data, name, where):
 def _node(nt, where):
     check_fields(nt, _NODE_KEYS, where, LaunchError)
     name = _get(nt, "name", str, where, "")
-    if not name or "/" in name or "*" in name or name == "launcher" or not name.replace("_", "").replace("-", "").isalnum():
-        raise LaunchError(f"{where}: 'name' must be a word (letters, digits, - and _), not 'launcher'")
+    if not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise LaunchError(f"{where}: 'name' must be a word of letters, digits, - and _, got {name!r}")
+    if name == "launcher":
+        raise LaunchError(f"{where}: 'name' 'launcher' is the launcher's own (its status and tokens use it)")
     where = f"{where} ({name})"
     module = _get(nt, "module", str, where, "")
     if not module:
