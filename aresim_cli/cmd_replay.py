@@ -3,7 +3,7 @@ import sys
 import threading
 
 from aresim.argtypes import non_negative, positive
-from aresim.cli.main import UserError, recording_path, say_read
+from aresim.cli.main import UserError, recording_path, rerun_save_path, say_read
 
 
 def register(sub):
@@ -39,6 +39,13 @@ def run(args):
         raise UserError("--rate must be > 0")
     if args.start is not None and args.end is not None and args.end < args.start:
         raise UserError("--end must not be before --start")
+    rerun_save_path(args.rerun)
+    from aresim.nodes.common import check_key_expr
+    try:
+        for pat in args.topics or ():
+            check_key_expr(pat, "--topics")
+    except ValueError as e:
+        raise UserError(str(e)) from None
     say_read("replay", path, info(path)["scan"])
     logger = None
     viewer = None

@@ -23,10 +23,14 @@ def register(sub):
     echo.add_argument("--count", type=positive_int, default=None, metavar="N", help="stop after N messages")
     echo.add_argument("--fields", default=None, metavar="A,B", help="print only these fields")
     echo.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
+    echo.add_argument("--wait", type=positive, default=10.0, metavar="S",
+                      help="give up when no message has come in S seconds (default 10)")
     hz = verbs.add_parser("hz", help="the rate of a topic over a sliding window")
     hz.add_argument("topic", help="a key, e.g. ares/sensors/imu")
     hz.add_argument("--window", type=window, default=100, metavar="N", help="messages in the window (default 100)")
     hz.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
+    hz.add_argument("--wait", type=positive, default=10.0, metavar="S",
+                    help="give up when no message has come in S seconds (default 10)")
     for v in (lst, echo, hz):
         v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
                        help="Zenoh endpoint of a node (default: the running node sets and tools on this machine)")
@@ -55,6 +59,12 @@ def _stop_event():
     return stop
 
 
+def _nothing_heard(args):
+    print(f"aresim topic {args.verb}: no message on {args.topic} in {args.wait:g} s (aresim topic list shows "
+          f"what is published)", file=sys.stderr)
+    return 1
+
+
 def _format(msg, fields=None):
     def val(v):
         if isinstance(v, float):
@@ -70,6 +80,12 @@ def run(args):
     from aresim.messages.types import MessageError, decode, type_for_key
     for name in ("window", "duration", "count"):
         _positive(name, getattr(args, name, None), integer=name == "count" or (name == "window" and args.verb == "hz"))
+    if args.verb in ("echo", "hz"):
+        from aresim.nodes.common import check_key_expr
+        try:
+            check_key_expr(args.topic)
+        except ValueError as e:
+            raise UserError(str(e)) from None
     stop = _stop_event()
     session = _session(args)
     lock = threading.Lock()
@@ -119,7 +135,12 @@ def run(args):
                     if args.count is not None and count[0] >= args.count:
                         stop.set()
             session.declare_subscriber(args.topic, on)
-            stop.wait(args.duration)
+            t0 = time.monotonic()
+            while not stop.wait(0.05):
+                if args.duration is not None and time.monotonic() - t0 >= args.duration:
+                    break
+                if not count[0] and time.monotonic() - t0 >= args.wait:
+                    return _nothing_heard(args)
             return 0 if count[0] or args.duration else 1
         # hz
         times = []
@@ -130,7 +151,8 @@ def run(args):
                 times.append(time.monotonic())
                 del times[:-(args.window + 1)]
         session.declare_subscriber(args.topic, on)
-        t_end = None if args.duration is None else time.monotonic() + args.duration
+        t_start = time.monotonic()
+        t_end = None if args.duration is None else t_start + args.duration
         heard = False
         while not stop.is_set() and (t_end is None or time.monotonic() < t_end):
             stop.wait(max(0.0, state["next"] - time.monotonic()))
@@ -138,6 +160,8 @@ def run(args):
             with lock:
                 t = list(times)
             if len(t) < 2:
+                if not heard and time.monotonic() - t_start >= args.wait:
+                    return _nothing_heard(args)
                 print(f"{args.topic}: no messages yet", flush=True)
                 continue
             heard = True

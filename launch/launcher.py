@@ -147,10 +147,10 @@ def load_spec(path=None):
     if not path.exists() and not path.is_absolute() and (LAUNCH_DIR / path.name).exists() and path.parent == Path("launch"):
         path = LAUNCH_DIR / path.name
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
     except OSError as e:
         raise LaunchError(f"cannot read launch file {path}: {e.strerror}") from None
-    except tomllib.TOMLDecodeError as e:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise LaunchError(f"{path.name}: not valid TOML: {e}") from None
     check_fields(data, {"launch", "zenoh", "record", "node", "fault"}, path.name, LaunchError)
     s = LaunchSpec(path=str(path))
@@ -406,6 +406,8 @@ def set_port_base(spec, value):
         spec.base_port = int(value)
     except ValueError:
         raise LaunchError(f"--port-base must be a port number or 'auto', got {value!r}") from None
+    if not 1 <= spec.base_port <= 65535 - len(spec.nodes) - 2:
+        raise LaunchError(f"--port-base must leave room for {len(spec.nodes) + 2} ports below 65536, got {value}")
 
 
 def apply_fault_options(spec, faults=(), restart=None):

@@ -136,6 +136,17 @@ def session_config_dict(spec):
     return conf
 
 
+def check_key_expr(pattern, what="topic"):
+    """ValueError naming ``what`` when Zenoh refuses a key expression (checked before anything is
+    opened, so that a refused pattern leaves no half-made file or session behind)."""
+    import zenoh
+    try:
+        zenoh.KeyExpr(pattern)
+    except Exception as e:  # noqa: BLE001  zenoh.ZError
+        reason = str(e).split(" at /")[0]
+        raise ValueError(f"{what}: {pattern!r} is not a valid Zenoh key expression ({reason})") from None
+
+
 def is_loopback_endpoint(ep):
     """Whether a Zenoh endpoint (``tcp/127.0.0.1:7447``, ``udp/[::1]:7447``, ``tcp/localhost:0``)
     names this machine's loopback interface."""

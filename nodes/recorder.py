@@ -28,8 +28,8 @@ import time
 from pathlib import Path
 
 from aresim.argtypes import positive, positive_int
-from aresim.nodes.common import (LaunchContext, close_quietly, open_session, run_bounded, stop_on_signals,
-                                 undeclare_all)
+from aresim.nodes.common import (LaunchContext, check_key_expr, close_quietly, open_session, run_bounded,
+                                 stop_on_signals, undeclare_all)
 from aresim.provenance import command_line, file_ref
 
 MODULE = "aresim.nodes.recorder"
@@ -372,12 +372,8 @@ def run(args):
         earth_rotation(vehicle_path)
     except VehicleDataError as e:
         raise ValueError(str(e)) from None
-    import zenoh
     for pat in args.topics:  # before the file is opened: a pattern Zenoh refuses leaves nothing behind
-        try:
-            zenoh.KeyExpr(pat)
-        except Exception as e:  # noqa: BLE001  zenoh.ZError
-            raise ValueError(f"--topics: {pat!r} is not a valid Zenoh key expression ({e})") from None
+        check_key_expr(pat, "--topics")
     meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics))
     out = Path(args.out)
     if out.parent and not out.parent.exists():

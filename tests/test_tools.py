@@ -130,6 +130,10 @@ def test_replay_publishes_data_channels_only(tmp_path, registry):
     (["launch", "--duration", "ten"], "argument --duration: not a number: 'ten'"),
     (["topic", "list", "--window", "0"], "argument --window: must be positive"),
     (["nosuch"], "invalid choice: 'nosuch'"),
+    (["topic", "echo", "ares/**/x**"], "'ares/**/x**' is not a valid Zenoh key expression"),
+    (["launch", "--port-base", "70000", "--check"], "--port-base must leave room"),
+    (["launch", "--duration", "900", "--check"], "--duration must be at most 600 s"),
+    (["launch", "--config", "aresim/data/nesc/reference/SHA256SUMS"], "SHA256SUMS: not valid TOML"),
 ])
 def test_bad_numbers_and_options_are_one_line(args, words):
     r = aresim(*args)
