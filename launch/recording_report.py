@@ -27,11 +27,12 @@ def recording_report(path, published, restarted=()):
         n = rep["counts"].get(topic, 0)
         pub = published.get(topic)
         short = pub - n if pub is not None and topic not in restarted else 0
-        lost = max(short, int(missed.get(topic, 0)))
+        # the data topics (their publishers count them); status is best effort, a heartbeat
+        lost = max(short, int(missed.get(topic, 0))) if pub is not None else 0
         channels[topic] = {"recorded": n, "published": pub, "missing": lost, "gaps": gaps.get(topic, [])}
         if lost > 0:
             where = ", ".join(f"{a:.2f}-{b:.2f} s ({k})" for a, b, k in gaps.get(topic, [])[:5])
-            lines.append(f"  MISSING on {topic}: {lost} of {pub if pub is not None else '?'} messages"
+            lines.append(f"  MISSING on {topic}: {lost} of {pub} messages"
                          + (f"; gaps at {where}" if where else ""))
     total = sum(rep["counts"].values())
     if rep["complete"]:
