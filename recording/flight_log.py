@@ -1,5 +1,7 @@
 """Write an in-process flight to MCAP with the same channels, fields and rates as the node set."""
+import os
 import time
+from pathlib import Path
 
 from aresim.provenance import file_ref
 from aresim.messages import from_model
@@ -39,16 +41,24 @@ def run_metadata(veh, config):
 
 
 def write_flight(veh, flight, path, config=None, chunk_size=1 << 20):
-    """Record a flight to an MCAP file; the vehicle data file is attached. Returns message counts."""
+    """Record a flight to an MCAP file; the vehicle data file is attached. Returns message counts.
+
+    The file appears only once it is finished (written beside it, then renamed): an interrupted
+    write leaves no file that would read as a complete recording."""
     with open(veh.path, "rb") as fh:
         vdata = fh.read()
-    rec = McapRecorder(path, metadata=run_metadata(veh, config or {}),
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    rec = McapRecorder(tmp, metadata=run_metadata(veh, config or {}),
                        attachments=[(file_ref(veh.path, vdata)[0], vdata)], omega_e_rad_s=veh.plant.earth.omega_e_rad_s,
                        chunk_size=chunk_size)
     try:
         for key, msg, payload, t_s in flight_messages(veh, flight):
             t_ns = round(t_s * 1e9)  # the sim clock: log time is sim time
             rec.write(key, payload, t_ns, t_ns, msg["seq"], msg if key == VEHICLE_STATE.key else None)
-    finally:
         rec.close()
+        os.replace(tmp, path)
+    finally:
+        rec.abandon()
+        tmp.unlink(missing_ok=True)
     return dict(rec.count)

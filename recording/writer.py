@@ -101,3 +101,9 @@ class McapRecorder:
             self._w.finish()
             self._f.close()
             self._f = None
+
+    def abandon(self):
+        """Close the file without finishing it (no summary: it reads as cut short, which it is)."""
+        if self._f is not None:
+            self._f.close()
+            self._f = None

@@ -225,3 +225,20 @@ def test_scan_yields_records_in_file_order(clean):
     path, _data, _msgs, _chunks = clean
     times = [r.log_time for r in scan(path) if isinstance(r, Message)]
     assert times and times[0] == 0
+
+
+def test_an_interrupted_write_leaves_no_file_that_reads_complete(tmp_path, monkeypatch):
+    from aresim.recording import flight_log
+    veh = vehicle.load()
+    flight = simulate(veh, 1.0)
+    real = flight_log.flight_messages
+
+    def cut(*a, **k):
+        for i, m in enumerate(real(*a, **k)):
+            if i == 200:
+                raise KeyboardInterrupt
+            yield m
+    monkeypatch.setattr(flight_log, "flight_messages", cut)
+    with pytest.raises(KeyboardInterrupt):
+        write_flight(veh, flight, tmp_path / "run.mcap")
+    assert list(tmp_path.iterdir()) == []
