@@ -2,9 +2,10 @@
 
 Frame k: publish state_k, then integrate [t_k, t_k+1] with the controller output of frame k - 1
 (``aresim.flight.plant_frame``; zeros at k = 0). So while sensors and controller work on frame k the
-dynamics already integrates it: in lockstep, state_k+1 goes out as soon as control_k-1 arrives.
+dynamics already integrates it. In lockstep, with the actuator's transport delay of a frame or more,
+state_k+1 goes out as soon as control_k-2 arrives (the command frame k applies is older still).
 
-lockstep: waits for ares/control/command of frame k - 1. realtime: at t0 + k dt uses the newest
+lockstep: waits for the ares/control/command that the next frame needs. realtime: at t0 + k dt uses the newest
 command it holds (sample and hold) and counts the frames it was not k - 1 ("stale").
 
 Run by the launcher as ``python -m aresim.nodes.dynamics [--vehicle F] [--wind W] [--rate-hz 100]``.
@@ -97,17 +98,28 @@ class Dynamics:
         self.k += 1
         self.rt.cycles += 1
 
-    # lockstep: state_k+1 as soon as control_k-1 is in
+    # lockstep: state_k+1 as soon as the command it applies is in
     def run_lockstep(self):
+        """Frame k applies the command of frame k - 1 - delay_frames; the command of frame k - 1 only
+        joins the transport queue. With a transport delay of a frame or more, the queue's newest slot
+        is filled when its command arrives, a frame before it is applied: state_k+1 goes out once
+        control_k-2 is in, so sensors, controller and dynamics work on two frames at once. The bits
+        are those of ``flight.fly``: every command is applied in the same frame as there."""
         self.publish()
+        lag = 1 if self.veh.delay_frames >= 1 else 0
         for k in range(self.n):
+            if lag and k >= 2:
+                self.fifo[-1] = from_model.command_vector(self.control.frame(k - 2))
             if k == 0:
                 cmd = np.zeros(3)
+            elif lag:
+                cmd = np.zeros(3)  # the slot of control_k-1, filled before it is applied
             else:
-                m = self.control.frame(k - 1)
-                cmd = from_model.command_vector(m)
+                cmd = from_model.command_vector(self.control.frame(k - 1))
             self.integrate(cmd)
             self.publish()
+        if lag and self.n >= 2:
+            self.control.frame(self.n - 2)  # the last command a frame of the flight applied
         self.finished = True
 
     # realtime: sample and hold
