@@ -124,6 +124,24 @@ def test_lockstep_with_wind_and_sensor_noise_is_bit_identical(tmp_path):
     assert (ref.imu[:400] != nominal.imu[:400]).any()
 
 
+def test_lockstep_without_transport_delay_is_bit_identical(tmp_path):
+    """A vehicle with no actuator transport delay: the dynamics then waits for the command of the
+    frame before (no slot to fill later), and the flight is still the in-process one."""
+    from aresim import vehicle
+    from aresim.flight import simulate
+    text = (ROOT / "aresim" / "data" / "ares_i.toml").read_text()
+    assert "transport_delay_s = { value = 0.01," in text
+    vf = tmp_path / "no_delay.toml"
+    vf.write_text(text.replace("transport_delay_s = { value = 0.01,", "transport_delay_s = { value = 0.0,", 1))
+    rec = tmp_path / "d0.mcap"
+    la = Launch(tmp_path, "--duration", "3", "--vehicle", str(vf), "--record", str(rec))
+    assert la.wait() == 0, la.text()
+    veh = vehicle.load(vf)
+    assert veh.delay_frames == 0
+    res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, 3.0)))
+    assert all(r["identical"] and r["compared"] > 0 for r in res.values()), res
+
+
 # --- realtime ---------------------------------------------------------------------------------------------
 
 def _check_rates(s, tol=0.01):
