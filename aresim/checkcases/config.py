@@ -17,7 +17,8 @@ from ..models.eom import inertia_matrix
 from ..models.quat import from_dcm
 from ..models.wind import WindParams
 from ..vehicle import VehicleDataError, DataDoc
-from .dynamics import N_STATE, BodyParams, CaseParams
+from . import layout as lo
+from .dynamics import BodyParams, CaseParams
 from .frames import dcm_from_euler321, geodetic_to_ecef
 
 DATA_DIR = Path(__file__).resolve().parents[1] / "data" / "nesc"
@@ -128,11 +129,11 @@ def initial_state(ep, lat_deg, lon_deg, altitude_ft, v_ned_ft_s, euler_321_deg, 
     v_eci = c_in @ np.asarray(v_ned_ft_s, float) + np.cross([0.0, 0.0, ep.omega_e_rad_s], r_eci)
     yaw, pitch, roll = np.radians(np.asarray(euler_321_deg, float))
     c_bi = dcm_from_euler321(yaw, pitch, roll) @ c_in.T  # C^{B/I} = C^{B/NED} C^{NED/I}
-    x0 = np.zeros(N_STATE)
-    x0[0:3] = r_eci
-    x0[3:6] = v_eci
-    x0[6:10] = from_dcm(c_bi)
-    x0[10:13] = np.radians(np.asarray(omega_b_deg_s, float))
+    x0 = np.zeros(lo.N_STATE)
+    x0[lo.X_R_ECI_FT] = r_eci
+    x0[lo.X_V_ECI_FT_S] = v_eci
+    x0[lo.X_Q_BI] = from_dcm(c_bi)
+    x0[lo.X_OMEGA_B_RAD_S] = np.radians(np.asarray(omega_b_deg_s, float))
     return x0
 
 

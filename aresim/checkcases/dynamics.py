@@ -1,15 +1,6 @@
 """The NESC check-case plant: a rigid body with drag and linear rate damping, flown on the shared core.
 
-State x (13 floats), as the Ares-I plant's rigid-body part:
-
-    ======  ==============  ==============================================
-    index   name            meaning
-    ======  ==============  ==============================================
-    0:3     r_eci_ft        position of the cg, ECI
-    3:6     v_eci_ft_s      inertial velocity, ECI
-    6:10    q_bi            attitude quaternion w.r.t. ECI, scalar last
-    10:13   omega_b_rad_s   body rates w.r.t. inertial space (p, q, r)
-    ======  ==============  ==============================================
+State x and the output row of NESC columns are laid out as ``aresim.checkcases.layout`` names them.
 
 Gravitation (``gravity_eci``), geodesy (``geodetic_exact``, ``ned_to_eci``), atmosphere (``atmos``),
 wind (``wind_ned``) and the equations of motion (``rigid_body_rates``) are the shared functions that
@@ -26,31 +17,13 @@ from ..models.earth import EarthParams, eci_to_ecef, geodetic_exact, gravity_eci
 from ..models.eom import matvec, rigid_body_rates
 from ..models.quat import dcm, normalize
 from ..models.wind import WindParams, wind_ned
+from . import layout as lo
 from .frames import euler321_from_dcm
+from .layout import COL, COLUMNS, N_COL, N_STATE  # noqa: F401 (the model's sizes and columns, re-exported)
 
-N_STATE = 13
 KT_PER_FT_S = 3600.0 / 6076.115485564304  # 1 nmi = 1852 m exactly
 # specific gas constant of US 1976 air, 287.05287 J/(kg K), in ft lbf / (slug degR)
 R_AIR_FT2_S2_R = 287.05287 / 0.3048 ** 2 / 1.8
-
-# Output columns, named and in the units of the NESC reference CSVs (CASES.md section 4).
-COLUMNS = (
-    "time",
-    "eiPosition_ft_X", "eiPosition_ft_Y", "eiPosition_ft_Z",
-    "gePosition_ft_X", "gePosition_ft_Y", "gePosition_ft_Z",
-    "eiVelocity_ft_s_X", "eiVelocity_ft_s_Y", "eiVelocity_ft_s_Z",
-    "feVelocity_ft_s_X", "feVelocity_ft_s_Y", "feVelocity_ft_s_Z",
-    "altitudeMsl_ft", "longitude_deg", "latitude_deg", "localGravity_ft_s2",
-    "eulerAngle_deg_Yaw", "eulerAngle_deg_Pitch", "eulerAngle_deg_Roll",
-    "bodyAngularRateWrtEi_deg_s_Roll", "bodyAngularRateWrtEi_deg_s_Pitch", "bodyAngularRateWrtEi_deg_s_Yaw",
-    "altitudeRateWrtMsl_ft_min",
-    "speedOfSound_ft_s", "airDensity_slug_ft3", "ambientPressure_lbf_ft2", "ambientTemperature_dgR",
-    "aero_bodyForce_lbf_X", "aero_bodyForce_lbf_Y", "aero_bodyForce_lbf_Z",
-    "aero_bodyMoment_ftlbf_L", "aero_bodyMoment_ftlbf_M", "aero_bodyMoment_ftlbf_N",
-    "mach", "dynamicPressure_lbf_ft2", "trueAirspeed_nmi_h",
-)
-N_COL = len(COLUMNS)
-COL = {name: i for i, name in enumerate(COLUMNS)}
 
 
 class BodyParams(NamedTuple):
@@ -81,10 +54,10 @@ def _evaluate(p, t, x):
     """Flight condition, aerodynamic force (body, lbf) and moment (body, ft lbf) at state x."""
     ep = p.earth
     bp = p.body
-    r = x[0:3]
-    v = x[3:6]
-    w = x[10:13]
-    c_bi = dcm(x[6:10])
+    r = x[lo.X_R_ECI_FT]
+    v = x[lo.X_V_ECI_FT_S]
+    w = x[lo.X_OMEGA_B_RAD_S]
+    c_bi = dcm(x[lo.X_Q_BI])
     lat, lon, h = geodetic_exact(ep, eci_to_ecef(ep, r, t))
     rho, p_psf, a = atmos(p.atm, h)
     # the wind path of the Ares-I plant: profile in NED at the geodetic altitude, then to ECI
@@ -121,9 +94,9 @@ def deriv(p, t, x):
     """dx/dt of the check-case plant at time t (s)."""
     lat, lon, h, rho, p_psf, a, c_bi, v_e, tas, qbar, f_b, m_b = _evaluate(p, t, x)
     xd = np.empty(N_STATE)
-    xd[0:3] = x[3:6]
-    rigid_body_rates(p.body.mass_slug, p.body.inertia_slug_ft2, f_b, m_b, gravity_eci(p.earth, x[0:3]),
-                     x[6:10], x[10:13], xd)
+    xd[lo.X_R_ECI_FT] = x[lo.X_V_ECI_FT_S]
+    rigid_body_rates(p.body.mass_slug, p.body.inertia_slug_ft2, f_b, m_b, gravity_eci(p.earth, x[lo.X_R_ECI_FT]),
+                     x[lo.X_Q_BI], x[lo.X_OMEGA_B_RAD_S], xd)
     return xd
 
 
@@ -132,32 +105,34 @@ def outputs(p, t, x):
     """One row of the NESC columns (order of ``COLUMNS``) at time t and state x."""
     lat, lon, h, rho, p_psf, a, c_bi, v_e, tas, qbar, f_b, m_b = _evaluate(p, t, x)
     c_in = ned_to_eci(p.earth, lat, lon, t)  # C^{I/NED}: columns north, east, down in ECI
+    r = x[lo.X_R_ECI_FT]
     y = np.empty(N_COL)
-    y[0] = t
-    y[1:4] = x[0:3]
-    y[4:7] = eci_to_ecef(p.earth, x[0:3], t)
-    y[7:10] = x[3:6]
+    y[lo.C_TIME] = t
+    y[lo.C_EI_POSITION_FT] = r
+    y[lo.C_GE_POSITION_FT] = eci_to_ecef(p.earth, r, t)
+    y[lo.C_EI_VELOCITY_FT_S] = x[lo.X_V_ECI_FT_S]
     v_ned = c_in.T @ v_e
-    y[10:13] = v_ned
-    y[13] = h
-    y[14] = math.degrees(lon)
-    y[15] = math.degrees(lat)
-    g = gravity_eci(p.earth, x[0:3])
-    y[16] = math.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2)
+    y[lo.C_FE_VELOCITY_FT_S] = v_ned
+    y[lo.C_ALTITUDE_MSL_FT] = h
+    y[lo.C_LONGITUDE_DEG] = math.degrees(lon)
+    y[lo.C_LATITUDE_DEG] = math.degrees(lat)
+    g = gravity_eci(p.earth, r)
+    y[lo.C_LOCAL_GRAVITY_FT_S2] = math.sqrt(g[0] ** 2 + g[1] ** 2 + g[2] ** 2)
     e = euler321_from_dcm(c_bi @ c_in)  # C^{B/NED} = C^{B/I} C^{I/NED}
+    euler, rate, w = y[lo.C_EULER_321_DEG], y[lo.C_BODY_RATE_DEG_S], x[lo.X_OMEGA_B_RAD_S]
     for i in range(3):
-        y[17 + i] = math.degrees(e[i])
-        y[20 + i] = math.degrees(x[10 + i])
-    y[23] = -60.0 * v_ned[2]
-    y[24] = a
-    y[25] = rho
-    y[26] = p_psf
-    y[27] = p_psf / (rho * R_AIR_FT2_S2_R)  # ideal gas: T = p / (rho R)
-    y[28:31] = f_b
-    y[31:34] = m_b
-    y[34] = tas / a
-    y[35] = qbar
-    y[36] = tas * KT_PER_FT_S
+        euler[i] = math.degrees(e[i])
+        rate[i] = math.degrees(w[i])
+    y[lo.C_ALTITUDE_RATE_FT_MIN] = -60.0 * v_ned[2]
+    y[lo.C_SPEED_OF_SOUND_FT_S] = a
+    y[lo.C_AIR_DENSITY_SLUG_FT3] = rho
+    y[lo.C_AMBIENT_PRESSURE_PSF] = p_psf
+    y[lo.C_AMBIENT_TEMPERATURE_R] = p_psf / (rho * R_AIR_FT2_S2_R)  # ideal gas: T = p / (rho R)
+    y[lo.C_AERO_FORCE_B_LBF] = f_b
+    y[lo.C_AERO_MOMENT_B_FTLBF] = m_b
+    y[lo.C_MACH] = tas / a
+    y[lo.C_QBAR_PSF] = qbar
+    y[lo.C_TRUE_AIRSPEED_KT] = tas * KT_PER_FT_S
     return y
 
 
@@ -181,6 +156,6 @@ def run(p, x0, dt_out_s, n_sub, n_out):
             k3 = deriv(p, t + 0.5 * h, x + 0.5 * h * k2)
             k4 = deriv(p, t + h, x + h * k3)
             x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            x[6:10] = normalize(x[6:10])
+            x[lo.X_Q_BI] = normalize(x[lo.X_Q_BI])
         rec[k + 1] = outputs(p, (k + 1) * dt_out_s, x)
     return rec
