@@ -9,10 +9,12 @@ schedule with the same step functions, which is what makes lockstep runs bit-ide
 import numpy as np
 from numba import njit
 
-from .fsw.controller import N_CMD_OUT, controller_step
+from .fsw.controller import controller_step
 from .fsw.guidance import guidance_step
-from .fsw.sensors import N_IMU, sensor_sample
-from .models.plant import N_OUT, N_STATE, outputs, step
+from .fsw.sensors import sensor_sample
+from .models import layout as lo
+from .models.layout import N_CARRY, N_CMD_OUT, N_IMU, N_INPUT, N_OUT, N_STATE
+from .models.plant import outputs, step
 
 
 @njit(cache=True)
@@ -51,14 +53,14 @@ def fly_frames(p, gp, cp, d, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo, car
     """Fly frames k0 .. k1 - 1 from the state in rec_x[k0], writing frame k's records at row k.
 
     The run's other state travels in place between calls: cs (controller), fifo (commands in
-    transport) and carry = (cmd_prev[3], q_cmd[4], u[3], phase), so a flight cut into chunks gives the
-    same bits as one call. Row n_frames receives the final state only.
+    transport) and carry (``layout.CARRY_FIELDS``), so a flight cut into chunks gives the same bits as
+    one call. Row n_frames receives the final state only.
     """
     x = rec_x[k0].copy()
-    cmd_prev = carry[0:3].copy()
-    qc = carry[3:7].copy()
-    u = carry[7:10].copy()
-    phase = int(carry[10])
+    cmd_prev = carry[lo.CARRY_CMD_PREV].copy()
+    qc = carry[lo.CARRY_Q_CMD].copy()
+    u = carry[lo.CARRY_U].copy()
+    phase = int(carry[lo.CARRY_PHASE])
     for k in range(k0, k1 + 1):
         t = k * dt
         rec_t[k] = t
@@ -77,12 +79,12 @@ def fly_frames(p, gp, cp, d, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo, car
         rec_cmd[k] = out
         x, fifo_new, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
         fifo[:] = fifo_new
-        cmd_prev = out[0:3].copy()
+        cmd_prev = out[lo.CMD_U].copy()
         rec_u[k] = u
-    carry[0:3] = cmd_prev
-    carry[3:7] = qc
-    carry[7:10] = u
-    carry[10] = phase
+    carry[lo.CARRY_CMD_PREV] = cmd_prev
+    carry[lo.CARRY_Q_CMD] = qc
+    carry[lo.CARRY_U] = u
+    carry[lo.CARRY_PHASE] = phase
     return x
 
 
@@ -92,8 +94,8 @@ def fly(p, gp, cp, d, x0, cs0, n_frames, dt, n_sub, g_every, n_delay,
     """Fly n_frames frames from x0 in one call (n_frames + 1 rows of state)."""
     rec_x[0] = x0
     cs = cs0.copy()
-    fifo = np.zeros((n_delay, 3))
-    carry = np.zeros(11)
+    fifo = np.zeros((n_delay, N_INPUT))
+    carry = np.zeros(N_CARRY)
     return fly_frames(p, gp, cp, d, 0, n_frames, n_frames, dt, n_sub, g_every, cs, fifo, carry,
                       rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u)
 
@@ -109,7 +111,7 @@ class Flight:
         self.q_cmd = np.zeros((n + 1, 4))
         self.phase = np.zeros(n + 1, dtype=np.int64)
         self.cmd = np.zeros((n + 1, N_CMD_OUT))
-        self.u = np.zeros((n + 1, 3))
+        self.u = np.zeros((n + 1, N_INPUT))
         self.n_frames = n
 
 
@@ -127,8 +129,8 @@ def simulate(veh, duration_s=None, d=None, progress=None, chunk_s=8.0):
     f = Flight(n)
     f.x[0] = veh.x0
     cs = initial_state(veh.controller)
-    fifo = np.zeros((veh.delay_frames, 3))
-    carry = np.zeros(11)
+    fifo = np.zeros((veh.delay_frames, N_INPUT))
+    carry = np.zeros(N_CARRY)
     step_frames = max(1, int(round(chunk_s / veh.dt_frame_s))) if progress else n
     k = 0
     while True:

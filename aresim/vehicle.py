@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from .models import layout as lo
 from .models.atmosphere import build_table
 from .models.earth import EarthParams
 from .models.plant import ActuatorParams, PlantParams
@@ -333,11 +334,11 @@ def load(path=None, wind="none"):
                           pm.delta_max_rad, pm.rcs_max_ftlbf)
 
     # initial state: on the rotating Earth, v(0) = omega_e x r(0) (eq. 5)
-    x0 = np.zeros(29)
-    x0[0:3] = r0
-    x0[3:6] = np.cross([0.0, 0.0, ep.omega_e_rad_s], r0)
-    x0[6:10] = q0
-    x0[10:13] = doc.arr("initial.omega_b_rad_s", shape=(3,))
+    x0 = np.zeros(lo.N_STATE)
+    x0[lo.X_R_ECI_FT] = r0
+    x0[lo.X_V_ECI_FT_S] = np.cross([0.0, 0.0, ep.omega_e_rad_s], r0)
+    x0[lo.X_Q_BI] = q0
+    x0[lo.X_OMEGA_B_RAD_S] = doc.arr("initial.omega_b_rad_s", shape=(3,))
 
     sensors = {"gyro_noise_rad_s": doc.num("sensors.gyro_noise_rad_s"),
                "attitude_noise_rad": doc.num("sensors.attitude_noise_rad"),

@@ -30,14 +30,16 @@ def _node_steps(veh, d):
     from .fsw.controller import controller_step, initial_state
     from .fsw.guidance import guidance_step
     from .fsw.sensors import sensor_sample
+    from .models import layout as lo
     from .models.plant import outputs
     x = veh.x0.copy()
-    dynamics_frame(veh.plant, d, 0, veh.dt_frame_s, veh.n_sub, x, np.zeros((veh.delay_frames, 3)), np.zeros(3))
-    outputs(veh.plant, d, 0.0, x, np.zeros(3))
-    sensor_sample(veh.plant.flex.psi, d, 0, x)
+    u = np.zeros(lo.N_INPUT)
+    dynamics_frame(veh.plant, d, 0, veh.dt_frame_s, veh.n_sub, x, np.zeros((veh.delay_frames, lo.N_INPUT)), u)
+    outputs(veh.plant, d, 0.0, x, u)
+    imu = sensor_sample(veh.plant.flex.psi, d, 0, x)
     guidance_step(veh.guidance, 0.0)
     cp = veh.controller
-    controller_step(cp, initial_state(cp), 0.0, np.concatenate([x[6:10], x[10:13]]), x[6:10].copy())
+    controller_step(cp, initial_state(cp), 0.0, imu, x[lo.X_Q_BI].copy())
 
 
 def _montecarlo(veh, d):

@@ -97,9 +97,10 @@ def sensor_dispersion(veh, seed):
 def _summary(flight):
     import numpy as np
 
-    from aresim.models.plant import OUTPUT_NAMES
-    y = {n: flight.y[:, i] for i, n in enumerate(OUTPUT_NAMES)}
+    from aresim.models import layout as lo
+    y = {n: flight.y[:, i] for i, n in enumerate(lo.OUTPUT_NAMES)}
     k = flight.n_frames
     print(f"t_end_s={flight.t_s[k]:.2f} altitude_ft={y['altitude_ft'][k]:.0f} v_rel_ft_s={y['v_rel_ft_s'][k]:.1f} "
           f"mach={y['mach'][k]:.3f} qbar_max_psf={y['qbar_psf'].max():.1f} "
-          f"gimbal_max_deg={np.degrees(np.abs(flight.x[:, [25, 27]]).max()):.3f} weight_lbf={y['weight_lbf'][k]:.0f}")
+          f"gimbal_max_deg={np.degrees(np.abs(flight.x[:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]]).max()):.3f} "
+          f"weight_lbf={y['weight_lbf'][k]:.0f}")

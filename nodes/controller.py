@@ -18,6 +18,7 @@ import numpy as np
 
 from aresim.fsw.controller import controller_step, initial_state
 from aresim.messages import from_model
+from aresim.models import layout as lo
 from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
@@ -65,7 +66,9 @@ class Controller:
 
     def warmup(self):
         x = self.veh.x0
-        controller_step(self.cp, initial_state(self.cp), 0.0, np.concatenate([x[6:10], x[10:13]]), x[6:10].copy())
+        imu = np.zeros(lo.N_IMU)  # the pad attitude, at rest
+        imu[lo.IMU_Q_MEAS_BI] = x[lo.X_Q_BI]
+        controller_step(self.cp, initial_state(self.cp), 0.0, imu, x[lo.X_Q_BI].copy())
         self._step = direct(controller_step)
 
     def setup(self, rt):
@@ -86,8 +89,8 @@ class Controller:
         t = k * self.dt
         self.cs, out = self._step(self.cp, self.cs, t, imu, q_cmd)
         if zero:  # stale-sensor policy "zero": centre the gimbal, no RCS torque
-            out[0:3] = 0.0
-            out[7] = 1.0
+            out[lo.CMD_U] = 0.0
+            out[lo.CMD_HELD] = 1.0
         self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), imu_frame))
         self.rt.frame, self.rt.t_s = k, t
         self.rt.cycles += 1
@@ -145,7 +148,7 @@ class Controller:
             self.stale["imu"] += 1
         if g is None or g[0] != k - k % self.every:
             self.stale["guidance"] += 1
-        meas = imu[1] if imu is not None else np.full(7, math.nan)
+        meas = imu[1] if imu is not None else np.full(lo.N_IMU, math.nan)
         zero = False
         age = None if imu is None else k - imu[0]
         if imu is not None and age > self.stale_limit:
@@ -153,7 +156,7 @@ class Controller:
             self.stale_actions += 1
             if self.stale_policy == "zero":
                 zero = True
-            meas = np.full(7, math.nan)  # the flight software holds its last command on invalid input
+            meas = np.full(lo.N_IMU, math.nan)  # the flight software holds its last command on invalid input
             now = time.monotonic()
             if now - self._last_stale_note > 1.0:
                 self._last_stale_note = now

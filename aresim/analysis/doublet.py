@@ -16,7 +16,9 @@ from ..fsw.controller import controller_step, initial_state
 from ..fsw.guidance import guidance_step
 from ..fsw.sensors import sensor_sample
 from ..flight import plant_frame
+from ..models import layout as lo
 from ..models import plant as pl
+from . import linear
 from . import margins as mg
 
 
@@ -37,7 +39,13 @@ class DoubletResponse:
     delta_rad: np.ndarray      # achieved gimbal angle
 
 
-_AX = {"pitch": dict(cmd=0, rate=11, qe=1, eta=13, act=25), "yaw": dict(cmd=1, rate=12, qe=2, eta=14, act=27)}
+# per axis: the command the doublet enters, then where the response is read: the body rate and the
+# gimbal angle in the plant state, the 2 q_e component (roll, pitch, yaw order) and the first bending
+# mode of the axis' plane
+_AX = {"pitch": dict(cmd=lo.U_DELTA_Y_RAD, rate=lo.X_Q_RAD_S, qe=mg.AXES.index("pitch"),
+                     eta=lo.X_ETA.start + linear.PITCH_MODES[0], act=lo.X_DELTA_Y_RAD),
+       "yaw": dict(cmd=lo.U_DELTA_Z_RAD, rate=lo.X_R_RAD_S, qe=mg.AXES.index("yaw"),
+                   eta=lo.X_ETA.start + linear.YAW_MODES[0], act=lo.X_DELTA_Z_RAD)}
 
 
 def _fly_frames(veh, n_frames, inject):
@@ -47,7 +55,7 @@ def _fly_frames(veh, n_frames, inject):
     d = pl.nominal_dispersion()
     x = veh.x0.copy()
     cs = initial_state(cp)
-    fifo = np.zeros((1 + veh.delay_frames, 3))
+    fifo = np.zeros((1 + veh.delay_frames, lo.N_INPUT))
     qc = np.zeros(4)
     xs = np.empty((n_frames + 1, pl.N_STATE))
     qe = np.zeros((n_frames + 1, 3))
@@ -61,9 +69,9 @@ def _fly_frames(veh, n_frames, inject):
         if k % veh.guidance_every == 0:
             qc, _ = guidance_step(gp, t)
         cs, out = controller_step(cp, cs, t, imu, qc)
-        qe[k] = 2.0 * out[3:6]
-        cmd = out[0:3].copy()
-        cmd[0:2] += inject(k)
+        qe[k] = 2.0 * out[lo.CMD_Q_ERR][0:3]
+        cmd = out[lo.CMD_U].copy()
+        cmd[lo.U_GIMBALS] += inject(k)
         x, fifo, _ = plant_frame(p, d, k, dt, veh.n_sub, x, fifo, cmd)
     qe[n_frames] = qe[n_frames - 1]
     return xs, qe
@@ -94,7 +102,7 @@ def nonlinear_doublet(veh, t0_s=60.0, amp_rad=1e-3, half_s=0.5, window_s=3.0, ax
     ax = _AX[axis]
 
     def dbl(k):
-        v = np.zeros(2)
+        v = np.zeros(2)  # the gimbal inputs
         v[ax["cmd"]] = doublet_signal(k * dt, t0_s, amp_rad, half_s)
         return v
 

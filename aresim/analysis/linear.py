@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..models import layout as lo
 from ..models import plant as pl
 from ..models.quat import dcm, qerr
 from ..fsw.sensors import sensor_sample
@@ -123,7 +124,8 @@ def operating_point(veh, t_s, flight=None, d=None):
     k = int(round(t_s / veh.dt_frame_s))
     t = float(flight.t_s[k])
     x = flight.x[k].copy()
-    x[pl.I_ETA:pl.I_ACT] = 0.0
+    x[lo.X_ETA] = 0.0
+    x[lo.X_ETA_DOT] = 0.0
     u = flight.u[k].copy() if k < flight.n_frames else flight.u[k - 1].copy()
     d = pl.nominal_dispersion() if d is None else d
     p = veh.plant
@@ -133,9 +135,10 @@ def operating_point(veh, t_s, flight=None, d=None):
     from ..models.earth import gravity_eci
     from ..models.vehicle_models import aero_coeffs
     ca, cn0, cna, cyb, cmp0, cmpa, cmyb, cmrb = aero_coeffs(p.aero, mach)
-    q = x[6:10] / np.linalg.norm(x[6:10])
-    uvw = dcm(q) @ x[3:6]
-    return OperatingPoint(t, x, u, q.copy(), uvw, x[10:13].copy(), gravity_eci(p.earth, x[0:3]), float(mass),
+    q = x[lo.X_Q_BI] / np.linalg.norm(x[lo.X_Q_BI])
+    uvw = dcm(q) @ x[lo.X_V_ECI_FT_S]
+    return OperatingPoint(t, x, u, q.copy(), uvw, x[lo.X_OMEGA_B_RAD_S].copy(), gravity_eci(p.earth, x[lo.X_R_ECI_FT]),
+                          float(mass),
                           np.array(inertia), np.array([cx, cy, cz]), float(thrust), float(qbar), float(mach),
                           np.array(vm_b), float(cna * d[pl.D_CN]), float(cyb * d[pl.D_CN]), float(cmpa * d[pl.D_CN]),
                           float(cmyb * d[pl.D_CN]))
@@ -146,14 +149,18 @@ def operating_point(veh, t_s, flight=None, d=None):
 
 # Perturbation per state: central differences are exact to O(h^2) and lose eps |f| / h to rounding,
 # so each step is set by the state's own scale (ECI positions ~2e7 ft, rates ~1e-5 rad/s).
-_STEP = np.concatenate([np.full(3, 1.0),       # r (ft): air density changes over ~2e4 ft
-                        np.full(3, 1e-2),      # v (ft/s)
-                        np.full(4, 1e-6),      # quaternion
-                        np.full(3, 1e-6),      # body rates (rad/s)
-                        np.full(6, 1e-3),      # eta (in)
-                        np.full(6, 1e-3),      # eta_dot (in/s)
-                        np.array([1e-6, 1e-5, 1e-6, 1e-5])])  # gimbal angle and rate (rad, rad/s)
-_STEP_U = np.array([1e-6, 1e-6, 1.0])          # gimbal commands (rad), RCS torque (ft-lbf)
+_STEP = np.empty(lo.N_STATE)
+_STEP[lo.X_R_ECI_FT] = 1.0       # ft: air density changes over ~2e4 ft
+_STEP[lo.X_V_ECI_FT_S] = 1e-2
+_STEP[lo.X_Q_BI] = 1e-6
+_STEP[lo.X_OMEGA_B_RAD_S] = 1e-6
+_STEP[lo.X_ETA] = 1e-3           # in
+_STEP[lo.X_ETA_DOT] = 1e-3
+_STEP[[lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]] = 1e-6
+_STEP[[lo.X_DELTA_Y_RATE_RAD_S, lo.X_DELTA_Z_RATE_RAD_S]] = 1e-5
+_STEP_U = np.empty(lo.N_INPUT)
+_STEP_U[lo.U_GIMBALS] = 1e-6     # rad
+_STEP_U[lo.U_T_RCS_FTLBF] = 1.0  # ft-lbf
 
 
 def numeric_jacobians(veh, op, d=None):
@@ -187,16 +194,19 @@ def measurement(veh, x, q_c, d=None):
     """What the controller feeds back: (2 q_e[0:3] of the IU attitude against q_c, IU rates)."""
     d = pl.nominal_dispersion() if d is None else d
     imu = sensor_sample(veh.plant.flex.psi, d, 0, x)
-    qe = qerr(q_c, imu[0:4])
+    qe = qerr(q_c, imu[lo.IMU_Q_MEAS_BI])
     if qe[3] < 0:
         qe = -qe
-    return np.concatenate([2.0 * qe[0:3], imu[4:7]])
+    y = np.empty(lo.N_MEAS)
+    y[lo.MEAS_2QE] = 2.0 * qe[0:3]
+    y[lo.MEAS_OMEGA_B_RAD_S] = imu[lo.IMU_OMEGA_MEAS_B_RAD_S]
+    return y
 
 
 def numeric_output_jacobian(veh, op, d=None):
     """C = dy/dx (6x29) of the IU measurement by central differences (D = 0: no feedthrough)."""
     n = op.x.size
-    c = np.empty((6, n))
+    c = np.empty((lo.N_MEAS, n))
     for i in range(n):
         h = _STEP[i]
         xp, xm = op.x.copy(), op.x.copy()
@@ -269,14 +279,14 @@ def rigid_matrices(op, veh, velocity="relative", products=False, coriolis=True):
     Q = op.qbar_psf
     vm = float(np.linalg.norm(op.vm_b_ft_s))
     vmx = float(op.vm_b_ft_s[0])
-    a = np.zeros((10, 10))
+    a = np.zeros((lo.N_AN_RIGID, lo.N_AN_RIGID))
     # translational rows, eq. 65-67 (A11, A12, A13 of eq. 85-87)
     with np.errstate(divide="ignore", invalid="ignore"):
         fy_v = op.cy_beta_per_rad * Q * S / vm if vm > 1e-6 else 0.0    # dF_y/dv through beta (eq. 79)
         fz_w = -op.cn_alpha_per_rad * Q * S / vmx if vmx > 1e-6 else 0.0  # dF_z/dw through alpha (eq. 78)
-    a[0:3, 0:3] = [[0.0, r0, -q0], [-r0, fy_v / m, p0], [q0, -p0, fz_w / m]]
-    a[0:3, 3:6] = [[0.0, -w0, v0], [w0, 0.0, -u0], [-v0, u0, 0.0]]
-    a[0:3, 6:10] = [
+    a[lo.AN_UVW_B_FT_S, lo.AN_UVW_B_FT_S] = [[0.0, r0, -q0], [-r0, fy_v / m, p0], [q0, -p0, fz_w / m]]
+    a[lo.AN_UVW_B_FT_S, lo.AN_OMEGA_B_RAD_S] = [[0.0, -w0, v0], [w0, 0.0, -u0], [-v0, u0, 0.0]]
+    a[lo.AN_UVW_B_FT_S, lo.AN_Q_BI] = [
         [2 * gy * q2 + 2 * gz * q3, -4 * gx * q2 + 2 * gy * q1 - 2 * gz * q4, -4 * gx * q3 + 2 * gy * q4 + 2 * gz * q1,
          2 * gy * q3 - 2 * gz * q2],
         [2 * gx * q2 - 4 * gy * q1 + 2 * gz * q4, 2 * gx * q1 + 2 * gz * q3, -2 * gx * q4 - 4 * gy * q3 + 2 * gz * q2,
@@ -291,9 +301,9 @@ def rigid_matrices(op, veh, velocity="relative", products=False, coriolis=True):
         cq = dcm(op.q_c)
         we = np.array([0.0, 0.0, veh.plant.earth.omega_e_rad_s])
         we_b = cq @ we
-        a[0:3, 0:3] -= sk(we_b)
+        a[lo.AN_UVW_B_FT_S, lo.AN_UVW_B_FT_S] -= sk(we_b)
         dtheta_dq = 2.0 * np.array([[q4, q3, -q2, -q1], [-q3, q4, q1, -q2], [q2, -q1, q4, -q3]])
-        a[0:3, 6:10] += (-sk(cq @ np.cross(we, op.x[3:6])) + sk(we_b) @ sk(op.vm_b_ft_s)) @ dtheta_dq
+        a[lo.AN_UVW_B_FT_S, lo.AN_Q_BI] += (-sk(cq @ np.cross(we, op.x[lo.X_V_ECI_FT_S])) + sk(we_b) @ sk(op.vm_b_ft_s)) @ dtheta_dq
     # rotational rows, eq. 68-71 (A21, A22): aero torque = r_a x dF + moment-coefficient terms
     arm = np.array([cx - xa, -cy, cz])
     skew = np.array([[0.0, -arm[2], arm[1]], [arm[2], 0.0, -arm[0]], [-arm[1], arm[0], 0.0]])
@@ -315,19 +325,19 @@ def rigid_matrices(op, veh, velocity="relative", products=False, coriolis=True):
         gyro = np.array([[0.0, (iyy - izz) * r0, (iyy - izz) * q0],
                          [(izz - ixx) * r0, 0.0, (izz - ixx) * p0],
                          [(ixx - iyy) * q0, (ixx - iyy) * p0, 0.0]])
-    a[3:6, 0:3] = iinv @ dta
-    a[3:6, 3:6] = iinv @ gyro
+    a[lo.AN_OMEGA_B_RAD_S, lo.AN_UVW_B_FT_S] = iinv @ dta
+    a[lo.AN_OMEGA_B_RAD_S, lo.AN_OMEGA_B_RAD_S] = iinv @ gyro
     # quaternion kinematics, eq. 72-75 (A32, A33)
-    a[6:10, 3:6] = 0.5 * np.array([[q4, -q3, q2], [q3, q4, -q1], [-q2, q1, q4], [-q1, -q2, -q3]])
-    a[6:10, 6:10] = 0.5 * np.array([[0.0, r0, -q0, p0], [-r0, 0.0, p0, q0], [q0, -p0, 0.0, r0], [-p0, -q0, -r0, 0.0]])
+    a[lo.AN_Q_BI, lo.AN_OMEGA_B_RAD_S] = 0.5 * np.array([[q4, -q3, q2], [q3, q4, -q1], [-q2, q1, q4], [-q1, -q2, -q3]])
+    a[lo.AN_Q_BI, lo.AN_Q_BI] = 0.5 * np.array([[0.0, r0, -q0, p0], [-r0, 0.0, p0, q0], [q0, -p0, 0.0, r0], [-p0, -q0, -r0, 0.0]])
     # inputs (dT_rcs, d_delta_y, d_delta_z), eq. 91-93 with the lever arm of the gimbal
-    bm = np.zeros((10, 3))
-    bm[0:3] = [[0.0, 0.0, 0.0], [0.0, 0.0, -T / m], [0.0, T / m, 0.0]]
-    bm[3:6] = iinv @ np.array([[1.0, -cy * T, cz * T], [0.0, (xg - cx) * T, 0.0], [0.0, 0.0, (xg - cx) * T]])
+    bm = np.zeros((lo.N_AN_RIGID, len(INPUTS)))
+    bm[lo.AN_UVW_B_FT_S] = [[0.0, 0.0, 0.0], [0.0, 0.0, -T / m], [0.0, T / m, 0.0]]
+    bm[lo.AN_OMEGA_B_RAD_S] = iinv @ np.array([[1.0, -cy * T, cz * T], [0.0, (xg - cx) * T, 0.0], [0.0, 0.0, (xg - cx) * T]])
     # outputs (2q1e, 2q2e, 2q3e, p, q, r), eq. 82 and 95
-    c = np.zeros((6, 10))
-    c[0:3, 6:10] = 2.0 * np.array([[q4, q3, -q2, -q1], [-q3, q4, q1, -q2], [q2, -q1, q4, -q3]])
-    c[3:6, 3:6] = np.eye(3)
+    c = np.zeros((lo.N_MEAS, lo.N_AN_RIGID))
+    c[lo.MEAS_2QE, lo.AN_Q_BI] = 2.0 * np.array([[q4, q3, -q2, -q1], [-q3, q4, q1, -q2], [q2, -q1, q4, -q3]])
+    c[lo.MEAS_OMEGA_B_RAD_S, lo.AN_OMEGA_B_RAD_S] = np.eye(3)
     return a, bm, c
 
 
@@ -378,18 +388,19 @@ def flex_model(veh, t_s, op=None, velocity="relative", products=False, coriolis=
     a, b, c = rigid_matrices(op, veh, velocity, products, coriolis)
     fl = veh.plant.flex
     om, ze = fl.omega_rad_s, fl.zeta
-    ah = np.zeros((22, 22))
-    ah[:10, :10] = a
-    ah[10:16, 16:22] = np.eye(6)
-    ah[16:22, 10:16] = -np.diag(om ** 2)
-    ah[16:22, 16:22] = -np.diag(2.0 * ze * om)
-    bh = np.zeros((22, 3))
-    bh[:10] = b
-    bh[16:22] = fl.phi.T @ (op.mass_slug * b[0:3])  # Phi^T m B1: the gimbal force per unit input
-    ch = np.zeros((6, 22))
-    ch[:, :10] = c
-    ch[0:3, 10:16] = fl.psi
-    ch[3:6, 16:22] = fl.psi
+    n = lo.N_AN_FLEX
+    ah = np.zeros((n, n))
+    ah[lo.AN_RIGID, lo.AN_RIGID] = a
+    ah[lo.AN_ETA, lo.AN_ETA_DOT] = np.eye(om.size)
+    ah[lo.AN_ETA_DOT, lo.AN_ETA] = -np.diag(om ** 2)
+    ah[lo.AN_ETA_DOT, lo.AN_ETA_DOT] = -np.diag(2.0 * ze * om)
+    bh = np.zeros((n, len(INPUTS)))
+    bh[lo.AN_RIGID] = b
+    bh[lo.AN_ETA_DOT] = fl.phi.T @ (op.mass_slug * b[lo.AN_UVW_B_FT_S])  # Phi^T m B1: the gimbal force per unit input
+    ch = np.zeros((lo.N_MEAS, n))
+    ch[:, lo.AN_RIGID] = c
+    ch[lo.MEAS_2QE, lo.AN_ETA] = fl.psi
+    ch[lo.MEAS_OMEGA_B_RAD_S, lo.AN_ETA_DOT] = fl.psi
     return StateSpace(ah, bh, ch, np.zeros((6, 3)), FLEX_STATES, INPUTS, OUTPUTS, op.t_s, "flex")
 
 
@@ -398,19 +409,28 @@ def flex_model(veh, t_s, op=None, velocity="relative", products=False, coriolis=
 
 def _wind_eci(veh, op):
     """Wind velocity (ECI) at the operating point, held fixed (the analytic model has no gradient)."""
-    ep = veh.plant.earth
-    x = op.x
-    v_rel = x[3:6] - np.array([-ep.omega_e_rad_s * x[1], ep.omega_e_rad_s * x[0], 0.0])
+    v_rel = op.x[lo.X_V_ECI_FT_S] - _earth_rate_velocity(veh, op.x[lo.X_R_ECI_FT])
     return v_rel - dcm(op.q_c).T @ op.vm_b_ft_s
+
+
+def _earth_rate_velocity(veh, r_eci_ft):
+    """omega_e x r (ECI, ft/s): the velocity of the rotating Earth at r."""
+    w = veh.plant.earth.omega_e_rad_s
+    return np.array([-w * r_eci_ft[1], w * r_eci_ft[0], 0.0])
 
 
 def _analytic_coords(veh, op, xx, velocity, w_eci):
     """x_an = (body velocity, omega, q, eta, eta_dot) of a nonlinear state xx."""
-    ep = veh.plant.earth
-    v = xx[3:6].copy()
+    v = xx[lo.X_V_ECI_FT_S].copy()
     if velocity == "relative":
-        v = v - np.array([-ep.omega_e_rad_s * xx[1], ep.omega_e_rad_s * xx[0], 0.0]) - w_eci
-    return np.concatenate([dcm(xx[6:10]) @ v, xx[10:13], xx[6:10], xx[13:25]])
+        v = v - _earth_rate_velocity(veh, xx[lo.X_R_ECI_FT]) - w_eci
+    x_an = np.empty(lo.N_AN_FLEX)
+    x_an[lo.AN_UVW_B_FT_S] = dcm(xx[lo.X_Q_BI]) @ v
+    x_an[lo.AN_OMEGA_B_RAD_S] = xx[lo.X_OMEGA_B_RAD_S]
+    x_an[lo.AN_Q_BI] = xx[lo.X_Q_BI]
+    x_an[lo.AN_ETA] = xx[lo.X_ETA]
+    x_an[lo.AN_ETA_DOT] = xx[lo.X_ETA_DOT]
+    return x_an
 
 
 def _analytic_rates(veh, op, xx, u, velocity, w_eci, d):
@@ -420,38 +440,47 @@ def _analytic_rates(veh, op, xx, u, velocity, w_eci, d):
     C dv_b/dt + dC/dt v_b with dC/dt = -[omega x] C (C is C^{B/I}), which is exact for a unit q and
     reproduces the kinematic (omega x V) and gravity (d(C g)/dq) terms of eq. 65-67.
     """
-    ep = veh.plant.earth
     xd = pl.deriv(veh.plant, d, op.t_s, xx, u)
-    c = dcm(xx[6:10])
-    v = xx[3:6].copy()
-    vd = xd[3:6].copy()
+    c = dcm(xx[lo.X_Q_BI])
+    v = xx[lo.X_V_ECI_FT_S].copy()
+    vd = xd[lo.X_V_ECI_FT_S].copy()
     if velocity == "relative":
-        v = v - np.array([-ep.omega_e_rad_s * xx[1], ep.omega_e_rad_s * xx[0], 0.0]) - w_eci
-        vd = vd - np.array([-ep.omega_e_rad_s * xd[1], ep.omega_e_rad_s * xd[0], 0.0])
-    w = xx[10:13]
+        v = v - _earth_rate_velocity(veh, xx[lo.X_R_ECI_FT]) - w_eci
+        vd = vd - _earth_rate_velocity(veh, xd[lo.X_R_ECI_FT])
+    w = xx[lo.X_OMEGA_B_RAD_S]
     vb = c @ v
-    uvw_dot = c @ vd - np.cross(w, vb)
-    return np.concatenate([uvw_dot, xd[10:13], xd[6:10], xd[13:25]])
+    rates = np.empty(lo.N_AN_FLEX)
+    rates[lo.AN_UVW_B_FT_S] = c @ vd - np.cross(w, vb)
+    rates[lo.AN_OMEGA_B_RAD_S] = xd[lo.X_OMEGA_B_RAD_S]
+    rates[lo.AN_Q_BI] = xd[lo.X_Q_BI]
+    rates[lo.AN_ETA] = xd[lo.X_ETA]
+    rates[lo.AN_ETA_DOT] = xd[lo.X_ETA_DOT]
+    return rates
 
 
 def _embed(op, dx_an, velocity, veh, w_eci):
     """A nonlinear state whose analytic coordinates are x_an(op) + dx_an (positions held)."""
-    ep = veh.plant.earth
     xx = op.x.copy()
-    xx[6:10] = op.x[6:10] + dx_an[6:10]
-    xx[10:13] = op.x[10:13] + dx_an[3:6]
-    xx[13:25] = op.x[13:25] + dx_an[10:22]
-    base = _analytic_coords(veh, op, op.x, velocity, w_eci)[0:3]
-    vb = base + dx_an[0:3]
-    v = np.linalg.solve(dcm(xx[6:10]), vb)  # exact, also for the off-unit-sphere quaternion steps
+    xx[lo.X_Q_BI] = op.x[lo.X_Q_BI] + dx_an[lo.AN_Q_BI]
+    xx[lo.X_OMEGA_B_RAD_S] = op.x[lo.X_OMEGA_B_RAD_S] + dx_an[lo.AN_OMEGA_B_RAD_S]
+    xx[lo.X_ETA] = op.x[lo.X_ETA] + dx_an[lo.AN_ETA]
+    xx[lo.X_ETA_DOT] = op.x[lo.X_ETA_DOT] + dx_an[lo.AN_ETA_DOT]
+    base = _analytic_coords(veh, op, op.x, velocity, w_eci)[lo.AN_UVW_B_FT_S]
+    vb = base + dx_an[lo.AN_UVW_B_FT_S]
+    v = np.linalg.solve(dcm(xx[lo.X_Q_BI]), vb)  # exact, also for the off-unit-sphere quaternion steps
     if velocity == "relative":
-        v = v + np.array([-ep.omega_e_rad_s * xx[1], ep.omega_e_rad_s * xx[0], 0.0]) + w_eci
-    xx[3:6] = v
+        v = v + _earth_rate_velocity(veh, xx[lo.X_R_ECI_FT]) + w_eci
+    xx[lo.X_V_ECI_FT_S] = v
     return xx
 
 
 # steps in the analytic coordinates: velocities (ft/s), rates (rad/s), quaternion, eta (in), eta_dot
-_STEP_AN = np.concatenate([np.full(3, 1e-2), np.full(3, 1e-6), np.full(4, 1e-6), np.full(6, 1e-3), np.full(6, 1e-3)])
+_STEP_AN = np.empty(lo.N_AN_FLEX)
+_STEP_AN[lo.AN_UVW_B_FT_S] = 1e-2
+_STEP_AN[lo.AN_OMEGA_B_RAD_S] = 1e-6
+_STEP_AN[lo.AN_Q_BI] = 1e-6
+_STEP_AN[lo.AN_ETA] = 1e-3
+_STEP_AN[lo.AN_ETA_DOT] = 1e-3
 
 
 def numeric_model(veh, t_s, op=None, velocity="relative", flex=True, d=None):
@@ -483,9 +512,9 @@ def numeric_model(veh, t_s, op=None, velocity="relative", flex=True, d=None):
     op = operating_point(veh, t_s) if op is None else op
     d = pl.nominal_dispersion() if d is None else d
     w_eci = _wind_eci(veh, op)
-    n = 22
+    n = lo.N_AN_FLEX
     a = np.empty((n, n))
-    c = np.empty((6, n))
+    c = np.empty((lo.N_MEAS, n))
     for j in range(n):
         h = _STEP_AN[j]
         e = np.zeros(n)
@@ -495,8 +524,8 @@ def numeric_model(veh, t_s, op=None, velocity="relative", flex=True, d=None):
         a[:, j] = (_analytic_rates(veh, op, xp, op.u, velocity, w_eci, d)
                    - _analytic_rates(veh, op, xm, op.u, velocity, w_eci, d)) / (2 * h)
         c[:, j] = (measurement(veh, xp, op.q_c, d) - measurement(veh, xm, op.q_c, d)) / (2 * h)
-    b = np.empty((n, 3))
-    for j, (kind, idx) in enumerate((("u", 2), ("x", pl.I_ACT), ("x", pl.I_ACT + 2))):
+    b = np.empty((n, len(INPUTS)))
+    for j, (kind, idx) in enumerate((("u", lo.U_T_RCS_FTLBF), ("x", lo.X_DELTA_Y_RAD), ("x", lo.X_DELTA_Z_RAD))):
         h = 1.0 if kind == "u" else 1e-6
         xp, xm = op.x.copy(), op.x.copy()
         up, um = op.u.copy(), op.u.copy()
@@ -509,7 +538,8 @@ def numeric_model(veh, t_s, op=None, velocity="relative", flex=True, d=None):
         b[:, j] = (_analytic_rates(veh, op, xp, up, velocity, w_eci, d)
                    - _analytic_rates(veh, op, xm, um, velocity, w_eci, d)) / (2 * h)
     if not flex:
-        return StateSpace(a[:10, :10], b[:10], c[:, :10], np.zeros((6, 3)), RIGID_STATES, INPUTS, OUTPUTS, op.t_s,
+        rg = lo.AN_RIGID
+        return StateSpace(a[rg, rg], b[rg], c[:, rg], np.zeros((6, 3)), RIGID_STATES, INPUTS, OUTPUTS, op.t_s,
                           "numeric-rigid")
     return StateSpace(a, b, c, np.zeros((6, 3)), FLEX_STATES, INPUTS, OUTPUTS, op.t_s, "numeric-flex")
 
@@ -648,7 +678,7 @@ def compare_models(analytic, numeric, q_c, rel_tol=1e-3, block_frac=1e-2):
     """
     n = analytic.a.shape[0]
     proj = np.eye(n)
-    proj[6:10, 6:10] -= np.outer(q_c, q_c)
+    proj[lo.AN_Q_BI, lo.AN_Q_BI] -= np.outer(q_c, q_c)
     out = {}
     for name, xa, xn, rows, cols in (("A", analytic.a @ proj, numeric.a @ proj, analytic.states, analytic.states),
                                       ("B", analytic.b, numeric.b, analytic.states, analytic.inputs),
@@ -679,8 +709,7 @@ def compare_models(analytic, numeric, q_c, rel_tol=1e-3, block_frac=1e-2):
 def _blocks(n, outputs=False):
     """Index ranges of the physical blocks: velocities, rates, quaternion, eta, eta_dot (or outputs)."""
     if outputs:
-        return [(0, 3), (3, 6)]
-    if n == 3:
-        return [(0, 3)]
-    edges = [0, 3, 6, 10] + ([16, 22] if n == 22 else [])
-    return list(zip(edges[:-1], edges[1:]))
+        return [(s.start, s.stop) for s in (lo.MEAS_2QE, lo.MEAS_OMEGA_B_RAD_S)]
+    if n == len(INPUTS):
+        return [(0, n)]
+    return [(s.start, s.stop) for _name, s in lo.AN_FIELDS if s.stop <= n]

@@ -21,11 +21,11 @@ import scipy.linalg as sla
 import scipy.signal as ss
 
 from . import linear
+from ..models import layout as lo
 
 AXES = ("roll", "pitch", "yaw")
-# plant input order of the nonlinear model: (delta_y_cmd, delta_z_cmd, t_rcs); loop channel order
-# (roll, pitch, yaw) maps onto it:
-_PLANT_IN = {"roll": 2, "pitch": 0, "yaw": 1}
+# the nonlinear model's input of each loop channel (roll, pitch, yaw)
+_PLANT_IN = {"roll": lo.U_T_RCS_FTLBF, "pitch": lo.U_DELTA_Y_RAD, "yaw": lo.U_DELTA_Z_RAD}
 _MODE_W = {"pitch": (0, 2, 4), "yaw": (1, 3, 5)}
 
 
@@ -155,7 +155,7 @@ def loop_model(veh, t_s, flex=True, op=None, cont=None):
         a_c, b_c, c_c = cont
     info = {"cont": (a_c, b_c, c_c)}
     if not flex:
-        keep = np.r_[0:13, 25:29]
+        keep = np.r_[lo.X_RIGID, lo.X_ACTUATORS]
         a_c, b_c, c_c = a_c[np.ix_(keep, keep)], b_c[keep], c_c[:, keep]
     perm = [_PLANT_IN[ax] for ax in AXES]
     b_c = b_c[:, perm]
@@ -496,10 +496,9 @@ def margins_table(veh, step_s=5.0, t_end_s=None, axes=("pitch", "yaw"), min_thru
         Times (s) skipped for lack of thrust.
     """
     from . import linear as _lin
-    from ..models.plant import OUTPUT_NAMES
     end = veh.duration_s if t_end_s is None else t_end_s
     flight = _lin.reference_flight(veh)
-    thrust = flight.y[:, OUTPUT_NAMES.index("thrust_lbf")]
+    thrust = flight.y[:, lo.Y_THRUST_LBF]
     times = np.arange(0.0, end + 1e-9, step_s)
     rows, skipped = [], []
     for t in times:

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..models.plant import OUTPUT_NAMES
+from ..models import layout as lo
 from ..models.quat import qerr
 
 SUMMARY_FIELDS = (
@@ -55,10 +55,6 @@ S_ATT, S_T_ATT, S_RATE = _S["att_err_max_deg"], _S["t_att_err_max_s"], _S["body_
 S_HELD, S_NONFIN = _S["held_frames"], _S["nonfinite"]
 S_BO = _S["burnout_t_s"]
 
-_Y = {n: i for i, n in enumerate(OUTPUT_NAMES)}
-Y_ALT, Y_VREL, Y_MACH, Y_QBAR, Y_ALPHA, Y_BETA = (_Y["altitude_ft"], _Y["v_rel_ft_s"], _Y["mach"],
-                                                  _Y["qbar_psf"], _Y["alpha_rad"], _Y["beta_rad"])
-Y_VMB, Y_MASS, Y_LAT, Y_LON = _Y["vm_b_x_ft_s"], _Y["mass_slug"], _Y["latitude_deg"], _Y["longitude_deg"]
 DEG = 180.0 / math.pi
 
 
@@ -75,18 +71,18 @@ def summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd,
         for i in range(x.shape[0]):
             if not math.isfinite(x[i]):
                 nonfin = True
-        qbar = y[Y_QBAR]
+        qbar = y[lo.Y_QBAR_PSF]
         if qbar > out[S_QBAR]:
             out[S_QBAR] = qbar
             out[S_T_QBAR] = t
-            out[S_MACH_QBAR] = y[Y_MACH]
-        vx, vy, vz = y[Y_VMB], y[Y_VMB + 1], y[Y_VMB + 2]
+            out[S_MACH_QBAR] = y[lo.Y_MACH]
+        vx, vy, vz = y[lo.Y_VM_B_X_FT_S], y[lo.Y_VM_B_Y_FT_S], y[lo.Y_VM_B_Z_FT_S]
         atot = math.atan2(math.sqrt(vy * vy + vz * vz), vx) * DEG
         if qbar >= alpha_qbar_min_psf:
-            a = abs(y[Y_ALPHA]) * DEG
+            a = abs(y[lo.Y_ALPHA_RAD]) * DEG
             if a > out[S_ALPHA]:
                 out[S_ALPHA] = a
-            b = abs(y[Y_BETA]) * DEG
+            b = abs(y[lo.Y_BETA_RAD]) * DEG
             if b > out[S_BETA]:
                 out[S_BETA] = b
             if atot > out[S_ATOT]:
@@ -95,33 +91,35 @@ def summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd,
         if qa > out[S_QA]:
             out[S_QA] = qa
             out[S_T_QA] = t
-        gy = abs(x[25]) * DEG
-        gz = abs(x[27]) * DEG
+        gy = abs(x[lo.X_DELTA_Y_RAD]) * DEG
+        gz = abs(x[lo.X_DELTA_Z_RAD]) * DEG
         if gy > out[S_GIM_Y]:
             out[S_GIM_Y] = gy
         if gz > out[S_GIM_Z]:
             out[S_GIM_Z] = gz
-        gr = max(abs(x[26]), abs(x[28])) * DEG
+        gr = max(abs(x[lo.X_DELTA_Y_RATE_RAD_S]), abs(x[lo.X_DELTA_Z_RATE_RAD_S])) * DEG
         if gr > out[S_GIM_RATE]:
             out[S_GIM_RATE] = gr
-        for m in range(6):
-            e = abs(x[13 + m])
+        eta = x[lo.X_ETA]
+        for m in range(eta.shape[0]):
+            e = abs(eta[m])
             if e > out[S_ETA1 + m]:
                 out[S_ETA1 + m] = e
-        for i in range(3):
-            w = abs(x[10 + i]) * DEG
+        omega = x[lo.X_OMEGA_B_RAD_S]
+        for i in range(omega.shape[0]):
+            w = abs(omega[i]) * DEG
             if w > out[S_RATE]:
                 out[S_RATE] = w
         if k < n_frames:  # a control cycle ran at frame k
             c = rec_cmd[k]
-            gc = max(abs(c[0]), abs(c[1])) * DEG
+            gc = max(abs(c[lo.CMD_DELTA_Y_RAD]), abs(c[lo.CMD_DELTA_Z_RAD])) * DEG
             if gc > out[S_GIM_CMD]:
                 out[S_GIM_CMD] = gc
-            if abs(c[2]) > out[S_RCS]:
-                out[S_RCS] = abs(c[2])
-            if c[7] != 0.0:
+            if abs(c[lo.CMD_T_RCS_FTLBF]) > out[S_RCS]:
+                out[S_RCS] = abs(c[lo.CMD_T_RCS_FTLBF])
+            if c[lo.CMD_HELD] != 0.0:
                 out[S_HELD] += 1.0
-            qe = qerr(rec_qc[k], x[6:10])
+            qe = qerr(rec_qc[k], x[lo.X_Q_BI])
             s = math.sqrt(qe[0] * qe[0] + qe[1] * qe[1] + qe[2] * qe[2])
             ang = 2.0 * math.atan2(s, abs(qe[3])) * DEG
             if ang > out[S_ATT]:
@@ -136,23 +134,24 @@ def summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd,
     # burnout state: the last frame
     x = rec_x[n_frames]
     y = rec_y[n_frames]
-    r0, r1, r2 = x[0], x[1], x[2]
-    vr0 = x[3] + omega_e * r1
-    vr1 = x[4] - omega_e * r0
-    vr2 = x[5]
+    r0, r1, r2 = x[lo.X_R_ECI_FT]
+    v0, v1, v2 = x[lo.X_V_ECI_FT_S]
+    vr0 = v0 + omega_e * r1
+    vr1 = v1 - omega_e * r0
+    vr2 = v2
     rn = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
     vrn = math.sqrt(vr0 * vr0 + vr1 * vr1 + vr2 * vr2)
     sg = (r0 * vr0 + r1 * vr1 + r2 * vr2) / (rn * vrn) if rn * vrn > 0.0 else 0.0
     out[S_BO] = rec_t[n_frames]
-    out[S_BO + 1] = y[Y_ALT]
-    out[S_BO + 2] = y[Y_VREL]
-    out[S_BO + 3] = math.sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5])
-    out[S_BO + 4] = y[Y_MACH]
+    out[S_BO + 1] = y[lo.Y_ALTITUDE_FT]
+    out[S_BO + 2] = y[lo.Y_V_REL_FT_S]
+    out[S_BO + 3] = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    out[S_BO + 4] = y[lo.Y_MACH]
     out[S_BO + 5] = math.asin(min(1.0, max(-1.0, sg))) * DEG
-    out[S_BO + 6] = y[Y_MASS]
-    out[S_BO + 7] = y[Y_LAT]
-    out[S_BO + 8] = y[Y_LON]
-    out[S_BO + 9] = y[Y_QBAR]
+    out[S_BO + 6] = y[lo.Y_MASS_SLUG]
+    out[S_BO + 7] = y[lo.Y_LATITUDE_DEG]
+    out[S_BO + 8] = y[lo.Y_LONGITUDE_DEG]
+    out[S_BO + 9] = y[lo.Y_QBAR_PSF]
 
 
 def summarize_flight(veh, flight, alpha_qbar_min_psf=0.0):

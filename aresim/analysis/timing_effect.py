@@ -16,6 +16,7 @@ from ..fsw.controller import controller_step, initial_state
 from ..fsw.guidance import guidance_step
 from ..fsw.rng import uniform
 from ..fsw.sensors import sensor_sample
+from ..models import layout as lo
 from ..models.plant import nominal_dispersion
 
 LOSS_CHANNEL = 61  # noise channel reserved for the link-loss draws
@@ -28,8 +29,8 @@ def fly_impaired(veh, duration_s, extra_delay_frames=0, loss=0.0, seed=1, d=None
     n = int(round(duration_s / veh.dt_frame_s))
     x = veh.x0.copy()
     cs = initial_state(veh.controller)
-    fifo = np.zeros((veh.delay_frames + extra_delay_frames, 3))
-    held = np.zeros(3)
+    fifo = np.zeros((veh.delay_frames + extra_delay_frames, lo.N_INPUT))
+    held = np.zeros(lo.N_INPUT)
     qc = np.zeros(4)
     att_max = gim_max = eta_max = 0.0
     for k in range(n):
@@ -41,13 +42,13 @@ def fly_impaired(veh, duration_s, extra_delay_frames=0, loss=0.0, seed=1, d=None
         # the command of frame k - 1 reaches the link now; a lost one leaves the last received
         x, fifo, _u = plant_frame(veh.plant, d, k, veh.dt_frame_s, veh.n_sub, x, fifo, held)
         if loss <= 0.0 or uniform(seed, k, LOSS_CHANNEL) >= loss:
-            held = out[0:3].copy()
+            held = out[lo.CMD_U].copy()
         # after the roll manoeuvre and before the thrust tail-off (no control authority left there):
         # the pitch and yaw loops' own errors
         if T_FROM_S <= t <= T_TO_S:
-            att_max = max(att_max, math.degrees(2.0 * max(abs(out[4]), abs(out[5]))))
-            gim_max = max(gim_max, math.degrees(max(abs(x[25]), abs(x[27]))))
-            eta_max = max(eta_max, float(np.abs(x[13:19]).max()))
+            att_max = max(att_max, math.degrees(2.0 * max(abs(out[lo.CMD_Q_ERR_PITCH]), abs(out[lo.CMD_Q_ERR_YAW]))))
+            gim_max = max(gim_max, math.degrees(max(abs(x[lo.X_DELTA_Y_RAD]), abs(x[lo.X_DELTA_Z_RAD]))))
+            eta_max = max(eta_max, float(np.abs(x[lo.X_ETA]).max()))
     return att_max, gim_max, eta_max
 
 

@@ -10,9 +10,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..models import layout as lo
+from ..models.layout import N_CMD_OUT
 from ..models.quat import qerr
-
-N_CMD_OUT = 8  # delta_y_cmd, delta_z_cmd, t_rcs, q_err[4], held flag
 
 
 class ControllerParams(NamedTuple):
@@ -29,7 +29,7 @@ class ControllerParams(NamedTuple):
 
 
 def state_size(cp):
-    return 1 + 2 * cp.sos_pitch.shape[0] + 2 * cp.sos_yaw.shape[0] + 3
+    return lo.controller_state_bounds(cp.sos_pitch.shape[0], cp.sos_yaw.shape[0])[2]
 
 
 def initial_state(cp):
@@ -63,52 +63,44 @@ def controller_step(cp, state, t, imu, q_cmd):
     """
     new = state.copy()
     out = np.zeros(N_CMD_OUT)
-    nz_p = 2 * cp.sos_pitch.shape[0]
-    nz_y = 2 * cp.sos_yaw.shape[0]
-    i_last = 1 + nz_p + nz_y
+    yaw0, last0, size = lo.controller_state_bounds(cp.sos_pitch.shape[0], cp.sos_yaw.shape[0])
+    last = new[last0:size]
     ok = True
-    for i in range(7):
+    for i in range(imu.shape[0]):
         if not math.isfinite(imu[i]):
             ok = False
-    for i in range(4):
+    for i in range(q_cmd.shape[0]):
         if not math.isfinite(q_cmd[i]):
             ok = False
     if not ok:
-        out[0] = state[i_last]
-        out[1] = state[i_last + 1]
-        out[2] = state[i_last + 2]
-        out[7] = 1.0
+        out[lo.CMD_U] = last
+        out[lo.CMD_HELD] = 1.0
         return new, out
-    qe = qerr(q_cmd, imu[0:4])
+    qe = qerr(q_cmd, imu[lo.IMU_Q_MEAS_BI])
     if qe[3] < 0.0:  # the same rotation, the short way round
         qe = -qe
     e1, e2, e3 = 2.0 * qe[0], 2.0 * qe[1], 2.0 * qe[2]
-    p, q, r = imu[4], imu[5], imu[6]
+    p, q, r = imu[lo.IMU_OMEGA_MEAS_B_RAD_S]
     # eq. 47-49
     ki = _gain(cp, t, cp.ki, 1)
-    integ = state[0] + e2 * cp.dt_s
+    integ = state[lo.CS_INTEGRAL] + e2 * cp.dt_s
     if ki > 0.0:
         lim = cp.int_limit_rad_s
         integ = min(lim, max(-lim, integ))
-    new[0] = integ
+    new[lo.CS_INTEGRAL] = integ
     t_rcs = -_gain(cp, t, cp.kp, 0) * e1 - _gain(cp, t, cp.kd, 0) * p
     dy = -_gain(cp, t, cp.kp, 1) * e2 - ki * integ - _gain(cp, t, cp.kd, 1) * q
     dz = -_gain(cp, t, cp.kp, 2) * e3 - _gain(cp, t, cp.kd, 2) * r
-    zp = new[1:1 + nz_p]
-    zy = new[1 + nz_p:1 + nz_p + nz_y]
-    dy = _sos(cp.sos_pitch, zp, dy)
-    dz = _sos(cp.sos_yaw, zy, dz)
-    new[1:1 + nz_p] = zp
-    new[1 + nz_p:1 + nz_p + nz_y] = zy
+    # the filter sections update their states in place, in the views of the new state
+    dy = _sos(cp.sos_pitch, new[lo.CS_FILTERS:yaw0], dy)
+    dz = _sos(cp.sos_yaw, new[yaw0:last0], dz)
     lim = cp.delta_max_rad
     dy = min(lim, max(-lim, dy))
     dz = min(lim, max(-lim, dz))
     t_rcs = min(cp.rcs_max_ftlbf, max(-cp.rcs_max_ftlbf, t_rcs))
-    new[i_last] = dy
-    new[i_last + 1] = dz
-    new[i_last + 2] = t_rcs
-    out[0] = dy
-    out[1] = dz
-    out[2] = t_rcs
-    out[3:7] = qe
+    out[lo.CMD_DELTA_Y_RAD] = dy
+    out[lo.CMD_DELTA_Z_RAD] = dz
+    out[lo.CMD_T_RCS_FTLBF] = t_rcs
+    out[lo.CMD_Q_ERR] = qe
+    last[:] = out[lo.CMD_U]
     return new, out

@@ -7,12 +7,12 @@ controller's 2 q_e of the measured quaternion equals 2 q_e + Psi eta of the pape
 import numpy as np
 from numba import njit
 
+from ..models import layout as lo
+from ..models.layout import N_IMU
 from ..models.plant import D_ATT_N, D_BX, D_BY, D_BZ, D_GYRO_N, D_SEED
 from ..models.eom import matvec
 from ..models.quat import from_rotvec, normalize, qmul
 from .rng import gauss
-
-N_IMU = 7  # q_meas_bi[4], omega_meas_b_rad_s[3]
 
 
 @njit(cache=True)
@@ -21,8 +21,8 @@ def sensor_sample(psi, d, k, x):
 
     psi: (3, 6) mode slopes at the IU; d: dispersion vector (noise levels, biases, seed).
     """
-    slope = matvec(psi, x[13:19])
-    rate = matvec(psi, x[19:25])
+    slope = matvec(psi, x[lo.X_ETA])
+    rate = matvec(psi, x[lo.X_ETA_DOT])
     seed = int(d[D_SEED])
     sig_a = d[D_ATT_N]
     sig_g = d[D_GYRO_N]
@@ -30,10 +30,12 @@ def sensor_sample(psi, d, k, x):
         for i in range(3):
             slope[i] += sig_a * gauss(seed, k, i)
     out = np.empty(N_IMU)
-    out[0:4] = normalize(qmul(from_rotvec(slope), x[6:10]))
+    out[lo.IMU_Q_MEAS_BI] = normalize(qmul(from_rotvec(slope), x[lo.X_Q_BI]))
     bias = (d[D_BX], d[D_BY], d[D_BZ])
+    omega = x[lo.X_OMEGA_B_RAD_S]
+    meas = out[lo.IMU_OMEGA_MEAS_B_RAD_S]
     for i in range(3):
-        out[4 + i] = x[10 + i] + rate[i] + bias[i]
+        meas[i] = omega[i] + rate[i] + bias[i]
         if sig_g > 0.0:
-            out[4 + i] += sig_g * gauss(seed, k, 3 + i)
+            meas[i] += sig_g * gauss(seed, k, 3 + i)
     return out

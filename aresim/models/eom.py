@@ -3,6 +3,7 @@ tensor (eq. 56) and quaternion kinematics (eq. 57). Shared by every vehicle (Are
 import numpy as np
 from numba import njit
 
+from . import layout as lo
 from .quat import dcm, qdot
 
 
@@ -42,9 +43,10 @@ def cross(a, b):
 
 @njit(cache=True)
 def rigid_body_rates(mass, inertia, force_b, torque_b, g_eci, q, w, out):
-    """Write d/dt of (r, v, q, omega) into out[0:13], given the state slices q, w and v in out.
+    """Write d/dt of (v, q, omega) into out, the derivative of a state laid out as the rigid-body part
+    of ``layout`` (every vehicle's state begins with it), given the state's q and w.
 
-    out[0:3] must already hold the velocity (it becomes r_dot as is).
+    out's r_dot must already hold the velocity.
     force_b, torque_b: total external force (lbf) and torque about the cg (ft-lbf), body axes.
     """
     rigid_body_rates_dcm(dcm(q), mass, inertia, force_b, torque_b, g_eci, q, w, out)
@@ -60,19 +62,20 @@ def rigid_body_rates_dcm(c, mass, inertia, force_b, torque_b, g_eci, q, w, out):
 
 @njit(cache=True)
 def rigid_body_core(c, mass, ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, gx, gy, gz, q, w, out):
-    """Eq. 55-57 on scalars: writes v_dot (ECI), q_dot and omega_dot into out[3:13].
+    """Eq. 55-57 on scalars: writes v_dot (ECI), q_dot and omega_dot into out (see ``rigid_body_rates``).
 
     Every vehicle's derivative ends here (through ``rigid_body_rates`` or directly); scalars keep
     the hot path free of small temporary arrays.
     """
-    out[3] = (c[0, 0] * fx + c[1, 0] * fy + c[2, 0] * fz) / mass + gx
-    out[4] = (c[0, 1] * fx + c[1, 1] * fy + c[2, 1] * fz) / mass + gy
-    out[5] = (c[0, 2] * fx + c[1, 2] * fy + c[2, 2] * fz) / mass + gz
+    v_dot, q_dot, w_dot = out[lo.X_V_ECI_FT_S], out[lo.X_Q_BI], out[lo.X_OMEGA_B_RAD_S]
+    v_dot[0] = (c[0, 0] * fx + c[1, 0] * fy + c[2, 0] * fz) / mass + gx
+    v_dot[1] = (c[0, 1] * fx + c[1, 1] * fy + c[2, 1] * fz) / mass + gy
+    v_dot[2] = (c[0, 2] * fx + c[1, 2] * fy + c[2, 2] * fz) / mass + gz
     p, qq, r = w[0], w[1], w[2]
-    out[6] = 0.5 * (r * q[1] - qq * q[2] + p * q[3])
-    out[7] = 0.5 * (-r * q[0] + p * q[2] + qq * q[3])
-    out[8] = 0.5 * (qq * q[0] - p * q[1] + r * q[3])
-    out[9] = 0.5 * (-p * q[0] - qq * q[1] - r * q[2])
+    q_dot[0] = 0.5 * (r * q[1] - qq * q[2] + p * q[3])
+    q_dot[1] = 0.5 * (-r * q[0] + p * q[2] + qq * q[3])
+    q_dot[2] = 0.5 * (qq * q[0] - p * q[1] + r * q[3])
+    q_dot[3] = 0.5 * (-p * q[0] - qq * q[1] - r * q[2])
     # I omega_dot = T - omega x (I omega), solved by cofactors (I symmetric)
     hx = ixx * p + ixy * qq + ixz * r
     hy = ixy * p + iyy * qq + iyz * r
@@ -87,6 +90,6 @@ def rigid_body_core(c, mass, ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, t
     c12 = ixz * ixy - ixx * iyz
     c22 = ixx * iyy - ixy * ixy
     det = ixx * c00 + ixy * c01 + ixz * c02
-    out[10] = (c00 * bx + c01 * by + c02 * bz) / det
-    out[11] = (c01 * bx + c11 * by + c12 * bz) / det
-    out[12] = (c02 * bx + c12 * by + c22 * bz) / det
+    w_dot[0] = (c00 * bx + c01 * by + c02 * bz) / det
+    w_dot[1] = (c01 * bx + c11 * by + c12 * bz) / det
+    w_dot[2] = (c02 * bx + c12 * by + c22 * bz) / det

@@ -1,23 +1,10 @@
-"""The Ares-I plant: state layout, derivative, fixed-step RK4 frame integration and outputs.
+"""The Ares-I plant: derivative, fixed-step RK4 frame integration and outputs.
 
-State x (29 floats), ECI positions and velocities, body rates, bending and TVC actuator states:
-
-    ======  =================  =========================================================
-    index   name               meaning
-    ======  =================  =========================================================
-    0:3     r_eci_ft           position of the cg, ECI (eq. 1)
-    3:6     v_eci_ft_s         inertial velocity, ECI (eq. 2)
-    6:10    q_bi               attitude quaternion of the body w.r.t. ECI, scalar last
-    10:13   omega_b_rad_s      body rates (p, q, r)
-    13:19   eta                bending-mode coordinates (eq. 50)
-    19:25   eta_dot            their rates
-    25, 26  delta_y, rate      achieved pitch gimbal angle (rad) and rate (rad/s)
-    27, 28  delta_z, rate      achieved yaw gimbal angle and rate
-    ======  =================  =========================================================
-
-Input u (3 floats, held over a frame): pitch and yaw gimbal commands (rad) as they reach the
-actuator, RCS roll torque command (ft-lbf). Dispersions d (``N_DISP`` floats, see ``DISP_NAMES``)
-perturb the nominal vehicle; ``nominal_dispersion()`` leaves it untouched.
+State x (``N_STATE`` floats: ECI position and velocity, attitude, body rates, bending and TVC actuator
+states), input u (``N_INPUT``: the gimbal commands as they reach the actuator, the RCS roll torque
+command) and outputs y (``OUTPUT_NAMES``) are laid out as ``aresim.models.layout`` names them.
+Dispersions d (``N_DISP`` floats, see ``DISP_NAMES``) perturb the nominal vehicle;
+``nominal_dispersion()`` leaves it untouched.
 """
 import math
 from typing import NamedTuple
@@ -25,17 +12,15 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from . import layout as lo
 from .atmosphere import AtmosTable, atmos
 from .earth import EarthParams, geodetic_xyz, gravity_xyz, ned_to_eci_xyz
 from .eom import rigid_body_core
 from .quat import dcm, euler123
+from .layout import N_INPUT, N_OUT, N_STATE, OUTPUT_NAMES  # noqa: F401 (the plant's sizes, re-exported)
 from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, bracket, lerp, tau_index,
                              x_cp_ft)
 from .wind import WindParams, wind_ned_xyz
-
-N_STATE = 29
-N_INPUT = 3
-I_R, I_V, I_Q, I_W, I_ETA, I_ETAD, I_ACT = 0, 3, 6, 10, 13, 19, 25
 
 DISP_NAMES = (
     "ca_scale", "cn_scale", "cp_shift_ft", "thrust_scale", "burn_rate_scale", "mass_add_slug",
@@ -48,14 +33,6 @@ N_DISP = len(DISP_NAMES)
 (D_CA, D_CN, D_CP, D_THRUST, D_BURN, D_MASS, D_CGY, D_CGZ, D_MISY, D_MISZ, D_BF, D_BD, D_AWN, D_AZ,
  D_WIND, D_WDIR, D_GUST, D_GYRO_N, D_ATT_N, D_BX, D_BY, D_BZ, D_SEED) = range(N_DISP)
 
-OUTPUT_NAMES = (
-    "altitude_ft", "v_rel_ft_s", "mach", "qbar_psf", "alpha_rad", "beta_rad", "thrust_lbf", "x_cp_ft",
-    "wind_b_x_ft_s", "wind_b_y_ft_s", "wind_b_z_ft_s", "euler_phi_deg", "euler_theta_deg", "euler_psi_deg",
-    "mass_slug", "cg_x_ft", "cg_y_ft", "cg_z_ft", "latitude_deg", "longitude_deg", "base_force_lbf",
-    "ixx_slugft2", "iyy_slugft2", "izz_slugft2", "ixy_slugft2", "ixz_slugft2", "iyz_slugft2",
-    "vm_b_x_ft_s", "vm_b_y_ft_s", "vm_b_z_ft_s", "weight_lbf",
-)
-N_OUT = len(OUTPUT_NAMES)
 G0_FT_S2 = 32.174048556430446  # standard gravity, for weight only
 
 
@@ -82,26 +59,89 @@ def nominal_dispersion():
     return d
 
 
+def _vector(*fields):
+    """A read-only attribute: the named fields as one array."""
+    return property(lambda self: np.array([getattr(self, f) for f in fields]))
+
+
+class FlightCondition(NamedTuple):
+    """The shared intermediate quantities of the plant at one instant: scalars, vectors as component
+    triples (body axes unless named otherwise; cg in the structure frame). The properties give the
+    vectors as arrays, for analysis tools."""
+    altitude_ft: float
+    latitude_rad: float
+    longitude_rad: float
+    vm_b_x_ft_s: float
+    vm_b_y_ft_s: float
+    vm_b_z_ft_s: float
+    wind_b_x_ft_s: float
+    wind_b_y_ft_s: float
+    wind_b_z_ft_s: float
+    alpha_rad: float
+    beta_rad: float
+    mach: float
+    qbar_psf: float
+    thrust_lbf: float
+    mass_slug: float
+    cg_x_ft: float
+    cg_y_ft: float
+    cg_z_ft: float
+    ixx_slugft2: float
+    iyy_slugft2: float
+    izz_slugft2: float
+    ixy_slugft2: float
+    ixz_slugft2: float
+    iyz_slugft2: float
+    force_b_x_lbf: float      # aerodynamic plus rocket force
+    force_b_y_lbf: float
+    force_b_z_lbf: float
+    torque_b_x_ftlbf: float   # about the cg, RCS included
+    torque_b_y_ftlbf: float
+    torque_b_z_ftlbf: float
+    f_rkt_b_x_lbf: float      # rocket force at the gimbal
+    f_rkt_b_y_lbf: float
+    f_rkt_b_z_lbf: float
+    x_cp_ft: float
+    v_rel_ft_s: float
+    base_force_lbf: float
+    c_bi: np.ndarray          # C^{B/I}
+
+    vm_b_ft_s = _vector("vm_b_x_ft_s", "vm_b_y_ft_s", "vm_b_z_ft_s")
+    wind_b_ft_s = _vector("wind_b_x_ft_s", "wind_b_y_ft_s", "wind_b_z_ft_s")
+    cg_ft = _vector("cg_x_ft", "cg_y_ft", "cg_z_ft")
+    force_b_lbf = _vector("force_b_x_lbf", "force_b_y_lbf", "force_b_z_lbf")
+    torque_b_ftlbf = _vector("torque_b_x_ftlbf", "torque_b_y_ftlbf", "torque_b_z_ftlbf")
+    f_rkt_b_lbf = _vector("f_rkt_b_x_lbf", "f_rkt_b_y_lbf", "f_rkt_b_z_lbf")
+
+    @property
+    def inertia_slugft2(self):
+        return np.array([[self.ixx_slugft2, self.ixy_slugft2, self.ixz_slugft2],
+                         [self.ixy_slugft2, self.iyy_slugft2, self.iyz_slugft2],
+                         [self.ixz_slugft2, self.iyz_slugft2, self.izz_slugft2]])
+
+
 @njit(cache=True)
 def _evaluate(p, d, t, x, u):
     """Everything the derivative and the outputs share: forces, torques and flight condition.
 
     Written on scalars (vectors as component triples): this runs four times per RK4 substep, and
-    small temporary arrays cost more here than the arithmetic. Returns a flat tuple, see the end.
+    small temporary arrays cost more here than the arithmetic. Returns a ``FlightCondition``.
     """
     ep = p.earth
-    c = dcm(x[6:10])
+    c = dcm(x[lo.X_Q_BI])
+    r = x[lo.X_R_ECI_FT]
+    v = x[lo.X_V_ECI_FT_S]
     # flight condition
     th = ep.theta_g0_rad + ep.omega_e_rad_s * t
     ct, st = math.cos(th), math.sin(th)
-    lat, lon, h = geodetic_xyz(ep, ct * x[0] + st * x[1], -st * x[0] + ct * x[1], x[2])
+    lat, lon, h = geodetic_xyz(ep, ct * r[0] + st * r[1], -st * r[0] + ct * r[1], r[2])
     rho, p0, a = atmos(p.atm, h)
     wn, we, wd = wind_ned_xyz(p.wind, h, d[D_WIND], d[D_WDIR], d[D_GUST])
     wx, wy, wz = ned_to_eci_xyz(ep, lat, lon, t, wn, we, wd)
     # Earth-relative velocity (eq. 23), then the air-stream velocity in body axes (eq. 24)
-    vrx = x[3] + ep.omega_e_rad_s * x[1]
-    vry = x[4] - ep.omega_e_rad_s * x[0]
-    vrz = x[5]
+    vrx = v[0] + ep.omega_e_rad_s * r[1]
+    vry = v[1] - ep.omega_e_rad_s * r[0]
+    vrz = v[2]
     ax_, ay_, az_ = vrx - wx, vry - wy, vrz - wz
     vmx = c[0, 0] * ax_ + c[0, 1] * ay_ + c[0, 2] * az_
     vmy = c[1, 0] * ax_ + c[1, 1] * ay_ + c[1, 2] * az_
@@ -159,58 +199,58 @@ def _evaluate(p, d, t, x, u):
     ty = raz * fax - rax * faz + (cmp0 + cmpa * alpha) * qsb
     tz = rax * fay - ray * fax + cmyb * beta * qsb
     # thrust at the gimbal, eq. 42-43 (small gimbal angles, as the paper)
-    dy = min(pm.delta_max_rad, max(-pm.delta_max_rad, x[25])) + d[D_MISY]
-    dz = min(pm.delta_max_rad, max(-pm.delta_max_rad, x[27])) + d[D_MISZ]
+    dy = min(pm.delta_max_rad, max(-pm.delta_max_rad, x[lo.X_DELTA_Y_RAD])) + d[D_MISY]
+    dz = min(pm.delta_max_rad, max(-pm.delta_max_rad, x[lo.X_DELTA_Z_RAD])) + d[D_MISZ]
     frx, fry, frz = thrust, -thrust * dz, thrust * dy
     rgx, rgy, rgz = cx - pm.xg_ft, -cy, cz
     tx += rgy * frz - rgz * fry
     ty += rgz * frx - rgx * frz
     tz += rgx * fry - rgy * frx
-    tx += min(pm.rcs_max_ftlbf, max(-pm.rcs_max_ftlbf, u[2]))  # eq. 44
+    tx += min(pm.rcs_max_ftlbf, max(-pm.rcs_max_ftlbf, u[lo.U_T_RCS_FTLBF]))  # eq. 44
     xcp = x_cp_ft(ap, cn0, cna, cmp0, cmpa, alpha)
-    return (h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
-            ixx, iyy, izz, ixy, ixz, iyz, fax + frx, fay + fry, faz + frz, tx, ty, tz, frx, fry, frz, xcp,
-            math.sqrt(vrx * vrx + vry * vry + vrz * vrz), fbase, c)
+    return FlightCondition(h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
+                           ixx, iyy, izz, ixy, ixz, iyz, fax + frx, fay + fry, faz + frz, tx, ty, tz, frx, fry, frz,
+                           xcp, math.sqrt(vrx * vrx + vry * vry + vrz * vrz), fbase, c)
 
 
 @njit(cache=True)
 def deriv(p, d, t, x, u):
     """dx/dt of the plant at time t (s) with input u held."""
-    (h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
-     ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, frx, fry, frz, xcp, vrel, fbase, c) = _evaluate(p, d, t, x, u)
+    e = _evaluate(p, d, t, x, u)
     xd = np.empty(N_STATE)
-    xd[0] = x[3]
-    xd[1] = x[4]
-    xd[2] = x[5]
-    gx, gy, gz = gravity_xyz(p.earth, x[0], x[1], x[2])
-    rigid_body_core(c, mass, ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, gx, gy, gz,
-                    x[6:10], x[10:13], xd)
+    r = x[lo.X_R_ECI_FT]
+    xd[lo.X_R_ECI_FT] = x[lo.X_V_ECI_FT_S]
+    gx, gy, gz = gravity_xyz(p.earth, r[0], r[1], r[2])
+    rigid_body_core(e.c_bi, e.mass_slug, e.ixx_slugft2, e.iyy_slugft2, e.izz_slugft2, e.ixy_slugft2, e.ixz_slugft2,
+                    e.iyz_slugft2, e.force_b_x_lbf, e.force_b_y_lbf, e.force_b_z_lbf, e.torque_b_x_ftlbf,
+                    e.torque_b_y_ftlbf, e.torque_b_z_ftlbf, gx, gy, gz, x[lo.X_Q_BI], x[lo.X_OMEGA_B_RAD_S], xd)
     # bending, eq. 50: one-way forcing by the rocket force at the gimbal
     fl = p.flex
-    for k in range(6):
-        modal = fl.phi[0, k] * frx + fl.phi[1, k] * fry + fl.phi[2, k] * frz
+    eta, eta_dot = x[lo.X_ETA], x[lo.X_ETA_DOT]
+    eta_d, eta_dd = xd[lo.X_ETA], xd[lo.X_ETA_DOT]
+    for k in range(eta.shape[0]):
+        modal = fl.phi[0, k] * e.f_rkt_b_x_lbf + fl.phi[1, k] * e.f_rkt_b_y_lbf + fl.phi[2, k] * e.f_rkt_b_z_lbf
         om = fl.omega_rad_s[k] * d[D_BF]
         ze = fl.zeta[k] * d[D_BD]
-        xd[13 + k] = x[19 + k]
-        xd[19 + k] = modal - 2.0 * ze * om * x[19 + k] - om * om * x[13 + k]
+        eta_d[k] = eta_dot[k]
+        eta_dd[k] = modal - 2.0 * ze * om * eta_dot[k] - om * om * eta[k]
     # TVC actuators: second order with rate and position limits
     ac = p.act
     wn = ac.wn_rad_s * d[D_AWN]
     ze = ac.zeta * d[D_AZ]
     lim = p.pm.delta_max_rad
-    for j in range(2):
-        i0 = 25 + 2 * j
-        cmd = min(lim, max(-lim, u[j]))
-        rate = min(ac.rate_max_rad_s, max(-ac.rate_max_rad_s, x[i0 + 1]))
-        acc = wn * wn * (cmd - x[i0]) - 2.0 * ze * wn * x[i0 + 1]
-        if (x[i0 + 1] >= ac.rate_max_rad_s and acc > 0.0) or (x[i0 + 1] <= -ac.rate_max_rad_s and acc < 0.0):
+    for ia, ir, iu in lo.ACTUATORS:
+        cmd = min(lim, max(-lim, u[iu]))
+        rate = min(ac.rate_max_rad_s, max(-ac.rate_max_rad_s, x[ir]))
+        acc = wn * wn * (cmd - x[ia]) - 2.0 * ze * wn * x[ir]
+        if (x[ir] >= ac.rate_max_rad_s and acc > 0.0) or (x[ir] <= -ac.rate_max_rad_s and acc < 0.0):
             acc = 0.0
-        if (x[i0] >= lim and rate > 0.0) or (x[i0] <= -lim and rate < 0.0):
+        if (x[ia] >= lim and rate > 0.0) or (x[ia] <= -lim and rate < 0.0):
             rate = 0.0
-            if acc * x[i0] > 0.0:
+            if acc * x[ia] > 0.0:
                 acc = 0.0
-        xd[i0] = rate
-        xd[i0 + 1] = acc
+        xd[ia] = rate
+        xd[ir] = acc
     return xd
 
 
@@ -219,15 +259,14 @@ def _project(p, x):
     """Keep the actuator inside its rate and position limits after each step."""
     lim = p.pm.delta_max_rad
     rmax = p.act.rate_max_rad_s
-    for j in range(2):
-        i0 = 25 + 2 * j
-        x[i0 + 1] = min(rmax, max(-rmax, x[i0 + 1]))
-        if x[i0] > lim:
-            x[i0] = lim
-            x[i0 + 1] = min(0.0, x[i0 + 1])
-        elif x[i0] < -lim:
-            x[i0] = -lim
-            x[i0 + 1] = max(0.0, x[i0 + 1])
+    for ia, ir, _iu in lo.ACTUATORS:
+        x[ir] = min(rmax, max(-rmax, x[ir]))
+        if x[ia] > lim:
+            x[ia] = lim
+            x[ir] = min(0.0, x[ir])
+        elif x[ia] < -lim:
+            x[ia] = -lim
+            x[ir] = max(0.0, x[ir])
 
 
 @njit(cache=True)
@@ -260,46 +299,44 @@ def step(p, d, t, x, u, dt, n_sub):
 
 @njit(cache=True)
 def outputs(p, d, t, x, u):
-    """The derived quantities published with the state (order of ``OUTPUT_NAMES``)."""
-    (h, lat, lon, vmx, vmy, vmz, wbx, wby, wbz, alpha, beta, mach, qbar, thrust, mass, cx, cy, cz,
-     ixx, iyy, izz, ixy, ixz, iyz, fx, fy, fz, tx, ty, tz, frx, fry, frz, xcp, vrel, fbase, c) = _evaluate(p, d, t, x, u)
-    e = euler123(x[6:10])
-    vals = (h, vrel, mach, qbar, alpha, beta, thrust, xcp, wbx, wby, wbz, math.degrees(e[0]),
-            math.degrees(e[1]), math.degrees(e[2]), mass, cx, cy, cz, math.degrees(lat), math.degrees(lon),
-            fbase, ixx, iyy, izz, ixy, ixz, iyz, vmx, vmy, vmz, mass * G0_FT_S2)
+    """The derived quantities published with the state (``OUTPUT_NAMES``)."""
+    e = _evaluate(p, d, t, x, u)
+    eul = euler123(x[lo.X_Q_BI])
     y = np.empty(N_OUT)
-    for k in range(N_OUT):
-        y[k] = vals[k]
+    y[lo.Y_ALTITUDE_FT] = e.altitude_ft
+    y[lo.Y_V_REL_FT_S] = e.v_rel_ft_s
+    y[lo.Y_MACH] = e.mach
+    y[lo.Y_QBAR_PSF] = e.qbar_psf
+    y[lo.Y_ALPHA_RAD] = e.alpha_rad
+    y[lo.Y_BETA_RAD] = e.beta_rad
+    y[lo.Y_THRUST_LBF] = e.thrust_lbf
+    y[lo.Y_X_CP_FT] = e.x_cp_ft
+    y[lo.Y_WIND_B_X_FT_S] = e.wind_b_x_ft_s
+    y[lo.Y_WIND_B_Y_FT_S] = e.wind_b_y_ft_s
+    y[lo.Y_WIND_B_Z_FT_S] = e.wind_b_z_ft_s
+    y[lo.Y_EULER_PHI_DEG] = math.degrees(eul[0])
+    y[lo.Y_EULER_THETA_DEG] = math.degrees(eul[1])
+    y[lo.Y_EULER_PSI_DEG] = math.degrees(eul[2])
+    y[lo.Y_MASS_SLUG] = e.mass_slug
+    y[lo.Y_CG_X_FT] = e.cg_x_ft
+    y[lo.Y_CG_Y_FT] = e.cg_y_ft
+    y[lo.Y_CG_Z_FT] = e.cg_z_ft
+    y[lo.Y_LATITUDE_DEG] = math.degrees(e.latitude_rad)
+    y[lo.Y_LONGITUDE_DEG] = math.degrees(e.longitude_rad)
+    y[lo.Y_BASE_FORCE_LBF] = e.base_force_lbf
+    y[lo.Y_IXX_SLUGFT2] = e.ixx_slugft2
+    y[lo.Y_IYY_SLUGFT2] = e.iyy_slugft2
+    y[lo.Y_IZZ_SLUGFT2] = e.izz_slugft2
+    y[lo.Y_IXY_SLUGFT2] = e.ixy_slugft2
+    y[lo.Y_IXZ_SLUGFT2] = e.ixz_slugft2
+    y[lo.Y_IYZ_SLUGFT2] = e.iyz_slugft2
+    y[lo.Y_VM_B_X_FT_S] = e.vm_b_x_ft_s
+    y[lo.Y_VM_B_Y_FT_S] = e.vm_b_y_ft_s
+    y[lo.Y_VM_B_Z_FT_S] = e.vm_b_z_ft_s
+    y[lo.Y_WEIGHT_LBF] = e.mass_slug * G0_FT_S2
     return y
-
-
-class FlightCondition(NamedTuple):
-    """The shared intermediate quantities of the plant at one instant (for analysis tools)."""
-    altitude_ft: float
-    latitude_rad: float
-    longitude_rad: float
-    vm_b_ft_s: np.ndarray
-    wind_b_ft_s: np.ndarray
-    alpha_rad: float
-    beta_rad: float
-    mach: float
-    qbar_psf: float
-    thrust_lbf: float
-    mass_slug: float
-    cg_ft: np.ndarray
-    inertia_slugft2: np.ndarray
-    force_b_lbf: np.ndarray
-    torque_b_ftlbf: np.ndarray
-    f_rkt_b_lbf: np.ndarray
-    x_cp_ft: float
-    v_rel_ft_s: float
-    base_force_lbf: float
 
 
 def flight_condition(p, d, t, x, u):
     """``FlightCondition`` at time t: what the derivative computes before the equations of motion."""
-    e = _evaluate(p, d, t, np.asarray(x, dtype=float), np.asarray(u, dtype=float))
-    a = np.array
-    inertia = a([[e[18], e[21], e[22]], [e[21], e[19], e[23]], [e[22], e[23], e[20]]])
-    return FlightCondition(e[0], e[1], e[2], a(e[3:6]), a(e[6:9]), e[9], e[10], e[11], e[12], e[13], e[14],
-                           a(e[15:18]), inertia, a(e[24:27]), a(e[27:30]), a(e[30:33]), e[33], e[34], e[35])
+    return _evaluate(p, d, t, np.asarray(x, dtype=float), np.asarray(u, dtype=float))
