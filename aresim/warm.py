@@ -19,9 +19,12 @@ def _vehicle():
 
 
 def _flight(veh, d):
-    from .flight import simulate
+    from .flight import impairments, simulate
+    from .models.layout import N_INPUT
     simulate(veh, 2 * veh.dt_frame_s, d)
     simulate(veh, 2 * veh.dt_frame_s, d, progress=lambda t, dur: None)
+    # the doublet and timing-effect analyses: the same loop with an impaired link
+    simulate(veh, 2 * veh.dt_frame_s, d, impair=impairments(np.zeros((2, N_INPUT)), extra_delay_frames=1, loss=0.5))
 
 
 def _node_steps(veh, d):

@@ -4,7 +4,7 @@ A small gimbal-command doublet is added to the controller's pitch (or yaw) comma
 in the closed-loop nonlinear simulation, and the same doublet is fed to the discrete closed-loop
 linear model of ``margins.loop_model`` at t0. The nonlinear response is the difference between the
 run with the doublet and the same run without it (the nominal ascent itself is not a perturbation);
-both runs use the frame loop of ``aresim.flight.fly`` step for step.
+both runs are ``aresim.flight.simulate``'s frame loop, the doublet entering as its command offset.
 """
 from __future__ import annotations
 
@@ -12,12 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..fsw.controller import controller_step, initial_state
-from ..fsw.guidance import guidance_step
-from ..fsw.sensors import sensor_sample
-from ..flight import plant_frame
+from ..flight import impairments, simulate
 from ..models import layout as lo
-from ..models import plant as pl
 from . import linear
 from . import margins as mg
 
@@ -48,33 +44,14 @@ _AX = {"pitch": dict(cmd=lo.U_DELTA_Y_RAD, rate=lo.X_Q_RAD_S, qe=mg.AXES.index("
                    eta=lo.X_ETA.start + linear.YAW_MODES[0], act=lo.X_DELTA_Z_RAD)}
 
 
-def _fly_frames(veh, n_frames, inject):
-    """The frame loop of ``flight.fly`` (same calls, same order) with inject(k) added to the pitch/yaw
-    commands of frame k; returns the states (n_frames + 1 rows) and the measured 2 q_e."""
-    p, gp, cp = veh.plant, veh.guidance, veh.controller
-    d = pl.nominal_dispersion()
-    x = veh.x0.copy()
-    cs = initial_state(cp)
-    fifo = np.zeros((1 + veh.delay_frames, lo.N_INPUT))
-    qc = np.zeros(4)
-    xs = np.empty((n_frames + 1, pl.N_STATE))
-    qe = np.zeros((n_frames + 1, 3))
-    dt = veh.dt_frame_s
-    for k in range(n_frames + 1):
-        t = k * dt
-        xs[k] = x
-        if k == n_frames:
-            break
-        imu = sensor_sample(p.flex.psi, d, k, x)
-        if k % veh.guidance_every == 0:
-            qc, _ = guidance_step(gp, t)
-        cs, out = controller_step(cp, cs, t, imu, qc)
-        qe[k] = 2.0 * out[lo.CMD_Q_ERR][0:3]
-        cmd = out[lo.CMD_U].copy()
-        cmd[lo.U_GIMBALS] += inject(k)
-        x, fifo, _ = plant_frame(p, d, k, dt, veh.n_sub, x, fifo, cmd)
+def _fly(veh, n_frames, cmd_offset):
+    """The flight of n_frames frames with cmd_offset (n_frames x plant input) added to the commands;
+    returns the states (n_frames + 1 rows) and the measured 2 q_e (the last row repeats the one before:
+    no control cycle runs at the final state)."""
+    f = simulate(veh, n_frames * veh.dt_frame_s, impair=impairments(cmd_offset=cmd_offset))
+    qe = 2.0 * f.cmd[:, lo.CMD_Q_ERR][:, 0:3]
     qe[n_frames] = qe[n_frames - 1]
-    return xs, qe
+    return f.x, qe
 
 
 def nonlinear_doublet(veh, t0_s=60.0, amp_rad=1e-3, half_s=0.5, window_s=3.0, axis="pitch"):
@@ -100,14 +77,10 @@ def nonlinear_doublet(veh, t0_s=60.0, amp_rad=1e-3, half_s=0.5, window_s=3.0, ax
     k0 = int(round(t0_s / dt))
     n = k0 + int(round(window_s / dt))
     ax = _AX[axis]
-
-    def dbl(k):
-        v = np.zeros(2)  # the gimbal inputs
-        v[ax["cmd"]] = doublet_signal(k * dt, t0_s, amp_rad, half_s)
-        return v
-
-    x1, e1 = _fly_frames(veh, n, dbl)
-    x0, e0 = _fly_frames(veh, n, lambda k: np.zeros(2))
+    offset = np.zeros((n, lo.N_INPUT))
+    offset[:, ax["cmd"]] = doublet_signal(np.arange(n) * dt, t0_s, amp_rad, half_s)
+    x1, e1 = _fly(veh, n, offset)
+    x0, e0 = _fly(veh, n, np.zeros_like(offset))
     dx, de = (x1 - x0)[k0:], (e1 - e0)[k0:]
     t = np.arange(dx.shape[0]) * dt
     return DoubletResponse(t, dx[:, ax["rate"]], de[:, ax["qe"]], dx[:, ax["eta"]], dx[:, ax["act"]])

@@ -1,9 +1,8 @@
 """Closed-loop effect of loop timing: extra command delay and command-message loss.
 
-The flight is the frame schedule of ``aresim.flight`` (the same sensor, guidance, controller and
-plant step functions) with two impairments on the controller -> dynamics link: ``extra_delay_frames``
-more frames of transport delay, and a seeded loss of command messages (a lost command leaves the
-dynamics holding the last one it received, as the real-time node set does). Each case reports the
+The flight is ``aresim.flight.simulate``, its one frame loop, with two of its link ``Impairments``:
+``extra_delay_frames`` more frames of transport delay, and a seeded loss of command messages (a lost
+command leaves the dynamics holding the last one it received, as the real-time node set does). Each case reports the
 peak attitude error and peak gimbal angle beside the phase-margin loss that a pure delay costs the
 linear loop at its crossover (omega_c * tau).
 """
@@ -11,44 +10,30 @@ import math
 
 import numpy as np
 
-from ..flight import plant_frame
-from ..fsw.controller import controller_step, initial_state
-from ..fsw.guidance import guidance_step
-from ..fsw.rng import uniform
-from ..fsw.sensors import sensor_sample
+from ..flight import impairments, simulate
 from ..models import layout as lo
-from ..models.plant import nominal_dispersion
 
-LOSS_CHANNEL = 61  # noise channel reserved for the link-loss draws
 T_FROM_S, T_TO_S = 20.0, 120.0  # after the roll and the pitch-over kick, before the tail-off
 
 
 def fly_impaired(veh, duration_s, extra_delay_frames=0, loss=0.0, seed=1, d=None):
-    """Peak |2 q_e| (deg, pitch and yaw), |gimbal| (deg) and |eta| (in) of a flight with an impaired link."""
-    d = nominal_dispersion() if d is None else d
-    n = int(round(duration_s / veh.dt_frame_s))
-    x = veh.x0.copy()
-    cs = initial_state(veh.controller)
-    fifo = np.zeros((veh.delay_frames + extra_delay_frames, lo.N_INPUT))
-    held = np.zeros(lo.N_INPUT)
-    qc = np.zeros(4)
-    att_max = gim_max = eta_max = 0.0
-    for k in range(n):
-        t = k * veh.dt_frame_s
-        imu = sensor_sample(veh.plant.flex.psi, d, k, x)
-        if k % veh.guidance_every == 0:
-            qc, _phase = guidance_step(veh.guidance, t)
-        cs, out = controller_step(veh.controller, cs, t, imu, qc)
-        # the command of frame k - 1 reaches the link now; a lost one leaves the last received
-        x, fifo, _u = plant_frame(veh.plant, d, k, veh.dt_frame_s, veh.n_sub, x, fifo, held)
-        if loss <= 0.0 or uniform(seed, k, LOSS_CHANNEL) >= loss:
-            held = out[lo.CMD_U].copy()
-        # after the roll manoeuvre and before the thrust tail-off (no control authority left there):
-        # the pitch and yaw loops' own errors
-        if T_FROM_S <= t <= T_TO_S:
-            att_max = max(att_max, math.degrees(2.0 * max(abs(out[lo.CMD_Q_ERR_PITCH]), abs(out[lo.CMD_Q_ERR_YAW]))))
-            gim_max = max(gim_max, math.degrees(max(abs(x[lo.X_DELTA_Y_RAD]), abs(x[lo.X_DELTA_Z_RAD]))))
-            eta_max = max(eta_max, float(np.abs(x[lo.X_ETA]).max()))
+    """Peak |2 q_e| (deg, pitch and yaw), |gimbal| (deg) and |eta| (in) of a flight with an impaired link.
+
+    The peaks run over the control cycles of frames k with T_FROM_S <= t_k <= T_TO_S (after the roll
+    manoeuvre and before the thrust tail-off, where no control authority is left): the pitch and yaw
+    loops' own errors from the controller output of frame k, the gimbal and bending from the state
+    that frame's integration reaches.
+    """
+    imp = impairments(extra_delay_frames=extra_delay_frames, loss=loss, seed=seed)
+    f = simulate(veh, duration_s, d, impair=imp)
+    k = np.flatnonzero((f.t_s[:-1] >= T_FROM_S) & (f.t_s[:-1] <= T_TO_S))
+    if k.size == 0:
+        return 0.0, 0.0, 0.0
+    qe = f.cmd[k][:, [lo.CMD_Q_ERR_PITCH, lo.CMD_Q_ERR_YAW]]
+    after = f.x[k + 1]
+    att_max = math.degrees(2.0 * float(np.abs(qe).max()))
+    gim_max = math.degrees(float(np.abs(after[:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]]).max()))
+    eta_max = float(np.abs(after[:, lo.X_ETA]).max())
     return att_max, gim_max, eta_max
 
 
