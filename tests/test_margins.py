@@ -9,7 +9,6 @@ import pytest
 
 from aresim import vehicle
 from aresim.analysis import doublet as db
-from aresim.analysis import linear
 from aresim.analysis import margins as mg
 
 

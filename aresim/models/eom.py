@@ -4,7 +4,7 @@ import numpy as np
 from numba import njit
 
 from . import layout as lo
-from .quat import dcm, qdot
+from .quat import dcm
 
 
 @njit(cache=True)
