@@ -201,6 +201,19 @@ def _wind(doc, profile, ep_lat_deg=None):
     return WindParams(alt, north, east, 0.0, 0.0, 1.0, 0.0)
 
 
+def sensor_dispersion(veh, seed):
+    """The nominal dispersion vector with the [sensors] noise and bias of the vehicle file and the
+    noise seed: the instrument unit of ``aresim run --sensor-noise`` and of the node set."""
+    from .models import plant
+    d = plant.nominal_dispersion()
+    s = veh.sensors
+    d[plant.D_GYRO_N] = s["gyro_noise_rad_s"]
+    d[plant.D_ATT_N] = s["attitude_noise_rad"]
+    d[plant.D_BX:plant.D_BZ + 1] = s["gyro_bias_rad_s"]
+    d[plant.D_SEED] = seed
+    return d
+
+
 def _reference_layout():
     """{section: set of field names} of the packaged reference vehicle file: the fields a vehicle file
     may have (``meta`` is free)."""

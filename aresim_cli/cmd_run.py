@@ -52,7 +52,7 @@ def run(args):
     else:
         veh = vehicle.load(args.vehicle, wind=args.wind)
         duration = veh.duration_s if args.duration is None else args.duration
-        d = sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
+        d = vehicle.sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
     say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}"
         f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     t0 = time.perf_counter()
@@ -84,18 +84,6 @@ def _progress(t_s, duration_s):
     done = int(width * t_s / duration_s)
     end = "\n" if t_s >= duration_s else "\r"
     print(f"  [{'#' * done}{'.' * (width - done)}] t = {t_s:6.1f} / {duration_s:.1f} s", file=sys.stderr, end=end)
-
-
-def sensor_dispersion(veh, seed):
-    """The nominal dispersion vector with the [sensors] noise and bias of the vehicle file."""
-    from aresim.models import plant
-    d = plant.nominal_dispersion()
-    s = veh.sensors
-    d[plant.D_GYRO_N] = s["gyro_noise_rad_s"]
-    d[plant.D_ATT_N] = s["attitude_noise_rad"]
-    d[plant.D_BX:plant.D_BZ + 1] = s["gyro_bias_rad_s"]
-    d[plant.D_SEED] = seed
-    return d
 
 
 def _summary(flight):

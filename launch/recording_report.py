@@ -34,6 +34,9 @@ def recording_report(path, published, restarted=()):
             where = ", ".join(f"{a:.2f}-{b:.2f} s ({k})" for a, b, k in gaps.get(topic, [])[:5])
             lines.append(f"  MISSING on {topic}: {lost} of {pub} messages"
                          + (f"; gaps at {where}" if where else ""))
+    overflow = int(stats.get("overflow") or 0)
+    if overflow:
+        lines.append(f"  the recorder was too slow: {overflow} messages dropped from its full queue")
     total = sum(rep["counts"].values())
     if rep["complete"]:
         head = f"recorded {total} messages on {len(rep['counts'])} topics to {path}"
@@ -42,8 +45,10 @@ def recording_report(path, published, restarted=()):
         head = (f"recording {path} is not finished (its recorder was stopped or killed): {rep['damage']}; "
                 f"{total} messages readable, the channels end at {ends}; aresim recover {path} --out "
                 f"{path.with_name(path.stem + '-recovered.mcap')} writes a complete file")
-    summary = {"path": str(path), "complete": bool(rep["complete"]) and not any(c["missing"] for c in channels.values()),
-               "finished": bool(rep["complete"]), "counts": rep["counts"], "channels": channels}
+    summary = {"path": str(path), "complete": bool(rep["complete"]) and not overflow
+               and not any(c["missing"] for c in channels.values()),
+               "finished": bool(rep["complete"]), "counts": rep["counts"], "channels": channels,
+               "recorder_overflow": overflow}
     return [head] + lines, summary
 
 

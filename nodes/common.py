@@ -794,7 +794,7 @@ def load_vehicle(ctx, vehicle=None, wind=None):
     from aresim.models.plant import nominal_dispersion
     veh = vmod.load(vehicle or ctx.vehicle, wind=wind or ctx.wind)
     if ctx.sensor_noise:
-        from aresim.cli.cmd_run import sensor_dispersion
+        from aresim.vehicle import sensor_dispersion
         d = sensor_dispersion(veh, ctx.noise_seed)
     else:
         d = nominal_dispersion()

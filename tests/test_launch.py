@@ -111,7 +111,7 @@ def test_lockstep_with_wind_and_sensor_noise_is_bit_identical(tmp_path):
     """The wind profile and the sensor noise reach every node: gust wind, noise seed 7."""
     from aresim import vehicle
     from aresim.flight import simulate
-    from aresim.cli.cmd_run import sensor_dispersion
+    from aresim.vehicle import sensor_dispersion
     rec = tmp_path / "gust.mcap"
     la = Launch(tmp_path, "--duration", "4", "--wind", "gust", "--sensor-noise", "--noise-seed", "7",
                 "--record", str(rec))

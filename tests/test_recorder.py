@@ -294,3 +294,28 @@ def test_no_drops_over_a_full_real_time_ascent(tmp_path, veh):
     assert {t: len(v) for t, v in got.items()} == {t: len(v) for t, v in src_ch.items()}
     st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
     assert sum(st["missed_by_seq"].values()) == 0
+
+
+def test_the_launchers_recording_report_names_losses_and_a_slow_recorder(tmp_path):
+    """Per data topic: missing = what the publisher counted minus what was recorded, or the sequence
+    gaps the recorder saw, whichever is more; status topics are not counted; an overflowing queue
+    is named."""
+    from aresim.launch.recording_report import recording_report
+    from aresim.recording.writer import McapRecorder
+    path = tmp_path / "r.mcap"
+    rec = McapRecorder(path)
+    for k in range(5):
+        rec.write("ares/sensors/imu", bench._encode("ares/sensors/imu", k * 0.01, k, k), k, k, k)
+        rec.write("ares/dynamics/status", bench._encode("ares/dynamics/status", k * 0.01, k, 2 * k), k, k, 2 * k)
+    rec.add_metadata("aresim.recorder", {"gaps": json.dumps({"ares/sensors/imu": [[0.02, 0.05, 2]]}),
+                                         "missed_by_seq": json.dumps({"ares/sensors/imu": 2, "ares/dynamics/status": 4}),
+                                         "overflow": json.dumps(3)})
+    rec.close()
+    lines, s = recording_report(path, {"ares/sensors/imu": 9, "ares/control/command": 4})
+    assert lines[0] == f"recorded 10 messages on 2 topics to {path}"
+    assert "  MISSING on ares/control/command: 4 of 4 messages" in lines
+    assert "  MISSING on ares/sensors/imu: 4 of 9 messages; gaps at 0.02-0.05 s (2)" in lines
+    assert "  the recorder was too slow: 3 messages dropped from its full queue" in lines
+    assert s["channels"]["ares/dynamics/status"]["missing"] == 0 and not s["complete"] and s["finished"]
+    lines, s = recording_report(path, {"ares/sensors/imu": 9}, restarted={"ares/sensors/imu"})
+    assert "  MISSING on ares/sensors/imu: 2 of 9 messages; gaps at 0.02-0.05 s (2)" in lines
