@@ -279,3 +279,17 @@ def test_kernel_cache_is_keyed_on_the_physics_sources():
     # flight loop, models, flight software and summary sources as a closure constant (cache key)
     cells = [c.cell_contents for c in mc.fly_batch.py_func.__closure__]
     assert mc.SOURCE_STAMP in cells and mc.source_stamp() == mc.SOURCE_STAMP
+
+
+def test_lost_flights_fail_whatever_the_campaign_asks(tmp_path):
+    """A campaign with no requirements and an absurd lateral cg: every run ends below ground with
+    its attitude lost, and none passes (no empty PASS)."""
+    from aresim.analysis.campaign import DATA_DIR
+    f = _write_campaign(tmp_path, f'[campaign]\nname = "absurd"\nvehicle = "{DATA_DIR / "ares_i.toml"}"\n'
+                                  '[dispersions]\ncg_y_ft = { dist = "uniform", low = 30.0, high = 40.0 }\n')
+    res = mc.run_campaign(load_campaign(f), runs=3, seed=1, duration_s=60.0, threads=1, progress=False)
+    st = mc.statistics(res)
+    assert st["below_ground_runs"] == [0, 1, 2] and st["lost_control_runs"] == [0, 1, 2], st
+    assert st["n_pass"] == 0 and not st["campaign_pass"]
+    text = mc.report_text(st)
+    assert "ended below ground" in text and "sets no requirements" in text and "FAIL" in text

@@ -527,6 +527,8 @@ def statistics(results):
                      "n_fail": int((~ok).sum()), "fail_runs": [int(x) for x in runs[~ok][:100]],
                      "pass": bool(ok.all()), "worst": worst})
     nonfinite = [int(runs[j]) for j, r in enumerate(rows) if r["nonfinite"]]
+    lost = {why: [int(runs[j]) for j, r in enumerate(rows) if why in r["failed"].split(",")]
+            for why in ("above_ground", "controlled")}
     lower = float(beta.ppf(0.05, k, n - k + 1)) if k > 0 else 0.0
     frac = k / n
     return {"campaign": c.name, "campaign_file": Path(c.path).name, "campaign_sha256": c.sha256, "seed": results.seed,
@@ -534,7 +536,8 @@ def statistics(results):
             "wall_s": results.wall_s, "runs_per_s": n / results.wall_s if results.wall_s > 0 else None,
             "where": results.where, "n_pass": k, "pass_fraction": frac, "pass_fraction_lower95": lower,
             "pass_fraction_required": c.pass_fraction, "campaign_pass": bool(frac >= c.pass_fraction),
-            "nonfinite_runs": nonfinite, "requirements": reqs, "fields": stats}
+            "nonfinite_runs": nonfinite, "below_ground_runs": lost["above_ground"],
+            "lost_control_runs": lost["controlled"], "requirements": reqs, "fields": stats}
 
 
 def report_text(st):
@@ -548,11 +551,15 @@ def report_text(st):
         worst = ", ".join(f"#{w['run']} ({w['value']:.4g})" if w["value"] is not None else f"#{w['run']} (nan)"
                           for w in r["worst"])
         lines.append(f"{r['metric']:<34} {lim:>10} {r['n_fail']:>6}   {worst}")
-    if st["nonfinite_runs"]:
-        lines.append(f"{'diverged (non-finite state)':<34} {'':>10} {len(st['nonfinite_runs']):>6}   "
-                     + ", ".join(f"#{k}" for k in st["nonfinite_runs"][:10]))
+    for key, what in (("nonfinite_runs", "diverged (non-finite state)"), ("below_ground_runs", "ended below ground"),
+                      ("lost_control_runs", "lost control (att. error > 90 deg)")):
+        if st.get(key):
+            lines.append(f"{what:<34} {'':>10} {len(st[key]):>6}   " + ", ".join(f"#{k}" for k in st[key][:10]))
     lines.append("")
     verdict = "PASS" if st["campaign_pass"] else "FAIL"
+    if not st["requirements"]:
+        lines.append("the campaign sets no requirements: a run passes when it stays finite, above ground and "
+                     "under control")
     lines.append(f"{st['n_pass']}/{st['n_runs']} runs meet every requirement ({100 * st['pass_fraction']:.2f} %, "
                  f"95 % lower bound {100 * st['pass_fraction_lower95']:.2f} %); required "
                  f"{100 * st['pass_fraction_required']:.2f} %: {verdict}")

@@ -177,9 +177,18 @@ def row_dict(run, summary, d, requirements=()):
     return row
 
 
+LOST_ATT_ERR_DEG = 90.0  # past this the vehicle points away from its command: control is lost
+
+
 def failed_requirements(row, requirements):
-    """Names of the requirements a run misses (a diverged run misses 'finite')."""
+    """Names of the requirements a run misses. Whatever the campaign asks, a diverged run misses
+    'finite', one that ends below the ellipsoid 'above_ground' and one whose attitude error passed
+    90 deg 'controlled': a lost flight never passes."""
     failed = [] if not row.get("nonfinite") else ["finite"]
+    if row.get("burnout_alt_ft", 0.0) < 0.0:
+        failed.append("above_ground")
+    if row.get("att_err_max_deg", 0.0) > LOST_ATT_ERR_DEG:
+        failed.append("controlled")
     for r in requirements:
         if not bool(r.ok([row[r.metric]])[0]):
             failed.append(r.metric)
