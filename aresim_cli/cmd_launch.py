@@ -86,7 +86,11 @@ def run(args):
         check_spec(spec)
         # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts
         from aresim.vehicle import load as load_vehicle
-        lines = check_graph(spec, load_vehicle(spec.vehicle or None, wind=spec.wind))
+        veh = load_vehicle(spec.vehicle or None, wind=spec.wind)
+        if spec.duration_s is not None and spec.duration_s < veh.dt_frame_s:
+            raise LaunchError(f"--duration (or duration_s) must be at least one frame ({veh.dt_frame_s:g} s), "
+                              f"got {spec.duration_s:g}")
+        lines = check_graph(spec, veh)
         check_ports(spec)
     except (LaunchError, OSError) as e:
         raise UserError(str(e)) from None

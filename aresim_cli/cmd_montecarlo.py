@@ -32,6 +32,7 @@ def register(sub):
 
 def run(args):
     from aresim.analysis import montecarlo as mc
+    from aresim.analysis.campaign import MAX_RUNS
 
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
@@ -40,6 +41,9 @@ def run(args):
     try:
         camp = mc.resolve_campaign(args.campaign)
         runs = camp.default_runs if args.runs is None else args.runs
+        if runs > MAX_RUNS:
+            raise UserError(f"--runs must be at most {MAX_RUNS:,} in one campaign (its summaries are held in "
+                            f"memory); fly more as several with --first, got {runs:,}")
         seed = camp.default_seed if args.seed is None else args.seed
         veh = camp.load_vehicle()
         duration = mc.case_duration(camp, veh, args.duration)

@@ -52,6 +52,8 @@ def run(args):
     else:
         veh = vehicle.load(args.vehicle, wind=args.wind)
         duration = veh.duration_s if args.duration is None else args.duration
+        if duration < veh.dt_frame_s:
+            raise UserError(f"--duration must be at least one frame ({veh.dt_frame_s:g} s), got {duration:g}")
         d = vehicle.sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
     say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}"
         f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
@@ -66,7 +68,10 @@ def run(args):
         say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)")
     if plots is not None:
         from aresim.recording.plots import plot_recording
-        files = plot_recording(str(out), plots)
+        try:
+            files = plot_recording(str(out), plots)
+        except ValueError as e:
+            raise UserError(str(e)) from None
         say(f"aresim run: wrote {len(files)} figures to {plots}")
     _summary(flight)
     if camp is not None:

@@ -47,7 +47,9 @@ def run(args):
             spec.rt_priority = args.rt_priority
         check_spec(spec)
         from aresim.vehicle import load as load_vehicle
-        load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
+        veh = load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
+        if spec.duration_s < veh.dt_frame_s:
+            raise LaunchError(f"--duration must be at least one frame ({veh.dt_frame_s:g} s), got {spec.duration_s:g}")
         if args.json:
             output_path(args.json, "--json")
     except (LaunchError, OSError) as e:

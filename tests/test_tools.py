@@ -133,6 +133,10 @@ def test_replay_publishes_data_channels_only(tmp_path, registry):
     (["topic", "echo", "ares/**/x**"], "'ares/**/x**' is not a valid Zenoh key expression"),
     (["launch", "--port-base", "70000", "--check"], "--port-base must leave room"),
     (["launch", "--duration", "900", "--check"], "--duration must be at most 600 s"),
+    (["run", "--duration", "0.001"], "--duration must be at least one frame (0.01 s)"),
+    (["launch", "--duration", "0.001", "--check"], "must be at least one frame (0.01 s)"),
+    (["montecarlo", "--runs", "100000000"], "--runs must be at most 1,000,000"),
+    (["margins", "--step", "0.001"], "--step must be at least 0.5 s"),
     (["launch", "--config", "aresim/data/nesc/reference/SHA256SUMS"], "SHA256SUMS: not valid TOML"),
 ])
 def test_bad_numbers_and_options_are_one_line(args, words):

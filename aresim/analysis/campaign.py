@@ -28,6 +28,7 @@ from ..fields import check_fields
 from ..models.plant import DISP_NAMES, N_DISP, nominal_dispersion
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
+MAX_RUNS = 1_000_000  # runs of one campaign: the summary row and dispersions of each are held in memory
 REFERENCE_CAMPAIGN = DATA_DIR / "campaign_reference.toml"
 DISTRIBUTIONS = ("normal", "uniform", "triangular", "constant", "seed")
 SEED_MAX = 2 ** 31 - 1  # noise seeds stay exact in the float dispersion vector
@@ -338,6 +339,8 @@ def load_campaign(path=None):
     for key, v in (("runs", runs), ("seed", seed)):
         if isinstance(v, bool) or not isinstance(v, int) or v < (1 if key == "runs" else 0):
             raise CampaignError(f"{fname}: 'campaign.{key}' must be a {'positive' if key == 'runs' else 'non-negative'} integer")
+    if runs > MAX_RUNS:
+        raise CampaignError(f"{fname}: 'campaign.runs' must be at most {MAX_RUNS:,} (fly more as several campaigns)")
 
     disp = data.get("dispersions", {})
     if not isinstance(disp, dict):

@@ -39,7 +39,6 @@ __all__ = ["CampaignError", "Campaign", "load_campaign", "resolve_campaign", "ru
            "write_results", "case_dispersion", "case_duration", "summary_row", "write_case_summary",
            "fly_batch", "warm_up", "REFERENCE_CAMPAIGN"]
 
-
 # --------------------------------------------------------------------------------------------- kernel
 
 _PKG = Path(__file__).resolve().parent.parent
