@@ -6,22 +6,25 @@ and by Hypothesis, and read by ``scan``, ``recover`` and the commands that read 
 import io
 import re
 from contextlib import redirect_stderr, redirect_stdout
+from datetime import timedelta
 
 import pytest
-from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
-from mcap.reader import make_reader
-
-from aresim import vehicle
 from aresim.cli.main import main
-from aresim.flight import simulate
 from aresim.recording.flight_log import write_flight
 from aresim.recording.reader import has_summary, read_messages
 from aresim.recording.recover import recover
 from aresim.recording.scan import NoMessages, NotMcap, ScanReport, scan
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from mcap.reader import make_reader
 from mcap.records import Message
 
+from aresim import vehicle
+from aresim.flight import simulate
+
 CHUNK = 16 * 1024
+
+BOUND = timedelta(seconds=30)  # no example may take longer: a hang is a failure, not a wait
 
 
 @pytest.fixture(scope="module")
@@ -147,7 +150,7 @@ def _damaged(data, d):
     return data[:a] + data[a + d[2]:]
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=BOUND, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(d=damage)
 def test_damaged_files_never_give_invented_messages_or_a_false_complete_file(tmp_path, clean, d):
     _path, data, msgs, _chunks = clean
@@ -173,7 +176,7 @@ def test_damaged_files_never_give_invented_messages_or_a_false_complete_file(tmp
     assert has_summary(out) and set(messages_in(out)) == set(got) and r["messages"] == len(got)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=25, deadline=BOUND, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(d=damage, command=st.sampled_from(["info", "recover", "view"]))
 def test_commands_on_damaged_files_exit_0_or_2_with_one_line(tmp_path, clean, d, command):
     _path, data, _msgs, _chunks = clean

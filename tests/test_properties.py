@@ -12,18 +12,21 @@ import math
 import re
 import tomllib
 from contextlib import redirect_stderr, redirect_stdout
+from datetime import timedelta
 from pathlib import Path
 
 import pytest
+from aresim.cli.main import build_parser, main
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from aresim import argtypes
-from aresim.cli.main import build_parser, main
 
 ROOT = Path(__file__).resolve().parent.parent
 CHECKED = {getattr(argtypes, n) for n in dir(argtypes) if callable(getattr(argtypes, n)) and not n.startswith("_")}
 CHECKED.discard(argtypes.argparse.ArgumentTypeError)
+
+BOUND = timedelta(seconds=30)  # no example may take longer: a hang is a failure, not a wait
 
 
 def subcommands():
@@ -71,7 +74,7 @@ texts = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, deadline=BOUND)
 @given(which=st.sampled_from(OPTIONS), text=texts)
 def test_option_values_are_taken_in_range_or_refused_in_one_line(which, text):
     command, option, kind = which
@@ -142,7 +145,7 @@ def _mutate(text, data, kind, draw):
     return "\n".join(lines), table, key
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=100, deadline=BOUND, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data(), kind=st.sampled_from(["typo", "value"]))
 def test_mutated_launch_files_are_refused_in_one_line_or_accepted(tmp_path, data, kind):
     text, table, key = _mutate((ROOT / "launch" / "reference.toml").read_text(), data, kind, data.draw)
@@ -157,7 +160,7 @@ def test_mutated_launch_files_are_refused_in_one_line_or_accepted(tmp_path, data
         assert code == 2 and "unknown field" in err, err
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=100, deadline=BOUND, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data(), kind=st.sampled_from(["typo", "value"]))
 def test_mutated_campaign_files_are_refused_in_one_line_or_accepted(tmp_path, data, kind):
     from aresim.analysis.campaign import CampaignError, load_campaign
@@ -173,7 +176,7 @@ def test_mutated_campaign_files_are_refused_in_one_line_or_accepted(tmp_path, da
     assert kind == "value", f"misspelt {table}.{key} accepted"
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=100, deadline=BOUND, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data(), kind=st.sampled_from(["typo", "value"]))
 def test_mutated_vehicle_files_are_refused_in_one_line_or_accepted(tmp_path, data, kind):
     from aresim.vehicle import VehicleDataError, load
