@@ -16,7 +16,7 @@ import math
 import sys
 
 from aresim.argtypes import non_negative, positive
-from aresim.cli.main import UserError, output_path
+from aresim.cli.main import UserError, make_parent, output_path
 
 COLS = (("t_s", "t(s)", "{:5.0f}"), ("axis", "axis", "{:>5}"), ("stable", "stab", "{!s:>5}"),
         ("wc_rad_s", "wc", "{:5.2f}"), ("pm_deg", "PM", "{:5.1f}"), ("gm_low_db", "GMlo", "{:5.1f}"),
@@ -33,6 +33,9 @@ def register(sub):
     p.add_argument("--bode-at", type=non_negative, action="append", default=[], metavar="T",
                    help="also write Bode and Nichols plots at flight time T into --out (repeatable)")
     p.add_argument("--vehicle", default=None, metavar="FILE.toml", help="vehicle data file")
+    p.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
+                   help="write the margins as data (one object per slice and axis) to FILE, or to stdout "
+                        "without FILE (the table then goes to stderr)")
     p.set_defaults(func=run)
 
 
@@ -58,11 +61,13 @@ def run(args):
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")
     out = output_path(args.out, "--out", kind="dir") if args.out else None
+    if args.json not in (None, "-"):
+        output_path(args.json, "--json")
     rows, skipped = mg.margins_table(veh, args.step, axes=axes)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     modes = sorted({k.split("_")[0] for r in rows for k in r if k.startswith("mode")})
-    w = sys.stdout.write
+    w = (sys.stderr if args.json == "-" else sys.stdout).write
     w(" ".join(f"{h:>5}" for _, h, _ in COLS) + "  " + "  ".join(f"{m:>14}" for m in modes) + "   meets\n")
     for r in rows:
         line = " ".join(_fmt(r[k], f) for k, _, f in COLS)
@@ -98,4 +103,13 @@ def run(args):
                 mg.plot_bode_nichols(veh, t, ax, out / f"bode_{ax}_{t:g}s.png", out / f"nichols_{ax}_{t:g}s.png", flight)
         w(f"wrote {out}/margins.csv, margins.json, margins_vs_time.png"
           + (", Bode/Nichols plots" if args.bode_at else "") + "\n")
+    if args.json is not None:
+        text = json.dumps(mg.slice_records(rows), indent=1) + "\n"
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            make_parent(args.json)
+            with open(args.json, "w") as fh:
+                fh.write(text)
+            w(f"wrote {args.json} ({len(rows)} axis-slices)\n")
     return 0

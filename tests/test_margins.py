@@ -2,6 +2,7 @@
 linear loop against the nonlinear simulation (gimbal doublet at t = 60 s)."""
 import io
 import json
+import math
 from contextlib import redirect_stdout
 
 import numpy as np
@@ -95,3 +96,29 @@ def test_cli_margins_bad_input():
     from aresim.cli.main import main
     assert main(["margins", "--step", "0"]) == 2
     assert main(["margins", "--axes", "roll"]) == 2
+
+
+def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
+    """``--json F``: fixed keys, the paper's structure named, null where a margin does not apply, and
+    the same numbers as the table."""
+    import json
+
+    from aresim import vehicle
+    from aresim.analysis.margins import margins_table
+    from aresim.cli.main import main
+    f = tmp_path / "m.json"
+    assert main(["margins", "--step", "60", "--json", str(f)]) == 0
+    recs = json.loads(f.read_text())
+    keys = ["controller", "time_s", "axis", "gm_low_db", "gm_high_db", "pm_deg", "crossover_rad_s", "mode1_pm_deg",
+            "mode2_atten_db", "mode3_atten_db", "meets"]
+    assert recs and all(list(r) == keys and r["controller"] == "paper" for r in recs)
+    assert [(r["time_s"], r["axis"]) for r in recs] == [(t, a) for t in (0.0, 60.0, 120.0) for a in ("pitch", "yaw")]
+    rows, _ = margins_table(vehicle.load(), 60.0)
+    for r, row in zip(recs, rows):
+        assert r["pm_deg"] == row["pm_deg"] and r["crossover_rad_s"] == row["wc_rad_s"] and r["meets"] == row["meets_targets"]
+        assert r["gm_low_db"] is None or math.isfinite(r["gm_low_db"])
+        assert r["mode1_pm_deg"] is not None and r["mode2_atten_db"] > 10.0 and r["mode3_atten_db"] > 10.0
+    capsys.readouterr()
+    assert main(["margins", "--step", "60", "--json"]) == 0  # no FILE: the data on stdout, the table on stderr
+    out = capsys.readouterr()
+    assert json.loads(out.out) == recs and "axis-slices meet every target" in out.err

@@ -470,6 +470,34 @@ def table_row(m, targets=TARGETS):
             for k, v in row.items()}
 
 
+def slice_records(rows, controller="paper"):
+    """The margins as data: one object per slice and axis with fixed keys (``aresim margins --json``).
+
+    Modes 1-3 are the axis' own bending modes in order of frequency. ``mode1_pm_deg`` is the phase
+    margin of a phase-stabilized first mode, ``modeK_atten_db`` the attenuation of a gain-stabilized
+    mode K; None where the mode is stabilized the other way, or a margin does not exist (infinite). ``controller`` names the design ("paper": the paper's structure).
+    """
+    def num(v):
+        return float(v) if v is not None and np.isfinite(v) else None
+
+    out = []
+    for r in rows:
+        # the axis' own bending modes in the order of the analysis (its plane's first, second, third),
+        # whatever their index among the vehicle's six
+        own = [key[:-len("_kind")] for key in r if key.startswith("mode") and key.endswith("_kind")]
+        first = own[0] if own else None
+        rec = {"controller": controller, "time_s": float(r["t_s"]), "axis": r["axis"],
+               "gm_low_db": num(r["gm_low_db"]), "gm_high_db": num(r["gm_high_db"]), "pm_deg": num(r["pm_deg"]),
+               "crossover_rad_s": num(r["wc_rad_s"]),
+               "mode1_pm_deg": num(r[f"{first}_pm_deg"]) if first and r[f"{first}_kind"] == "phase" else None}
+        for k in (2, 3):
+            m = own[k - 1] if len(own) >= k else None
+            rec[f"mode{k}_atten_db"] = num(-r[f"{m}_peak_db"]) if m and r[f"{m}_kind"] == "gain" else None
+        rec["meets"] = bool(r["meets_targets"])
+        out.append(rec)
+    return out
+
+
 def margins_table(veh, step_s=5.0, t_end_s=None, axes=("pitch", "yaw"), min_thrust_frac=0.05):
     """Rows of ``table_row`` every step_s from liftoff to burnout.
 
