@@ -324,3 +324,29 @@ def test_missing_reference_is_reported(tmp_path, monkeypatch, capsys):
     assert main(["checkcase", "1", "--plots", str(tmp_path / "p")]) == 2
     assert main(["checkcase", "--all"]) == 2
     assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("damage, words", [
+    ("cut", "not a readable gzip file"),
+    ("garbage", "line 10: could not convert string to float"),
+    ("binary", "not an ASCII CSV file"),
+])
+def test_damaged_reference_data_is_one_line_naming_the_file(tmp_path, monkeypatch, capsys, damage, words):
+    import gzip
+    import shutil
+
+    from aresim.checkcases.reference import SHIPPED
+    from aresim.cli.main import main
+    root = tmp_path / "ref"
+    shutil.copytree(SHIPPED, root)
+    f = sorted((root / "Atmos_01_DroppedSphere").glob("*.csv.gz"))[0]
+    if damage == "cut":
+        f.write_bytes(f.read_bytes()[:100])
+    else:
+        lines = gzip.decompress(f.read_bytes()).split(b"\n")
+        lines[9] = b"1.5garbage," + lines[9] if damage == "garbage" else b"\xff\xfe" + lines[9]
+        f.write_bytes(gzip.compress(b"\n".join(lines)))
+    monkeypatch.setenv("ARESIM_NESC_DIR", str(root))
+    assert main(["checkcase", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f.name in err and words in err, err

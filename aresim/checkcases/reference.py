@@ -8,6 +8,7 @@ import csv
 import gzip
 import io
 import os
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,15 +63,36 @@ class Reference:
 
 
 def read_bytes(path):
-    """The published bytes of a reference file, whether stored plain or as ``.gz``."""
+    """The published bytes of a reference file, whether stored plain or as ``.gz``. A damaged gzip
+    stream is a ValueError naming the file."""
     path = Path(path)
-    return gzip.decompress(path.read_bytes()) if path.suffix == ".gz" else path.read_bytes()
+    if path.suffix != ".gz":
+        return path.read_bytes()
+    try:
+        return gzip.decompress(path.read_bytes())
+    except (EOFError, OSError, zlib.error) as e:
+        raise ValueError(f"{path}: not a readable gzip file ({e})") from None
 
 
 def _read_csv(path):
-    rows = list(csv.reader(io.StringIO(read_bytes(path).decode("ascii"), newline="")))
+    try:
+        rows = list(csv.reader(io.StringIO(read_bytes(path).decode("ascii"), newline="")))
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not an ASCII CSV file ({e.reason} at byte {e.start})") from None
+    if not rows:
+        raise ValueError(f"{path}: empty CSV file")
     header = [h.strip() for h in rows[0]]
-    data = np.array([[float(v) for v in r] for r in rows[1:] if r], dtype=float)
+    data = []
+    for line, r in enumerate(rows[1:], start=2):
+        if not r:
+            continue
+        try:
+            data.append([float(v) for v in r])
+        except ValueError as e:
+            raise ValueError(f"{path}, line {line}: {e}") from None
+        if len(r) != len(header):
+            raise ValueError(f"{path}, line {line}: {len(r)} values for {len(header)} columns")
+    data = np.array(data, dtype=float).reshape(-1, len(header))
     return {name: data[:, i] for i, name in enumerate(header)}
 
 
