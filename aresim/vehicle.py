@@ -385,11 +385,22 @@ def load(path=None, wind="none"):
     sensors = {"gyro_noise_rad_s": doc.num("sensors.gyro_noise_rad_s"),
                "attitude_noise_rad": doc.num("sensors.attitude_noise_rad"),
                "gyro_bias_rad_s": doc.arr("sensors.gyro_bias_rad_s", shape=(3,))}
+    if not 1.0 <= frame <= 1000.0:
+        raise VehicleDataError(f"{path.name}: 'sim.frame_rate_hz' must be in [1, 1000] Hz, got {frame:g}")
     h = doc.num("sim.integration_step_s", True)
     n_sub = round(dt / h)
     if n_sub < 1 or abs(n_sub * h - dt) > 1e-12:
         raise VehicleDataError(f"{path.name}: 'sim.integration_step_s' must divide the frame ({dt} s)")
-    g_every = round(frame / doc.num("sim.guidance_rate_hz", True))
+    if n_sub > 1000:
+        raise VehicleDataError(f"{path.name}: 'sim.integration_step_s' {h:g} s makes {n_sub} steps a frame "
+                               "(at most 1000)")
+    g_rate = doc.num("sim.guidance_rate_hz", True)
+    g_every = round(frame / g_rate)
+    if g_every < 1 or abs(g_every * g_rate - frame) > 1e-9 * frame:
+        raise VehicleDataError(f"{path.name}: 'sim.guidance_rate_hz' must divide the frame rate ({frame:g} Hz) "
+                               f"a whole number of times, got {g_rate:g}")
+    if not 0.0 < doc.num("sim.duration_s", True) <= 600.0:
+        raise VehicleDataError(f"{path.name}: 'sim.duration_s' must be in (0, 600] s")
     delay = doc.num("actuator.transport_delay_s")
     n_delay = round(delay / dt)
     if delay < 0 or abs(n_delay * dt - delay) > 1e-9:
