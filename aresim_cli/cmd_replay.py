@@ -35,8 +35,8 @@ def run(args):
     from aresim.recording.reader import info
     from aresim.recording.replay import replay
     path = recording_path(args.file)
-    if not args.max and not args.rate > 0:
-        raise UserError("--rate must be > 0")
+    if not args.max and not 1e-3 <= args.rate <= 1e6:
+        raise UserError(f"--rate must be in [0.001, 1e6] (use --max for as fast as possible), got {args.rate:g}")
     if args.start is not None and args.end is not None and args.end < args.start:
         raise UserError("--end must not be before --start")
     rerun_save_path(args.rerun)
