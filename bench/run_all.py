@@ -75,6 +75,19 @@ def main():
         rows.append(("Monte Carlo, 1,000 dispersed ascents to burnout, 2 threads",
                      f"{r['wall_s']:.0f} s ({r['runs_per_s']:.2f} runs/s; target 120 s)"))
 
+    p, _ = run(["bench/bench_dask.py"], timeout=1200)
+    r = last_json(p.stdout)
+    if r:
+        rows.append(("Monte Carlo on Dask (LocalCluster), 160 ascents: 1 worker / 2 workers, speed-up",
+                     f"{r['one_worker_s']:.1f} / {r['two_workers_s']:.1f} s, {r['speedup']:.2f}x"
+                     f"{'' if r['identical'] else ' (results DIFFER)'}"))
+
+    p, _ = run(["bench/vs_jsbsim.py", "--rounds", "5"], timeout=1200)
+    r = last_json(p.stdout)
+    if r:
+        rows.append(("JSBSim's J246 ascent and aresim's, alternately (`bench/vs_jsbsim.py`): real-time factors, ratio",
+                     f"{r['jsbsim_rtf']:.0f}x / {r['aresim_rtf']:.0f}x, aresim / JSBSim = {r['ratio']:.2f}"))
+
     p, _ = run(["bench/bench_recorder.py"])
     m = re.search(r"recorder throughput limit: ([\d,]+) msg/s", p.stdout)
     if m:
@@ -104,7 +117,6 @@ def main():
                    "linearize", "--time", "60"])
     rows.append(("`aresim linearize --time 60` (whole command)", f"{wall:.2f} s"))
 
-    t0 = time.perf_counter()
     p, wall = run(["-m", "aresim.cli", "checkcase", "--all"])
     rows.append(("`aresim checkcase --all` (ten NESC cases, whole command)", f"{wall:.1f} s"))
 

@@ -59,3 +59,13 @@ def test_cli_scheduler(client, tmp_path):
     rows, meta = mc.read_runs(out / "runs.parquet")
     local = mc.run_campaign(load_campaign(), runs=2, seed=21, duration_s=T_S, threads=1, progress=False)
     assert rows == local.rows()
+
+
+def test_two_campaigns_in_a_row_on_one_client(client):
+    """The campaign's data is scattered under a key of its own each time: a second campaign on the
+    same client does not find the first one's data being released ("lost dependencies")."""
+    camp = load_campaign()
+    a = mc.run_campaign(camp, runs=2, seed=4, duration_s=1.0, scheduler=client, chunk=1, progress=False)
+    b = mc.run_campaign(camp, runs=2, seed=4, duration_s=2.0, scheduler=client, chunk=1, progress=False)
+    c = mc.run_campaign(camp, runs=2, seed=4, duration_s=1.0, scheduler=client, chunk=1, progress=False)
+    assert np.array_equal(a.summaries, c.summaries) and not np.array_equal(a.summaries, b.summaries)

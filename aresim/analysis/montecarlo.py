@@ -296,7 +296,9 @@ def fly_runs_dask(campaign, seed, runs, scheduler, duration_s=None, chunk=8, wor
         pos = {int(k): j for j, k in enumerate(idx)}
         dmat = np.empty((idx.size, N_DISP))
         out = np.empty((idx.size, N_SUMMARY))
-        camp = client.scatter(campaign, broadcast=True)
+        # a key of its own: with the default content hash, a second campaign on the same client gets the
+        # key of the first one's data while the scheduler is releasing it ("lost dependencies")
+        camp = client.scatter(campaign, broadcast=True, hash=False)
         futs = []
         for c in _chunks(idx, max(1, int(chunk))):
             key = f"aresim-mc-{campaign.sha256[:12]}-{seed}-{int(c[0])}-{int(c[-1])}-{duration_s}"
