@@ -1,27 +1,38 @@
-"""The integration step: halving it changes the burnout state by less than the stated tolerance.
+"""The integration step: the reference flight's scheme against a 0.5 ms reference.
 
-Tolerances (docs/validation.md): position 1e-4 ft, velocity 1e-5 ft/s, attitude 1e-9 rad,
-rates 1e-9 rad/s, bending 1e-6 in, gimbal 1e-7 rad, for the 5 ms step against 2.5 ms, design wind.
+The data file's step is the cheapest whose burnout position stays within 1 ft and whose peak bending
+coordinate stays within 0.1 % of a 0.5 ms flight (docs/validation.md); this keeps it there, in the
+design wind (gimbal and bending busier than in still air), and checks that the study can see the
+step at all.
 """
 import sys
 from pathlib import Path
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
 from convergence import fly_with_substeps, state_difference  # noqa: E402
 
 from aresim import vehicle  # noqa: E402
+from aresim.models import layout as lo  # noqa: E402
 
-TOL = {"position_ft": 1e-4, "velocity_ft_s": 1e-5, "attitude_rad": 1e-9, "rate_rad_s": 1e-9,
-       "eta_in": 1e-6, "gimbal_rad": 1e-7}
+POSITION_FT = 1.0
+PEAK_ETA_REL = 1e-3
 
 
-def test_halving_the_step_changes_burnout_state_within_tolerance():
+def peak_eta(f):
+    return float(np.abs(f.x[:, lo.X_ETA]).max())
+
+
+def test_the_data_files_step_is_within_1_ft_and_0_1_percent_of_a_half_millisecond_flight():
     veh = vehicle.load(wind="design")
-    assert veh.n_sub == 2  # the data file's 5 ms step in 10 ms frames
-    diff = state_difference(fly_with_substeps(veh, 2), fly_with_substeps(veh, 4))
-    for key, tol in TOL.items():
-        assert diff[key] < tol, (key, diff[key])
-    # and the study is sensitive: a 10 ms step is measurably (if harmlessly) different
-    coarse = state_difference(fly_with_substeps(veh, 1), fly_with_substeps(veh, 4))
-    assert coarse["eta_in"] > 5 * diff["eta_in"]  # position sits at its round-off floor already
+    assert veh.n_sub == 1  # the data file's 10 ms step: one RK4 step a 10 ms frame
+    fine = fly_with_substeps(veh, 20)
+    ours = fly_with_substeps(veh, veh.n_sub)
+    diff = state_difference(ours, fine)
+    assert diff["position_ft"] < POSITION_FT, diff
+    assert abs(peak_eta(ours) / peak_eta(fine) - 1.0) < PEAK_ETA_REL
+    # the study sees the step: halving it brings the flight closer to the reference
+    half = state_difference(fly_with_substeps(veh, 2), fine)
+    assert half["eta_in"] < diff["eta_in"] and half["gimbal_rad"] < diff["gimbal_rad"], (half, diff)

@@ -26,22 +26,23 @@ def gust():
 
 
 # nonlinear_doublet(veh, axis=...) at its defaults (60 s, 1 mrad, 0.5 s, 3 s window): sha256 of each
-# channel's float64 bytes, and the peaks, as the Python frame loop of doublet.py computed them
+# channel's float64 bytes, and the peaks: equal to what the Python frame loop of doublet.py gave
+# (checked at the 5 ms step it replaced), recorded again at the data file's 10 ms step
 DOUBLET = {
     "pitch": dict(
         t_s="a85876f84bd872f3c8891ad6d7394b33ab4509bca5a99d3f0955cb28142394b4",
-        q_rad_s="58622bf544f32115fb3a9e9abbd1826bb23753d84fc421d335ec8d41405fe44f",
-        att_2qe="529e24163b3b605987c3674b9856215ef71787d019d7061b52d49a5ad4fa5628",
-        eta1_in="e827c9c6e2113ab3b7c600db972938d8f8d0887d3b3f9d6567210a5324387d1c",
-        delta_rad="550fb7b9c4b0fd8f9a051cd686e0becfcdc16bb6ac0e5c33c89ed8c19cc36e97",
-        peaks=(0.0003954174749218383, 0.0005478977313454481, 1.896834853812869, 0.0019928558252357417)),
+        q_rad_s="fc8164cf43bd699c93f9278007ebf3b6444ebab5ead2a7b972697eb80626c4b9",
+        att_2qe="40f4d04b8782450b6a7e967107847bf001036c3ddab3fc70fb74dc169bbc0dcb",
+        eta1_in="00ecea3f53777bfb3ef7c910558e21e2f6f6ae132d132e5b22d2810d5440b2df",
+        delta_rad="96b67be258fdcf7990d1d512ad238386b2fa25c2e8c2d4ba4a682cb18f3d041f",
+        peaks=(0.00039541999666302743, 0.0005478942087685512, 1.8968324631252902, 0.0019930756015278245)),
     "yaw": dict(
         t_s="a85876f84bd872f3c8891ad6d7394b33ab4509bca5a99d3f0955cb28142394b4",
-        q_rad_s="8984fbf22fa3bce88aafa39687c6c7ca67a98cd2cdd1ffe5920e6b8f3e0f8a3d",
-        att_2qe="85c70f1067d058e90e504aa1badd52fdb6fc5c8d4f328111b648b09b15ded8ed",
-        eta1_in="78c1f1e246e0df669cecdd5b2f72d425c1c0a04b79fd806e0e48d0157b5bf9e9",
-        delta_rad="c2da2344e34a9537d18aed0cf49e03d0b44c97609b778db4b20f22e9258c5102",
-        peaks=(0.0003954941473292988, 0.00054787343020328, 1.896810941483598, 0.001992877802515962)),
+        q_rad_s="fff0732a785d594f2426a502949da02e076c7df1fe19c6998c202d696278cb97",
+        att_2qe="68035e86c79cb8d9f829b076f82dbdbef549f5702d1bd999844193ed5d2b7823",
+        eta1_in="b8d58d0de8d2b73abc83f79f52b2f10ec794aff6e744dc7cca403374698e6389",
+        delta_rad="a21da718d08df846dd63b0025147ad3d9bd97765216715148403ebf439245ce0",
+        peaks=(0.0003954966720781168, 0.0005478699092919745, 1.8968085541212445, 0.001993097578052507)),
 }
 CHANNELS = ("q_rad_s", "att_2qe", "eta1_in", "delta_rad")
 
@@ -56,10 +57,10 @@ def test_nonlinear_doublet_keeps_its_bits(veh, axis):
 
 # fly_impaired(gust, 40 s, ...): (peak att. error deg, peak gimbal deg, peak eta in)
 IMPAIRED = [
-    (dict(extra_delay_frames=2), (0.433545549180813, 1.2770169886307912, 8.893228124716476)),
-    (dict(loss=0.05), (0.43397968325133096, 1.2777272108026883, 8.898595864852423)),
-    (dict(extra_delay_frames=2, loss=0.05, seed=3), (0.4335556175668747, 1.2770256098163049, 8.892654923386681)),
-    (dict(), (0.4339821629755783, 1.2777332221941375, 8.898851481764467)),
+    (dict(extra_delay_frames=2), (0.43354554738711376, 1.2770181003959056, 8.893228296515662)),
+    (dict(loss=0.05), (0.4339796791435492, 1.2777283683606049, 8.898596062738076)),
+    (dict(extra_delay_frames=2, loss=0.05, seed=3), (0.43355562044306306, 1.2770267184024828, 8.892655050921558)),
+    (dict(), (0.43398216227652414, 1.2777343402025558, 8.89885168414957)),
 ]
 
 
@@ -71,9 +72,9 @@ def test_fly_impaired_keeps_its_bits(gust, kw, want):
 def test_effect_table_keeps_its_bits(gust):
     rows, _m = te.effect_table(gust, duration_s=40.0, delays_ms=(0, 20), losses=(0.0, 0.05))
     assert rows == [
-        ("delay_ms", 0, 0.4339821629755783, 1.2777332221941375, 8.898851481764467, 0.0),
-        ("delay_ms", 20, 0.433545549180813, 1.2770169886307912, 8.893228124716476, 1.1410291602199585),
-        ("loss", 0.05, 0.43397968325133096, 1.2777272108026883, 8.898595864852423, 0.03002708316368312),
+        ('delay_ms', 0, 0.43398216227652414, 1.2777343402025558, 8.89885168414957, 0.0),
+        ('delay_ms', 20, 0.43354554738711376, 1.2770181003959056, 8.893228296515662, 1.1410291602603422),
+        ('loss', 0.05, 0.4339796791435492, 1.2777283683606049, 8.898596062738076, 0.030027083164745845),
     ]
 
 

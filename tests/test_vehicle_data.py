@@ -44,9 +44,9 @@ def _load_modified(tmp_path, old, new):
     ("omega_rad_s = { value = [6.0, 6.0, 14.2, 14.2, 27.2, 27.2]", "omega_rad_s = { value = [6.0, 6.0, 14.2]", "flex.omega_rad_s"),
     ("ca = { value = [0.37, 0.35,", "ca = { value = [0.35,", "aero.ca"),
     ('xa_ft = { value = 275.6, source = "paper, nomenclature (aero reference point)" }', "xa_ft = { value = 275.6 }", "aero.xa_ft"),
-    ('integration_step_s = { value = 0.005', 'integration_step_s = { value = 0.003', "sim.integration_step_s"),
+    ('integration_step_s = { value = 0.01', 'integration_step_s = { value = 0.003', "sim.integration_step_s"),
     # values that would hang a run or divide by zero in the frame loop
-    ('integration_step_s = { value = 0.005', 'integration_step_s = { value = 1e-8', "sim.integration_step_s"),
+    ('integration_step_s = { value = 0.01', 'integration_step_s = { value = 1e-8', "sim.integration_step_s"),
     ('guidance_rate_hz = { value = 10.0', 'guidance_rate_hz = { value = 1000.0', "sim.guidance_rate_hz"),
     ('guidance_rate_hz = { value = 10.0', 'guidance_rate_hz = { value = 7.0', "sim.guidance_rate_hz"),
     ('duration_s = { value = 128.0', 'duration_s = { value = 1e9', "sim.duration_s"),
