@@ -48,7 +48,7 @@ def _fmt(v, f):
 def run(args):
     from aresim import vehicle
     from aresim.analysis import linear, margins as mg
-    if not (math.isfinite(args.step) and 0.5 <= args.step):
+    if args.step < 0.5:
         raise UserError(f"--step must be at least 0.5 s (each slice is a full loop analysis), got {args.step:g}")
     axes = tuple(a.strip() for a in args.axes.split(",") if a.strip())
     bad = [a for a in axes if a not in ("pitch", "yaw")]

@@ -90,10 +90,6 @@ def campaign_case(args):
     from aresim.analysis import montecarlo as mc
     if args.case is None:
         raise UserError("--campaign, --seed and --summary fly one run of a campaign: give --case K")
-    if args.case < 0:
-        raise UserError("--case must be a non-negative integer")
-    if args.seed is not None and args.seed < 0:
-        raise UserError("--seed must be a non-negative integer")
     if args.vehicle is not None or args.wind != "none" or getattr(args, "sensor_noise", False):
         raise UserError("the campaign sets the vehicle, wind and sensors: drop --vehicle, --wind and --sensor-noise")
     try:

@@ -37,13 +37,6 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _positive(name, v, integer=False):
-    if v is None:
-        return
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0) or (integer and int(v) != v):
-        raise UserError(f"--{name} must be a positive {'integer' if integer else 'number'}, got {v}")
-
-
 def _session(args):
     from aresim.nodes.common import open_session
     try:
@@ -78,8 +71,6 @@ def _format(msg, fields=None):
 
 def run(args):
     from aresim.messages.types import MessageError, decode, type_for_key
-    for name in ("window", "duration", "count"):
-        _positive(name, getattr(args, name, None), integer=name == "count" or (name == "window" and args.verb == "hz"))
     if args.verb in ("echo", "hz"):
         from aresim.nodes.common import check_key_expr
         try:

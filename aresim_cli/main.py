@@ -29,9 +29,10 @@ def recording_path(text, option="file"):
             head = f.read(8)
     except OSError as e:
         raise UserError(f"cannot read {path}: {e.strerror}") from None
+    from aresim.recording.scan import MAGIC
     if not head:
         raise UserError(f"{path} is empty, not an MCAP file")
-    if head != b"\x89MCAP0\r\n"[:len(head)] or (len(head) == 8 and head != b"\x89MCAP0\r\n"):
+    if not MAGIC.startswith(head):  # a file shorter than the magic but its start: read as cut short
         raise UserError(f"{path} is not an MCAP file (bad magic)")
     return path
 
@@ -76,9 +77,12 @@ def make_parent(path):
 
 def rerun_save_path(mode, option="--rerun"):
     """The checked output path of a ``save:PATH`` Rerun mode, or None for the other modes."""
-    if mode.startswith("save:"):
-        return output_path(mode[5:], f"{option} save:")
-    return None
+    from aresim.recording.rerun_log import parse_mode
+    try:
+        kind, path = parse_mode(mode)
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    return output_path(path, f"{option} save:") if kind == "save" else None
 
 
 def say_read(command, path, report):

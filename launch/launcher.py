@@ -809,8 +809,7 @@ class Launch:
                               lost[0][1])
         if started is not None:
             for c in self.children:
-                hb = c.spec.heartbeat_timeout_s
-                hb = self.spec.heartbeat_timeout_s if hb is None else hb
+                hb = self._heartbeat(c)
                 if hb <= 0 or c.restarting_since is not None:  # no status sent / coming back
                     continue
                 last = status.get(c.name, (started, None))[0]

@@ -121,6 +121,14 @@ def _parse(buf, pos, n):
     return (op, rec), end
 
 
+def _frames(buf, pos, n):
+    """A record frames at pos: a known opcode and a length that stays inside the file."""
+    if pos + 9 > n:
+        return False
+    op, length = _FRAME.unpack_from(buf, pos)
+    return op in _KNOWN and pos + 9 + length <= n
+
+
 def _open_chunk(chunk):
     """The records inside a chunk, or None when it fails its CRC or cannot be decompressed/framed."""
     try:
@@ -245,7 +253,7 @@ def _walk(buf, n, report):
                 lost_after = True
                 pos = got[1]
                 continue
-        elif got is None or (got[1] < n and _parse(buf, got[1], n) is None and got[0][0] != Opcode.FOOTER):
+        elif got is None or (got[1] < n and not _frames(buf, got[1], n) and got[0][0] != Opcode.FOOTER):
             # the record here does not frame (or the next does not, so its length is suspect)
             j, got = _resync(buf, pos + 1, n)
             if j is None:
