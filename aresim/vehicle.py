@@ -283,9 +283,9 @@ def load(path=None, wind="none"):
     cmpa = cna * (xa - xcp) / b  # eq. 61 solved for CM_p_alpha
     balt = doc.arr("aero.base_force", key="alt_ft", increasing=True)
     bval = doc.arr("aero.base_force", length=balt.size)
-    aero = AeroParams(mach, _table(doc, "aero.ca", n), _table(doc, "aero.cn0", n), cna, -cna,
-                      _table(doc, "aero.cm_p0", n), cmpa, -cmpa, _table(doc, "aero.cm_r_beta", n), balt, bval,
-                      doc.num("aero.s_ref_ft2", True), b, xa)
+    coeffs = np.column_stack([_table(doc, "aero.ca", n), _table(doc, "aero.cn0", n), cna, -cna,
+                              _table(doc, "aero.cm_p0", n), cmpa, -cmpa, _table(doc, "aero.cm_r_beta", n)])
+    aero = AeroParams(mach, coeffs, balt, bval, doc.num("aero.s_ref_ft2", True), b, xa)
 
     # propulsion and mass: mdot = T_vac / (Isp g0); T_vac = mdot Ve + pe Ae at every instant
     t_tab = doc.arr("propulsion.thrust_fraction", key="t_s", increasing=True)
@@ -317,7 +317,8 @@ def load(path=None, wind="none"):
     gimbal_limit = doc.num("propulsion.gimbal_limit_deg", True)
     if gimbal_limit > 45.0:
         raise VehicleDataError(f"{path.name}: field 'propulsion.gimbal_limit_deg' must be in (0, 45] deg, got {gimbal_limit:g}")
-    pm = PropMassParams(DTAU_S, mdot, pe_peak * frac, m0 - burned, cg, inertia, ve, ae,
+    table = np.column_stack([mdot, pe_peak * frac, m0 - burned, cg, inertia])
+    pm = PropMassParams(DTAU_S, table, ve, ae,
                         doc.num("propulsion.gimbal_station_ft"), math.radians(gimbal_limit),
                         doc.num("propulsion.rcs_torque_max_ftlbf", True))
 

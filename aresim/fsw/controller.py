@@ -13,6 +13,7 @@ from numba import njit
 from ..models import layout as lo
 from ..models.layout import N_CMD_OUT
 from ..models.quat import qerr
+from ..models.vehicle_models import interp_at, search
 
 
 class ControllerParams(NamedTuple):
@@ -50,8 +51,9 @@ def _sos(sos, z, x):
 
 
 @njit(cache=True)
-def _gain(cp, t, tab, axis):
-    return np.interp(t, cp.gain_t_s, tab[:, axis])
+def _gain(cp, j, t, tab, axis):
+    """np.interp(t, cp.gain_t_s, tab[:, axis]) on the bracket j = search(cp.gain_t_s, t)."""
+    return interp_at(cp.gain_t_s, tab[:, axis], j, t)
 
 
 @njit(cache=True)
@@ -82,15 +84,16 @@ def controller_step(cp, state, t, imu, q_cmd):
     e1, e2, e3 = 2.0 * qe[0], 2.0 * qe[1], 2.0 * qe[2]
     p, q, r = imu[lo.IMU_OMEGA_MEAS_B_RAD_S]
     # eq. 47-49
-    ki = _gain(cp, t, cp.ki, 1)
+    j = search(cp.gain_t_s, t)
+    ki = _gain(cp, j, t, cp.ki, 1)
     integ = state[lo.CS_INTEGRAL] + e2 * cp.dt_s
     if ki > 0.0:
         lim = cp.int_limit_rad_s
         integ = min(lim, max(-lim, integ))
     new[lo.CS_INTEGRAL] = integ
-    t_rcs = -_gain(cp, t, cp.kp, 0) * e1 - _gain(cp, t, cp.kd, 0) * p
-    dy = -_gain(cp, t, cp.kp, 1) * e2 - ki * integ - _gain(cp, t, cp.kd, 1) * q
-    dz = -_gain(cp, t, cp.kp, 2) * e3 - _gain(cp, t, cp.kd, 2) * r
+    t_rcs = -_gain(cp, j, t, cp.kp, 0) * e1 - _gain(cp, j, t, cp.kd, 0) * p
+    dy = -_gain(cp, j, t, cp.kp, 1) * e2 - ki * integ - _gain(cp, j, t, cp.kd, 1) * q
+    dz = -_gain(cp, j, t, cp.kp, 2) * e3 - _gain(cp, j, t, cp.kd, 2) * r
     # the filter sections update their states in place, in the views of the new state
     dy = _sos(cp.sos_pitch, new[lo.CS_FILTERS:yaw0], dy)
     dz = _sos(cp.sos_yaw, new[yaw0:last0], dz)

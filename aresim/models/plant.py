@@ -18,8 +18,8 @@ from .earth import EarthParams, geodetic_xyz, gravity_xyz, ned_to_eci_xyz
 from .eom import rigid_body_core
 from .quat import dcm, euler123
 from .layout import N_INPUT, N_OUT, N_STATE, OUTPUT_NAMES  # noqa: F401 (the plant's sizes, re-exported)
-from .vehicle_models import (AeroParams, FlexParams, PropMassParams, aero_coeffs, bracket, lerp, tau_index,
-                             x_cp_ft)
+from .vehicle_models import (P_CG_X, P_CG_Y, P_CG_Z, P_IXX, P_IXY, P_IXZ, P_IYY, P_IYZ, P_IZZ, P_MASS, P_MDOT, P_PE,
+                             AeroParams, FlexParams, PropMassParams, aero_coeffs, bracket, lerp, tau_index, x_cp_ft)
 from .wind import WindParams, wind_ned_xyz
 
 DISP_NAMES = (
@@ -162,19 +162,19 @@ def _evaluate(p, d, t, x, u):
     tau = t * d[D_BURN]
     i, wt = tau_index(pm, tau)
     ts = d[D_THRUST]
-    mdot = lerp(pm.mdot_slug_s, i, wt) * ts * d[D_BURN]
-    pe = lerp(pm.pe_psf, i, wt) * ts * d[D_BURN]
-    mass = pm.mass_slug[0] - (pm.mass_slug[0] - lerp(pm.mass_slug, i, wt)) * ts + d[D_MASS]
-    cg, it = pm.cg_ft, pm.inertia
-    cx = cg[i, 0] + wt * (cg[i + 1, 0] - cg[i, 0])
-    cy = cg[i, 1] + wt * (cg[i + 1, 1] - cg[i, 1]) + d[D_CGY]
-    cz = cg[i, 2] + wt * (cg[i + 1, 2] - cg[i, 2]) + d[D_CGZ]
-    ixx = it[i, 0] + wt * (it[i + 1, 0] - it[i, 0])
-    iyy = it[i, 1] + wt * (it[i + 1, 1] - it[i, 1])
-    izz = it[i, 2] + wt * (it[i + 1, 2] - it[i, 2])
-    ixy = it[i, 3] + wt * (it[i + 1, 3] - it[i, 3])
-    ixz = it[i, 4] + wt * (it[i + 1, 4] - it[i, 4])
-    iyz = it[i, 5] + wt * (it[i + 1, 5] - it[i, 5])
+    a, b, m0 = pm.table[i], pm.table[i + 1], pm.table[0, P_MASS]
+    mdot = (a[P_MDOT] + wt * (b[P_MDOT] - a[P_MDOT])) * ts * d[D_BURN]
+    pe = (a[P_PE] + wt * (b[P_PE] - a[P_PE])) * ts * d[D_BURN]
+    mass = m0 - (m0 - (a[P_MASS] + wt * (b[P_MASS] - a[P_MASS]))) * ts + d[D_MASS]
+    cx = a[P_CG_X] + wt * (b[P_CG_X] - a[P_CG_X])
+    cy = a[P_CG_Y] + wt * (b[P_CG_Y] - a[P_CG_Y]) + d[D_CGY]
+    cz = a[P_CG_Z] + wt * (b[P_CG_Z] - a[P_CG_Z]) + d[D_CGZ]
+    ixx = a[P_IXX] + wt * (b[P_IXX] - a[P_IXX])
+    iyy = a[P_IYY] + wt * (b[P_IYY] - a[P_IYY])
+    izz = a[P_IZZ] + wt * (b[P_IZZ] - a[P_IZZ])
+    ixy = a[P_IXY] + wt * (b[P_IXY] - a[P_IXY])
+    ixz = a[P_IXZ] + wt * (b[P_IXZ] - a[P_IXZ])
+    iyz = a[P_IYZ] + wt * (b[P_IYZ] - a[P_IYZ])
     thrust = 0.0
     if mdot > 0.0:
         thrust = max(0.0, mdot * pm.ve_ft_s + (pe - p0) * pm.ae_ft2)  # eq. 41

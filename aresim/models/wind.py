@@ -9,6 +9,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from .vehicle_models import interp_at, search
+
 
 class WindParams(NamedTuple):
     alt_ft: np.ndarray
@@ -41,8 +43,9 @@ def wind_ned_xyz(wp, h_ft, scale, dir_offset_rad, gust_extra_ft_s):
     scale, dir_offset_rad and gust_extra_ft_s are the Monte Carlo dispersions of the profile
     magnitude, its direction (rotated clockwise seen from above) and the gust amplitude.
     """
-    vn = np.interp(h_ft, wp.alt_ft, wp.north_ft_s) * scale
-    ve = np.interp(h_ft, wp.alt_ft, wp.east_ft_s) * scale
+    j = search(wp.alt_ft, h_ft)
+    vn = interp_at(wp.alt_ft, wp.north_ft_s, j, h_ft) * scale
+    ve = interp_at(wp.alt_ft, wp.east_ft_s, j, h_ft) * scale
     amp = wp.gust_amp_ft_s + gust_extra_ft_s
     if amp != 0.0:
         d = abs(h_ft - wp.gust_center_ft)
