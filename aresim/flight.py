@@ -21,7 +21,7 @@ from .fsw.rng import uniform
 from .fsw.sensors import sensor_sample
 from .models import layout as lo
 from .models.layout import N_CARRY, N_CMD_OUT, N_IMU, N_INPUT, N_OUT, N_STATE
-from .models.plant import outputs, step
+from .models.plant import outputs, step, step_outputs
 
 
 LOSS_CHANNEL = 61  # noise channel reserved for the link-loss draws
@@ -58,6 +58,13 @@ def plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
     commands still in transport (rows, oldest first), so u = output of frame k - 1 - delay_frames.
     Needing only frame k - 1 lets the dynamics integrate frame k while sensors and controller work.
     """
+    x1, new, u, _y = _plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev, False)
+    return x1, new, u
+
+
+@njit(cache=True)
+def _plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev, want_outputs):
+    """``plant_frame`` and, with want_outputs, the outputs at t_k (``step_outputs``)."""
     nf = fifo.shape[0]
     if nf == 0:
         u = cmd_prev.copy()
@@ -68,7 +75,9 @@ def plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev):
         for i in range(nf - 1):
             new[i] = fifo[i + 1]
         new[nf - 1] = cmd_prev
-    return step(p, d, k * dt, x, u, dt, n_sub), new, u
+    x1, y = step_outputs(p, d, k * dt, x, u, dt, n_sub) if want_outputs else (step(p, d, k * dt, x, u, dt, n_sub),
+                                                                             np.empty(0))
+    return x1, new, u, y
 
 
 @njit(cache=True)
@@ -100,8 +109,8 @@ def fly_frames(p, gp, cp, d, imp, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo
         t = k * dt
         rec_t[k] = t
         rec_x[k] = x
-        rec_y[k] = outputs(p, d, t, x, u)
         if k == k1:
+            rec_y[k] = outputs(p, d, t, x, u)
             break
         imu = sensor_sample(p.flex.psi, d, k, x)
         if k % g_every == 0:
@@ -112,7 +121,9 @@ def fly_frames(p, gp, cp, d, imp, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo
         rec_qc[k] = qc
         rec_phase[k] = phase
         rec_cmd[k] = out
-        x, fifo_new, u = plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev)
+        # the outputs at t_k come with the step (they do not depend on the input it applies)
+        x, fifo_new, u, y_k = _plant_frame(p, d, k, dt, n_sub, x, fifo, cmd_prev, True)
+        rec_y[k] = y_k
         fifo[:] = fifo_new
         if not command_lost(imp.loss, imp.loss_seed, k):
             cmd_prev = out[lo.CMD_U].copy()

@@ -216,7 +216,12 @@ def _evaluate(p, d, t, x, u):
 @njit(cache=True)
 def deriv(p, d, t, x, u):
     """dx/dt of the plant at time t (s) with input u held."""
-    e = _evaluate(p, d, t, x, u)
+    return _rates(p, d, x, u, _evaluate(p, d, t, x, u))
+
+
+@njit(cache=True)
+def _rates(p, d, x, u, e):
+    """dx/dt from the state, the input and the flight condition e of that state."""
     xd = np.empty(N_STATE)
     r = x[lo.X_R_ECI_FT]
     xd[lo.X_R_ECI_FT] = x[lo.X_V_ECI_FT_S]
@@ -271,7 +276,21 @@ def _project(p, x):
 
 @njit(cache=True)
 def step(p, d, t, x, u, dt, n_sub):
-    """Integrate the plant over one frame [t, t + dt] with u held, by n_sub RK4 substeps.
+    """Integrate the plant over one frame [t, t + dt] with u held, by n_sub RK4 substeps."""
+    return _rk4(p, d, t, x, u, dt, n_sub, False)[0]
+
+
+@njit(cache=True)
+def step_outputs(p, d, t, x, u, dt, n_sub):
+    """``step`` and the outputs at the frame's start, (x(t + dt), outputs(p, d, t, x, u)): the outputs
+    come from the first stage's flight condition, which does not depend on u, so a frame loop that
+    records both pays for one evaluation fewer per frame."""
+    return _rk4(p, d, t, x, u, dt, n_sub, True)
+
+
+@njit(cache=True)
+def _rk4(p, d, t, x, u, dt, n_sub, want_outputs):
+    """The RK4 substeps of ``step``; with want_outputs, also the outputs of the first stage.
 
     The stage sums are written out element by element into one work array: the array expressions
     would allocate a dozen temporaries per substep, a measurable share of the hot path.
@@ -279,9 +298,13 @@ def step(p, d, t, x, u, dt, n_sub):
     h = dt / n_sub
     y = x.copy()
     ys = np.empty(N_STATE)
+    y0 = np.empty(N_OUT if want_outputs else 0)
     for k in range(n_sub):
         tk = t + k * h
-        k1 = deriv(p, d, tk, y, u)
+        e = _evaluate(p, d, tk, y, u)
+        if k == 0 and want_outputs:
+            y0 = _outputs_of(e, y)
+        k1 = _rates(p, d, y, u, e)
         for i in range(N_STATE):
             ys[i] = y[i] + 0.5 * h * k1[i]
         k2 = deriv(p, d, tk + 0.5 * h, ys, u)
@@ -294,13 +317,18 @@ def step(p, d, t, x, u, dt, n_sub):
         for i in range(N_STATE):
             y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         _project(p, y)
-    return y
+    return y, y0
 
 
 @njit(cache=True)
 def outputs(p, d, t, x, u):
     """The derived quantities published with the state (``OUTPUT_NAMES``)."""
-    e = _evaluate(p, d, t, x, u)
+    return _outputs_of(_evaluate(p, d, t, x, u), x)
+
+
+@njit(cache=True)
+def _outputs_of(e, x):
+    """``outputs`` from the flight condition e of the state x (none of them depends on the input)."""
     eul = euler123(x[lo.X_Q_BI])
     y = np.empty(N_OUT)
     y[lo.Y_ALTITUDE_FT] = e.altitude_ft
