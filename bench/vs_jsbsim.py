@@ -9,7 +9,7 @@ other, so that the machine's state is shared fairly:
 
 - JSBSim: ``scripts/J2461.xml`` (the J246 on LC39, 120 Hz, its own integrators) flown to 130 s of sim
   time; the loop time counts ``FGFDMExec.run`` only (the XML is loaded before).
-- aresim: the reference ascent, 128 s at 100 Hz frames (RK4 at 5 ms, bending, actuator, sensors,
+- aresim: the reference ascent, 128 s at 100 Hz frames (RK4 at 10 ms, bending, actuator, sensors,
   guidance, controller), ``aresim.flight.simulate`` after one warm-up flight.
 
 Prints each round's real-time factors, the medians and their ratio (aresim / JSBSim), and a JSON line.

@@ -120,7 +120,9 @@ class FlightCondition(NamedTuple):
                          [self.ixz_slugft2, self.iyz_slugft2, self.izz_slugft2]])
 
 
-@njit(cache=True)
+# The hot path's functions are inlined where they are called: numba passes a tuple argument as its
+# flattened fields, a few hundred words for PlantParams, which cost more per call than the arithmetic.
+@njit(cache=True, inline="always")
 def _evaluate(p, d, t, x, u):
     """Everything the derivative and the outputs share: forces, torques and flight condition.
 
@@ -213,13 +215,13 @@ def _evaluate(p, d, t, x, u):
                            xcp, math.sqrt(vrx * vrx + vry * vry + vrz * vrz), fbase, c)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def deriv(p, d, t, x, u):
     """dx/dt of the plant at time t (s) with input u held."""
     return _rates(p, d, x, u, _evaluate(p, d, t, x, u))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rates(p, d, x, u, e):
     """dx/dt from the state, the input and the flight condition e of that state."""
     xd = np.empty(N_STATE)

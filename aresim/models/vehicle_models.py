@@ -122,7 +122,7 @@ def tau_index(pm, tau):
     return i, x - i
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def search(bp, x):
     """The bracket np.interp uses for x in the increasing breakpoints bp: -1 below bp[0], len(bp) above
     the last breakpoint, else the largest j with bp[j] <= x."""
@@ -136,7 +136,7 @@ def search(bp, x):
     return _floor_index(bp, x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def interp_at(bp, fv, j, x):
     """np.interp(x, bp, fv) for the bracket j = search(bp, x), to the bit: the same cases and the same
     arithmetic, so that one search serves several tables on the same breakpoints (np.interp searches
