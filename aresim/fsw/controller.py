@@ -37,7 +37,8 @@ def initial_state(cp):
     return np.zeros(state_size(cp))
 
 
-@njit(cache=True)
+# inlined: a call would pass the gain tuple's arrays as flattened words, seven times a cycle
+@njit(cache=True, inline="always")
 def _sos(sos, z, x):
     """Run one sample through a cascade of sections; z holds 2 states per section, updated."""
     y = x
@@ -50,7 +51,7 @@ def _sos(sos, z, x):
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _gain(cp, j, t, tab, axis):
     """np.interp(t, cp.gain_t_s, tab[:, axis]) on the bracket j = search(cp.gain_t_s, t)."""
     return interp_at(cp.gain_t_s, tab[:, axis], j, t)
