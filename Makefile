@@ -4,7 +4,7 @@ STAMP := $(shell date +%Y%m%d-%H%M%S)
 RECORDINGS ?= recordings
 RUN_ARGS ?=
 
-.PHONY: run test test-latest bench venv lock proto clean
+.PHONY: run test test-latest bench venv lock proto clean fsw-c
 
 venv: .venv/.installed
 
@@ -51,6 +51,12 @@ lock:
 proto: venv
 	$(PY) -m aresim.messages.generate
 	$(PY) -m aresim.messages.generate_c
+
+# the C flight computer (fsw_c/) with cc: C99, no floating-point contraction, warnings as errors
+# (aresim/fsw/build_c.py holds the flags); the parameter block it loads: aresim export-fsw
+fsw-c: venv
+	$(PY) -m aresim.fsw.build_c --out build/fsw/aresim_fc
+	$(PY) -m aresim.cli export-fsw --out build/fsw/ares_i.fswp
 
 bench: venv
 	$(PY) bench/run_all.py

@@ -1,0 +1,26 @@
+"""``aresim export-fsw``: the C flight computer's parameter block from a vehicle data file."""
+import os
+
+from .main import UserError
+
+
+def register(sub):
+    p = sub.add_parser("export-fsw", help="write the C flight software's parameter block (gains, filters, limits)")
+    p.add_argument("--out", required=True, metavar="F", help="the block to write (fsw_c/params.h describes it)")
+    p.add_argument("--vehicle", default=None, metavar="F", help="vehicle data file (default: the Ares-I reference)")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from aresim import vehicle
+    from aresim.fsw.export_c import write_param_block
+    folder = os.path.dirname(os.path.abspath(args.out))
+    if not os.path.isdir(folder):
+        raise UserError(f"--out {args.out}: folder {folder} does not exist")
+    veh = vehicle.load(args.vehicle)
+    try:
+        n = write_param_block(veh.controller, args.out)
+    except OSError as e:
+        raise UserError(f"--out {args.out}: {e.strerror}") from None
+    print(f"aresim export-fsw: {args.out} ({n} bytes, from {os.path.basename(veh.path)})")
+    return 0

@@ -1,0 +1,112 @@
+#include "controller.h"
+
+#include <math.h>
+#include <string.h>
+
+void fsw_reset(fsw_state *s) {
+    memset(s, 0, sizeof *s);
+}
+
+double fsw_interp(double x, const double *xp, const double *fp, int n, int fp_stride) {
+    int j;
+    double slope, y;
+    if (n == 1) return fp[0];
+    if (isnan(x)) return x;
+    if (x > xp[n - 1]) return fp[(n - 1) * fp_stride];
+    if (x < xp[0]) return fp[0];
+    /* the largest j with xp[j] <= x: what numpy's guessed binary search finds */
+    j = 0;
+    while (j + 1 < n && x >= xp[j + 1]) j++;
+    if (j == n - 1 || xp[j] == x) return fp[j * fp_stride];
+    slope = (fp[(j + 1) * fp_stride] - fp[j * fp_stride]) / (xp[j + 1] - xp[j]);
+    y = slope * (x - xp[j]) + fp[j * fp_stride];
+    if (isnan(y)) {
+        y = slope * (x - xp[j + 1]) + fp[(j + 1) * fp_stride];
+        if (isnan(y) && fp[j * fp_stride] == fp[(j + 1) * fp_stride]) y = fp[j * fp_stride];
+    }
+    return y;
+}
+
+static double gain(const fsw_params *p, double t, const double (*tab)[FSW_AXES], int axis) {
+    return fsw_interp(t, p->gain_t_s, &tab[0][axis], p->n_gains, FSW_AXES);
+}
+
+/* Python's min(hi, max(lo, v)) for finite values */
+static double clamp(double v, double lo, double hi) {
+    double m = v > lo ? v : lo;
+    return hi < m ? hi : m;
+}
+
+static double sos_run(const double (*sos)[6], int n, double *z, double x) {
+    double y = x, out;
+    int s;
+    for (s = 0; s < n; s++) {
+        out = sos[s][0] * y + z[2 * s];
+        z[2 * s] = sos[s][1] * y - sos[s][4] * out + z[2 * s + 1];
+        z[2 * s + 1] = sos[s][2] * y - sos[s][5] * out;
+        y = out;
+    }
+    return y;
+}
+
+static int finite_inputs(const fsw_imu *imu, const double *q_cmd) {
+    int i;
+    if (imu == NULL || q_cmd == NULL) return 0;
+    for (i = 0; i < 4; i++)
+        if (!isfinite(imu->q_meas_bi[i]) || !isfinite(q_cmd[i])) return 0;
+    for (i = 0; i < 3; i++)
+        if (!isfinite(imu->omega_meas_b_rad_s[i])) return 0;
+    return 1;
+}
+
+/* the attitude-error quaternion of eq. 45, as aresim/models/quat.py's qerr */
+static void qerr(const double *qc, const double *q, double *out) {
+    double q1c = qc[0], q2c = qc[1], q3c = qc[2], q4c = qc[3];
+    out[0] = q4c * q[0] + q3c * q[1] - q2c * q[2] - q1c * q[3];
+    out[1] = -q3c * q[0] + q4c * q[1] + q1c * q[2] - q2c * q[3];
+    out[2] = q2c * q[0] - q1c * q[1] + q4c * q[2] - q3c * q[3];
+    out[3] = q1c * q[0] + q2c * q[1] + q3c * q[2] + q4c * q[3];
+}
+
+void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu, const double *q_cmd,
+              fsw_output *out) {
+    double qe[4], e1, e2, e3, pr, qr, rr, ki, integ, t_rcs, dy, dz;
+    int i;
+    memset(out, 0, sizeof *out);
+    if (!finite_inputs(imu, q_cmd)) {
+        out->delta_y_cmd_rad = s->last_cmd[0];
+        out->delta_z_cmd_rad = s->last_cmd[1];
+        out->t_rcs_cmd_ftlbf = s->last_cmd[2];
+        out->held = 1;
+        return;
+    }
+    qerr(q_cmd, imu->q_meas_bi, qe);
+    if (qe[3] < 0.0)  /* the same rotation, the short way round */
+        for (i = 0; i < 4; i++) qe[i] = -qe[i];
+    e1 = 2.0 * qe[0];
+    e2 = 2.0 * qe[1];
+    e3 = 2.0 * qe[2];
+    pr = imu->omega_meas_b_rad_s[0];
+    qr = imu->omega_meas_b_rad_s[1];
+    rr = imu->omega_meas_b_rad_s[2];
+    /* eq. 47-49 */
+    ki = gain(p, t_s, p->ki, 1);
+    integ = s->integral_rad_s + e2 * p->dt_s;
+    if (ki > 0.0) integ = clamp(integ, -p->int_limit_rad_s, p->int_limit_rad_s);
+    s->integral_rad_s = integ;
+    t_rcs = -gain(p, t_s, p->kp, 0) * e1 - gain(p, t_s, p->kd, 0) * pr;
+    dy = -gain(p, t_s, p->kp, 1) * e2 - ki * integ - gain(p, t_s, p->kd, 1) * qr;
+    dz = -gain(p, t_s, p->kp, 2) * e3 - gain(p, t_s, p->kd, 2) * rr;
+    dy = sos_run(p->sos_pitch, p->n_sos_pitch, s->z_pitch, dy);
+    dz = sos_run(p->sos_yaw, p->n_sos_yaw, s->z_yaw, dz);
+    dy = clamp(dy, -p->delta_max_rad, p->delta_max_rad);
+    dz = clamp(dz, -p->delta_max_rad, p->delta_max_rad);
+    t_rcs = clamp(t_rcs, -p->rcs_max_ftlbf, p->rcs_max_ftlbf);
+    out->delta_y_cmd_rad = dy;
+    out->delta_z_cmd_rad = dz;
+    out->t_rcs_cmd_ftlbf = t_rcs;
+    for (i = 0; i < 4; i++) out->q_err[i] = qe[i];
+    s->last_cmd[0] = dy;
+    s->last_cmd[1] = dz;
+    s->last_cmd[2] = t_rcs;
+}

@@ -1,0 +1,113 @@
+"""The C flight software (fsw_c/) against the Python controller: the same commands over the full
+ascent, bit for bit where the arithmetic is the same; its parameter block refused when damaged."""
+import struct
+import subprocess
+import zlib
+
+import numpy as np
+import pytest
+
+from aresim.fsw.controller import controller_step, initial_state
+from aresim.fsw.export_c import param_block
+from aresim.models import layout as lo
+
+from fsw_c_util import library, program, run_sequence
+
+
+@pytest.fixture(scope="module")
+def lib(tmp_path_factory):
+    return library(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def fc(tmp_path_factory):
+    return program(tmp_path_factory)
+
+
+def python_sequence(cp, t_s, imu, q_cmd):
+    cs = initial_state(cp)
+    out = np.zeros((t_s.size, lo.N_CMD_OUT))
+    for k in range(t_s.size):
+        cs, out[k] = controller_step(cp, cs, t_s[k], imu[k], q_cmd[k])
+    return out
+
+
+def rel_err(a, b):
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300), initial=0.0))
+
+
+def flight_inputs(f):
+    n = f.n_frames
+    return f.t_s[:n], f.imu[:n], f.q_cmd[:n]
+
+
+def test_c_step_equals_python_over_the_full_ascent(lib, veh, nominal_flight):
+    t, imu, qc = flight_inputs(nominal_flight)
+    c = run_sequence(lib, veh.controller, t, imu, qc)
+    py = nominal_flight.cmd[:nominal_flight.n_frames]
+    assert t.size == 12800
+    assert rel_err(c, py) <= 1e-12
+    assert np.array_equal(c, py)  # the same operations in the same order: the same bits
+
+
+def test_c_step_equals_python_with_the_integral_and_the_limits(lib, veh, design_wind_flight):
+    # the reference has ki = 0 and stays inside its limits: switch the integral on, tighten the limits,
+    # and hand it invalid samples, so that every branch of the step is compared
+    cp = veh.controller._replace(ki=veh.controller.ki + np.array([0.0, 0.3, 0.0]), int_limit_rad_s=2e-3,
+                                 delta_max_rad=0.01, rcs_max_ftlbf=2e5)
+    t, imu, qc = (a.copy() for a in flight_inputs(design_wind_flight))
+    imu[500:503, 2] = np.nan
+    qc[900, 0] = np.inf
+    t[7000] = 140.0  # past the last breakpoint (clamped) and on one exactly
+    t[7001] = 60.0
+    py = python_sequence(cp, t, imu, qc)
+    c = run_sequence(lib, cp, t, imu, qc)
+    assert py[500:503, lo.CMD_HELD].tolist() == [1.0] * 3 and py[900, lo.CMD_HELD] == 1.0
+    assert np.any(np.abs(py[:, lo.CMD_DELTA_Y_RAD]) == 0.01)
+    assert np.array_equal(c, py)
+
+
+def test_param_block_layout(veh):
+    b = param_block(veh.controller)
+    magic, version, zero, ng, npi, nya, payload = struct.unpack_from("<4sHHIIII", b)
+    assert (magic, version, zero, ng, npi, nya) == (b"AFSW", 1, 0, 27, 5, 5)
+    assert len(b) == 24 + payload + 4 and struct.unpack_from("<I", b, len(b) - 4)[0] == zlib.crc32(b[:-4])
+    assert struct.unpack_from("<d", b, 24)[0] == veh.controller.dt_s
+
+
+def _damaged(b):
+    wrong_version = bytearray(b)
+    wrong_version[4] = 2
+    flipped = bytearray(b)
+    flipped[100] ^= 0x10
+    return {"version": (bytes(wrong_version), "version 2, this program reads version 1"),
+            "checksum": (bytes(flipped), "checksum 0x"),
+            "length": (b[:-8], "length"),
+            "magic": (b"XXXX" + b[4:], "not a parameter block")}
+
+
+def test_damaged_param_block_is_one_line_exit_2(fc, veh, tmp_path):
+    for what, (data, said) in _damaged(param_block(veh.controller)).items():
+        f = tmp_path / f"{what}.bin"
+        f.write_bytes(data)
+        p = subprocess.run([str(fc), "--params", str(f)], capture_output=True, text=True, timeout=10)
+        assert p.returncode == 2, what
+        lines = p.stderr.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"aresim_fc: --params {f}: ") and said in lines[0], p.stderr
+        assert p.stdout == ""
+
+
+def test_bad_options_are_one_line_exit_2(fc, tmp_path):
+    for args, said in ((["--params", str(tmp_path / "none.bin")], "cannot read"),
+                       (["--listen", "127.0.0.1:1", "--bogus", "1"], "unknown option --bogus"),
+                       ([], "--params FILE is required"),
+                       (["--params", "x", "--listen", "10.1.2.3:5000"], "not on loopback"),
+                       (["--params", "x", "--stale-policy", "drift"], "hold or zero")):
+        p = subprocess.run([str(fc), *args], capture_output=True, text=True, timeout=10)
+        assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and said in p.stderr, (args, p.stderr)
+
+
+def test_library_refuses_a_damaged_block_too(lib, veh):
+    data, said = _damaged(param_block(veh.controller))["checksum"]
+    with pytest.raises(ValueError, match="checksum"):
+        run_sequence(lib, veh.controller, np.zeros(1), np.zeros((1, 7)), np.zeros((1, 4)), block=data)
