@@ -187,6 +187,8 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None, ctl_used=Non
                        "stale_inputs": rep.get("stale_inputs", 0),
                        "rejected": sum(rep.get("rejected", {}).values()), "cpu_s": rep.get("cpu_s"),
                        "sched": rep.get("sched")}
+        if rep.get("fc_link"):  # a flight-computer bridge: its UDP link and the computer's compute time
+            nodes[name]["fc_link"] = rep["fc_link"]
         if wait:
             nodes[name].update({"input_wait_p50_ms": _ms(wait, "p50"), "input_wait_p99_ms": _ms(wait, "p99")})
         if floor is not None and rep.get("rate_hz"):
@@ -228,6 +230,24 @@ def _f(v, w=7, d=3):
     return f"{'-':>{w}}" if v is None else f"{v:{w}.{d}f}"
 
 
+def fc_link_lines(rep):
+    """The flight-computer links of the report (bridge nodes), as text."""
+    lines = []
+    for name, n in rep["nodes"].items():
+        li = n.get("fc_link")
+        if not li:
+            continue
+        lines += ["", f"flight-computer link of {name} (udp {li['address']}): {li['cycles']} cycles, {li['replies']} replies, "
+                      f"lost {li['lost']}, late {li['late']}, duplicate {li['duplicate']}, corrupt {li['corrupt']}; "
+                      f"the computer refused {li['fc_rejected']}, saw {li['fc_repeats']} repeats; "
+                      f"stale policy {li['link_policy_cycles']} cycles",
+                  f"  {'(ms)':<22}{'p50':>9}{'p99':>9}{'max':>9}"]
+        for key, what in (("rtt", "round trip"), ("transport", "transport (rtt - cmp)"),
+                          ("rtt_jitter", "jitter |d rtt|"), ("fc_compute", "computer's compute")):
+            lines.append(f"  {what:<22}{_f(li[f'{key}_p50_ms'], 9)}{_f(li[f'{key}_p99_ms'], 9)}{_f(li[f'{key}_max_ms'], 9)}")
+    return lines
+
+
 def table(rep):
     """The report as text tables."""
     lines = [f"timing over {rep['duration_s']:g} s (realtime clock)", "",
@@ -250,6 +270,7 @@ def table(rep):
                   f"{e['n']} frames): p50 {_f(e['p50'], 0)} ms, p99 {_f(e['p99'], 0)} ms, max {_f(e['max'], 0)} ms"
                   + (f"; at the observer p50 {_f(e['observer_p50'], 0)} p99 {_f(e['observer_p99'], 0)} ms"
                      if e.get("observer_p50") is not None and e["observer_p50"] != e["p50"] else "")]
+    lines += fc_link_lines(rep)
     fl = rep.get("floor")
     over = {n: (v["overruns"], v["overruns_in_machine_stalls"]) for n, v in rep["nodes"].items()
             if v.get("overruns") and "overruns_in_machine_stalls" in v}

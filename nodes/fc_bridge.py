@@ -1,0 +1,232 @@
+"""Flight-computer bridge node: in the controller's place in the graph, it carries what a flight
+computer sees (``ares/sensors/imu``, ``ares/guidance/command``) to an external computer over the
+UDP link of ``aresim.nodes.fc_link`` and publishes its replies on ``ares/control/command``.
+
+By default it starts the C flight computer (``fsw_c/``, built with cc when missing) as its own child,
+with the parameter block exported from the run's vehicle data; with ``--fc-address`` it talks to a
+computer that is already running (a board on another address needs ``--allow-network``).
+
+lockstep: cycle k once imu_k (and guidance_k every guidance_every frames) are in; it waits for the
+reply, sending the cycle again every ``--resend-ms`` (the computer answers a repeated cycle with the
+same reply), and stops with an error naming the link after ``--link-timeout-s``. realtime: at its
+tick, from the newest inputs held (stale ones counted, the computer applies the stale-sensor
+policy to their age); without a valid reply by ``--reply-timeout-ms`` (never past the next deadline)
+the bridge holds the last command, and once the link has been silent for more than
+``--stale-limit`` cycles it applies ``--stale-policy`` itself (zero centres the gimbal).
+
+Run by the launcher as ``python -m aresim.nodes.fc_bridge [--fc-program F | --fc-address H:P] ...``.
+"""
+import argparse
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+from aresim.argtypes import non_negative, positive
+from aresim.messages.types import GUIDANCE_COMMAND, IMU, encode
+
+from . import controller as ctl
+from .common import LaunchContext, load_vehicle, run_node, say
+from .fc_link import Impairment, Link, parse_address
+
+INPUTS = ctl.INPUTS
+OUTPUTS = ctl.OUTPUTS
+nominal_rate_hz = ctl.nominal_rate_hz
+_COMMAND_FIELDS = ("delta_y_cmd_rad", "delta_z_cmd_rad", "t_rcs_cmd_ftlbf")
+
+
+def _wire(mt, m):
+    """The contract's bytes of a received message (the receipt time the runtime adds is not part of it)."""
+    return b"" if m is None else encode(mt, {k: v for k, v in m.items() if not k.startswith("_")})
+
+
+def start_computer(program, params_path, stale_limit, stale_policy, timeout_s=10.0):
+    """Start the flight computer on a free loopback port; returns (process, (host, port))."""
+    proc = subprocess.Popen([str(program), "--params", str(params_path), "--listen", "127.0.0.1:0",
+                             "--stale-limit", str(stale_limit), "--stale-policy", stale_policy],
+                            stdout=subprocess.PIPE, text=True)
+    box = []
+    reader = threading.Thread(target=lambda: box.append(proc.stdout.readline()), daemon=True)
+    reader.start()
+    reader.join(timeout_s)
+    line = box[0].strip() if box else ""
+    if not line.startswith("aresim_fc: listening "):
+        proc.kill()
+        raise SystemExit(f"[fc_bridge] the flight computer {program} did not start "
+                         f"(exit {proc.wait()}; it printed {line!r})")
+    return proc, parse_address(line.rsplit(" ", 1)[1], what="the flight computer's address")
+
+
+class Bridge(ctl.Controller):
+    name = "fc_bridge"
+
+    def __init__(self, veh, a, impairment=None):
+        super().__init__(veh, a.rate_hz, a.phase_ms, a.stale_limit, a.stale_policy, a.input_wait_ms)
+        self.opts = a
+        self.impairment = impairment or Impairment(a.link_drop, a.link_corrupt, a.link_duplicate, a.link_seed)
+        self.proc = None
+        self.link = None
+        self.last_cmd = None       # the newest valid command, held when a reply does not come
+        self.silent = 0            # consecutive cycles without a valid reply
+        self.link_policy_cycles = 0
+        self._last_note = -1e9
+        self._next_deadline_ns = None  # realtime: the reply is never awaited past it
+
+    def warmup(self):
+        a = self.opts
+        if a.fc_address:
+            address = parse_address(a.fc_address, a.allow_network)
+        else:
+            address = self._start_own_computer()
+        self.link = Link(address, "0.0.0.0" if a.allow_network else "127.0.0.1", self.impairment)
+
+    def _start_own_computer(self):
+        from aresim.fsw.build_c import BuildError, build_program
+        from aresim.fsw.export_c import write_param_block
+        program = Path(self.opts.fc_program)
+        if not program.exists():
+            try:
+                build_program(program)
+            except BuildError as e:
+                raise SystemExit(f"[fc_bridge] --fc-program {program} is missing and cannot be built: {e}") from None
+        self._tmp = tempfile.TemporaryDirectory(prefix="aresim-fc-")
+        params = Path(self._tmp.name) / "params.fswp"
+        write_param_block(self.cp, params)
+        self.proc, address = start_computer(program, params, self.stale_limit, self.stale_policy)
+        return address
+
+    def await_inputs(self, k, next_deadline_ns):
+        self._next_deadline_ns = next_deadline_ns
+        super().await_inputs(k, next_deadline_ns)
+
+    # inputs: the messages themselves are held, to travel on the link in the contract's encoding
+    def on_imu(self, m):
+        self._hold("imu", m["frame"], m)
+        if self._want is not None and m["frame"] >= self._want:
+            self._arrived.set()
+
+    def on_guidance(self, m):
+        self._hold("guidance", m["frame"], m)
+
+    def control_frame(self, k, imu, guidance=None):
+        """lockstep: cycle k from its messages; waits for the reply (resending), or fails naming the link."""
+        if guidance is not None:
+            self.latest["guidance"] = (guidance["frame"], guidance)
+        g = self.latest.get("guidance")
+        data = (_wire(IMU, imu), _wire(GUIDANCE_COMMAND, g[1] if g else None))
+        self.link.send_cycle(k, *data)
+        end = time.monotonic_ns() + round(self.opts.link_timeout_s * 1e9)
+        resend_ns = round(self.opts.resend_ms * 1e6)
+        while True:
+            now = time.monotonic_ns()
+            if now >= end:
+                raise SystemExit(f"[fc_bridge] flight-computer link {self.link.name}: no valid reply to cycle {k} "
+                                 f"in {self.opts.link_timeout_s:g} s ({self.link.counts['resent']} cycles resent)")
+            cmd = self.link.await_reply(k, min(end, now + resend_ns))
+            if cmd is not None:
+                return self._publish(k, cmd)
+            self.link.resend(k, *data)
+
+    def tick(self, k):
+        """realtime: cycle k from the newest inputs held."""
+        imu, g = self.latest.get("imu"), self.latest.get("guidance")
+        if imu is None or imu[0] != k:
+            self.stale["imu"] += 1
+        if g is None or g[0] != k - k % self.every:
+            self.stale["guidance"] += 1
+        self.link.drain(k)
+        self.link.send_cycle(k, _wire(IMU, imu[1] if imu else None), _wire(GUIDANCE_COMMAND, g[1] if g else None))
+        limit = time.monotonic_ns() + round(self.opts.reply_timeout_ms * 1e6)
+        if self._next_deadline_ns is not None:
+            limit = min(limit, self._next_deadline_ns - 500_000)
+        cmd = self.link.await_reply(k, limit)
+        if cmd is None:
+            self.link.counts["lost"] += 1
+            return self._publish(k, self._fallback(k), valid=False)
+        self._publish(k, cmd)
+
+    def _fallback(self, k):
+        """The command of a cycle without a valid reply: the last one held, or after stale_limit silent
+        cycles, the stale policy's (said on stderr once a second)."""
+        self.silent += 1
+        cmd = dict(self.last_cmd) if self.last_cmd is not None else {f: 0.0 for f in _COMMAND_FIELDS}
+        cmd.update({"t_s": k * self.dt, "frame": k, "q_err": [0.0, 0.0, 0.0, 0.0], "held": 1, "imu_frame": -1})
+        if self.silent > self.stale_limit:
+            self.link_policy_cycles += 1
+            if self.stale_policy == "zero":
+                cmd.update({f: 0.0 for f in _COMMAND_FIELDS})
+            now = time.monotonic()
+            if now - self._last_note > 1.0:
+                self._last_note = now
+                say(self.name, f"flight-computer link {self.link.name}: no reply for {self.silent} cycles at frame {k} "
+                               f"(limit {self.stale_limit}): {'zeroing' if self.stale_policy == 'zero' else 'holding'} "
+                               f"the gimbal command ({self.link_policy_cycles} cycles so far)")
+        return cmd
+
+    def _publish(self, k, cmd, valid=True):
+        if valid:
+            self.last_cmd, self.silent = cmd, 0
+        m = dict(cmd)
+        m.update(self.pub.header(k * self.dt, k))
+        self.pub.put(m)
+        self.rt.frame, self.rt.t_s = k, m["t_s"]
+        self.rt.cycles += 1
+        self.k = k + 1
+
+    def report(self):
+        """The controller's report, and the link's (the flight is over: the computer is told to leave)."""
+        rep = super().report()
+        self.link.stop()
+        if self.proc is not None:
+            try:
+                self.proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        rep["fc_link"] = dict(self.link.report(), link_policy_cycles=self.link_policy_cycles)
+        return rep
+
+
+def build_parser():
+    p = ctl.build_parser()
+    p.prog = "python -m aresim.nodes.fc_bridge"
+    p.description = __doc__.split("\n")[0]
+    p.add_argument("--fc-program", default=str(Path(__file__).resolve().parent.parent / "build" / "fsw" / "aresim_fc"),
+                   help="the flight computer to start (default build/fsw/aresim_fc, built with cc when missing)")
+    p.add_argument("--fc-address", default=None, metavar="IPV4:PORT",
+                   help="talk to a flight computer already running there instead of starting one")
+    p.add_argument("--allow-network", action="store_true", help="allow a flight computer off loopback")
+    p.add_argument("--reply-timeout-ms", type=positive, default=3.0,
+                   help="realtime: how long a cycle waits for its reply (never past the next deadline)")
+    p.add_argument("--resend-ms", type=positive, default=20.0, help="lockstep: send a cycle again after this long")
+    p.add_argument("--link-timeout-s", type=positive, default=10.0,
+                   help="lockstep: no valid reply for this long is an error naming the link")
+    for what in ("drop", "corrupt", "duplicate"):
+        p.add_argument(f"--link-{what}", type=_probability, default=0.0,
+                       help=f"impair the link: probability that a datagram is {what}{'ped' if what == 'drop' else 'd'}")
+    p.add_argument("--link-seed", type=int, default=1, help="seed of the impairment draws")
+    return p
+
+
+def _probability(text):
+    v = non_negative(text)
+    if v > 1.0:
+        raise argparse.ArgumentTypeError(f"must be at most 1, got {text!r}")
+    return v
+
+
+def main(argv=None):
+    a = build_parser().parse_args(argv)
+    veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
+    try:
+        if a.fc_address:
+            parse_address(a.fc_address, a.allow_network)
+        bridge = Bridge(veh, a)
+    except ValueError as e:
+        raise SystemExit(f"[fc_bridge] {e}") from None
+    run_node(bridge)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

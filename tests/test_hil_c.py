@@ -1,0 +1,63 @@
+"""launch/hil.toml: the node set with the C flight computer in the controller's place, on the UDP link.
+In lockstep its flight equals the in-process run (``aresim run``) bit for bit, with and without an
+impaired link; in realtime ``aresim timing`` reports the link. Built with cc (skipped without it)."""
+import json
+import re
+
+from aresim.launch.verify import compare, recorded_messages, reference_messages
+
+from fsw_c_util import need_cc
+from hil_util import ROOT
+from test_launch import Launch
+
+CI_DURATION_S = 20.0
+
+
+def hil_file(tmp_path, fc=None, extra=()):
+    """launch/hil.toml, its bridge's args extended (and pointed at the computer built for the test)."""
+    text = (ROOT / "launch" / "hil.toml").read_text()
+    args = ["--input-wait-ms", "5", "--reply-timeout-ms", "3", *extra] + (["--fc-program", str(fc)] if fc else [])
+    text, n = re.subn(r'args = \["--input-wait-ms", "5", "--reply-timeout-ms", "3"\]', "args = " + json.dumps(args), text)
+    assert n == 1
+    path = tmp_path / "hil.toml"
+    path.write_text(text)
+    return path
+
+
+def fly(tmp_path, duration_s, veh, ref, extra=()):
+    need_cc()
+    from aresim.fsw.build_c import build_program
+    fc = build_program(tmp_path / "aresim_fc")
+    rec = tmp_path / "hil.mcap"
+    la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc, extra)), "--clock", "lockstep",
+                "--duration", str(duration_s), "--record", str(rec))
+    rc = la.wait()
+    assert rc == 0, la.text()
+    res = compare(recorded_messages(rec), reference_messages(veh, ref))
+    return res, la.summary_json()
+
+
+def test_lockstep_with_the_c_computer_equals_aresim_run(tmp_path, veh, nominal_flight):
+    from aresim.flight import simulate
+    res, s = fly(tmp_path, CI_DURATION_S, veh, simulate(veh, CI_DURATION_S))
+    n = round(CI_DURATION_S * 100)
+    for key, r in res.items():
+        assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
+    assert res["ares/control/command"]["compared"] == n
+    link = s["nodes"]["fc_bridge"]["fc_link"]
+    assert (link["cycles"], link["replies"], link["lost"], link["corrupt"], link["resent"]) == (n, n, 0, 0, 0)
+
+
+def test_lockstep_through_an_impaired_link_is_still_the_same_flight(tmp_path, veh):
+    """5 % of the datagrams lost, 5 % corrupted, 5 % duplicated, both ways: the bridge resends, the
+    computer answers a repeated cycle with its reply, every fault is counted, the flight is unchanged."""
+    from aresim.flight import simulate
+    res, s = fly(tmp_path, 5.0, veh, simulate(veh, 5.0),
+                 ("--link-drop", "0.05", "--link-corrupt", "0.05", "--link-duplicate", "0.05", "--resend-ms", "5"))
+    assert all(r["identical"] and r["missing"] == 0 for r in res.values()), res
+    link = s["nodes"]["fc_bridge"]["fc_link"]
+    inj = link["injected"]
+    assert min(inj.values()) > 10, inj
+    assert link["resent"] > 0 and link["fc_repeats"] > 0 and link["duplicate"] > 0
+    assert link["fc_rejected"] + link["corrupt"] == inj["corrupted"] and link["lost"] == 0
+    assert link["replies"] == link["cycles"] == 500
