@@ -17,6 +17,7 @@ the bridge holds the last command, and once the link has been silent for more th
 Run by the launcher as ``python -m aresim.nodes.fc_bridge [--fc-program F | --fc-address H:P] ...``.
 """
 import argparse
+import os
 import subprocess
 import sys
 import tempfile
@@ -96,6 +97,20 @@ class Bridge(ctl.Controller):
         write_param_block(self.cp, params)
         self.proc, address = start_computer(program, params, self.stale_limit, self.stale_policy)
         return address
+
+    def setup(self, rt):
+        super().setup(rt)
+        self._share_scheduling(rt.rt_sched)
+
+    def _share_scheduling(self, sched):
+        """Under SCHED_FIFO, the computer one priority above the bridge's process, as the tick loop
+        (it was started before the bridge's own switch, and it only runs while the tick waits for it)."""
+        if self.proc is None or not sched.startswith("SCHED_FIFO"):
+            return
+        try:
+            os.sched_setscheduler(self.proc.pid, os.SCHED_FIFO, os.sched_param(int(sched.split()[1]) + 1))
+        except OSError as e:
+            say(self.name, f"the flight computer stays on the ordinary scheduler ({e})")
 
     def await_inputs(self, k, next_deadline_ns):
         self._next_deadline_ns = next_deadline_ns
@@ -188,10 +203,24 @@ class Bridge(ctl.Controller):
         return rep
 
 
+class _Parser(argparse.ArgumentParser):
+    """The options, and the address against --allow-network (so that the launcher's check of a launch
+    file's args refuses a computer off loopback before any process starts)."""
+
+    def parse_args(self, args=None, namespace=None):
+        a = super().parse_args(args, namespace)
+        if a.fc_address:
+            try:
+                parse_address(a.fc_address, a.allow_network)
+            except ValueError as e:
+                self.error(str(e))
+        return a
+
+
 def build_parser():
-    p = ctl.build_parser()
-    p.prog = "python -m aresim.nodes.fc_bridge"
-    p.description = __doc__.split("\n")[0]
+    """The controller's options and the link's."""
+    p = _Parser(prog="python -m aresim.nodes.fc_bridge", description=__doc__.split("\n")[0],
+                parents=[ctl.build_parser()], conflict_handler="resolve")
     p.add_argument("--fc-program", default=str(Path(__file__).resolve().parent.parent / "build" / "fsw" / "aresim_fc"),
                    help="the flight computer to start (default build/fsw/aresim_fc, built with cc when missing)")
     p.add_argument("--fc-address", default=None, metavar="IPV4:PORT",
@@ -220,8 +249,6 @@ def main(argv=None):
     a = build_parser().parse_args(argv)
     veh, _d = load_vehicle(LaunchContext(), a.vehicle, None)
     try:
-        if a.fc_address:
-            parse_address(a.fc_address, a.allow_network)
         bridge = Bridge(veh, a)
     except ValueError as e:
         raise SystemExit(f"[fc_bridge] {e}") from None

@@ -143,17 +143,17 @@ class Link:
                 data = self.sock.recv(MAX_BYTES)
             except (socket.timeout, BlockingIOError):
                 return None
-            rx = time.monotonic_ns()
-            if self.imp.active:  # the return direction is impaired too
-                got = self.imp.apply(data)
-                if not got:
-                    continue
-                data = got[0]
-            cmd = self._check(data, frame, rx)
+            cmd = self._arrived(data, frame, time.monotonic_ns())
             if cmd is not None:
                 return cmd
 
-    def _check(self, data, frame, rx):
+    def _arrived(self, data, frame, rx):
+        """The command in a datagram received while cycle frame is open, or None (counted)."""
+        if self.imp.active:  # the return direction is impaired too
+            got = self.imp.apply(data)
+            if not got:
+                return None
+            data = got[0]
         p = unpack(data)
         if p is None or p.kind != KIND_COMMAND:
             self.counts["corrupt"] += 1
@@ -180,8 +180,17 @@ class Link:
         return cmd
 
     def drain(self, frame):
-        """Count what is already queued (replies that came after their cycle was given up)."""
-        self.await_reply(frame, time.monotonic_ns())
+        """Count what is already queued before cycle frame is sent (replies that came after their
+        cycle was given up, duplicates); returns how many datagrams were read."""
+        n = 0
+        self.sock.settimeout(0.0)
+        while True:
+            try:
+                data = self.sock.recv(MAX_BYTES)
+            except (BlockingIOError, InterruptedError):
+                return n
+            n += 1
+            self._arrived(data, frame, time.monotonic_ns())
 
     def stop(self):
         try:

@@ -155,3 +155,19 @@ def test_bridge_options_are_checked(veh):
             fc_bridge.main(args)
         assert e.value.code == 2 or "not on loopback" in str(e.value.code)
     np.testing.assert_equal(fc_bridge.INPUTS, ctl.INPUTS)
+
+
+def test_late_replies_are_counted_and_not_used(fc, veh, nominal_flight):
+    """A reply that comes after its cycle was given up (here every one: a 1 us reply timeout) is
+    counted late at the next cycle and never published; the bridge publishes its held command."""
+    import time
+    br = logic(fc_bridge.Bridge, veh, "--fc-program", str(fc), "--reply-timeout-ms", "0.001")
+    for k in range(50):
+        feed((br,), nominal_flight, k)
+        br.tick(k)
+        time.sleep(0.005)  # the reply arrives meanwhile
+    rep = br.report()["fc_link"]
+    assert rep["lost"] + rep["replies"] == 50 and rep["lost"] >= 45
+    assert rep["late"] >= rep["lost"] - 2 and rep["duplicate"] == 0
+    assert all(m["held"] == 1 and m["imu_frame"] == -1 for m in br.pub.sent if m["frame"] < 50 and
+               m["frame"] not in br.link.answered)

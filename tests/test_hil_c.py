@@ -61,3 +61,41 @@ def test_lockstep_through_an_impaired_link_is_still_the_same_flight(tmp_path, ve
     assert link["resent"] > 0 and link["fc_repeats"] > 0 and link["duplicate"] > 0
     assert link["fc_rejected"] + link["corrupt"] == inj["corrupted"] and link["lost"] == 0
     assert link["replies"] == link["cycles"] == 500
+
+
+def test_a_computer_started_by_the_user_on_its_own_address(tmp_path, veh):
+    """--fc-address: the bridge talks to a computer it did not start (as a board on the rig's network
+    would be, here on loopback), from a block written by aresim export-fsw."""
+    import subprocess
+    import sys
+    from aresim.flight import simulate
+    from aresim.fsw.build_c import build_program
+    need_cc()
+    fc = build_program(tmp_path / "aresim_fc")
+    block = tmp_path / "ares_i.fswp"
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "export-fsw", "--out", str(block)], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    board = subprocess.Popen([str(fc), "--params", str(block)], stdout=subprocess.PIPE, text=True)
+    try:
+        address = board.stdout.readline().strip().rsplit(" ", 1)[1]
+        rec = tmp_path / "ext.mcap"
+        la = Launch(tmp_path, "--config", str(hil_file(tmp_path, None, ("--fc-address", address))),
+                    "--duration", "2", "--record", str(rec))
+        assert la.wait() == 0, la.text()
+        res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, 2.0)))
+        assert all(r["identical"] and r["missing"] == 0 for r in res.values()), res
+        assert board.wait(10) == 0  # told to leave at the end of the flight
+    finally:
+        if board.poll() is None:
+            board.kill()
+
+
+def test_a_computer_off_loopback_is_refused_before_any_process_starts(tmp_path):
+    import subprocess
+    import sys
+    path = hil_file(tmp_path, None, ("--fc-address", "192.168.7.2:5000"))
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--config", str(path), "--check"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert "node 'fc_bridge': args: --fc-address 192.168.7.2:5000 is not on loopback" in p.stderr
