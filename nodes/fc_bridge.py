@@ -81,7 +81,7 @@ class Bridge(ctl.Controller):
             address = parse_address(a.fc_address, a.allow_network)
         else:
             address = self._start_own_computer()
-        self.link = Link(address, "0.0.0.0" if a.allow_network else "127.0.0.1", self.impairment)
+        self.link = Link(address, "0.0.0.0" if a.allow_network else "127.0.0.1", self.impairment, a.spin_us)
 
     def _start_own_computer(self):
         from aresim.fsw.build_c import BuildError, build_program
@@ -228,6 +228,8 @@ def build_parser():
     p.add_argument("--allow-network", action="store_true", help="allow a flight computer off loopback")
     p.add_argument("--reply-timeout-ms", type=positive, default=3.0,
                    help="realtime: how long a cycle waits for its reply (never past the next deadline)")
+    p.add_argument("--spin-us", type=non_negative, default=0.0,
+                   help="poll for the reply this long before sleeping on the socket (saves a wake-up, costs CPU)")
     p.add_argument("--resend-ms", type=positive, default=20.0, help="lockstep: send a cycle again after this long")
     p.add_argument("--link-timeout-s", type=positive, default=10.0,
                    help="lockstep: no valid reply for this long is an error naming the link")

@@ -103,8 +103,9 @@ class Impairment:
 class Link:
     """The bridge's end: a UDP socket, the cycle sent, the reply awaited and checked."""
 
-    def __init__(self, address, bind_host="127.0.0.1", impairment=None):
+    def __init__(self, address, bind_host="127.0.0.1", impairment=None, spin_us=0.0):
         self.address = address
+        self.spin_ns = round(spin_us * 1e3)  # poll for the reply this long before sleeping on the socket
         self.name = f"udp {address[0]}:{address[1]}"
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((bind_host, 0))
@@ -134,14 +135,18 @@ class Link:
     def await_reply(self, frame, deadline_ns):
         """The decoded command of cycle frame, or None at the monotonic deadline; everything else
         received meanwhile is counted and dropped."""
+        spin_end = time.monotonic_ns() + self.spin_ns
         while True:
-            left = deadline_ns - time.monotonic_ns()
+            now = time.monotonic_ns()
+            left = deadline_ns - now
             if left <= 0:
                 return None
-            self.sock.settimeout(left * 1e-9)
+            self.sock.settimeout(0.0 if now < spin_end else left * 1e-9)
             try:
                 data = self.sock.recv(MAX_BYTES)
-            except (socket.timeout, BlockingIOError):
+            except BlockingIOError:
+                continue
+            except socket.timeout:
                 return None
             cmd = self._arrived(data, frame, time.monotonic_ns())
             if cmd is not None:

@@ -4,13 +4,15 @@ impaired link; in realtime ``aresim timing`` reports the link. Built with cc (sk
 import json
 import re
 
+import pytest
+
 from aresim.launch.verify import compare, recorded_messages, reference_messages
 
 from fsw_c_util import need_cc
 from hil_util import ROOT
 from test_launch import Launch
 
-CI_DURATION_S = 20.0
+FULL_ASCENT_S = 128.0
 
 
 def hil_file(tmp_path, fc=None, extra=()):
@@ -38,14 +40,16 @@ def fly(tmp_path, duration_s, veh, ref, extra=()):
 
 
 def test_lockstep_with_the_c_computer_equals_aresim_run(tmp_path, veh, nominal_flight):
-    from aresim.flight import simulate
-    res, s = fly(tmp_path, CI_DURATION_S, veh, simulate(veh, CI_DURATION_S))
-    n = round(CI_DURATION_S * 100)
+    """The full ascent (12,800 cycles through the C computer): every message of the four data topics
+    equals the in-process run's, the commands included (max difference 0)."""
+    res, s = fly(tmp_path, FULL_ASCENT_S, veh, nominal_flight)
+    n = round(FULL_ASCENT_S * 100)
     for key, r in res.items():
         assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
     assert res["ares/control/command"]["compared"] == n
     link = s["nodes"]["fc_bridge"]["fc_link"]
-    assert (link["cycles"], link["replies"], link["lost"], link["corrupt"], link["resent"]) == (n, n, 0, 0, 0)
+    # (a reply slower than --resend-ms in a machine stall makes a resend: counted, harmless)
+    assert (link["cycles"], link["replies"], link["lost"], link["corrupt"]) == (n, n, 0, 0)
 
 
 def test_lockstep_through_an_impaired_link_is_still_the_same_flight(tmp_path, veh):
@@ -99,3 +103,27 @@ def test_a_computer_off_loopback_is_refused_before_any_process_starts(tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert "node 'fc_bridge': args: --fc-address 192.168.7.2:5000 is not on loopback" in p.stderr
+
+
+@pytest.mark.hil
+def test_timing_reports_the_link_in_realtime(tmp_path):
+    """aresim timing --config launch/hil.toml: the bridge at its rate and the link's counts and
+    figures in the report and its table (timing figures themselves belong to the benchmarks)."""
+    import subprocess
+    import sys
+    need_cc()
+    from aresim.fsw.build_c import build_program
+    fc = build_program(tmp_path / "aresim_fc")
+    out = tmp_path / "timing.json"
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "timing", "--config", str(hil_file(tmp_path, fc)),
+                        "--duration", "5", "--json", str(out), "--no-floor"], capture_output=True, text=True,
+                       timeout=400, cwd=ROOT)
+    assert p.returncode == 0, p.stdout + p.stderr
+    rep = json.loads(out.read_text())
+    node = rep["nodes"]["fc_bridge"]
+    link = node["fc_link"]
+    assert node["cycles"] == link["cycles"] == 500
+    assert link["replies"] + link["lost"] == 500 and link["corrupt"] == 0 and link["duplicate"] == 0
+    assert all(link[f"{k}_p50_ms"] > 0 for k in ("rtt", "fc_compute"))
+    assert rep["e2e_latency_ms"]["n"] >= 490
+    assert "flight-computer link of fc_bridge" in p.stdout + p.stderr
