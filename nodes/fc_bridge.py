@@ -29,12 +29,13 @@ from aresim.argtypes import non_negative, positive
 from aresim.messages.types import GUIDANCE_COMMAND, IMU, encode
 
 from . import controller as ctl
-from .common import LaunchContext, load_vehicle, run_node, say
+from .common import LaunchContext, Stop, load_vehicle, run_node, say
 from .fc_link import Impairment, Link, parse_address
 
 INPUTS = ctl.INPUTS
 OUTPUTS = ctl.OUTPUTS
 nominal_rate_hz = ctl.nominal_rate_hz
+DEFAULT_PROGRAM = Path(__file__).resolve().parent.parent / "build" / "fsw" / "aresim_fc"
 _COMMAND_FIELDS = ("delta_y_cmd_rad", "delta_z_cmd_rad", "t_rcs_cmd_ftlbf")
 
 
@@ -86,12 +87,12 @@ class Bridge(ctl.Controller):
     def _start_own_computer(self):
         from aresim.fsw.build_c import BuildError, build_program
         from aresim.fsw.export_c import write_param_block
-        program = Path(self.opts.fc_program)
-        if not program.exists():
+        program = Path(self.opts.fc_program or DEFAULT_PROGRAM)
+        if not program.exists():  # only the default: an explicit one is checked with the options
             try:
                 build_program(program)
             except BuildError as e:
-                raise SystemExit(f"[fc_bridge] --fc-program {program} is missing and cannot be built: {e}") from None
+                raise SystemExit(f"[fc_bridge] {program} is missing and cannot be built: {e}") from None
         self._tmp = tempfile.TemporaryDirectory(prefix="aresim-fc-")
         params = Path(self._tmp.name) / "params.fswp"
         write_param_block(self.cp, params)
@@ -136,13 +137,29 @@ class Bridge(ctl.Controller):
         resend_ns = round(self.opts.resend_ms * 1e6)
         while True:
             now = time.monotonic_ns()
-            if now >= end:
-                raise SystemExit(f"[fc_bridge] flight-computer link {self.link.name}: no valid reply to cycle {k} "
-                                 f"in {self.opts.link_timeout_s:g} s ({self.link.counts['resent']} cycles resent)")
+            gone = self._computer_gone()
+            if now >= end or gone:
+                self._fail(f"flight-computer link {self.link.name}: "
+                           + (gone or f"no valid reply to cycle {k} in {self.opts.link_timeout_s:g} s "
+                                      f"({self.link.counts['resent']} cycles resent)"))
             cmd = self.link.await_reply(k, min(end, now + resend_ns))
             if cmd is not None:
                 return self._publish(k, cmd)
             self.link.resend(k, *data)
+
+    def _computer_gone(self):
+        """What happened to the computer this bridge started, if it is no longer running (else None)."""
+        if self.proc is None or self.proc.poll() is None:
+            return None
+        code = self.proc.returncode
+        how = f"killed by signal {-code}" if code < 0 else f"exit status {code}"
+        return f"the flight computer (pid {self.proc.pid}) has left ({how})"
+
+    def _fail(self, text):
+        """Leave with an error named in one line (the runtime exits with status 1)."""
+        say(self.name, text)
+        self.rt.fatal = RuntimeError(text)
+        raise Stop()
 
     def tick(self, k):
         """realtime: cycle k from the newest inputs held."""
@@ -159,6 +176,9 @@ class Bridge(ctl.Controller):
         cmd = self.link.await_reply(k, limit)
         if cmd is None:
             self.link.counts["lost"] += 1
+            gone = self._computer_gone() if self.silent == self.stale_limit else None
+            if gone:  # not a link that drops: the rig has lost its computer (the launcher names the node)
+                self._fail(f"flight-computer link {self.link.name}: {gone}")
             return self._publish(k, self._fallback(k), valid=False)
         self._publish(k, cmd)
 
@@ -209,6 +229,8 @@ class _Parser(argparse.ArgumentParser):
 
     def parse_args(self, args=None, namespace=None):
         a = super().parse_args(args, namespace)
+        if a.fc_program and not os.access(a.fc_program, os.X_OK):
+            self.error(f"--fc-program {a.fc_program}: no such program (make fsw-c builds build/fsw/aresim_fc)")
         if a.fc_address:
             try:
                 parse_address(a.fc_address, a.allow_network)
@@ -221,7 +243,7 @@ def build_parser():
     """The controller's options and the link's."""
     p = _Parser(prog="python -m aresim.nodes.fc_bridge", description=__doc__.split("\n")[0],
                 parents=[ctl.build_parser()], conflict_handler="resolve")
-    p.add_argument("--fc-program", default=str(Path(__file__).resolve().parent.parent / "build" / "fsw" / "aresim_fc"),
+    p.add_argument("--fc-program", default=None, metavar="F",
                    help="the flight computer to start (default build/fsw/aresim_fc, built with cc when missing)")
     p.add_argument("--fc-address", default=None, metavar="IPV4:PORT",
                    help="talk to a flight computer already running there instead of starting one")

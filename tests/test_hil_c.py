@@ -95,14 +95,38 @@ def test_a_computer_started_by_the_user_on_its_own_address(tmp_path, veh):
             board.kill()
 
 
-def test_a_computer_off_loopback_is_refused_before_any_process_starts(tmp_path):
+@pytest.mark.parametrize("args, said", [
+    (("--fc-address", "192.168.7.2:5000"), "--fc-address 192.168.7.2:5000 is not on loopback"),
+    (("--fc-program", "/nonexistent/aresim_fc"), "--fc-program /nonexistent/aresim_fc: no such program"),
+    (("--link-drop", "2"), "argument --link-drop: must be at most 1"),
+])
+def test_bad_link_options_are_refused_before_any_process_starts(tmp_path, args, said):
     import subprocess
     import sys
-    path = hil_file(tmp_path, None, ("--fc-address", "192.168.7.2:5000"))
+    path = hil_file(tmp_path, None, args)
     p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--config", str(path), "--check"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
-    assert "node 'fc_bridge': args: --fc-address 192.168.7.2:5000 is not on loopback" in p.stderr
+    assert f"node 'fc_bridge': args: {said}" in p.stderr, p.stderr
+
+
+def test_lockstep_without_an_answer_fails_naming_the_link(tmp_path):
+    """Nothing listens at --fc-address: after --link-timeout-s the bridge says which link and cycle,
+    and the launch fails naming the node."""
+    import socket
+    quiet = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    quiet.bind(("127.0.0.1", 0))  # a port that takes the datagrams and never answers
+    port = quiet.getsockname()[1]
+    try:
+        la = Launch(tmp_path, "--config", str(hil_file(tmp_path, None, ("--fc-address", f"127.0.0.1:{port}",
+                                                                        "--link-timeout-s", "1"))),
+                    "--duration", "2")
+        assert la.wait(120) == 1
+    finally:
+        quiet.close()
+    log = la.text()
+    assert f"flight-computer link udp 127.0.0.1:{port}: no valid reply to cycle 0 in 1 s" in log, log
+    assert "FAILED: node 'fc_bridge'" in log and "Traceback" not in log
 
 
 @pytest.mark.hil
@@ -127,3 +151,45 @@ def test_timing_reports_the_link_in_realtime(tmp_path):
     assert all(link[f"{k}_p50_ms"] > 0 for k in ("rtt", "fc_compute"))
     assert rep["e2e_latency_ms"]["n"] >= 490
     assert "flight-computer link of fc_bridge" in p.stdout + p.stderr
+
+
+def _computer_of(la):
+    """pid of the flight computer the run's bridge started (a child of the bridge, from /proc)."""
+    import time
+    from hil_util import processes_of_run, run_id_of
+    end = time.monotonic() + 60
+    while time.monotonic() < end:
+        for pid in processes_of_run(run_id_of(la.children().values())):
+            try:
+                if open(f"/proc/{pid}/cmdline", "rb").read().split(b"\0")[0].endswith(b"aresim_fc"):
+                    return pid
+            except OSError:
+                pass
+        time.sleep(0.05)
+    raise AssertionError("no flight computer among the run's processes")
+
+
+@pytest.mark.parametrize("clock", ["lockstep", "realtime"])
+def test_a_computer_that_dies_fails_the_run_naming_it(tmp_path, clock):
+    """SIGKILL of the C program in mid-flight: the bridge names it and fails (exit 1 of the launch, the
+    node named), on either clock, and nothing of the run is left."""
+    import os
+    import signal
+    import time
+    from hil_util import processes_of_run, run_id_of
+    need_cc()
+    from aresim.fsw.build_c import build_program
+    fc = build_program(tmp_path / "aresim_fc")
+    la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc)), "--clock", clock, "--duration", "60")
+    la.wait_for(f"starting the {clock} clock")
+    run = run_id_of(la.children().values())
+    pid = _computer_of(la)
+    time.sleep(0.5)
+    os.kill(pid, signal.SIGKILL)
+    assert la.wait(60) == 1
+    log = la.text()
+    assert f"the flight computer (pid {pid}) has left (killed by signal 9)" in log, log
+    assert "FAILED: node 'fc_bridge'" in log, log
+    assert "Traceback" not in log
+    time.sleep(0.5)
+    assert processes_of_run(run) == []
