@@ -75,6 +75,7 @@ class Bridge(ctl.Controller):
         self.link_policy_cycles = 0
         self._last_note = -1e9
         self._next_deadline_ns = None  # realtime: the reply is never awaited past it
+        self._guidance_bytes = (None, b"")
 
     def warmup(self):
         a = self.opts
@@ -131,7 +132,7 @@ class Bridge(ctl.Controller):
         if guidance is not None:
             self.latest["guidance"] = (guidance["frame"], guidance)
         g = self.latest.get("guidance")
-        data = (_wire(IMU, imu), _wire(GUIDANCE_COMMAND, g[1] if g else None))
+        data = (_wire(IMU, imu), self._guidance_wire(g))
         self.link.send_cycle(k, *data)
         end = time.monotonic_ns() + round(self.opts.link_timeout_s * 1e9)
         resend_ns = round(self.opts.resend_ms * 1e6)
@@ -168,8 +169,8 @@ class Bridge(ctl.Controller):
             self.stale["imu"] += 1
         if g is None or g[0] != k - k % self.every:
             self.stale["guidance"] += 1
-        self.link.drain(k)
-        self.link.send_cycle(k, _wire(IMU, imu[1] if imu else None), _wire(GUIDANCE_COMMAND, g[1] if g else None))
+        # (a reply that came after its cycle was given up is read, and counted late, while this one is awaited)
+        self.link.send_cycle(k, _wire(IMU, imu[1] if imu else None), self._guidance_wire(g))
         limit = time.monotonic_ns() + round(self.opts.reply_timeout_ms * 1e6)
         if self._next_deadline_ns is not None:
             limit = min(limit, self._next_deadline_ns - 500_000)
@@ -181,6 +182,15 @@ class Bridge(ctl.Controller):
                 self._fail(f"flight-computer link {self.link.name}: {gone}")
             return self._publish(k, self._fallback(k), valid=False)
         self._publish(k, cmd)
+
+    def _guidance_wire(self, held):
+        """The bytes of the guidance command held, (frame, message) or None: encoded once per command
+        (it changes at the guidance rate, and travels with every cycle)."""
+        if held is None:
+            return b""
+        if self._guidance_bytes[0] != held[0]:
+            self._guidance_bytes = (held[0], _wire(GUIDANCE_COMMAND, held[1]))
+        return self._guidance_bytes[1]
 
     def _fallback(self, k):
         """The command of a cycle without a valid reply: the last one held, or after stale_limit silent
@@ -213,6 +223,7 @@ class Bridge(ctl.Controller):
     def report(self):
         """The controller's report, and the link's (the flight is over: the computer is told to leave)."""
         rep = super().report()
+        self.link.drain(self.k)
         self.link.stop()
         if self.proc is not None:
             try:
