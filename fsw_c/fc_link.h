@@ -22,6 +22,7 @@
 #define FCL_KIND_CYCLE 1u    /* bridge -> computer: the inputs of one cycle */
 #define FCL_KIND_COMMAND 2u  /* computer -> bridge: the command of that cycle */
 #define FCL_KIND_STOP 3u     /* bridge -> computer: leave */
+#define FCL_KIND_START 4u    /* bridge -> computer: a flight begins (reset); answered with the same kind */
 
 typedef struct {
     uint32_t kind, seq, compute_ns, rejected, repeats;

@@ -6,7 +6,8 @@
  * Loads and checks the parameter block (aresim export-fsw), binds a UDP socket (loopback unless
  * --allow-network), prints "aresim_fc: listening HOST:PORT" and answers every cycle datagram with
  * the command of that cycle, to the address it came from. A repeated cycle gets the same reply
- * again (the bridge resends when a reply is lost); an older one is ignored. Bad input: one line, exit 2.
+ * again (the bridge resends when a reply is lost); an older one is ignored. A start datagram resets
+ * it for a new flight, a stop one ends it. Bad input: one line, exit 2.
  */
 #define _POSIX_C_SOURCE 200809L
 #include <arpa/inet.h>
@@ -78,6 +79,8 @@ static int parse_address(const char *text, struct sockaddr_in *a, int allow_netw
 
 typedef struct {
     int sock;
+    fsw_params params;
+    int stale_limit, stale_zero;
     fc_computer fc;
     uint32_t seq, rejected, repeats;
     int64_t last_frame;
@@ -116,6 +119,25 @@ static void answer(fc_loop *L, const fcl_packet *in, int64_t rx_mono_ns) {
     L->last_frame = in->frame;
 }
 
+/* a new flight (the bridge says so before its first cycle): the state of the last one is dropped,
+ * so that a computer left running serves the next run from its first frame */
+static void start_flight(fc_loop *L, const struct sockaddr_in *to, socklen_t to_len) {
+    uint8_t ack[FCL_HEADER_BYTES + 4];
+    fcl_packet out;
+    int n;
+    fc_init(&L->fc, &L->params, L->stale_limit, L->stale_zero);
+    L->last_frame = -1;
+    L->reply_len = 0;
+    memset(&out, 0, sizeof out);
+    out.kind = FCL_KIND_START;
+    out.seq = L->seq++;
+    out.frame = -1;
+    out.rejected = L->rejected;
+    out.repeats = L->repeats;
+    n = fcl_encode(&out, ack, sizeof ack);
+    sendto(L->sock, ack, (size_t)n, 0, (const struct sockaddr *)to, to_len);
+}
+
 static int serve(fc_loop *L) {
     static uint8_t buf[FCL_MAX_BYTES];
     struct sockaddr_in from;
@@ -132,11 +154,16 @@ static int serve(fc_loop *L) {
             perror("aresim_fc: recvfrom");
             return 1;
         }
-        if (fcl_decode(&in, buf, (size_t)n) != 0 || (in.kind != FCL_KIND_CYCLE && in.kind != FCL_KIND_STOP)) {
+        if (fcl_decode(&in, buf, (size_t)n) != 0 || in.kind < FCL_KIND_CYCLE || in.kind > FCL_KIND_START ||
+            in.kind == FCL_KIND_COMMAND) {
             L->rejected++;
             continue;
         }
         if (in.kind == FCL_KIND_STOP) return 0;
+        if (in.kind == FCL_KIND_START) {
+            start_flight(L, &from, from_len);
+            continue;
+        }
         if (in.frame <= L->last_frame) {
             L->repeats++;
             if (in.frame != L->last_frame) continue;
@@ -150,7 +177,6 @@ static int serve(fc_loop *L) {
 
 int main(int argc, char **argv) {
     static fc_loop L;
-    fsw_params params;
     const char *params_path = NULL, *listen_at = "127.0.0.1:0";
     long stale_limit = 5;
     int stale_zero = 0, allow_network = 0, i, rc;
@@ -185,7 +211,7 @@ int main(int argc, char **argv) {
     rc = parse_address(listen_at, &addr, allow_network);
     if (rc == -2) return usage_error("--listen is not on loopback (add --allow-network for a real link): ", listen_at);
     if (rc != 0) return usage_error("--listen must be IPV4:PORT, got ", listen_at);
-    if (load_params(params_path, &params) != 0) return 2;
+    if (load_params(params_path, &L.params) != 0) return 2;
 #ifdef __linux__
     prctl(PR_SET_PDEATHSIG, SIGTERM);  /* a computer started by the bridge leaves with it */
 #endif
@@ -195,7 +221,9 @@ int main(int argc, char **argv) {
         return 2;
     }
     getsockname(L.sock, (struct sockaddr *)&addr, &addr_len);
-    fc_init(&L.fc, &params, (int)stale_limit, stale_zero);
+    L.stale_limit = (int)stale_limit;
+    L.stale_zero = stale_zero;
+    fc_init(&L.fc, &L.params, L.stale_limit, L.stale_zero);
     L.last_frame = -1;
     {
         char host[INET_ADDRSTRLEN];

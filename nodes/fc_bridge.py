@@ -84,6 +84,9 @@ class Bridge(ctl.Controller):
         else:
             address = self._start_own_computer()
         self.link = Link(address, "0.0.0.0" if a.allow_network else "127.0.0.1", self.impairment, a.spin_us)
+        if not self.link.start(a.link_timeout_s):
+            raise SystemExit(f"[fc_bridge] flight-computer link {self.link.name}: no answer to the start of the flight "
+                             f"in {a.link_timeout_s:g} s (is aresim_fc listening there?)")
 
     def _start_own_computer(self):
         from aresim.fsw.build_c import BuildError, build_program
@@ -94,10 +97,10 @@ class Bridge(ctl.Controller):
                 build_program(program)
             except BuildError as e:
                 raise SystemExit(f"[fc_bridge] {program} is missing and cannot be built: {e}") from None
-        self._tmp = tempfile.TemporaryDirectory(prefix="aresim-fc-")
-        params = Path(self._tmp.name) / "params.fswp"
-        write_param_block(self.cp, params)
-        self.proc, address = start_computer(program, params, self.stale_limit, self.stale_policy)
+        with tempfile.TemporaryDirectory(prefix="aresim-fc-") as tmp:  # read before the computer says it listens
+            params = Path(tmp) / "params.fswp"
+            write_param_block(self.cp, params)
+            self.proc, address = start_computer(program, params, self.stale_limit, self.stale_policy)
         return address
 
     def setup(self, rt):
@@ -265,7 +268,8 @@ def build_parser():
                    help="poll for the reply this long before sleeping on the socket (saves a wake-up, costs CPU)")
     p.add_argument("--resend-ms", type=positive, default=20.0, help="lockstep: send a cycle again after this long")
     p.add_argument("--link-timeout-s", type=positive, default=10.0,
-                   help="lockstep: no valid reply for this long is an error naming the link")
+                   help="no answer to the start of the flight, or lockstep: to a cycle, for this long is an error "
+                        "naming the link")
     for what in ("drop", "corrupt", "duplicate"):
         p.add_argument(f"--link-{what}", type=_probability, default=0.0,
                        help=f"impair the link: probability that a datagram is {what}{'ped' if what == 'drop' else 'd'}")

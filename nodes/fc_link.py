@@ -19,7 +19,7 @@ from aresim.messages.types import CONTROL_COMMAND, MessageError, decode
 
 MAGIC = 0x4C434641
 VERSION = 1
-KIND_CYCLE, KIND_COMMAND, KIND_STOP = 1, 2, 3
+KIND_CYCLE, KIND_COMMAND, KIND_STOP, KIND_START = 1, 2, 3, 4
 _HEADER = struct.Struct("<IHHIqIIIHH")
 HEADER_BYTES = _HEADER.size
 MAX_BYTES = 512
@@ -120,6 +120,24 @@ class Link:
     def _send(self, data):
         for d in self.imp.apply(data):
             self.sock.sendto(d, self.address)
+
+    def start(self, timeout_s=5.0, every_s=0.05):
+        """Tell the computer a flight begins (it drops the state of any earlier one) and wait for its
+        answer; False when none came in timeout_s (nothing there, or not this link's version)."""
+        end = time.monotonic_ns() + round(timeout_s * 1e9)
+        while time.monotonic_ns() < end:
+            self.sock.sendto(pack(KIND_START, self.seq, -1), self.address)
+            self.seq += 1
+            wait_end = min(end, time.monotonic_ns() + round(every_s * 1e9))
+            while (left := wait_end - time.monotonic_ns()) > 0:
+                self.sock.settimeout(left * 1e-9)
+                try:
+                    p = unpack(self.sock.recv(MAX_BYTES))
+                except socket.timeout:
+                    break
+                if p is not None and p.kind == KIND_START:
+                    return True
+        return False
 
     def send_cycle(self, frame, imu=b"", guidance=b""):
         self._sent_ns = time.monotonic_ns()

@@ -171,3 +171,38 @@ def test_late_replies_are_counted_and_not_used(fc, veh, nominal_flight):
     assert rep["late"] >= rep["lost"] - 2 and rep["duplicate"] == 0
     assert all(m["held"] == 1 and m["imu_frame"] == -1 for m in br.pub.sent if m["frame"] < 50 and
                m["frame"] not in br.link.answered)
+
+
+def test_a_computer_left_running_serves_the_next_flight_from_its_start(fc, veh, tmp_path):
+    """The start datagram resets the computer: a second flight's cycle 0 is answered as the first
+    flight's was (not taken for an old cycle), with the same command."""
+    import subprocess
+    import time
+    from aresim.fsw.export_c import write_param_block
+    from aresim.messages.types import GUIDANCE_COMMAND, IMU, encode
+    from aresim.models import layout as lo
+    from aresim.nodes.fc_link import Link
+    block = tmp_path / "p.fswp"
+    write_param_block(veh.controller, block)
+    board = subprocess.Popen([str(fc), "--params", str(block)], stdout=subprocess.PIPE, text=True)
+    try:
+        address = parse_address(board.stdout.readline().strip().rsplit(" ", 1)[1])
+        q = veh.x0[lo.X_Q_BI]
+        hdr = from_model.header(0.0, 0, 0, 0)
+        imu = encode(IMU, from_model.imu(hdr, np.r_[q, 0.01, 0.002, 0.0]))
+        guidance = encode(GUIDANCE_COMMAND, from_model.guidance_command(hdr, q, 0))
+        replies = []
+        for _flight in range(2):
+            link = Link(address)
+            assert link.start(2.0)
+            for k in range(3):
+                link.send_cycle(k, imu if k == 0 else b"", guidance if k == 0 else b"")
+                replies.append(link.await_reply(k, time.monotonic_ns() + 1_000_000_000))
+            link.sock.close()
+        assert all(r is not None for r in replies)
+        first, second = replies[:3], replies[3:]
+        assert same(first, second)
+        assert first[0]["held"] == 0 and first[0]["t_rcs_cmd_ftlbf"] != 0.0 and first[2]["imu_frame"] == 0
+    finally:
+        board.kill()
+        board.wait()

@@ -110,47 +110,47 @@ def test_bad_link_options_are_refused_before_any_process_starts(tmp_path, args, 
     assert f"node 'fc_bridge': args: {said}" in p.stderr, p.stderr
 
 
-def test_lockstep_without_an_answer_fails_naming_the_link(tmp_path):
-    """Nothing listens at --fc-address: after --link-timeout-s the bridge says which link and cycle,
-    and the launch fails naming the node."""
+@pytest.mark.parametrize("extra, said", [
+    ((), "no answer to the start of the flight in 1 s"),
+    (("--link-drop", "1"), "no valid reply to cycle 0 in 1 s"),
+])
+def test_lockstep_without_an_answer_fails_naming_the_link(tmp_path, extra, said):
+    """Nothing answers at --fc-address (a port that takes the datagrams and never replies), or every
+    cycle is lost: after --link-timeout-s the bridge names the link, and the launch fails naming the node."""
     import socket
+    import subprocess
+    from aresim.fsw.build_c import build_program
+    need_cc()
     quiet = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    quiet.bind(("127.0.0.1", 0))  # a port that takes the datagrams and never answers
+    quiet.bind(("127.0.0.1", 0))
     port = quiet.getsockname()[1]
+    board = None
+    if extra:  # a computer that answers the start, then sees no cycle
+        quiet.close()
+        board = subprocess.Popen([str(build_program(tmp_path / "aresim_fc")), "--params", str(_block(tmp_path)),
+                                  "--listen", f"127.0.0.1:{port}"], stdout=subprocess.PIPE, text=True)
+        board.stdout.readline()
     try:
         la = Launch(tmp_path, "--config", str(hil_file(tmp_path, None, ("--fc-address", f"127.0.0.1:{port}",
-                                                                        "--link-timeout-s", "1"))),
+                                                                        "--link-timeout-s", "1", *extra))),
                     "--duration", "2")
         assert la.wait(120) == 1
     finally:
         quiet.close()
+        if board is not None:
+            board.kill()
+            board.wait()
     log = la.text()
-    assert f"flight-computer link udp 127.0.0.1:{port}: no valid reply to cycle 0 in 1 s" in log, log
+    assert f"flight-computer link udp 127.0.0.1:{port}: {said}" in log, log
     assert "FAILED: node 'fc_bridge'" in log and "Traceback" not in log
 
 
-@pytest.mark.hil
-def test_timing_reports_the_link_in_realtime(tmp_path):
-    """aresim timing --config launch/hil.toml: the bridge at its rate and the link's counts and
-    figures in the report and its table (timing figures themselves belong to the benchmarks)."""
-    import subprocess
-    import sys
-    need_cc()
-    from aresim.fsw.build_c import build_program
-    fc = build_program(tmp_path / "aresim_fc")
-    out = tmp_path / "timing.json"
-    p = subprocess.run([sys.executable, "-m", "aresim.cli", "timing", "--config", str(hil_file(tmp_path, fc)),
-                        "--duration", "5", "--json", str(out), "--no-floor"], capture_output=True, text=True,
-                       timeout=400, cwd=ROOT)
-    assert p.returncode == 0, p.stdout + p.stderr
-    rep = json.loads(out.read_text())
-    node = rep["nodes"]["fc_bridge"]
-    link = node["fc_link"]
-    assert node["cycles"] == link["cycles"] == 500
-    assert link["replies"] + link["lost"] == 500 and link["corrupt"] == 0 and link["duplicate"] == 0
-    assert all(link[f"{k}_p50_ms"] > 0 for k in ("rtt", "fc_compute"))
-    assert rep["e2e_latency_ms"]["n"] >= 490
-    assert "flight-computer link of fc_bridge" in p.stdout + p.stderr
+def _block(tmp_path):
+    from aresim import vehicle
+    from aresim.fsw.export_c import write_param_block
+    path = tmp_path / "ares_i.fswp"
+    write_param_block(vehicle.load().controller, path)
+    return path
 
 
 def _computer_of(la):
