@@ -89,14 +89,14 @@ class Bridge(ctl.Controller):
                              f"in {a.link_timeout_s:g} s (is aresim_fc listening there?)")
 
     def _start_own_computer(self):
-        from aresim.fsw.build_c import BuildError, build_program
+        from aresim.fsw.build_c import BuildError, build_program, out_of_date
         from aresim.fsw.export_c import write_param_block
         program = Path(self.opts.fc_program or DEFAULT_PROGRAM)
-        if not program.exists():  # only the default: an explicit one is checked with the options
+        if not self.opts.fc_program and out_of_date(program):  # as make would (an explicit one is the user's)
             try:
                 build_program(program)
             except BuildError as e:
-                raise SystemExit(f"[fc_bridge] {program} is missing and cannot be built: {e}") from None
+                raise SystemExit(f"[fc_bridge] {program} is out of date and cannot be built: {e}") from None
         with tempfile.TemporaryDirectory(prefix="aresim-fc-") as tmp:  # read before the computer says it listens
             params = Path(tmp) / "params.fswp"
             write_param_block(self.cp, params)
@@ -258,7 +258,8 @@ def build_parser():
     p = _Parser(prog="python -m aresim.nodes.fc_bridge", description=__doc__.split("\n")[0],
                 parents=[ctl.build_parser()], conflict_handler="resolve")
     p.add_argument("--fc-program", default=None, metavar="F",
-                   help="the flight computer to start (default build/fsw/aresim_fc, built with cc when missing)")
+                   help="the flight computer to start (default build/fsw/aresim_fc, built with cc when missing "
+                        "or older than its sources)")
     p.add_argument("--fc-address", default=None, metavar="IPV4:PORT",
                    help="talk to a flight computer already running there instead of starting one")
     p.add_argument("--allow-network", action="store_true", help="allow a flight computer off loopback")

@@ -111,3 +111,16 @@ def test_library_refuses_a_damaged_block_too(lib, veh):
     data, said = _damaged(param_block(veh.controller))["checksum"]
     with pytest.raises(ValueError, match="checksum"):
         run_sequence(lib, veh.controller, np.zeros(1), np.zeros((1, 7)), np.zeros((1, 4)), block=data)
+
+
+def test_the_program_is_out_of_date_when_a_source_is_newer(tmp_path):
+    import os
+    from aresim.fsw.build_c import SOURCES, out_of_date
+    exe = tmp_path / "aresim_fc"
+    assert out_of_date(exe)
+    exe.write_bytes(b"")
+    newest = max(p.stat().st_mtime for p in SOURCES.glob("*.[ch]"))
+    os.utime(exe, (newest + 10, newest + 10))
+    assert not out_of_date(exe)
+    os.utime(exe, (newest - 10, newest - 10))
+    assert out_of_date(exe)

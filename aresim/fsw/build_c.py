@@ -30,6 +30,15 @@ def _cc(args, what):
         raise BuildError(f"cc failed building {what}: " + " | ".join(p.stderr.strip().splitlines()[:5]))
 
 
+def out_of_date(out):
+    """Whether the program at out is missing or older than a source it is built from."""
+    out = Path(out)
+    if not out.exists():
+        return True
+    sources = [*SOURCES.glob("*.[ch]"), ROOT / "messages" / "c" / "aresim_msgs.h"]
+    return max(p.stat().st_mtime for p in sources) > out.stat().st_mtime
+
+
 def build_program(out=DEFAULT_OUT):
     """The flight computer's executable; returns its path."""
     out = Path(out)
