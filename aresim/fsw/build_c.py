@@ -5,6 +5,7 @@ warning an error. ``make fsw-c`` and the tests build through here, so the flags 
     python -m aresim.fsw.build_c [--out build/fsw/aresim_fc]
 """
 import argparse
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -43,7 +44,12 @@ def build_program(out=DEFAULT_OUT):
     """The flight computer's executable; returns its path."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    _cc(["-o", str(out), *(str(SOURCES / s) for s in PROGRAM_SOURCES)], out.name)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}")  # two bridges building at once never see half a program
+    try:
+        _cc(["-o", str(tmp), *(str(SOURCES / s) for s in PROGRAM_SOURCES)], out.name)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
     return out
 
 
