@@ -94,6 +94,8 @@ def main():
         rows.append(("recorder throughput limit", f"{m.group(1)} msg/s (the node set needs 315)"))
 
     for label, args in (("real-time 60 s (`aresim timing --duration 60`)", ["--duration", "60"]),
+                        ("real-time 60 s through the C flight computer (`--config launch/hil.toml`)",
+                         ["--duration", "60", "--config", "launch/hil.toml"]),
                         ("real-time 20 s beside 2 busy loops, SCHED_FIFO 10", ["--duration", "20", "--load", "2"]),
                         ("real-time 20 s beside 2 busy loops, ordinary scheduler",
                          ["--duration", "20", "--load", "2", "--rt-priority", "0"])):
@@ -109,6 +111,11 @@ def main():
         e, f = t["e2e_latency_ms"], t["floor"]
         rows.append((f"{label}: worst node jitter p99; overruns (in machine stalls); sensor-to-actuator p50 / p99",
                      f"{jit:.2f} ms; {over} ({stall}); {e['p50']:.2f} / {e['p99']:.2f} ms"))
+        link = next((v["fc_link"] for v in t["nodes"].values() if v.get("fc_link")), None)
+        if link:
+            rows.append((f"{label}: link round trip p50 / p99, the C computer's compute p99, cycles lost",
+                         f"{link['rtt_p50_ms']:.2f} / {link['rtt_p99_ms']:.2f} ms, {link['fc_compute_p99_ms'] * 1e3:.0f} us, "
+                         f"{link['lost']}"))
         rows.append((f"{label}: machine floor, Zenoh RTT p50 / p99, sleep lateness p99, host steal",
                      f"{f['zenoh_rtt_p50_ms']:.2f} / {f['zenoh_rtt_p99_ms']:.2f} ms, {f['sleep_late_p99_ms']:.2f} ms, "
                      f"{f.get('cpu_steal_pct', 0):.1f} %"))
