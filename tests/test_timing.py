@@ -131,3 +131,21 @@ def test_e2e_pairs_each_sample_with_the_first_command_that_used_it():
     assert f.tolist() == [0, 2] and np.allclose(lat, [11.0, 11.0])
     f, lat = e2e_ms(imu_f, imu_st, ctl_f, ctl_rx)  # default: command k used sample k
     assert f.tolist() == [0, 1, 2, 3] and np.allclose(lat, 1.0)
+
+
+def test_a_bridge_nodes_link_is_in_the_report_and_its_table():
+    from aresim.nodes.fc_link import Link
+    link = Link(("127.0.0.1", 9))
+    link.counts.update(cycles=3, replies=2, lost=1, corrupt=4)
+    link.rtt_ns, link.compute_ns = [100_000, 300_000], [5_000, 7_000]
+    fc = dict(link.report(), link_policy_cycles=0)
+    link.sock.close()
+    assert fc["rtt_p50_ms"] == pytest.approx(0.2) and fc["fc_compute_max_ms"] == pytest.approx(0.007)
+    assert fc["transport_max_ms"] == pytest.approx(0.293) and fc["rtt_jitter_max_ms"] == pytest.approx(0.2)
+    rep = {"fc_bridge": {"rate_hz": 100.0, "published": {"ares/control/command": 3}, "cycles": 3, "overruns": 0,
+                         "fc_link": fc}}
+    r = timing.analyse({}, rep, 0.03)
+    assert r["nodes"]["fc_bridge"]["fc_link"]["lost"] == 1
+    text = timing.table(r)
+    assert "flight-computer link of fc_bridge (udp 127.0.0.1:9): 3 cycles, 2 replies, lost 1" in text
+    assert "corrupt 4" in text and "computer's compute" in text
