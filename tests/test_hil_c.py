@@ -26,13 +26,13 @@ def hil_file(tmp_path, fc=None, extra=()):
     return path
 
 
-def fly(tmp_path, duration_s, veh, ref, extra=()):
+def fly(tmp_path, duration_s, veh, ref, extra=(), launch_args=()):
     need_cc()
     from aresim.fsw.build_c import build_program
     fc = build_program(tmp_path / "aresim_fc")
     rec = tmp_path / "hil.mcap"
     la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc, extra)), "--clock", "lockstep",
-                "--duration", str(duration_s), "--record", str(rec))
+                "--duration", str(duration_s), "--record", str(rec), *launch_args)
     rc = la.wait()
     assert rc == 0, la.text()
     res = compare(recorded_messages(rec), reference_messages(veh, ref))
@@ -52,12 +52,17 @@ def test_lockstep_with_the_c_computer_equals_aresim_run(tmp_path, veh, nominal_f
     assert (link["cycles"], link["replies"], link["lost"], link["corrupt"]) == (n, n, 0, 0)
 
 
-def test_lockstep_through_an_impaired_link_is_still_the_same_flight(tmp_path, veh):
-    """5 % of the datagrams lost, 5 % corrupted, 5 % duplicated, both ways: the bridge resends, the
-    computer answers a repeated cycle with its reply, every fault is counted, the flight is unchanged."""
+def test_lockstep_through_an_impaired_link_is_still_the_same_flight(tmp_path):
+    """In gusts with sensor noise, 5 % of the datagrams lost, 5 % corrupted, 5 % duplicated, both
+    ways: the bridge resends, the computer answers a repeated cycle with its reply, every fault is
+    counted, and the flight is the in-process one."""
+    from aresim import vehicle
     from aresim.flight import simulate
-    res, s = fly(tmp_path, 5.0, veh, simulate(veh, 5.0),
-                 ("--link-drop", "0.05", "--link-corrupt", "0.05", "--link-duplicate", "0.05", "--resend-ms", "5"))
+    from aresim.vehicle import sensor_dispersion
+    veh = vehicle.load(wind="gust")
+    res, s = fly(tmp_path, 5.0, veh, simulate(veh, 5.0, sensor_dispersion(veh, 7)),
+                 ("--link-drop", "0.05", "--link-corrupt", "0.05", "--link-duplicate", "0.05", "--resend-ms", "5"),
+                 ("--wind", "gust", "--sensor-noise", "--noise-seed", "7"))
     assert all(r["identical"] and r["missing"] == 0 for r in res.values()), res
     link = s["nodes"]["fc_bridge"]["fc_link"]
     inj = link["injected"]
