@@ -198,3 +198,26 @@ def test_a_computer_that_dies_fails_the_run_naming_it(tmp_path, clock):
     assert "Traceback" not in log
     time.sleep(0.5)
     assert processes_of_run(run) == []
+
+
+def test_with_restart_on_failure_a_fresh_computer_takes_over(tmp_path):
+    """realtime, restart = "on-failure": the bridge whose computer died is restarted, starts a new
+    computer, and the flight goes on to its end (exit 0)."""
+    import os
+    import signal
+    import time
+    need_cc()
+    from aresim.fsw.build_c import build_program
+    fc = build_program(tmp_path / "aresim_fc")
+    la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc)), "--clock", "realtime", "--duration", "6",
+                "--restart", "on-failure")
+    la.wait_for("starting the realtime clock")
+    pid = _computer_of(la)
+    time.sleep(1.0)
+    os.kill(pid, signal.SIGKILL)
+    assert la.wait(120) == 0, la.text()
+    log = la.text()
+    assert f"the flight computer (pid {pid}) has left (killed by signal 9)" in log
+    assert "restarting node 'fc_bridge' (restart 1 of" in log
+    s = la.summary_json()
+    assert [r["node"] for r in s["restarts"]] == ["fc_bridge"] and s["frames"] == 600
