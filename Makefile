@@ -53,9 +53,9 @@ proto: venv
 	$(PY) -m aresim.messages.generate_c
 
 # the C flight computer (fsw_c/) with cc: C99, no floating-point contraction, warnings as errors
-# (aresim/fsw/build_c.py holds the flags); the parameter block it loads: aresim export-fsw
+# (aresim/build_c.py holds the flags); the parameter block it loads: aresim export-fsw
 fsw-c: venv
-	$(PY) -m aresim.fsw.build_c --out build/fsw/aresim_fc
+	$(PY) -m aresim.build_c --out build/fsw/aresim_fc
 	$(PY) -m aresim.cli export-fsw --out build/fsw/ares_i.fswp
 
 bench: venv

@@ -13,14 +13,16 @@ def register(sub):
 
 def run(args):
     from aresim import vehicle
-    from aresim.fsw.export_c import write_param_block
+    from aresim.fsw.export_c import param_block
     folder = os.path.dirname(os.path.abspath(args.out))
     if not os.path.isdir(folder):
         raise UserError(f"--out {args.out}: folder {folder} does not exist")
     veh = vehicle.load(args.vehicle)
     try:
-        n = write_param_block(veh.controller, args.out)
+        data = param_block(veh.controller)
+        with open(args.out, "wb") as f:
+            f.write(data)
     except OSError as e:
         raise UserError(f"--out {args.out}: {e.strerror}") from None
-    print(f"aresim export-fsw: {args.out} ({n} bytes, from {os.path.basename(veh.path)})")
+    print(f"aresim export-fsw: {args.out} ({len(data)} bytes, from {os.path.basename(veh.path)})")
     return 0

@@ -89,8 +89,8 @@ class Bridge(ctl.Controller):
                              f"in {a.link_timeout_s:g} s (is aresim_fc listening there?)")
 
     def _start_own_computer(self):
-        from aresim.fsw.build_c import BuildError, build_program, out_of_date
-        from aresim.fsw.export_c import write_param_block
+        from aresim.build_c import BuildError, build_program, out_of_date
+        from aresim.fsw.export_c import param_block
         program = Path(self.opts.fc_program or DEFAULT_PROGRAM)
         if not self.opts.fc_program and out_of_date(program):  # as make would (an explicit one is the user's)
             try:
@@ -99,7 +99,7 @@ class Bridge(ctl.Controller):
                 raise SystemExit(f"[fc_bridge] {program} is out of date and cannot be built: {e}") from None
         with tempfile.TemporaryDirectory(prefix="aresim-fc-") as tmp:  # read before the computer says it listens
             params = Path(tmp) / "params.fswp"
-            write_param_block(self.cp, params)
+            params.write_bytes(param_block(self.cp))
             self.proc, address = start_computer(program, params, self.stale_limit, self.stale_policy)
         return address
 

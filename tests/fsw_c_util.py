@@ -5,7 +5,7 @@ import shutil
 import numpy as np
 import pytest
 
-from aresim.fsw.build_c import build_library, build_program
+from aresim.build_c import build_library, build_program
 from aresim.fsw.export_c import param_block
 
 

@@ -178,12 +178,12 @@ def test_a_computer_left_running_serves_the_next_flight_from_its_start(fc, veh, 
     flight's was (not taken for an old cycle), with the same command."""
     import subprocess
     import time
-    from aresim.fsw.export_c import write_param_block
+    from aresim.fsw.export_c import param_block
     from aresim.messages.types import GUIDANCE_COMMAND, IMU, encode
     from aresim.models import layout as lo
     from aresim.nodes.fc_link import Link
     block = tmp_path / "p.fswp"
-    write_param_block(veh.controller, block)
+    block.write_bytes(param_block(veh.controller))
     board = subprocess.Popen([str(fc), "--params", str(block)], stdout=subprocess.PIPE, text=True)
     try:
         address = parse_address(board.stdout.readline().strip().rsplit(" ", 1)[1])

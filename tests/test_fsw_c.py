@@ -115,7 +115,7 @@ def test_library_refuses_a_damaged_block_too(lib, veh):
 
 def test_the_program_is_out_of_date_when_a_source_is_newer(tmp_path):
     import os
-    from aresim.fsw.build_c import SOURCES, out_of_date
+    from aresim.build_c import SOURCES, out_of_date
     exe = tmp_path / "aresim_fc"
     assert out_of_date(exe)
     exe.write_bytes(b"")
@@ -124,3 +124,20 @@ def test_the_program_is_out_of_date_when_a_source_is_newer(tmp_path):
     assert not out_of_date(exe)
     os.utime(exe, (newest - 10, newest - 10))
     assert out_of_date(exe)
+
+
+def test_export_fsw_writes_the_block_of_the_vehicle_file(veh, tmp_path):
+    import sys
+    out = tmp_path / "ares_i.fswp"
+
+    def export(*args):
+        return subprocess.run([sys.executable, "-m", "aresim.cli", "export-fsw", *args], capture_output=True,
+                              text=True, timeout=120)
+    p = export("--out", str(out))
+    assert p.returncode == 0 and out.read_bytes() == param_block(veh.controller), p.stderr
+    bad_vehicle = tmp_path / "v.toml"
+    bad_vehicle.write_text("[meta]\nname = 'x'\n")
+    for args, said in ((["--out", str(tmp_path / "no" / "f.fswp")], "does not exist"),
+                       (["--out", str(out), "--vehicle", str(bad_vehicle)], "v.toml")):
+        p = export(*args)
+        assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and said in p.stderr, p.stderr

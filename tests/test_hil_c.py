@@ -28,7 +28,7 @@ def hil_file(tmp_path, fc=None, extra=()):
 
 def fly(tmp_path, duration_s, veh, ref, extra=(), launch_args=()):
     need_cc()
-    from aresim.fsw.build_c import build_program
+    from aresim.build_c import build_program
     fc = build_program(tmp_path / "aresim_fc")
     rec = tmp_path / "hil.mcap"
     la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc, extra)), "--clock", "lockstep",
@@ -78,7 +78,7 @@ def test_a_computer_started_by_the_user_on_its_own_address(tmp_path, veh):
     import subprocess
     import sys
     from aresim.flight import simulate
-    from aresim.fsw.build_c import build_program
+    from aresim.build_c import build_program
     need_cc()
     fc = build_program(tmp_path / "aresim_fc")
     block = tmp_path / "ares_i.fswp"
@@ -124,7 +124,7 @@ def test_lockstep_without_an_answer_fails_naming_the_link(tmp_path, extra, said)
     cycle is lost: after --link-timeout-s the bridge names the link, and the launch fails naming the node."""
     import socket
     import subprocess
-    from aresim.fsw.build_c import build_program
+    from aresim.build_c import build_program
     need_cc()
     quiet = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     quiet.bind(("127.0.0.1", 0))
@@ -152,9 +152,9 @@ def test_lockstep_without_an_answer_fails_naming_the_link(tmp_path, extra, said)
 
 def _block(tmp_path):
     from aresim import vehicle
-    from aresim.fsw.export_c import write_param_block
+    from aresim.fsw.export_c import param_block
     path = tmp_path / "ares_i.fswp"
-    write_param_block(vehicle.load().controller, path)
+    path.write_bytes(param_block(vehicle.load().controller))
     return path
 
 
@@ -183,7 +183,7 @@ def test_a_computer_that_dies_fails_the_run_naming_it(tmp_path, clock):
     import time
     from hil_util import processes_of_run, run_id_of
     need_cc()
-    from aresim.fsw.build_c import build_program
+    from aresim.build_c import build_program
     fc = build_program(tmp_path / "aresim_fc")
     la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc)), "--clock", clock, "--duration", "60")
     la.wait_for(f"starting the {clock} clock")
@@ -207,7 +207,7 @@ def test_with_restart_on_failure_a_fresh_computer_takes_over(tmp_path):
     import signal
     import time
     need_cc()
-    from aresim.fsw.build_c import build_program
+    from aresim.build_c import build_program
     fc = build_program(tmp_path / "aresim_fc")
     la = Launch(tmp_path, "--config", str(hil_file(tmp_path, fc)), "--clock", "realtime", "--duration", "6",
                 "--restart", "on-failure")

@@ -24,11 +24,3 @@ def param_block(cp):
                         len(payload))
     body = head + payload
     return body + struct.pack("<I", zlib.crc32(body))
-
-
-def write_param_block(cp, path):
-    """Write the block to path (bytes written)."""
-    data = param_block(cp)
-    with open(path, "wb") as f:
-        f.write(data)
-    return len(data)

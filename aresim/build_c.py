@@ -2,7 +2,7 @@
 a fused multiply-add (which rounds once instead of twice and so departs from the Python step), every
 warning an error. ``make fsw-c`` and the tests build through here, so the flags live in one place.
 
-    python -m aresim.fsw.build_c [--out build/fsw/aresim_fc]
+    python -m aresim.build_c [--out build/fsw/aresim_fc]
 """
 import argparse
 import os
@@ -10,7 +10,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ROOT / "fsw_c"
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror", "-pedantic")
 PROGRAM_SOURCES = ("fc_main.c", "fc_cycle.c", "fc_link.c", "controller.c", "params.c", "crc32.c")
@@ -62,7 +62,7 @@ def build_library(out):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.fsw.build_c", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(prog="python -m aresim.build_c", description=__doc__.split("\n")[0])
     p.add_argument("--out", default=str(DEFAULT_OUT))
     a = p.parse_args(argv)
     try:
