@@ -2,9 +2,10 @@
 computer sees (``ares/sensors/imu``, ``ares/guidance/command``) to an external computer over the
 UDP link of ``aresim.nodes.fc_link`` and publishes its replies on ``ares/control/command``.
 
-By default it starts the C flight computer (``fsw_c/``, built with cc when missing) as its own child,
-with the parameter block exported from the run's vehicle data; with ``--fc-address`` it talks to a
-computer that is already running (a board on another address needs ``--allow-network``).
+By default it starts the C flight computer (``fsw_c/``, built with cc when missing or out of date)
+as its child, with the parameter block exported from the run's vehicle data; with ``--fc-address``
+it talks to a computer that is already running (a board on another address needs
+``--allow-network``).
 
 lockstep: cycle k once imu_k (and guidance_k every guidance_every frames) are in; it waits for the
 reply, sending the cycle again every ``--resend-ms`` (the computer answers a repeated cycle with the
