@@ -1,22 +1,26 @@
-"""Rerun logging of aresim messages, shared by the live viewer node and by replay.
+"""Rerun logging of aresim messages, shared by the live viewer node, replay and ``aresim view``.
 
-Everything is logged on the ``sim_time`` timeline (a duration, the messages' ``t_s``):
+Everything is logged on the ``sim_time`` timeline (a duration: the messages' ``t_s`` in seconds).
+Scene (feet, the launch-site frame ``site_frame.SiteFrame``: east, north, up at the pad, turning
+with the Earth; geometry in ``vehicle_scene``):
 
-- ``/world/vehicle``: a Transform3D (rotation only) of the body frame in a launch frame fixed in
-  inertial space at the first vehicle state (X east, Y north, Z up at the pad), under it a body of
-  revolution of the Ares-I (about 309 ft long, 18 ft upper stage, nose along body +x, origin at the
-  cg), its body axes (x red, y green, z blue) and its bent centre line (``/world/vehicle/bent``,
-  deflection exaggerated); ``/world/command``: the commanded attitude, the same model in ghost
-  colours 80 ft beside it, and the commanded nose direction as an arrow at the vehicle.
-- scalar series, one entity per group with one instance per series (one log call per group):
-  ``/attitude_error`` roll, pitch, yaw (deg, from the controller's q_err), ``/rates`` p, q, r
-  (deg/s), ``/gimbal/command`` and ``/gimbal/achieved`` pitch, yaw (deg), ``/bending/eta`` and
-  ``/bending/eta_dot`` modes 1-6 (in, in/s), ``/flight/altitude_kft``, ``/flight/mach``,
-  ``/flight/qbar_psf``, ``/flight/aero_angles`` alpha, beta (deg);
-- ``/guidance/phase``: a text log entry at every phase change.
+- ``/world/vehicle``: Transform3D (position and attitude) of the body frame; under it the vehicle
+  model, its body axes, the bent centre line ``bent`` and the instrument unit's slope ``iu_slope``
+  (bending exaggerated), the nozzle ``nozzle`` turned by the achieved gimbal angles (exaggerated)
+  with its thrust arrow ``nozzle/thrust`` (length to scale) and the commanded nozzle ``nozzle_cmd``;
+- ``/world/command``: the commanded attitude, the same model in ghost colours beside the vehicle;
+- ``/world/trajectory``, ``/world/ground_track`` (growing lines), ``/world/marker`` (the vehicle in
+  the whole-trajectory view), ``/world/earth`` (the surface around the pad), ``/world/pad``.
 
-Each topic is logged at most ``hz`` times per second of sim time (30 by default). The default
-blueprint has the 3D view beside a grid of time-series panels.
+Scalar series (``SERIES``: one entity per group, one Scalars instance per series, names with units):
+attitude, rates, gimbal, bending, aero, trajectory, mass, and the mode lanes ``/modes/*`` (guidance
+phase, the controller's held flag, gimbal saturation, the age of its IU sample). Text lanes:
+``/phases/<phase>`` where each guidance phase begins, ``/events/<event>`` at lift-off, tower clear,
+max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<node>``: overruns and
+rejected messages of the node status.
+
+Each topic is logged at most ``hz`` times per second of sim time (30 by default); geometry at
+``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. The blueprint is ``rerun_blueprint``'s.
 
 Rerun's analytics are switched off (``rerun analytics disable``) before any Rerun code runs.
 Nothing listens beyond loopback: the served and spawned viewers are ``rerun`` CLI processes bound to
@@ -35,7 +39,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .site_frame import dcm_bi, launch_frame, quat_xyzw
+from .flight_events import FlightEvents
+from .rerun_blueprint import default_blueprint
+from .site_frame import SiteFrame
+from .rerun_series import INDEX as SERIES_INDEX
+from .rerun_series import NAMES as SERIES_NAMES
+from .rerun_series import SERIES
+from .vehicle_scene import (CG_STATION_FT, GHOST_RGBA, GIMBAL_EXAGGERATION, LENGTH_FT, THRUST_FT_PER_LBF, BentShape,
+                            body_of_revolution, earth_patch, ghost_strips, ground_point, nozzle_strips, quat_matrix,
+                            thrust_direction, vehicle_flex, vehicle_numbers)
 
 # --- Rerun analytics off, the rerun CLI ----------------------------------------------------------
 
@@ -170,6 +182,9 @@ class Viewer:
             self.proc = None
 
 
+LIVE_FLUSH_S = 0.5
+
+
 def start_rerun(mode, app_id="aresim", recording_id=None, grpc_port=None, web_port=None, blueprint=True):
     """Open the sink of a mode. ``serve`` starts ``rerun --serve-web --bind 127.0.0.1`` (a gRPC proxy
     and the web viewer over HTTP) and streams to it; ``spawn`` starts a native viewer bound to
@@ -178,7 +193,10 @@ def start_rerun(mode, app_id="aresim", recording_id=None, grpc_port=None, web_po
     if kind == "off":
         return Viewer(None)
     rr = _import_rerun()
-    rec = rr.RecordingStream(app_id, recording_id=recording_id or str(uuid.uuid4()))
+    # a live viewer pays per chunk received: one chunk per entity and flush, so a longer tick than
+    # the SDK's default keeps it in step (the tick is also the most a row waits)
+    batcher = None if kind == "save" else rr.ChunkBatcherConfig(flush_tick=LIVE_FLUSH_S)
+    rec = rr.RecordingStream(app_id, recording_id=recording_id or str(uuid.uuid4()), batcher_config=batcher)
     bp = default_blueprint() if blueprint else None
     if kind == "save":
         Path(path).parent.mkdir(parents=True, exist_ok=True)
@@ -207,141 +225,13 @@ def start_rerun(mode, app_id="aresim", recording_id=None, grpc_port=None, web_po
     return Viewer(rec, proc, url, grpc_url)
 
 
-# --- the vehicle model -------------------------------------------------------------------------------
-
-# (station from the top of the vehicle in ft, radius in ft, RGB): LAS tower, Orion, service module,
-# upper stage (18 ft), interstage, five-segment first stage (12.2 ft), aft skirt.
-PROFILE = (
-    (0.0, 0.0, (200, 60, 40)), (3.0, 1.0, (200, 60, 40)), (38.0, 1.3, (200, 60, 40)),
-    (40.0, 3.2, (230, 230, 230)), (46.0, 3.4, (230, 230, 230)), (57.0, 8.25, (200, 200, 205)),
-    (59.0, 9.0, (200, 200, 205)), (75.0, 9.0, (235, 235, 235)), (190.0, 9.0, (235, 235, 235)),
-    (205.0, 6.1, (90, 90, 95)), (210.0, 6.1, (245, 245, 240)), (300.0, 6.1, (245, 245, 240)),
-    (309.0, 7.6, (70, 70, 75)),
-)
-LENGTH_FT = PROFILE[-1][0]
-COMMAND_OFFSET_FT = 80.0
-BEND_EXAGGERATION = 100.0
-_BEAM_BL = (4.7300408, 7.8532046, 10.9956078)   # free-free beam: first three bending modes
-
-
-def body_of_revolution(cg_station_ft=220.0, segments=24, ghost=False):
-    """Mesh3D arrays (positions, triangles, colours) of the vehicle in body axes: x = cg_station -
-    station (nose at +x), origin at the cg."""
-    ang = np.linspace(0.0, 2 * np.pi, segments, endpoint=False)
-    pos, col, tri = [], [], []
-    for i, (s, r, rgb) in enumerate(PROFILE):
-        x = cg_station_ft - s
-        for a in ang:
-            pos.append((x, r * math.cos(a), r * math.sin(a)))
-            c = (120, 200, 255, 110) if ghost else (*rgb, 255)
-            col.append(c)
-        if i:
-            b0, b1 = (i - 1) * segments, i * segments
-            for j in range(segments):
-                k = (j + 1) % segments
-                tri.append((b0 + j, b1 + j, b1 + k))
-                tri.append((b0 + j, b1 + k, b0 + k))
-    # close the base
-    base = len(pos)
-    pos.append((cg_station_ft - LENGTH_FT, 0.0, 0.0))
-    col.append((120, 200, 255, 110) if ghost else (60, 60, 60, 255))
-    b1 = (len(PROFILE) - 1) * segments
-    for j in range(segments):
-        tri.append((b1 + j, base, b1 + (j + 1) % segments))
-    return np.array(pos, np.float32), np.array(tri, np.uint32), np.array(col, np.uint8)
-
-
-def _beam_shape(bl, xi):
-    s = (math.cosh(bl) - math.cos(bl)) / (math.sinh(bl) - math.sin(bl))
-    return np.cosh(bl * xi) + np.cos(bl * xi) - s * (np.sinh(bl * xi) + np.sin(bl * xi))
-
-
-class BentShape:
-    """An illustrative bent centre line: the six modes (pitch/yaw pairs of the first three bending
-    modes) drawn as free-free beam shapes scaled so that each mode's deflection at the gimbal is its
-    phi of the vehicle data (eq. 59). Deflection in inches of eta units, drawn in ft times
-    BEND_EXAGGERATION."""
-
-    def __init__(self, phi, cg_station_ft, n=40):
-        self.phi = np.asarray(phi, float)  # (3, 6)
-        self.s = np.linspace(0.0, LENGTH_FT, n)
-        # normalised at the aft end (the gimbal of the drawn model; a station inside the beam can sit
-        # near a node of a mode shape)
-        g = 1.0
-        xi = self.s / LENGTH_FT
-        self.shapes = np.empty((6, n))
-        for i in range(6):
-            bl = _BEAM_BL[min(i // 2, 2)]
-            self.shapes[i] = _beam_shape(bl, xi) / _beam_shape(bl, np.array([g]))[0]
-        self.x = cg_station_ft - self.s
-
-    def line(self, eta):
-        eta = np.asarray(eta, float)
-        # lateral deflection at station s: sum_i phi[:, i] * eta_i * shape_i(s)  (in) -> ft, exaggerated
-        d = (self.phi[:, :, None] * (eta[None, :, None] * self.shapes[None, :, :])).sum(axis=1)
-        d = d * (BEND_EXAGGERATION / 12.0)
-        return np.stack([self.x + 0 * d[0], d[1], d[2]], axis=1).astype(np.float32)
-
-
-def _vehicle_flex(vehicle_toml=None):
-    """phi (3, 6), the mode shapes at the gimbal, from the vehicle data file's text (eq. 59; default:
-    the reference vehicle)."""
-    try:
-        import tomllib
-        if vehicle_toml is None:
-            from aresim.vehicle import DEFAULT_VEHICLE
-            vehicle_toml = DEFAULT_VEHICLE.read_bytes()
-        doc = tomllib.loads(vehicle_toml.decode("utf-8"))
-        phi = np.asarray(doc["flex"]["phi"]["value"], float)
-        if phi.shape == (3, 6):
-            return phi
-    except Exception:  # noqa: BLE001
-        pass
-    phi = np.zeros((3, 6))
-    phi[2, 0::2] = (0.00628, -0.00626, 0.00768)
-    phi[1, 1::2] = (0.00628, -0.00626, -0.00767)
-    return phi
-
+# --- the logger ------------------------------------------------------------------------------------------
 
 def error_angles_deg(q_err):
     """Small-angle roll, pitch, yaw errors (deg) of an error quaternion (scalar last): 2 v sign(w)."""
     v = np.asarray(q_err[:3], float)
     w = q_err[3]
     return np.degrees(2.0 * v * (1.0 if w >= 0 else -1.0))
-
-
-# --- blueprint ------------------------------------------------------------------------------------------
-
-SERIES_VIEWS = (
-    ("/attitude_error", "Attitude error (deg)"),
-    ("/rates", "Body rates (deg/s)"),
-    ("/gimbal", "Gimbal: command and achieved (deg)"),
-    ("/bending/eta", "Bending modes eta (in)"),
-    ("/bending/eta_dot", "Bending mode rates eta_dot (in/s)"),
-    ("/flight/altitude_kft", "Altitude (kft)"),
-    ("/flight/mach", "Mach"),
-    ("/flight/qbar_psf", "Dynamic pressure (psf)"),
-    ("/flight/aero_angles", "Alpha and beta (deg)"),
-)
-
-
-def default_blueprint():
-    import rerun.blueprint as rrb
-    series = [rrb.TimeSeriesView(origin=o, name=n) for o, n in SERIES_VIEWS]
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(origin="/world", name="Vehicle attitude (launch frame: X east, Y north, Z up)",
-                                  eye_controls=rrb.EyeControls3D(position=(-340.0, -270.0, 110.0),
-                                                                 look_target=(0.0, 40.0, 15.0),
-                                                                 eye_up=(0.0, 0.0, 1.0))),
-                rrb.TextLogView(origin="/guidance", name="Guidance phase"),
-                row_shares=[5, 1]),
-            rrb.Grid(*series, grid_columns=3),
-            column_shares=[2, 3]),
-        rrb.TimePanel(state="collapsed", timeline="sim_time"),
-        collapse_panels=True,
-    )
 
 
 def recorded_vehicle(mcap_path):
@@ -358,55 +248,69 @@ def recorded_vehicle(mcap_path):
     return files.get(name)
 
 
-# --- the logger ------------------------------------------------------------------------------------------
+PHASES = ("vertical_rise", "roll", "pitch_program", "hold")
+# What the scene needs per second of sim time: the vehicle's transform at the logger's hz, the
+# geometry that moves on the vehicle (bent line, nozzle, thrust, IU slope, commanded ghost) at
+# GEOMETRY_HZ, the trajectory and ground track (whole strips) at TRACK_HZ.
+GEOMETRY_HZ = 10.0
+TRACK_HZ = 1.0
+# one row of the series per frame that has a control command (it follows the state of its frame):
+# without commands for this long, the states carry the rows
+CONTROL_GAP_S = 0.2
+FOLLOW_OFFSET_FT = (0.0, 80.0, 0.0)   # the commanded-attitude ghost beside the vehicle (north)
+MARKER_RGB = (255, 0, 255)   # the vehicle in the whole-trajectory view: a colour nothing else there has
+FLEX_STRIPS = ("bent centre line", "IU slope", "thrust", "nozzle axis", "commanded nozzle")
+
+
+def status_topic(topic):
+    return topic.startswith("ares/") and topic.endswith("/status")
+
 
 class RerunLogger:
-    """Log decoded aresim messages (dicts of ``aresim.messages.types.decode``) to a RecordingStream."""
+    """Log decoded aresim messages (dicts of ``aresim.messages.types.decode``) to a RecordingStream.
+
+    ``calls`` counts the log calls (entity updates) and ``stats`` them per entity, so that the
+    amount logged per second of sim time can be measured."""
 
     TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
 
-    # entity -> (series names, colours or None, line widths or None): one entity per panel group,
-    # its series as the instances of one Scalars (one log call per group and message)
-    RGB3 = ((230, 80, 80), (80, 200, 80), (80, 120, 240))
-    MODES = tuple(f"mode{i}" for i in range(1, 7))
-    # pitch-plane modes 1, 3, 5 warm, yaw-plane modes 2, 4, 6 cool
-    MODE_RGB = ((230, 60, 60), (60, 120, 230), (240, 150, 40), (60, 190, 220), (180, 60, 170), (60, 170, 90))
-    SERIES = {
-        "/attitude_error": (("roll", "pitch", "yaw"), RGB3, None),
-        "/rates": (("p", "q", "r"), RGB3, None),
-        "/gimbal/command": (("pitch_cmd", "yaw_cmd"), ((230, 120, 40), (60, 140, 230)), (1.5, 1.5)),
-        "/gimbal/achieved": (("pitch_achieved", "yaw_achieved"), ((150, 60, 10), (20, 60, 140)), (2.5, 2.5)),
-        "/bending/eta": (MODES, MODE_RGB, None),
-        "/bending/eta_dot": (MODES, MODE_RGB, None),
-        "/flight/altitude_kft": (("altitude_kft",), None, None),
-        "/flight/mach": (("mach",), None, None),
-        "/flight/qbar_psf": (("qbar_psf",), None, None),
-        "/flight/aero_angles": (("alpha", "beta"), ((230, 80, 80), (80, 120, 240)), None),
-    }
-
     def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0):
         self.rec = rec
-        # batch = N > 0: buffer scalars and transforms, send them as columns every N messages (offline)
+        # batch = N > 0: buffer series and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
         self._cols = {}
-        self._tf = {}
         self._rr = _import_rerun() if rec is not None else None
         self.period = 1.0 / hz if hz and hz > 0 else 0.0
         self._last = {}
-        self._frame = None           # C^{L/I}
+        self._slots = {}
+        self._site = None
+        self._c_lb = None            # C^{L/B} of the last state
+        self._q_cmd_site = None
+        self._cmd = (0.0, 0.0)       # the last gimbal command (rad)
         self._phase = None
-        self._cmd_dir = None
+        self._held = 0
         self._setup_done = False
         self._vehicle_toml = vehicle_toml
+        self._num = vehicle_numbers(vehicle_toml)
         self._bent = None
+        self._track, self._ground = [], []
+        self._centre_depth = None
+        self._events = FlightEvents()
+        self.row = np.full(len(SERIES_NAMES), np.nan)
+        self._t_control = None
         self.logged = 0
+        self.calls = 0
+        self.stats = {}
+
+    def handles(self, topic):
+        return topic in self.TOPICS or status_topic(topic)
 
     def wants(self, topic, t_s):
         """Whether a message of this topic at sim time t_s is due (the per-topic rate limit).
-        Guidance messages are always wanted (phase changes)."""
-        if self.rec is None or topic not in self.TOPICS:
+        Guidance messages (phase changes) and node status (faults) are always wanted."""
+        if self.rec is None or not self.handles(topic):
             return False
-        if topic == "ares/guidance/command" or self.period == 0.0:
+        if topic == "ares/guidance/command" or status_topic(topic) or self.period == 0.0:
             return True
         slot = math.floor(t_s / self.period + 1e-6)
         last = self._last.get(topic)
@@ -415,76 +319,79 @@ class RerunLogger:
         self._last[topic] = slot
         return True
 
-    def setup(self, cg_station_ft=220.0):
-        """Static entities: view coordinates, the two vehicle models, axes, series styles."""
+    def _due(self, key, t_s, hz):
+        slot = math.floor(t_s * hz + 1e-6)
+        if self._slots.get(key) == slot:
+            return False
+        self._slots[key] = slot
+        return True
+
+    def setup(self, cg_station_ft=CG_STATION_FT):
+        """Static entities: view coordinates, the vehicle model and axes, the pad, the series styles."""
         if self.rec is None or self._setup_done:
             return
         rr = _import_rerun()
-        log = self.rec.log
+        log = self._log
         log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         pos, tri, col = body_of_revolution(cg_station_ft)
         log("/world/vehicle/body", rr.Mesh3D(vertex_positions=pos, triangle_indices=tri, vertex_colors=col),
             static=True)
-        gpos, gtri, gcol = body_of_revolution(cg_station_ft, ghost=True)
-        log("/world/command/body", rr.Mesh3D(vertex_positions=gpos, triangle_indices=gtri, vertex_colors=gcol),
-            static=True)
-        axes = rr.Arrows3D(vectors=[(60, 0, 0), (0, 40, 0), (0, 0, 40)],
-                           colors=[(255, 40, 40), (40, 220, 40), (60, 90, 255)], labels=["x", "y", "z"],
-                           radii=1.0)
-        log("/world/vehicle/axes", axes, static=True)
-        log("/world/command/axes", axes, static=True)
+        log("/world/vehicle/axes", rr.Arrows3D(vectors=[(60, 0, 0), (0, 40, 0), (0, 0, 40)],
+                                               colors=[(255, 40, 40), (40, 220, 40), (60, 90, 255)],
+                                               labels=["x", "y", "z"], radii=1.0), static=True)
         log("/world/pad", rr.Boxes3D(centers=[(0, 0, cg_station_ft - LENGTH_FT - 1.0)],
-                                     half_sizes=[(60, 60, 1)], colors=[(110, 120, 110, 120)]), static=True)
-        for path, (names, colors, widths) in self.SERIES.items():
-            kw = {"names": list(names)}
-            if colors:
-                kw["colors"] = list(colors)
-            if widths:
-                kw["widths"] = list(widths)
-            log(path, rr.SeriesLines(**kw), static=True)
-        self._bent = BentShape(_vehicle_flex(self._vehicle_toml), cg_station_ft)
+                                     half_sizes=[(60, 60, 1)], colors=[(110, 120, 110, 160)]), static=True)
+        log("/series", rr.SeriesLines(names=list(SERIES_NAMES), colors=[s[2] for s in SERIES],
+                                      widths=[s[3] for s in SERIES]), static=True)
+        self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft)
         self._setup_done = True
+
+    def _log(self, path, *a, **kw):
+        self.calls += 1
+        self.stats[path] = self.stats.get(path, 0) + 1
+        self.rec.log(path, *a, **kw)
 
     def _time(self, t_s):
         self.rec.set_time("sim_time", duration=float(t_s))
 
-    # scalars and transforms go through these: logged at once, or (batch) buffered as columns
-    def _scalar(self, path, t_s, *v):
-        if self.batch:
-            col = self._cols.setdefault(path, ([], []))
-            col[0].append(t_s)
-            col[1].append(v)
-        else:
-            self.rec.log(path, self._rr.Scalars(np.asarray(v, float)))
+    def _set(self, name, value):
+        self.row[SERIES_INDEX[name]] = value
 
-    def _rotation(self, path, t_s, q_xyzw, translation=None):
+    # the series row and the vehicle transform go through these: logged at once, or (batch)
+    # buffered as columns
+    def _series(self, t_s):
         if self.batch:
-            col = self._tf.setdefault(path, ([], [], translation))
-            col[0].append(t_s)
-            col[1].append(q_xyzw)
+            self.calls += 1
+            self.stats["/series"] = self.stats.get("/series", 0) + 1
+            self._cols.setdefault("/series", []).append((t_s, self.row.copy()))
+        else:
+            self._log("/series", self._rr.Scalars(self.row.copy()))
+
+    def _transform(self, path, t_s, q_xyzw, translation):
+        if self.batch:
+            self.calls += 1
+            self.stats[path] = self.stats.get(path, 0) + 1
+            self._cols.setdefault(path, []).append((t_s, q_xyzw, translation))
         else:
             rr = self._rr
-            kw = {} if translation is None else {"translation": translation}
-            self.rec.log(path, rr.Transform3D(quaternion=rr.Quaternion(xyzw=q_xyzw), **kw))
+            self._log(path, rr.Transform3D(translation=translation, quaternion=rr.Quaternion(xyzw=q_xyzw)))
 
     def flush(self):
         """Send the buffered columns (batch mode)."""
         if self.rec is None:
             return
         rr = self._rr
-        for path, (t, v) in self._cols.items():
-            if t:
-                self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t))],
-                                      columns=rr.Scalars.columns(scalars=np.asarray(v, float)))
-        for path, (t, q, tr) in self._tf.items():
-            if t:
-                kw = {"quaternion": np.asarray(q, np.float32)}
-                if tr is not None:
-                    kw["translation"] = np.tile(np.asarray(tr, np.float32), (len(t), 1))
-                self.rec.send_columns(path, indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t))],
-                                      columns=rr.Transform3D.columns(**kw))
+        for path, rows in self._cols.items():
+            if not rows:
+                continue
+            idx = [rr.TimeColumn("sim_time", duration=np.asarray([r[0] for r in rows]))]
+            if path == "/series":
+                cols = rr.Scalars.columns(scalars=np.asarray([r[1] for r in rows], float))
+            else:
+                cols = rr.Transform3D.columns(quaternion=np.asarray([r[1] for r in rows], np.float32),
+                                              translation=np.asarray([r[2] for r in rows], np.float32))
+            self.rec.send_columns(path, indexes=idx, columns=cols)
         self._cols = {}
-        self._tf = {}
 
     def log(self, topic, m):
         """Log one decoded message (no rate limit here: see ``wants``)."""
@@ -492,48 +399,147 @@ class RerunLogger:
             return
         if not self._setup_done:
             self.setup()
-        rr = self._rr
         t = float(m["t_s"])
         self._time(t)
-        log = self.rec.log
-        sc = self._scalar
         if topic == "ares/vehicle/state":
-            if self._frame is None:
-                self._frame = launch_frame(m["r_eci_ft"])
-            c_lb = self._frame @ dcm_bi(m["q_bi"]).T
-            self._rotation("/world/vehicle", t, quat_xyzw(c_lb))
-            sc("/rates", t, *np.degrees(m["omega_b_rad_s"]))
-            sc("/gimbal/achieved", t, math.degrees(m["delta_y_achieved_rad"]), math.degrees(m["delta_z_achieved_rad"]))
-            sc("/bending/eta", t, *m["eta"])
-            sc("/bending/eta_dot", t, *m["eta_dot"])
-            if self._bent is not None:
-                log("/world/vehicle/bent", rr.LineStrips3D([self._bent.line(m["eta"])], colors=[(255, 200, 0)],
-                                                           radii=0.8))
-            sc("/flight/altitude_kft", t, m["altitude_ft"] / 1000.0)
-            sc("/flight/mach", t, m["mach"])
-            sc("/flight/qbar_psf", t, m["qbar_psf"])
-            sc("/flight/aero_angles", t, math.degrees(m["alpha_rad"]), math.degrees(m["beta_rad"]))
+            self._state(m)
+            if self._t_control is not None and t - self._t_control < CONTROL_GAP_S:
+                self.logged += 1
+                return  # the row goes out with the control command of the same frame, which follows
         elif topic == "ares/guidance/command":
-            if self._frame is not None:
-                c_lc = self._frame @ dcm_bi(m["q_cmd"]).T
-                self._rotation("/world/command", t, quat_xyzw(c_lc), (0.0, COMMAND_OFFSET_FT, 0.0))
-                nose = tuple(np.round(c_lc[:, 0], 4))
-                if nose != self._cmd_dir:  # the commanded nose only changes with the pitch program
-                    log("/world/vehicle_cmd_nose", rr.Arrows3D(vectors=[c_lc[:, 0] * 170.0],
-                                                               colors=[(120, 200, 255)], radii=0.8,
-                                                               labels=["commanded nose"]))
-                    self._cmd_dir = nose
-            if m["phase"] != self._phase:
-                log("/guidance/phase", rr.TextLog(f"t = {t:.2f} s: {m['phase']}", level="INFO"))
-                self._phase = m["phase"]
+            self._guidance(m)  # its phase goes out with the next row: the lane moves at most a frame late
+            self.logged += 1
+            return
         elif topic == "ares/control/command":
-            sc("/attitude_error", t, *error_angles_deg(m["q_err"]))
-            sc("/gimbal/command", t, math.degrees(m["delta_y_cmd_rad"]), math.degrees(m["delta_z_cmd_rad"]))
+            self._control(m)
+            self._t_control = t
+        elif status_topic(topic):
+            self._status(m)
+            return
         else:
             return
+        self._series(t)
         self.logged += 1
         if self.batch and self.logged % self.batch == 0:
             self.flush()
+
+    def _state(self, m):
+        rr, log, put = self._rr, self._log, self._set
+        t = float(m["t_s"])
+        if self._site is None:
+            self._site = SiteFrame(self._num["omega_e_rad_s"], m["latitude_deg"], m["r_eci_ft"])
+            self._centre_depth = self._num["re_ft"] + m["altitude_ft"]
+            epos, etri = earth_patch(self._num["re_ft"], m["altitude_ft"])
+            log("/world/earth", rr.Mesh3D(vertex_positions=epos, triangle_indices=etri,
+                                          albedo_factor=(70, 110, 70, 200)), static=True)
+        p, q = self._site.pose(t, m["r_eci_ft"], m["q_bi"])
+        self._c_lb = quat_matrix(q)
+        self._transform("/world/vehicle", t, q, p)
+        dy, dz = m["delta_y_achieved_rad"], m["delta_z_achieved_rad"]
+        for name, v in zip(("p [deg/s]", "q [deg/s]", "r [deg/s]"), np.degrees(m["omega_b_rad_s"])):
+            put(name, v)
+        put("pitch achieved [deg]", math.degrees(dy))
+        put("yaw achieved [deg]", math.degrees(dz))
+        for i in range(6):
+            put(f"eta{i + 1} [in]", m["eta"][i])
+            put(f"eta_dot{i + 1} [in/s]", m["eta_dot"][i])
+        slope = self._bent.iu_slope(m["eta"])
+        put("IU slope about y [deg]", math.degrees(slope[1]))
+        put("IU slope about z [deg]", math.degrees(slope[2]))
+        put("altitude [kft]", m["altitude_ft"] / 1000.0)
+        put("downrange [kft]", math.hypot(p[0], p[1]) / 1000.0)
+        put("Mach [-]", m["mach"])
+        put("qbar [psf]", m["qbar_psf"])
+        put("alpha [deg]", math.degrees(m["alpha_rad"]))
+        put("beta [deg]", math.degrees(m["beta_rad"]))
+        put("weight [klbf]", m["weight_lbf"] / 1000.0)
+        put("thrust [klbf]", m["thrust_lbf"] / 1000.0)
+        for name, te, text in self._events.update(m):
+            self._time(te)
+            log(f"/events/{name}", rr.TextLog(text, level="INFO"))
+            self._time(t)
+        if self._due("geometry", t, GEOMETRY_HZ):
+            self._geometry(m, slope)
+        if self._due("track", t, TRACK_HZ):
+            self._track.append(p)
+            self._ground.append(ground_point(p, m["altitude_ft"], self._centre_depth))
+            log("/world/trajectory", rr.LineStrips3D(
+                [np.asarray(self._track, np.float32), np.asarray(self._ground, np.float32),
+                 np.asarray([p, (p[0], p[1], p[2] + 1.0)], np.float32)],
+                colors=[(255, 140, 30), (250, 250, 120), MARKER_RGB],
+                radii=[rr.Radius.ui_points(2.0), rr.Radius.ui_points(1.5), rr.Radius.ui_points(7.0)],
+                labels=["", "", f"t = {t:.0f} s"]))
+
+    def _geometry(self, m, slope):
+        """The moving parts on the vehicle, in body axes, as one entity of line strips."""
+        rr = self._rr
+        xg = self._num["gimbal_station_ft"]
+        k = GIMBAL_EXAGGERATION
+        dy, dz = m["delta_y_achieved_rad"], m["delta_z_achieved_rad"]
+        nozzle, axis = nozzle_strips(xg, k * dy, k * dz)
+        _, cmd_axis = nozzle_strips(xg, k * self._cmd[0], k * self._cmd[1])
+        exit_ = axis[1]
+        length = m["thrust_lbf"] * THRUST_FT_PER_LBF
+        thrust_dir = thrust_direction(k * dy, k * dz)
+        o, v = self._bent.iu_arrow(m["eta"])
+        cmd_ext = cmd_axis[1] + (cmd_axis[1] - cmd_axis[0]) * 0.6
+        strips = [self._bent.line(m["eta"]), np.vstack([o, o + v]), np.vstack([exit_ - length * thrust_dir, exit_]),
+                  axis, np.vstack([cmd_axis[0], cmd_ext])]
+        colors = [(255, 200, 0), (255, 60, 200), (255, 110, 30), (90, 90, 100), GHOST_RGBA]
+        radii = [0.8, 0.7, 1.4, 0.5, 0.7]
+        labels = ["", f"IU slope {math.degrees(slope[1]):+.3f}/{math.degrees(slope[2]):+.3f} deg",
+                  f"thrust {m['thrust_lbf'] / 1e6:.2f} Mlbf, gimbal {math.degrees(dy):+.2f}/{math.degrees(dz):+.2f} deg",
+                  "", "commanded"]
+        strips += nozzle
+        colors += [(80, 80, 90)] * len(nozzle)
+        radii += [0.4] * len(nozzle)
+        labels += [""] * len(nozzle)
+        if self._q_cmd_site is not None:
+            rel = self._c_lb.T @ quat_matrix(self._q_cmd_site)
+            ghost = ghost_strips(rel, self._c_lb.T @ np.asarray(FOLLOW_OFFSET_FT))
+            strips += ghost
+            colors += [GHOST_RGBA] * len(ghost)
+            radii += [0.6] * len(ghost)
+            labels += ["commanded attitude"] + [""] * (len(ghost) - 1)
+        self._log("/world/vehicle/bent_body_nozzle_thrust", rr.LineStrips3D([np.asarray(s, np.float32) for s in strips], colors=colors,
+                                                         radii=radii, labels=labels))
+
+    def _guidance(self, m):
+        rr, t = self._rr, float(m["t_s"])
+        if self._site is not None:
+            self._q_cmd_site = self._site.pose(t, (0.0, 0.0, 0.0), m["q_cmd"])[1]
+        phase = m["phase"]
+        self._set("phase (0 rise, 1 roll, 2 pitch, 3 hold)", PHASES.index(phase) if phase in PHASES else -1)
+        if phase != self._phase:
+            self._log(f"/phases/{phase}", rr.TextLog(f"t = {t:.2f} s: guidance phase {phase}", level="INFO"))
+            self._phase = phase
+
+    def _control(self, m):
+        t, put = float(m["t_s"]), self._set
+        dyc, dzc = m["delta_y_cmd_rad"], m["delta_z_cmd_rad"]
+        self._cmd = (dyc, dzc)
+        for name, v in zip(("roll error [deg]", "pitch error [deg]", "yaw error [deg]"), error_angles_deg(m["q_err"])):
+            put(name, v)
+        put("pitch cmd [deg]", math.degrees(dyc))
+        put("yaw cmd [deg]", math.degrees(dzc))
+        put("held (1)", int(m["held"]))
+        put("gimbal cmd at limit (1)", int(max(abs(dyc), abs(dzc)) >= self._num["gimbal_limit_rad"] * (1.0 - 1e-9)))
+        put("IU sample age [frames]", m["frame"] - m["imu_frame"] if m["imu_frame"] >= 0 else -1)
+        if int(m["held"]) != self._held:
+            self._log("/events/controller_held", self._rr.TextLog(
+                f"t = {t:.2f} s: controller {'holds its last command' if m['held'] else 'computing again'}",
+                level="WARN" if m["held"] else "INFO"))
+            self._held = int(m["held"])
+
+    def _status(self, m):
+        """Node health: a text line when a node's overruns or rejected messages grow."""
+        key = m["node"]
+        prev = self._last.get(("status", key), (0, 0))
+        now = (int(m["overruns"]), int(m["rejected"]))
+        if now != prev and (now[0] > prev[0] or now[1] > prev[1]):
+            self._log(f"/events/faults/{key}", self._rr.TextLog(
+                f"t = {float(m['t_s']):.2f} s: {key}: {now[0]} overruns, {now[1]} rejected messages", level="WARN"))
+        self._last[("status", key)] = now
 
 
 def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):

@@ -1,9 +1,8 @@
 """Rerun logging: the .rrd of a flight (checked with the rerun CLI), attitude maths, the live viewer
-node (save and serve modes, downsampling), and the served web viewer rendering in headless Chromium."""
+node (save mode, downsampling). The served web viewer in headless Chromium: tests/test_rerun_web.py."""
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import time
@@ -44,23 +43,26 @@ def flight_rrd(tmp_path_factory, flight_mcap):
     return path, n
 
 
-def test_rrd_verifies_and_holds_attitude_gimbal_and_bending(flight_rrd):
+def test_rrd_verifies_and_holds_the_scene_series_and_lanes(flight_rrd):
     path, n = flight_rrd
     rc, text = rrd_verify(path)
     assert rc == 0, text
     ents = rrd_entities(path)
     rows, cols = ents["/world/vehicle"]
-    assert "Transform3D:quaternion" in cols and 590 <= rows <= 610  # 30 Hz of 20 s
-    assert "Transform3D:quaternion" in ents["/world/command"][1]
+    assert {"Transform3D:quaternion", "Transform3D:translation"} <= cols and 590 <= rows <= 610  # 30 Hz of 20 s
     assert "Mesh3D:vertex_positions" in ents["/world/vehicle/body"][1]
-    assert "LineStrips3D:strips" in ents["/world/vehicle/bent"][1]
-    for e in ("/gimbal/command", "/gimbal/achieved", "/bending/eta", "/bending/eta_dot", "/attitude_error",
-              "/rates", "/flight/altitude_kft", "/flight/mach", "/flight/qbar_psf", "/flight/aero_angles"):
-        rows, cols = ents[e]
-        assert "Scalars:scalars" in cols and 590 <= rows <= 610, (e, rows, cols)
-        assert "SeriesLines:names" in ents[e][1]  # the static style: one name per series
-    assert "TextLog:text" in ents["/guidance/phase"][1] and ents["/guidance/phase"][0] >= 2  # phase changes
-    assert n == 601 + 600 + 200  # state and control at 30 Hz, guidance at 10 Hz
+    rows, cols = ents["/world/vehicle/bent_body_nozzle_thrust"]
+    assert "LineStrips3D:strips" in cols and 195 <= rows <= 205  # 10 Hz
+    rows, cols = ents["/world/trajectory"]
+    assert "LineStrips3D:strips" in cols and 19 <= rows <= 22  # 1 Hz
+    assert "Mesh3D:vertex_positions" in ents["/world/earth"][1]
+    rows, cols = ents["/series"]
+    assert "Scalars:scalars" in cols and "SeriesLines:names" in cols
+    assert 595 <= rows <= 606  # a row per logged control message (30 Hz): it follows its frame's state
+    for lane in ("/events/liftoff", "/events/tower_clear", "/phases/vertical_rise", "/phases/roll",
+                 "/phases/pitch_program"):
+        assert "TextLog:text" in ents[lane][1], lane
+    assert n == 601 + 600 + 200
 
 
 def _iso_s(text):
@@ -70,14 +72,16 @@ def _iso_s(text):
 
 
 def test_gimbal_series_match_the_recording(flight_rrd, flight_mcap):
-    """The logged values are the recorded ones, in degrees (read back with `rerun rrd print -vvv`)."""
+    """The logged series are the recorded values, in degrees (read back with `rerun rrd print -vvv`)."""
+    from aresim.recording.rerun_series import INDEX
     path, _ = flight_rrd
-    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", "/gimbal/achieved"],
+    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", "/series"],
                        capture_output=True, text=True, env=rerun_env(), timeout=120)
     assert r.returncode == 0
+    assert (INDEX["pitch achieved [deg]"], INDEX["yaw achieved [deg]"]) == (0, 1)  # shown before the cut
     num = r"[-+0-9.eE]+"
     logged = {round(_iso_s(t) * 100): (float(a), float(b))
-              for t, a, b in re.findall(rf"(P[0-9DTHMS.]+)\s+┆\s+\[({num}), ({num})\]", r.stdout)}
+              for t, a, b in re.findall(rf"(P[0-9DTHMS.]+)\s+┆\s+\[({num}), ({num}),", r.stdout)}
     truth = {round(m.publish_time / 1e7): tuple(np.degrees([m.decode()["delta_y_achieved_rad"],
                                                               m.decode()["delta_z_achieved_rad"]]))
              for m in read_messages(flight_mcap, topics=["ares/vehicle/state"])}
@@ -145,7 +149,7 @@ def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flig
     rows, cols = ents["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and rows <= 610  # 30 Hz of sim time at most
     assert rows + dropped >= 590  # what it did not log it dropped (queue full), never waited for
-    assert ents["/bending/eta"][0] <= 610 and ents["/gimbal/command"][0] <= 610
+    assert ents["/series"][0] <= 610
 
 
 def test_replay_to_rerun_save(tmp_path, flight_mcap):
@@ -155,64 +159,3 @@ def test_replay_to_rerun_save(tmp_path, flight_mcap):
     assert rrd_verify(rrd)[0] == 0
     rows, cols = rrd_entities(rrd)["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and 145 <= rows <= 155
-
-
-def _browser():
-    exe = shutil.which("chromium") or shutil.which("chromium-browser")
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError:
-        return None, "python playwright is not installed (pip install playwright)"
-    if not exe:
-        return None, "no chromium (apt-get install chromium)"
-    return exe, ""
-
-
-@pytest.mark.skipif(_browser()[0] is None, reason=_browser()[1] or "no browser")
-def test_served_web_viewer_renders_in_headless_chromium(tmp_path, flight_mcap):
-    """--rerun serve: the web viewer (bound to 127.0.0.1) renders the vehicle and the plots: after
-    ~20 s the screenshot shows the ghost colour of the commanded-attitude model and many colours."""
-    from PIL import Image
-    from playwright.sync_api import sync_playwright
-    port = bench.free_port()
-    v = subprocess.Popen([sys.executable, "-m", "aresim.nodes.viewer", "--rerun", "serve", "--listen", f"tcp/127.0.0.1:{port}"],
-                         cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        assert v.stdout.readline().strip() == "ready"
-        url = None
-        t_end = time.monotonic() + 10
-        while url is None and time.monotonic() < t_end:
-            line = v.stderr.readline()
-            m = re.search(r"(http://127\.0\.0\.1:\d+/\S*)", line)
-            url = m.group(1) if m else None
-        assert url, "no viewer URL"
-        listening = subprocess.run(["ss", "-ltnp"], capture_output=True, text=True).stdout if shutil.which("ss") else ""
-        for line in listening.splitlines():
-            if "rerun" in line:
-                assert "127.0.0.1:" in line.split()[3], line  # nothing beyond loopback
-        r = aresim("replay", str(flight_mcap), "--rate", "5", "--end", "10", "--connect", f"tcp/127.0.0.1:{port}")
-        assert r.returncode == 0, r.stderr
-        shot = tmp_path / "viewer.png"
-        with sync_playwright() as p:
-            b = p.chromium.launch(executable_path=_browser()[0], headless=True,
-                                  args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
-            try:
-                page = b.new_page(viewport={"width": 1600, "height": 900})
-                page.goto(url)
-                time.sleep(20)
-                page.screenshot(path=str(shot))
-            finally:
-                b.close()
-        img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
-        colours = len({tuple(c) for c in img[::4, ::4].reshape(-1, 3)})
-        ghost = (abs(img[..., 0] - 125) < 25) & (abs(img[..., 1] - 198) < 25) & (abs(img[..., 2] - 250) < 20)
-        print(f"screenshot {shot}: {colours} colours, {int(ghost.sum())} ghost-blue pixels")
-        assert colours > 200
-        assert ghost.sum() > 2000  # the commanded-attitude model is drawn
-    finally:
-        v.send_signal(2)
-        try:
-            v.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            v.kill()
-            v.wait()

@@ -1,0 +1,151 @@
+"""The Rerun scene's numbers: the vehicle's position in the launch-site frame, the trajectory, the
+nozzle turned by the achieved gimbal, the bent centre line, the mode lanes and the flight events,
+checked on what the logger hands to Rerun (a recording stream that keeps every call)."""
+import math
+
+import numpy as np
+import pytest
+
+from aresim.recording.flight_events import TOWER_CLEAR_FT, FlightEvents
+from aresim.recording.foxglove import M_PER_FT
+from aresim.recording.reader import read_messages
+from aresim.recording.rerun_log import GEOMETRY_HZ, RerunLogger
+from aresim.recording.rerun_series import INDEX, NAMES, visible
+from aresim.recording.vehicle_scene import (GIMBAL_EXAGGERATION, BentShape, gimbal_quat, ground_point, quat_matrix,
+                                            thrust_direction, vehicle_flex)
+from test_recorder import flight_mcap  # noqa: F401
+
+
+class KeepingStream:
+    """A RecordingStream stand-in: every log call as (sim time, entity, archetype)."""
+
+    def __init__(self):
+        self.t, self.calls = None, []
+
+    def set_time(self, timeline, duration):
+        self.t = duration
+
+    def log(self, path, obj, static=False):
+        self.calls.append((None if static else self.t, path, obj))
+
+    def of(self, path):
+        return [(t, o) for t, p, o in self.calls if p == path]
+
+
+@pytest.fixture(scope="module")
+def logged(flight_mcap):  # noqa: F811  (the fixture imported above)
+    from aresim.messages.types import decode, type_for_key
+    rec = KeepingStream()
+    logger = RerunLogger(rec, hz=30.0)
+    states = {}
+    for m in read_messages(flight_mcap):
+        if m.topic == "ares/vehicle/state":
+            states[round(m.publish_time / 1e7)] = m.decode()
+        if logger.wants(m.topic, m.publish_time / 1e9):
+            logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
+    from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+    transforms = {round(m.publish_time / 1e7): FrameTransform.FromString(m.data)
+                  for m in read_messages(flight_mcap, topics=["ares/vehicle/transform"])}
+    return rec, logger, states, transforms
+
+
+def _arr(batch):
+    return batch.as_arrow_array().to_pylist()
+
+
+def test_the_vehicle_flies_in_the_site_frame(logged):
+    """/world/vehicle's translation is the cg in the site frame: zero at lift-off, and at every
+    logged time the Foxglove transform of the same recording (metres) to 1e-6 ft."""
+    rec, _, states, transforms = logged
+    tfs = rec.of("/world/vehicle")
+    assert len(tfs) == 601
+    t0, o0 = tfs[0]
+    assert t0 == 0.0 and np.allclose(_arr(o0.translation)[0], 0.0)
+    for t, o in tfs:
+        fox = transforms[round(t * 100)].translation
+        p = np.array(_arr(o.translation)[0])
+        assert np.allclose(p, np.array([fox.x, fox.y, fox.z]) / M_PER_FT, atol=1e-6 * max(1.0, np.abs(p).max()))
+    z_end = _arr(tfs[-1][1].translation)[0][2]
+    assert z_end == pytest.approx(states[2000]["altitude_ft"] - states[0]["altitude_ft"], rel=0.01)  # it climbed
+
+
+def test_trajectory_ends_at_the_vehicle(logged):
+    rec, _, _, _ = logged
+    tr = rec.of("/world/trajectory")
+    assert len(tr) == 21  # 1 Hz of 20 s
+    vehicle = {t: np.array(_arr(o.translation)[0]) for t, o in rec.of("/world/vehicle")}
+    for t, o in tr:
+        strips = _arr(o.strips)
+        track, ground, marker = (np.array(s) for s in strips)
+        assert np.allclose(track[-1], vehicle[t], atol=1e-2) and np.allclose(marker[0], vehicle[t], atol=1e-2)
+        assert len(track) == len(ground)
+        assert ground[-1][2] < track[-1][2] - 0.99 * (track[-1][2] + 200.0)  # on the ground, below the vehicle
+    assert len(np.array(_arr(tr[-1][1].strips)[0])) == 21
+
+
+def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
+    """The nozzle axis strip (gimbal point to exit) points along minus the thrust direction of the
+    achieved angles times the stated exaggeration; the thrust strip is its length to scale; the bent
+    line is the vehicle file's mode shapes times eta."""
+    rec, _, states, _ = logged
+    geo = rec.of("/world/vehicle/bent_body_nozzle_thrust")
+    assert 195 <= len(geo) <= 205 and GEOMETRY_HZ == 10.0
+    bent = BentShape(*vehicle_flex())
+    k = GIMBAL_EXAGGERATION
+    moved = 0
+    for t, o in geo:
+        s = states[round(t * 100)]
+        strips = [np.array(x) for x in _arr(o.strips)]
+        line, thrust, axis = strips[0], strips[2], strips[3]
+        d = (axis[1] - axis[0]) / np.linalg.norm(axis[1] - axis[0])
+        dy, dz = s["delta_y_achieved_rad"], s["delta_z_achieved_rad"]
+        assert np.allclose(-d, thrust_direction(k * dy, k * dz), atol=1e-6)
+        assert math.asin(-d[2]) / k == pytest.approx(dy, abs=1e-6)
+        assert np.linalg.norm(thrust[1] - thrust[0]) == pytest.approx(s["thrust_lbf"] / 25_000.0, rel=1e-5)
+        assert np.allclose(line, bent.line(s["eta"]), atol=1e-4)
+        moved += abs(dy) > 1e-4
+    assert moved > 100
+
+
+def test_gimbal_frame_and_ground_point():
+    for dy, dz in ((0.0, 0.0), (0.01, -0.02), (-0.15, 0.1)):
+        r = quat_matrix(gimbal_quat(dy, dz))
+        assert np.allclose(r @ [1.0, 0.0, 0.0], thrust_direction(dy, dz), atol=1e-12)
+        assert np.allclose(r @ r.T, np.eye(3), atol=1e-12)
+    small = thrust_direction(1e-4, 2e-4)
+    assert np.allclose(small, [1.0, -2e-4, 1e-4], atol=1e-7)  # eq. 43: (T, -T dz, T dy)
+    assert np.allclose(ground_point((0.0, 0.0, 5000.0), 5300.0, 2.1e7), (0.0, 0.0, -300.0))
+    g = ground_point((3e5, 0.0, 1e5), 1e5, 2.1e7)
+    assert np.linalg.norm(g - (0.0, 0.0, -2.1e7)) == pytest.approx(np.linalg.norm((3e5, 0.0, 1e5 + 2.1e7)) - 1e5)
+
+
+def test_mode_lanes_and_series_masks(logged):
+    rec, _, _, _ = logged
+    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
+    assert len(rows) == 601 and all(len(r) == len(NAMES) for _, r in rows)
+    phase = {t: r[INDEX["phase (0 rise, 1 roll, 2 pitch, 3 hold)"]] for t, r in rows}
+    assert phase[2.0] == 0 and phase[5.0] == 1 and phase[15.0] == 2
+    assert {r[INDEX["held (1)"]] for _, r in rows[1:]} == {0.0}
+    assert {r[INDEX["gimbal cmd at limit (1)"]] for _, r in rows[1:]} == {0.0}
+    texts = {p: [str(_arr(o.text)[0]) for _, o in rec.of(p)] for p in ("/phases/roll", "/events/tower_clear")}
+    assert texts["/phases/roll"] == ["t = 4.00 s: guidance phase roll"]
+    assert "tower clear" in texts["/events/tower_clear"][0]
+    for group in ("attitude", "gimbal", "modes"):
+        assert 2 <= sum(visible(group)) <= 6
+
+
+def test_flight_events_each_once_at_their_time():
+    ev = FlightEvents()
+    found = []
+    for k in range(2001):
+        t = k * 0.1
+        q = 600.0 * math.exp(-((t - 70.0) / 25.0) ** 2)
+        thrust = 2.6e6 if t < 120 else 2.6e6 * max(0.0, 1 - (t - 120) / 10)
+        found += ev.update({"t_s": t, "altitude_ft": 300.0 + 0.5 * 20 * t * t, "qbar_psf": q, "thrust_lbf": thrust})
+    names = [f[0] for f in found]
+    assert names == ["liftoff", "tower_clear", "max_q", "burnout"]
+    times = dict((n, t) for n, t, _ in found)
+    assert times["liftoff"] == 0.0
+    assert times["tower_clear"] == pytest.approx(math.sqrt(TOWER_CLEAR_FT / 10.0), abs=0.1)
+    assert times["max_q"] == pytest.approx(70.0, abs=1e-9)
+    assert times["burnout"] == pytest.approx(129.5, abs=0.11)
