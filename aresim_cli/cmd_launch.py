@@ -3,6 +3,7 @@ import sys
 from pathlib import Path
 
 from aresim.argtypes import positive, seed
+from aresim.cli.foxglove_opts import add_foxglove_options, foxglove_endpoint
 from aresim.cli.main import UserError, add_fault_options, output_path, rerun_save_path
 
 
@@ -31,6 +32,7 @@ def register(sub):
     p.add_argument("--check", action="store_true",
                    help="check the launch file whole (modules, graph, rates, ports, vehicle data), print the "
                         "graph and exit without starting anything")
+    add_foxglove_options(p)
     add_fault_options(p)
     p.set_defaults(func=run)
 
@@ -38,6 +40,7 @@ def register(sub):
 def run(args):
     from aresim.launch.launcher import (
         LaunchError,
+        NodeSpec,
         apply_fault_options,
         check_graph,
         check_ports,
@@ -82,6 +85,12 @@ def run(args):
         if args.rerun != "off":
             rerun_save_path(args.rerun)
             spec.nodes.append(viewer_node(args.rerun))
+        fox = foxglove_endpoint(args)
+        if fox is not None:
+            from aresim.nodes.foxglove_bridge import MODULE, bridge_node_args
+            # a sink like the Rerun viewer: it sends no status, so exit and token only
+            spec.nodes.append(NodeSpec(name="foxglove", module=MODULE, args=bridge_node_args(fox[1], fox[0]),
+                                       ready="stdout", sink=True, heartbeat_timeout_s=0.0))
         apply_fault_options(spec, args.fault, args.restart)
         check_spec(spec)
         # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts

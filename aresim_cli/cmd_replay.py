@@ -3,6 +3,7 @@ import sys
 import threading
 
 from aresim.argtypes import non_negative, positive
+from aresim.cli.foxglove_opts import add_foxglove_options, foxglove_endpoint
 from aresim.cli.main import UserError, recording_path, rerun_save_path, say_read
 
 
@@ -27,6 +28,7 @@ def register(sub):
     p.add_argument("--rerun-hz", type=positive, default=30.0, help="Rerun logging rate per topic (default 30)")
     p.add_argument("--no-publish", action="store_true", help="do not publish on Zenoh (Rerun only)")
     p.add_argument("--progress", action="store_true", help="show the progress line even off a terminal")
+    add_foxglove_options(p)
     add_zenoh_args(p)
     p.set_defaults(func=run)
 
@@ -46,6 +48,7 @@ def run(args):
             check_key_expr(pat, "--topics")
     except ValueError as e:
         raise UserError(str(e)) from None
+    fox = foxglove_endpoint(args)
     say_read("replay", path, info(path)["scan"])
     logger = None
     viewer = None
@@ -68,6 +71,16 @@ def run(args):
         logger.setup()
         if viewer.url:
             print(f"aresim replay: Rerun web viewer at {viewer.url}", file=sys.stderr)
+    server = None
+    if fox is not None:
+        from aresim.recording.foxglove_live import FoxgloveServer
+        from aresim.recording.rerun_log import recorded_vehicle
+        from aresim.recording.vehicle_scene import vehicle_numbers
+        try:
+            server = FoxgloveServer(*fox, omega_e_rad_s=vehicle_numbers(recorded_vehicle(args.file))["omega_e_rad_s"])
+        except (RuntimeError, OSError, ValueError) as e:
+            raise UserError(f"--foxglove: {e}") from None
+        print(f"aresim replay: Foxglove at {server.url()}", file=sys.stderr)
     session = None
     if not args.no_publish:
         from aresim.nodes.recorder import open_session
@@ -81,13 +94,17 @@ def run(args):
     try:
         res = replay(path, session, rate=args.rate, max_speed=args.max, start_s=args.start, end_s=args.end,
                      loop=args.loop, topics=args.topics, logger=logger, progress=True if args.progress else False,
-                     stop=stop, wait_s=args.wait if session is not None else 0.0)
+                     stop=stop, wait_s=args.wait if session is not None else 0.0,
+                     sink=None if server is None else
+                     (lambda m: server.publish(m.topic, m.data, m.publish_time)))
     finally:
         restore()
         if session is not None:
             session.close()
         if viewer is not None:
             viewer.close()
+        if server is not None:
+            server.close()
     if res["published"] == 0 and not stop.is_set():
         raise UserError("no message in the selection (--start/--end/--topics)")
     if res.get("matched") is False:

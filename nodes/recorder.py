@@ -71,6 +71,22 @@ def node_name(default):
     return os.environ.get("ARESIM_NODE") or default
 
 
+def serve_as_sink(session, name, stop, duration_s, close):
+    """The life of a node that only listens (viewer, Foxglove bridge): join the launch, say ready,
+    wait for ``stop`` or ``duration_s`` (wall), then ``close()`` its own work and leave the session."""
+    held = join_launch(session, node_name(name), stop)
+    print("ready", flush=True)
+    t_end = None if duration_s is None else time.monotonic() + duration_s
+    try:
+        while not stop.is_set():
+            if t_end is not None and time.monotonic() >= t_end:
+                break
+            stop.wait(0.1)
+    finally:
+        close()
+        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 1.0)
+
+
 # --- run configuration --------------------------------------------------------------------------------
 
 def default_vehicle_path():

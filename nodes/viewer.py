@@ -15,11 +15,10 @@ import collections
 import os
 import sys
 import threading
-import time
 from pathlib import Path
 
 from aresim.argtypes import port, positive
-from aresim.nodes.common import close_quietly, run_bounded, stop_on_signals, undeclare_all
+from aresim.nodes.common import stop_on_signals
 
 MODULE = "aresim.nodes.viewer"
 INPUTS, OUTPUTS = ("ares/**",), ()  # the node's graph (launch/graph.py): it shows what there is
@@ -114,7 +113,7 @@ def build_parser(p=None):
 
 
 def run(args):
-    from aresim.nodes.recorder import join_launch, node_name, open_session
+    from aresim.nodes.recorder import open_session, serve_as_sink
     from aresim.recording.rerun_log import RerunLogger, parse_mode, start_rerun
     parse_mode(args.rerun)
     stop = threading.Event()
@@ -128,17 +127,9 @@ def run(args):
     logger.setup()
     session = open_session(args.connect, args.listen)
     live = LiveViewer(session, logger, args.topics, args.hz)
-    held = join_launch(session, node_name("viewer"), stop)
-    print("ready", flush=True)
-    t_end = None if args.duration is None else time.monotonic() + args.duration
     try:
-        while not stop.is_set():
-            if t_end is not None and time.monotonic() >= t_end:
-                break
-            stop.wait(0.1)
+        serve_as_sink(session, "viewer", stop, args.duration, live.close)
     finally:
-        live.close()
-        run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 1.0)
         viewer.close(keep_serving=args.keep_serving)
         restore()
     print(f"viewer: received {live.received}, logged {live.logged}, dropped {live.dropped}", file=sys.stderr)

@@ -65,9 +65,10 @@ def wait_for_subscribers(pubs, timeout_s):
 
 
 def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=None, loop=False, topics=None,
-           logger=None, progress=False, stop=None, wait_s=0.0, linger_s=0.3):
+           logger=None, progress=False, stop=None, wait_s=0.0, linger_s=0.3, sink=None):
     """Republish a recording. ``session``: an open Zenoh session (None: publish nothing, e.g. to only
-    feed ``logger``, a ``aresim.recording.rerun_log.RerunLogger``). Returns {"published": n, "per_topic": {...},
+    feed ``logger``, a ``aresim.recording.rerun_log.RerunLogger``); ``sink``: called with each message
+    sent (the Foxglove server). Returns {"published": n, "per_topic": {...},
     "wall_s": s, "loops": k}."""
     if not max_speed and not (rate and rate > 0):
         raise ValueError("rate must be > 0 (or use max_speed)")
@@ -125,6 +126,8 @@ def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=No
                         break
                 if pubs:
                     pubs[m.topic].put(m.data)
+                if sink is not None:
+                    sink(m)
                 if logger is not None and logger.wants(m.topic, m.publish_time / 1e9):
                     d = decode_msg(m)
                     if d is not None:
