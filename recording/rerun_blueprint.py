@@ -23,10 +23,12 @@ def default_blueprint():
              for group, title in GROUPS]
     close = rrb.Spatial3DView(
         origin="/world", name=CLOSE_VIEW, contents=["/world/**", "- /world/trajectory", "- /world/earth"],
+        line_grid=rrb.LineGrid3D(visible=False),
         eye_controls=rrb.EyeControls3D(position=(-300.0, -380.0, -110.0), look_target=(0.0, 0.0, -90.0),
                                        eye_up=(0.0, 0.0, 1.0), tracking_entity="/world/vehicle/body"))
     whole = rrb.Spatial3DView(
         origin="/world", name=TRAJECTORY_VIEW, contents=["/world/trajectory", "/world/earth"],
+        line_grid=rrb.LineGrid3D(visible=False),  # the Earth is the ground; the grid costs a software renderer
         eye_controls=rrb.EyeControls3D(position=(-60_000.0, -150_000.0, 60_000.0),
                                        look_target=(50_000.0, 50_000.0, 50_000.0), eye_up=(0.0, 0.0, 1.0)))
     from rerun.blueprint.encodings import TextLogColumn
