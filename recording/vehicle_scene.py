@@ -145,32 +145,40 @@ class BentShape:
         return o, v
 
 
+def _vehicle_values(vehicle_toml, pick):
+    """pick(doc) of the vehicle data file's text; the reference vehicle's where the text is missing or
+    unreadable (the attachment of a damaged recording) or lacks a value."""
+    import tomllib
+
+    from aresim.vehicle import DEFAULT_VEHICLE
+    if vehicle_toml is not None:
+        try:
+            return pick(tomllib.loads(vehicle_toml.decode("utf-8")))
+        except (UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError, ValueError):
+            pass
+    return pick(tomllib.loads(DEFAULT_VEHICLE.read_text()))
+
+
 def vehicle_flex(vehicle_toml=None):
     """(phi, psi) (3, 6) each: mode shapes at the gimbal and slopes at the instrument unit (psi
     times its printed scale) from the vehicle data file's text (default: the reference vehicle)."""
-    import tomllib
-    if vehicle_toml is None:
-        from aresim.vehicle import DEFAULT_VEHICLE
-        vehicle_toml = DEFAULT_VEHICLE.read_bytes()
-    doc = tomllib.loads(vehicle_toml.decode("utf-8"))
-    flex = doc["flex"]
-    phi = np.asarray(flex["phi"]["value"], float)
-    psi = np.asarray(flex["psi"]["value"], float) * float(flex.get("psi_scale", {}).get("value", 1.0))
-    return phi, psi
+    def pick(doc):
+        flex = doc["flex"]
+        phi = np.asarray(flex["phi"]["value"], float).reshape(3, 6)
+        psi = np.asarray(flex["psi"]["value"], float).reshape(3, 6) * float(flex.get("psi_scale", {}).get("value", 1.0))
+        return phi, psi
+    return _vehicle_values(vehicle_toml, pick)
 
 
 def vehicle_numbers(vehicle_toml=None):
     """The constants the scene draws with, from the vehicle file: Earth rate and radius, gimbal
     station and limit."""
-    import tomllib
-    if vehicle_toml is None:
-        from aresim.vehicle import DEFAULT_VEHICLE
-        vehicle_toml = DEFAULT_VEHICLE.read_bytes()
-    doc = tomllib.loads(vehicle_toml.decode("utf-8"))
-    return {"omega_e_rad_s": float(doc["earth"]["omega_e_rad_s"]["value"]),
-            "re_ft": float(doc["earth"]["re_ft"]["value"]),
-            "gimbal_station_ft": float(doc["propulsion"]["gimbal_station_ft"]["value"]),
-            "gimbal_limit_rad": math.radians(float(doc["propulsion"]["gimbal_limit_deg"]["value"]))}
+    def pick(doc):
+        return {"omega_e_rad_s": float(doc["earth"]["omega_e_rad_s"]["value"]),
+                "re_ft": float(doc["earth"]["re_ft"]["value"]),
+                "gimbal_station_ft": float(doc["propulsion"]["gimbal_station_ft"]["value"]),
+                "gimbal_limit_rad": math.radians(float(doc["propulsion"]["gimbal_limit_deg"]["value"]))}
+    return _vehicle_values(vehicle_toml, pick)
 
 
 def ground_point(p_site_ft, altitude_ft, centre_depth_ft):
