@@ -88,7 +88,7 @@ def _make_kernel(stamp):
                   out):
         """Fly every row of dmat (runs x N_DISP) for n_frames frames; out[j] = summary of run j.
 
-        The same ``fly`` as ``flight.simulate``, into record arrays reused (zeroed) from run to run.
+        The same ``fly`` as ``flight.simulate``, into record arrays reused from run to run.
         """
         if len(stamp) == 0:  # never: ties the compiled code (and numba's cache key) to the sources
             return
@@ -108,16 +108,9 @@ def _fly_rows(p, gp, cp, dmat, x0, cs0, n_frames, dt, n_sub, g_every, n_delay, o
     rec_phase = np.zeros(n + 1, dtype=np.int64)
     rec_cmd = np.zeros((n + 1, N_CMD_OUT))
     rec_u = np.zeros((n + 1, 3))
+    # not cleared between runs: each flight writes every row that summarize reads (t, x, y of frames
+    # 0 .. n, the command and q_cmd of frames 0 .. n - 1)
     for j in range(dmat.shape[0]):
-        if j > 0:
-            rec_t[:] = 0.0
-            rec_x[:] = 0.0
-            rec_y[:] = 0.0
-            rec_imu[:] = 0.0
-            rec_qc[:] = 0.0
-            rec_phase[:] = 0
-            rec_cmd[:] = 0.0
-            rec_u[:] = 0.0
         d = dmat[j].copy()
         fly(p, gp, cp, d, x0, cs0, n, dt, n_sub, g_every, n_delay,
             rec_t, rec_x, rec_y, rec_imu, rec_qc, rec_phase, rec_cmd, rec_u)

@@ -225,6 +225,13 @@ def deriv(p, d, t, x, u):
 def _rates(p, d, x, u, e):
     """dx/dt from the state, the input and the flight condition e of that state."""
     xd = np.empty(N_STATE)
+    _rates_into(p, d, x, u, e, xd)
+    return xd
+
+
+@njit(cache=True, inline="always")
+def _rates_into(p, d, x, u, e, xd):
+    """``_rates`` written into xd (every element)."""
     r = x[lo.X_R_ECI_FT]
     xd[lo.X_R_ECI_FT] = x[lo.X_V_ECI_FT_S]
     gx, gy, gz = gravity_xyz(p.earth, r[0], r[1], r[2])
@@ -258,7 +265,6 @@ def _rates(p, d, x, u, e):
                 acc = 0.0
         xd[ia] = rate
         xd[ir] = acc
-    return xd
 
 
 @njit(cache=True)
@@ -300,24 +306,28 @@ def _rk4(p, d, t, x, u, dt, n_sub, want_outputs):
     h = dt / n_sub
     y = x.copy()
     ys = np.empty(N_STATE)
+    kk = np.empty(N_STATE)   # the stage's slope
+    acc = np.empty(N_STATE)  # k1 + 2 k2 + 2 k3 + k4, summed left to right as that expression is
     y0 = np.empty(N_OUT if want_outputs else 0)
     for k in range(n_sub):
         tk = t + k * h
         e = _evaluate(p, d, tk, y, u)
         if k == 0 and want_outputs:
             y0 = _outputs_of(e, y)
-        k1 = _rates(p, d, y, u, e)
+        _rates_into(p, d, y, u, e, acc)
         for i in range(N_STATE):
-            ys[i] = y[i] + 0.5 * h * k1[i]
-        k2 = deriv(p, d, tk + 0.5 * h, ys, u)
+            ys[i] = y[i] + 0.5 * h * acc[i]
+        _rates_into(p, d, ys, u, _evaluate(p, d, tk + 0.5 * h, ys, u), kk)
         for i in range(N_STATE):
-            ys[i] = y[i] + 0.5 * h * k2[i]
-        k3 = deriv(p, d, tk + 0.5 * h, ys, u)
+            ys[i] = y[i] + 0.5 * h * kk[i]
+            acc[i] = acc[i] + 2.0 * kk[i]
+        _rates_into(p, d, ys, u, _evaluate(p, d, tk + 0.5 * h, ys, u), kk)
         for i in range(N_STATE):
-            ys[i] = y[i] + h * k3[i]
-        k4 = deriv(p, d, tk + h, ys, u)
+            ys[i] = y[i] + h * kk[i]
+            acc[i] = acc[i] + 2.0 * kk[i]
+        _rates_into(p, d, ys, u, _evaluate(p, d, tk + h, ys, u), kk)
         for i in range(N_STATE):
-            y[i] = y[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            y[i] = y[i] + (h / 6.0) * (acc[i] + kk[i])
         _project(p, y)
     return y, y0
 
