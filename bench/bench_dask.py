@@ -25,7 +25,9 @@ def campaign_on(n_workers, camp, runs, duration_s, seed=5):
     from aresim.analysis import montecarlo as mc
     with LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None, silence_logs=40) as cluster, Client(cluster) as client:
-        mc.run_campaign(camp, runs=n_workers, seed=seed, duration_s=1.0, scheduler=client, chunk=1, progress=False)
+        # every worker loads the kernel before the clock (tasks of a warm-up campaign may all go to one)
+        client.wait_for_workers(n_workers)
+        client.run(mc.warm_up, camp)
         t0 = time.perf_counter()
         res = mc.run_campaign(camp, runs=runs, seed=seed, duration_s=duration_s, scheduler=client,
                               chunk=max(1, runs // (8 * n_workers)), progress=False)
