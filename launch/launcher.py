@@ -507,13 +507,23 @@ def port_free(host, port):
     return True
 
 
+def _ephemeral_range():
+    try:
+        lo, hi = (int(v) for v in open("/proc/sys/net/ipv4/ip_local_port_range").read().split())
+        return lo, hi
+    except (OSError, ValueError):
+        return 32768, 60999  # Linux's default
+
+
 def free_port_base(n, host="127.0.0.1"):
-    """A base port with n free consecutive ports (for tests and concurrent runs)."""
+    """A base port with n free consecutive ports (for tests and concurrent runs), below the kernel's
+    ephemeral range: the nodes' own outgoing connections take ports from that range, and one of them
+    could take a listening port of the set before its node binds it."""
+    lo, hi = _ephemeral_range()
+    top, bottom = (lo, 10000) if lo - n > 10000 else (65535, hi + 1)
     for _ in range(200):
-        with socket.socket() as s:
-            s.bind((host, 0))
-            base = s.getsockname()[1]
-        if base + n < 65535 and all(port_free(host, base + i) for i in range(n)):
+        base = bottom + secrets.randbelow(max(1, top - n - bottom))
+        if all(port_free(host, base + i) for i in range(n)):
             return base
     raise LaunchError("no free port range found")
 

@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 import threading
+import time
 
 from aresim.argtypes import port, positive
 from aresim.nodes.common import stop_on_signals
@@ -34,6 +35,7 @@ class Bridge:
         self.server = server
         self.received = 0
         self.rejected = 0
+        self._last_rx = 0.0
         self._stop = threading.Event()
         self._subs = [session.declare_subscriber(t, self._on_sample) for t in topics]
 
@@ -52,9 +54,15 @@ class Bridge:
             self.rejected += 1
             return
         self.received += 1
+        self._last_rx = time.monotonic()
         self.server.publish(key, payload, round(msg["t_s"] * 1e9), state=msg)
 
-    def close(self):
+    def close(self, quiet_s=0.2, max_s=2.0):
+        """Stop forwarding once the stream has been quiet for quiet_s (at most max_s): the stop can
+        overtake the flight's last messages, which are still on their way through Zenoh."""
+        t_end = time.monotonic() + max_s
+        while time.monotonic() < t_end and time.monotonic() - self._last_rx < quiet_s:
+            time.sleep(0.02)
         self._stop.set()
 
 

@@ -7,12 +7,16 @@ shipped layout (``aresim/data/foxglove-layout.json``) works live as on a recordi
 The server binds 127.0.0.1 unless told otherwise; another address must be asked for by name
 (``--foxglove-bind``), since the stream is not authenticated.
 """
+import time
+
 from aresim.messages.types import ALL, file_descriptor_set, type_for_key
 
 from . import foxglove as fx
 
 DEFAULT_PORT = 8765
 LOOPBACK = "127.0.0.1"
+BACKLOG = 1 << 16  # messages queued per client
+LINGER_S = 0.3
 LAYOUT_FILE = "foxglove-layout.json"
 
 
@@ -45,7 +49,9 @@ class FoxgloveServer:
         self._fds = file_descriptor_set()
         self._channels = {}
         self._site = fx.SiteTransform(omega_e_rad_s)
-        self.server = foxglove.start_server(name=name, host=host, port=int(port))
+        # a lockstep run sends thousands of messages a second: a backlog of a few seconds' worth per
+        # client, so that a client that reads in bursts loses none (the default drops past 1,024)
+        self.server = foxglove.start_server(name=name, host=host, port=int(port), message_backlog_size=BACKLOG)
         self.port = self.server.port
         self.host = host
         self.sent = {}
@@ -85,4 +91,5 @@ class FoxgloveServer:
         return f"ws://{self.host}:{self.port}"
 
     def close(self):
+        time.sleep(LINGER_S)  # what the clients' queues still hold goes out before the server stops
         self.server.stop()

@@ -135,8 +135,9 @@ def test_replay_serves_foxglove_on_loopback(flight_mcap):  # noqa: F811
     assert f"Foxglove at ws://127.0.0.1:{port}" in err
     n = {t: len(v) for t, v in client.got.items()}
     # replay sends the data channels: states, imu and control at 100 Hz, guidance at 10 Hz (the client
-    # subscribes a few hundred ms into the 3 s replay), and the transform of every state
-    assert n["ares/vehicle/state"] > 300 and n[fx.TOPIC] == n["ares/vehicle/state"]
+    # subscribes a few hundred ms into the 3 s replay), and the transform of every state (the client's
+    # subscriptions take effect one channel after another, so one of the two may start a frame earlier)
+    assert n["ares/vehicle/state"] > 300 and abs(n[fx.TOPIC] - n["ares/vehicle/state"]) <= 1
     assert n["ares/guidance/command"] > 30 and n["ares/sensors/imu"] > 300 and n["ares/control/command"] > 300
     t, payload = client.got["ares/control/command"][-1]
     assert _decoded("ares/control/command", payload)["t_s"] == pytest.approx(t / 1e9)
