@@ -100,6 +100,22 @@ def _table(doc, path, n_bp):
     return a
 
 
+def _filter_sets(doc, name, fname):
+    """Breakpoints (s) and section lists of a filter entry: one list of sections (a fixed filter), or
+    ``t_s`` with one list of sections per breakpoint (a schedule)."""
+    tab = doc.data.get("controller", {}).get(name.split(".")[1])
+    secs = doc.entry(name)
+    if not isinstance(secs, list):
+        raise VehicleDataError(f"{fname}: '{name}' must be a list of sections")
+    if not (isinstance(tab, dict) and "t_s" in tab):
+        return np.array([0.0]), [secs]
+    ft = doc.arr(name, key="t_s", increasing=True)
+    if len(secs) != ft.size or not all(isinstance(v, list) for v in secs):
+        raise VehicleDataError(f"{fname}: '{name}' with t_s must hold one list of sections per breakpoint "
+                               f"({ft.size}), got {len(secs)}")
+    return ft, secs
+
+
 def _tustin_sos(sec, dt, name):
     """Continuous second-order section -> discrete (b0 b1 b2 1 a1 a2) by Tustin with pre-warping."""
     kind = sec.get("kind")
@@ -366,15 +382,24 @@ def load(path=None, wind="none"):
     kd = np.stack([g("kd_roll"), g("kd_pitch"), g("kd_yaw")], axis=1)
     filters = {}
     sos = {}
+    sched = {}
     for axis in ("pitch", "yaw"):
-        secs = doc.entry(f"controller.filters_{axis}")
-        if not isinstance(secs, list):
-            raise VehicleDataError(f"{path.name}: 'controller.filters_{axis}' must be a list of sections")
-        filters[axis] = secs
-        rows = [_tustin_sos(s, dt, f"{path.name}: controller.filters_{axis}[{i}]") for i, s in enumerate(secs)]
-        sos[axis] = np.array(rows) if rows else np.array([[1.0, 0, 0, 1.0, 0, 0]])
-    cp = ControllerParams(dt, gt, kp, ki, kd, sos["pitch"], sos["yaw"], doc.num("controller.integral_limit_rad_s", True),
-                          pm.delta_max_rad, pm.rcs_max_ftlbf)
+        name = f"controller.filters_{axis}"
+        ft, sets = _filter_sets(doc, name, path.name)
+        filters[axis] = sets if ft.size > 1 else sets[0]
+        sched[axis] = ft
+        tabs = []
+        for k, secs in enumerate(sets):
+            where = f"{path.name}: {name}" + (f" set {k}" if ft.size > 1 else "")
+            rows = [_tustin_sos(s, dt, f"{where}[{i}]") for i, s in enumerate(secs)]
+            tabs.append(np.array(rows) if rows else np.array([[1.0, 0, 0, 1.0, 0, 0]]))
+        if len({t.shape for t in tabs}) != 1:
+            raise VehicleDataError(f"{path.name}: every set of '{name}' must have the same number of sections")
+        sos[axis] = np.stack(tabs)
+    if not np.array_equal(sched["pitch"], sched["yaw"]):
+        raise VehicleDataError(f"{path.name}: 'controller.filters_pitch' and 'filters_yaw' must share their t_s")
+    cp = ControllerParams(dt, gt, kp, ki, kd, sched["pitch"], sos["pitch"], sos["yaw"],
+                          doc.num("controller.integral_limit_rad_s", True), pm.delta_max_rad, pm.rcs_max_ftlbf)
 
     # initial state: on the rotating Earth, v(0) = omega_e x r(0) (eq. 5)
     x0 = np.zeros(lo.N_STATE)

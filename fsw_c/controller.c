@@ -37,13 +37,24 @@ static double clamp(double v, double lo, double hi) {
     return hi < m ? hi : m;
 }
 
-static double sos_run(const double (*sos)[6], int n, double *z, double x) {
-    double y = x, out;
+/* one coefficient of section s at t: numpy's interp over the filter schedule */
+static double coef(const fsw_params *p, const double (*sos)[FSW_MAX_SECTIONS][6], double t, int s, int c) {
+    return fsw_interp(t, p->filter_t_s, &sos[0][s][c], p->n_filter_sets, FSW_MAX_SECTIONS * 6);
+}
+
+static double sos_run(const fsw_params *p, const double (*sos)[FSW_MAX_SECTIONS][6], int n, double t, double *z,
+                      double x) {
+    double y = x, out, b0, b1, b2, a1, a2;
     int s;
     for (s = 0; s < n; s++) {
-        out = sos[s][0] * y + z[2 * s];
-        z[2 * s] = sos[s][1] * y - sos[s][4] * out + z[2 * s + 1];
-        z[2 * s + 1] = sos[s][2] * y - sos[s][5] * out;
+        b0 = coef(p, sos, t, s, 0);
+        b1 = coef(p, sos, t, s, 1);
+        b2 = coef(p, sos, t, s, 2);
+        a1 = coef(p, sos, t, s, 4);
+        a2 = coef(p, sos, t, s, 5);
+        out = b0 * y + z[2 * s];
+        z[2 * s] = b1 * y - a1 * out + z[2 * s + 1];
+        z[2 * s + 1] = b2 * y - a2 * out;
         y = out;
     }
     return y;
@@ -97,8 +108,8 @@ void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu,
     t_rcs = -gain(p, t_s, p->kp, 0) * e1 - gain(p, t_s, p->kd, 0) * pr;
     dy = -gain(p, t_s, p->kp, 1) * e2 - ki * integ - gain(p, t_s, p->kd, 1) * qr;
     dz = -gain(p, t_s, p->kp, 2) * e3 - gain(p, t_s, p->kd, 2) * rr;
-    dy = sos_run(p->sos_pitch, p->n_sos_pitch, s->z_pitch, dy);
-    dz = sos_run(p->sos_yaw, p->n_sos_yaw, s->z_yaw, dz);
+    dy = sos_run(p, p->sos_pitch, p->n_sos_pitch, t_s, s->z_pitch, dy);
+    dz = sos_run(p, p->sos_yaw, p->n_sos_yaw, t_s, s->z_yaw, dz);
     dy = clamp(dy, -p->delta_max_rad, p->delta_max_rad);
     dz = clamp(dz, -p->delta_max_rad, p->delta_max_rad);
     t_rcs = clamp(t_rcs, -p->rcs_max_ftlbf, p->rcs_max_ftlbf);

@@ -3,7 +3,8 @@
  *
  * Quaternion-error PID per axis with gains scheduled on flight time (linear interpolation as
  * numpy's interp), an integral on pitch only, a cascade of second-order sections (direct form II
- * transposed) on the pitch and yaw gimbal commands, then the gimbal and RCS limits.
+ * transposed) on the pitch and yaw gimbal commands, their coefficients scheduled on flight time the
+ * same way, then the gimbal and RCS limits.
  */
 #ifndef ARESIM_FSW_CONTROLLER_H
 #define ARESIM_FSW_CONTROLLER_H
@@ -12,6 +13,7 @@
 
 #define FSW_MAX_GAINS 64      /* breakpoints of the gain schedule */
 #define FSW_MAX_SECTIONS 8    /* bending-filter sections per axis */
+#define FSW_MAX_FILTER_SETS 16 /* breakpoints of the filter schedule */
 #define FSW_AXES 3            /* roll, pitch, yaw */
 
 typedef struct {
@@ -22,12 +24,14 @@ typedef struct {
     int n_gains;
     int n_sos_pitch;
     int n_sos_yaw;
+    int n_filter_sets;
     double gain_t_s[FSW_MAX_GAINS];
     double kp[FSW_MAX_GAINS][FSW_AXES];   /* roll ft-lbf/rad, pitch and yaw rad/rad */
     double ki[FSW_MAX_GAINS][FSW_AXES];
     double kd[FSW_MAX_GAINS][FSW_AXES];   /* per rad/s */
-    double sos_pitch[FSW_MAX_SECTIONS][6]; /* b0 b1 b2 a0 a1 a2, a0 = 1 */
-    double sos_yaw[FSW_MAX_SECTIONS][6];
+    double filter_t_s[FSW_MAX_FILTER_SETS];
+    double sos_pitch[FSW_MAX_FILTER_SETS][FSW_MAX_SECTIONS][6]; /* b0 b1 b2 a0 a1 a2, a0 = 1, per set */
+    double sos_yaw[FSW_MAX_FILTER_SETS][FSW_MAX_SECTIONS][6];
 } fsw_params;
 
 typedef struct {

@@ -21,9 +21,9 @@ static void take(double *dst, int n, const uint8_t **at) {
 }
 
 int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, size_t cap) {
-    uint32_t ng, np, ny, payload, want, crc;
+    uint32_t ng, np, ny, nf, payload, want, crc;
     const uint8_t *at;
-    int i;
+    int i, k;
     if (len < FSW_PARAMS_HEADER_BYTES + 4u) return fail(why, cap, "%lu bytes, shorter than a header", (unsigned long)len);
     if (memcmp(buf, "AFSW", 4) != 0) return fail(why, cap, "not a parameter block (magic)");
     if (le_u16(buf + 4) != FSW_PARAMS_VERSION)
@@ -32,7 +32,8 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
     ng = le_u32(buf + 8);
     np = le_u32(buf + 12);
     ny = le_u32(buf + 16);
-    payload = le_u32(buf + 20);
+    nf = le_u32(buf + 20);
+    payload = le_u32(buf + 24);
     if (len != (size_t)FSW_PARAMS_HEADER_BYTES + payload + 4u)
         return fail(why, cap, "length %lu, the header says %lu", (unsigned long)len,
                     (unsigned long)FSW_PARAMS_HEADER_BYTES + payload + 4ul);
@@ -44,12 +45,15 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
     if (np < 1 || np > FSW_MAX_SECTIONS || ny < 1 || ny > FSW_MAX_SECTIONS)
         return fail(why, cap, "filter sections %lu / %lu outside 1..%d", (unsigned long)np, (unsigned long)ny,
                     FSW_MAX_SECTIONS);
-    want = 8u * (4u + ng * 10u + (np + ny) * 6u);
+    if (nf < 1 || nf > FSW_MAX_FILTER_SETS)
+        return fail(why, cap, "n_filter_sets %lu outside 1..%d", (unsigned long)nf, FSW_MAX_FILTER_SETS);
+    want = 8u * (4u + ng * 10u + nf + nf * (np + ny) * 6u);
     if (payload != want) return fail(why, cap, "payload %lu bytes, the counts need %lu", (unsigned long)payload, (unsigned long)want);
     at = buf + FSW_PARAMS_HEADER_BYTES;
     p->n_gains = (int)ng;
     p->n_sos_pitch = (int)np;
     p->n_sos_yaw = (int)ny;
+    p->n_filter_sets = (int)nf;
     take(&p->dt_s, 1, &at);
     take(&p->int_limit_rad_s, 1, &at);
     take(&p->delta_max_rad, 1, &at);
@@ -58,11 +62,17 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
     for (i = 0; i < (int)ng; i++) take(p->kp[i], FSW_AXES, &at);
     for (i = 0; i < (int)ng; i++) take(p->ki[i], FSW_AXES, &at);
     for (i = 0; i < (int)ng; i++) take(p->kd[i], FSW_AXES, &at);
-    for (i = 0; i < (int)np; i++) take(p->sos_pitch[i], 6, &at);
-    for (i = 0; i < (int)ny; i++) take(p->sos_yaw[i], 6, &at);
+    take(p->filter_t_s, (int)nf, &at);
+    for (k = 0; k < (int)nf; k++)
+        for (i = 0; i < (int)np; i++) take(p->sos_pitch[k][i], 6, &at);
+    for (k = 0; k < (int)nf; k++)
+        for (i = 0; i < (int)ny; i++) take(p->sos_yaw[k][i], 6, &at);
     if (!(p->dt_s > 0.0) || !isfinite(p->dt_s)) return fail(why, cap, "dt_s is not positive");
     for (i = 1; i < (int)ng; i++)
         if (!(p->gain_t_s[i] > p->gain_t_s[i - 1]))
             return fail(why, cap, "gain_t_s[%d] does not increase", i);
+    for (i = 1; i < (int)nf; i++)
+        if (!(p->filter_t_s[i] > p->filter_t_s[i - 1]))
+            return fail(why, cap, "filter_t_s[%d] does not increase", i);
     return 0;
 }

@@ -67,20 +67,38 @@ def test_c_step_equals_python_with_the_integral_and_the_limits(lib, veh, design_
     assert np.array_equal(c, py)
 
 
+def test_c_step_equals_python_with_a_filter_schedule(lib, veh, design_wind_flight):
+    # three filter sets (the data's, then its coefficients scaled), crossed during the flight and hit
+    # exactly on a breakpoint: the interpolated coefficients must agree to the bit as well
+    cp = veh.controller
+    base = cp.sos_pitch[0]
+    tab = np.stack([base, base * 0.97, base * 1.02])
+    tab[:, :, 3] = 1.0
+    cp = cp._replace(filter_t_s=np.array([20.0, 50.0, 90.0]), sos_pitch=tab, sos_yaw=tab[::-1].copy())
+    t, imu, qc = (a.copy() for a in flight_inputs(design_wind_flight))
+    t[3000] = 50.0
+    py = python_sequence(cp, t, imu, qc)
+    c = run_sequence(lib, cp, t, imu, qc)
+    assert not np.array_equal(py, design_wind_flight.cmd[:t.size])  # the schedule changed the commands
+    assert np.array_equal(c, py)
+
+
 def test_param_block_layout(veh):
     b = param_block(veh.controller)
-    magic, version, zero, ng, npi, nya, payload = struct.unpack_from("<4sHHIIII", b)
-    assert (magic, version, zero, ng, npi, nya) == (b"AFSW", 1, 0, 27, 5, 5)
-    assert len(b) == 24 + payload + 4 and struct.unpack_from("<I", b, len(b) - 4)[0] == zlib.crc32(b[:-4])
-    assert struct.unpack_from("<d", b, 24)[0] == veh.controller.dt_s
+    magic, version, zero, ng, npi, nya, nf, payload = struct.unpack_from("<4sHHIIIII", b)
+    cp = veh.controller
+    assert (magic, version, zero, ng, npi, nya, nf) == (b"AFSW", 2, 0, 27, 5, 5, cp.filter_t_s.size)
+    assert len(b) == 28 + payload + 4 and struct.unpack_from("<I", b, len(b) - 4)[0] == zlib.crc32(b[:-4])
+    assert payload == 8 * (4 + 27 * 10 + nf + nf * 10 * 6)
+    assert struct.unpack_from("<d", b, 28)[0] == cp.dt_s
 
 
 def _damaged(b):
     wrong_version = bytearray(b)
-    wrong_version[4] = 2
+    wrong_version[4] = 3
     flipped = bytearray(b)
     flipped[100] ^= 0x10
-    return {"version": (bytes(wrong_version), "version 2, this program reads version 1"),
+    return {"version": (bytes(wrong_version), "version 3, this program reads version 2"),
             "checksum": (bytes(flipped), "checksum 0x"),
             "length": (b[:-8], "length"),
             "magic": (b"XXXX" + b[4:], "not a parameter block")}

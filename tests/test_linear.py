@@ -33,26 +33,31 @@ def test_eq100_bending_poles_rhp_zero_and_gain(veh, op60):
         assert abs(wn / w_paper - 1) < 0.05
         assert z == pytest.approx(0.005, rel=0.02)
     rhp_real = [z.real for z in tf.zeros if abs(z.imag) < 1e-6 and z.real > 0]
-    assert len(rhp_real) == 1 and abs(rhp_real[0] / 3.75 - 1) < 0.20    # ours 4.38 (+17 %)
-    lhp_real = [z.real for z in tf.zeros if abs(z.imag) < 1e-6 and z.real < 0]
-    assert len(lhp_real) == 1 and abs(lhp_real[0] / -3.68 - 1) < 0.20   # ours -4.30
-    # the complex zero quartet (s^2 -+ 35 s + 512): |z| within 5 %, real parts within 15 %
+    assert len(rhp_real) == 1 and abs(rhp_real[0] / 3.75 - 1) < 0.05    # ours +3.762
+    lhp_real = [z.real for z in tf.zeros if abs(z.imag) < 1e-6 and z.real < -1.0]
+    assert len(lhp_real) == 1 and abs(lhp_real[0] / -3.68 - 1) < 0.05   # ours -3.675
+    # the complex zero quartet (s^2 -+ 35 s + 512): natural frequency within 5 %, real parts within 5 %
     cz = [z for z in tf.zeros if abs(z.imag) > 1e-6]
     assert len(cz) == 4
     assert all(abs(abs(z) / np.sqrt(512) - 1) < 0.05 for z in cz)
-    assert all(abs(abs(z.real) / 17.5 - 1) < 0.15 for z in cz)
+    assert all(abs(abs(z.real) / 17.5 - 1) < 0.05 for z in cz)
     assert tf.relative_degree == 2
-    assert tf.gain == pytest.approx(-0.8589, rel=0.15)                 # ours -0.778
+    assert tf.gain == pytest.approx(-0.8589, rel=0.05)                 # ours -0.849
+    # every residue of eq. 100 is T times a vehicle property: the thrust of the refit, 2.23e6 lbf,
+    # within 1 % at 60 s, and the rigid control power (Xg - x_cg) T / Iyy of the paper's 0.551
+    assert op60.thrust_lbf == pytest.approx(2.23e6, rel=0.01)
+    arm = veh.plant.pm.xg_ft - op60.cg_ft[0]
+    assert arm * op60.thrust_lbf / op60.inertia_slugft2[1, 1] == pytest.approx(0.551, rel=0.03)
 
 
 def test_eq100_aero_poles(veh, op60):
     # the model consistent with the nonlinear simulation (air-relative velocity, Earth-rate term):
-    # the rigid-body aerodynamic poles of eq. 100, -0.69 and +0.66 rad/s, within 10 % (x_cp is
-    # calibrated to them, docs/validation.md)
+    # the rigid-body aerodynamic poles of eq. 100, -0.69 and +0.66 rad/s, within 3 % (x_cp is
+    # calibrated to them, docs/linear.md)
     phys = linear.factored_tf(linear.flex_model(veh, 60.0, op60))
     real = sorted(p.real for p in phys.poles if abs(p.imag) < 1e-3)
-    assert real[0] == pytest.approx(-0.69, rel=0.10)
-    assert real[-1] == pytest.approx(0.66, rel=0.10)
+    assert real[0] == pytest.approx(-0.69, rel=0.03)
+    assert real[-1] == pytest.approx(0.66, rel=0.03)
     assert len(real) == 2
     # the paper's equations taken literally (inertial body velocity, no Earth-rate term) put them
     # about 20 % further out with the same data: the velocity the aerodynamics see matters
@@ -73,7 +78,9 @@ def test_analytic_agrees_with_numeric(veh, t_s):
     op = linear.operating_point(veh, t_s)
     an = linear.flex_model(veh, t_s, op, products=True)
     nu = linear.numeric_model(veh, t_s, op)
-    cmp = linear.compare_models(an, nu, op.q_c)
+    # the speed derivatives eq. 75 drops grow with the operating alpha (0.8 deg at 30 s): dw/du is 2 %
+    # of its block there, so the block tolerance is 2 %
+    cmp = linear.compare_models(an, nu, op.q_c, block_frac=2e-2)
     for name in ("A", "B", "C"):
         assert cmp[name]["disagree"] == [], (name, cmp[name]["disagree"])
     assert cmp["B"]["n_exact"] == cmp["B"]["n_kept"]
@@ -119,7 +126,7 @@ def test_cli_linearize_json(tmp_path):
     assert obj["time_s"] == pytest.approx(60.0)
     assert np.array(obj["A"]).shape == (22, 22)
     assert all(len(p) == 2 for p in obj["poles"])
-    assert obj["gain"] == pytest.approx(-0.778, abs=0.01)
+    assert obj["gain"] == pytest.approx(-0.849, abs=0.005)
     assert png.stat().st_size > 10_000
 
 

@@ -81,9 +81,9 @@ def test_pitch_integral_channel_of_eq48(veh):
     from aresim.fsw.controller import controller_step, initial_state
     from aresim.models.quat import from_rotvec
     cp = veh.controller
-    ident = np.array([[1.0, 0, 0, 1.0, 0, 0]])
+    ident = np.array([[[1.0, 0, 0, 1.0, 0, 0]]])
     n = cp.gain_t_s.size
-    cp = cp._replace(sos_pitch=ident, sos_yaw=ident, kp=np.zeros((n, 3)), kd=np.zeros((n, 3)),
+    cp = cp._replace(filter_t_s=np.array([0.0]), sos_pitch=ident, sos_yaw=ident, kp=np.zeros((n, 3)), kd=np.zeros((n, 3)),
                      ki=np.tile([0.0, 2.0, 0.0], (n, 1)))
     qc = np.array([0.0, 0.0, 0.0, 1.0])
     imu = np.concatenate([from_rotvec(np.array([0.0, 0.01, 0.0])), np.zeros(3)])

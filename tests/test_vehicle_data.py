@@ -2,6 +2,7 @@
 import re
 import tomllib
 
+import numpy as np
 import pytest
 
 from aresim import vehicle
@@ -52,6 +53,9 @@ def _load_modified(tmp_path, old, new):
     ('duration_s = { value = 128.0', 'duration_s = { value = 1e9', "sim.duration_s"),
     ('gimbal_limit_deg = { value = 10.0', 'gimbal_limit_deg = { value = 1e9', "propulsion.gimbal_limit_deg"),
     ('isp_vacuum_s = { value', 'isp_vacum_s = { value', "did you mean 'isp_vacuum_s'?"),
+    # a filter schedule needs one list of sections per breakpoint, and increasing breakpoints
+    ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [0.0, 50.0]\n", "controller.filters_pitch"),
+    ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [50.0, 0.0]\n", "controller.filters_pitch.t_s"),
 ])
 def test_bad_data_is_refused_naming_the_field(tmp_path, old, new, field):
     with pytest.raises(VehicleDataError, match=re.escape(field)):
@@ -70,3 +74,34 @@ def test_unreadable_and_invalid_files(tmp_path):
 def test_unknown_wind_profile():
     with pytest.raises(VehicleDataError, match="wind profile"):
         vehicle.load(wind="hurricane")
+
+
+def _scheduled(text, axis, second=None):
+    """The vehicle text with filters_<axis> turned into a two-set schedule at 0 and 60 s (the data's
+    sections, then ``second`` or the same again)."""
+    head = f"[controller.filters_{axis}]\n"
+    i = text.index(head)
+    j = text.index("value = [", i)
+    k = text.index("}]", j) + 2
+    secs = text[j + len("value = "):k]
+    return text[:j] + f"t_s = [0.0, 60.0]\nvalue = [{secs}, {second or secs}]" + text[k:]
+
+
+def test_filter_schedule_loads_and_is_checked(tmp_path):
+    p = tmp_path / "sched.toml"
+    one = vehicle.load()
+    p.write_text(_scheduled(_scheduled(TEXT, "pitch"), "yaw"))
+    veh = vehicle.load(p)
+    cp = veh.controller
+    assert cp.filter_t_s.tolist() == [0.0, 60.0]
+    assert cp.sos_pitch.shape == (2,) + one.controller.sos_pitch.shape[1:]
+    assert np.array_equal(cp.sos_pitch[1], one.controller.sos_pitch[0])
+    p.write_text(_scheduled(TEXT, "pitch"))  # yaw keeps a fixed filter: the breakpoints differ
+    with pytest.raises(VehicleDataError, match="must share their t_s"):
+        vehicle.load(p)
+    p.write_text(_scheduled(_scheduled(TEXT, "pitch", '[{ kind = "lowpass2", w_rad_s = 20.0, zeta = 0.9 }]'), "yaw"))
+    with pytest.raises(VehicleDataError, match="same number of sections"):
+        vehicle.load(p)
+    p.write_text(_scheduled(_scheduled(TEXT, "pitch", '[{ kind = "lowpass2", w_rad_s = 20.0 }]'), "yaw"))
+    with pytest.raises(VehicleDataError, match=re.escape("controller.filters_pitch set 1[0]")):
+        vehicle.load(p)

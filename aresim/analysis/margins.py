@@ -49,6 +49,14 @@ def sos_to_ss(sos):
     return a, b, c, d
 
 
+def sos_at(cp, t_s, axis):
+    """The discrete sections (ns x 6) of an axis' bending filter at flight time t_s, interpolated
+    coefficient by coefficient as the flight software does."""
+    tab = cp.sos_pitch if axis == "pitch" else cp.sos_yaw
+    flat = tab.reshape(tab.shape[0], -1)
+    return np.array([np.interp(t_s, cp.filter_t_s, flat[:, i]) for i in range(flat.shape[1])]).reshape(tab.shape[1:])
+
+
 def controller_ss(cp, t_s, axes=AXES):
     """Discrete controller of frame time cp.dt_s at flight time t_s: inputs the six measurements
     (2q1e, 2q2e, 2q3e, p, q, r), outputs the commands of ``axes`` (roll ft-lbf, pitch and yaw rad).
@@ -82,7 +90,7 @@ def controller_ss(cp, t_s, axes=AXES):
             ap, bp, cpid = np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((1, 0))
             dpid = np.zeros((1, 6))
             dpid[0, i], dpid[0, 3 + i] = -kp, -kd
-        af, bf, cf, df = sos_to_ss(cp.sos_pitch if ax == "pitch" else cp.sos_yaw)
+        af, bf, cf, df = sos_to_ss(sos_at(cp, t_s, ax))
         # series: v -> filter
         na, nf = ap.shape[0], af.shape[0]
         a = np.zeros((na + nf, na + nf))
@@ -258,23 +266,32 @@ def _resolvent_apply(a, b, z):
     return out
 
 
-def loop_frequency_response(lm, cp, w_rad_s, nd):
+def loop_frequency_response(lm, cp, w_rad_s, nd, plant=None):
     """G(e^{jw dt}) (nw x 3 x 3): plant input -> command returned by the controller, all channels.
 
     Computed by blocks, P (plant, ZOH) then K (controller) then the delay z^-nd, which is the same
-    transfer as the assembled state-space loop but an order of magnitude cheaper.
+    transfer as the assembled state-space loop but an order of magnitude cheaper. ``plant``: P from
+    ``plant_frequency_response`` (a design evaluating many controllers on one plant reuses it).
     """
-    ad, bd, c_c = lm.info["discrete"]
     z = np.exp(1j * np.asarray(w_rad_s) * lm.dt_s)
-    xp = _resolvent_apply(ad, bd, z)               # (nw, n_p, 3)
-    p = np.einsum("ij,kjl->kil", c_c, xp)          # (nw, 6, 3)
+    p = plant_frequency_response(lm, w_rad_s) if plant is None else plant
     ak, bk, ck, dk = controller_ss(cp, lm.t_s)
     if ak.shape[0]:
-        xk = _resolvent_apply(ak, bk, z)           # (nw, n_k, 6)
+        # the controller is small: one batched solve instead of a loop over frequencies
+        eye = np.eye(ak.shape[0])
+        xk = np.linalg.solve(z[:, None, None] * eye[None] - ak[None], np.broadcast_to(bk, (z.size,) + bk.shape))
         k = np.einsum("ij,kjl->kil", ck, xk) + dk[None]
     else:
         k = np.repeat(dk[None], z.size, axis=0)
     return (z ** -nd)[:, None, None] * np.einsum("kij,kjl->kil", k, p)
+
+
+def plant_frequency_response(lm, w_rad_s):
+    """P(e^{jw dt}) (nw x 6 x 3): plant input (ZOH) -> the six measurements."""
+    ad, bd, c_c = lm.info["discrete"]
+    z = np.exp(1j * np.asarray(w_rad_s) * lm.dt_s)
+    xp = _resolvent_apply(ad, bd, z)               # (nw, n_p, 3)
+    return np.einsum("ij,kjl->kil", c_c, xp)       # (nw, 6, 3)
 
 
 def broken_loop_response(g, axis, others_closed=True):
@@ -340,6 +357,37 @@ def _stability_margins(resp, w):
     return dict(gm_db=gm_db, w_pc=np.asarray(wpc, float), pm_deg=pm, w_gc=np.asarray(wgc, float))
 
 
+def grid_margins(resp, w):
+    """The crossings of ``_stability_margins`` read on the frequency grid itself (linear in log w).
+
+    By hand because python-control refines every crossing on a spline of the FRD, about 0.1 s per
+    response: too slow for a design loop that scores thousands of candidates. On the dense grid of
+    ``frequency_grid`` the two agree to a few hundredths of a dB and a tenth of a degree; tables and
+    reports keep python-control.
+    """
+    lw = np.log(w)
+    mag = np.abs(resp)
+    ph = np.angle(resp)
+    gm, wpc, pm, wgc = [], [], [], []
+    # phase crossovers: Im L changes sign with Re L < 0 (the -180 deg line)
+    im = resp.imag
+    for i in np.nonzero(np.signbit(im[:-1]) != np.signbit(im[1:]))[0]:
+        f = im[i] / (im[i] - im[i + 1])
+        re = resp.real[i] + f * (resp.real[i + 1] - resp.real[i])
+        if re < 0:
+            gm.append(1.0 / -re)
+            wpc.append(math.exp(lw[i] + f * (lw[i + 1] - lw[i])))
+    lm = np.log(mag)
+    for i in np.nonzero(np.signbit(lm[:-1]) != np.signbit(lm[1:]))[0]:
+        f = lm[i] / (lm[i] - lm[i + 1])
+        d = (ph[i + 1] - ph[i] + math.pi) % (2 * math.pi) - math.pi
+        p = ph[i] + f * d
+        pm.append((math.degrees(p) + 180.0 + 180.0) % 360.0 - 180.0)
+        wgc.append(math.exp(lw[i] + f * (lw[i + 1] - lw[i])))
+    return dict(gm_db=20.0 * np.log10(np.asarray(gm, float)), w_pc=np.asarray(wpc, float),
+                pm_deg=np.asarray(pm, float), w_gc=np.asarray(wgc, float))
+
+
 def _crossing_direction(resp, w, wg):
     """+1 where |L| falls through 0 dB at wg (a crossover), -1 where it rises (a resonance lifting)."""
     mag = np.log(np.abs(resp))
@@ -377,22 +425,29 @@ def _classify(cr, resp, w, w_modes):
     return dict(wc=wc, pm=min(rigid_pm), gl=gl, wl=wl, gh=gh, wh=wh, modes=modes)
 
 
-def axis_margins(veh, lm, lm_rigid, axis, w=None, g_flex=None, g_rigid=None):
-    """``AxisMargins`` of one axis from the three-channel loops (flexible and rigid plant)."""
+def axis_margins(veh, lm, lm_rigid, axis, w=None, g_flex=None, g_rigid=None, rigid=True, crossings=None):
+    """``AxisMargins`` of one axis from the three-channel loops (flexible and rigid plant).
+
+    rigid=False skips the rigid-plant margins (``*_rigid_plant`` are then NaN), as a design loop does;
+    crossings: the crossing finder (default python-control's, ``grid_margins`` for a design loop).
+    """
+    crossings = _stability_margins if crossings is None else crossings
     w = frequency_grid(veh) if w is None else w
     nd = 1 + veh.delay_frames
     cp = veh.controller
     g_flex = loop_frequency_response(lm, cp, w, nd) if g_flex is None else g_flex
-    g_rigid = loop_frequency_response(lm_rigid, cp, w, nd) if g_rigid is None else g_rigid
     lf = broken_loop_response(g_flex, axis)
-    lr = broken_loop_response(g_rigid, axis)
-    cr = _stability_margins(lf, w)
-    crr = _stability_margins(lr, w)
+    cr = crossings(lf, w)
+    if rigid:
+        g_rigid = loop_frequency_response(lm_rigid, cp, w, nd) if g_rigid is None else g_rigid
+        lr = broken_loop_response(g_rigid, axis)
+        crr = _stability_margins(lr, w)
     om = veh.plant.flex.omega_rad_s
     idx = _MODE_W.get(axis, ())
     wm = [float(om[i]) for i in idx]
     c = _classify(cr, lf, w, wm)
-    cr_r = _classify(crr, lr, w, [])
+    nan = dict(pm=math.nan, gl=math.nan, gh=math.nan)
+    cr_r = _classify(crr, lr, w, []) if rigid else nan
     modes = []
     mag = np.abs(lf)
     for k, wk in enumerate(wm):

@@ -2,7 +2,9 @@
 
 Quaternion-error PID per axis with gains scheduled on flight time, an integral on pitch only, and a
 cascade of discrete bending filters (second-order sections, Tustin from the vehicle data file) on the
-pitch and yaw gimbal commands. The filter sections are applied in direct form II transposed.
+pitch and yaw gimbal commands. The filter sections are applied in direct form II transposed; their
+coefficients are scheduled on flight time too (a few designed sets, each discrete coefficient
+interpolated linearly between them as the gains are), so the states carry over without a switch.
 """
 import math
 from typing import NamedTuple
@@ -22,7 +24,8 @@ class ControllerParams(NamedTuple):
     kp: np.ndarray        # (n, 3): roll ft-lbf/rad, pitch and yaw rad/rad
     ki: np.ndarray        # (n, 3)
     kd: np.ndarray        # (n, 3): per rad/s
-    sos_pitch: np.ndarray  # (ns, 6) discrete b0 b1 b2 a0 a1 a2 (a0 = 1)
+    filter_t_s: np.ndarray  # (m,) breakpoints of the filter schedule
+    sos_pitch: np.ndarray   # (m, ns, 6) discrete b0 b1 b2 a0 a1 a2 (a0 = 1) per breakpoint
     sos_yaw: np.ndarray
     int_limit_rad_s: float
     delta_max_rad: float
@@ -30,7 +33,7 @@ class ControllerParams(NamedTuple):
 
 
 def state_size(cp):
-    return lo.controller_state_bounds(cp.sos_pitch.shape[0], cp.sos_yaw.shape[0])[2]
+    return lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1])[2]
 
 
 def initial_state(cp):
@@ -39,11 +42,16 @@ def initial_state(cp):
 
 # inlined: a call would pass the gain tuple's arrays as flattened words, seven times a cycle
 @njit(cache=True, inline="always")
-def _sos(sos, z, x):
-    """Run one sample through a cascade of sections; z holds 2 states per section, updated."""
+def _sos(ft, sos, jf, t, z, x):
+    """Run one sample through a cascade of sections; z holds 2 states per section, updated. The
+    coefficients are np.interp(t, ft, sos[:, s, c]) on the bracket jf = search(ft, t)."""
     y = x
-    for s in range(sos.shape[0]):
-        b0, b1, b2, a1, a2 = sos[s, 0], sos[s, 1], sos[s, 2], sos[s, 4], sos[s, 5]
+    for s in range(sos.shape[1]):
+        b0 = interp_at(ft, sos[:, s, 0], jf, t)
+        b1 = interp_at(ft, sos[:, s, 1], jf, t)
+        b2 = interp_at(ft, sos[:, s, 2], jf, t)
+        a1 = interp_at(ft, sos[:, s, 4], jf, t)
+        a2 = interp_at(ft, sos[:, s, 5], jf, t)
         out = b0 * y + z[2 * s]
         z[2 * s] = b1 * y - a1 * out + z[2 * s + 1]
         z[2 * s + 1] = b2 * y - a2 * out
@@ -66,7 +74,7 @@ def controller_step(cp, state, t, imu, q_cmd):
     """
     new = state.copy()
     out = np.zeros(N_CMD_OUT)
-    yaw0, last0, size = lo.controller_state_bounds(cp.sos_pitch.shape[0], cp.sos_yaw.shape[0])
+    yaw0, last0, size = lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1])
     last = new[last0:size]
     ok = True
     for i in range(imu.shape[0]):
@@ -96,8 +104,9 @@ def controller_step(cp, state, t, imu, q_cmd):
     dy = -_gain(cp, j, t, cp.kp, 1) * e2 - ki * integ - _gain(cp, j, t, cp.kd, 1) * q
     dz = -_gain(cp, j, t, cp.kp, 2) * e3 - _gain(cp, j, t, cp.kd, 2) * r
     # the filter sections update their states in place, in the views of the new state
-    dy = _sos(cp.sos_pitch, new[lo.CS_FILTERS:yaw0], dy)
-    dz = _sos(cp.sos_yaw, new[yaw0:last0], dz)
+    jf = search(cp.filter_t_s, t)
+    dy = _sos(cp.filter_t_s, cp.sos_pitch, jf, t, new[lo.CS_FILTERS:yaw0], dy)
+    dz = _sos(cp.filter_t_s, cp.sos_yaw, jf, t, new[yaw0:last0], dz)
     lim = cp.delta_max_rad
     dy = min(lim, max(-lim, dy))
     dz = min(lim, max(-lim, dz))

@@ -2,7 +2,8 @@
 bending-filter sections of a vehicle data file, as the C program loads and checks them.
 
 Little-endian: magic ``AFSW``, u16 version, u16 zero, u32 counts (gain breakpoints, pitch and yaw
-sections), u32 payload bytes, the payload of doubles, then zlib's CRC-32 of every byte before it.
+sections, filter-schedule breakpoints), u32 payload bytes, the payload of doubles, then zlib's CRC-32 of
+every byte before it.
 """
 import struct
 import zlib
@@ -10,8 +11,8 @@ import zlib
 import numpy as np
 
 MAGIC = b"AFSW"
-VERSION = 1
-_HEADER = struct.Struct("<4sHHIIII")
+VERSION = 2
+_HEADER = struct.Struct("<4sHHIIIII")
 
 
 def param_block(cp):
@@ -19,8 +20,8 @@ def param_block(cp):
     payload = np.concatenate([
         [cp.dt_s, cp.int_limit_rad_s, cp.delta_max_rad, cp.rcs_max_ftlbf],
         cp.gain_t_s, np.ravel(cp.kp), np.ravel(cp.ki), np.ravel(cp.kd),
-        np.ravel(cp.sos_pitch), np.ravel(cp.sos_yaw)]).astype("<f8").tobytes()
-    head = _HEADER.pack(MAGIC, VERSION, 0, cp.gain_t_s.size, cp.sos_pitch.shape[0], cp.sos_yaw.shape[0],
-                        len(payload))
+        cp.filter_t_s, np.ravel(cp.sos_pitch), np.ravel(cp.sos_yaw)]).astype("<f8").tobytes()
+    head = _HEADER.pack(MAGIC, VERSION, 0, cp.gain_t_s.size, cp.sos_pitch.shape[1], cp.sos_yaw.shape[1],
+                        cp.filter_t_s.size, len(payload))
     body = head + payload
     return body + struct.pack("<I", zlib.crc32(body))
