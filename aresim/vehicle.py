@@ -201,6 +201,24 @@ def _wind(doc, profile, ep_lat_deg=None):
     return WindParams(alt, north, east, 0.0, 0.0, 1.0, 0.0)
 
 
+MODE_SHAPES = ("free-free beam",)
+
+
+def drawing_values(doc):
+    """The ``[viewer]`` fields, checked: what the Rerun view draws the bent vehicle with and nothing a
+    model reads (``{"iu_station_ft": float, "mode_shape": str}``)."""
+    iu = doc.num("viewer.iu_station_ft")
+    xg = doc.num("propulsion.gimbal_station_ft")
+    if not 0.0 <= iu < xg:
+        raise VehicleDataError(f"{doc.name}: field 'viewer.iu_station_ft' must be in [0, {xg:g}) ft "
+                               f"(from the top, forward of the gimbal), got {iu:g}")
+    shape = doc.entry("viewer.mode_shape")
+    if shape not in MODE_SHAPES:
+        raise VehicleDataError(f"{doc.name}: field 'viewer.mode_shape' must be one of "
+                               f"{', '.join(map(repr, MODE_SHAPES))}, got {shape!r}")
+    return {"iu_station_ft": iu, "mode_shape": shape}
+
+
 def sensor_dispersion(veh, seed):
     """The nominal dispersion vector with the [sensors] noise and bias of the vehicle file and the
     noise seed: the instrument unit of ``aresim run --sensor-noise`` and of the node set."""
@@ -264,6 +282,8 @@ def load(path=None, wind="none"):
         raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
     doc = DataDoc(data, path.name)
     _check_known(data, path.name)
+    if "viewer" in data:  # optional: without it the view draws with the reference vehicle's
+        drawing_values(doc)
 
     # Earth; the Greenwich angle at t = 0 puts r(0) at the launch longitude
     r0 = doc.arr("initial.r_eci_ft", shape=(3,))

@@ -47,7 +47,7 @@ from .rerun_series import NAMES as SERIES_NAMES
 from .rerun_series import SERIES
 from .vehicle_scene import (CG_STATION_FT, GHOST_RGBA, GIMBAL_EXAGGERATION, LENGTH_FT, THRUST_FT_PER_LBF, BentShape,
                             body_of_revolution, earth_patch, ghost_strips, ground_point, nozzle_strips, quat_matrix,
-                            thrust_direction, vehicle_flex, vehicle_numbers)
+                            thrust_direction, vehicle_drawing, vehicle_flex, vehicle_numbers)
 
 # --- Rerun analytics off, the rerun CLI ----------------------------------------------------------
 
@@ -343,7 +343,8 @@ class RerunLogger:
                                      half_sizes=[(60, 60, 1)], colors=[(110, 120, 110, 160)]), static=True)
         log("/series", rr.SeriesLines(names=list(SERIES_NAMES), colors=[s[2] for s in SERIES],
                                       widths=[s[3] for s in SERIES]), static=True)
-        self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft)
+        self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft,
+                               iu_station_ft=vehicle_drawing(self._vehicle_toml)["iu_station_ft"])
         self._setup_done = True
 
     def _log(self, path, *a, **kw):

@@ -20,9 +20,6 @@ PROFILE = (
 LENGTH_FT = PROFILE[-1][0]
 CG_STATION_FT = 220.0
 GHOST_RGBA = (120, 200, 255, 110)
-# The drawing puts the instrument unit at the forward end of the upper stage, where Fig. 2 of the
-# paper shows it; the vehicle file has its mode slopes there (psi) but no station.
-IU_STATION_FT = 75.0
 # Deflections and gimbal angles of a flight are too small to see at vehicle scale: the drawing
 # multiplies them by these factors (the plots and labels give the true values).
 BEND_EXAGGERATION = 100.0
@@ -30,7 +27,6 @@ GIMBAL_EXAGGERATION = 10.0
 # thrust arrow: 1 ft of arrow per THRUST_FT_PER_LBF**-1 lbf (2.6 Mlbf at lift-off: 104 ft)
 THRUST_FT_PER_LBF = 1.0 / 25_000.0
 NOZZLE_LENGTH_FT, NOZZLE_EXIT_RADIUS_FT, NOZZLE_THROAT_RADIUS_FT = 14.0, 6.3, 2.2
-_BEAM_BL = (4.7300408, 7.8532046, 10.9956078)   # free-free beam: first three bending modes
 
 
 def body_of_revolution(cg_station_ft=CG_STATION_FT, segments=24, ghost=False):
@@ -91,6 +87,19 @@ def thrust_direction(delta_y_rad, delta_z_rad):
     return np.array([math.cos(dz) * math.cos(dy), -math.sin(dz) * math.cos(dy), math.sin(dy)])
 
 
+def free_free_roots(n=3):
+    """The first n roots beta L of a uniform free-free beam's frequency equation cos x cosh x = 1
+    (its elastic modes), by Newton from the asymptote (2k + 1) pi / 2."""
+    roots = []
+    for k in range(1, n + 1):
+        x = (2 * k + 1) * math.pi / 2
+        for _ in range(50):
+            f = math.cos(x) * math.cosh(x) - 1.0
+            x -= f / (math.cos(x) * math.sinh(x) - math.sin(x) * math.cosh(x))
+        roots.append(x)
+    return tuple(roots)
+
+
 def _beam_shape(bl, xi):
     s = (math.cosh(bl) - math.cos(bl)) / (math.sinh(bl) - math.sin(bl))
     return np.cosh(bl * xi) + np.cos(bl * xi) - s * (np.sinh(bl * xi) + np.sin(bl * xi))
@@ -98,18 +107,21 @@ def _beam_shape(bl, xi):
 
 class BentShape:
     """The bent centre line: the six modes (pitch/yaw pairs of the first three bending modes) drawn
-    as free-free beam shapes, each scaled so that its deflection at the aft end is the vehicle file's
-    phi at the gimbal (eq. 59). Deflection in inches of eta, drawn in ft times BEND_EXAGGERATION.
-    ``iu_slope``: the instrument unit's slope psi eta (eq. 51-52), in rad."""
+    with the vehicle file's ``viewer.mode_shape`` (a uniform free-free beam over the drawn length),
+    each scaled so that its deflection at the aft end is the vehicle file's phi at the gimbal (eq.
+    59). Deflection in inches of eta, drawn in ft times BEND_EXAGGERATION. ``iu_slope``: the
+    instrument unit's slope psi eta (eq. 51-52), in rad, drawn at ``viewer.iu_station_ft``."""
 
-    def __init__(self, phi, psi=None, cg_station_ft=CG_STATION_FT, n=40):
+    def __init__(self, phi, psi=None, cg_station_ft=CG_STATION_FT, n=40, iu_station_ft=None):
         self.phi = np.asarray(phi, float)  # (3, 6)
         self.psi = None if psi is None else np.asarray(psi, float)
+        self.iu_station_ft = vehicle_drawing()["iu_station_ft"] if iu_station_ft is None else float(iu_station_ft)
         self.s = np.linspace(0.0, LENGTH_FT, n)
         xi = self.s / LENGTH_FT
         self.shapes = np.empty((6, n))
+        beam = free_free_roots(3)
         for i in range(6):
-            bl = _BEAM_BL[min(i // 2, 2)]
+            bl = beam[min(i // 2, 2)]
             # normalised at the aft end: a station inside the beam can sit near a node of a mode
             self.shapes[i] = _beam_shape(bl, xi) / _beam_shape(bl, np.array([1.0]))[0]
         self.x = cg_station_ft - self.s
@@ -133,7 +145,7 @@ class BentShape:
     def iu_point(self, eta):
         """The instrument unit on the drawn (exaggerated) bent line, body axes, ft."""
         ln = self.line(eta)
-        return np.array([np.interp(IU_STATION_FT, self.s, ln[:, k]) for k in range(3)])
+        return np.array([np.interp(self.iu_station_ft, self.s, ln[:, k]) for k in range(3)])
 
     def iu_arrow(self, eta, length_ft=45.0):
         """(origin, vector) of the instrument unit's axis tilted by its slope (exaggerated): a small
@@ -147,7 +159,8 @@ class BentShape:
 
 def _vehicle_values(vehicle_toml, pick):
     """pick(doc) of the vehicle data file's text; the reference vehicle's where the text is missing or
-    unreadable (the attachment of a damaged recording) or lacks a value."""
+    unreadable (the attachment of a damaged recording) or lacks a value (VehicleDataError is a
+    ValueError)."""
     import tomllib
 
     from aresim.vehicle import DEFAULT_VEHICLE
@@ -167,6 +180,16 @@ def vehicle_flex(vehicle_toml=None):
         phi = np.asarray(flex["phi"]["value"], float).reshape(3, 6)
         psi = np.asarray(flex["psi"]["value"], float).reshape(3, 6) * float(flex.get("psi_scale", {}).get("value", 1.0))
         return phi, psi
+    return _vehicle_values(vehicle_toml, pick)
+
+
+def vehicle_drawing(vehicle_toml=None):
+    """The vehicle file's ``[viewer]`` values as ``aresim.vehicle.drawing_values`` checks them
+    (instrument-unit station, mode shape); the reference vehicle's where the file has none."""
+    from aresim.vehicle import DataDoc, drawing_values
+
+    def pick(doc):
+        return drawing_values(DataDoc(doc, "vehicle"))
     return _vehicle_values(vehicle_toml, pick)
 
 

@@ -70,3 +70,54 @@ def test_unreadable_and_invalid_files(tmp_path):
 def test_unknown_wind_profile():
     with pytest.raises(VehicleDataError, match="wind profile"):
         vehicle.load(wind="hurricane")
+
+
+IU_LINE = 'iu_station_ft = { value = 75.0'
+SHAPE_LINE = 'mode_shape = { value = "free-free beam"'
+
+
+@pytest.mark.parametrize("old,new,message", [
+    (IU_LINE, 'iu_station_ft = { value = 300.0', "'viewer.iu_station_ft' must be in [0, 264.47) ft"),
+    (IU_LINE, 'iu_station_ft = { value = -1.0', "'viewer.iu_station_ft' must be in [0, 264.47) ft"),
+    (IU_LINE, 'iu_station_ft = { value = nan', "'viewer.iu_station_ft' is not finite"),
+    (IU_LINE, 'iu_station_ft = { value = "top"', "'viewer.iu_station_ft' must be a number"),
+    (SHAPE_LINE, 'mode_shape = { value = "cantilever"', "'viewer.mode_shape' must be one of 'free-free beam'"),
+    (IU_LINE, 'iu_statoin_ft = { value = 75.0', "did you mean 'iu_station_ft'?"),
+])
+def test_bad_drawing_values_are_refused_in_one_line_with_status_2(tmp_path, old, new, message):
+    """The [viewer] keys (the Rerun drawing's assumptions) are checked like every other field: by the
+    loader, and by the command line as one line with exit status 2."""
+    import io
+    from contextlib import redirect_stderr
+
+    from aresim.cli.main import main
+    with pytest.raises(VehicleDataError, match=re.escape(message)):
+        _load_modified(tmp_path, old, new)
+    err = io.StringIO()
+    with redirect_stderr(err):
+        code = main(["run", "--vehicle", str(tmp_path / "bad.toml"), "--duration", "0.1",
+                     "--out", str(tmp_path / "x.mcap")])
+    assert code == 2
+    assert err.getvalue().count("\n") == 1 and message in err.getvalue(), err.getvalue()
+
+
+def test_the_drawing_reads_its_assumptions_from_the_vehicle_file():
+    """The instrument unit's station and the mode shape of the bent line come from [viewer] (each
+    marked 'assumed' in its source); a file without them draws with the reference vehicle's."""
+    from aresim.recording.vehicle_scene import BentShape, free_free_roots, vehicle_drawing, vehicle_flex
+    data = tomllib.loads(TEXT)
+    for key in ("iu_station_ft", "mode_shape"):
+        assert data["viewer"][key]["source"].startswith("assumed: "), key
+    assert vehicle_drawing() == {"iu_station_ft": 75.0, "mode_shape": "free-free beam"}
+    moved = TEXT.replace(IU_LINE, 'iu_station_ft = { value = 120.0').encode()
+    assert vehicle_drawing(moved)["iu_station_ft"] == 120.0
+    without = TEXT[:TEXT.index("[viewer]")].encode()
+    assert vehicle_drawing(without)["iu_station_ft"] == 75.0
+    vehicle.load()  # and the reference file loads with them
+    # the IU point lies on the drawn line at its station: x = cg station - 120 ft
+    bent = BentShape(*vehicle_flex(), iu_station_ft=vehicle_drawing(moved)["iu_station_ft"])
+    assert bent.iu_point([1.0] * 6)[0] == pytest.approx(bent.cg_station_ft - 120.0, abs=1e-4)  # float32 line
+    # the beam's roots solve cos x cosh x = 1 (the free-free frequency equation)
+    import math
+    for x, ref in zip(free_free_roots(), (4.7300408, 7.8532046, 10.9956078)):
+        assert x == pytest.approx(ref, abs=1e-7) and abs(math.cos(x) * math.cosh(x) - 1.0) < 1e-9
