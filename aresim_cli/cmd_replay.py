@@ -56,7 +56,7 @@ def run(args):
         from aresim.recording.rerun_log import (
             RerunLogger,
             parse_mode,
-            recorded_vehicle,
+            recorded_run,
             start_rerun,
         )
         try:
@@ -67,7 +67,7 @@ def run(args):
             viewer = start_rerun(args.rerun, app_id="aresim-replay")
         except (RuntimeError, OSError) as e:
             raise UserError(str(e)) from None
-        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, vehicle_toml=recorded_vehicle(args.file))
+        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, **recorded_run(args.file))
         logger.setup()
         if viewer.url:
             print(f"aresim replay: Rerun web viewer at {viewer.url}", file=sys.stderr)

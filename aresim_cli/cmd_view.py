@@ -59,14 +59,14 @@ def run(args):
         raise UserError("--rerun off shows nothing")
     from aresim.messages.types import decode, type_for_key
     from aresim.recording.reader import read_messages
-    from aresim.recording.rerun_log import RerunLogger, recorded_vehicle, start_rerun
+    from aresim.recording.rerun_log import RerunLogger, recorded_run, start_rerun
     try:
         viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     except (RuntimeError, OSError) as e:
         raise UserError(str(e)) from None
     try:
         # columns of ~2 s: arrive in time order
-        logger = RerunLogger(viewer.rec, hz=args.hz, vehicle_toml=recorded_vehicle(path), batch=140)
+        logger = RerunLogger(viewer.rec, hz=args.hz, batch=140, **recorded_run(path))
         logger.setup()
         for m in read_messages(path):
             if logger.wants(m.topic, m.publish_time / 1e9):

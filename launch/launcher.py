@@ -771,6 +771,8 @@ class Launch:
             env["ARESIM_RT_PRIORITY"] = str(s.rt_priority)
         if s.vehicle:
             env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
+        if s.faults:  # the whole plan, --fault options included: the recorder and viewer show it
+            env["ARESIM_FAULT_PLAN"] = json.dumps(s.faults)
         env.update(n.env)
         faults = node_env(s.faults, n)
         if faults:

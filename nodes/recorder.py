@@ -134,6 +134,8 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
         meta["launch_file"], meta["launch_sha256"] = file_ref(launch_file, ldata)
         meta["launch_text"] = ldata.decode("utf-8", "replace")
         attachments.append(("launch/" + meta["launch_file"], ldata))
+    if os.environ.get("ARESIM_FAULT_PLAN"):  # the launcher's fault plan (JSON), for the view's fault lanes
+        meta["faults"] = os.environ["ARESIM_FAULT_PLAN"]
     for k, v in (extra or {}).items():
         meta[str(k)] = str(v)
     return meta, attachments

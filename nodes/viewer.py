@@ -112,6 +112,19 @@ def build_parser(p=None):
     return p
 
 
+def launched_faults():
+    """The fault plan of the node set this viewer runs in (the launcher's ``$ARESIM_FAULT_PLAN``,
+    else its launch file's ``[[fault]]`` tables); {} standalone."""
+    from aresim.recording.fault_lane import PLAN_ENV, plan_from_json, plan_from_launch_text
+    if os.environ.get(PLAN_ENV):
+        return plan_from_json(os.environ[PLAN_ENV])
+    launch_file = os.environ.get("ARESIM_LAUNCH_FILE")
+    try:
+        return plan_from_launch_text(Path(launch_file).read_text()) if launch_file else {}
+    except (OSError, UnicodeDecodeError):
+        return {}
+
+
 def run(args):
     from aresim.nodes.recorder import open_session, serve_as_sink
     from aresim.recording.rerun_log import RerunLogger, parse_mode, start_rerun
@@ -123,7 +136,7 @@ def run(args):
         print(f"viewer: Rerun web viewer at {viewer.url}", file=sys.stderr, flush=True)
     vehicle = os.environ.get("ARESIM_VEHICLE")  # the run's vehicle file, set by the launcher
     logger = RerunLogger(viewer.rec, hz=0.0,  # the node rate-limits before the queue
-                         vehicle_toml=Path(vehicle).read_bytes() if vehicle else None)
+                         vehicle_toml=Path(vehicle).read_bytes() if vehicle else None, faults=launched_faults())
     logger.setup()
     session = open_session(args.connect, args.listen)
     live = LiveViewer(session, logger, args.topics, args.hz)

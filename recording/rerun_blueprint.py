@@ -35,8 +35,8 @@ def default_blueprint():
     text_only = rrb.TextLogColumns(text_log_columns=[TextLogColumn(kind="Body", visible=True),
                                                      TextLogColumn(kind="EntityPath", visible=False),
                                                      TextLogColumn(kind="LogLevel", visible=False)])
-    log = rrb.TextLogView(origin="/", contents=["/events/**", "/phases/**"], name="Events and guidance phases",
-                          columns=text_only)
+    log = rrb.TextLogView(origin="/", contents=["/events/**", "/phases/**", "/faults/**"],
+                          name="Events, guidance phases, faults", columns=text_only)
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(close, rrb.Horizontal(whole, log, column_shares=[1, 1]), row_shares=[3, 2]),

@@ -16,8 +16,9 @@ Scalar series (``SERIES``: one entity per group, one Scalars instance per series
 attitude, rates, gimbal, bending, aero, trajectory, mass, and the mode lanes ``/modes/*`` (guidance
 phase, the controller's held flag, gimbal saturation, the age of its IU sample). Text lanes:
 ``/phases/<phase>`` where each guidance phase begins, ``/events/<event>`` at lift-off, tower clear,
-max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<node>``: overruns and
-rejected messages of the node status.
+max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<node>/<fault>``
+(``fault_lane``): each fault injected into the run, each loss the recorder counted, and a node's
+first overruns or rejected messages, where it begins.
 
 Each topic is logged at most ``hz`` times per second of sim time (30 by default); geometry at
 ``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. The blueprint is ``rerun_blueprint``'s.
@@ -39,12 +40,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .fault_lane import FaultLane, recorded_gaps, recorded_plan
 from .flight_events import FlightEvents
 from .rerun_blueprint import default_blueprint
 from .site_frame import SiteFrame
 from .rerun_series import INDEX as SERIES_INDEX
 from .rerun_series import NAMES as SERIES_NAMES
-from .rerun_series import SERIES
+from .rerun_series import FAULT_SERIES, SERIES
 from .vehicle_scene import (CG_STATION_FT, GHOST_RGBA, GIMBAL_EXAGGERATION, LENGTH_FT, THRUST_FT_PER_LBF, BentShape,
                             body_of_revolution, earth_patch, ghost_strips, ground_point, nozzle_strips, quat_matrix,
                             thrust_direction, vehicle_drawing, vehicle_flex, vehicle_numbers)
@@ -234,18 +236,28 @@ def error_angles_deg(q_err):
     return np.degrees(2.0 * v * (1.0 if w >= 0 else -1.0))
 
 
-def recorded_vehicle(mcap_path):
-    """The vehicle data file attached to a recording (named by its ``vehicle_file`` metadata), or None."""
+def recorded_run(mcap_path):
+    """What the Rerun view of a recording needs besides its messages, as RerunLogger keywords: the
+    attached vehicle data file (named by the ``vehicle_file`` metadata, or None), the fault plan
+    of the run and the recorder's sequence gaps."""
     from mcap.records import Attachment, Metadata
 
     from .reader import iter_records
-    name, files = None, {}
+    run, stats, files = {}, {}, {}
     for rec in iter_records(mcap_path):
         if isinstance(rec, Metadata) and rec.name == "aresim.run":
-            name = rec.metadata.get("vehicle_file")
+            run = dict(rec.metadata)
+        elif isinstance(rec, Metadata) and rec.name == "aresim.recorder":
+            stats = dict(rec.metadata)
         elif isinstance(rec, Attachment):
             files[rec.name] = rec.data
-    return files.get(name)
+    return {"vehicle_toml": files.get(run.get("vehicle_file")), "faults": recorded_plan(run),
+            "gaps": recorded_gaps(stats)}
+
+
+def recorded_vehicle(mcap_path):
+    """The vehicle data file attached to a recording (named by its ``vehicle_file`` metadata), or None."""
+    return recorded_run(mcap_path)["vehicle_toml"]
 
 
 PHASES = ("vertical_rise", "roll", "pitch_program", "hold")
@@ -274,7 +286,7 @@ class RerunLogger:
 
     TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
 
-    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0):
+    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=()):
         self.rec = rec
         # batch = N > 0: buffer series and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
@@ -296,6 +308,7 @@ class RerunLogger:
         self._track, self._ground = [], []
         self._centre_depth = None
         self._events = FlightEvents()
+        self._faults = FaultLane(faults, gaps)
         self.row = np.full(len(SERIES_NAMES), np.nan)
         self._t_control = None
         self.logged = 0
@@ -402,6 +415,7 @@ class RerunLogger:
             self.setup()
         t = float(m["t_s"])
         self._time(t)
+        self._fault_lines(t)
         if topic == "ares/vehicle/state":
             self._state(m)
             if self._t_control is not None and t - self._t_control < CONTROL_GAP_S:
@@ -533,14 +547,18 @@ class RerunLogger:
             self._held = int(m["held"])
 
     def _status(self, m):
-        """Node health: a text line when a node's overruns or rejected messages grow."""
-        key = m["node"]
-        prev = self._last.get(("status", key), (0, 0))
-        now = (int(m["overruns"]), int(m["rejected"]))
-        if now != prev and (now[0] > prev[0] or now[1] > prev[1]):
-            self._log(f"/events/faults/{key}", self._rr.TextLog(
-                f"t = {float(m['t_s']):.2f} s: {key}: {now[0]} overruns, {now[1]} rejected messages", level="WARN"))
-        self._last[("status", key)] = now
+        """Node health: a line on the node's fault lane when its overruns or rejected messages grow."""
+        for path, text in self._faults.status(m):
+            self._log(path, self._rr.TextLog(text, level="WARN"))
+        self._set(FAULT_SERIES, self._faults.count)
+
+    def _fault_lines(self, t):
+        """The faults that begin by sim time t, each on its lane at its own time."""
+        for te, path, text in self._faults.due(t):
+            self._time(te)
+            self._log(path, self._rr.TextLog(text, level="WARN"))
+            self._time(t)
+        self._set(FAULT_SERIES, self._faults.count)
 
 
 def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
@@ -550,7 +568,7 @@ def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
 
     from .reader import read_messages
     viewer = start_rerun(f"save:{rrd_path}", app_id=app_id)
-    logger = RerunLogger(viewer.rec, hz=hz, vehicle_toml=recorded_vehicle(mcap_path), batch=2000)
+    logger = RerunLogger(viewer.rec, hz=hz, batch=2000, **recorded_run(mcap_path))
     logger.setup()
     for m in read_messages(mcap_path):
         if not logger.wants(m.topic, m.publish_time / 1e9):

@@ -30,7 +30,9 @@ SERIES = (
     ("mass", "weight [klbf]", GREY, 2.0), ("mass", "thrust [klbf]", RED, 2.0),
     ("modes", "phase (0 rise, 1 roll, 2 pitch, 3 hold)", CYAN, 2.0), ("modes", "held (1)", RED, 2.0),
     ("modes", "gimbal cmd at limit (1)", YELLOW, 2.0), ("modes", "IU sample age [frames]", GREY, 1.0),
+    ("modes", "faults begun [count]", PURPLE, 2.0),
 )
+FAULT_SERIES = SERIES[-1][1]
 NAMES = tuple(s[1] for s in SERIES)
 INDEX = {name: i for i, name in enumerate(NAMES)}
 
@@ -49,7 +51,7 @@ GROUPS = (
     ("aero_angles", "Alpha, beta [deg]"),
     ("distance", "Altitude, downrange [kft]"),
     ("mass", "Weight, thrust [klbf]"),
-    ("modes", "Phase 0-3, held, at limit, IU age [frames]"),
+    ("modes", "Phase 0-3, held, limit, faults, IU age [frames]"),
 )
 
 

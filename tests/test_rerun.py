@@ -159,3 +159,23 @@ def test_replay_to_rerun_save(tmp_path, flight_mcap):
     assert rrd_verify(rrd)[0] == 0
     rows, cols = rrd_entities(rrd)["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and 145 <= rows <= 155
+
+
+def test_a_launch_with_faults_shows_them_as_lanes(tmp_path):
+    """A lockstep launch with --fault records its fault plan; its .rrd has a lane per fault with the
+    fault's name, at the first frame (read back with `rerun rrd print`)."""
+    mcap, rrd = tmp_path / "faulted.mcap", tmp_path / "faulted.rrd"
+    r = aresim("launch", "--clock", "lockstep", "--duration", "3", "--port-base", "auto", "--record", str(mcap),
+               "--fault", "sensors:delay_ms=1", "--fault", "guidance:delay_ms=2", timeout=180)
+    assert r.returncode == 0, r.stderr
+    log_mcap_to_rrd(mcap, rrd)
+    ents = rrd_entities(rrd)
+    lanes = {e for e in ents if e.startswith("/faults/")}
+    injected = {"/faults/sensors/delay_ms", "/faults/guidance/delay_ms"}
+    # beside them only what the recorder found missing (best-effort status messages of a busy machine)
+    assert injected <= lanes and all(e.endswith("/loss") for e in lanes - injected), lanes
+    for node, ms in (("sensors", 1), ("guidance", 2)):
+        out = subprocess.run([rerun_cli(), "rrd", "print", str(rrd), "-vvv", "--entity", f"/faults/{node}/delay_ms"],
+                             capture_output=True, text=True, env=rerun_env(), timeout=120).stdout
+        rows = re.findall(r"(P[0-9DTHMS.]+)\s+┆\s+\[WARN\]\s+┆\s+\[([^\]]*)\]", out)
+        assert rows == [("P0D", f"t = 0.00 s: {node}: delay_ms = {ms} ({ms} ms of sleep before every data publish)")]

@@ -149,3 +149,40 @@ def test_flight_events_each_once_at_their_time():
     assert times["tower_clear"] == pytest.approx(math.sqrt(TOWER_CLEAR_FT / 10.0), abs=0.1)
     assert times["max_q"] == pytest.approx(70.0, abs=1e-9)
     assert times["burnout"] == pytest.approx(129.5, abs=0.11)
+
+
+def test_faults_are_lanes_where_they_begin(flight_mcap):  # noqa: F811
+    """Each fault of the run is a lane /faults/<node>/<fault> with one line naming it at the sim time
+    it begins: the injected ones (from the first frame, or at their own time of flight), the
+    recorder's losses and a node's first overruns; the modes panel counts them as a step series."""
+    from aresim.messages.types import decode, type_for_key
+    from aresim.recording.fault_lane import plan_from_launch_text
+    launch = ('[[fault]]\nnode = "controller"\ncompute_ms = 4.0\n'
+              '[[fault]]\nnode = "sensors"\nkill_at_s = 7.5\nseed = 3\n')
+    plan = plan_from_launch_text(launch)
+    assert plan == {"controller": {"compute_ms": 4.0}, "sensors": {"kill_at_s": 7.5}}  # seed is no fault
+    rec = KeepingStream()
+    logger = RerunLogger(rec, hz=30.0, faults=plan, gaps=[(12.0, "ares/sensors/imu", 3)])
+    for m in read_messages(flight_mcap):
+        if logger.wants(m.topic, m.publish_time / 1e9):
+            logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
+        if m.topic == "ares/vehicle/state" and round(m.publish_time / 1e7) in (1500, 1600):
+            t = m.publish_time / 1e9  # the controller's status: overruns appear at 15 s, grow at 16 s
+            logger.log("ares/controller/status", {"t_s": t, "node": "controller", "overruns": int(t) - 14,
+                                                  "rejected": 0})
+    lanes = {p: [(t, str(_arr(o.text)[0])) for t, o in rec.of(p)] for p in
+             ("/faults/controller/compute_ms", "/faults/sensors/kill_at_s", "/faults/ares.sensors.imu/loss",
+              "/faults/controller/overruns")}
+    assert lanes["/faults/controller/compute_ms"] == [
+        (0.0, "t = 0.00 s: controller: compute_ms = 4 (4 ms of busy time added to every realtime tick)")]
+    assert lanes["/faults/sensors/kill_at_s"] == [(7.5, "t = 7.50 s: sensors: kill_at_s = 7.5 (SIGKILL at 7.5 s of flight)")]
+    assert lanes["/faults/ares.sensors.imu/loss"] == [
+        (12.0, "t = 12.00 s: ares/sensors/imu: 3 messages missing after t = 12.00 s (recorder, by sequence number)")]
+    assert [(round(t, 2), x) for t, x in lanes["/faults/controller/overruns"]] == [
+        (15.0, "t = 15.00 s: controller: 1 overruns"), (16.0, "t = 16.00 s: controller: 2 overruns")]
+    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
+    count = {round(t * 100): r[INDEX["faults begun [count]"]] for t, r in rows}
+    assert count[0] == 1 and count[700] == 1 and count[760] == 2 and count[1190] == 2
+    assert count[1210] == 3 and count[1490] == 3 and count[1510] == 4 and count[1990] == 4
+    # an injected fault or a loss is one line
+    assert all(len(v) == 1 for k, v in lanes.items() if not k.endswith("overruns"))
