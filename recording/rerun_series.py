@@ -34,11 +34,24 @@ SERIES = (
 )
 FAULT_SERIES = SERIES[-1][1]
 NAMES = tuple(s[1] for s in SERIES)
+# a panel's legend names its series short (the title has the quantity and unit; hovering a line
+# gives its full name): narrow legends need little room beside the data
+LEGEND = {
+    "pitch achieved [deg]": "pitch", "yaw achieved [deg]": "yaw", "pitch cmd [deg]": "pitch cmd",
+    "yaw cmd [deg]": "yaw cmd", "roll error [deg]": "roll", "pitch error [deg]": "pitch", "yaw error [deg]": "yaw",
+    "p [deg/s]": "p", "q [deg/s]": "q", "r [deg/s]": "r",
+    **{f"eta{i} [in]": f"mode {i}" for i in range(1, 7)}, **{f"eta_dot{i} [in/s]": f"mode {i}" for i in range(1, 7)},
+    "IU slope about y [deg]": "about y", "IU slope about z [deg]": "about z", "qbar [psf]": "qbar",
+    "Mach [-]": "Mach", "alpha [deg]": "alpha", "beta [deg]": "beta", "altitude [kft]": "altitude",
+    "downrange [kft]": "downrange", "weight [klbf]": "weight", "thrust [klbf]": "thrust",
+    "phase (0 rise, 1 roll, 2 pitch, 3 hold)": "phase", "held (1)": "held", "gimbal cmd at limit (1)": "at limit",
+    "IU sample age [frames]": "IU age", "faults begun [count]": "faults",
+}
 INDEX = {name: i for i, name in enumerate(NAMES)}
 
 # (group, panel title): the title names the quantity and unit; the colours follow one rule (first
 # of a group red, then green or blue; x/y/z, roll/pitch/yaw and p/q/r are red, green, blue; pitch-
-# plane modes warm, yaw-plane cool) and hovering names a series (no legend: Rerun's covers the data)
+# plane modes warm, yaw-plane cool), the legend names them and hovering a line gives its full name
 GROUPS = (
     ("attitude", "Attitude error roll, pitch, yaw [deg]"),
     ("rates", "Body rates p, q, r [deg/s]"),
@@ -53,6 +66,13 @@ GROUPS = (
     ("mass", "Weight, thrust [klbf]"),
     ("modes", "Phase 0-3, held, limit, faults, IU age [frames]"),
 )
+
+
+def legend_names(group):
+    """Names of every series as a group's panel shows them: its own by their legend names, the
+    others (hidden in the panel) empty: Rerun lists hidden series in a legend too, and the empty
+    name makes them one blank row."""
+    return [LEGEND[s[1]] if s[0] == group else "" for s in SERIES]
 
 
 def visible(group):

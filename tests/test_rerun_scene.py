@@ -186,3 +186,20 @@ def test_faults_are_lanes_where_they_begin(flight_mcap):  # noqa: F811
     assert count[1210] == 3 and count[1490] == 3 and count[1510] == 4 and count[1990] == 4
     # an injected fault or a loss is one line
     assert all(len(v) == 1 for k, v in lanes.items() if not k.endswith("overruns"))
+
+
+def test_each_legend_names_its_panel_and_has_room_past_the_cursor():
+    """A panel's legend lists its own series by short names (the others are one blank row) and its
+    time axis runs past the cursor far enough for the legend's width at 1280 px."""
+    from aresim.recording.rerun_blueprint import LEGEND_PX_PAD, LEGEND_PX_PER_CHAR, PANEL_PX, PLOT_WINDOW_S, legend_room_s
+    from aresim.recording.rerun_series import GROUPS, legend_names
+    rooms = {}
+    for group, _ in GROUPS:
+        shown = [n for n, v in zip(legend_names(group), visible(group)) if v]
+        assert all(shown) and set(legend_names(group)) - set(shown) == {""}
+        assert max(map(len, shown)) <= 10, shown
+        rooms[group] = legend_room_s(group)
+        w = LEGEND_PX_PAD + LEGEND_PX_PER_CHAR * max(map(len, shown))
+        # the room past the cursor is the legend's share of the panel width
+        assert rooms[group] / (PLOT_WINDOW_S + rooms[group]) == pytest.approx(w / PANEL_PX, rel=1e-12)
+    assert rooms["rates"] == pytest.approx(40.0 * 40.2 / 309.8) and max(rooms.values()) < 14.0
