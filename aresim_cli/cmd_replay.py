@@ -54,6 +54,7 @@ def run(args):
     viewer = None
     if args.rerun != "off":
         from aresim.recording.rerun_log import (
+            LIVE_SERIES_HZ,
             RerunLogger,
             parse_mode,
             recorded_run,
@@ -67,7 +68,9 @@ def run(args):
             viewer = start_rerun(args.rerun, app_id="aresim-replay")
         except (RuntimeError, OSError) as e:
             raise UserError(str(e)) from None
-        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, **recorded_run(args.file))
+        live = parse_mode(args.rerun)[0] != "save"
+        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, series_hz=LIVE_SERIES_HZ if live else None,
+                             **recorded_run(args.file))
         logger.setup()
         if viewer.url:
             print(f"aresim replay: Rerun web viewer at {viewer.url}", file=sys.stderr)

@@ -18,7 +18,7 @@ def measure(duration_s=None, hz=30.0):
     from aresim.messages.types import decode, type_for_key
     from aresim.recording.flight_log import write_flight
     from aresim.recording.reader import read_messages
-    from aresim.recording.rerun_log import LIVE_FLUSH_S, RerunLogger, start_rerun
+    from aresim.recording.rerun_log import LIVE_FLUSH_S, LIVE_SERIES_HZ, RerunLogger, start_rerun
     from aresim.vehicle import load
     veh = load()
     duration_s = duration_s or veh.duration_s
@@ -26,7 +26,7 @@ def measure(duration_s=None, hz=30.0):
         mcap, rrd = Path(d) / "ascent.mcap", Path(d) / "ascent.rrd"
         write_flight(veh, simulate(veh, duration_s), str(mcap), {"command": "bench"})
         viewer = start_rerun(f"save:{rrd}", blueprint=False)
-        logger = RerunLogger(viewer.rec, hz=hz)
+        logger = RerunLogger(viewer.rec, hz=hz, series_hz=LIVE_SERIES_HZ)  # as the live viewer node logs
         logger.setup()
         static = logger.calls
         t0 = time.perf_counter()

@@ -127,8 +127,8 @@ def launched_faults():
 
 def run(args):
     from aresim.nodes.recorder import open_session, serve_as_sink
-    from aresim.recording.rerun_log import RerunLogger, parse_mode, start_rerun
-    parse_mode(args.rerun)
+    from aresim.recording.rerun_log import LIVE_SERIES_HZ, RerunLogger, parse_mode, start_rerun
+    live_sink = parse_mode(args.rerun)[0] in ("serve", "spawn")
     stop = threading.Event()
     restore = stop_on_signals(stop)
     viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
@@ -136,7 +136,8 @@ def run(args):
         print(f"viewer: Rerun web viewer at {viewer.url}", file=sys.stderr, flush=True)
     vehicle = os.environ.get("ARESIM_VEHICLE")  # the run's vehicle file, set by the launcher
     logger = RerunLogger(viewer.rec, hz=0.0,  # the node rate-limits before the queue
-                         vehicle_toml=Path(vehicle).read_bytes() if vehicle else None, faults=launched_faults())
+                         vehicle_toml=Path(vehicle).read_bytes() if vehicle else None, faults=launched_faults(),
+                         series_hz=LIVE_SERIES_HZ if live_sink else None)
     logger.setup()
     session = open_session(args.connect, args.listen)
     live = LiveViewer(session, logger, args.topics, args.hz)

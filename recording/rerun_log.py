@@ -184,7 +184,7 @@ class Viewer:
             self.proc = None
 
 
-LIVE_FLUSH_S = 0.5
+LIVE_FLUSH_S = 0.25
 
 
 def start_rerun(mode, app_id="aresim", recording_id=None, grpc_port=None, web_port=None, blueprint=True):
@@ -269,6 +269,10 @@ TRACK_HZ = 1.0
 # one row of the series per frame that has a control command (it follows the state of its frame):
 # without commands for this long, the states carry the rows
 CONTROL_GAP_S = 0.2
+# A live viewer's plots show 40 s in about 300 px: 7.5 px a second resolve nothing above 3.75 Hz, so
+# rows at 10 Hz (Nyquist 5 Hz) draw the same lines as 30 Hz at a third of the viewer's work a frame
+# (12 panels query the one /series entity). A saved .rrd keeps every row, for zooming in.
+LIVE_SERIES_HZ = 10.0
 FOLLOW_OFFSET_FT = (0.0, 80.0, 0.0)   # the commanded-attitude ghost beside the vehicle (north)
 MARKER_RGB = (255, 0, 255)   # the vehicle in the whole-trajectory view: a colour nothing else there has
 FLEX_STRIPS = ("bent centre line", "IU slope", "thrust", "nozzle axis", "commanded nozzle")
@@ -286,13 +290,14 @@ class RerunLogger:
 
     TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
 
-    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=()):
+    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=(), series_hz=None):
         self.rec = rec
         # batch = N > 0: buffer series and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
         self._cols = {}
         self._rr = _import_rerun() if rec is not None else None
         self.period = 1.0 / hz if hz and hz > 0 else 0.0
+        self.series_hz = series_hz  # rows of /series per sim second (None: one per logged frame)
         self._last = {}
         self._slots = {}
         self._site = None
@@ -433,7 +438,8 @@ class RerunLogger:
             return
         else:
             return
-        self._series(t)
+        if self.series_hz is None or self._due("series", t, self.series_hz):
+            self._series(t)
         self.logged += 1
         if self.batch and self.logged % self.batch == 0:
             self.flush()
