@@ -16,8 +16,9 @@ Scalar series (``SERIES``: one entity per group, one Scalars instance per series
 attitude, rates, gimbal, bending, aero, trajectory, mass, and the mode lanes ``/modes/*`` (guidance
 phase, the controller's held flag, gimbal saturation, the age of its IU sample). Text lanes:
 ``/phases/<phase>`` where each guidance phase begins, ``/events/<event>`` at lift-off, tower clear,
-max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<node>``: overruns and
-rejected messages of the node status.
+max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<node>/<fault>``
+(``fault_lane``): each fault injected into the run, each loss the recorder counted, and a node's
+first overruns or rejected messages, where it begins.
 
 Each topic is logged at most ``hz`` times per second of sim time (30 by default); geometry at
 ``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. The blueprint is ``rerun_blueprint``'s.
@@ -39,15 +40,16 @@ from pathlib import Path
 
 import numpy as np
 
+from .fault_lane import FaultLane, recorded_gaps, recorded_plan
 from .flight_events import FlightEvents
 from .rerun_blueprint import default_blueprint
 from .site_frame import SiteFrame
 from .rerun_series import INDEX as SERIES_INDEX
 from .rerun_series import NAMES as SERIES_NAMES
-from .rerun_series import SERIES
+from .rerun_series import FAULT_SERIES, SERIES
 from .vehicle_scene import (CG_STATION_FT, GHOST_RGBA, GIMBAL_EXAGGERATION, LENGTH_FT, THRUST_FT_PER_LBF, BentShape,
                             body_of_revolution, earth_patch, ghost_strips, ground_point, nozzle_strips, quat_matrix,
-                            thrust_direction, vehicle_flex, vehicle_numbers)
+                            thrust_direction, vehicle_drawing, vehicle_flex, vehicle_numbers)
 
 # --- Rerun analytics off, the rerun CLI ----------------------------------------------------------
 
@@ -234,18 +236,28 @@ def error_angles_deg(q_err):
     return np.degrees(2.0 * v * (1.0 if w >= 0 else -1.0))
 
 
-def recorded_vehicle(mcap_path):
-    """The vehicle data file attached to a recording (named by its ``vehicle_file`` metadata), or None."""
+def recorded_run(mcap_path):
+    """What the Rerun view of a recording needs besides its messages, as RerunLogger keywords: the
+    attached vehicle data file (named by the ``vehicle_file`` metadata, or None), the fault plan
+    of the run and the recorder's sequence gaps."""
     from mcap.records import Attachment, Metadata
 
     from .reader import iter_records
-    name, files = None, {}
+    run, stats, files = {}, {}, {}
     for rec in iter_records(mcap_path):
         if isinstance(rec, Metadata) and rec.name == "aresim.run":
-            name = rec.metadata.get("vehicle_file")
+            run = dict(rec.metadata)
+        elif isinstance(rec, Metadata) and rec.name == "aresim.recorder":
+            stats = dict(rec.metadata)
         elif isinstance(rec, Attachment):
             files[rec.name] = rec.data
-    return files.get(name)
+    return {"vehicle_toml": files.get(run.get("vehicle_file")), "faults": recorded_plan(run),
+            "gaps": recorded_gaps(stats)}
+
+
+def recorded_vehicle(mcap_path):
+    """The vehicle data file attached to a recording (named by its ``vehicle_file`` metadata), or None."""
+    return recorded_run(mcap_path)["vehicle_toml"]
 
 
 PHASES = ("vertical_rise", "roll", "pitch_program", "hold")
@@ -257,6 +269,10 @@ TRACK_HZ = 1.0
 # one row of the series per frame that has a control command (it follows the state of its frame):
 # without commands for this long, the states carry the rows
 CONTROL_GAP_S = 0.2
+# A live viewer's plots show 40 s in about 300 px: 7.5 px a second resolve nothing above 3.75 Hz, so
+# rows at 10 Hz (Nyquist 5 Hz) draw the same lines as 30 Hz at a third of the viewer's work a frame
+# (12 panels query the one /series entity). A saved .rrd keeps every row, for zooming in.
+LIVE_SERIES_HZ = 10.0
 FOLLOW_OFFSET_FT = (0.0, 80.0, 0.0)   # the commanded-attitude ghost beside the vehicle (north)
 MARKER_RGB = (255, 0, 255)   # the vehicle in the whole-trajectory view: a colour nothing else there has
 FLEX_STRIPS = ("bent centre line", "IU slope", "thrust", "nozzle axis", "commanded nozzle")
@@ -274,13 +290,14 @@ class RerunLogger:
 
     TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
 
-    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0):
+    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=(), series_hz=None):
         self.rec = rec
         # batch = N > 0: buffer series and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
         self._cols = {}
         self._rr = _import_rerun() if rec is not None else None
         self.period = 1.0 / hz if hz and hz > 0 else 0.0
+        self.series_hz = series_hz  # rows of /series per sim second (None: one per logged frame)
         self._last = {}
         self._slots = {}
         self._site = None
@@ -296,6 +313,7 @@ class RerunLogger:
         self._track, self._ground = [], []
         self._centre_depth = None
         self._events = FlightEvents()
+        self._faults = FaultLane(faults, gaps)
         self.row = np.full(len(SERIES_NAMES), np.nan)
         self._t_control = None
         self.logged = 0
@@ -343,7 +361,8 @@ class RerunLogger:
                                      half_sizes=[(60, 60, 1)], colors=[(110, 120, 110, 160)]), static=True)
         log("/series", rr.SeriesLines(names=list(SERIES_NAMES), colors=[s[2] for s in SERIES],
                                       widths=[s[3] for s in SERIES]), static=True)
-        self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft)
+        self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft,
+                               iu_station_ft=vehicle_drawing(self._vehicle_toml)["iu_station_ft"])
         self._setup_done = True
 
     def _log(self, path, *a, **kw):
@@ -401,6 +420,7 @@ class RerunLogger:
             self.setup()
         t = float(m["t_s"])
         self._time(t)
+        self._fault_lines(t)
         if topic == "ares/vehicle/state":
             self._state(m)
             if self._t_control is not None and t - self._t_control < CONTROL_GAP_S:
@@ -418,7 +438,8 @@ class RerunLogger:
             return
         else:
             return
-        self._series(t)
+        if self.series_hz is None or self._due("series", t, self.series_hz):
+            self._series(t)
         self.logged += 1
         if self.batch and self.logged % self.batch == 0:
             self.flush()
@@ -532,14 +553,18 @@ class RerunLogger:
             self._held = int(m["held"])
 
     def _status(self, m):
-        """Node health: a text line when a node's overruns or rejected messages grow."""
-        key = m["node"]
-        prev = self._last.get(("status", key), (0, 0))
-        now = (int(m["overruns"]), int(m["rejected"]))
-        if now != prev and (now[0] > prev[0] or now[1] > prev[1]):
-            self._log(f"/events/faults/{key}", self._rr.TextLog(
-                f"t = {float(m['t_s']):.2f} s: {key}: {now[0]} overruns, {now[1]} rejected messages", level="WARN"))
-        self._last[("status", key)] = now
+        """Node health: a line on the node's fault lane when its overruns or rejected messages grow."""
+        for path, text in self._faults.status(m):
+            self._log(path, self._rr.TextLog(text, level="WARN"))
+        self._set(FAULT_SERIES, self._faults.count)
+
+    def _fault_lines(self, t):
+        """The faults that begin by sim time t, each on its lane at its own time."""
+        for te, path, text in self._faults.due(t):
+            self._time(te)
+            self._log(path, self._rr.TextLog(text, level="WARN"))
+            self._time(t)
+        self._set(FAULT_SERIES, self._faults.count)
 
 
 def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
@@ -549,7 +574,7 @@ def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
 
     from .reader import read_messages
     viewer = start_rerun(f"save:{rrd_path}", app_id=app_id)
-    logger = RerunLogger(viewer.rec, hz=hz, vehicle_toml=recorded_vehicle(mcap_path), batch=2000)
+    logger = RerunLogger(viewer.rec, hz=hz, batch=2000, **recorded_run(mcap_path))
     logger.setup()
     for m in read_messages(mcap_path):
         if not logger.wants(m.topic, m.publish_time / 1e9):
