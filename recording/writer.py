@@ -7,9 +7,10 @@ the recorder received the message.
 """
 import json
 
-from mcap.writer import CompressionType, Writer
-
 from aresim.messages.types import file_descriptor_set, type_for_key
+
+from . import foxglove
+from .mcap_out import McapWriter
 
 
 _FDS = []
@@ -28,15 +29,14 @@ class McapRecorder:
                  omega_e_rad_s=None):
         self._f = open(path, "wb")
         self._flush_new_channels = flush_new_channels
-        self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._w = McapWriter(self._f, chunk_size=chunk_size)
         self._w.start(profile="", library="aresim")
         self._schemas = {}
         self._channels = {}
         self.count = {}
         self._site = None
         if omega_e_rad_s is not None:  # every vehicle state also as foxglove.FrameTransform (foxglove.py)
-            from .foxglove import SiteTransform
-            self._site = SiteTransform(omega_e_rad_s)
+            self._site = foxglove.SiteTransform(omega_e_rad_s)
         if metadata:
             self._w.add_metadata("aresim.run", {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in metadata.items()})
         for name, data in attachments:
@@ -65,10 +65,12 @@ class McapRecorder:
     def write(self, key, payload, log_time_ns, publish_time_ns, sequence=0, state=None):
         """Append a message. ``state``: the decoded vehicle state (dict or protobuf), for its transform
         (written when the recorder was given the Earth's rate of the run)."""
-        new = key not in self._channels
-        ch = self.channel(key)
-        self._w.add_message(channel_id=ch, log_time=int(log_time_ns), data=bytes(payload),
-                            publish_time=int(publish_time_ns), sequence=int(sequence) & 0xFFFFFFFF)
+        ch = self._channels.get(key)
+        new = ch is None
+        if new:
+            ch = self.channel(key)
+        self._w.add_message(ch, int(log_time_ns), payload if type(payload) is bytes else bytes(payload),
+                            int(publish_time_ns), int(sequence) & 0xFFFFFFFF)
         self.count[key] += 1
         if state is not None and self._site is not None:
             self._write_transform(log_time_ns, publish_time_ns, sequence, state)
@@ -78,13 +80,11 @@ class McapRecorder:
             self.flush()
 
     def _write_transform(self, log_time_ns, publish_time_ns, sequence, state):
-        from . import foxglove
-        new = foxglove.TOPIC not in self._channels
-        if new:
-            self.register(foxglove.TOPIC, foxglove.SCHEMA, foxglove.schema_bytes())
-        self._w.add_message(channel_id=self._channels[foxglove.TOPIC], log_time=int(log_time_ns),
-                            data=self._site.payload(publish_time_ns, state), publish_time=int(publish_time_ns),
-                            sequence=int(sequence) & 0xFFFFFFFF)
+        ch = self._channels.get(foxglove.TOPIC)
+        if ch is None:
+            ch = self.register(foxglove.TOPIC, foxglove.SCHEMA, foxglove.schema_bytes())
+        self._w.add_message(ch, int(log_time_ns), self._site.payload(publish_time_ns, state),
+                            int(publish_time_ns), int(sequence) & 0xFFFFFFFF)
         self.count[foxglove.TOPIC] += 1
 
     def add_metadata(self, name, data):
