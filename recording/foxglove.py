@@ -6,6 +6,10 @@ Parent frame ``launch_site``: east, north, up (geodetic vertical) at the pad, tu
 length is the metre, so the translation is the cg position from its lift-off point in metres (the
 message's own convention; the aresim channels keep feet).
 """
+import struct
+
+from aresim.messages.types import varint
+
 from .site_frame import SiteFrame
 
 TOPIC = "ares/vehicle/transform"
@@ -22,13 +26,21 @@ def schema_bytes():
     return descriptor_set(FrameTransform.DESCRIPTOR.file)
 
 
+# FrameTransform's wire form after the timestamp, every field written (a decoder reads the values
+# protobuf's serializer gives; it only leaves zeros out): frame ids, then translation (Vector3, tags
+# x 1, y 2, z 3) and rotation (Quaternion, x 1 .. w 4) as packed doubles behind their tags
+_FRAMES = b"\x12" + bytes([len(PARENT)]) + PARENT.encode() + b"\x1a" + bytes([len(CHILD)]) + CHILD.encode()
+_POSE = struct.Struct("<BB" + "Bd" * 3 + "BB" + "Bd" * 4)
+
+
 class SiteTransform:
     """FrameTransform payloads of the vehicle states of one flight (the site is at its first state).
-    ``omega_e_rad_s``: the Earth's rate of the vehicle file."""
+    ``omega_e_rad_s``: the Earth's rate of the vehicle file.
+
+    The payload is packed by hand (``struct``) rather than built as a protobuf message: it is made
+    once per recorded state, and the message object's field assignments cost more than the pose."""
 
     def __init__(self, omega_e_rad_s):
-        from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
-        self._cls = FrameTransform
         self._omega = float(omega_e_rad_s)
         self.site = None
 
@@ -37,10 +49,9 @@ class SiteTransform:
         get = state.__getitem__ if isinstance(state, dict) else state.__getattribute__
         if self.site is None:
             self.site = SiteFrame(self._omega, get("latitude_deg"), get("r_eci_ft"))
-        p, (x, y, z, w) = self.site.pose(get("t_s"), get("r_eci_ft"), get("q_bi"))
-        m = self._cls()
-        m.timestamp.seconds, m.timestamp.nanos = divmod(int(t_ns), 1_000_000_000)
-        m.parent_frame_id, m.child_frame_id = PARENT, CHILD
-        m.translation.x, m.translation.y, m.translation.z = p[0] * M_PER_FT, p[1] * M_PER_FT, p[2] * M_PER_FT
-        m.rotation.x, m.rotation.y, m.rotation.z, m.rotation.w = x, y, z, w
-        return m.SerializeToString()
+        (px, py, pz), (x, y, z, w) = self.site.pose(get("t_s"), get("r_eci_ft"), get("q_bi"))
+        sec, nanos = divmod(int(t_ns), 1_000_000_000)
+        stamp = b"\x08" + varint(sec) + b"\x10" + varint(nanos)
+        return b"".join((b"\x0a", bytes([len(stamp)]), stamp, _FRAMES, _POSE.pack(
+            0x22, 27, 0x09, px * M_PER_FT, 0x11, py * M_PER_FT, 0x19, pz * M_PER_FT,
+            0x2a, 36, 0x09, x, 0x11, y, 0x19, z, 0x21, w)))

@@ -86,12 +86,15 @@ class SiteFrame:
         th = self.w * t_s
         c, s = math.cos(th), math.sin(th)
         x, y, z = r_eci_ft
-        r = (c * x + s * y, -s * x + c * y, z)  # ECI components in the axes turned with the Earth
-        p = tuple(sum(a * v for a, v in zip(row, r)) - p0 for row, p0 in zip(self.c_li0, self.p0))
+        r0, r1, r2 = c * x + s * y, -s * x + c * y, z  # ECI components in the axes turned with the Earth
+        # unrolled, in the order of a row-times-vector sum: the same bits as pose_matrix's loops
+        (a0, a1, a2), (b0, b1, b2), (c0, c1, c2) = self.c_li0
+        p = (a0 * r0 + a1 * r1 + a2 * r2 - self.p0[0], b0 * r0 + b1 * r1 + b2 * r2 - self.p0[1],
+             c0 * r0 + c1 * r1 + c2 * r2 - self.p0[2])
         turn = (0.0, 0.0, -math.sin(0.5 * th), math.cos(0.5 * th))  # R(turn) = R3(th) of those axes
-        q = _qmul(_qmul(self.q0, turn), tuple(q_bi))
-        n = math.sqrt(sum(v * v for v in q))
-        return p, tuple(v / n for v in q)
+        q1, q2, q3, q4 = _qmul(_qmul(self.q0, turn), tuple(q_bi))
+        n = math.sqrt(q1 * q1 + q2 * q2 + q3 * q3 + q4 * q4)
+        return p, (q1 / n, q2 / n, q3 / n, q4 / n)
 
     def pose_matrix(self, t_s, r_eci_ft, q_bi):
         """The same pose as (position, C^{L/B}) by matrices: the slow reference ``pose`` is tested on."""
