@@ -11,6 +11,8 @@ The validator adds what the wire format leaves open, at publish and at receipt a
 present, repeated fields of their declared length, every number finite, strings short. A violation is
 a ``MessageError`` naming the topic and the field.
 """
+import re
+import struct
 from dataclasses import dataclass
 
 from google.protobuf import descriptor_pb2
@@ -140,6 +142,43 @@ def check(mt, msg, topic=None):
     _check_fields(mt, lambda f: msg.get(f.name), where)
 
 
+def varint(v):
+    """Protobuf's varint of a non-negative integer."""
+    out = bytearray()
+    while v > 0x7F:
+        out.append((v & 0x7F) | 0x80)
+        v >>= 7
+    out.append(v)
+    return bytes(out)
+
+
+# the header as protobuf writes it: t_s (tag 1, 8 bytes), then frame, seq and stamp_ns (tags 2-4), each
+# a varint: bytes with the continuation bit, then one without (at most 10 in all)
+_HEADER = re.compile(rb"\x09.{8}\x10[\x80-\xff]{0,9}[\x00-\x7f]\x18[\x80-\xff]{0,9}[\x00-\x7f]"
+                     rb"\x20[\x80-\xff]{0,9}[\x00-\x7f]", re.DOTALL)
+
+
+def _canonical_body(mt):
+    """(tags, values) structs of the body as protobuf writes it when every body field is a double or
+    an array of doubles (fields in number order, arrays packed): ``tags`` reads the tag and length
+    bytes, ``values`` every double. None for a body of another kind, or a header not as expected."""
+    desc = mt.cls.DESCRIPTOR
+    by_name = {f.name: f for f in desc.fields}
+    head = [(by_name[n].number, by_name[n].type) for n in HEADER_NAMES]
+    if head != [(1, 1), (2, 3), (3, 3), (4, 3)] or not all(f.kind.startswith("f64") for f in mt.body):
+        return None
+    tag_fmt, val_fmt, expect = "<", "<", []
+    for f in mt.body:
+        num = by_name[f.name].number
+        tag = varint((num << 3) | 2) + varint(8 * f.count) if f.count else varint((num << 3) | 1)
+        n = max(f.count, 1)
+        tag_fmt += f"{len(tag)}s{8 * n}x"
+        val_fmt += f"{len(tag)}x{n}d"
+        expect.append(tag)
+    tags, values = struct.Struct(tag_fmt), struct.Struct(val_fmt)
+    return tags, values, tuple(expect)
+
+
 def _compile(mt):
     """(fast_encode, fast_decode, fast_check) of one message type: the contract's checks unrolled into straight
     code, the way protoc writes per-message code, because a generic loop over thirty fields costs more
@@ -164,8 +203,19 @@ def _compile(mt):
     l_lengths = " and ".join(f"len({f.name}) == {f.count}" for f in mt.fields if f.count) or "True"
     l_terms = " + ".join(f"sum({f.name})" if f.count else f"m.{f.name}" for f in doubles) or "0.0"
     l_dict = ", ".join(f"{f.name!r}: " + (f.name if f.count else f"m.{f.name}") for f in mt.fields)
+    raw = _canonical_body(mt)
+    # a payload that is the header's four fields, each once, then the body's tags at their places
+    # (as protobuf writes the message) holds every field once, at its length: what is left is the
+    # finite check, one sum over the doubles unpacked straight from the bytes
+    raw_check = "" if raw is None else f"""
+    if p is not None:
+        n = len(p) - {raw[1].size}
+        h = header(p)
+        if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
+            s = m.t_s + sum(values.unpack_from(p, n))
+            return s - s == 0.0"""
     src = f"""
-def fast_check(m):
+def fast_check(m, p=None):{raw_check}
     if not ({present} and {lengths} and {m_strings}):
         return False
     s = {terms}
@@ -192,7 +242,9 @@ def fast_encode(d):
     except (KeyError, TypeError, ValueError):
         return None
 """
-    env = {"cls": mt.cls}
+    env = {"cls": mt.cls, "header": _HEADER.match}
+    if raw is not None:
+        env.update(tags=raw[0], values=raw[1], expect=raw[2])
     exec(compile(src, f"<aresim codec {mt.name}>", "exec"), env)  # noqa: S102 (our own descriptor's code)
     return env["fast_encode"], env["fast_decode"], env["fast_check"]
 
@@ -233,7 +285,7 @@ def parse(mt, payload, topic=None):
     """The protobuf message of a payload, after the contract's checks (raises MessageError)."""
     where = topic or mt.key
     m = _from_wire(mt, payload, where)
-    if not _fast(mt)[2](m):
+    if not _fast(mt)[2](m, payload):
         _check_parsed(mt, m, where)
     return m
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from google.protobuf import descriptor_pb2
 
-from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, STATUS, VEHICLE_STATE, MessageError, check,
+from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, IMU, STATUS, VEHICLE_STATE, MessageError, check,
                                    decode, encode, file_descriptor_set, parse)
 
 TYPES = ALL + (STATUS,)
@@ -124,6 +124,68 @@ def test_receipt_refuses_what_breaks_the_contract_naming_topic_and_field(mt):
             with pytest.raises(MessageError) as e:
                 fn(mt, payload, "ares/x")
             assert str(e.value).startswith("ares/x: ") and words in str(e.value), (what, str(e.value))
+
+
+def _field_by_field(mt, payload):
+    """The contract's verdict on a payload by the generic check of each field (no shortcut)."""
+    from aresim.messages import types
+    try:
+        m = types._from_wire(mt, payload, "x")
+        types._check_parsed(mt, m, "x")
+    except MessageError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("mt", [VEHICLE_STATE, IMU], ids=lambda m: m.name)
+def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
+    """parse reads a payload laid out as protobuf writes it straight from its bytes; on payloads cut,
+    flipped, grown, spliced and with fields repeated or made non-finite at random, it accepts and
+    refuses exactly what the field-by-field check does."""
+    import random
+    rng = random.Random(13)
+    base = []
+    for seed in range(8):
+        m = sample_message(mt, seed)
+        m["frame"], m["seq"] = [0, 1, 127, 128, 2**21, 2**62, -1, -(2**63)][seed], seed * 1000
+        m["stamp_ns"] = [0, 1_765_000_000_123_456_789, -5, 2**63 - 1][seed % 4]
+        base.append(encode(mt, m))
+    bad_values = (math.nan, math.inf, -math.inf, -0.0, 1e308)
+    accepted = refused = 0
+    for _ in range(6000):
+        p = bytearray(rng.choice(base))
+        for _ in range(rng.randint(1, 3)):
+            op = rng.randrange(7)
+            i = rng.randrange(len(p) + 1)
+            if op == 0 and p:
+                p[min(i, len(p) - 1)] = rng.randrange(256)
+            elif op == 1:
+                p.insert(i, rng.randrange(256))
+            elif op == 2 and p:
+                del p[min(i, len(p) - 1)]
+            elif op == 3:
+                del p[i:]
+            elif op == 4:  # a field again: a header varint, or a copy of a stretch of the payload
+                p[i:i] = rng.choice([b"\x10\x05", b"\x18\x00", b"\x09" + bytes(8), bytes(p[i:i + rng.randrange(1, 40)])])
+            elif op == 5 and len(p) >= 8:  # a double made extreme where one may lie
+                j = rng.randrange(len(p) - 7)
+                p[j:j + 8] = np.float64(rng.choice(bad_values)).tobytes()
+            else:
+                p += rng.choice(base)[rng.randrange(60):]
+        p = bytes(p)
+        expect = _field_by_field(mt, p)
+        try:
+            parse(mt, p)
+            got = True
+        except MessageError:
+            got = False
+        assert got == expect, p.hex()
+        accepted += got
+        refused += not got
+    for p in base:
+        assert _field_by_field(mt, p)
+        parse(mt, p)
+    assert accepted > 100 and refused > 1000, (accepted, refused)
 
 
 def test_schema_is_a_file_descriptor_set_with_the_contract():
