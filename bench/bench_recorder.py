@@ -58,14 +58,6 @@ def _encode(key, t_s, frame, seq):
     return encode(mt, msg)
 
 
-def _restamp(key, payload, stamp):
-    """The same message with another stamp_ns (re-serialized: the send loop stays cheap)."""
-    from aresim.messages.types import type_for_key
-    m = type_for_key(key).cls.FromString(payload)
-    m.stamp_ns = stamp
-    return m.SerializeToString()
-
-
 def publish(connect, rates=None, duration=5.0, blast=0, report=None, status=True, wait_s=5.0):
     """Publish synthetic messages; returns the list of (topic, seq, stamp_ns) sent."""
     import zenoh
@@ -96,13 +88,15 @@ def publish(connect, rates=None, duration=5.0, blast=0, report=None, status=True
                     if acc[k] >= 1.0 and len(plan) < blast:
                         acc[k] -= 1.0
                         plan.append(k)
+            # encoded beforehand, each stamped as it is made: the send loop is one put per message, so
+            # that the publisher outruns the recorder and the recorder's own limit shows
             payloads = []
             for i, k in enumerate(plan):
-                payloads.append((k, seq[k], _encode(k, i * 0.001, i, seq[k])))
+                data = _encode(k, i * 0.001, i, seq[k])
+                payloads.append((k, seq[k], data, decode(type_for_key(k), data)["stamp_ns"]))
                 seq[k] += 1
-            for k, s, data in payloads:
-                stamp = time.time_ns()
-                pubs[k].put(_restamp(k, data, stamp))
+            for k, s, data, stamp in payloads:
+                pubs[k].put(data)
                 sent.append((k, s, stamp))
         else:
             t0 = time.monotonic()
@@ -160,18 +154,20 @@ def recorder_stats(path):
 
 
 def bench_writer(n=20000):
-    """Writing path alone (check + MCAP write + 0.05 s flushes), in process: msg/s."""
+    """Writing path alone (check + MCAP write with the transforms + 0.05 s flushes), in process: msg/s."""
     from aresim.messages.types import parse, type_for_key
     from aresim.recording.writer import McapRecorder
     keys = ["ares/vehicle/state", "ares/sensors/imu", "ares/control/command"] * 10 + ["ares/guidance/command"]
     msgs = [(keys[i % len(keys)], _encode(keys[i % len(keys)], i * 0.001, i, i)) for i in range(n)]
     with tempfile.TemporaryDirectory() as d:
-        rec = McapRecorder(os.path.join(d, "w.mcap"), chunk_size=256 * 1024, flush_new_channels=True)
+        # as the recorder node writes: the Foxglove transform of every state too
+        rec = McapRecorder(os.path.join(d, "w.mcap"), chunk_size=256 * 1024, flush_new_channels=True,
+                           omega_e_rad_s=7.2921159e-5)
         t0 = time.perf_counter()
         last = t0
         for i, (k, data) in enumerate(msgs):
             m = parse(type_for_key(k), data, k)
-            rec.write(k, data, time.time_ns(), round(m.t_s * 1e9), m.seq)
+            rec.write(k, data, time.time_ns(), round(m.t_s * 1e9), m.seq, m if k == "ares/vehicle/state" else None)
             now = time.perf_counter()
             if now - last >= 0.05:
                 rec.flush()
@@ -227,7 +223,7 @@ def main(argv=None):
         print(f"published {len(sent)}", file=sys.stderr)
         return 0
     w = bench_writer()
-    print(f"writing path alone (payload check + MCAP zstd, 0.05 s flushes): {w:,.0f} msg/s")
+    print(f"writing path alone (payload check + MCAP zstd with the transforms, 0.05 s flushes): {w:,.0f} msg/s")
     r = bench(args.messages)
     print(f"end to end: {r['sent']} sent at {r['publish_rate']:,.0f} msg/s (blocking), {r['written']} written, "
           f"{r['missed_by_seq']} missed by seq; recorder kept up at {r['recorder_rate']:,.0f} msg/s over "

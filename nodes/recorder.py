@@ -12,8 +12,9 @@
 - Keys of no known message type are counted and skipped; a payload of a known key that does not
   decode from its schema is counted as rejected and skipped, so every recorded message decodes.
 
-The Zenoh callback only appends (key, bytes, receive time) to a queue: it never blocks a
-publisher. A writer thread validates and writes.
+Each subscription is a Zenoh FIFO channel: the samples wait on Zenoh's side (no Python runs on
+Zenoh's threads per sample, and no publisher waits on the recorder's work); a writer thread takes
+them in order, stamps the receive time as it takes them, validates and writes.
 
 Run as ``python -m aresim.nodes.recorder --out FILE`` (the launcher) or ``aresim record --out FILE``.
 """
@@ -40,6 +41,8 @@ DEFAULT_CHUNK = 256 * 1024
 QUEUE_MAX = 2_000_000
 GAPS_KEPT = 20   # gaps listed per topic in the statistics (all are counted)
 QUIET_S = 0.15   # close(): the recorder stops taking samples once none has come for this long
+PULL_MAX = 4096  # samples taken from a subscriber at a time (the queue is drained between pulls)
+IDLE_S = 0.0005  # the writer's poll of an empty queue (the receive times are this late at most, idle)
 
 
 # --- Zenoh session (loopback peer, no multicast scouting) --------------------------------------------
@@ -142,7 +145,7 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
 # --- the recorder -----------------------------------------------------------------------------------
 
 class Recorder:
-    """Zenoh subscriber -> queue -> writer thread -> McapRecorder."""
+    """Zenoh subscribers (FIFO channels) -> writer thread -> McapRecorder."""
 
     def __init__(self, session, out, topics=DEFAULT_TOPICS, metadata=None, attachments=(),
                  flush_interval=DEFAULT_FLUSH_S, chunk_size=DEFAULT_CHUNK, name="recorder", status=True,
@@ -157,7 +160,6 @@ class Recorder:
         self._q = collections.deque()
         self._stop = threading.Event()
         self._done = threading.Event()
-        self._lock = threading.Lock()
         self.rec = McapRecorder(self.out, metadata=metadata, attachments=attachments, chunk_size=chunk_size,
                                 flush_new_channels=True, omega_e_rad_s=omega_e_rad_s)
         self.rec.flush()  # header, metadata and attachments on disk before the first message
@@ -180,43 +182,49 @@ class Recorder:
         self.last_frame = 0
         self.t_start = time.monotonic()
         self._subs = []
-        self._closing = False
         self._last_rx_ns = 0
+        # Zenoh's own FIFO channel per pattern: samples wait on the Rust side, no Python runs on
+        # Zenoh's threads per sample (a callback would take the GIL from the writer for each), and
+        # the writer takes them in order; the capacity is the queue bound (it never fills at the rates
+        # of a flight: a writer that stops is seen first)
+        import zenoh
+        for pat in self.topics:
+            self._subs.append(session.declare_subscriber(pat, zenoh.handlers.FifoChannel(QUEUE_MAX)))
         self._thread = threading.Thread(target=self._writer, name="mcap-writer", daemon=True)
         self._thread.start()
-        for i, pat in enumerate(self.topics):
-            self._subs.append(session.declare_subscriber(pat, self._make_callback(i)))
         self._status_pub = None
         self._status_seq = 0
         if status:
             self._status_pub = session.declare_publisher(f"ares/{name}/status")
 
-    def _make_callback(self, index):
+    def _pull(self):
+        """Move what the subscribers hold to the queue, stamped with the time taken; returns True when
+        something came."""
         q = self._q
-        multi = len(self.topics) > 1
-        owner = self._owner
-        patterns = self.topics
         now = time.time_ns
+        got = False
+        multi = len(self._subs) > 1
+        for index, sub in enumerate(self._subs):
+            for _ in range(PULL_MAX):
+                sample = sub.try_recv()
+                if sample is None:
+                    break
+                got = True
+                key = str(sample.key_expr)
+                if multi and self._owner_of(key, index) != index:
+                    continue
+                q.append((key, sample.payload.to_bytes(), now()))
+        if got:
+            self._last_rx_ns = now()
+        return got
 
-        def on_sample(sample):
-            if self._closing:
-                return
-            t = now()
-            self._last_rx_ns = t
-            key = str(sample.key_expr)
-            if multi:  # overlapping patterns: the first pattern that matches owns the key
-                o = owner.get(key)
-                if o is None:
-                    from aresim.recording.reader import key_matches
-                    o = next((j for j, p in enumerate(patterns) if key_matches(p, key)), index)
-                    owner[key] = o
-                if o != index:
-                    return
-            if len(q) >= QUEUE_MAX:
-                self.overflow += 1
-                return
-            q.append((key, sample.payload.to_bytes(), t))
-        return on_sample
+    def _owner_of(self, key, index):
+        """Overlapping patterns: the first pattern that matches a key owns it."""
+        o = self._owner.get(key)
+        if o is None:
+            from aresim.recording.reader import key_matches
+            o = self._owner[key] = next((j for j, p in enumerate(self.topics) if key_matches(p, key)), index)
+        return o
 
     # writer thread
     def _writer(self):
@@ -230,29 +238,40 @@ class Recorder:
 
     def _write_loop(self):
         from aresim.messages.types import VEHICLE_STATE, MessageError, parse, type_for_key
-        from aresim.recording.reader import sim_time_ns
         q = self._q
+        rec = self.rec
         types = {}
-        last_flush = time.monotonic()
+        last_seq, last_t, missed = self._last_seq, self._last_t, self.missed
+        state_key = VEHICLE_STATE.key
+        sim_log = self.sim_log_time
+        monotonic = time.monotonic
+        last_flush = monotonic()
         dirty = False
         busy_since = None
+        pulled_after_stop = False
         while True:
             try:
                 key, data, rx_ns = q.popleft()
                 if busy_since is None:
                     busy_since = time.perf_counter()
             except IndexError:
+                # what came before the stop is kept: one pull after it, then the queue is drained
+                stopping = self._stop.is_set()
+                if not pulled_after_stop and self._pull():
+                    pulled_after_stop = stopping
+                    continue
+                pulled_after_stop = pulled_after_stop or stopping
                 if busy_since is not None:  # the queue ran dry: account the time spent draining it
                     self.busy_s += time.perf_counter() - busy_since
                     busy_since = None
-                if dirty and time.monotonic() - last_flush >= self.flush_interval:
-                    with self._lock:
-                        self.rec.flush()
-                    last_flush = time.monotonic()
+                    self.last_write_ns = time.time_ns()
+                if dirty and monotonic() - last_flush >= self.flush_interval:
+                    rec.flush()
+                    last_flush = monotonic()
                     dirty = False
-                if self._stop.is_set():
+                if stopping:
                     break
-                time.sleep(0.002)
+                time.sleep(IDLE_S)
                 continue
             self.received += 1
             if self.first_rx_ns is None:
@@ -269,32 +288,31 @@ class Recorder:
                 self.rejected[key] += 1
                 continue
             t_s, seq = msg.t_s, msg.seq
-            last = self._last_seq.get(key)
-            if last is not None:
-                if seq > last + 1:
-                    self.missed[key] += seq - last - 1
+            last = last_seq.get(key)
+            if last is not None and seq != last + 1:
+                if seq > last:
+                    missed[key] += seq - last - 1
                     if len(self.gaps[key]) < GAPS_KEPT:
-                        self.gaps[key].append([self._last_t.get(key, 0.0), t_s, seq - last - 1])
-                elif seq <= last:
+                        self.gaps[key].append([last_t.get(key, 0.0), t_s, seq - last - 1])
+                else:
                     self.restarts[key] += 1
-            self._last_seq[key] = seq
-            self._last_t[key] = t_s
+            last_seq[key] = seq
+            last_t[key] = t_s
             if 0.0 <= t_s < 1e9:
                 self.last_t_s = t_s
-                pub_ns = sim_time_ns(t_s)
+                pub_ns = round(t_s * 1e9)  # recording.reader.sim_time_ns
             else:
                 pub_ns = rx_ns
-            with self._lock:
-                self.rec.write(key, data, pub_ns if self.sim_log_time else rx_ns, pub_ns, seq,
-                               msg if key == VEHICLE_STATE.key else None)
+            rec.write(key, data, pub_ns if sim_log else rx_ns, pub_ns, seq, msg if key == state_key else None)
             self.written += 1
-            self.last_write_ns = time.time_ns()
             dirty = True
-            if time.monotonic() - last_flush >= self.flush_interval:
-                with self._lock:
-                    self.rec.flush()
-                last_flush = time.monotonic()
+            now = monotonic()
+            if now - last_flush >= self.flush_interval:
+                rec.flush()
+                last_flush = now
                 dirty = False
+        if busy_since is not None:
+            self.busy_s += time.perf_counter() - busy_since
 
     def publish_status(self, rate_hz=1.0):
         if self._status_pub is None:
@@ -321,14 +339,13 @@ class Recorder:
 
     def close(self):
         """Stop subscribing, drain the queue, write the statistics record and finish the file."""
-        # no undeclare: it waits for the callbacks in flight and, with a peer just killed, for its
-        # link to time out (seen: a recorder not finished 3 s after its launcher was SIGKILLed);
-        # the subscribers drop their samples from here on and go with the session
+        # no undeclare: with a peer just killed it waits for its link to time out (seen: a recorder
+        # not finished 3 s after its launcher was SIGKILLed); what comes after the writer's last pull
+        # stays in the subscribers' channels and goes with the session
         # what is still on its way is kept: wait until nothing has come for QUIET_S (at most 0.5 s)
         end = time.monotonic() + 0.5
         while time.monotonic() < end and time.time_ns() - self._last_rx_ns < QUIET_S * 1e9:
             time.sleep(0.02)
-        self._closing = True
         self._stop.set()
         self._done.wait()
         st = self.stats()
