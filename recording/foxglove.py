@@ -30,6 +30,7 @@ def schema_bytes():
 # protobuf's serializer gives; it only leaves zeros out): frame ids, then translation (Vector3, tags
 # x 1, y 2, z 3) and rotation (Quaternion, x 1 .. w 4) as packed doubles behind their tags
 _FRAMES = b"\x12" + bytes([len(PARENT)]) + PARENT.encode() + b"\x1a" + bytes([len(CHILD)]) + CHILD.encode()
+_NANOS = {}  # varints of the nanoseconds field
 _POSE = struct.Struct("<BB" + "Bd" * 3 + "BB" + "Bd" * 4)
 
 
@@ -51,7 +52,12 @@ class SiteTransform:
             self.site = SiteFrame(self._omega, get("latitude_deg"), get("r_eci_ft"))
         (px, py, pz), (x, y, z, w) = self.site.pose(get("t_s"), get("r_eci_ft"), get("q_bi"))
         sec, nanos = divmod(int(t_ns), 1_000_000_000)
-        stamp = b"\x08" + varint(sec) + b"\x10" + varint(nanos)
+        ns = _NANOS.get(nanos)
+        if ns is None:
+            ns = varint(nanos)
+            if len(_NANOS) < 4096:  # sim-time stamps come back every second; wall-clock ones do not
+                _NANOS[nanos] = ns
+        stamp = b"\x08" + varint(sec) + b"\x10" + ns
         return b"".join((b"\x0a", bytes([len(stamp)]), stamp, _FRAMES, _POSE.pack(
             0x22, 27, 0x09, px * M_PER_FT, 0x11, py * M_PER_FT, 0x19, pz * M_PER_FT,
             0x2a, 36, 0x09, x, 0x11, y, 0x19, z, 0x21, w)))
