@@ -116,3 +116,35 @@ def test_recover_torn_files_keeps_a_prefix(tmp_path, flight_mcap):
 def test_recover_refuses_same_file(tmp_path, flight_mcap):
     with pytest.raises(ValueError):
         recover(flight_mcap, flight_mcap)
+
+
+def test_a_replay_never_sends_the_live_tools_own_topics(tmp_path, flight_mcap):  # noqa: F811
+    """A recording that holds a recorder's status and transforms, replayed into a live recorder of the
+    same name: the live recorder's status channel is its own alone (one pid, no sequence gap or
+    restart) and its transforms are one per replayed state, not the recorded ones again."""
+    port = bench.free_port()
+    first = tmp_path / "first.mcap"
+    rec = start_recorder(first, port, name="recorder")
+    r = aresim("replay", str(flight_mcap), "--max", "--connect", f"tcp/127.0.0.1:{port}")
+    assert r.returncode == 0, r.stderr
+    time.sleep(1.5)  # a status message or two (1 Hz)
+    assert stop(rec) == 0
+    recorded = per_channel(first)
+    assert recorded.get("ares/recorder/status") and recorded.get("ares/vehicle/transform")
+
+    port = bench.free_port()
+    second = tmp_path / "second.mcap"
+    rec = start_recorder(second, port, name="recorder")
+    r = aresim("replay", str(first), "--max", "--connect", f"tcp/127.0.0.1:{port}")
+    assert r.returncode == 0, r.stderr
+    time.sleep(1.5)
+    assert stop(rec) == 0
+    got = per_channel(second)
+    st = bench.recorder_stats(second)
+    assert "ares/recorder/status" not in st["missed_by_seq"] and "ares/recorder/status" not in st["seq_restarts"]
+    from aresim.messages.types import STATUS, decode
+    pids = {decode(STATUS, d)["pid"] for d in got["ares/recorder/status"]}
+    assert pids == {rec.pid}
+    assert len(got["ares/vehicle/transform"]) == len(got["ares/vehicle/state"]) == len(recorded["ares/vehicle/state"])
+    for key in ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command"):
+        assert got[key] == recorded[key]
