@@ -3,14 +3,24 @@
 against the vehicle data, before any process starts. ``aresim launch --check`` prints it.
 
 A node module declares ``INPUTS`` and ``OUTPUTS`` (topic keys or key expressions) and, for a node
-that runs on the frame clock, ``nominal_rate_hz(vehicle)``. A launch file may repeat the lists in a
-[[node]] (``inputs = [...]``, ``outputs = [...]``): they must then equal the module's. A remote node
-(on another host) is taken at the file's word.
+that runs on the frame clock, ``nominal_rate_hz(vehicle)``. A [[node]] may give its topics other keys
+for the run (``remap = { "ares/sensors/imu" = "ares/sensors/imu_b" }``, as dora's dataflow files and
+ROS 2's launch remappings do): its inputs and outputs are then the module's with those keys. A
+launch file may repeat the lists (``inputs = [...]``, ``outputs = [...]``): they must then equal the
+module's, remapped. A remote node (on another host) is taken at the file's word.
+
+A topic carries one message type: that of the key its module names (a remapped key keeps the type
+of the key it replaces), the same for its publisher and every reader.
 """
 import importlib
 import importlib.util
 
+from aresim.messages.types import STATUS, type_for_key
 from aresim.recording.reader import key_matches
+
+# keys a remap may not take: the live tools' own (a node's status, the recorder's transform)
+_TOOLS_OWN = ("ares/vehicle/transform",)
+_WILD = set("*$?#")
 
 
 class GraphError(ValueError):
@@ -36,6 +46,7 @@ def resolve(spec, where, vehicle=None):
     """Fill every node's inputs/outputs from its module (checking the file's lists against it) and
     check the rates against the vehicle; returns {name: (inputs, outputs)}."""
     graph = {}
+    carried = {}  # topic -> (message type name, node that said so)
     for n in spec.nodes:
         w = f"{where}: node '{n.name}'"
         declared = None
@@ -46,12 +57,21 @@ def resolve(spec, where, vehicle=None):
                 raise GraphError(f"{w}: {e}") from None
         ins = tuple(n.inputs) if n.inputs is not None else None
         outs = tuple(n.outputs) if n.outputs is not None else None
+        if n.remap and declared is None:
+            raise GraphError(f"{w}: 'remap' needs the topics its module declares ({n.module} declares none"
+                             f"{' here: a remote node' if n.remote else ''}); name the keys in 'inputs' and 'outputs'")
         if declared is not None:
             d_in, d_out, rate = declared
+            check_remap(n, d_in, d_out, w)
+            for t in d_in + d_out:
+                _carries(carried, n.remap.get(t, t), t, n.name, where)
+            d_in = tuple(n.remap.get(t, t) for t in d_in)
+            d_out = tuple(n.remap.get(t, t) for t in d_out)
             for field, mine, theirs in (("inputs", ins, d_in), ("outputs", outs, d_out)):
                 if mine is not None and sorted(mine) != sorted(theirs):
                     raise GraphError(f"{w}: '{field}' {list(mine)} differ from what {n.module} "
-                                     f"{'reads' if field == 'inputs' else 'publishes'}: {list(theirs)}")
+                                     f"{'reads' if field == 'inputs' else 'publishes'}"
+                                     f"{' with its remap' if n.remap else ''}: {list(theirs)}")
             ins, outs = d_in, d_out
             if rate is not None and n.rate_hz is not None and vehicle is not None:
                 want = rate(vehicle)
@@ -59,6 +79,65 @@ def resolve(spec, where, vehicle=None):
                     raise GraphError(f"{w}: rate_hz {n.rate_hz:g} does not match the vehicle data's {want:g} Hz")
         graph[n.name] = (ins or (), outs or ())
     return graph
+
+
+def check_remap(n, d_in, d_out, w):
+    """Each remap of a node: from a topic its module names to a concrete key under ares/ that is
+    no live tool's own and no contract key of another message; no two topics to one key."""
+    taken = {}
+    for src, dst in n.remap.items():
+        if src not in d_in + d_out or _WILD & set(src):
+            raise GraphError(f"{w}: remap: {src} is not a topic of {n.module} (it reads {list(d_in)}, "
+                             f"publishes {list(d_out)})")
+        if not dst or _WILD & set(dst) or dst.startswith("/") or dst.endswith("/") or "//" in dst or " " in dst:
+            raise GraphError(f"{w}: remap: {src} -> {dst!r}: a topic key, without wildcards or empty parts")
+        if not dst.startswith("ares/"):
+            raise GraphError(f"{w}: remap: {src} -> {dst}: a topic stays under ares/ (what the recorder, "
+                             "viewer and topic tools subscribe to)")
+        if type_for_key(dst) is STATUS or dst in _TOOLS_OWN:
+            raise GraphError(f"{w}: remap: {src} -> {dst}: that key is a live tool's own (a node's status, "
+                             "the recorder's transform)")
+        if dst in taken:
+            raise GraphError(f"{w}: remap: {taken[dst]} and {src} both -> {dst}")
+        taken[dst] = src
+
+
+def _carries(carried, topic, declared, node, where):
+    """Note the message type a node's topic carries; GraphError when another node's differs."""
+    if _WILD & set(topic):
+        return
+    mt = type_for_key(declared)
+    name = mt.name if mt is not None else None
+    std = type_for_key(topic)
+    if std is not None and name is not None and std is not mt:
+        raise GraphError(f"{where}: node '{node}': {topic} carries {std.name}, not the {name} of {declared}")
+    seen = carried.get(topic)
+    if seen is None:
+        carried[topic] = (name, node)
+    elif name is not None and seen[0] is not None and seen[0] != name:
+        raise GraphError(f"{where}: topic {topic} carries {seen[0]} for node '{seen[1]}' and {name} for "
+                         f"node '{node}'")
+
+
+def remapped_types(spec):
+    """{key: message type name} of every key a remap gives a topic of the contract."""
+    out = {}
+    for n in spec.nodes:
+        for src, dst in n.remap.items():
+            mt = type_for_key(src)
+            if mt is not None and type_for_key(dst) is None:
+                out[dst] = mt.name
+    return out
+
+
+def published_key(spec, key):
+    """The key a topic of the contract takes in the run: its publisher's remap, else its own."""
+    for n in spec.nodes:
+        if key in n.remap and not n.remote:
+            io = module_io(n.module)
+            if io is not None and key in io[1]:
+                return n.remap[key]
+    return key
 
 
 def check(graph, where):
@@ -83,12 +162,15 @@ def describe(spec, graph, owner):
     lines = []
     for n in spec.nodes:
         ins, outs = graph[n.name]
+        was = {dst: src for src, dst in n.remap.items()}
         rate = f"{n.rate_hz:g} Hz" if n.rate_hz else "-"
         lines.append(f"{n.name} ({n.module}, {rate}{', sink' if n.sink else ''})")
         for t in outs:
             readers = [m for m, (i, _o) in graph.items() if m != n.name and any(key_matches(p, t) for p in i)]
-            lines.append(f"  -> {t}" + (f"  (read by {', '.join(readers)})" if readers else ""))
+            notes = ([f"remapped from {was[t]}"] if t in was else []) + ([f"read by {', '.join(readers)}"] if readers else [])
+            lines.append(f"  -> {t}" + (f"  ({'; '.join(notes)})" if notes else ""))
         for t in ins:
             src = owner.get(t) if "*" not in t else ", ".join(sorted({o for k, o in owner.items() if key_matches(t, k)}))
-            lines.append(f"  <- {t}" + (f"  (from {src})" if src else ""))
+            notes = ([f"remapped from {was[t]}"] if t in was else []) + ([f"from {src}"] if src else [])
+            lines.append(f"  <- {t}" + (f"  ({'; '.join(notes)})" if notes else ""))
     return lines

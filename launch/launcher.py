@@ -63,6 +63,7 @@ class NodeSpec:
     connect: list | None = None
     inputs: list | None = None       # topic keys it reads / publishes (launch/graph.py); None: its module's
     outputs: list | None = None
+    remap: dict = field(default_factory=dict)  # a topic its module names -> the key it takes in this run
     heartbeat_timeout_s: float | None = None
     restart: str | None = None       # never | on-failure; None: the [launch] default
     max_restarts: int | None = None
@@ -257,7 +258,7 @@ _LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "sensor_noise", "noise
                 "cpu_latency_us"}
 _ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security", "allow_network"}
 _NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
-              "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts", "inputs", "outputs"}
+              "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts", "inputs", "outputs", "remap"}
 
 
 def _table(data, name, where):
@@ -300,6 +301,11 @@ def _node(nt, where):
     n.connect = _strlist(nt, "connect", where, None)
     n.inputs = _strlist(nt, "inputs", where, None)
     n.outputs = _strlist(nt, "outputs", where, None)
+    remap = nt.get("remap", {})
+    if not isinstance(remap, dict) or not all(isinstance(v, str) for v in remap.values()):
+        raise LaunchError(f"{where}: 'remap' must be a table of topic keys, e.g. "
+                          "remap = { \"ares/sensors/imu\" = \"ares/sensors/imu_b\" }")
+    n.remap = dict(remap)
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
     n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
     if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
@@ -334,6 +340,12 @@ def check_graph(spec, vehicle):
     for n in spec.nodes:
         check_node_args(n, where)
     return graph.describe(spec, g, owner)
+
+
+def remapped_topic_types(spec):
+    """{key: message type name} of the topics the launch file's remaps make (graph.remapped_types)."""
+    from aresim.launch import graph
+    return graph.remapped_types(spec)
 
 
 def check_node_args(n, where):
@@ -630,12 +642,14 @@ class Launch:
         self._held.append(ses.liveliness().declare_subscriber(self.key("alive", "*"), self._on_alive, history=True))
         self._held.append(ses.declare_subscriber(self.key("done", "*"), self._on_done))
         self._held.append(ses.declare_subscriber("ares/*/status", self._on_status))
+        from aresim.launch.graph import published_key
         if any(self.spec.restart_policy(c.spec)[0] == "on-failure" for c in self.children):
-            self._held.append(ses.declare_subscriber("ares/vehicle/state", self._on_state_keep))
+            self._held.append(ses.declare_subscriber(published_key(self.spec, "ares/vehicle/state"),
+                                                     self._on_state_keep))
         if self.spec.clock == "realtime":
             for k in DATA_KEYS:
                 self.monitor[k] = []
-                self._held.append(ses.declare_subscriber(k, self._monitor_cb(k)))
+                self._held.append(ses.declare_subscriber(published_key(self.spec, k), self._monitor_cb(k)))
         import zenoh as _z
         self._start_pub = ses.declare_publisher(self.key("start"), congestion_control=_z.CongestionControl.BLOCK,
                                                 reliability=_z.Reliability.RELIABLE)
@@ -771,6 +785,11 @@ class Launch:
             env["ARESIM_RT_PRIORITY"] = str(s.rt_priority)
         if s.vehicle:
             env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
+        if n.remap:
+            env["ARESIM_REMAP"] = json.dumps(n.remap)
+        topics = remapped_topic_types(s)
+        if topics:  # every process of the run: which message a remapped topic carries
+            env["ARESIM_TOPICS"] = json.dumps(topics)
         env.update(n.env)
         faults = node_env(s.faults, n)
         if faults:

@@ -314,10 +314,26 @@ BY_KEY = {m.key: m for m in ALL}
 BY_NAME = {m.name: m for m in ALL + (STATUS,)}
 
 
+_REMAPPED = {}  # key -> message type: the topics a launch file's remaps make
+
+
+def use_topics(table):
+    """Take the remapped topics of a launch ({key: message type name}, ``ARESIM_TOPICS``), so that
+    ``type_for_key`` knows what they carry."""
+    for key, name in table.items():
+        mt = BY_NAME.get(name)
+        if mt is None or mt is STATUS:
+            raise MessageError(f"topic {key}: {name!r} is not a data message of the contract")
+        _REMAPPED[key] = mt
+
+
 def type_for_key(key):
-    """The message type of a concrete key (status keys match ares/<node>/status)."""
+    """The message type of a concrete key (status keys match ares/<node>/status; a remapped key
+    carries the type of the key it replaces, ``use_topics``)."""
     if key in BY_KEY:
         return BY_KEY[key]
+    if key in _REMAPPED:
+        return _REMAPPED[key]
     parts = key.split("/")
     if len(parts) == 3 and parts[0] == "ares" and parts[2] == "status":
         return STATUS

@@ -182,6 +182,17 @@ class LaunchContext:
         self.wind = env.get("ARESIM_WIND", "none")
         self.sensor_noise = env.get("ARESIM_SENSOR_NOISE", "0") == "1"
         self.noise_seed = int(env.get("ARESIM_NOISE_SEED", "1"))
+        # the launch file's remaps: this node's (a topic its module names -> its key in the run), and
+        # the message type of every remapped key of the run, for whoever receives them
+        self.remap = json.loads(env.get("ARESIM_REMAP") or "{}")
+        topics = json.loads(env.get("ARESIM_TOPICS") or "{}")
+        if topics:
+            from aresim.messages.types import use_topics
+            use_topics(topics)
+
+    def topic(self, key):
+        """The key a topic the node's module names takes in this run."""
+        return self.remap.get(key, key)
 
     def key(self, *parts):
         return "/".join((CTRL, self.run_id) + parts)
@@ -465,13 +476,13 @@ class Runtime:
         os.kill(os.getpid(), signal.SIGTERM)  # the handler raises Stop in the main thread
 
     def publisher(self, mt, key=None):
-        p = Publisher(self.session, mt, self.lockstep, key)
+        p = Publisher(self.session, mt, self.lockstep, self.ctx.topic(key or mt.key))
         self._pubs.append(p)
         return p
 
     def input(self, mt, key=None):
         """A lockstep input read in the main thread (see ``Input``)."""
-        return Input(self, mt, key)
+        return Input(self, mt, self.ctx.topic(key or mt.key))
 
     def consume(self, mt, handler):
         """An input of the node on either clock: lockstep, an ``Input`` read frame by frame in the
@@ -485,7 +496,7 @@ class Runtime:
         """Decode every sample of mt's key and call handler(msg) under the lock (in a Zenoh callback
         thread); malformed payloads are counted and logged (rate-limited), never raised."""
         import zenoh
-        topic = key or mt.key
+        topic = self.ctx.topic(key or mt.key)
         wild = "*" in topic
         lat = self.latency.setdefault(topic, Samples())
         lock = self.lock

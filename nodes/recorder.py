@@ -242,7 +242,6 @@ class Recorder:
         rec = self.rec
         types = {}
         last_seq, last_t, missed = self._last_seq, self._last_t, self.missed
-        state_key = VEHICLE_STATE.key
         sim_log = self.sim_log_time
         monotonic = time.monotonic
         last_flush = monotonic()
@@ -303,7 +302,7 @@ class Recorder:
                 pub_ns = round(t_s * 1e9)  # recording.reader.sim_time_ns
             else:
                 pub_ns = rx_ns
-            rec.write(key, data, pub_ns if sim_log else rx_ns, pub_ns, seq, msg if key == state_key else None)
+            rec.write(key, data, pub_ns if sim_log else rx_ns, pub_ns, seq, msg if mt is VEHICLE_STATE else None)
             self.written += 1
             dirty = True
             now = monotonic()

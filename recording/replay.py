@@ -75,11 +75,14 @@ def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=No
     stop = stop or threading.Event()
     start_ns = None if start_s is None else round(start_s * 1e9)
     end_ns = None if end_s is None else round(end_s * 1e9)
-    from aresim.messages.types import BY_KEY
-    # the data channels only: a recorded ares/<node>/status was the health of processes long gone,
-    # and replayed it would mix with the live tools' own (a live recorder would count it as its
-    # missed messages); the Foxglove transform is the recorder's work, which a live recorder redoes
-    msgs = [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns) if m.topic in BY_KEY]
+    from aresim.messages.types import ALL
+    # the data channels only (by their schema: a remapped topic is one too): a recorded
+    # ares/<node>/status was the health of processes long gone, and replayed it would mix with the
+    # live tools' own (a live recorder would count it as its missed messages); the Foxglove transform
+    # is the recorder's work, which a live recorder redoes
+    data = {mt.name for mt in ALL}
+    msgs = [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns)
+            if m.schema_name in data and m.schema_encoding == "protobuf"]
     per_topic = {}
     out = {"published": 0, "per_topic": per_topic, "wall_s": 0.0, "loops": 0, "matched": None}
     if not msgs:
@@ -96,10 +99,10 @@ def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=No
         prog.enabled = False
     decode_msg = None
     if logger is not None:
-        from aresim.messages.types import decode as _decode, type_for_key
+        from aresim.messages.types import BY_NAME, decode as _decode
 
         def decode_msg(m):
-            mt = type_for_key(m.topic)
+            mt = BY_NAME.get(m.schema_name)
             if mt is None:
                 return None
             try:
