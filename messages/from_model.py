@@ -31,6 +31,23 @@ def _value(a, ix):
     return _vec(a[ix]) if isinstance(ix, slice) else float(a[ix])
 
 
+def _columns(arrays, table):
+    """The rows of a message body from the model's arrays (one row per frame), in field order."""
+    return np.column_stack([arrays[arr][:, ix] if isinstance(ix, slice) else arrays[arr][:, ix:ix + 1]
+                            for _name, arr, ix in table])
+
+
+def vehicle_state_rows(x, y):
+    """The vehicle/state bodies of frames 0..n (``x``, ``y``: the flight's state and output arrays,
+    one row per frame), as ``RowEncoder`` takes them: the fields of ``vehicle_state`` in order."""
+    return _columns({"x": x, "y": y}, _VEHICLE_STATE)
+
+
+def imu_rows(meas):
+    """The sensors/imu bodies of the flight's instrument-unit samples, one row per frame."""
+    return _columns({"m": meas}, tuple((name, "m", ix) for name, ix in lo.IMU_FIELDS))
+
+
 def header(t_s, frame, seq, stamp_ns):
     return {"t_s": float(t_s), "frame": int(frame), "seq": int(seq), "stamp_ns": int(stamp_ns)}
 

@@ -268,6 +268,54 @@ def encode(mt, msg, topic=None):
     return out
 
 
+class RowEncoder:
+    """Payloads of many messages of one type whose body is all doubles (vehicle state, IMU), from a
+    matrix of bodies: one row per message, the body's doubles in field order. The contract's checks
+    hold (every number finite, checked for the whole matrix at once, the first offending field named;
+    the lengths are the matrix's shape) and the bytes are protobuf's, the body packed at once by
+    numpy; ``payload`` adds each header as the message goes out (its stamp is that instant)."""
+
+    def __init__(self, mt, body, topic=None):
+        import numpy as np
+        raw = _canonical_body(mt)
+        if raw is None:
+            raise TypeError(f"{mt.name}: the body is not all doubles")
+        self.where = topic or mt.key
+        body = np.asarray(body, dtype=np.float64)
+        counts = [max(f.count, 1) for f in mt.body]
+        if body.ndim != 2 or body.shape[1] != sum(counts):
+            raise MessageError(f"{self.where}: a body row holds {sum(counts)} numbers, got shape {body.shape}")
+        bad = ~np.isfinite(body).all(axis=0)
+        if bad.any():
+            col = int(np.argmax(bad))
+            f = mt.body[int(np.searchsorted(np.cumsum(counts), col, side="right"))]
+            raise MessageError(f"{self.where}: field '{f.name}' "
+                               f"{'holds a non-finite number' if f.count else 'is not finite'}")
+        start = 0
+        rec = np.empty(len(body), dtype=np.dtype([x for i, (tag, n) in enumerate(zip(raw[2], counts))
+                                                  for x in ((f"t{i}", f"V{len(tag)}"), (f"v{i}", "<f8", (n,)))]))
+        for i, (tag, n) in enumerate(zip(raw[2], counts)):
+            rec[f"t{i}"] = np.void(tag)
+            rec[f"v{i}"] = body[:, start:start + n]
+            start += n
+        self._blob = rec.tobytes()
+        self._size = rec.dtype.itemsize
+
+    def payload(self, row, t_s, frame, seq, stamp_ns):
+        """The bytes of message ``row`` with its header (the header's values checked as ``encode`` does)."""
+        for name, v in (("frame", frame), ("seq", seq), ("stamp_ns", stamp_ns)):
+            if type(v) is not int or not -2 ** 63 <= v < 2 ** 63:
+                raise MessageError(f"{self.where}: field '{name}' must be a 64-bit integer")
+        if type(t_s) is not float or t_s - t_s != 0.0:
+            raise MessageError(f"{self.where}: field 't_s' {'is not finite' if type(t_s) is float else 'must be a number'}")
+        m = 0xFFFF_FFFF_FFFF_FFFF
+        return b"".join((_T_S.pack(0x09, t_s), b"\x10", varint(frame & m), b"\x18", varint(seq & m), b"\x20",
+                         varint(stamp_ns & m), self._blob[row * self._size:(row + 1) * self._size]))
+
+
+_T_S = struct.Struct("<Bd")
+
+
 def _from_wire(mt, payload, where):
     if len(payload) > MAX_PAYLOAD:
         raise MessageError(f"{where}: payload of {len(payload)} bytes exceeds {MAX_PAYLOAD}")

@@ -5,28 +5,41 @@ from pathlib import Path
 
 from aresim.provenance import file_ref
 from aresim.messages import from_model
-from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, encode
+from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, RowEncoder, encode
+from aresim.models import layout as lo
 
 from .writer import McapRecorder
 
 
 def flight_messages(veh, flight, wall_ns=time.time_ns):
-    """Yield (key, message dict, payload, t_s) for every message of a flight, in publication order."""
+    """Yield (key, payload, t_s, seq, state) for every message of a flight, in publication order;
+    ``state``: for a vehicle state, what its Foxglove transform needs, else None.
+
+    The vehicle states and IMU samples are encoded a flight at a time (``RowEncoder``, the same
+    bytes and checks as ``encode``), each message's header as it goes out."""
     seq = {VEHICLE_STATE.key: 0, IMU.key: 0, GUIDANCE_COMMAND.key: 0, CONTROL_COMMAND.key: 0}
+    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(flight.x, flight.y))
+    imus = RowEncoder(IMU, from_model.imu_rows(flight.imu))
+    t_all = flight.t_s.tolist()
+    x, lat = flight.x, flight.y[:, lo.Y_LATITUDE_DEG].tolist()
 
     def emit(mt, build, k, *args):
-        stamp = wall_ns()
-        hdr = from_model.header(flight.t_s[k], k, seq[mt.key], stamp)
+        hdr = from_model.header(t_all[k], k, seq[mt.key], wall_ns())
         seq[mt.key] += 1
-        msg = build(hdr, *args)
-        return mt.key, msg, encode(mt, msg), flight.t_s[k]
+        return mt.key, encode(mt, build(hdr, *args)), t_all[k], hdr["seq"], None
+
+    def row(rows, mt, k, state=None):
+        s = seq[mt.key]
+        seq[mt.key] += 1
+        return mt.key, rows.payload(k, t_all[k], k, s, wall_ns()), t_all[k], s, state
 
     n = flight.n_frames
     for k in range(n + 1):
-        yield emit(VEHICLE_STATE, from_model.vehicle_state, k, flight.x[k], flight.y[k])
+        yield row(states, VEHICLE_STATE, k, {"t_s": t_all[k], "latitude_deg": lat[k],
+                                            "r_eci_ft": x[k, lo.X_R_ECI_FT].tolist(), "q_bi": x[k, lo.X_Q_BI].tolist()})
         if k == n:
             break
-        yield emit(IMU, from_model.imu, k, flight.imu[k])
+        yield row(imus, IMU, k)
         if k % veh.guidance_every == 0:
             yield emit(GUIDANCE_COMMAND, from_model.guidance_command, k, flight.q_cmd[k], flight.phase[k])
         yield emit(CONTROL_COMMAND, from_model.control_command, k, flight.cmd[k])
@@ -53,9 +66,9 @@ def write_flight(veh, flight, path, config=None, chunk_size=1 << 20):
                        attachments=[(file_ref(veh.path, vdata)[0], vdata)], omega_e_rad_s=veh.plant.earth.omega_e_rad_s,
                        chunk_size=chunk_size)
     try:
-        for key, msg, payload, t_s in flight_messages(veh, flight):
+        for key, payload, t_s, seq, state in flight_messages(veh, flight):
             t_ns = round(t_s * 1e9)  # the sim clock: log time is sim time
-            rec.write(key, payload, t_ns, t_ns, msg["seq"], msg if key == VEHICLE_STATE.key else None)
+            rec.write(key, payload, t_ns, t_ns, seq, state)
         rec.close()
         os.replace(tmp, path)
     finally:

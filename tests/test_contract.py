@@ -202,3 +202,30 @@ def test_payload_size_is_the_doubles_and_little_more():
     # 8 bytes a double; a tag (1-2 bytes) per scalar; tag + length per array; 3 varints of <= 10 bytes
     bound = 8 * n_doubles + 2 * 20 + 3 * 10 + 3 * 11
     assert n_doubles == 59 and len(encode(VEHICLE_STATE, m)) <= bound
+
+
+def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
+    """RowEncoder (aresim run's path) writes the vehicle states and IMU samples of a flight byte for
+    byte as encode does message by message, and refuses a non-finite number naming the field."""
+    from aresim.flight import simulate
+    from aresim.messages import from_model
+    from aresim.messages.types import RowEncoder
+    f = simulate(veh, 1.0)
+    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(f.x, f.y))
+    imus = RowEncoder(IMU, from_model.imu_rows(f.imu))
+    for k in range(f.n_frames):
+        hdr = from_model.header(f.t_s[k], k, 2 * k, 1_765_000_000_000_000_000 + k)
+        assert states.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
+            VEHICLE_STATE, from_model.vehicle_state(hdr, f.x[k], f.y[k]))
+        assert imus.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(IMU, from_model.imu(hdr, f.imu[k]))
+    y = f.y.copy()
+    y[5, 3] = math.nan
+    rows = from_model.vehicle_state_rows(f.x, y)
+    bad = next(name for name, arr, ix in from_model._VEHICLE_STATE
+               if arr == "y" and (ix == 3 if isinstance(ix, int) else ix.start <= 3 < ix.stop))
+    with pytest.raises(MessageError, match=f"ares/vehicle/state: field '{bad}' "):
+        RowEncoder(VEHICLE_STATE, rows)
+    with pytest.raises(MessageError, match="field 't_s' is not finite"):
+        states.payload(0, math.inf, 0, 0, 0)
+    with pytest.raises(MessageError, match="field 'seq' must be a 64-bit integer"):
+        states.payload(0, 0.0, 0, 2 ** 63, 0)
