@@ -42,7 +42,7 @@ QUEUE_MAX = 2_000_000
 GAPS_KEPT = 20   # gaps listed per topic in the statistics (all are counted)
 QUIET_S = 0.15   # close(): the recorder stops taking samples once none has come for this long
 PULL_MAX = 4096  # samples taken from a subscriber at a time (the queue is drained between pulls)
-IDLE_S = 0.0005  # the writer's poll of an empty queue (the receive times are this late at most, idle)
+IDLE_S = 0.001   # the writer's poll of an empty queue: the receive times are this late at most, idle
 
 
 # --- Zenoh session (loopback peer, no multicast scouting) --------------------------------------------
