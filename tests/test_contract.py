@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from google.protobuf import descriptor_pb2
 
-from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, STATUS, VEHICLE_STATE, MessageError, check,
+from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, IMU, STATUS, VEHICLE_STATE, MessageError, check,
                                    decode, encode, file_descriptor_set, parse)
 
 TYPES = ALL + (STATUS,)
@@ -126,6 +126,68 @@ def test_receipt_refuses_what_breaks_the_contract_naming_topic_and_field(mt):
             assert str(e.value).startswith("ares/x: ") and words in str(e.value), (what, str(e.value))
 
 
+def _field_by_field(mt, payload):
+    """The contract's verdict on a payload by the generic check of each field (no shortcut)."""
+    from aresim.messages import types
+    try:
+        m = types._from_wire(mt, payload, "x")
+        types._check_parsed(mt, m, "x")
+    except MessageError:
+        return False
+    return True
+
+
+@pytest.mark.parametrize("mt", [VEHICLE_STATE, IMU], ids=lambda m: m.name)
+def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
+    """parse reads a payload laid out as protobuf writes it straight from its bytes; on payloads cut,
+    flipped, grown, spliced and with fields repeated or made non-finite at random, it accepts and
+    refuses exactly what the field-by-field check does."""
+    import random
+    rng = random.Random(13)
+    base = []
+    for seed in range(8):
+        m = sample_message(mt, seed)
+        m["frame"], m["seq"] = [0, 1, 127, 128, 2**21, 2**62, -1, -(2**63)][seed], seed * 1000
+        m["stamp_ns"] = [0, 1_765_000_000_123_456_789, -5, 2**63 - 1][seed % 4]
+        base.append(encode(mt, m))
+    bad_values = (math.nan, math.inf, -math.inf, -0.0, 1e308)
+    accepted = refused = 0
+    for _ in range(6000):
+        p = bytearray(rng.choice(base))
+        for _ in range(rng.randint(1, 3)):
+            op = rng.randrange(7)
+            i = rng.randrange(len(p) + 1)
+            if op == 0 and p:
+                p[min(i, len(p) - 1)] = rng.randrange(256)
+            elif op == 1:
+                p.insert(i, rng.randrange(256))
+            elif op == 2 and p:
+                del p[min(i, len(p) - 1)]
+            elif op == 3:
+                del p[i:]
+            elif op == 4:  # a field again: a header varint, or a copy of a stretch of the payload
+                p[i:i] = rng.choice([b"\x10\x05", b"\x18\x00", b"\x09" + bytes(8), bytes(p[i:i + rng.randrange(1, 40)])])
+            elif op == 5 and len(p) >= 8:  # a double made extreme where one may lie
+                j = rng.randrange(len(p) - 7)
+                p[j:j + 8] = np.float64(rng.choice(bad_values)).tobytes()
+            else:
+                p += rng.choice(base)[rng.randrange(60):]
+        p = bytes(p)
+        expect = _field_by_field(mt, p)
+        try:
+            parse(mt, p)
+            got = True
+        except MessageError:
+            got = False
+        assert got == expect, p.hex()
+        accepted += got
+        refused += not got
+    for p in base:
+        assert _field_by_field(mt, p)
+        parse(mt, p)
+    assert accepted > 100 and refused > 1000, (accepted, refused)
+
+
 def test_schema_is_a_file_descriptor_set_with_the_contract():
     fds = descriptor_pb2.FileDescriptorSet.FromString(file_descriptor_set())
     names = [f.name for f in fds.file]
@@ -140,3 +202,30 @@ def test_payload_size_is_the_doubles_and_little_more():
     # 8 bytes a double; a tag (1-2 bytes) per scalar; tag + length per array; 3 varints of <= 10 bytes
     bound = 8 * n_doubles + 2 * 20 + 3 * 10 + 3 * 11
     assert n_doubles == 59 and len(encode(VEHICLE_STATE, m)) <= bound
+
+
+def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
+    """RowEncoder (aresim run's path) writes the vehicle states and IMU samples of a flight byte for
+    byte as encode does message by message, and refuses a non-finite number naming the field."""
+    from aresim.flight import simulate
+    from aresim.messages import from_model
+    from aresim.messages.types import RowEncoder
+    f = simulate(veh, 1.0)
+    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(f.x, f.y))
+    imus = RowEncoder(IMU, from_model.imu_rows(f.imu))
+    for k in range(f.n_frames):
+        hdr = from_model.header(f.t_s[k], k, 2 * k, 1_765_000_000_000_000_000 + k)
+        assert states.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
+            VEHICLE_STATE, from_model.vehicle_state(hdr, f.x[k], f.y[k]))
+        assert imus.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(IMU, from_model.imu(hdr, f.imu[k]))
+    y = f.y.copy()
+    y[5, 3] = math.nan
+    rows = from_model.vehicle_state_rows(f.x, y)
+    bad = next(name for name, arr, ix in from_model._VEHICLE_STATE
+               if arr == "y" and (ix == 3 if isinstance(ix, int) else ix.start <= 3 < ix.stop))
+    with pytest.raises(MessageError, match=f"ares/vehicle/state: field '{bad}' "):
+        RowEncoder(VEHICLE_STATE, rows)
+    with pytest.raises(MessageError, match="field 't_s' is not finite"):
+        states.payload(0, math.inf, 0, 0, 0)
+    with pytest.raises(MessageError, match="field 'seq' must be a 64-bit integer"):
+        states.payload(0, 0.0, 0, 2 ** 63, 0)
