@@ -39,10 +39,13 @@ def check_bind(host, port):
 
 
 class FoxgloveServer:
-    """A foxglove-sdk WebSocket server with one channel per aresim topic (created on first use: a
-    status topic per node) and the vehicle transform. ``publish(topic, payload, t_ns)``."""
+    """A foxglove-sdk WebSocket server with one channel per aresim topic and the vehicle transform.
+    ``publish(topic, payload, t_ns)``. The contract's topics and ``topics`` (a run's status keys) are
+    advertised from the start; another topic gets its channel on first use, and a client subscribes
+    only once it sees the channel, so that first message (and a node's pre-flight statuses) would
+    not reach it."""
 
-    def __init__(self, host=LOOPBACK, port=DEFAULT_PORT, omega_e_rad_s=7.2921e-5, name="aresim"):
+    def __init__(self, host=LOOPBACK, port=DEFAULT_PORT, omega_e_rad_s=7.2921e-5, name="aresim", topics=()):
         import foxglove
         check_bind(host, port)
         self._fg = foxglove
@@ -58,6 +61,8 @@ class FoxgloveServer:
         for mt in ALL:  # advertised from the start: a client sees the whole contract before data flow
             self._channel(mt.key)
         self._channel(fx.TOPIC)
+        for topic in topics:
+            self._channel(topic)
 
     def _channel(self, topic):
         ch = self._channels.get(topic)
