@@ -18,11 +18,12 @@ venv: .venv/.installed
 	$(PY) -m aresim.cli compile
 	touch $@
 
-# the node set flies the reference ascent in lockstep (bit-identical to `aresim run`), recorded to
-# MCAP with a matching Rerun file, then the paper's figures are drawn from the recording
-# (RECORDINGS and RUN_ARGS let the test suite fly the same command briefly into a scratch folder)
+# the node set flies the reference ascent in lockstep (bit-identical to `aresim run --wind design`)
+# in the paper's design wind (its Figs. 12-19 are flown in it), recorded to MCAP with a matching
+# Rerun file, then the paper's figures are drawn from the recording (RECORDINGS and RUN_ARGS let the
+# test suite fly the same command briefly into a scratch folder)
 run: venv
-	$(PY) -m aresim.cli launch --clock lockstep --record $(RECORDINGS)/$(STAMP).mcap \
+	$(PY) -m aresim.cli launch --clock lockstep --wind design --record $(RECORDINGS)/$(STAMP).mcap \
 	  --rerun save:$(RECORDINGS)/$(STAMP).rrd --port-base auto $(RUN_ARGS)
 	$(PY) -m aresim.cli plot $(RECORDINGS)/$(STAMP).mcap --out $(RECORDINGS)/$(STAMP)-figures
 

@@ -137,6 +137,10 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
         meta["launch_file"], meta["launch_sha256"] = file_ref(launch_file, ldata)
         meta["launch_text"] = ldata.decode("utf-8", "replace")
         attachments.append(("launch/" + meta["launch_file"], ldata))
+    # the run's environment as the launcher set it (its command line may override the launch file's)
+    for key, env in (("wind", "ARESIM_WIND"), ("sensor_noise", "ARESIM_SENSOR_NOISE"), ("noise_seed", "ARESIM_NOISE_SEED")):
+        if os.environ.get(env):
+            meta[key] = os.environ[env]
     if os.environ.get("ARESIM_FAULT_PLAN"):  # the launcher's fault plan (JSON), for the view's fault lanes
         meta["faults"] = os.environ["ARESIM_FAULT_PLAN"]
     for k, v in (extra or {}).items():

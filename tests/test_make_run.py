@@ -35,3 +35,4 @@ def test_make_run_flies_records_and_draws(tmp_path):
         assert machine_path.encode() not in blob, machine_path
     run = rec["metadata"]["aresim.run"]
     assert run["vehicle_file"] == "ares_i.toml" and len(run["vehicle_sha256"]) == 64
+    assert run["wind"] == "design"  # the paper's figures are flown in its design wind
