@@ -33,9 +33,9 @@ def test_eq100_bending_poles_rhp_zero_and_gain(veh, op60):
         assert abs(wn / w_paper - 1) < 0.05
         assert z == pytest.approx(0.005, rel=0.02)
     rhp_real = [z.real for z in tf.zeros if abs(z.imag) < 1e-6 and z.real > 0]
-    assert len(rhp_real) == 1 and abs(rhp_real[0] / 3.75 - 1) < 0.05    # ours +3.762
+    assert len(rhp_real) == 1 and abs(rhp_real[0] / 3.75 - 1) < 0.05    # ours +3.764
     lhp_real = [z.real for z in tf.zeros if abs(z.imag) < 1e-6 and z.real < -1.0]
-    assert len(lhp_real) == 1 and abs(lhp_real[0] / -3.68 - 1) < 0.05   # ours -3.675
+    assert len(lhp_real) == 1 and abs(lhp_real[0] / -3.68 - 1) < 0.05   # ours -3.676
     # the complex zero quartet (s^2 -+ 35 s + 512): natural frequency within 5 %, real parts within 5 %
     cz = [z for z in tf.zeros if abs(z.imag) > 1e-6]
     assert len(cz) == 4
