@@ -39,7 +39,9 @@ def test_realtime_run_meets_every_deadline(timing_run):
     for name in NODES:
         n = rep["nodes"][name]
         assert n["rate_hz"] == pytest.approx(n["nominal_hz"], rel=0.005), (name, n)
-        assert n["cycles"] >= round(DURATION * n["nominal_hz"]) - 1, (name, n)
+        # the sensors skip a tick that has no vehicle state yet: the first one, and the second too
+        # when a stall of the machine delays the dynamics' first state (seen 1 in 5 runs)
+        assert n["cycles"] >= round(DURATION * n["nominal_hz"]) - 2, (name, n)
         # a missed deadline = a tick that ended after the next one was due (10 ms at 100 Hz): none on
         # a quiet machine. A loaded shared one stalls every process now and then for 20-60 ms (the
         # floor's sleep loop shows the same stalls), which costs 2-5 overruns each: seen 0.5 % of
