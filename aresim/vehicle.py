@@ -193,7 +193,7 @@ class Vehicle:
     guidance_every: int
     delay_frames: int
     duration_s: float
-    filters: dict
+    filters: dict          # per axis: the continuous sections of each set of the filter schedule
     sensors: dict
     raw: dict
 
@@ -406,7 +406,7 @@ def load(path=None, wind="none"):
     for axis in ("pitch", "yaw"):
         name = f"controller.filters_{axis}"
         ft, sets = _filter_sets(doc, name, path.name)
-        filters[axis] = sets if ft.size > 1 else sets[0]
+        filters[axis] = sets
         sched[axis] = ft
         tabs = []
         for k, secs in enumerate(sets):

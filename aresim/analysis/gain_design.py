@@ -176,12 +176,6 @@ def _simplex(v0, step):
     return np.vstack([v0] + [v0 + step * np.eye(v0.size)[i] for i in range(v0.size)])
 
 
-def _has_thrust(veh, flight, t, min_thrust_frac):
-    thrust = flight.y[:, linear.lo.Y_THRUST_LBF]
-    k = int(round(t / veh.dt_frame_s))
-    return k < flight.n_frames and thrust[k] >= min_thrust_frac * thrust.max()
-
-
 def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61)):
     """Pitch gains at each time with the vehicle's filters: list of (t, kp, kd, ki, excess).
 
@@ -192,7 +186,7 @@ def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61)):
     for t in times:
         kp0 = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
         kd0 = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))
-        if not _has_thrust(veh, flight, t, min_thrust_frac):
+        if not mg.has_authority(veh, flight, t, min_thrust_frac):
             out.append((t, kp0, kd0, ki_ratio * kp0, math.nan))
             continue
         sp = slice_plant(veh, t, flight, *grid)
@@ -207,10 +201,10 @@ def design_controller(veh, filter_times, ki_ratio, min_thrust_frac=0.05, grid=(6
     from ..vehicle import _tustin_sos
     flight = linear.reference_flight(veh)
     cp = veh.controller
-    base = veh.filters["pitch"] if isinstance(veh.filters["pitch"][0], dict) else veh.filters["pitch"][0]
+    base = veh.filters["pitch"][0]
     sets = []
     for t in filter_times:
-        if not _has_thrust(veh, flight, t, min_thrust_frac):
+        if not mg.has_authority(veh, flight, t, min_thrust_frac):
             sets.append(sets[-1] if sets else base)
             continue
         sp = slice_plant(veh, t, flight, *grid)

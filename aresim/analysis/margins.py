@@ -553,6 +553,14 @@ def slice_records(rows, controller="paper"):
     return out
 
 
+def has_authority(veh, flight, t_s, min_thrust_frac=0.05):
+    """Whether the flight at t_s (s) still has the thrust a margin means something with: at least
+    min_thrust_frac of its peak (in the tail-off no gain can hold the unstable vehicle)."""
+    thrust = flight.y[:, lo.Y_THRUST_LBF]
+    k = int(round(t_s / veh.dt_frame_s))
+    return k < flight.n_frames and thrust[k] >= min_thrust_frac * thrust.max()
+
+
 def margins_table(veh, step_s=5.0, t_end_s=None, axes=("pitch", "yaw"), min_thrust_frac=0.05):
     """Rows of ``table_row`` every step_s from liftoff to burnout.
 
@@ -581,12 +589,10 @@ def margins_table(veh, step_s=5.0, t_end_s=None, axes=("pitch", "yaw"), min_thru
     from . import linear as _lin
     end = veh.duration_s if t_end_s is None else t_end_s
     flight = _lin.reference_flight(veh)
-    thrust = flight.y[:, lo.Y_THRUST_LBF]
     times = np.arange(0.0, end + 1e-9, step_s)
     rows, skipped = [], []
     for t in times:
-        k = int(round(t / veh.dt_frame_s))
-        if k >= flight.n_frames or thrust[k] < min_thrust_frac * thrust.max():
+        if not has_authority(veh, flight, t, min_thrust_frac):
             skipped.append(float(t))
             continue
         for m in slice_margins(veh, float(t), axes, flight):
