@@ -10,22 +10,25 @@ import numpy as np
 
 from aresim import vehicle
 from aresim.flight import simulate
+from aresim.models import layout as lo
+
+GIMBALS = [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]
 
 
 def fly_with_substeps(veh, n_sub, duration=None):
     return simulate(dataclasses.replace(veh, n_sub=n_sub), duration)
 
 
-def state_difference(a, b):
+def state_difference(fa, fb):
     """Largest differences between two final states, by physical group."""
-    xa, xb = a.x[-1], b.x[-1]
+    x0, x1 = fa.x[-1], fb.x[-1]
     return {
-        "position_ft": float(np.linalg.norm(xa[0:3] - xb[0:3])),
-        "velocity_ft_s": float(np.linalg.norm(xa[3:6] - xb[3:6])),
-        "attitude_rad": float(2 * np.linalg.norm(xa[6:9] - xb[6:9])),
-        "rate_rad_s": float(np.linalg.norm(xa[10:13] - xb[10:13])),
-        "eta_in": float(np.abs(xa[13:19] - xb[13:19]).max()),
-        "gimbal_rad": float(np.abs(xa[[25, 27]] - xb[[25, 27]]).max()),
+        "position_ft": float(np.linalg.norm(x0[lo.X_R_ECI_FT] - x1[lo.X_R_ECI_FT])),
+        "velocity_ft_s": float(np.linalg.norm(x0[lo.X_V_ECI_FT_S] - x1[lo.X_V_ECI_FT_S])),
+        "attitude_rad": float(2 * np.linalg.norm((x0[lo.X_Q_BI] - x1[lo.X_Q_BI])[:3])),
+        "rate_rad_s": float(np.linalg.norm(x0[lo.X_OMEGA_B_RAD_S] - x1[lo.X_OMEGA_B_RAD_S])),
+        "eta_in": float(np.abs(x0[lo.X_ETA] - x1[lo.X_ETA]).max()),
+        "gimbal_rad": float(np.abs(x0[GIMBALS] - x1[GIMBALS]).max()),
     }
 
 

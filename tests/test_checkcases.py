@@ -31,6 +31,7 @@ from aresim.checkcases.validate import evaluate
 from aresim.models.atmosphere import atmos
 from aresim.models.earth import gravity_eci
 from aresim.models.quat import euler123, from_dcm
+from aresim.checkcases import layout as cl
 
 RUN_LIMIT_S = 5.0  # issue 7: each case under 5 s (numba compile excluded: validate.timed_fly warms up)
 
@@ -221,8 +222,8 @@ def test_initial_states_match_cases_md():
               10: ((20925646.33, 0, 0), (1000, 1525.9222, 1000))}
     for n, (r, v) in expect.items():
         x0 = load_case(n).x0
-        assert x0[0:3] == pytest.approx(r, abs=0.006)
-        assert x0[3:6] == pytest.approx(v, abs=1e-4)
+        assert x0[cl.X_R_ECI_FT] == pytest.approx(r, abs=0.006)
+        assert x0[cl.X_V_ECI_FT_S] == pytest.approx(v, abs=1e-4)
     # case 9 heads east: body x east, body y south, so the Earth rate shows as -omega on q
     rec = fly(load_case(9))
     assert rec[0, COL["eulerAngle_deg_Yaw"]] == pytest.approx(90.0, abs=1e-12)

@@ -10,6 +10,7 @@ from google.protobuf import descriptor_pb2
 
 from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, IMU, STATUS, VEHICLE_STATE, MessageError, check,
                                    decode, encode, file_descriptor_set, parse)
+from aresim.models import layout as lo
 
 TYPES = ALL + (STATUS,)
 
@@ -218,9 +219,9 @@ def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
         assert states.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
             VEHICLE_STATE, from_model.vehicle_state(hdr, f.x[k], f.y[k]))
         assert imus.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(IMU, from_model.imu(hdr, f.imu[k]))
-    y = f.y.copy()
-    y[5, 3] = math.nan
-    rows = from_model.vehicle_state_rows(f.x, y)
+    rec_y = f.y.copy()
+    rec_y[5, lo.Y_QBAR_PSF] = math.nan
+    rows = from_model.vehicle_state_rows(f.x, rec_y)
     bad = next(name for name, arr, ix in from_model._VEHICLE_STATE
                if arr == "y" and (ix == 3 if isinstance(ix, int) else ix.start <= 3 < ix.stop))
     with pytest.raises(MessageError, match=f"ares/vehicle/state: field '{bad}' "):

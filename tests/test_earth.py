@@ -6,6 +6,7 @@ import pytest
 
 from aresim.models import earth
 from aresim.models.atmosphere import atmos
+from aresim.models import layout as lo
 
 
 def test_gravity_is_gradient_of_j2_j4_potential(veh):
@@ -27,7 +28,7 @@ def test_gravity_matches_paper_radial_factor(veh):
     # eq. 32: the radial part is mu/r^2 C1, C1 = -1 + 3 J2 (Re/r)^2 P2 + 4 J3 (Re/r)^3 P3 + 5 J4 (Re/r)^4 P4;
     # the C2 term of eq. 33-34 is along the latitude gradient, orthogonal to r
     ep = veh.plant.earth
-    r = veh.x0[0:3]
+    r = veh.x0[lo.X_R_ECI_FT]
     rn = np.linalg.norm(r)
     s = r[2] / rn
     u = ep.re_ft / rn
@@ -72,7 +73,7 @@ def test_altitude_exact_and_paper_against_independent(veh, h_ft, lat_deg):
 
 def test_launch_site_altitude_and_latitude(veh):
     ep = veh.plant.earth
-    lat, lon, h = earth.geodetic_exact(ep, earth.eci_to_ecef(ep, veh.x0[0:3], 0.0))
+    lat, lon, h = earth.geodetic_exact(ep, earth.eci_to_ecef(ep, veh.x0[lo.X_R_ECI_FT], 0.0))
     assert math.degrees(lon) == pytest.approx(-80.6, abs=1e-9)
     assert math.degrees(lat) == pytest.approx(28.6, abs=0.1)  # KSC, paper: 28.4 deg N
     assert abs(h) < 1000.0

@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from aresim.flight import simulate
+from aresim.models import layout as lo
 from aresim.models.plant import OUTPUT_NAMES
 
 Y = {n: i for i, n in enumerate(OUTPUT_NAMES)}
@@ -53,13 +54,13 @@ def test_cg_moves_forward_cp_forward_of_cg(nominal_flight):
 
 
 def test_quaternion_norm_held(nominal_flight):
-    assert np.abs(np.linalg.norm(nominal_flight.x[:, 6:10], axis=1) - 1).max() < 1e-9
+    assert np.abs(np.linalg.norm(nominal_flight.x[:, lo.X_Q_BI], axis=1) - 1).max() < 1e-9
 
 
 def test_gimbal_never_past_limit(design_wind_flight, nominal_flight):
     for f in (design_wind_flight, nominal_flight):
-        assert np.degrees(np.abs(f.x[:, [25, 27]])).max() <= 10.0 + 1e-12
-        assert np.degrees(np.abs(f.cmd[:-1, 0:2])).max() <= 10.0 + 1e-12
+        assert np.degrees(np.abs(f.x[:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]])).max() <= 10.0 + 1e-12
+        assert np.degrees(np.abs(f.cmd[:-1, [lo.CMD_DELTA_Y_RAD, lo.CMD_DELTA_Z_RAD]])).max() <= 10.0 + 1e-12
 
 
 def test_still_air_gravity_turn_keeps_alpha_small(nominal_flight):
@@ -83,22 +84,22 @@ def test_design_wind_flight_inside_figures_14_to_19(design_wind_flight):
     """
     f = design_wind_flight
     k = 12001
-    w = f.x[:k, 10:13]
+    w = f.x[:k, lo.X_OMEGA_B_RAD_S]
     assert np.abs(w[:, 0]).max() <= 0.2
     assert -0.02 <= w[:, 1].min() and w[:, 1].max() <= 0.04
     assert -0.01 <= w[:, 2].min() and w[:, 2].max() <= 0.02
-    qe = f.cmd[:k - 1, 3:6]
+    qe = f.cmd[:k - 1, lo.CMD_Q_ERR][:, :3]
     assert np.abs(qe[:, 0]).max() <= 0.04
     assert -0.02 <= qe[:, 1].min() and qe[:, 1].max() <= 0.04
     assert -0.01 <= qe[:, 2].min() and qe[:, 2].max() <= 0.02
-    eta = f.x[:k, 13:19]
+    eta = f.x[:k, lo.X_ETA]
     assert -11 <= eta[:, 0].min() and eta[:, 0].max() <= 20  # Fig. 17: -10..20; ours -10.6 (docs/validation.md)
     assert np.abs(eta[:, 1]).max() <= 4  # Fig. 17: -4..2; ours reaches +2.6 (docs/validation.md)
     assert np.abs(eta[:, 2]).max() <= 2.0  # Fig. 17: within about +-1 in; ours 1.6 (docs/validation.md)
     a, b = np.degrees(col(f, "alpha_rad")[:k]), np.degrees(col(f, "beta_rad")[:k])
     assert -10 <= a.min() and a.max() <= 5
     assert np.abs(b).max() <= 5
-    dy, dz = np.degrees(f.x[:k, 25]), np.degrees(f.x[:k, 27])
+    dy, dz = np.degrees(f.x[:k, lo.X_DELTA_Y_RAD]), np.degrees(f.x[:k, lo.X_DELTA_Z_RAD])
     assert -2 <= dy.min() and dy.max() <= 6
     assert -0.5 <= dz.min() and dz.max() <= 1.0
     wb = f.y[:k, Y["wind_b_z_ft_s"]]

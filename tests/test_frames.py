@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from aresim.models import quat as Q
+from aresim.models import layout as lo
 
 
 def rand_q(seed):
@@ -11,17 +12,17 @@ def rand_q(seed):
 
 def test_table1_initial_velocity_is_earth_rotation(veh):
     # eq. 5: v(0) = omega_e x r(0) = (1340.65, -6.41, 0) ft/s
-    np.testing.assert_allclose(veh.x0[3:6], [1340.65, -6.41, 0.0], atol=0.006)
+    np.testing.assert_allclose(veh.x0[lo.X_V_ECI_FT_S], [1340.65, -6.41, 0.0], atol=0.006)
 
 
 def test_table1_quaternion_euler_angles(veh):
     # paper: (phi, theta, psi) = (90, -28.61, -90.28) deg
-    np.testing.assert_allclose(np.degrees(Q.euler123(veh.x0[6:10])), [90.0, -28.61, -90.28], atol=0.015)
+    np.testing.assert_allclose(np.degrees(Q.euler123(veh.x0[lo.X_Q_BI])), [90.0, -28.61, -90.28], atol=0.015)
 
 
 def test_liftoff_body_x_is_radial(veh):
-    r = veh.x0[0:3] / np.linalg.norm(veh.x0[0:3])
-    assert Q.dcm(veh.x0[6:10])[0] @ r == pytest.approx(1.0, abs=2e-5)  # as printed to 4 digits
+    r = veh.x0[lo.X_R_ECI_FT] / np.linalg.norm(veh.x0[lo.X_R_ECI_FT])
+    assert Q.dcm(veh.x0[lo.X_Q_BI])[0] @ r == pytest.approx(1.0, abs=2e-5)  # as printed to 4 digits
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -11,7 +11,7 @@ from aresim.messages.types import VEHICLE_STATE
 from aresim.models import layout as lo
 
 ROOT = Path(__file__).resolve().parents[1]
-SCANNED = ("aresim", "nodes", "recording", "launch", "messages", "aresim_cli")
+SCANNED = ("aresim", "nodes", "recording", "launch", "messages", "aresim_cli", "bench", "tests")
 LAYOUT_MODULES = {Path("aresim/models/layout.py"), Path("aresim/checkcases/layout.py")}
 
 
@@ -80,7 +80,7 @@ def test_vehicle_state_message_maps_onto_the_named_ranges():
 
 VECTORS = {"x", "xx", "xd", "xp", "xm", "x0", "x1", "y", "y1"}   # one state or one output vector
 RECORDS = {"rec_x", "rec_y", "xs"}                               # frames x state (or outputs)
-RECORD_OWNERS = {"f", "flight", "nominal_flight"}                # Flight objects: .x and .y are records
+RECORD_OWNERS = {"f", "fa", "fb", "flight", "nominal_flight"}                # Flight objects: .x and .y are records
 
 
 def _kind(node):
@@ -96,8 +96,11 @@ def _kind(node):
 
 
 def _has_number(node):
-    """True if an index expression holds an integer literal (5, 6:10, [25, 27], 13 + k, -1)."""
-    return any(isinstance(n, ast.Constant) and type(n.value) is int for n in ast.walk(node))
+    """True if an index expression holds an integer literal (5, 6:10, [25, 27], 13 + k, -1); a
+    subscript inside it indexes another array and is looked at on its own."""
+    if isinstance(node, ast.Constant):
+        return type(node.value) is int
+    return not isinstance(node, ast.Subscript) and any(_has_number(n) for n in ast.iter_child_nodes(node))
 
 
 def bare_indices(source, filename="<source>"):

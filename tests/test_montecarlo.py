@@ -13,6 +13,7 @@ from aresim.analysis.campaign import REFERENCE_CAMPAIGN, CampaignError, load_cam
 from aresim.analysis.summary import SUMMARY_FIELDS
 from aresim.flight import simulate
 from aresim.models.plant import DISP_NAMES, N_DISP, nominal_dispersion
+from aresim.models import layout as lo
 
 T_S = 4.0  # seconds of flight in these tests
 
@@ -168,10 +169,10 @@ def test_batch_run_k_equals_single_run_k(camp, batch):
     veh, d = mc.case_dispersion(camp, 11, 0)
     f = simulate(veh, T_S, d)
     r = rows[0]
-    assert r["qbar_max_psf"] == f.y[:, 3].max()
-    assert r["gimbal_max_deg"] == max(np.abs(f.x[:, 25]).max(), np.abs(f.x[:, 27]).max()) * (180.0 / math.pi)
-    assert r["eta_max"] == np.abs(f.x[:, 13:19]).max()
-    assert r["burnout_t_s"] == T_S and r["burnout_alt_ft"] == f.y[-1, 0]
+    assert r["qbar_max_psf"] == f.y[:, lo.Y_QBAR_PSF].max()
+    assert r["gimbal_max_deg"] == max(np.abs(f.x[:, lo.X_DELTA_Y_RAD]).max(), np.abs(f.x[:, lo.X_DELTA_Z_RAD]).max()) * (180.0 / math.pi)
+    assert r["eta_max"] == np.abs(f.x[:, lo.X_ETA]).max()
+    assert r["burnout_t_s"] == T_S and r["burnout_alt_ft"] == f.y[-1, lo.Y_ALTITUDE_FT]
 
 
 def test_chunking_and_threads_do_not_change_results(camp, batch):

@@ -5,21 +5,22 @@ from numba import njit
 
 from aresim.models.eom import inertia_matrix, rigid_body_rates
 from aresim.models.quat import dcm
+from aresim.checkcases import layout as cl
 
 G0 = 32.174048556430446
 
 
 @njit(cache=True)
 def _torque_free(inertia, w0, q0, h, n):
-    y = np.zeros(13)
-    y[6:10] = q0
-    y[10:13] = w0
+    y = np.zeros(cl.N_STATE)
+    y[cl.X_Q_BI] = q0
+    y[cl.X_OMEGA_B_RAD_S] = w0
     z3 = np.zeros(3)
 
     def f(y):
-        out = np.zeros(13)
-        out[0:3] = y[3:6]
-        rigid_body_rates(1.0, inertia, z3, z3, z3, y[6:10], y[10:13], out)
+        out = np.zeros(cl.N_STATE)
+        out[cl.X_R_ECI_FT] = y[cl.X_V_ECI_FT_S]
+        rigid_body_rates(1.0, inertia, z3, z3, z3, y[cl.X_Q_BI], y[cl.X_OMEGA_B_RAD_S], out)
         return out
     for _ in range(n):
         k1 = f(y)
@@ -38,12 +39,12 @@ def test_torque_free_body_conserves_momentum_and_energy():
     q0 /= np.linalg.norm(q0)
     y = _torque_free(inertia, w0, q0, 0.005, 20000)  # 100 s
     h0 = dcm(q0).T @ (inertia @ w0)
-    w1, q1 = y[10:13], y[6:10] / np.linalg.norm(y[6:10])
+    w1, q1 = y[cl.X_OMEGA_B_RAD_S], y[cl.X_Q_BI] / np.linalg.norm(y[cl.X_Q_BI])
     h1 = dcm(q1).T @ (inertia @ w1)
     assert np.linalg.norm(h1 - h0) / np.linalg.norm(h0) < 1e-9
     e0, e1 = w0 @ inertia @ w0, w1 @ inertia @ w1
     assert abs(e1 - e0) / e0 < 1e-9
-    assert abs(np.linalg.norm(y[6:10]) - 1.0) < 1e-9
+    assert abs(np.linalg.norm(y[cl.X_Q_BI]) - 1.0) < 1e-9
 
 
 def test_mass_flow_is_thrust_over_isp_g0_and_impulse_matches_propellant(veh):

@@ -8,6 +8,7 @@ from mcap.reader import make_reader
 
 from aresim.messages.types import ALL, VEHICLE_STATE, decode, file_descriptor_set, type_for_key
 from aresim.recording.flight_log import write_flight
+from aresim.models import layout as lo
 
 
 @pytest.fixture(scope="module")
@@ -48,9 +49,9 @@ def test_floats_round_trip_exactly(short_recording):
     with open(path, "rb") as fh:
         states = [decode(VEHICLE_STATE, m.data) for _s, _c, m in make_reader(fh).iter_messages(topics=["ares/vehicle/state"])]
     r = np.array([s["r_eci_ft"] for s in states])
-    assert np.array_equal(r, f.x[:, 0:3])
+    assert np.array_equal(r, f.x[:, lo.X_R_ECI_FT])
     eta = np.array([s["eta"] for s in states])
-    assert np.array_equal(eta, f.x[:, 13:19])
+    assert np.array_equal(eta, f.x[:, lo.X_ETA])
 
 
 def test_cli_run_and_plot(tmp_path):

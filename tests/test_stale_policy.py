@@ -4,6 +4,7 @@ import pytest
 
 from aresim.messages.types import CONTROL_COMMAND, decode, encode
 from aresim.nodes.controller import Controller
+from aresim.models import layout as lo
 
 
 class _Pub:
@@ -38,10 +39,10 @@ def _controller(veh, policy):
 def test_stale_imu_holds_or_zeroes_the_gimbal(veh, policy):
     c = _controller(veh, policy)
     x = veh.x0
-    qc = x[6:10].copy()
+    qc = x[lo.X_Q_BI].copy()
     c.latest["guidance"] = (0, qc)
     # a small attitude error so that the command is not zero
-    meas = np.concatenate([x[6:10] + np.array([0.0, 0.002, 0.0, 0.0]), x[10:13]])
+    meas = np.concatenate([x[lo.X_Q_BI] + np.array([0.0, 0.002, 0.0, 0.0]), x[lo.X_OMEGA_B_RAD_S]])
     for k in range(10):
         if k < 4:  # the sensors stop after frame 3
             c.latest["imu"] = (k, meas)

@@ -7,6 +7,7 @@ import pytest
 from aresim import vehicle
 from aresim.analysis.timing_effect import T_FROM_S, fly_impaired
 from aresim.flight import simulate
+from aresim.models import layout as lo
 
 
 @pytest.fixture(scope="module")
@@ -19,10 +20,10 @@ def test_unimpaired_link_is_the_in_process_flight(gust):
     f = simulate(gust, 70.0)
     k0 = int(round(T_FROM_S / gust.dt_frame_s))
     # frame k's controller output and the state after frame k's integration, as fly_impaired sees them
-    qe = f.cmd[k0:-1, 4:6]
+    qe = f.cmd[k0:-1, [lo.CMD_Q_ERR_PITCH, lo.CMD_Q_ERR_YAW]]
     assert att == math.degrees(2.0 * np.abs(qe).max())
-    assert gim == math.degrees(np.abs(f.x[k0 + 1:, [25, 27]]).max())
-    assert eta == np.abs(f.x[k0 + 1:, 13:19]).max()
+    assert gim == math.degrees(np.abs(f.x[k0 + 1:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]]).max())
+    assert eta == np.abs(f.x[k0 + 1:, lo.X_ETA]).max()
 
 
 def test_delay_and_loss_raise_the_gust_response(gust):
