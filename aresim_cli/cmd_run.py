@@ -12,7 +12,8 @@ def register(sub):
     p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: to burnout)")
     p.add_argument("--out", default=None, help="MCAP file to write (default recordings/run-<time>.mcap)")
     p.add_argument("--plots", default=None, metavar="DIR", help="write Figs. 3-20 as PNG into DIR")
-    p.add_argument("--wind", default="none", help="wind profile: none, design or gust")
+    p.add_argument("--wind", default="design",
+                   help="wind profile: design (default: the paper's Figs. 12-19 are flown in it), gust or none (still air)")
     p.add_argument("--vehicle", default=None, help="vehicle data file (TOML; default: the Ares-I reference)")
     p.add_argument("--no-record", action="store_true", help="fly without writing MCAP")
     p.add_argument("--sensor-noise", action="store_true",

@@ -2,6 +2,8 @@
 
     python -m aresim.launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--duration S]
 
+The wind defaults to the one the recording's ``aresim.run`` metadata names (still air if none).
+
 Every numeric field of every message of the four data topics is compared with the message the
 in-process run (``aresim.flight.simulate`` through ``aresim.messages.from_model``) publishes for the same
 frame; seq and stamp_ns are left out (per-publisher counters and wall clock). Prints the largest
@@ -9,9 +11,12 @@ difference per topic and exits 1 unless they are all exactly 0.
 """
 import argparse
 import json
+import struct
 import sys
 
 import numpy as np
+import zstandard
+from mcap.exceptions import McapError
 
 from aresim.argtypes import positive
 from aresim.messages import from_model
@@ -46,6 +51,16 @@ def recorded_messages(path, topics=tuple(mt.key for mt in TOPICS)):
         for _schema, channel, message in make_reader(f).iter_messages(topics=list(topics)):
             out[channel.topic].append(decode(by[channel.topic], message.data, channel.topic))
     return out
+
+
+def recorded_wind(path):
+    """The wind profile a recording names in its ``aresim.run`` metadata, or None."""
+    from mcap.reader import make_reader
+    with open(path, "rb") as f:
+        for rec in make_reader(f).iter_metadata():
+            if rec.name == "aresim.run":
+                return rec.metadata.get("wind")
+    return None
 
 
 def _flat(mt, msg):
@@ -97,13 +112,26 @@ def main(argv=None):
     p = argparse.ArgumentParser(prog="python -m aresim.launch.verify", description=__doc__.split("\n")[0])
     p.add_argument("recording")
     p.add_argument("--vehicle", default=None)
-    p.add_argument("--wind", default="none")
+    p.add_argument("--wind", default=None, help="wind profile (default: the recording's)")
     p.add_argument("--duration", type=positive, default=None)
     a = p.parse_args(argv)
     from aresim import vehicle
     from aresim.flight import simulate
-    veh = vehicle.load(a.vehicle, wind=a.wind)
-    rec = recorded_messages(a.recording)
+    from aresim.recording.reader import has_summary
+    try:
+        # a recording is compared whole or not at all: a torn or damaged file is refused
+        if not has_summary(a.recording):
+            raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
+        wind = a.wind or recorded_wind(a.recording) or "none"
+        rec = recorded_messages(a.recording)
+    except (OSError, ValueError, McapError, struct.error, zstandard.ZstdError) as e:
+        print(f"verify: {a.recording}: {e.strerror if isinstance(e, OSError) and e.strerror else e}", file=sys.stderr)
+        return 2
+    try:
+        veh = vehicle.load(a.vehicle, wind=wind)
+    except (OSError, ValueError) as e:
+        print(f"verify: {e}", file=sys.stderr)
+        return 2
     duration = a.duration
     if duration is None:
         frames = [m["frame"] for m in rec[VEHICLE_STATE.key]]

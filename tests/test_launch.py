@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from hil_util import Proc, processes_of_run, run_id_of, running
+from aresim import vehicle
 from aresim.launch.launcher import free_port_base, recording_counts
 from aresim.launch.verify import compare, recorded_messages, reference_messages
 
@@ -74,7 +75,7 @@ def status_pids(path):
 
 # --- lockstep ---------------------------------------------------------------------------------------------
 
-def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, veh, nominal_flight):
+def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, design_wind_flight):
     """128 s in lockstep, recorded, with malformed messages injected mid-flight: every message of the
     four data topics equals the in-process run's (max difference 0), the malformed ones are rejected
     and counted by the nodes, and >= 4 distinct pids publish status."""
@@ -90,7 +91,8 @@ def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, v
     assert s["frames"] == 12800 and s["sim_s"] == pytest.approx(128.0)
     print(f"lockstep: 128 s in {s['wall_s']:.2f} s wall = {s['real_time_factor']:.1f}x real time")
     assert s["real_time_factor"] > 2.0
-    res = compare(recorded_messages(rec), reference_messages(veh, nominal_flight))
+    # reference.toml flies the design wind
+    res = compare(recorded_messages(rec), reference_messages(vehicle.load(wind="design"), design_wind_flight))
     for key, r in res.items():
         assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
     assert res["ares/vehicle/state"]["compared"] == 12801
@@ -169,7 +171,7 @@ def _check_schedule(s, rec, veh, duration):
         assert all(r["identical"] for r in res.values()), res
 
 
-def test_realtime_short_run_holds_the_rates(tmp_path, veh):
+def test_realtime_short_run_holds_the_rates(tmp_path):
     rec = tmp_path / "rt.mcap"
     la = Launch(tmp_path, "--clock", "realtime", "--duration", "6", "--record", str(rec))
     la.wait_for("starting the realtime clock")
@@ -184,11 +186,11 @@ def test_realtime_short_run_holds_the_rates(tmp_path, veh):
     assert s["recording"]["complete"]
     if "injected" in inj.stdout.read():
         assert sum(sum(r["rejected"].values()) for r in s["nodes"].values()) > 0
-    _check_schedule(s, rec, veh, 6.0)
+    _check_schedule(s, rec, vehicle.load(wind="design"), 6.0)
 
 
 @pytest.mark.slow
-def test_realtime_30s_rates_within_one_percent(tmp_path, veh):
+def test_realtime_30s_rates_within_one_percent(tmp_path):
     rec = tmp_path / "rt.mcap"
     la = Launch(tmp_path, "--clock", "realtime", "--duration", "30", "--record", str(rec))
     rc = la.wait()
@@ -196,7 +198,7 @@ def test_realtime_30s_rates_within_one_percent(tmp_path, veh):
     s = la.summary_json()
     _check_rates(s)
     assert s["recording"]["complete"]
-    _check_schedule(s, rec, veh, 30.0)
+    _check_schedule(s, rec, vehicle.load(wind="design"), 30.0)
 
 
 # --- failures ---------------------------------------------------------------------------------------------
