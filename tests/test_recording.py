@@ -66,6 +66,26 @@ def test_cli_run_and_plot(tmp_path):
     assert len(list((tmp_path / "figs").glob("fig*.png"))) == 18
 
 
+def test_verify_flies_the_recorded_wind_and_refuses_a_torn_file(tmp_path):
+    # 30 s: past the calm layer of the design wind, so still air would not compare equal
+    out = tmp_path / "w.mcap"
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "run", "--duration", "30", "--out", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and "wind design" in r.stderr, r.stderr
+
+    def verify(*args):
+        return subprocess.run([sys.executable, "-m", "aresim.launch.verify", *args], capture_output=True, text=True,
+                              timeout=300)
+    r = verify(str(out))
+    assert r.returncode == 0 and r.stdout.count('"identical": true') == 4, r.stdout + r.stderr
+    assert verify(str(out), "--wind", "none").returncode == 1
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(out.read_bytes()[:5000])
+    r = verify(str(torn))
+    assert r.returncode == 2 and r.stdout == ""
+    assert r.stderr.strip().splitlines() == [f"verify: {torn}: not a complete MCAP file (no summary: torn, damaged or not MCAP)"]
+
+
 @pytest.mark.parametrize("args,needle", [
     (["run", "--wind", "breeze"], "--wind must be one of"),
     (["run", "--duration", "-1"], "--duration"),
