@@ -40,12 +40,13 @@ test-latest:
 	.venv-latest/bin/python -m aresim.cli compile
 	.venv-latest/bin/python -m pytest -q
 
-# regenerates requirements.lock (newest releases within pyproject.toml's ranges, with hashes) using uv
+# regenerates requirements.lock (newest releases within pyproject.toml's ranges, with hashes) using uv;
+# --upgrade because uv otherwise keeps the versions already pinned in the output file
 lock:
 	python3 -m venv .venv-tools
 	.venv-tools/bin/python -m pip install -q 'uv>=0.9,<1'
 	printf 'setuptools>=77\n' | .venv-tools/bin/uv pip compile pyproject.toml - --extra test \
-	  --generate-hashes --universal --python-version 3.11 --no-header -o requirements.lock
+	  --generate-hashes --universal --python-version 3.11 --no-header --upgrade -o requirements.lock
 
 # regenerates messages/aresim_pb2.py (grpcio-tools' protoc) and messages/c/aresim_msgs.h from the
 # contract messages/aresim.proto; the tests fail while a committed file differs from what this writes
