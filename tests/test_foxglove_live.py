@@ -3,6 +3,7 @@ connects to `aresim launch --foxglove` (a lockstep run) and `aresim replay --fox
 to every channel advertised and decodes what arrives with the advertised schemas; the server
 listens on 127.0.0.1 only; bad options are one line with exit status 2; the shipped layout names
 only topics and fields that exist."""
+import contextlib
 import json
 import re
 import struct
@@ -26,9 +27,12 @@ class Client:
     def __init__(self, port, timeout_s=60.0):
         from websockets.sync.client import connect
         t_end = time.monotonic() + timeout_s
+        self._stack = contextlib.ExitStack()
         while True:
             try:
-                self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=2)
+                # held as a context manager: websockets 17.1 deprecates a connection opened without one
+                self.ws = self._stack.enter_context(
+                    connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"], open_timeout=2))
                 break
             except OSError:
                 if time.monotonic() > t_end:
@@ -68,7 +72,7 @@ class Client:
     def close(self):
         self._stop.set()
         self._thread.join(timeout=5)
-        self.ws.close()
+        self._stack.close()
 
 
 def _decoded(topic, payload):
