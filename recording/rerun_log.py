@@ -25,7 +25,8 @@ Each topic is logged at most ``hz`` times per second of sim time (30 by default)
 
 Rerun's analytics are switched off (``rerun analytics disable``) before any Rerun code runs.
 Nothing listens beyond loopback: the served and spawned viewers are ``rerun`` CLI processes bound to
-127.0.0.1 (the SDK's own ``serve_grpc``/``serve_web_viewer`` would bind 0.0.0.0).
+127.0.0.1 by an explicit ``--bind`` (before Rerun 0.47 the SDK's own ``serve_grpc``/``serve_web_viewer``
+bound 0.0.0.0).
 """
 import json
 import math
