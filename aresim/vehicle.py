@@ -272,9 +272,9 @@ def _check_known(data, name):
         raise VehicleDataError(msg)
 
 
-def earth_rotation(path=None):
-    """The Earth's rate (rad/s) of a vehicle file, without loading the whole vehicle (for tools that
-    only draw frames, such as the recorder)."""
+def earth_numbers(path=None):
+    """The Earth's rate (rad/s), equatorial radius (ft) and flattening of a vehicle file, without
+    loading the whole vehicle (for tools that only draw frames, such as the recorder), as a dict."""
     path = Path(path) if path is not None else DEFAULT_VEHICLE
     try:
         data = tomllib.loads(path.read_bytes().decode("utf-8"))
@@ -282,7 +282,8 @@ def earth_rotation(path=None):
         raise VehicleDataError(f"cannot read vehicle file {path}: {e.strerror}") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
-    return DataDoc(data, path.name).num("earth.omega_e_rad_s")
+    doc = DataDoc(data, path.name)
+    return {k: doc.num(f"earth.{k}") for k in ("omega_e_rad_s", "re_ft", "flattening")}
 
 
 def load(path=None, wind="none"):

@@ -80,7 +80,7 @@ def run(args):
         from aresim.recording.rerun_log import recorded_vehicle
         from aresim.recording.vehicle_scene import vehicle_numbers
         try:
-            server = FoxgloveServer(*fox, omega_e_rad_s=vehicle_numbers(recorded_vehicle(args.file))["omega_e_rad_s"])
+            server = FoxgloveServer(*fox, earth=vehicle_numbers(recorded_vehicle(args.file)))
         except (RuntimeError, OSError, ValueError) as e:
             raise UserError(f"--foxglove: {e}") from None
         print(f"aresim replay: Foxglove at {server.url()}", file=sys.stderr)

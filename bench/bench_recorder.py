@@ -26,8 +26,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-DEFAULT_RATES = {"ares/vehicle/state": 100.0, "ares/sensors/imu": 100.0, "ares/control/command": 100.0,
-                 "ares/guidance/command": 10.0}
+DEFAULT_RATES = {"ares/vehicle/state": 100.0, "ares/vehicle/condition": 10.0, "ares/sensors/imu": 100.0,
+                 "ares/control/command": 100.0, "ares/guidance/command": 10.0}
 STATUS_NODES = ("dynamics", "sensors", "guidance", "control", "clock")
 
 
@@ -162,7 +162,7 @@ def bench_writer(n=20000):
     with tempfile.TemporaryDirectory() as d:
         # as the recorder node writes: the Foxglove transform of every state too
         rec = McapRecorder(os.path.join(d, "w.mcap"), chunk_size=256 * 1024, flush_new_channels=True,
-                           omega_e_rad_s=7.2921159e-5)
+                           earth={"omega_e_rad_s": 7.2921159e-5, "re_ft": 20925646.0, "flattening": 1 / 298.257})
         t0 = time.perf_counter()
         last = t0
         for i, (k, data) in enumerate(msgs):

@@ -2,7 +2,7 @@
 
     python -m aresim.launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--duration S]
 
-Every numeric field of every message of the four data topics is compared with the message the
+Every numeric field of every message of the five data topics is compared with the message the
 in-process run (``aresim.flight.simulate`` through ``aresim.messages.from_model``) publishes for the same
 frame; seq and stamp_ns are left out (per-publisher counters and wall clock). Prints the largest
 difference per topic and exits 1 unless they are all exactly 0.
@@ -15,19 +15,22 @@ import numpy as np
 
 from aresim.argtypes import positive
 from aresim.messages import from_model
-from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, decode
+from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_CONDITION, VEHICLE_STATE, decode
 
 SKIP = ("seq", "stamp_ns")
-TOPICS = (VEHICLE_STATE, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)
+TOPICS = (VEHICLE_STATE, VEHICLE_CONDITION, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)
 
 
 def reference_messages(veh, flight):
     """{topic: {frame: message dict}} of the in-process flight (the messages 'aresim run' records)."""
     out = {mt.key: {} for mt in TOPICS}
     n = flight.n_frames
+    every = from_model.condition_every(veh.dt_frame_s)
     for k in range(n + 1):
         hdr = from_model.header(flight.t_s[k], k, 0, 0)
-        out[VEHICLE_STATE.key][k] = from_model.vehicle_state(hdr, flight.x[k], flight.y[k])
+        out[VEHICLE_STATE.key][k] = from_model.vehicle_state(hdr, flight.x[k])
+        if k % every == 0:
+            out[VEHICLE_CONDITION.key][k] = from_model.vehicle_condition(hdr, flight.y[k])
         if k == n:
             break
         out[IMU.key][k] = from_model.imu(hdr, flight.imu[k])

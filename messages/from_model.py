@@ -5,21 +5,31 @@ import numpy as np
 from aresim.fsw.guidance import PHASES
 from aresim.models import layout as lo
 
-# vehicle/state's fields after the header, in the message's order: (field, array, index or range)
-_VEHICLE_STATE = (
-    ("r_eci_ft", "x", lo.X_R_ECI_FT), ("v_eci_ft_s", "x", lo.X_V_ECI_FT_S), ("q_bi", "x", lo.X_Q_BI),
-    ("omega_b_rad_s", "x", lo.X_OMEGA_B_RAD_S), ("eta", "x", lo.X_ETA), ("eta_dot", "x", lo.X_ETA_DOT),
-    ("delta_y_achieved_rad", "x", lo.X_DELTA_Y_RAD), ("delta_z_achieved_rad", "x", lo.X_DELTA_Z_RAD),
-    ("mass_slug", "y", lo.Y_MASS_SLUG), ("weight_lbf", "y", lo.Y_WEIGHT_LBF), ("cg_ft", "y", lo.Y_CG_FT),
-    ("inertia_slugft2", "y", lo.Y_INERTIA_SLUGFT2), ("altitude_ft", "y", lo.Y_ALTITUDE_FT),
-    ("latitude_deg", "y", lo.Y_LATITUDE_DEG), ("longitude_deg", "y", lo.Y_LONGITUDE_DEG),
-    ("v_rel_ft_s", "y", lo.Y_V_REL_FT_S), ("mach", "y", lo.Y_MACH), ("qbar_psf", "y", lo.Y_QBAR_PSF),
-    ("alpha_rad", "y", lo.Y_ALPHA_RAD), ("beta_rad", "y", lo.Y_BETA_RAD), ("thrust_lbf", "y", lo.Y_THRUST_LBF),
-    ("base_force_lbf", "y", lo.Y_BASE_FORCE_LBF), ("x_cp_ft", "y", lo.Y_X_CP_FT),
-    ("wind_b_ft_s", "y", lo.Y_WIND_B_FT_S), ("vm_b_ft_s", "y", lo.Y_VM_B_FT_S), ("euler_deg", "y", lo.Y_EULER_DEG),
+# vehicle/state's fields after the header, in the message's order: (field, index or range of the state)
+VEHICLE_STATE_FIELDS = (
+    ("r_eci_ft", lo.X_R_ECI_FT), ("v_eci_ft_s", lo.X_V_ECI_FT_S), ("q_bi", lo.X_Q_BI),
+    ("omega_b_rad_s", lo.X_OMEGA_B_RAD_S), ("eta", lo.X_ETA), ("eta_dot", lo.X_ETA_DOT),
+    ("delta_y_achieved_rad", lo.X_DELTA_Y_RAD), ("delta_z_achieved_rad", lo.X_DELTA_Z_RAD),
 )
-VEHICLE_STATE_FIELDS = tuple((name, ix) for name, arr, ix in _VEHICLE_STATE if arr == "x")
-VEHICLE_OUTPUT_FIELDS = tuple((name, ix) for name, arr, ix in _VEHICLE_STATE if arr == "y")
+# vehicle/condition's: (field, index or range of the plant outputs)
+VEHICLE_CONDITION_FIELDS = (
+    ("mass_slug", lo.Y_MASS_SLUG), ("weight_lbf", lo.Y_WEIGHT_LBF), ("cg_ft", lo.Y_CG_FT),
+    ("inertia_slugft2", lo.Y_INERTIA_SLUGFT2), ("altitude_ft", lo.Y_ALTITUDE_FT),
+    ("latitude_deg", lo.Y_LATITUDE_DEG), ("longitude_deg", lo.Y_LONGITUDE_DEG),
+    ("v_rel_ft_s", lo.Y_V_REL_FT_S), ("mach", lo.Y_MACH), ("qbar_psf", lo.Y_QBAR_PSF),
+    ("alpha_rad", lo.Y_ALPHA_RAD), ("beta_rad", lo.Y_BETA_RAD), ("thrust_lbf", lo.Y_THRUST_LBF),
+    ("base_force_lbf", lo.Y_BASE_FORCE_LBF), ("x_cp_ft", lo.Y_X_CP_FT),
+    ("wind_b_ft_s", lo.Y_WIND_B_FT_S), ("vm_b_ft_s", lo.Y_VM_B_FT_S), ("euler_deg", lo.Y_EULER_DEG),
+)
+# The condition's rate: every 10 ms frame would make it the recording's largest channel (31 doubles
+# of about 7.5 compressed bytes each), and a function of the state sampled at 10 Hz draws the
+# paper's 128 s figures as well as at 100 Hz (docs/recording.md, how large a recording is).
+CONDITION_HZ = 10.0
+
+
+def condition_every(dt_frame_s):
+    """Frames between two vehicle/condition messages (frame 0 has one)."""
+    return max(1, round(1.0 / (CONDITION_HZ * dt_frame_s)))
 
 
 def _vec(a):
@@ -31,33 +41,44 @@ def _value(a, ix):
     return _vec(a[ix]) if isinstance(ix, slice) else float(a[ix])
 
 
-def _columns(arrays, table):
-    """The rows of a message body from the model's arrays (one row per frame), in field order."""
-    return np.column_stack([arrays[arr][:, ix] if isinstance(ix, slice) else arrays[arr][:, ix:ix + 1]
-                            for _name, arr, ix in table])
+def _columns(a, table):
+    """The rows of a message body from one of the model's arrays (one row per frame), in field order."""
+    return np.column_stack([a[:, ix] if isinstance(ix, slice) else a[:, ix:ix + 1] for _name, ix in table])
 
 
-def vehicle_state_rows(x, y):
-    """The vehicle/state bodies of frames 0..n (``x``, ``y``: the flight's state and output arrays,
-    one row per frame), as ``RowEncoder`` takes them: the fields of ``vehicle_state`` in order."""
-    return _columns({"x": x, "y": y}, _VEHICLE_STATE)
+def vehicle_state_rows(x):
+    """The vehicle/state bodies of frames 0..n (``x``: the flight's state array, one row per frame),
+    as ``RowEncoder`` takes them: the fields of ``vehicle_state`` in order."""
+    return _columns(x, VEHICLE_STATE_FIELDS)
+
+
+def vehicle_condition_rows(y):
+    """The vehicle/condition bodies of the rows of ``y`` (the flight's plant outputs)."""
+    return _columns(y, VEHICLE_CONDITION_FIELDS)
 
 
 def imu_rows(meas):
     """The sensors/imu bodies of the flight's instrument-unit samples, one row per frame."""
-    return _columns({"m": meas}, tuple((name, "m", ix) for name, ix in lo.IMU_FIELDS))
+    return _columns(meas, lo.IMU_FIELDS)
 
 
 def header(t_s, frame, seq, stamp_ns):
     return {"t_s": float(t_s), "frame": int(frame), "seq": int(seq), "stamp_ns": int(stamp_ns)}
 
 
-def vehicle_state(hdr, x, y):
-    """x: the plant state, y: the plant outputs (arrays or lists)."""
+def vehicle_state(hdr, x):
+    """x: the plant state (an array or a list)."""
     m = dict(hdr)
-    arrays = {"x": x, "y": y}
-    for name, arr, ix in _VEHICLE_STATE:
-        m[name] = _value(arrays[arr], ix)
+    for name, ix in VEHICLE_STATE_FIELDS:
+        m[name] = _value(x, ix)
+    return m
+
+
+def vehicle_condition(hdr, y):
+    """y: the plant outputs (an array or a list)."""
+    m = dict(hdr)
+    for name, ix in VEHICLE_CONDITION_FIELDS:
+        m[name] = _value(y, ix)
     return m
 
 

@@ -352,12 +352,13 @@ def decode(mt, payload, topic=None):
 # --- the topics ----------------------------------------------------------------------------------------
 
 VEHICLE_STATE = _message_type("VehicleState", "ares/vehicle/state")
+VEHICLE_CONDITION = _message_type("VehicleCondition", "ares/vehicle/condition")
 GUIDANCE_COMMAND = _message_type("GuidanceCommand", "ares/guidance/command")
 IMU = _message_type("Imu", "ares/sensors/imu")
 CONTROL_COMMAND = _message_type("ControlCommand", "ares/control/command")
 STATUS = _message_type("NodeStatus", "ares/{node}/status")
 
-ALL = (VEHICLE_STATE, GUIDANCE_COMMAND, IMU, CONTROL_COMMAND)
+ALL = (VEHICLE_STATE, VEHICLE_CONDITION, GUIDANCE_COMMAND, IMU, CONTROL_COMMAND)
 BY_KEY = {m.key: m for m in ALL}
 BY_NAME = {m.name: m for m in ALL + (STATUS,)}
 

@@ -1,4 +1,5 @@
-"""Vehicle dynamics node: integrates the plant and publishes ``ares/vehicle/state`` at 100 Hz.
+"""Vehicle dynamics node: integrates the plant and publishes ``ares/vehicle/state`` at 100 Hz and
+``ares/vehicle/condition`` (the flight condition) at 10 Hz.
 
 Frame k: publish state_k, then integrate [t_k, t_k+1] with the controller output of frame k - 1
 (``aresim.flight.plant_frame``; zeros at k = 0). So while sensors and controller work on frame k the
@@ -18,14 +19,14 @@ from aresim.argtypes import non_negative, positive
 from aresim.flight import dynamics_frame
 from aresim.models.plant import outputs
 from aresim.messages import from_model
-from aresim.messages.types import CONTROL_COMMAND, VEHICLE_STATE
+from aresim.messages.types import CONTROL_COMMAND, VEHICLE_CONDITION, VEHICLE_STATE
 
 from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
 
 
 # the node's graph (launch/graph.py checks a launch file against it before any process starts)
 INPUTS = (CONTROL_COMMAND.key,)
-OUTPUTS = (VEHICLE_STATE.key,)
+OUTPUTS = (VEHICLE_STATE.key, VEHICLE_CONDITION.key)
 
 
 def nominal_rate_hz(veh):
@@ -57,6 +58,8 @@ class Dynamics:
     def setup(self, rt):
         self.rt = rt
         self.pub = rt.publisher(VEHICLE_STATE)
+        self.pub_condition = rt.publisher(VEHICLE_CONDITION)
+        self.condition_every = from_model.condition_every(self.dt)
         self.control = rt.consume(CONTROL_COMMAND, self.on_control)
 
     def configure(self, duration_s):
@@ -83,11 +86,14 @@ class Dynamics:
         self.resumed_from = self.k
 
     def publish(self):
-        """Publish state_k (the state at the start of frame k)."""
+        """Publish state_k (the state at the start of frame k), after its flight condition when due:
+        a reader in arrival order then draws state_k with the condition of frame k."""
         k = self.k
         t = k * self.dt
-        hdr = self.pub.header(t, k)
-        self.pub.put(from_model.vehicle_state(hdr, self.x.tolist(), self.y.tolist()))
+        if k % self.condition_every == 0:
+            pc = self.pub_condition
+            pc.put(from_model.vehicle_condition(pc.header(t, k), self.y.tolist()))
+        self.pub.put(from_model.vehicle_state(self.pub.header(t, k), self.x.tolist()))
         self.rt.frame, self.rt.t_s = k, t
 
     def integrate(self, cmd_prev):

@@ -84,12 +84,12 @@ def run(args):
     from aresim.recording.foxglove_live import FoxgloveServer
     from aresim.recording.vehicle_scene import vehicle_numbers
     vehicle = os.environ.get("ARESIM_VEHICLE")  # the run's vehicle file, set by the launcher
-    omega = vehicle_numbers(open(vehicle, "rb").read() if vehicle else None)["omega_e_rad_s"]
+    earth = vehicle_numbers(open(vehicle, "rb").read() if vehicle else None)
     stop = threading.Event()
     restore = stop_on_signals(stop)
     # the run's nodes (set by the launcher): their status channels exist before their first status
     peers = [p for p in os.environ.get("ARESIM_PEERS", "").split(",") if p and p != "launcher"]
-    server = FoxgloveServer(args.bind, args.port, omega_e_rad_s=omega, topics=[f"ares/{p}/status" for p in peers])
+    server = FoxgloveServer(args.bind, args.port, earth=earth, topics=[f"ares/{p}/status" for p in peers])
     print(f"foxglove: serving {server.url()} (foxglove.sdk.v1)", file=sys.stderr, flush=True)
     session = open_session(args.connect, args.listen)
     bridge = Bridge(session, server)

@@ -155,7 +155,7 @@ class Recorder:
 
     def __init__(self, session, out, topics=DEFAULT_TOPICS, metadata=None, attachments=(),
                  flush_interval=DEFAULT_FLUSH_S, chunk_size=DEFAULT_CHUNK, name="recorder", status=True,
-                 sim_log_time=False, omega_e_rad_s=None):
+                 sim_log_time=False, earth=None):
         from aresim.recording.writer import McapRecorder
         self.session = session
         self.out = str(out)
@@ -167,7 +167,7 @@ class Recorder:
         self._stop = threading.Event()
         self._done = threading.Event()
         self.rec = McapRecorder(self.out, metadata=metadata, attachments=attachments, chunk_size=chunk_size,
-                                flush_new_channels=True, omega_e_rad_s=omega_e_rad_s)
+                                flush_new_channels=True, earth=earth)
         self.rec.flush()  # header, metadata and attachments on disk before the first message
         self.received = 0
         self.written = 0
@@ -404,10 +404,10 @@ def run(args):
             raise ValueError(f"--meta takes KEY=VALUE, got {kv!r}")
         k, v = kv.split("=", 1)
         extra[k] = v
-    from aresim.vehicle import VehicleDataError, earth_rotation
+    from aresim.vehicle import VehicleDataError, earth_numbers
     vehicle_path = args.vehicle or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()
     try:
-        earth_rotation(vehicle_path)
+        earth = earth_numbers(vehicle_path)
     except VehicleDataError as e:
         raise ValueError(str(e)) from None
     for pat in args.topics:  # before the file is opened: a pattern Zenoh refuses leaves nothing behind
@@ -425,7 +425,7 @@ def run(args):
         ctx = LaunchContext()
         rec = Recorder(session, out, args.topics, meta, attachments, args.flush_interval, args.chunk_size,
                        name=name, status=not args.no_status, sim_log_time=ctx.launched and ctx.clock == "lockstep",
-                       omega_e_rad_s=earth_rotation(vehicle_path))
+                       earth=earth)
         held = join_launch(session, name, stop)
         status_period = 1.0 / max(0.1, float(os.environ.get("ARESIM_STATUS_HZ", "1")))
         say = (lambda s: None) if args.quiet else (lambda s: print(s, file=sys.stderr, flush=True))

@@ -66,7 +66,7 @@ class LiveViewer:
             msg = decode(mt, sample.payload.to_bytes(), key)
         except MessageError:
             return
-        if key != "ares/guidance/command" and self.period:
+        if key not in ("ares/guidance/command", "ares/vehicle/condition") and self.period:
             slot = int(msg["t_s"] // self.period)
             if self._slot.get(key) == slot:
                 return

@@ -1,7 +1,7 @@
-"""Events of an ascent found in its vehicle states as they stream past: lift-off, tower clear,
-max-Q and burnout, each once, with the sim time it happened at.
+"""Events of an ascent found in its flight conditions (``ares/vehicle/condition``, 10 Hz) as they
+stream past: lift-off, tower clear, max-Q and burnout, each once, with the sim time it happened at.
 
-- lift-off: the first state;
+- lift-off: the first condition;
 - tower clear: the cg TOWER_CLEAR_FT above its lift-off altitude (an assumed tower: the vehicle's
   aft end, 89 ft below the cg, then clears a 355 ft tower);
 - max-Q: the peak dynamic pressure, reported once qbar has fallen MAXQ_DROP below the peak (so a
@@ -22,7 +22,7 @@ class FlightEvents:
         self._thrust_peak = 0.0
 
     def update(self, m):
-        """Feed one vehicle state (a decoded dict); returns the events it completes, [(name, t_s, text)]."""
+        """Feed one flight condition (a decoded dict); returns the events it completes, [(name, t_s, text)]."""
         t = float(m["t_s"])
         new = []
         if self._h0 is None:

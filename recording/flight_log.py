@@ -5,7 +5,8 @@ from pathlib import Path
 
 from aresim.provenance import file_ref
 from aresim.messages import from_model
-from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, RowEncoder, encode
+from aresim.messages.types import (CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_CONDITION, VEHICLE_STATE,
+                                   RowEncoder, encode)
 from aresim.models import layout as lo
 
 from .writer import McapRecorder
@@ -15,31 +16,35 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
     """Yield (key, payload, t_s, seq, state) for every message of a flight, in publication order;
     ``state``: for a vehicle state, what its Foxglove transform needs, else None.
 
-    The vehicle states and IMU samples are encoded a flight at a time (``RowEncoder``, the same
-    bytes and checks as ``encode``), each message's header as it goes out."""
-    seq = {VEHICLE_STATE.key: 0, IMU.key: 0, GUIDANCE_COMMAND.key: 0, CONTROL_COMMAND.key: 0}
-    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(flight.x, flight.y))
+    The vehicle states, conditions and IMU samples are encoded a flight at a time (``RowEncoder``, the
+    same bytes and checks as ``encode``), each message's header as it goes out."""
+    seq = {mt.key: 0 for mt in (VEHICLE_STATE, VEHICLE_CONDITION, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)}
+    every = from_model.condition_every(veh.dt_frame_s)
+    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(flight.x))
+    conditions = RowEncoder(VEHICLE_CONDITION, from_model.vehicle_condition_rows(flight.y[::every]))
     imus = RowEncoder(IMU, from_model.imu_rows(flight.imu))
     t_all = flight.t_s.tolist()
-    x, lat = flight.x, flight.y[:, lo.Y_LATITUDE_DEG].tolist()
+    x = flight.x
 
     def emit(mt, build, k, *args):
         hdr = from_model.header(t_all[k], k, seq[mt.key], wall_ns())
         seq[mt.key] += 1
-        return mt.key, encode(mt, build(hdr, *args)), t_all[k], hdr["seq"], None
+        return mt.key, encode(mt, build(hdr, *args), mt.key), t_all[k], hdr["seq"], None
 
-    def row(rows, mt, k, state=None):
+    def row(rows, mt, k, i, state=None):
         s = seq[mt.key]
         seq[mt.key] += 1
-        return mt.key, rows.payload(k, t_all[k], k, s, wall_ns()), t_all[k], s, state
+        return mt.key, rows.payload(i, t_all[k], k, s, wall_ns()), t_all[k], s, state
 
     n = flight.n_frames
     for k in range(n + 1):
-        yield row(states, VEHICLE_STATE, k, {"t_s": t_all[k], "latitude_deg": lat[k],
-                                            "r_eci_ft": x[k, lo.X_R_ECI_FT].tolist(), "q_bi": x[k, lo.X_Q_BI].tolist()})
+        if k % every == 0:
+            yield row(conditions, VEHICLE_CONDITION, k, k // every)
+        yield row(states, VEHICLE_STATE, k, k, {"t_s": t_all[k], "r_eci_ft": x[k, lo.X_R_ECI_FT].tolist(),
+                                                "q_bi": x[k, lo.X_Q_BI].tolist()})
         if k == n:
             break
-        yield row(imus, IMU, k)
+        yield row(imus, IMU, k, k)
         if k % veh.guidance_every == 0:
             yield emit(GUIDANCE_COMMAND, from_model.guidance_command, k, flight.q_cmd[k], flight.phase[k])
         yield emit(CONTROL_COMMAND, from_model.control_command, k, flight.cmd[k])
@@ -63,7 +68,7 @@ def write_flight(veh, flight, path, config=None, chunk_size=1 << 20):
     path = Path(path)
     tmp = path.with_name(path.name + ".part")
     rec = McapRecorder(tmp, metadata=run_metadata(veh, config or {}),
-                       attachments=[(file_ref(veh.path, vdata)[0], vdata)], omega_e_rad_s=veh.plant.earth.omega_e_rad_s,
+                       attachments=[(file_ref(veh.path, vdata)[0], vdata)], earth=veh.plant.earth._asdict(),
                        chunk_size=chunk_size)
     try:
         for key, payload, t_s, seq, state in flight_messages(veh, flight):

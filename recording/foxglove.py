@@ -6,6 +6,7 @@ Parent frame ``launch_site``: east, north, up (geodetic vertical) at the pad, tu
 length is the metre, so the translation is the cg position from its lift-off point in metres (the
 message's own convention; the aresim channels keep feet).
 """
+import math
 import struct
 
 from aresim.messages.types import varint
@@ -34,22 +35,36 @@ _NANOS = {}  # varints of the nanoseconds field
 _POSE = struct.Struct("<BB" + "Bd" * 3 + "BB" + "Bd" * 4)
 
 
+# The transform's rate: Foxglove's 3-D panel draws the newest pose at or before its time, and 25 poses
+# a sim second move it smoothly; one per 100 Hz state made the channel a tenth of the recording.
+TRANSFORM_HZ = 25.0
+
+
 class SiteTransform:
     """FrameTransform payloads of the vehicle states of one flight (the site is at its first state).
-    ``omega_e_rad_s``: the Earth's rate of the vehicle file.
+    ``earth``: the vehicle file's ``omega_e_rad_s``, ``re_ft`` and ``flattening`` (a mapping).
 
     The payload is packed by hand (``struct``) rather than built as a protobuf message: it is made
     once per recorded state, and the message object's field assignments cost more than the pose."""
 
-    def __init__(self, omega_e_rad_s):
-        self._omega = float(omega_e_rad_s)
+    def __init__(self, earth):
+        self._earth = {k: float(earth[k]) for k in ("omega_e_rad_s", "re_ft", "flattening")}
         self.site = None
+        self._slot = None
+
+    def due(self, t_s):
+        """Whether the state of sim time t_s gets a transform: the first of each 1/TRANSFORM_HZ slot."""
+        slot = math.floor(t_s * TRANSFORM_HZ + 1e-6)
+        if slot == self._slot:
+            return False
+        self._slot = slot
+        return True
 
     def payload(self, t_ns, state):
         """``state``: the vehicle state (a dict or the protobuf message)."""
         get = state.__getitem__ if isinstance(state, dict) else state.__getattribute__
         if self.site is None:
-            self.site = SiteFrame(self._omega, get("latitude_deg"), get("r_eci_ft"))
+            self.site = SiteFrame.at(self._earth, get("r_eci_ft"))
         (px, py, pz), (x, y, z, w) = self.site.pose(get("t_s"), get("r_eci_ft"), get("q_bi"))
         sec, nanos = divmod(int(t_ns), 1_000_000_000)
         ns = _NANOS.get(nanos)

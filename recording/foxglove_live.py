@@ -1,7 +1,7 @@
 """Live Foxglove: the aresim topics served over Foxglove's WebSocket protocol (foxglove.sdk.v1)
 by the maintained foxglove-sdk server, with the same schemas and payloads as the MCAP channels (the
 contract's protobuf FileDescriptorSet; the wire bytes as published, never re-encoded) and the
-vehicle's ``foxglove.FrameTransform`` (``foxglove.SiteTransform``) computed from each state, so the
+vehicle's ``foxglove.FrameTransform`` (``foxglove.SiteTransform``) computed from the states at its rate, so the
 shipped layout (``aresim/data/foxglove-layout.json``) works live as on a recording.
 
 The server binds 127.0.0.1 unless told otherwise; another address must be asked for by name
@@ -12,6 +12,7 @@ import time
 from aresim.messages.types import ALL, file_descriptor_set, type_for_key
 
 from . import foxglove as fx
+from .vehicle_scene import vehicle_numbers
 
 DEFAULT_PORT = 8765
 LOOPBACK = "127.0.0.1"
@@ -45,13 +46,13 @@ class FoxgloveServer:
     only once it sees the channel, so that first message (and a node's pre-flight statuses) would
     not reach it."""
 
-    def __init__(self, host=LOOPBACK, port=DEFAULT_PORT, omega_e_rad_s=7.2921e-5, name="aresim", topics=()):
+    def __init__(self, host=LOOPBACK, port=DEFAULT_PORT, earth=None, name="aresim", topics=()):
         import foxglove
         check_bind(host, port)
         self._fg = foxglove
         self._fds = file_descriptor_set()
         self._channels = {}
-        self._site = fx.SiteTransform(omega_e_rad_s)
+        self._site = fx.SiteTransform(earth if earth is not None else vehicle_numbers())
         # a lockstep run sends thousands of messages a second: a backlog of a few seconds' worth per
         # client, so that a client that reads in bursts loses none (the default drops past 1,024)
         self.server = foxglove.start_server(name=name, host=host, port=int(port), message_backlog_size=BACKLOG)
@@ -79,7 +80,7 @@ class FoxgloveServer:
 
     def publish(self, topic, payload, t_ns, state=None):
         """Send one message (the wire bytes) at log time t_ns; a vehicle state also as the transform
-        (``state``: its decoded dict, or None to decode it here)."""
+        when one is due (``state``: its decoded dict, or None to decode it here)."""
         ch = self._channel(topic)
         if ch is None:
             return
@@ -89,6 +90,8 @@ class FoxgloveServer:
             if state is None:
                 from aresim.messages.types import decode
                 state = decode(type_for_key(topic), payload, topic)
+            if not self._site.due(state["t_s"] if type(state) is dict else state.t_s):
+                return
             self._channel(fx.TOPIC).log(self._site.payload(t_ns, state), log_time=int(t_ns))
             self.sent[fx.TOPIC] = self.sent.get(fx.TOPIC, 0) + 1
 

@@ -6,9 +6,17 @@ the per-message record objects, stream calls and statistics updates of ``mcap.wr
 more than the payload check that comes before them. The records that are written once (header,
 schemas, channels, metadata, attachments, chunk records, the summary) are the mcap package's own
 record classes. Layout, as the mcap writer makes it: schema and channel records in the chunk where
-they are registered and repeated in the summary, a message-index record per channel after each
-chunk (what ``scan.py`` counts a damaged chunk's losses from), chunk, attachment and metadata
-indexes, statistics, summary offsets, CRCs on chunks, attachments and the summary.
+they are registered and repeated in the summary, chunk, attachment and metadata indexes, statistics,
+summary offsets, CRCs on chunks, attachments and the summary.
+
+No message-index records by default (the MCAP specification makes them optional; readers find the
+messages through the chunk indexes): they are 16 uncompressed bytes a message, an eighth of a
+flight's file, and ``scan.py`` counts a damaged chunk's losses from the statistics and the sequence
+numbers instead. ``message_indexes=True`` writes them after each chunk, as the mcap writer does.
+
+zstd at level 1 with a minimum match of 4 bytes: on a flight's chunks 2 % smaller than level 3's
+default (a double's bytes repeat in runs of 4 more often than of 5) and faster
+(docs/recording.md, how large a recording is).
 """
 import struct
 import zlib
@@ -23,17 +31,28 @@ MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE = struct.Struct("<BQHIQQ")   # opcode, record length, channel, sequence, log time, publish time
 _MESSAGE_FIXED = 2 + 4 + 8 + 8
 _INDEX_HEAD = struct.Struct("<BQHI")  # opcode, record length, channel, byte length of the entries
-ZSTD_LEVEL = 3
+ZSTD_PARAMS = {"level": 1, "min_match": 4}
+
+
+def compressor(zstd_level=None):
+    """The chunks' zstd compressor: aresim's parameters, or plain ``zstd_level``."""
+    if zstd_level is not None:
+        return zstandard.ZstdCompressor(level=zstd_level)
+    p = dict(ZSTD_PARAMS)
+    return zstandard.ZstdCompressor(compression_params=zstandard.ZstdCompressionParameters.from_level(
+        p.pop("level"), **p))
 
 
 class McapWriter:
     """Write an MCAP file to the binary stream ``out`` (chunked, zstd). ``chunk_size``: uncompressed
-    bytes after which a chunk is closed."""
+    bytes after which a chunk is closed; ``zstd_level``: a plain zstd level instead of aresim's
+    parameters; ``message_indexes``: write the optional message-index records."""
 
-    def __init__(self, out, chunk_size=1 << 20, zstd_level=ZSTD_LEVEL):
+    def __init__(self, out, chunk_size=1 << 20, zstd_level=None, message_indexes=False):
         self._out = out
         self._chunk_size = int(chunk_size)
-        self._zstd = zstandard.ZstdCompressor(level=zstd_level)
+        self._zstd = compressor(zstd_level)
+        self._message_indexes = bool(message_indexes)
         self._pos = 0
         self._buf = bytearray()     # records of the chunk in progress
         self._index = {}            # channel id -> [log time, offset, log time, offset, ...] of that chunk
@@ -120,9 +139,11 @@ class McapWriter:
         index_start = self._pos
         st = self._stats
         for cid, idx in self._index.items():
-            offsets[cid] = self._pos
             n = len(idx)
-            self._emit(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + 8 * n, cid, 8 * n) + struct.pack(f"<{n}Q", *idx))
+            if self._message_indexes:
+                offsets[cid] = self._pos
+                self._emit(_INDEX_HEAD.pack(Opcode.MESSAGE_INDEX, 2 + 4 + 8 * n, cid, 8 * n)
+                           + struct.pack(f"<{n}Q", *idx))
             self._counts[cid] += n // 2
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=t0, message_end_time=t1, chunk_start_offset=start, chunk_length=length,

@@ -1,4 +1,5 @@
-"""Figures 3-20 of the paper drawn from a recording (same quantities, units and axes)."""
+"""Figures 3-20 of the paper drawn from a recording (same quantities, units and axes): the plant state
+from ``ares/vehicle/state`` (100 Hz), the flight condition from ``ares/vehicle/condition`` (10 Hz)."""
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +36,7 @@ def _single(plt, t, y, ylabel, xlabel="Time (sec)"):
 
 
 @fig(3, "Vehicle position in ECI")
-def _f3(plt, s, g, c):
+def _f3(plt, s, fc, g, c):
     f = plt.figure(figsize=(7, 6))
     ax = f.add_subplot(projection="3d")
     r = s["r_eci_ft"]
@@ -47,45 +48,45 @@ def _f3(plt, s, g, c):
 
 
 @fig(4, "Relative velocity")
-def _f4(plt, s, g, c):
-    return _single(plt, s["t_s"], s["v_rel_ft_s"], "Relative Velocity (ft/sec)")
+def _f4(plt, s, fc, g, c):
+    return _single(plt, fc["t_s"], fc["v_rel_ft_s"], "Relative Velocity (ft/sec)")
 
 
 @fig(5, "Altitude")
-def _f5(plt, s, g, c):
-    return _single(plt, s["t_s"], s["altitude_ft"], "Altitude (ft)")
+def _f5(plt, s, fc, g, c):
+    return _single(plt, fc["t_s"], fc["altitude_ft"], "Altitude (ft)")
 
 
 @fig(6, "Mach number")
-def _f6(plt, s, g, c):
-    return _single(plt, s["t_s"], s["mach"], "Mach Number")
+def _f6(plt, s, fc, g, c):
+    return _single(plt, fc["t_s"], fc["mach"], "Mach Number")
 
 
 @fig(7, "Dynamic pressure")
-def _f7(plt, s, g, c):
-    return _single(plt, s["t_s"], s["qbar_psf"], "Dynamic Pressure (psf)")
+def _f7(plt, s, fc, g, c):
+    return _single(plt, fc["t_s"], fc["qbar_psf"], "Dynamic Pressure (psf)")
 
 
 @fig(8, "Total weight")
-def _f8(plt, s, g, c):
-    return _single(plt, s["t_s"], s["weight_lbf"], "Rocket Weight (lb)")
+def _f8(plt, s, fc, g, c):
+    return _single(plt, fc["t_s"], fc["weight_lbf"], "Rocket Weight (lb)")
 
 
 @fig(9, "Total thrust")
-def _f9(plt, s, g, c):
-    return _single(plt, s["t_s"], s["thrust_lbf"], "Thrust (lb)")
+def _f9(plt, s, fc, g, c):
+    return _single(plt, fc["t_s"], fc["thrust_lbf"], "Thrust (lb)")
 
 
 @fig(10, "Base force versus altitude")
-def _f10(plt, s, g, c):
-    return _single(plt, s["altitude_ft"] * 0.3048, s["base_force_lbf"], "Base Force (lb)", "Altitude (m)")
+def _f10(plt, s, fc, g, c):
+    return _single(plt, fc["altitude_ft"] * 0.3048, fc["base_force_lbf"], "Base Force (lb)", "Altitude (m)")
 
 
 @fig(11, "Centre of pressure and centre of gravity from the top")
-def _f11(plt, s, g, c):
+def _f11(plt, s, fc, g, c):
     f, ax = plt.subplots(figsize=(7, 4))
-    ax.plot(s["t_s"], -s["cg_ft"][:, 0], label="cx")
-    ax.plot(s["t_s"], -s["x_cp_ft"], label="cp")
+    ax.plot(fc["t_s"], -fc["cg_ft"][:, 0], label="cx")
+    ax.plot(fc["t_s"], -fc["x_cp_ft"], label="cp")
     ax.set_ylabel("Location (ft, from the top, aft negative)")
     ax.set_xlabel("Time (sec)")
     ax.legend()
@@ -94,57 +95,57 @@ def _f11(plt, s, g, c):
 
 
 @fig(12, "Wind velocity in body axes")
-def _f12(plt, s, g, c):
-    w = s["wind_b_ft_s"]
-    return _stack(plt, s["t_s"], [w[:, 0], w[:, 1], w[:, 2]], ["Vw.xb (ft/sec)", "Vw.yb (ft/sec)", "Vw.zb (ft/sec)"])
+def _f12(plt, s, fc, g, c):
+    w = fc["wind_b_ft_s"]
+    return _stack(plt, fc["t_s"], [w[:, 0], w[:, 1], w[:, 2]], ["Vw.xb (ft/sec)", "Vw.yb (ft/sec)", "Vw.zb (ft/sec)"])
 
 
 @fig(13, "Commanded quaternions")
-def _f13(plt, s, g, c):
+def _f13(plt, s, fc, g, c):
     q = g["q_cmd"]
     return _stack(plt, g["t_s"], [q[:, 0], q[:, 1], q[:, 2]], ["q1c", "q2c", "q3c"])
 
 
 @fig(14, "Body angular rates")
-def _f14(plt, s, g, c):
+def _f14(plt, s, fc, g, c):
     w = s["omega_b_rad_s"]
     return _stack(plt, s["t_s"], [w[:, 0], w[:, 1], w[:, 2]], ["p (rad/sec)", "q (rad/sec)", "r (rad/sec)"])
 
 
 @fig(15, "Euler angles (1-2-3, w.r.t. ECI)")
-def _f15(plt, s, g, c):
-    e = s["euler_deg"]
-    return _stack(plt, s["t_s"], [e[:, 0], e[:, 1], e[:, 2]], ["phi (deg)", "theta (deg)", "psi (deg)"])
+def _f15(plt, s, fc, g, c):
+    e = fc["euler_deg"]
+    return _stack(plt, fc["t_s"], [e[:, 0], e[:, 1], e[:, 2]], ["phi (deg)", "theta (deg)", "psi (deg)"])
 
 
 @fig(16, "Attitude-error quaternions")
-def _f16(plt, s, g, c):
+def _f16(plt, s, fc, g, c):
     q = c["q_err"]
     return _stack(plt, c["t_s"], [q[:, 0], q[:, 1], q[:, 2]], ["q1e", "q2e", "q3e"])
 
 
 @fig(17, "Flexible modes")
-def _f17(plt, s, g, c):
+def _f17(plt, s, fc, g, c):
     e = s["eta"]
     return _stack(plt, s["t_s"], [e[:, 0], e[:, 1], e[:, 2]], ["eta1 (inch)", "eta2 (inch)", "eta3 (inch)"])
 
 
 @fig(18, "Angle of attack and sideslip")
-def _f18(plt, s, g, c):
-    return _stack(plt, s["t_s"], [np.degrees(s["alpha_rad"]), np.degrees(s["beta_rad"])],
+def _f18(plt, s, fc, g, c):
+    return _stack(plt, fc["t_s"], [np.degrees(fc["alpha_rad"]), np.degrees(fc["beta_rad"])],
                   ["Angle of Attack (deg)", "Angle of Sideslip (deg)"])
 
 
 @fig(19, "Gimbal angles")
-def _f19(plt, s, g, c):
+def _f19(plt, s, fc, g, c):
     return _stack(plt, s["t_s"], [np.degrees(s["delta_y_achieved_rad"]), np.degrees(s["delta_z_achieved_rad"])],
                   ["Pitch Gimbal Angle (deg)", "Yaw Gimbal Angle (deg)"], "Time (s)")
 
 
 @fig(20, "Moments of inertia about the cg")
-def _f20(plt, s, g, c):
-    i = s["inertia_slugft2"]
-    return _stack(plt, s["t_s"], [i[:, 0], i[:, 1], i[:, 2]], ["Ixx (slug-ft2)", "Iyy (slug-ft2)", "Izz (slug-ft2)"])
+def _f20(plt, s, fc, g, c):
+    i = fc["inertia_slugft2"]
+    return _stack(plt, fc["t_s"], [i[:, 0], i[:, 1], i[:, 2]], ["Ixx (slug-ft2)", "Iyy (slug-ft2)", "Izz (slug-ft2)"])
 
 
 def plot_recording(path, out_dir, report=None, before_drawing=None):
@@ -159,15 +160,16 @@ def plot_recording(path, out_dir, report=None, before_drawing=None):
     data = read_topics(path, report=report)
     if before_drawing is not None:
         before_drawing()
-    missing = [k for k in ("ares/vehicle/state", "ares/guidance/command", "ares/control/command") if k not in data]
+    need = ("ares/vehicle/state", "ares/vehicle/condition", "ares/guidance/command", "ares/control/command")
+    missing = [k for k in need if k not in data]
     if missing:
         raise ValueError(f"{path}: recording lacks topic(s) {', '.join(missing)}")
-    s, g, c = data["ares/vehicle/state"], data["ares/guidance/command"], data["ares/control/command"]
+    s, fc, g, c = (data[k] for k in need)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = []
     for num, (title, fn) in sorted(FIGS.items()):
-        f = fn(plt, s, g, c)
+        f = fn(plt, s, fc, g, c)
         f.suptitle(f"Figure {num}. {title}")
         f.tight_layout()
         p = out / f"fig{num:02d}.png"

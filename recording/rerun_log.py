@@ -20,7 +20,8 @@ max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<nod
 (``fault_lane``): each fault injected into the run, each loss the recorder counted, and a node's
 first overruns or rejected messages, where it begins.
 
-Each topic is logged at most ``hz`` times per second of sim time (30 by default); geometry at
+Each topic is logged at most ``hz`` times per second of sim time (30 by default; the flight
+condition, the aero, trajectory and mass series, at its own 10 Hz); geometry at
 ``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. The blueprint is ``rerun_blueprint``'s.
 
 Rerun's analytics are switched off (``rerun analytics disable``) before any Rerun code runs.
@@ -43,7 +44,7 @@ import numpy as np
 from .fault_lane import FaultLane, recorded_gaps, recorded_plan
 from .flight_events import FlightEvents
 from .rerun_blueprint import default_blueprint
-from .site_frame import SiteFrame
+from .site_frame import SiteFrame, geodetic
 from .rerun_series import INDEX as SERIES_INDEX
 from .rerun_series import NAMES as SERIES_NAMES
 from .rerun_series import FAULT_SERIES, SERIES
@@ -288,7 +289,8 @@ class RerunLogger:
     ``calls`` counts the log calls (entity updates) and ``stats`` them per entity, so that the
     amount logged per second of sim time can be measured."""
 
-    TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
+    TOPICS = frozenset(("ares/vehicle/state", "ares/vehicle/condition", "ares/guidance/command",
+                        "ares/control/command"))
 
     def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=(), series_hz=None):
         self.rec = rec
@@ -312,6 +314,7 @@ class RerunLogger:
         self._bent = None
         self._track, self._ground = [], []
         self._centre_depth = None
+        self._thrust_lbf = 0.0       # of the last flight condition
         self._events = FlightEvents()
         self._faults = FaultLane(faults, gaps)
         self.row = np.full(len(SERIES_NAMES), np.nan)
@@ -325,10 +328,11 @@ class RerunLogger:
 
     def wants(self, topic, t_s):
         """Whether a message of this topic at sim time t_s is due (the per-topic rate limit).
-        Guidance messages (phase changes) and node status (faults) are always wanted."""
+        Guidance messages (phase changes), flight conditions (10 Hz: the events are found in them) and
+        node status (faults) are always wanted."""
         if self.rec is None or not self.handles(topic):
             return False
-        if topic == "ares/guidance/command" or status_topic(topic) or self.period == 0.0:
+        if topic in ("ares/guidance/command", "ares/vehicle/condition") or status_topic(topic) or self.period == 0.0:
             return True
         slot = math.floor(t_s / self.period + 1e-6)
         last = self._last.get(topic)
@@ -426,6 +430,10 @@ class RerunLogger:
             if self._t_control is not None and t - self._t_control < CONTROL_GAP_S:
                 self.logged += 1
                 return  # the row goes out with the control command of the same frame, which follows
+        elif topic == "ares/vehicle/condition":
+            self._condition(m)  # its values go out with the next row, as the guidance phase
+            self.logged += 1
+            return
         elif topic == "ares/guidance/command":
             self._guidance(m)  # its phase goes out with the next row: the lane moves at most a frame late
             self.logged += 1
@@ -448,9 +456,10 @@ class RerunLogger:
         rr, log, put = self._rr, self._log, self._set
         t = float(m["t_s"])
         if self._site is None:
-            self._site = SiteFrame(self._num["omega_e_rad_s"], m["latitude_deg"], m["r_eci_ft"])
-            self._centre_depth = self._num["re_ft"] + m["altitude_ft"]
-            epos, etri = earth_patch(self._num["re_ft"], m["altitude_ft"])
+            self._site = SiteFrame.at(self._num, m["r_eci_ft"])
+            h0 = self._altitude_ft(m)
+            self._centre_depth = self._num["re_ft"] + h0
+            epos, etri = earth_patch(self._num["re_ft"], h0)
             log("/world/earth", rr.Mesh3D(vertex_positions=epos, triangle_indices=etri,
                                           albedo_factor=(70, 110, 70, 200)), static=True)
         p, q = self._site.pose(t, m["r_eci_ft"], m["q_bi"])
@@ -467,23 +476,12 @@ class RerunLogger:
         slope = self._bent.iu_slope(m["eta"])
         put("IU slope about y [deg]", math.degrees(slope[1]))
         put("IU slope about z [deg]", math.degrees(slope[2]))
-        put("altitude [kft]", m["altitude_ft"] / 1000.0)
         put("downrange [kft]", math.hypot(p[0], p[1]) / 1000.0)
-        put("Mach [-]", m["mach"])
-        put("qbar [psf]", m["qbar_psf"])
-        put("alpha [deg]", math.degrees(m["alpha_rad"]))
-        put("beta [deg]", math.degrees(m["beta_rad"]))
-        put("weight [klbf]", m["weight_lbf"] / 1000.0)
-        put("thrust [klbf]", m["thrust_lbf"] / 1000.0)
-        for name, te, text in self._events.update(m):
-            self._time(te)
-            log(f"/events/{name}", rr.TextLog(text, level="INFO"))
-            self._time(t)
         if self._due("geometry", t, GEOMETRY_HZ):
             self._geometry(m, slope)
         if self._due("track", t, TRACK_HZ):
             self._track.append(p)
-            self._ground.append(ground_point(p, m["altitude_ft"], self._centre_depth))
+            self._ground.append(ground_point(p, self._altitude_ft(m), self._centre_depth))
             log("/world/trajectory", rr.LineStrips3D(
                 [np.asarray(self._track, np.float32), np.asarray(self._ground, np.float32),
                  np.asarray([p, (p[0], p[1], p[2] + 1.0)], np.float32)],
@@ -500,7 +498,7 @@ class RerunLogger:
         nozzle, axis = nozzle_strips(xg, k * dy, k * dz)
         _, cmd_axis = nozzle_strips(xg, k * self._cmd[0], k * self._cmd[1])
         exit_ = axis[1]
-        length = m["thrust_lbf"] * THRUST_FT_PER_LBF
+        length = self._thrust_lbf * THRUST_FT_PER_LBF
         thrust_dir = thrust_direction(k * dy, k * dz)
         o, v = self._bent.iu_arrow(m["eta"])
         cmd_ext = cmd_axis[1] + (cmd_axis[1] - cmd_axis[0]) * 0.6
@@ -509,7 +507,7 @@ class RerunLogger:
         colors = [(255, 200, 0), (255, 60, 200), (255, 110, 30), (90, 90, 100), GHOST_RGBA]
         radii = [0.8, 0.7, 1.4, 0.5, 0.7]
         labels = ["", f"IU slope {math.degrees(slope[1]):+.3f}/{math.degrees(slope[2]):+.3f} deg",
-                  f"thrust {m['thrust_lbf'] / 1e6:.2f} Mlbf, gimbal {math.degrees(dy):+.2f}/{math.degrees(dz):+.2f} deg",
+                  f"thrust {self._thrust_lbf / 1e6:.2f} Mlbf, gimbal {math.degrees(dy):+.2f}/{math.degrees(dz):+.2f} deg",
                   "", "commanded"]
         strips += nozzle
         colors += [(80, 80, 90)] * len(nozzle)
@@ -524,6 +522,25 @@ class RerunLogger:
             labels += ["commanded attitude"] + [""] * (len(ghost) - 1)
         self._log("/world/vehicle/bent_body_nozzle_thrust", rr.LineStrips3D([np.asarray(s, np.float32) for s in strips], colors=colors,
                                                          radii=radii, labels=labels))
+
+    def _altitude_ft(self, m):
+        """The geodetic altitude of a state's position (the condition's, at its 10 Hz, lags the state)."""
+        return geodetic(self._num["re_ft"], self._num["flattening"], m["r_eci_ft"])[1]
+
+    def _condition(self, m):
+        rr, t, put = self._rr, float(m["t_s"]), self._set
+        put("altitude [kft]", m["altitude_ft"] / 1000.0)
+        put("Mach [-]", m["mach"])
+        put("qbar [psf]", m["qbar_psf"])
+        put("alpha [deg]", math.degrees(m["alpha_rad"]))
+        put("beta [deg]", math.degrees(m["beta_rad"]))
+        put("weight [klbf]", m["weight_lbf"] / 1000.0)
+        put("thrust [klbf]", m["thrust_lbf"] / 1000.0)
+        self._thrust_lbf = m["thrust_lbf"]
+        for name, te, text in self._events.update(m):
+            self._time(te)
+            self._log(f"/events/{name}", rr.TextLog(text, level="INFO"))
+            self._time(t)
 
     def _guidance(self, m):
         rr, t = self._rr, float(m["t_s"])

@@ -5,8 +5,10 @@ loses everything after one flipped byte; nothing in the ecosystem reads on from 
 walker. It frames each record itself (opcode, 64-bit length), parses it with the mcap package's own
 record classes, checks every chunk against its CRC, and after damage resynchronises on the next
 record that frames, parses and is followed by another that frames. A chunk that fails is skipped
-whole (its messages cannot be trusted); the message-index records that follow it say how many
-messages, and of which channel, were lost with it.
+whole (its messages cannot be trusted). How many messages, and of which channel, were lost with it:
+the summary's statistics less what was read, in a complete file; else the gap in each channel's
+sequence numbers across the skip (every aresim publisher numbers its messages one by one); in a
+file written with message indexes, the index records that follow the skipped chunk.
 
 ``scan(path)`` yields the records of the data section in file order, chunks opened (Schema, Channel,
 Message, Metadata, Attachment), after the schemas and channels that a complete file repeats in its
@@ -22,7 +24,7 @@ from io import BytesIO
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.records import (Attachment, Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex,
-                          Metadata, Schema)
+                          Metadata, Schema, Statistics)
 
 MAGIC = b"\x89MCAP0\r\n"
 _FRAME = struct.Struct("<BQ")
@@ -59,8 +61,10 @@ class ScanReport:
     chunks: int = 0
     bad_chunks: int = 0
     damaged: list = field(default_factory=list)  # (offset, bytes) of every region skipped
-    lost: int = 0                                 # messages of skipped chunks, from their indexes
+    lost: int = 0                                 # messages of skipped chunks and regions
     lost_per_channel: dict = field(default_factory=dict)
+    lost_exact: bool = False                      # counted from the summary's statistics
+    orphans_per_channel: dict = field(default_factory=dict)
     truncated_at: int | None = None               # offset where the data section stops, if it is cut
     data_end: bool = False                        # the writer finished the data section
     orphans: int = 0                              # messages whose channel record is not in the file
@@ -83,10 +87,11 @@ class ScanReport:
                          f"({sum(b for _, b in self.damaged):,} bytes) skipped")
         if self.lost:
             per = ", ".join(f"{self.topics.get(c, f'channel {c}')} {k}" for c, k in sorted(self.lost_per_channel.items()))
-            # an unframed region may have taken message indexes with it: then the count is a floor
-            parts.append(f"{'at least ' if self.damaged else ''}{self.lost:,} messages lost ({per})")
+            # without the statistics, a channel with no message after the skip is not counted: a floor
+            floor = not self.lost_exact and (self.damaged or self.bad_chunks)
+            parts.append(f"{'at least ' if floor else ''}{self.lost:,} messages lost ({per})")
         elif self.damaged:
-            parts.append("the number of messages lost is unknown (their indexes are gone too)")
+            parts.append("the number of messages lost is unknown")
         if self.orphans:
             parts.append(f"{self.orphans:,} messages of undeclared channels dropped")
         if self.truncated_at is not None and self.truncated_at >= self.size_bytes:
@@ -211,9 +216,13 @@ def scan(path, report=None):
     try:
         if buf[:8] != MAGIC:
             raise NotMcap(f"{path} is not an MCAP file (bad magic)")
+        stats = None
         for rec in _summary_declarations(buf, size):
-            yield from _take(rec, report)
-        yield from _walk(buf, size, report)
+            if isinstance(rec, Statistics):
+                stats = rec
+            else:
+                yield from _take(rec, report)
+        yield from _count_losses(_walk(buf, size, report), report, stats)
     finally:
         buf.close()
 
@@ -235,10 +244,63 @@ def _summary_declarations(buf, n):
         got = _parse(buf, pos, fpos)
         if got is None:
             break
-        (op, rec), pos = got
+        (op, rec), end = got
         if op in (Opcode.SCHEMA, Opcode.CHANNEL):
             out.append(rec)
+        elif op == Opcode.STATISTICS:
+            try:
+                out.append(Statistics.read(ReadDataStream(BytesIO(buf[pos + 9:end]))))
+            except Exception:  # noqa: BLE001  a damaged record: the losses are counted another way
+                pass
+        pos = end
     return out
+
+
+class _Skip:
+    """Marks a skipped chunk or region in the walk's stream of records (never yielded by ``scan``)."""
+
+
+_SKIP = _Skip()
+
+
+def _count_losses(records, report, stats):
+    """Pass the walk's records through, counting the messages the skips took (``report.lost``)."""
+    indexed = {}         # channel -> lost, from message-index records after skipped chunks
+    by_seq = {}          # channel -> lost, from the sequence gaps across skips
+    read = {}            # channel -> messages read
+    last = {}            # channel -> sequence of the last message read
+    pending = {}         # channel -> sequence of its last message before a skip not yet closed
+    skipped = False
+    for rec in records:
+        if rec is _SKIP:
+            skipped = True
+            pending.update((c, q) for c, q in last.items() if c not in pending)
+            continue
+        if isinstance(rec, MessageIndex):
+            indexed[rec.channel_id] = indexed.get(rec.channel_id, 0) + len(rec.records)
+            continue
+        if isinstance(rec, Message):
+            c = rec.channel_id
+            read[c] = read.get(c, 0) + 1
+            before = pending.pop(c, None)
+            if before is not None and rec.sequence > before + 1:
+                by_seq[c] = by_seq.get(c, 0) + rec.sequence - before - 1
+            last[c] = rec.sequence
+        yield rec
+    if not skipped and report.truncated_at is None:
+        return
+    lost = None
+    if stats is not None and report.truncated_at is None:
+        gone = {c: n - read.get(c, 0) - report.orphans_per_channel.get(c, 0)
+                for c, n in stats.channel_message_counts.items()}
+        lost = {c: k for c, k in gone.items() if k > 0}
+        report.lost_exact = True
+    elif indexed:
+        lost = indexed
+    else:
+        lost = by_seq
+    report.lost_per_channel = lost
+    report.lost = sum(lost.values())
 
 
 def _walk(buf, n, report):
@@ -251,6 +313,7 @@ def _walk(buf, n, report):
             if inner is None:
                 report.bad_chunks += 1
                 lost_after = True
+                yield _SKIP
                 pos = got[1]
                 continue
         elif got is None or (got[1] < n and not _frames(buf, got[1], n) and got[0][0] != Opcode.FOOTER):
@@ -261,6 +324,7 @@ def _walk(buf, n, report):
                 return
             report.damaged.append((pos, j - pos))
             lost_after = True
+            yield _SKIP
             pos = j
             continue
         (op, rec), end = got
@@ -272,9 +336,7 @@ def _walk(buf, n, report):
                 yield from _take(r, report)
         elif op == Opcode.MESSAGE_INDEX:
             if lost_after:
-                k = len(rec.records)
-                report.lost += k
-                report.lost_per_channel[rec.channel_id] = report.lost_per_channel.get(rec.channel_id, 0) + k
+                yield rec
         elif op == Opcode.DATA_END:
             report.data_end = True
             return
@@ -292,6 +354,7 @@ def _take(rec, report):
     if isinstance(rec, Message):
         if rec.channel_id not in report.topics:
             report.orphans += 1
+            report.orphans_per_channel[rec.channel_id] = report.orphans_per_channel.get(rec.channel_id, 0) + 1
             return
         report.messages += 1
     elif isinstance(rec, Schema):

@@ -52,6 +52,44 @@ def quat_xyzw(m):
 
 
 
+def geodetic(re_ft, flattening, r_eci_ft):
+    """(geodetic latitude deg, altitude ft) of an ECI position above the ellipsoid: the closed form of
+    ``aresim.models.earth.geodetic_xyz`` (neither depends on the Earth's turn), in plain floats, so
+    that the tools that draw frames need no compiled model."""
+    a, f = float(re_ft), float(flattening)
+    x, y, z = (float(v) for v in r_eci_ft)
+    rho = math.sqrt(x * x + y * y)
+    try:
+        return _heikkinen(a, f, rho, z)
+    except (ValueError, ZeroDivisionError):  # deep inside the Earth (a made-up state): the geocentric values
+        return math.degrees(math.atan2(z, rho)), math.sqrt(rho * rho + z * z) - a
+
+
+def _heikkinen(a, f, rho, z):
+    if f == 0.0:
+        return math.degrees(math.atan2(z, rho)), math.sqrt(rho * rho + z * z) - a
+    b = a * (1.0 - f)
+    e2 = 1.0 - (b * b) / (a * a)
+    ep2 = (a * a) / (b * b) - 1.0
+    if rho < 1e-6:
+        return (90.0 if z >= 0.0 else -90.0), abs(z) - b
+    ff = 54.0 * b * b * z * z
+    g = rho * rho + (1.0 - e2) * z * z - e2 * (a * a - b * b)
+    if g <= 0.0:
+        raise ValueError("inside the ellipsoid's evolute")
+    c = e2 * e2 * ff * rho * rho / (g * g * g)
+    s = (1.0 + c + math.sqrt(c * c + 2.0 * c)) ** (1.0 / 3.0)
+    k = s + 1.0 + 1.0 / s
+    p = ff / (3.0 * k * k * g * g)
+    qq = math.sqrt(1.0 + 2.0 * e2 * e2 * p)
+    r0 = -(p * e2 * rho) / (1.0 + qq) + math.sqrt(
+        max(0.0, 0.5 * a * a * (1.0 + 1.0 / qq) - p * (1.0 - e2) * z * z / (qq * (1.0 + qq)) - 0.5 * p * rho * rho))
+    uu = math.sqrt((rho - e2 * r0) ** 2 + z * z)
+    vv = math.sqrt((rho - e2 * r0) ** 2 + (1.0 - e2) * z * z)
+    z0 = b * b * z / (a * vv)
+    return math.degrees(math.atan2(z + ep2 * z0, rho)), uu * (1.0 - b * b / (a * vv))
+
+
 def _qmul(a, b):
     """Hamilton product of scalar-last quaternions (x, y, z, w): R(a) R(b) = R(a * b)."""
     ax, ay, az, aw = a
@@ -80,6 +118,13 @@ class SiteFrame:
                       (math.cos(la) * math.cos(ra), math.cos(la) * math.sin(ra), math.sin(la)))
         self.p0 = tuple(sum(c * v for c, v in zip(row, r0)) for row in self.c_li0)
         self.q0 = tuple(float(v) for v in quat_xyzw(np.array(self.c_li0)))
+
+    @classmethod
+    def at(cls, earth, r0_eci_ft):
+        """The site at the first position ``r0_eci_ft``; ``earth``: the vehicle file's
+        ``omega_e_rad_s``, ``re_ft`` and ``flattening`` (a mapping, as ``vehicle_scene.vehicle_numbers``)."""
+        lat, _alt = geodetic(earth["re_ft"], earth["flattening"], r0_eci_ft)
+        return cls(earth["omega_e_rad_s"], lat, r0_eci_ft)
 
     def pose(self, t_s, r_eci_ft, q_bi):
         """(position in the site frame [ft], quaternion (x, y, z, w) of C^{L/B}) at sim time t_s."""

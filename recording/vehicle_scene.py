@@ -194,11 +194,12 @@ def vehicle_drawing(vehicle_toml=None):
 
 
 def vehicle_numbers(vehicle_toml=None):
-    """The constants the scene draws with, from the vehicle file: Earth rate and radius, gimbal
-    station and limit."""
+    """The constants the scene draws with, from the vehicle file: Earth rate, radius and flattening,
+    gimbal station and limit."""
     def pick(doc):
         return {"omega_e_rad_s": float(doc["earth"]["omega_e_rad_s"]["value"]),
                 "re_ft": float(doc["earth"]["re_ft"]["value"]),
+                "flattening": float(doc["earth"]["flattening"]["value"]),
                 "gimbal_station_ft": float(doc["propulsion"]["gimbal_station_ft"]["value"]),
                 "gimbal_limit_rad": math.radians(float(doc["propulsion"]["gimbal_limit_deg"]["value"]))}
     return _vehicle_values(vehicle_toml, pick)

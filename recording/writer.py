@@ -26,7 +26,7 @@ class McapRecorder:
     """Append encoded messages to an MCAP file, registering schemas and channels on first use."""
 
     def __init__(self, path, metadata=None, attachments=(), chunk_size=1 << 20, flush_new_channels=False,
-                 omega_e_rad_s=None):
+                 earth=None):
         self._f = open(path, "wb")
         self._flush_new_channels = flush_new_channels
         self._w = McapWriter(self._f, chunk_size=chunk_size)
@@ -35,8 +35,9 @@ class McapRecorder:
         self._channels = {}
         self.count = {}
         self._site = None
-        if omega_e_rad_s is not None:  # every vehicle state also as foxglove.FrameTransform (foxglove.py)
-            self._site = foxglove.SiteTransform(omega_e_rad_s)
+        self._tf_seq = 0  # the transforms' own sequence: one by one, as every channel's (scan.py counts losses by it)
+        if earth is not None:  # the vehicle states also as foxglove.FrameTransform, at its rate (foxglove.py)
+            self._site = foxglove.SiteTransform(earth)
         if metadata:
             self._w.add_metadata("aresim.run", {k: (v if isinstance(v, str) else json.dumps(v)) for k, v in metadata.items()})
         for name, data in attachments:
@@ -64,7 +65,7 @@ class McapRecorder:
 
     def write(self, key, payload, log_time_ns, publish_time_ns, sequence=0, state=None):
         """Append a message. ``state``: the decoded vehicle state (dict or protobuf), for its transform
-        (written when the recorder was given the Earth's rate of the run)."""
+        (written when the recorder was given the run's Earth and the transform is due)."""
         ch = self._channels.get(key)
         new = ch is None
         if new:
@@ -72,19 +73,21 @@ class McapRecorder:
         self._w.add_message(ch, int(log_time_ns), payload if type(payload) is bytes else bytes(payload),
                             int(publish_time_ns), int(sequence) & 0xFFFFFFFF)
         self.count[key] += 1
-        if state is not None and self._site is not None:
-            self._write_transform(log_time_ns, publish_time_ns, sequence, state)
+        if state is not None and self._site is not None and self._site.due(
+                state["t_s"] if type(state) is dict else state.t_s):
+            self._write_transform(log_time_ns, publish_time_ns, state)
         if new and self._flush_new_channels:
             # A channel's first chunk carries its schema and channel records: put it on disk at once,
             # so that a file cut short by a crash still declares every channel it holds messages of.
             self.flush()
 
-    def _write_transform(self, log_time_ns, publish_time_ns, sequence, state):
+    def _write_transform(self, log_time_ns, publish_time_ns, state):
         ch = self._channels.get(foxglove.TOPIC)
         if ch is None:
             ch = self.register(foxglove.TOPIC, foxglove.SCHEMA, foxglove.schema_bytes())
         self._w.add_message(ch, int(log_time_ns), self._site.payload(publish_time_ns, state),
-                            int(publish_time_ns), int(sequence) & 0xFFFFFFFF)
+                            int(publish_time_ns), self._tf_seq & 0xFFFFFFFF)
+        self._tf_seq += 1
         self.count[foxglove.TOPIC] += 1
 
     def add_metadata(self, name, data):

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from google.protobuf import descriptor_pb2
 
-from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, IMU, STATUS, VEHICLE_STATE, MessageError, check,
+from aresim.messages.types import (ALL, CONTROL_COMMAND, HEADER_NAMES, IMU, STATUS, VEHICLE_CONDITION, VEHICLE_STATE,
+                                   MessageError, check,
                                    decode, encode, file_descriptor_set, parse)
 
 TYPES = ALL + (STATUS,)
@@ -41,7 +42,10 @@ def test_fields_carry_units_and_lengths_from_the_proto():
     assert (f["r_eci_ft"].kind, f["r_eci_ft"].unit, f["r_eci_ft"].count) == ("f64[3]", "ft", 3)
     assert (f["q_bi"].count, f["eta"].unit, f["stamp_ns"].kind) == (4, "in", "i64")
     assert "scalar last" in f["q_bi"].doc
-    assert len(VEHICLE_STATE.fields) == 30 and VEHICLE_STATE.name == "aresim.VehicleState"
+    assert len(VEHICLE_STATE.fields) == 12 and VEHICLE_STATE.name == "aresim.VehicleState"
+    c = {x.name: x for x in VEHICLE_CONDITION.fields}
+    assert len(c) == 22 and (c["qbar_psf"].unit, c["inertia_slugft2"].count) == ("lbf/ft^2", 6)
+    assert not (set(c) - set(HEADER_NAMES)) & set(f)  # a value travels on one topic only
     names = {x.name for x in CONTROL_COMMAND.fields}
     assert {"delta_y_cmd_rad", "delta_z_cmd_rad", "t_rcs_cmd_ftlbf"} <= names
     assert not names & {x.name for x in VEHICLE_STATE.body}  # a command and an achieved value never share a name
@@ -137,7 +141,7 @@ def _field_by_field(mt, payload):
     return True
 
 
-@pytest.mark.parametrize("mt", [VEHICLE_STATE, IMU], ids=lambda m: m.name)
+@pytest.mark.parametrize("mt", [VEHICLE_STATE, VEHICLE_CONDITION, IMU], ids=lambda m: m.name)
 def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
     """parse reads a payload laid out as protobuf writes it straight from its bytes; on payloads cut,
     flipped, grown, spliced and with fields repeated or made non-finite at random, it accepts and
@@ -193,7 +197,7 @@ def test_schema_is_a_file_descriptor_set_with_the_contract():
     names = [f.name for f in fds.file]
     assert names == ["google/protobuf/descriptor.proto", "aresim.proto"]
     messages = {m.name for m in fds.file[1].message_type}
-    assert messages == {"VehicleState", "GuidanceCommand", "Imu", "ControlCommand", "NodeStatus"}
+    assert messages == {"VehicleState", "VehicleCondition", "GuidanceCommand", "Imu", "ControlCommand", "NodeStatus"}
 
 
 def test_payload_size_is_the_doubles_and_little_more():
@@ -201,30 +205,33 @@ def test_payload_size_is_the_doubles_and_little_more():
     n_doubles = sum(f.count or 1 for f in VEHICLE_STATE.fields if f.kind.startswith("f64"))
     # 8 bytes a double; a tag (1-2 bytes) per scalar; tag + length per array; 3 varints of <= 10 bytes
     bound = 8 * n_doubles + 2 * 20 + 3 * 10 + 3 * 11
-    assert n_doubles == 59 and len(encode(VEHICLE_STATE, m)) <= bound
+    assert n_doubles == 28 and len(encode(VEHICLE_STATE, m)) <= bound
 
 
 def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
-    """RowEncoder (aresim run's path) writes the vehicle states and IMU samples of a flight byte for
-    byte as encode does message by message, and refuses a non-finite number naming the field."""
+    """RowEncoder (aresim run's path) writes the vehicle states, conditions and IMU samples of a flight
+    byte for byte as encode does message by message, and refuses a non-finite number naming the field."""
     from aresim.flight import simulate
     from aresim.messages import from_model
     from aresim.messages.types import RowEncoder
     f = simulate(veh, 1.0)
-    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(f.x, f.y))
+    states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(f.x))
+    conditions = RowEncoder(VEHICLE_CONDITION, from_model.vehicle_condition_rows(f.y))
     imus = RowEncoder(IMU, from_model.imu_rows(f.imu))
     for k in range(f.n_frames):
         hdr = from_model.header(f.t_s[k], k, 2 * k, 1_765_000_000_000_000_000 + k)
         assert states.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
-            VEHICLE_STATE, from_model.vehicle_state(hdr, f.x[k], f.y[k]))
+            VEHICLE_STATE, from_model.vehicle_state(hdr, f.x[k]))
+        assert conditions.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
+            VEHICLE_CONDITION, from_model.vehicle_condition(hdr, f.y[k]))
         assert imus.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(IMU, from_model.imu(hdr, f.imu[k]))
     y = f.y.copy()
     y[5, 3] = math.nan
-    rows = from_model.vehicle_state_rows(f.x, y)
-    bad = next(name for name, arr, ix in from_model._VEHICLE_STATE
-               if arr == "y" and (ix == 3 if isinstance(ix, int) else ix.start <= 3 < ix.stop))
-    with pytest.raises(MessageError, match=f"ares/vehicle/state: field '{bad}' "):
-        RowEncoder(VEHICLE_STATE, rows)
+    rows = from_model.vehicle_condition_rows(y)
+    bad = next(name for name, ix in from_model.VEHICLE_CONDITION_FIELDS
+               if (ix == 3 if isinstance(ix, int) else ix.start <= 3 < ix.stop))
+    with pytest.raises(MessageError, match=f"ares/vehicle/condition: field '{bad}' "):
+        RowEncoder(VEHICLE_CONDITION, rows)
     with pytest.raises(MessageError, match="field 't_s' is not finite"):
         states.payload(0, math.inf, 0, 0, 0)
     with pytest.raises(MessageError, match="field 'seq' must be a 64-bit integer"):

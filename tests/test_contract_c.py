@@ -49,7 +49,7 @@ def test_c_decodes_a_recorded_state_and_writes_a_command_python_accepts(program,
     got = dict(line.split(" ", 1) for line in p.stdout.strip().splitlines())
     m = decode(VEHICLE_STATE, recorded_state)
     assert int(got["frame"]) == m["frame"] == 150 and int(got["stamp_ns"]) == m["stamp_ns"]
-    assert float(got["t_s"]) == m["t_s"] and float(got["mach"]) == m["mach"] and float(got["eta1"]) == m["eta"][0]
+    assert float(got["t_s"]) == m["t_s"] and float(got["delta_y"]) == m["delta_y_achieved_rad"] and float(got["eta1"]) == m["eta"][0]
     assert [float(v) for v in got["r_eci_ft"].split()] == m["r_eci_ft"]
     assert [float(v) for v in got["q_bi"].split()] == m["q_bi"]
     assert got["reencoded"] == "identical"
@@ -65,10 +65,10 @@ def test_c_refuses_what_python_refuses(program, recorded_state, tmp_path):
     import math
     m = decode(VEHICLE_STATE, recorded_state)
     pb = VEHICLE_STATE.cls(**m)
-    pb.mach = math.nan
+    pb.delta_y_achieved_rad = math.nan
     nan = pb.SerializeToString()
     pb = VEHICLE_STATE.cls(**m)
-    pb.ClearField("altitude_ft")
+    pb.ClearField("delta_z_achieved_rad")
     missing = pb.SerializeToString()
     pb = VEHICLE_STATE.cls(**m)
     pb.eta.append(1.0)

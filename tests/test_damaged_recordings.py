@@ -101,8 +101,10 @@ def test_a_hole_and_a_cut_are_skipped_and_counted(tmp_path, clean):
     holed.write_bytes(data[:start + 100] + data[start + length + 500:])
     rep = ScanReport()
     got = set(messages_in(holed, rep))
-    assert got < msgs and rep.damaged and 0 < rep.lost <= len(msgs) - len(got), rep
-    assert "unreadable region" in rep.describe() and "at least 74 messages lost" in rep.describe(), rep.describe()
+    # the hole moved the summary away from where the footer says: the losses come from the gaps in the
+    # sequence numbers, a floor (a channel with no message after the hole would not be counted)
+    assert got < msgs and rep.damaged and rep.lost == len(msgs) - len(got) and not rep.lost_exact, rep
+    assert "unreadable region" in rep.describe() and f"at least {rep.lost:,} messages lost" in rep.describe(), rep.describe()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[:chunks[7][0] + 50])
     rep = ScanReport()

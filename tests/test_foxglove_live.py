@@ -118,7 +118,8 @@ def test_lockstep_launch_serves_every_channel_to_a_websocket_client():
     last_log, last_tf = client.got[fx.TOPIC][-1]
     tf = _decoded(fx.TOPIC, last_tf)
     assert (tf.parent_frame_id, tf.child_frame_id) == ("launch_site", "body") and tf.translation.z > 500.0
-    assert last_log == round(t_last * 1e9)  # log time: sim time, as in a recording
+    # log time: sim time, as in a recording; one transform every fourth state (25 Hz)
+    assert last_log % 40_000_000 == 0 and 0 <= round(t_last * 1e9) - last_log < 40_000_000
 
 
 def test_replay_serves_foxglove_on_loopback(flight_mcap):  # noqa: F811
@@ -134,11 +135,12 @@ def test_replay_serves_foxglove_on_loopback(flight_mcap):  # noqa: F811
                             "--no-publish", "--foxglove", str(port), while_running=only_loopback)
     assert f"Foxglove at ws://127.0.0.1:{port}" in err
     n = {t: len(v) for t, v in client.got.items()}
-    # replay sends the data channels: states, imu and control at 100 Hz, guidance at 10 Hz (the client
-    # subscribes a few hundred ms into the 3 s replay), and the transform of every state (the client's
-    # subscriptions take effect one channel after another, so one of the two may start a frame earlier)
-    assert n["ares/vehicle/state"] > 300 and abs(n[fx.TOPIC] - n["ares/vehicle/state"]) <= 1
-    assert n["ares/guidance/command"] > 30 and n["ares/sensors/imu"] > 300 and n["ares/control/command"] > 300
+    # replay sends the data channels: states, imu and control at 100 Hz, conditions and guidance at
+    # 10 Hz (the client subscribes a few hundred ms into the 3 s replay), and the transform of every
+    # fourth state (the client's subscriptions take effect one channel after another, so one of the two
+    # may start a little earlier)
+    assert n["ares/vehicle/state"] > 300 and abs(4 * n[fx.TOPIC] - n["ares/vehicle/state"]) <= 8
+    assert n["ares/guidance/command"] > 30 and n["ares/vehicle/condition"] > 30 and n["ares/sensors/imu"] > 300 and n["ares/control/command"] > 300
     t, payload = client.got["ares/control/command"][-1]
     assert _decoded("ares/control/command", payload)["t_s"] == pytest.approx(t / 1e9)
 

@@ -7,7 +7,7 @@ import pytest
 
 from aresim.checkcases import layout as cl
 from aresim.messages import from_model
-from aresim.messages.types import VEHICLE_STATE
+from aresim.messages.types import VEHICLE_CONDITION, VEHICLE_STATE
 from aresim.models import layout as lo
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,18 +55,20 @@ def test_the_rigid_body_part_is_one_layout_for_both_models():
     assert lo.X_RIGID == slice(0, cl.N_STATE)
 
 
-def test_vehicle_state_message_maps_onto_the_named_ranges():
-    proto = {f.name: f for f in VEHICLE_STATE.body}
+def test_vehicle_state_and_condition_messages_map_onto_the_named_ranges():
+    state = {f.name: f for f in VEHICLE_STATE.body}
+    condition = {f.name: f for f in VEHICLE_CONDITION.body}
     named = dict(lo.STATE_FIELDS)
     published = dict(from_model.VEHICLE_STATE_FIELDS)
-    outputs = dict(from_model.VEHICLE_OUTPUT_FIELDS)
-    # every field after the header comes from a named part of x or y, and nothing else is published
-    assert set(proto) == set(published) | set(outputs)
+    outputs = dict(from_model.VEHICLE_CONDITION_FIELDS)
+    # every field after the header comes from a named part of x (state) or y (condition), and nothing else
+    assert list(state) == list(published) and list(condition) == list(outputs)
     for name, ix in published.items():
         assert named[name] == ix, f"{name} is published from x[{ix}], the layout names it elsewhere"
-    for name, ix in {**published, **outputs}.items():
-        n = len(_indices(ix))
-        assert proto[name].count == (n if isinstance(ix, slice) else 0), (name, proto[name].count, n)
+    for proto, fields in ((state, published), (condition, outputs)):
+        for name, ix in fields.items():
+            n = len(_indices(ix))
+            assert proto[name].count == (n if isinstance(ix, slice) else 0), (name, proto[name].count, n)
     # the output ranges carry the components the outputs name, in order
     for name, ix in outputs.items():
         if isinstance(ix, slice):

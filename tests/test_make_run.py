@@ -9,7 +9,8 @@ import pytest
 from aresim.recording.reader import has_summary, info
 
 ROOT = Path(__file__).resolve().parent.parent
-DATA_TOPICS = ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command")
+DATA_TOPICS = ("ares/vehicle/state", "ares/vehicle/condition", "ares/sensors/imu", "ares/guidance/command",
+               "ares/control/command")
 
 
 @pytest.mark.slow
@@ -24,8 +25,8 @@ def test_make_run_flies_records_and_draws(tmp_path):
     (rrd,) = tmp_path.glob("*.rrd")
     assert has_summary(mcap)
     rec = info(mcap)
-    # 3 s at 100 Hz: states 0..300, 300 sensor samples and commands, guidance at 10 Hz
-    assert [rec["counts"][t] for t in DATA_TOPICS] == [301, 300, 30, 300]
+    # 3 s at 100 Hz: states 0..300, 300 sensor samples and commands, condition (0..300) and guidance at 10 Hz
+    assert [rec["counts"][t] for t in DATA_TOPICS] == [301, 31, 300, 30, 300]
     assert rrd.stat().st_size > 100_000 and rrd.read_bytes()[:4] == b"RRF2"
     figures = list((tmp_path / f"{mcap.stem}-figures").glob("*.png"))
     assert len(figures) >= 15

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from aresim.messages import from_model
-from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_STATE, decode, encode
+from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_CONDITION, VEHICLE_STATE, decode, encode
 from aresim.nodes.common import session_config_dict
 
 
@@ -91,6 +91,7 @@ def test_node_logic_follows_the_in_process_schedule(veh):
         node.configure(duration)
     n = dyn.n
     states = rts["dyn"].pubs[VEHICLE_STATE.key].sent
+    conditions = rts["dyn"].pubs[VEHICLE_CONDITION.key].sent
     imus = rts["sen"].pubs[IMU.key].sent
     guid = rts["gui"].pubs[GUIDANCE_COMMAND.key].sent
     ctrl = rts["con"].pubs[CONTROL_COMMAND.key].sent
@@ -103,12 +104,13 @@ def test_node_logic_follows_the_in_process_schedule(veh):
         sen.sample(k, state_vector(states[k]))
         con.control_frame(k, imus[k], guid[k // veh.guidance_every] if k % veh.guidance_every == 0 else None)
         dyn.publish()
-    res = compare({VEHICLE_STATE.key: states, IMU.key: imus, GUIDANCE_COMMAND.key: guid, CONTROL_COMMAND.key: ctrl},
+    res = compare({VEHICLE_STATE.key: states, VEHICLE_CONDITION.key: conditions, IMU.key: imus, GUIDANCE_COMMAND.key: guid, CONTROL_COMMAND.key: ctrl},
                   reference_messages(veh, simulate(veh, duration)))
     for key, r in res.items():
         assert r["identical"], (key, r)
         assert r["max_abs_diff"] == 0.0
     assert len(states) == n + 1 and len(ctrl) == n and len(guid) == n // veh.guidance_every
+    assert [m["frame"] for m in conditions] == list(range(0, n + 1, 10))
 
 
 # --- launch files --------------------------------------------------------------------------------------

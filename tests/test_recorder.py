@@ -199,8 +199,8 @@ def test_sequence_gaps_are_counted_and_located(tmp_path):
 
 
 def test_no_drops_at_default_rates(tmp_path):
-    """The node set's default rates (100 Hz state, IMU, control; 10 Hz guidance; 1 Hz status of five
-    nodes) for 6 s real time: every message recorded, no gap in any sequence number."""
+    """The node set's default rates (100 Hz state, IMU, control; 10 Hz condition, guidance; 1 Hz status
+    of five nodes) for 6 s real time: every message recorded, no gap in any sequence number."""
     out, report = tmp_path / "rec.mcap", tmp_path / "sent.json"
     port = bench.free_port()
     rec = start_recorder(out, port, "--no-status")
@@ -217,7 +217,13 @@ def test_no_drops_at_default_rates(tmp_path):
     expect = {}
     for topic, seq, _stamp in sent:
         expect.setdefault(topic, []).append(seq)
-    expect["ares/vehicle/transform"] = expect["ares/vehicle/state"]  # one derived transform per state
+    # the derived transforms: one for each state its rate takes, numbered one by one
+    from aresim.messages.types import VEHICLE_STATE
+    from aresim.recording.foxglove import SiteTransform
+    due = SiteTransform({"omega_e_rad_s": 0.0, "re_ft": 1.0, "flattening": 0.0}).due
+    states = [decode(VEHICLE_STATE, m.data) for m in read_messages(out, topics=["ares/vehicle/state"])]
+    expect["ares/vehicle/transform"] = list(range(sum(due(s["t_s"]) for s in states)))
+    assert 0.2 * len(states) <= len(expect["ares/vehicle/transform"]) <= 0.3 * len(states)
     assert got == expect  # every sequence number of every topic, in order
     st = {k: json.loads(v) for k, v in info(out)["metadata"]["aresim.recorder"].items()}
     assert sum(st["missed_by_seq"].values()) == 0

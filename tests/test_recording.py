@@ -21,8 +21,8 @@ def short_recording(tmp_path_factory, veh):
 
 def test_channels_rates_and_schemas(short_recording):
     path, f, counts = short_recording
-    assert counts == {"ares/vehicle/state": 301, "ares/sensors/imu": 300, "ares/guidance/command": 30,
-                      "ares/control/command": 300, "ares/vehicle/transform": 301}
+    assert counts == {"ares/vehicle/state": 301, "ares/vehicle/condition": 31, "ares/sensors/imu": 300,
+                      "ares/guidance/command": 30, "ares/control/command": 300, "ares/vehicle/transform": 76}
     with open(path, "rb") as fh:
         reader = make_reader(fh)
         summary = reader.get_summary()
@@ -79,9 +79,10 @@ def test_cli_bad_input_is_one_line(args, needle):
 
 
 def test_foxglove_transform_channel_is_the_flight_seen_from_the_pad(tmp_path, veh):
-    """Every vehicle state also goes out as foxglove.FrameTransform (launch_site -> body, metres), in
-    Foxglove's own schema: at lift-off at the origin, nose up; then up by the altitude gained (less
-    the Earth's curvature over the ground covered), toward the flight azimuth of 45 deg."""
+    """The vehicle states also go out as foxglove.FrameTransform (launch_site -> body, metres), in
+    Foxglove's own schema, at 25 Hz (every fourth state): at lift-off at the origin, nose up; then up
+    by the altitude gained (less the Earth's curvature over the ground covered), toward the flight
+    azimuth of 45 deg."""
     import math
 
     from mcap_protobuf.decoder import DecoderFactory
@@ -89,25 +90,27 @@ def test_foxglove_transform_channel_is_the_flight_seen_from_the_pad(tmp_path, ve
     from aresim.flight import simulate
     path = tmp_path / "tf.mcap"
     counts = write_flight(veh, simulate(veh, 60.0), str(path))
-    assert counts["ares/vehicle/transform"] == counts["ares/vehicle/state"] == 6001
-    states, tfs = {}, {}
+    assert counts["ares/vehicle/state"] == 6001 and counts["ares/vehicle/transform"] == 1501
+    states, tfs, conditions = {}, {}, {}
     with open(path, "rb") as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-        for schema, ch, m, d in reader.iter_decoded_messages(topics=["ares/vehicle/state", "ares/vehicle/transform"]):
-            (tfs if ch.topic.endswith("transform") else states)[m.log_time] = d
+        for schema, ch, m, d in reader.iter_decoded_messages(
+                topics=["ares/vehicle/state", "ares/vehicle/condition", "ares/vehicle/transform"]):
+            {"state": states, "condition": conditions, "transform": tfs}[ch.topic.rsplit("/", 1)[1]][m.log_time] = d
             if ch.topic.endswith("transform"):
                 assert schema.name == "foxglove.FrameTransform" and schema.encoding == "protobuf"
                 assert (d.parent_frame_id, d.child_frame_id) == ("launch_site", "body")
                 assert d.timestamp.seconds * 10**9 + d.timestamp.nanos == m.log_time
-    assert tfs.keys() == states.keys()
+    assert list(tfs) == [t for t in states if t % 40_000_000 == 0]
+    assert list(conditions) == [t for t in states if t % 100_000_000 == 0]
     t0 = tfs[0]
     assert (t0.translation.x, t0.translation.y, t0.translation.z) == (0.0, 0.0, 0.0)
     q = t0.rotation  # the body x axis (nose) in the site frame: straight up at lift-off
     nose_up = 2 * (q.x * q.z - q.w * q.y)  # third row, first column of the rotation matrix
     assert nose_up == pytest.approx(1.0, abs=1e-3)
-    alt0_m = states[0].altitude_ft * 0.3048
+    alt0_m = conditions[0].altitude_ft * 0.3048
     for t_ns in (20 * 10**9, 40 * 10**9, 60 * 10**9):
-        p, s = tfs[t_ns].translation, states[t_ns]
+        p, s = tfs[t_ns].translation, conditions[t_ns]
         ground = math.hypot(p.x, p.y)
         drop = ground ** 2 / (2 * 6.37e6)  # the curvature under the ground covered
         assert p.z == pytest.approx(s.altitude_ft * 0.3048 - alt0_m - drop, abs=2.0 + 0.1 * drop)
@@ -128,3 +131,25 @@ def test_site_pose_by_quaternions_equals_the_matrix_product():
         q_ref = quat_xyzw(m_ref)
         assert np.abs(np.array(p) - p_ref).max() < 1e-7  # ft, on 2e7 ft
         assert min(np.abs(np.array(qq) - q_ref).max(), np.abs(np.array(qq) + q_ref).max()) < 1e-14
+
+
+def test_site_geodetic_is_the_models_latitude_and_altitude(short_recording, veh):
+    """The tools that draw frames take the pad's latitude and the ground track's altitude from the
+    state's position (site_frame.geodetic, plain floats): the plant outputs' values to the last bits
+    (the model takes them from the Earth-fixed position, whose rounding differs)."""
+    import math
+
+    from aresim.models import layout as lo
+    from aresim.recording.site_frame import geodetic
+    _path, f, _ = short_recording
+    e = veh.plant.earth
+    for k in range(0, f.n_frames + 1, 7):
+        lat, alt = geodetic(e.re_ft, e.flattening, f.x[k, lo.X_R_ECI_FT])
+        assert lat == pytest.approx(f.y[k, lo.Y_LATITUDE_DEG], abs=1e-12)
+        assert alt == pytest.approx(f.y[k, lo.Y_ALTITUDE_FT], abs=1e-6)
+    assert geodetic(e.re_ft, 0.0, (e.re_ft + 10.0, 0.0, 0.0)) == (0.0, 10.0)
+    assert geodetic(e.re_ft, e.flattening, (0.0, 0.0, 2.1e7))[0] == 90.0
+    assert math.isclose(geodetic(e.re_ft, e.flattening, (e.re_ft, 0.0, 0.0))[1], 0.0, abs_tol=1e-6)
+    for r in ((0.7, -0.3, 0.1), (0.0, 0.0, 0.0), (1e3, 0.0, -1e3)):  # made-up states near the centre: no error
+        lat, alt = geodetic(e.re_ft, e.flattening, r)
+        assert math.isfinite(lat) and alt < 0

@@ -27,8 +27,9 @@ def test_rate_and_window(tmp_path, flight_mcap):
     assert "replay [" in r.stderr and "rate 4x" in r.stderr  # the progress line
     src = [m for m in read_messages(flight_mcap) if 2.0 <= m.publish_time / 1e9 <= 6.0]
     got = list(read_messages(out))
-    # frames 200..599 and at t = 6 s all four topics, and the recorder's transform of every state
-    assert len(got) == len(src) == 4 * 410 + 5
+    # frames 200..600 of the state, IMU and control, every tenth of the condition and guidance, and the
+    # recorder's transform of every fourth state (25 Hz)
+    assert len(got) == len(src) == 3 * 401 + 41 + 41 + 101
     assert min(m.publish_time for m in got) == 2_000_000_000 and max(m.publish_time for m in got) == 6_000_000_000
     # recorded timing: receive times follow the sim timeline / 4
     span = (got[-1].log_time - got[0].log_time) / 1e9
@@ -43,7 +44,7 @@ def test_timeline_is_sim_time_not_log_time(tmp_path, flight_mcap):
     t0 = time.monotonic()
     res = replay(flight_mcap, None, rate=10.0, start_s=0.0, end_s=1.0, progress=None)
     wall = time.monotonic() - t0
-    assert res["published"] == 314 and 0.09 <= wall <= 2.0  # log times span ~10 ms: 1 ms at 10x
+    assert res["published"] == 325 and 0.09 <= wall <= 2.0  # log times span ~10 ms: 1 ms at 10x
 
 
 def test_topics_filter_and_loop(tmp_path, flight_mcap):
@@ -94,7 +95,7 @@ def test_recover_torn_files_keeps_a_prefix(tmp_path, flight_mcap):
     data = path.read_bytes()
     whole = recover(path, tmp_path / "whole.mcap")
     assert whole["messages"] == len(src) and not whole["truncated"]
-    for frac in (0.9, 0.5, 0.2371):
+    for frac in (0.85, 0.5, 0.2371):  # the data section ends at 87 % of this file: its summary lists 400 chunks
         cut = tmp_path / f"cut{frac}.mcap"
         cut.write_bytes(data[: int(len(data) * frac)])
         assert not has_summary(cut)
@@ -121,7 +122,7 @@ def test_recover_refuses_same_file(tmp_path, flight_mcap):
 def test_a_replay_never_sends_the_live_tools_own_topics(tmp_path, flight_mcap):  # noqa: F811
     """A recording that holds a recorder's status and transforms, replayed into a live recorder of the
     same name: the live recorder's status channel is its own alone (one pid, no sequence gap or
-    restart) and its transforms are one per replayed state, not the recorded ones again."""
+    restart) and its transforms are its own of the replayed states, not the recorded ones again."""
     port = bench.free_port()
     first = tmp_path / "first.mcap"
     rec = start_recorder(first, port, name="recorder")
@@ -145,6 +146,9 @@ def test_a_replay_never_sends_the_live_tools_own_topics(tmp_path, flight_mcap): 
     from aresim.messages.types import STATUS, decode
     pids = {decode(STATUS, d)["pid"] for d in got["ares/recorder/status"]}
     assert pids == {rec.pid}
-    assert len(got["ares/vehicle/transform"]) == len(got["ares/vehicle/state"]) == len(recorded["ares/vehicle/state"])
-    for key in ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command"):
+    assert len(got["ares/vehicle/state"]) == len(recorded["ares/vehicle/state"])
+    assert len(got["ares/vehicle/transform"]) == len(recorded["ares/vehicle/transform"]) == len(
+        recorded["ares/vehicle/state"]) // 4 + 1
+    for key in ("ares/vehicle/state", "ares/vehicle/condition", "ares/sensors/imu", "ares/guidance/command",
+                "ares/control/command"):
         assert got[key] == recorded[key]

@@ -37,16 +37,18 @@ def logged(flight_mcap):  # noqa: F811  (the fixture imported above)
     from aresim.messages.types import decode, type_for_key
     rec = KeepingStream()
     logger = RerunLogger(rec, hz=30.0)
-    states = {}
+    states, conditions = {}, {}
     for m in read_messages(flight_mcap):
         if m.topic == "ares/vehicle/state":
             states[round(m.publish_time / 1e7)] = m.decode()
+        elif m.topic == "ares/vehicle/condition":
+            conditions[round(m.publish_time / 1e7)] = m.decode()
         if logger.wants(m.topic, m.publish_time / 1e9):
             logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
     from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
     transforms = {round(m.publish_time / 1e7): FrameTransform.FromString(m.data)
                   for m in read_messages(flight_mcap, topics=["ares/vehicle/transform"])}
-    return rec, logger, states, transforms
+    return rec, logger, states, transforms, conditions
 
 
 def _arr(batch):
@@ -55,22 +57,28 @@ def _arr(batch):
 
 def test_the_vehicle_flies_in_the_site_frame(logged):
     """/world/vehicle's translation is the cg in the site frame: zero at lift-off, and at every
-    logged time the Foxglove transform of the same recording (metres) to 1e-6 ft."""
-    rec, _, states, transforms = logged
+    logged time that has one (the transform is at 25 Hz, the view at 30) the Foxglove transform of the
+    same recording (metres) to 1e-6 ft."""
+    rec, _, _, transforms, conditions = logged
     tfs = rec.of("/world/vehicle")
     assert len(tfs) == 601
     t0, o0 = tfs[0]
     assert t0 == 0.0 and np.allclose(_arr(o0.translation)[0], 0.0)
+    compared = 0
     for t, o in tfs:
+        if round(t * 100) not in transforms:
+            continue
         fox = transforms[round(t * 100)].translation
         p = np.array(_arr(o.translation)[0])
         assert np.allclose(p, np.array([fox.x, fox.y, fox.z]) / M_PER_FT, atol=1e-6 * max(1.0, np.abs(p).max()))
+        compared += 1
+    assert compared >= 100
     z_end = _arr(tfs[-1][1].translation)[0][2]
-    assert z_end == pytest.approx(states[2000]["altitude_ft"] - states[0]["altitude_ft"], rel=0.01)  # it climbed
+    assert z_end == pytest.approx(conditions[2000]["altitude_ft"] - conditions[0]["altitude_ft"], rel=0.01)
 
 
 def test_trajectory_ends_at_the_vehicle(logged):
-    rec, _, _, _ = logged
+    rec, _, _, _, _ = logged
     tr = rec.of("/world/trajectory")
     assert len(tr) == 21  # 1 Hz of 20 s
     vehicle = {t: np.array(_arr(o.translation)[0]) for t, o in rec.of("/world/vehicle")}
@@ -87,7 +95,7 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
     """The nozzle axis strip (gimbal point to exit) points along minus the thrust direction of the
     achieved angles times the stated exaggeration; the thrust strip is its length to scale; the bent
     line is the vehicle file's mode shapes times eta."""
-    rec, _, states, _ = logged
+    rec, _, states, _, conditions = logged
     geo = rec.of("/world/vehicle/bent_body_nozzle_thrust")
     assert 195 <= len(geo) <= 205 and GEOMETRY_HZ == 10.0
     bent = BentShape(*vehicle_flex())
@@ -101,7 +109,8 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
         dy, dz = s["delta_y_achieved_rad"], s["delta_z_achieved_rad"]
         assert np.allclose(-d, thrust_direction(k * dy, k * dz), atol=1e-6)
         assert math.asin(-d[2]) / k == pytest.approx(dy, abs=1e-6)
-        assert np.linalg.norm(thrust[1] - thrust[0]) == pytest.approx(s["thrust_lbf"] / 25_000.0, rel=1e-5)
+        assert np.linalg.norm(thrust[1] - thrust[0]) == pytest.approx(conditions[round(t * 100)]["thrust_lbf"] / 25_000.0,
+                                                                       rel=1e-5)
         assert np.allclose(line, bent.line(s["eta"]), atol=1e-4)
         moved += abs(dy) > 1e-4
     assert moved > 100
@@ -120,7 +129,7 @@ def test_gimbal_frame_and_ground_point():
 
 
 def test_mode_lanes_and_series_masks(logged):
-    rec, _, _, _ = logged
+    rec, _, _, _, _ = logged
     rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
     assert len(rows) == 601 and all(len(r) == len(NAMES) for _, r in rows)
     phase = {t: r[INDEX["phase (0 rise, 1 roll, 2 pitch, 3 hold)"]] for t, r in rows}

@@ -110,7 +110,7 @@ def _event_times(path):
     from aresim.recording.flight_events import FlightEvents
     from aresim.recording.reader import read_messages
     ev = FlightEvents()
-    for m in read_messages(path, topics=["ares/vehicle/state"]):
+    for m in read_messages(path, topics=["ares/vehicle/condition"]):
         ev.update(m.decode())
     return {k: v[0] for k, v in ev.found.items()}
 

@@ -72,7 +72,7 @@ static inline int aresim_skip(const uint8_t *b, size_t len, size_t *pos, unsigne
 }
 
 
-/* Plant state at the start of a frame and the flight condition derived from it (ares/vehicle/state) */
+/* Plant state at the start of a frame and the achieved gimbal angles (ares/vehicle/state) */
 typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
@@ -86,30 +86,12 @@ typedef struct {
     double eta_dot[6];  /* bending-mode rates [in/s] */
     double delta_y_achieved_rad;  /* achieved pitch gimbal angle [rad] */
     double delta_z_achieved_rad;  /* achieved yaw gimbal angle [rad] */
-    double mass_slug;  /* vehicle mass [slug] */
-    double weight_lbf;  /* mass times standard gravity (Fig. 8) [lbf] */
-    double cg_ft[3];  /* centre of gravity, structure frame (origin at the top, x aft) [ft] */
-    double inertia_slugft2[6];  /* Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the cg [slug*ft^2] */
-    double altitude_ft;  /* geodetic altitude above the ellipsoid [ft] */
-    double latitude_deg;  /* geodetic latitude [deg] */
-    double longitude_deg;  /* longitude [deg] */
-    double v_rel_ft_s;  /* speed relative to the rotating Earth (Fig. 4) [ft/s] */
-    double mach;  /* air-relative speed over the speed of sound */
-    double qbar_psf;  /* dynamic pressure 0.5 rho Vm^2 [lbf/ft^2] */
-    double alpha_rad;  /* angle of attack, eq. 28 [rad] */
-    double beta_rad;  /* sideslip angle, eq. 29 [rad] */
-    double thrust_lbf;  /* total thrust, eq. 41 [lbf] */
-    double base_force_lbf;  /* base force F_base of eq. 25 [lbf] */
-    double x_cp_ft;  /* centre of pressure from the top of the vehicle, eq. 61 [ft] */
-    double wind_b_ft_s[3];  /* wind velocity in body axes [ft/s] */
-    double vm_b_ft_s[3];  /* air-stream velocity in body axes, eq. 24 [ft/s] */
-    double euler_deg[3];  /* 1-2-3 Euler angles phi, theta, psi of eq. 10 (w.r.t. ECI) [deg] */
 } aresim_VehicleState;
 
-#define ARESIM_VEHICLESTATE_MAX_BYTES 685
+#define ARESIM_VEHICLESTATE_MAX_BYTES 338
 
 static inline int aresim_VehicleState_encode(const aresim_VehicleState *m, uint8_t *buf, size_t cap) {
-    uint8_t tmp[685];
+    uint8_t tmp[338];
     size_t k = 0;
     int i;
     k += aresim_put_varint(tmp + k, 9u);
@@ -142,47 +124,6 @@ static inline int aresim_VehicleState_encode(const aresim_VehicleState *m, uint8
     k += aresim_put_double(tmp + k, m->delta_y_achieved_rad);
     k += aresim_put_varint(tmp + k, 97u);
     k += aresim_put_double(tmp + k, m->delta_z_achieved_rad);
-    k += aresim_put_varint(tmp + k, 105u);
-    k += aresim_put_double(tmp + k, m->mass_slug);
-    k += aresim_put_varint(tmp + k, 113u);
-    k += aresim_put_double(tmp + k, m->weight_lbf);
-    k += aresim_put_varint(tmp + k, 122u);
-    k += aresim_put_varint(tmp + k, 24u);
-    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->cg_ft[i]);
-    k += aresim_put_varint(tmp + k, 130u);
-    k += aresim_put_varint(tmp + k, 48u);
-    for (i = 0; i < 6; i++) k += aresim_put_double(tmp + k, m->inertia_slugft2[i]);
-    k += aresim_put_varint(tmp + k, 137u);
-    k += aresim_put_double(tmp + k, m->altitude_ft);
-    k += aresim_put_varint(tmp + k, 145u);
-    k += aresim_put_double(tmp + k, m->latitude_deg);
-    k += aresim_put_varint(tmp + k, 153u);
-    k += aresim_put_double(tmp + k, m->longitude_deg);
-    k += aresim_put_varint(tmp + k, 161u);
-    k += aresim_put_double(tmp + k, m->v_rel_ft_s);
-    k += aresim_put_varint(tmp + k, 169u);
-    k += aresim_put_double(tmp + k, m->mach);
-    k += aresim_put_varint(tmp + k, 177u);
-    k += aresim_put_double(tmp + k, m->qbar_psf);
-    k += aresim_put_varint(tmp + k, 185u);
-    k += aresim_put_double(tmp + k, m->alpha_rad);
-    k += aresim_put_varint(tmp + k, 193u);
-    k += aresim_put_double(tmp + k, m->beta_rad);
-    k += aresim_put_varint(tmp + k, 201u);
-    k += aresim_put_double(tmp + k, m->thrust_lbf);
-    k += aresim_put_varint(tmp + k, 209u);
-    k += aresim_put_double(tmp + k, m->base_force_lbf);
-    k += aresim_put_varint(tmp + k, 217u);
-    k += aresim_put_double(tmp + k, m->x_cp_ft);
-    k += aresim_put_varint(tmp + k, 226u);
-    k += aresim_put_varint(tmp + k, 24u);
-    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->wind_b_ft_s[i]);
-    k += aresim_put_varint(tmp + k, 234u);
-    k += aresim_put_varint(tmp + k, 24u);
-    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->vm_b_ft_s[i]);
-    k += aresim_put_varint(tmp + k, 242u);
-    k += aresim_put_varint(tmp + k, 24u);
-    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->euler_deg[i]);
     (void)i;
     if (k > cap) return -1;
     memcpy(buf, tmp, k);
@@ -305,23 +246,153 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
             if (!isfinite(m->delta_z_achieved_rad)) return ARESIM_E_NONFINITE;
             seen |= (uint64_t)1 << 11;
             break;
-        case 13:
+        default:
+            if (aresim_skip(b, len, &pos, (unsigned)(tag & 7)) != ARESIM_OK) return ARESIM_E_TRUNCATED;
+        }
+    }
+    (void)i;
+    if (seen != 4095u) return ARESIM_E_MISSING;
+    return ARESIM_OK;
+}
+
+/* Flight condition derived from the plant state: mass properties, air data, thrust, wind, attitude angles (ares/vehicle/condition) */
+typedef struct {
+    double t_s;  /* simulation time of the sample [s] */
+    int64_t frame;  /* frame index k, t_s = k * frame period */
+    int64_t seq;  /* sequence number of this publisher, from 0 */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    double mass_slug;  /* vehicle mass [slug] */
+    double weight_lbf;  /* mass times standard gravity (Fig. 8) [lbf] */
+    double cg_ft[3];  /* centre of gravity, structure frame (origin at the top, x aft) [ft] */
+    double inertia_slugft2[6];  /* Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the cg [slug*ft^2] */
+    double altitude_ft;  /* geodetic altitude above the ellipsoid [ft] */
+    double latitude_deg;  /* geodetic latitude [deg] */
+    double longitude_deg;  /* longitude [deg] */
+    double v_rel_ft_s;  /* speed relative to the rotating Earth (Fig. 4) [ft/s] */
+    double mach;  /* air-relative speed over the speed of sound */
+    double qbar_psf;  /* dynamic pressure 0.5 rho Vm^2 [lbf/ft^2] */
+    double alpha_rad;  /* angle of attack, eq. 28 [rad] */
+    double beta_rad;  /* sideslip angle, eq. 29 [rad] */
+    double thrust_lbf;  /* total thrust, eq. 41 [lbf] */
+    double base_force_lbf;  /* base force F_base of eq. 25 [lbf] */
+    double x_cp_ft;  /* centre of pressure from the top of the vehicle, eq. 61 [ft] */
+    double wind_b_ft_s[3];  /* wind velocity in body axes [ft/s] */
+    double vm_b_ft_s[3];  /* air-stream velocity in body axes, eq. 24 [ft/s] */
+    double euler_deg[3];  /* 1-2-3 Euler angles phi, theta, psi of eq. 10 (w.r.t. ECI) [deg] */
+} aresim_VehicleCondition;
+
+#define ARESIM_VEHICLECONDITION_MAX_BYTES 391
+
+static inline int aresim_VehicleCondition_encode(const aresim_VehicleCondition *m, uint8_t *buf, size_t cap) {
+    uint8_t tmp[391];
+    size_t k = 0;
+    int i;
+    k += aresim_put_varint(tmp + k, 9u);
+    k += aresim_put_double(tmp + k, m->t_s);
+    k += aresim_put_varint(tmp + k, 16u);
+    k += aresim_put_varint(tmp + k, (uint64_t)m->frame);
+    k += aresim_put_varint(tmp + k, 24u);
+    k += aresim_put_varint(tmp + k, (uint64_t)m->seq);
+    k += aresim_put_varint(tmp + k, 32u);
+    k += aresim_put_varint(tmp + k, (uint64_t)m->stamp_ns);
+    k += aresim_put_varint(tmp + k, 41u);
+    k += aresim_put_double(tmp + k, m->mass_slug);
+    k += aresim_put_varint(tmp + k, 49u);
+    k += aresim_put_double(tmp + k, m->weight_lbf);
+    k += aresim_put_varint(tmp + k, 58u);
+    k += aresim_put_varint(tmp + k, 24u);
+    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->cg_ft[i]);
+    k += aresim_put_varint(tmp + k, 66u);
+    k += aresim_put_varint(tmp + k, 48u);
+    for (i = 0; i < 6; i++) k += aresim_put_double(tmp + k, m->inertia_slugft2[i]);
+    k += aresim_put_varint(tmp + k, 73u);
+    k += aresim_put_double(tmp + k, m->altitude_ft);
+    k += aresim_put_varint(tmp + k, 81u);
+    k += aresim_put_double(tmp + k, m->latitude_deg);
+    k += aresim_put_varint(tmp + k, 89u);
+    k += aresim_put_double(tmp + k, m->longitude_deg);
+    k += aresim_put_varint(tmp + k, 97u);
+    k += aresim_put_double(tmp + k, m->v_rel_ft_s);
+    k += aresim_put_varint(tmp + k, 105u);
+    k += aresim_put_double(tmp + k, m->mach);
+    k += aresim_put_varint(tmp + k, 113u);
+    k += aresim_put_double(tmp + k, m->qbar_psf);
+    k += aresim_put_varint(tmp + k, 121u);
+    k += aresim_put_double(tmp + k, m->alpha_rad);
+    k += aresim_put_varint(tmp + k, 129u);
+    k += aresim_put_double(tmp + k, m->beta_rad);
+    k += aresim_put_varint(tmp + k, 137u);
+    k += aresim_put_double(tmp + k, m->thrust_lbf);
+    k += aresim_put_varint(tmp + k, 145u);
+    k += aresim_put_double(tmp + k, m->base_force_lbf);
+    k += aresim_put_varint(tmp + k, 153u);
+    k += aresim_put_double(tmp + k, m->x_cp_ft);
+    k += aresim_put_varint(tmp + k, 162u);
+    k += aresim_put_varint(tmp + k, 24u);
+    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->wind_b_ft_s[i]);
+    k += aresim_put_varint(tmp + k, 170u);
+    k += aresim_put_varint(tmp + k, 24u);
+    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->vm_b_ft_s[i]);
+    k += aresim_put_varint(tmp + k, 178u);
+    k += aresim_put_varint(tmp + k, 24u);
+    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->euler_deg[i]);
+    (void)i;
+    if (k > cap) return -1;
+    memcpy(buf, tmp, k);
+    return (int)k;
+}
+
+static inline int aresim_VehicleCondition_decode(aresim_VehicleCondition *m, const uint8_t *b, size_t len) {
+    size_t pos = 0;
+    uint64_t seen = 0, tag, v;
+    int i;
+    memset(m, 0, sizeof *m);
+    while (pos < len) {
+        if (aresim_get_varint(b, len, &pos, &tag) != ARESIM_OK) return ARESIM_E_TRUNCATED;
+        switch (tag >> 3) {
+        case 1:
+            if ((tag & 7) != 1) return ARESIM_E_WIRE;
+            if (len - pos < 8) return ARESIM_E_TRUNCATED;
+            m->t_s = aresim_get_double(b + pos);
+            pos += 8;
+            if (!isfinite(m->t_s)) return ARESIM_E_NONFINITE;
+            seen |= (uint64_t)1 << 0;
+            break;
+        case 2:
+            if ((tag & 7) != 0) return ARESIM_E_WIRE;
+            if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK) return ARESIM_E_TRUNCATED;
+            m->frame = (int64_t)v;
+            seen |= (uint64_t)1 << 1;
+            break;
+        case 3:
+            if ((tag & 7) != 0) return ARESIM_E_WIRE;
+            if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK) return ARESIM_E_TRUNCATED;
+            m->seq = (int64_t)v;
+            seen |= (uint64_t)1 << 2;
+            break;
+        case 4:
+            if ((tag & 7) != 0) return ARESIM_E_WIRE;
+            if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK) return ARESIM_E_TRUNCATED;
+            m->stamp_ns = (int64_t)v;
+            seen |= (uint64_t)1 << 3;
+            break;
+        case 5:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->mass_slug = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->mass_slug)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 12;
+            seen |= (uint64_t)1 << 4;
             break;
-        case 14:
+        case 6:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->weight_lbf = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->weight_lbf)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 13;
+            seen |= (uint64_t)1 << 5;
             break;
-        case 15:
+        case 7:
             if ((tag & 7) != 2) return ARESIM_E_WIRE;
             if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
             if (v != 24u) return ARESIM_E_LENGTH;
@@ -330,9 +401,9 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
                 if (!isfinite(m->cg_ft[i])) return ARESIM_E_NONFINITE;
             }
             pos += (size_t)v;
-            seen |= (uint64_t)1 << 14;
+            seen |= (uint64_t)1 << 6;
             break;
-        case 16:
+        case 8:
             if ((tag & 7) != 2) return ARESIM_E_WIRE;
             if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
             if (v != 48u) return ARESIM_E_LENGTH;
@@ -341,97 +412,97 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
                 if (!isfinite(m->inertia_slugft2[i])) return ARESIM_E_NONFINITE;
             }
             pos += (size_t)v;
-            seen |= (uint64_t)1 << 15;
+            seen |= (uint64_t)1 << 7;
             break;
-        case 17:
+        case 9:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->altitude_ft = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->altitude_ft)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 16;
+            seen |= (uint64_t)1 << 8;
             break;
-        case 18:
+        case 10:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->latitude_deg = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->latitude_deg)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 17;
+            seen |= (uint64_t)1 << 9;
             break;
-        case 19:
+        case 11:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->longitude_deg = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->longitude_deg)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 18;
+            seen |= (uint64_t)1 << 10;
             break;
-        case 20:
+        case 12:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->v_rel_ft_s = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->v_rel_ft_s)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 19;
+            seen |= (uint64_t)1 << 11;
             break;
-        case 21:
+        case 13:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->mach = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->mach)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 20;
+            seen |= (uint64_t)1 << 12;
             break;
-        case 22:
+        case 14:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->qbar_psf = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->qbar_psf)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 21;
+            seen |= (uint64_t)1 << 13;
             break;
-        case 23:
+        case 15:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->alpha_rad = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->alpha_rad)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 22;
+            seen |= (uint64_t)1 << 14;
             break;
-        case 24:
+        case 16:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->beta_rad = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->beta_rad)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 23;
+            seen |= (uint64_t)1 << 15;
             break;
-        case 25:
+        case 17:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->thrust_lbf = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->thrust_lbf)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 24;
+            seen |= (uint64_t)1 << 16;
             break;
-        case 26:
+        case 18:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->base_force_lbf = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->base_force_lbf)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 25;
+            seen |= (uint64_t)1 << 17;
             break;
-        case 27:
+        case 19:
             if ((tag & 7) != 1) return ARESIM_E_WIRE;
             if (len - pos < 8) return ARESIM_E_TRUNCATED;
             m->x_cp_ft = aresim_get_double(b + pos);
             pos += 8;
             if (!isfinite(m->x_cp_ft)) return ARESIM_E_NONFINITE;
-            seen |= (uint64_t)1 << 26;
+            seen |= (uint64_t)1 << 18;
             break;
-        case 28:
+        case 20:
             if ((tag & 7) != 2) return ARESIM_E_WIRE;
             if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
             if (v != 24u) return ARESIM_E_LENGTH;
@@ -440,9 +511,9 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
                 if (!isfinite(m->wind_b_ft_s[i])) return ARESIM_E_NONFINITE;
             }
             pos += (size_t)v;
-            seen |= (uint64_t)1 << 27;
+            seen |= (uint64_t)1 << 19;
             break;
-        case 29:
+        case 21:
             if ((tag & 7) != 2) return ARESIM_E_WIRE;
             if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
             if (v != 24u) return ARESIM_E_LENGTH;
@@ -451,9 +522,9 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
                 if (!isfinite(m->vm_b_ft_s[i])) return ARESIM_E_NONFINITE;
             }
             pos += (size_t)v;
-            seen |= (uint64_t)1 << 28;
+            seen |= (uint64_t)1 << 20;
             break;
-        case 30:
+        case 22:
             if ((tag & 7) != 2) return ARESIM_E_WIRE;
             if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
             if (v != 24u) return ARESIM_E_LENGTH;
@@ -462,14 +533,14 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
                 if (!isfinite(m->euler_deg[i])) return ARESIM_E_NONFINITE;
             }
             pos += (size_t)v;
-            seen |= (uint64_t)1 << 29;
+            seen |= (uint64_t)1 << 21;
             break;
         default:
             if (aresim_skip(b, len, &pos, (unsigned)(tag & 7)) != ARESIM_OK) return ARESIM_E_TRUNCATED;
         }
     }
     (void)i;
-    if (seen != 1073741823u) return ARESIM_E_MISSING;
+    if (seen != 4194303u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 

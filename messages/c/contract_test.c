@@ -45,7 +45,7 @@ int main(int argc, char **argv) {
            (long long)s.stamp_ns, s.t_s);
     printf("r_eci_ft %.17g %.17g %.17g\n", s.r_eci_ft[0], s.r_eci_ft[1], s.r_eci_ft[2]);
     printf("q_bi %.17g %.17g %.17g %.17g\n", s.q_bi[0], s.q_bi[1], s.q_bi[2], s.q_bi[3]);
-    printf("eta1 %.17g\nmach %.17g\n", s.eta[0], s.mach);
+    printf("eta1 %.17g\ndelta_y %.17g\n", s.eta[0], s.delta_y_achieved_rad);
     k = aresim_VehicleState_encode(&s, again, sizeof again);
     printf("reencoded %s\n", (k == n && memcmp(again, in, (size_t)n) == 0) ? "identical" : "DIFFERENT");
 
