@@ -22,9 +22,9 @@ VEHICLE_CONDITION_FIELDS = (
     ("wind_b_ft_s", lo.Y_WIND_B_FT_S), ("vm_b_ft_s", lo.Y_VM_B_FT_S), ("euler_deg", lo.Y_EULER_DEG),
 )
 # The condition's rate: every 10 ms frame would make it the recording's largest channel (31 doubles
-# of about 7.5 compressed bytes each), and a function of the state sampled at 10 Hz draws the
+# of about 7.5 compressed bytes each), and a function of the state sampled at 5 Hz draws the
 # paper's 128 s figures as well as at 100 Hz (docs/recording.md, how large a recording is).
-CONDITION_HZ = 10.0
+CONDITION_HZ = 5.0
 
 
 def condition_every(dt_frame_s):

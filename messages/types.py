@@ -96,8 +96,18 @@ def descriptor_set(file_descriptor):
 
 
 def file_descriptor_set():
-    """The contract (aresim.proto) as the MCAP schema of every aresim channel."""
-    return descriptor_set(pb.DESCRIPTOR)
+    """The contract (aresim.proto) as the MCAP schema of every aresim channel: its messages with their
+    field options, without the declarations of the options (``unit``, ``count``, ``doc``) and so
+    without google/protobuf/descriptor.proto, which they extend. A decoder needs neither; the
+    options' values stay in each field's options as their bytes (field numbers 50001-50011, which
+    aresim.proto names). descriptor.proto is 14 of the 20 kB a schema record would hold, and every
+    message type's record repeats it, in a chunk and again uncompressed in the summary."""
+    fdp = descriptor_pb2.FileDescriptorProto.FromString(pb.DESCRIPTOR.serialized_pb)
+    del fdp.dependency[:]
+    del fdp.extension[:]
+    fds = descriptor_pb2.FileDescriptorSet()
+    fds.file.append(fdp)
+    return fds.SerializeToString()
 
 
 # --- the validator --------------------------------------------------------------------------------------

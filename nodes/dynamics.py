@@ -1,5 +1,5 @@
 """Vehicle dynamics node: integrates the plant and publishes ``ares/vehicle/state`` at 100 Hz and
-``ares/vehicle/condition`` (the flight condition) at 10 Hz.
+``ares/vehicle/condition`` (the flight condition) at 5 Hz.
 
 Frame k: publish state_k, then integrate [t_k, t_k+1] with the controller output of frame k - 1
 (``aresim.flight.plant_frame``; zeros at k = 0). So while sensors and controller work on frame k the

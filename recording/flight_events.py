@@ -1,4 +1,4 @@
-"""Events of an ascent found in its flight conditions (``ares/vehicle/condition``, 10 Hz) as they
+"""Events of an ascent found in its flight conditions (``ares/vehicle/condition``, 5 Hz) as they
 stream past: lift-off, tower clear, max-Q and burnout, each once, with the sim time it happened at.
 
 - lift-off: the first condition;

@@ -16,6 +16,10 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
     """Yield (key, payload, t_s, seq, state) for every message of a flight, in publication order;
     ``state``: for a vehicle state, what its Foxglove transform needs, else None.
 
+    Every message's stamp_ns is the one wall-clock instant the messages are made: in process
+    nothing is published, and a stamp per message would hold only the encoder's pace (and cost
+    0.16 MB of a 5 MB recording: the low bytes of a stamp are noise to the compressor).
+
     The vehicle states, conditions and IMU samples are encoded a flight at a time (``RowEncoder``, the
     same bytes and checks as ``encode``), each message's header as it goes out."""
     seq = {mt.key: 0 for mt in (VEHICLE_STATE, VEHICLE_CONDITION, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)}
@@ -25,16 +29,17 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
     imus = RowEncoder(IMU, from_model.imu_rows(flight.imu))
     t_all = flight.t_s.tolist()
     x = flight.x
+    stamp = wall_ns()
 
     def emit(mt, build, k, *args):
-        hdr = from_model.header(t_all[k], k, seq[mt.key], wall_ns())
+        hdr = from_model.header(t_all[k], k, seq[mt.key], stamp)
         seq[mt.key] += 1
         return mt.key, encode(mt, build(hdr, *args), mt.key), t_all[k], hdr["seq"], None
 
     def row(rows, mt, k, i, state=None):
         s = seq[mt.key]
         seq[mt.key] += 1
-        return mt.key, rows.payload(i, t_all[k], k, s, wall_ns()), t_all[k], s, state
+        return mt.key, rows.payload(i, t_all[k], k, s, stamp), t_all[k], s, state
 
     n = flight.n_frames
     for k in range(n + 1):

@@ -1,5 +1,5 @@
 """Figures 3-20 of the paper drawn from a recording (same quantities, units and axes): the plant state
-from ``ares/vehicle/state`` (100 Hz), the flight condition from ``ares/vehicle/condition`` (10 Hz)."""
+from ``ares/vehicle/state`` (100 Hz), the flight condition from ``ares/vehicle/condition`` (5 Hz)."""
 from pathlib import Path
 
 import numpy as np

@@ -21,7 +21,7 @@ max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<nod
 first overruns or rejected messages, where it begins.
 
 Each topic is logged at most ``hz`` times per second of sim time (30 by default; the flight
-condition, the aero, trajectory and mass series, at its own 10 Hz); geometry at
+condition, the aero, trajectory and mass series, at its own 5 Hz); geometry at
 ``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. The blueprint is ``rerun_blueprint``'s.
 
 Rerun's analytics are switched off (``rerun analytics disable``) before any Rerun code runs.
@@ -328,7 +328,7 @@ class RerunLogger:
 
     def wants(self, topic, t_s):
         """Whether a message of this topic at sim time t_s is due (the per-topic rate limit).
-        Guidance messages (phase changes), flight conditions (10 Hz: the events are found in them) and
+        Guidance messages (phase changes), flight conditions (5 Hz: the events are found in them) and
         node status (faults) are always wanted."""
         if self.rec is None or not self.handles(topic):
             return False
@@ -524,7 +524,7 @@ class RerunLogger:
                                                          radii=radii, labels=labels))
 
     def _altitude_ft(self, m):
-        """The geodetic altitude of a state's position (the condition's, at its 10 Hz, lags the state)."""
+        """The geodetic altitude of a state's position (the condition's, at its 5 Hz, lags the state)."""
         return geodetic(self._num["re_ft"], self._num["flattening"], m["r_eci_ft"])[1]
 
     def _condition(self, m):

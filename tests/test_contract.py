@@ -195,9 +195,21 @@ def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
 def test_schema_is_a_file_descriptor_set_with_the_contract():
     fds = descriptor_pb2.FileDescriptorSet.FromString(file_descriptor_set())
     names = [f.name for f in fds.file]
-    assert names == ["google/protobuf/descriptor.proto", "aresim.proto"]
-    messages = {m.name for m in fds.file[1].message_type}
+    assert names == ["aresim.proto"] and not fds.file[0].dependency  # self-contained, descriptor.proto left out
+    messages = {m.name for m in fds.file[0].message_type}
     assert messages == {"VehicleState", "VehicleCondition", "GuidanceCommand", "Imu", "ControlCommand", "NodeStatus"}
+    # the units and docs stay in the fields' options, readable with the contract's extensions
+    from aresim.messages import aresim_pb2 as pb
+    cond = next(m for m in fds.file[0].message_type if m.name == "VehicleCondition")
+    qbar = next(f for f in cond.field if f.name == "qbar_psf")
+    assert qbar.options.Extensions[pb.unit] == "lbf/ft^2" and "dynamic pressure" in qbar.options.Extensions[pb.doc]
+    # a pool built from the schema alone (as a decoder builds it) encodes what aresim encodes
+    from google.protobuf import descriptor_pool, message_factory
+    pool = descriptor_pool.DescriptorPool()
+    pool.Add(fds.file[0])
+    cls = message_factory.GetMessageClass(pool.FindMessageTypeByName("aresim.VehicleCondition"))
+    m = sample_message(VEHICLE_CONDITION)
+    assert cls.FromString(encode(VEHICLE_CONDITION, m)).SerializeToString() == encode(VEHICLE_CONDITION, m)
 
 
 def test_payload_size_is_the_doubles_and_little_more():

@@ -93,7 +93,7 @@ def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, v
     res = compare(recorded_messages(rec), reference_messages(veh, nominal_flight))
     for key, r in res.items():
         assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
-    assert res["ares/vehicle/state"]["compared"] == 12801 and res["ares/vehicle/condition"]["compared"] == 1281
+    assert res["ares/vehicle/state"]["compared"] == 12801 and res["ares/vehicle/condition"]["compared"] == 641
     pids = status_pids(rec)
     assert {"dynamics", "sensors", "guidance", "controller"} <= set(pids)
     assert len({p for ps in pids.values() for p in ps}) >= 4

@@ -25,8 +25,9 @@ def test_make_run_flies_records_and_draws(tmp_path):
     (rrd,) = tmp_path.glob("*.rrd")
     assert has_summary(mcap)
     rec = info(mcap)
-    # 3 s at 100 Hz: states 0..300, 300 sensor samples and commands, condition (0..300) and guidance at 10 Hz
-    assert [rec["counts"][t] for t in DATA_TOPICS] == [301, 31, 300, 30, 300]
+    # 3 s at 100 Hz: states 0..300, 300 sensor samples and commands, the condition at 5 Hz (0..300),
+    # guidance at 10 Hz
+    assert [rec["counts"][t] for t in DATA_TOPICS] == [301, 16, 300, 30, 300]
     assert rrd.stat().st_size > 100_000 and rrd.read_bytes()[:4] == b"RRF2"
     figures = list((tmp_path / f"{mcap.stem}-figures").glob("*.png"))
     assert len(figures) >= 15

@@ -110,7 +110,7 @@ def test_node_logic_follows_the_in_process_schedule(veh):
         assert r["identical"], (key, r)
         assert r["max_abs_diff"] == 0.0
     assert len(states) == n + 1 and len(ctrl) == n and len(guid) == n // veh.guidance_every
-    assert [m["frame"] for m in conditions] == list(range(0, n + 1, 10))
+    assert [m["frame"] for m in conditions] == list(range(0, n + 1, 20))
 
 
 # --- launch files --------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ def short_recording(tmp_path_factory, veh):
 
 def test_channels_rates_and_schemas(short_recording):
     path, f, counts = short_recording
-    assert counts == {"ares/vehicle/state": 301, "ares/vehicle/condition": 31, "ares/sensors/imu": 300,
+    assert counts == {"ares/vehicle/state": 301, "ares/vehicle/condition": 16, "ares/sensors/imu": 300,
                       "ares/guidance/command": 30, "ares/control/command": 300, "ares/vehicle/transform": 76}
     with open(path, "rb") as fh:
         reader = make_reader(fh)
@@ -102,7 +102,7 @@ def test_foxglove_transform_channel_is_the_flight_seen_from_the_pad(tmp_path, ve
                 assert (d.parent_frame_id, d.child_frame_id) == ("launch_site", "body")
                 assert d.timestamp.seconds * 10**9 + d.timestamp.nanos == m.log_time
     assert list(tfs) == [t for t in states if t % 40_000_000 == 0]
-    assert list(conditions) == [t for t in states if t % 100_000_000 == 0]
+    assert list(conditions) == [t for t in states if t % 200_000_000 == 0]
     t0 = tfs[0]
     assert (t0.translation.x, t0.translation.y, t0.translation.z) == (0.0, 0.0, 0.0)
     q = t0.rotation  # the body x axis (nose) in the site frame: straight up at lift-off

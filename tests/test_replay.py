@@ -27,9 +27,9 @@ def test_rate_and_window(tmp_path, flight_mcap):
     assert "replay [" in r.stderr and "rate 4x" in r.stderr  # the progress line
     src = [m for m in read_messages(flight_mcap) if 2.0 <= m.publish_time / 1e9 <= 6.0]
     got = list(read_messages(out))
-    # frames 200..600 of the state, IMU and control, every tenth of the condition and guidance, and the
-    # recorder's transform of every fourth state (25 Hz)
-    assert len(got) == len(src) == 3 * 401 + 41 + 41 + 101
+    # frames 200..600 of the state, IMU and control, every tenth of the guidance, every twentieth of the
+    # condition, and the recorder's transform of every fourth state (25 Hz)
+    assert len(got) == len(src) == 3 * 401 + 41 + 21 + 101
     assert min(m.publish_time for m in got) == 2_000_000_000 and max(m.publish_time for m in got) == 6_000_000_000
     # recorded timing: receive times follow the sim timeline / 4
     span = (got[-1].log_time - got[0].log_time) / 1e9
@@ -44,7 +44,7 @@ def test_timeline_is_sim_time_not_log_time(tmp_path, flight_mcap):
     t0 = time.monotonic()
     res = replay(flight_mcap, None, rate=10.0, start_s=0.0, end_s=1.0, progress=None)
     wall = time.monotonic() - t0
-    assert res["published"] == 325 and 0.09 <= wall <= 2.0  # log times span ~10 ms: 1 ms at 10x
+    assert res["published"] == 320 and 0.09 <= wall <= 2.0  # log times span ~10 ms: 1 ms at 10x
 
 
 def test_topics_filter_and_loop(tmp_path, flight_mcap):

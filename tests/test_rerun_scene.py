@@ -109,8 +109,8 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
         dy, dz = s["delta_y_achieved_rad"], s["delta_z_achieved_rad"]
         assert np.allclose(-d, thrust_direction(k * dy, k * dz), atol=1e-6)
         assert math.asin(-d[2]) / k == pytest.approx(dy, abs=1e-6)
-        assert np.linalg.norm(thrust[1] - thrust[0]) == pytest.approx(conditions[round(t * 100)]["thrust_lbf"] / 25_000.0,
-                                                                       rel=1e-5)
+        assert np.linalg.norm(thrust[1] - thrust[0]) == pytest.approx(
+            conditions[max(j for j in conditions if j <= round(t * 100))]["thrust_lbf"] / 25_000.0, rel=1e-5)
         assert np.allclose(line, bent.line(s["eta"]), atol=1e-4)
         moved += abs(dy) > 1e-4
     assert moved > 100

@@ -41,8 +41,8 @@ def test_info_lists_topics_counts_rates_and_schemas(flight5):
     assert lines["ares/guidance/command"][1:3] == ["50", "10.00"]
     assert lines["ares/vehicle/transform"][3] == "foxglove.FrameTransform"
     j = json.loads(aresim("info", str(flight5), "--json").stdout)
-    # states, conditions (10 Hz), transforms (25 Hz), IMU and control samples, guidance
-    assert j["complete"] and j["messages"] == 501 + 51 + 126 + 500 * 2 + 50 and j["sim_time_s"] == [0.0, 5.0]
+    # states, conditions (5 Hz), transforms (25 Hz), IMU and control samples, guidance
+    assert j["complete"] and j["messages"] == 501 + 26 + 126 + 500 * 2 + 50 and j["sim_time_s"] == [0.0, 5.0]
 
 
 def test_info_on_bad_files_is_one_line(tmp_path, flight5):
