@@ -36,11 +36,6 @@ def _vec(a):
     return [float(v) for v in a]
 
 
-def _value(a, ix):
-    """a[ix] as a message value: a list of floats for a range, a float for one element."""
-    return _vec(a[ix]) if isinstance(ix, slice) else float(a[ix])
-
-
 def _columns(a, table):
     """The rows of a message body from one of the model's arrays (one row per frame), in field order."""
     return np.column_stack([a[:, ix] if isinstance(ix, slice) else a[:, ix:ix + 1] for _name, ix in table])
@@ -66,28 +61,42 @@ def header(t_s, frame, seq, stamp_ns):
     return {"t_s": float(t_s), "frame": int(frame), "seq": int(seq), "stamp_ns": int(stamp_ns)}
 
 
+def _fields(hdr, a, table):
+    """The message of header ``hdr`` and the fields of ``table`` from the array ``a``: slices of one
+    list of floats, which are the message's values as they are (no conversion per element)."""
+    a = a.tolist() if isinstance(a, np.ndarray) else [float(v) for v in a]
+    m = dict(hdr)
+    for name, ix in table:
+        m[name] = a[ix]
+    return m
+
+
 def vehicle_state(hdr, x):
     """x: the plant state (an array or a list)."""
-    m = dict(hdr)
-    for name, ix in VEHICLE_STATE_FIELDS:
-        m[name] = _value(x, ix)
-    return m
+    return _fields(hdr, x, VEHICLE_STATE_FIELDS)
 
 
 def vehicle_condition(hdr, y):
     """y: the plant outputs (an array or a list)."""
-    m = dict(hdr)
-    for name, ix in VEHICLE_CONDITION_FIELDS:
-        m[name] = _value(y, ix)
-    return m
+    return _fields(hdr, y, VEHICLE_CONDITION_FIELDS)
+
+
+_STATE_AT = np.concatenate([np.arange(lo.N_STATE)[ix] if isinstance(ix, slice) else [ix]
+                            for _name, ix in VEHICLE_STATE_FIELDS])
 
 
 def state_vector(m):
     """The plant state array of a vehicle/state message, the inverse of ``vehicle_state`` (the
     actuator rates, not published, are 0: the instrument unit does not see them)."""
-    x = np.zeros(lo.N_STATE)
+    vals = []
     for name, ix in VEHICLE_STATE_FIELDS:
-        x[ix] = m[name]
+        v = m[name]
+        if type(v) is list:
+            vals += v
+        else:
+            vals.append(v)
+    x = np.zeros(lo.N_STATE)
+    x[_STATE_AT] = vals
     return x
 
 
@@ -98,10 +107,7 @@ def guidance_command(hdr, q_cmd, phase_id):
 
 
 def imu(hdr, meas):
-    m = dict(hdr)
-    for name, ix in lo.IMU_FIELDS:
-        m[name] = _vec(meas[ix])
-    return m
+    return _fields(hdr, meas, lo.IMU_FIELDS)
 
 
 def control_command(hdr, out, imu_frame=None):

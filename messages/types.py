@@ -224,6 +224,26 @@ def _compile(mt):
         if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
             s = m.t_s + sum(values.unpack_from(p, n))
             return s - s == 0.0"""
+    # the same payloads decode from those doubles: reading the protobuf object's repeated fields into
+    # lists costs twice the rest of the decode (a vehicle state: 7 us of 14 under load)
+    raw_decode = ""
+    if raw is not None:
+        at, parts = 0, []
+        for f in mt.body:
+            n = max(f.count, 1)
+            parts.append(f"{f.name!r}: list(v[{at}:{at + n}])" if f.count else f"{f.name!r}: v[{at}]")
+            at += n
+        head = ", ".join(f"{n!r}: m.{n}" for n in HEADER_NAMES)
+        raw_decode = f"""
+    if p is not None:
+        n = len(p) - {raw[1].size}
+        h = header(p)
+        if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
+            v = values.unpack_from(p, n)
+            s = m.t_s + sum(v)
+            if s - s != 0.0:
+                return None
+            return {{{head}, {", ".join(parts)}}}"""
     src = f"""
 def fast_check(m, p=None):{raw_check}
     if not ({present} and {lengths} and {m_strings}):
@@ -231,7 +251,7 @@ def fast_check(m, p=None):{raw_check}
     s = {terms}
     return s - s == 0.0
 
-def fast_decode(m):{grab}
+def fast_decode(m, p=None):{raw_decode}{grab}
     if not ({present} and {l_lengths} and {m_strings}):
         return None
     s = {l_terms}
@@ -352,7 +372,7 @@ def decode(mt, payload, topic=None):
     """The dict of a payload (repeated fields as lists), after the contract's checks."""
     where = topic or mt.key
     m = _from_wire(mt, payload, where)
-    d = _fast(mt)[1](m)
+    d = _fast(mt)[1](m, payload if type(payload) is bytes else bytes(payload))
     if d is None:
         _check_parsed(mt, m, where)  # raises, naming the field, unless a finite sum overflowed
         d = {f.name: (list(getattr(m, f.name)) if f.count else getattr(m, f.name)) for f in mt.fields}

@@ -92,8 +92,8 @@ class Dynamics:
         t = k * self.dt
         if k % self.condition_every == 0:
             pc = self.pub_condition
-            pc.put(from_model.vehicle_condition(pc.header(t, k), self.y.tolist()))
-        self.pub.put(from_model.vehicle_state(self.pub.header(t, k), self.x.tolist()))
+            pc.put(from_model.vehicle_condition(pc.header(t, k), self.y))
+        self.pub.put(from_model.vehicle_state(self.pub.header(t, k), self.x))
         self.rt.frame, self.rt.t_s = k, t
 
     def integrate(self, cmd_prev):

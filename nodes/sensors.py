@@ -61,7 +61,7 @@ class Sensors:
     def sample(self, k, x):
         meas = self._sample(self.psi, self.d, k, x)
         t = k * self.dt
-        self.pub.put(from_model.imu(self.pub.header(t, k), meas.tolist()))
+        self.pub.put(from_model.imu(self.pub.header(t, k), meas))
         self.rt.frame, self.rt.t_s = k, t
         self.rt.cycles += 1
 

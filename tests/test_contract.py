@@ -145,7 +145,7 @@ def _field_by_field(mt, payload):
 def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
     """parse reads a payload laid out as protobuf writes it straight from its bytes; on payloads cut,
     flipped, grown, spliced and with fields repeated or made non-finite at random, it accepts and
-    refuses exactly what the field-by-field check does."""
+    refuses exactly what the field-by-field check does, and decode gives the values protobuf reads."""
     import random
     rng = random.Random(13)
     base = []
@@ -184,6 +184,10 @@ def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
         except MessageError:
             got = False
         assert got == expect, p.hex()
+        if got:  # decode reads the doubles from the same bytes: the values protobuf's parse holds
+            pm = mt.cls.FromString(p)
+            assert decode(mt, p) == {f.name: list(getattr(pm, f.name)) if f.count else getattr(pm, f.name)
+                                     for f in mt.fields}, p.hex()
         accepted += got
         refused += not got
     for p in base:
