@@ -21,9 +21,9 @@ VEHICLE_CONDITION_FIELDS = (
     ("base_force_lbf", lo.Y_BASE_FORCE_LBF), ("x_cp_ft", lo.Y_X_CP_FT),
     ("wind_b_ft_s", lo.Y_WIND_B_FT_S), ("vm_b_ft_s", lo.Y_VM_B_FT_S), ("euler_deg", lo.Y_EULER_DEG),
 )
-# The condition's rate: every 10 ms frame would make it the recording's largest channel (31 doubles
-# of about 7.5 compressed bytes each), and a function of the state sampled at 5 Hz draws the
-# paper's 128 s figures as well as at 100 Hz (docs/recording.md, how large a recording is).
+# The condition's rate: at every 10 ms frame its 31 doubles would outweigh the plant state's 28 in a
+# recording (a smooth trajectory's doubles hardly compress), and a function of the state sampled at
+# 5 Hz draws the paper's 128 s figures as well as at 100 Hz (docs/recording.md).
 CONDITION_HZ = 5.0
 
 

@@ -100,8 +100,8 @@ def file_descriptor_set():
     field options, without the declarations of the options (``unit``, ``count``, ``doc``) and so
     without google/protobuf/descriptor.proto, which they extend. A decoder needs neither; the
     options' values stay in each field's options as their bytes (field numbers 50001-50011, which
-    aresim.proto names). descriptor.proto is 14 of the 20 kB a schema record would hold, and every
-    message type's record repeats it, in a chunk and again uncompressed in the summary."""
+    aresim.proto names). descriptor.proto would be most of each schema record, which every message
+    type repeats, in a chunk and again uncompressed in the summary (docs/recording.md)."""
     fdp = descriptor_pb2.FileDescriptorProto.FromString(pb.DESCRIPTOR.serialized_pb)
     del fdp.dependency[:]
     del fdp.extension[:]
@@ -225,7 +225,7 @@ def _compile(mt):
             s = m.t_s + sum(values.unpack_from(p, n))
             return s - s == 0.0"""
     # the same payloads decode from those doubles: reading the protobuf object's repeated fields into
-    # lists costs twice the rest of the decode (a vehicle state: 7 us of 14 under load)
+    # lists costs more than the rest of the decode
     raw_decode = ""
     if raw is not None:
         at, parts = 0, []

@@ -17,8 +17,8 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
     ``state``: for a vehicle state, what its Foxglove transform needs, else None.
 
     Every message's stamp_ns is the one wall-clock instant the messages are made: in process
-    nothing is published, and a stamp per message would hold only the encoder's pace (and cost
-    0.16 MB of a 5 MB recording: the low bytes of a stamp are noise to the compressor).
+    nothing is published, and a stamp per message would hold only the encoder's pace, in low bytes
+    that are noise to the compressor (docs/recording.md, how large a recording is).
 
     The vehicle states, conditions and IMU samples are encoded a flight at a time (``RowEncoder``, the
     same bytes and checks as ``encode``), each message's header as it goes out."""

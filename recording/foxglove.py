@@ -36,7 +36,7 @@ _POSE = struct.Struct("<BB" + "Bd" * 3 + "BB" + "Bd" * 4)
 
 
 # The transform's rate: Foxglove's 3-D panel draws the newest pose at or before its time, and 25 poses
-# a sim second move it smoothly; one per 100 Hz state made the channel a tenth of the recording.
+# a sim second move it smoothly; one per 100 Hz state would be four times the bytes for the same view.
 TRANSFORM_HZ = 25.0
 
 

@@ -10,13 +10,12 @@ they are registered and repeated in the summary, chunk, attachment and metadata 
 summary offsets, CRCs on chunks, attachments and the summary.
 
 No message-index records by default (the MCAP specification makes them optional; readers find the
-messages through the chunk indexes): they are 16 uncompressed bytes a message, an eighth of a
-flight's file, and ``scan.py`` counts a damaged chunk's losses from the statistics and the sequence
-numbers instead. ``message_indexes=True`` writes them after each chunk, as the mcap writer does.
+messages through the chunk indexes): they are 16 uncompressed bytes a message, and ``scan.py``
+counts a damaged chunk's losses from the statistics and the sequence numbers instead.
+``message_indexes=True`` writes them after each chunk, as the mcap writer does.
 
-zstd at level 1 with a minimum match of 4 bytes: on a flight's chunks 2 % smaller than level 3's
-default (a double's bytes repeat in runs of 4 more often than of 5) and faster
-(docs/recording.md, how large a recording is).
+zstd at level 1 with a minimum match of 4 bytes: on a flight's chunks smaller than level 3's
+default and faster (docs/recording.md, how large a recording is).
 """
 import struct
 import zlib
