@@ -1,17 +1,20 @@
-"""Where the bytes of one ascent's MCAP are, and what the candidate layouts would make of them.
+"""Where the bytes of one ascent's MCAP are, and what other layouts and rates would make of them.
 
-    python bench/bench_mcap_size.py [FILE.mcap] [--json]
+    python bench/bench_mcap_size.py [FILE.mcap] [--wind none|design|gust] [--json]
 
-Without a file it flies the reference ascent and writes it as ``aresim run --out`` does. It prints
-per channel the messages, the bytes as written (uncompressed) and each channel's payloads alone
-compressed with zstd level 3 and 19; the file's chunk, message-index and other bytes; then the whole
-file written again with other chunk sizes and zstd levels (with the compression time), without the
-message indexes, with the Foxglove transform at 25 Hz, and with the vehicle state cut to the plant
-state (the flight condition, 31 of its 61 doubles, recomputable from the state): the last two change
-what is recorded and are here for their size only. Each double of this flight costs about 7.5 bytes
-compressed: the mantissas of a smooth trajectory are noise to a byte-oriented compressor.
+Without a file it flies the reference ascent in the paper's design wind (as ``make run``) and
+writes it as ``aresim run --wind design --out`` does. It prints per channel the messages, the bytes
+as written (uncompressed) and each channel's payloads alone compressed with zstd level 3 and 19;
+the file's chunk, message-index and other bytes; then the file written again with other chunk
+sizes and zstd settings (with the compression time) and with message indexes. Without a file it
+also writes the flight again with what is recorded changed, one thing at a time, back to the
+layout before the recording was made smaller: the flight condition at 10 Hz and at every frame,
+the Foxglove transform with every state, a wall stamp per message, the schema with
+descriptor.proto. Each double of this flight costs about 7.5 bytes compressed: the mantissas of a
+smooth trajectory are noise to a byte-oriented compressor.
 """
 import argparse
+import contextlib
 import io
 import json
 import sys
@@ -27,14 +30,59 @@ sys.path.insert(0, str(ROOT))
 TRANSFORM = "ares/vehicle/transform"
 
 
-def reference_file(d):
+def fly(wind):
     from aresim import vehicle
     from aresim.flight import simulate
+    veh = vehicle.load(wind=wind)
+    return veh, simulate(veh, veh.duration_s)
+
+
+def write(veh, flight, path):
     from aresim.recording.flight_log import write_flight
-    veh = vehicle.load()
-    path = Path(d) / "ascent.mcap"
-    write_flight(veh, simulate(veh, veh.duration_s), path, {"command": "bench"})
-    return path
+    write_flight(veh, flight, path, {"command": "bench"})
+    return Path(path).stat().st_size
+
+
+@contextlib.contextmanager
+def changed(what):
+    """The writer with one of the recording's earlier choices back (for the size alone)."""
+    import time as _time
+
+    from aresim.messages import from_model, types
+    from aresim.recording import flight_log, foxglove, writer
+    saved = []
+
+    def put(obj, name, value):
+        saved.append((obj, name, getattr(obj, name)))
+        setattr(obj, name, value)
+    if what == "condition 10 Hz":
+        put(from_model, "CONDITION_HZ", 10.0)
+    elif what == "condition every frame":
+        put(from_model, "CONDITION_HZ", 100.0)
+    elif what == "transform every state":
+        put(foxglove, "TRANSFORM_HZ", 1e9)
+    elif what == "stamp per message":
+        # the flight's messages as if each took the wall clock when made
+        put(flight_log, "flight_messages", _stamped(flight_log.flight_messages, _time.time_ns))
+    elif what == "schema with descriptor.proto":
+        from aresim.messages import aresim_pb2
+        put(writer, "_FDS", [types.descriptor_set(aresim_pb2.DESCRIPTOR)])
+    try:
+        yield
+    finally:
+        for obj, name, value in reversed(saved):
+            setattr(obj, name, value)
+
+
+def _stamped(messages, clock):
+    def each(veh, flight, wall_ns=clock):
+        from aresim.messages.types import type_for_key
+        for key, payload, t_s, seq, state in messages(veh, flight, wall_ns):
+            mt = type_for_key(key)
+            m = mt.cls.FromString(payload)
+            m.stamp_ns = clock()
+            yield key, m.SerializeToString(), t_s, seq, state
+    return each
 
 
 def records(path):
@@ -47,21 +95,11 @@ def records(path):
     return msgs, summary
 
 
-def flight_condition_cut(data):
-    """A vehicle state without the fields after the plant state (size only: not a contract message)."""
-    from aresim.messages.from_model import VEHICLE_OUTPUT_FIELDS
-    from aresim.messages.types import VEHICLE_STATE
-    m = VEHICLE_STATE.cls.FromString(data)
-    for name, _ix in VEHICLE_OUTPUT_FIELDS:
-        m.ClearField(name)
-    return m.SerializeToString()
-
-
-def rewrite(msgs, chunk_size=1 << 20, level=3, transform_every=1, cut_state=False):
+def rewrite(msgs, chunk_size=1 << 20, level=None, message_indexes=False):
     """Bytes of the file written again through aresim's writer, and the seconds spent compressing."""
     from aresim.recording import mcap_out
     buf = io.BytesIO()
-    w = mcap_out.McapWriter(buf, chunk_size=chunk_size, zstd_level=level)
+    w = mcap_out.McapWriter(buf, chunk_size=chunk_size, zstd_level=level, message_indexes=message_indexes)
     spent = [0.0]
     compress = w._zstd.compress
 
@@ -72,37 +110,37 @@ def rewrite(msgs, chunk_size=1 << 20, level=3, transform_every=1, cut_state=Fals
         return out
     w._zstd = type("Timed", (), {"compress": staticmethod(timed)})()
     w.start()
-    sids, cids, n_tf = {}, {}, 0
+    sids, cids = {}, {}
     for sch, ch, m in msgs:
         data = m.data
-        if ch.topic == TRANSFORM:
-            n_tf += 1
-            if (n_tf - 1) % transform_every:
-                continue
-        if cut_state and ch.topic == "ares/vehicle/state":
-            data = flight_condition_cut(data)
         if sch.id not in sids:
             sids[sch.id] = w.register_schema(sch.name, sch.encoding, sch.data)
         if ch.id not in cids:
             cids[ch.id] = w.register_channel(ch.topic, ch.message_encoding, sids[sch.id])
         w.add_message(cids[ch.id], m.log_time, data, m.publish_time, m.sequence)
     w.finish()
-    return len(buf.getvalue()), spent[0], sum(c.message_index_length for c in _summary(buf).chunk_indexes)
-
-
-def _summary(buf):
-    from mcap.reader import make_reader
-    buf.seek(0)
-    return make_reader(buf).get_summary()
+    return len(buf.getvalue()), spent[0]
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("file", nargs="?", help="an MCAP recording (default: the reference ascent, written now)")
+    p.add_argument("--wind", default="design", choices=("none", "design", "gust"),
+                   help="the flight's wind without a file (default: the paper's design wind, as make run)")
     p.add_argument("--json", action="store_true", help="one JSON line at the end")
     args = p.parse_args(argv)
+    recorded = {}
     with tempfile.TemporaryDirectory() as d:
-        path = Path(args.file) if args.file else reference_file(d)
+        if args.file:
+            path = Path(args.file)
+        else:
+            veh, flight = fly(args.wind)
+            path = Path(d) / "ascent.mcap"
+            write(veh, flight, path)
+            for what in ("condition 10 Hz", "condition every frame", "transform every state", "stamp per message",
+                         "schema with descriptor.proto"):
+                with changed(what):
+                    recorded[what] = write(veh, flight, Path(d) / "changed.mcap")
         size = path.stat().st_size
         msgs, summary = records(path)
     by = {}
@@ -123,24 +161,20 @@ def main(argv=None):
     print(f"file: chunks {chunks:,} (compressed from {sum(c.uncompressed_size for c in summary.chunk_indexes):,}), "
           f"message indexes {index:,}, the rest {size - chunks - index:,}")
     variants = {}
-    for label, kw in (("as aresim writes it (1 MiB chunks, zstd 3)", {}),
+    for label, kw in (("as aresim writes it (1 MiB chunks, zstd level 1 with 4-byte matches)", {}),
                       ("256 KiB chunks (the recorder node's)", {"chunk_size": 256 << 10}),
                       ("16 MiB chunks", {"chunk_size": 16 << 20}),
-                      ("zstd 9", {"level": 9}), ("zstd 19", {"level": 19}),
-                      ("16 MiB chunks, zstd 19", {"chunk_size": 16 << 20, "level": 19}),
-                      ("transform at 25 Hz (what is recorded changes)", {"transform_every": 4}),
-                      ("vehicle state cut to the plant state (what is recorded changes)", {"cut_state": True}),
-                      ("both, zstd 19, 16 MiB chunks, no message indexes",
-                       {"transform_every": 4, "cut_state": True, "level": 19, "chunk_size": 16 << 20,
-                        "no_index": True})):
-        no_index = kw.pop("no_index", False)
-        n, spent, idx = rewrite(msgs, **kw)
-        if no_index:
-            n -= idx
+                      ("zstd level 3 (the default parameters)", {"level": 3}),
+                      ("zstd level 9", {"level": 9}), ("zstd level 19", {"level": 19}),
+                      ("with message indexes", {"message_indexes": True})):
+        n, spent = rewrite(msgs, **kw)
         variants[label] = {"bytes": n, "compress_s": round(spent, 3)}
         print(f"  {label:72s} {n / 1e6:6.2f} MB  (compressing {spent:.2f} s)")
-        if not kw and not no_index:
-            print(f"  {'  less its message indexes (' + format(idx, ',') + ' bytes)':72s} {(n - idx) / 1e6:6.2f} MB")
+    if recorded:
+        print("the flight written with one thing recorded as before (what is recorded changes):")
+        for label, n in recorded.items():
+            variants[label] = {"bytes": n}
+            print(f"  {label:72s} {n / 1e6:6.2f} MB  ({(n - size) / 1e6:+.2f} MB)")
     if args.json:
         print(json.dumps({"file_bytes": size, "channels": channels, "chunk_bytes": chunks, "message_index_bytes": index,
                           "variants": variants}))

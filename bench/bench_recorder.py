@@ -26,7 +26,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-DEFAULT_RATES = {"ares/vehicle/state": 100.0, "ares/vehicle/condition": 10.0, "ares/sensors/imu": 100.0,
+DEFAULT_RATES = {"ares/vehicle/state": 100.0, "ares/vehicle/condition": 5.0, "ares/sensors/imu": 100.0,
                  "ares/control/command": 100.0, "ares/guidance/command": 10.0}
 STATUS_NODES = ("dynamics", "sensors", "guidance", "control", "clock")
 

@@ -91,17 +91,18 @@ def main():
     p, _ = run(["bench/bench_recorder.py"])
     m = re.search(r"recorder throughput limit: ([\d,]+) msg/s", p.stdout)
     if m:
-        rows.append(("recorder throughput limit", f"{m.group(1)} msg/s (the node set needs 315)"))
+        rows.append(("recorder throughput limit", f"{m.group(1)} msg/s (the node set needs 320)"))
 
     p, _ = run(["bench/bench_mcap_size.py", "--json"])
     r = last_json(p.stdout)
     if r:
-        ch = r["channels"]
-        cut = r["variants"]["vehicle state cut to the plant state (what is recorded changes)"]["bytes"]
-        rows.append(("one ascent's MCAP (`aresim run --out`), where the bytes are (`bench/bench_mcap_size.py`)",
-                     f"{r['file_bytes'] / 1e6:.2f} MB: vehicle state {ch['ares/vehicle/state']['zstd3'] / 1e6:.2f} MB "
-                     f"compressed, message indexes {r['message_index_bytes'] / 1e6:.2f} MB; without the state's "
-                     f"flight condition {cut / 1e6:.2f} MB"))
+        ch, v = r["channels"], r["variants"]
+        rows.append(("one ascent's MCAP (`aresim run --wind design --out`), where the bytes are "
+                     "(`bench/bench_mcap_size.py`)",
+                     f"{r['file_bytes'] / 1e6:.2f} MB (target 5.0): vehicle state "
+                     f"{ch['ares/vehicle/state']['zstd3'] / 1e6:.2f} MB compressed; with message indexes "
+                     f"{v['with message indexes']['bytes'] / 1e6:.2f} MB, the condition at 10 Hz "
+                     f"{v['condition 10 Hz']['bytes'] / 1e6:.2f} MB"))
 
     for label, args in (("real-time 60 s (`aresim timing --duration 60`)", ["--duration", "60"]),
                         ("real-time 60 s through the C flight computer (`--config launch/hil.toml`)",

@@ -199,7 +199,7 @@ def test_sequence_gaps_are_counted_and_located(tmp_path):
 
 
 def test_no_drops_at_default_rates(tmp_path):
-    """The node set's default rates (100 Hz state, IMU, control; 10 Hz condition, guidance; 1 Hz status
+    """The node set's default rates (100 Hz state, IMU, control; 10 Hz guidance, 5 Hz condition; 1 Hz status
     of five nodes) for 6 s real time: every message recorded, no gap in any sequence number."""
     out, report = tmp_path / "rec.mcap", tmp_path / "sent.json"
     port = bench.free_port()
