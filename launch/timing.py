@@ -144,7 +144,10 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None, ctl_used=Non
     streams: {topic: array (n, 4) int64 of (stamp_ns, frame, seq, rx_ns) in arrival order};
     reports: {node: done report of aresim.nodes.common.Runtime}; floor: {"rtt_us": [...], "sleep_late_us": [...]}.
     """
-    nominal = dict(nominal or {})
+    from aresim.messages.from_model import CONDITION_HZ
+    from aresim.messages.types import VEHICLE_CONDITION
+    # a topic published below its node's rate: the flight condition, every few frames of the dynamics
+    nominal = {VEHICLE_CONDITION.key: CONDITION_HZ, **(nominal or {})}
     pub_of = {}
     for name, rep in reports.items():
         for topic in rep.get("published", {}):

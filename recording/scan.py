@@ -63,7 +63,7 @@ class ScanReport:
     damaged: list = field(default_factory=list)  # (offset, bytes) of every region skipped
     lost: int = 0                                 # messages of skipped chunks and regions
     lost_per_channel: dict = field(default_factory=dict)
-    lost_exact: bool = False                      # counted from the summary's statistics
+    lost_from: str = ""                           # "statistics", "indexes" or "sequence" (what counted them)
     orphans_per_channel: dict = field(default_factory=dict)
     truncated_at: int | None = None               # offset where the data section stops, if it is cut
     data_end: bool = False                        # the writer finished the data section
@@ -87,8 +87,9 @@ class ScanReport:
                          f"({sum(b for _, b in self.damaged):,} bytes) skipped")
         if self.lost:
             per = ", ".join(f"{self.topics.get(c, f'channel {c}')} {k}" for c, k in sorted(self.lost_per_channel.items()))
-            # without the statistics, a channel with no message after the skip is not counted: a floor
-            floor = not self.lost_exact and (self.damaged or self.bad_chunks)
+            # a floor: by sequence numbers, a channel with no message after the skip is not counted; by
+            # message indexes, an unframed region may have taken indexes with it
+            floor = self.lost_from == "sequence" or (self.lost_from == "indexes" and self.damaged)
             parts.append(f"{'at least ' if floor else ''}{self.lost:,} messages lost ({per})")
         elif self.damaged:
             parts.append("the number of messages lost is unknown")
@@ -294,11 +295,13 @@ def _count_losses(records, report, stats):
         gone = {c: n - read.get(c, 0) - report.orphans_per_channel.get(c, 0)
                 for c, n in stats.channel_message_counts.items()}
         lost = {c: k for c, k in gone.items() if k > 0}
-        report.lost_exact = True
+        report.lost_from = "statistics"
     elif indexed:
         lost = indexed
+        report.lost_from = "indexes"
     else:
         lost = by_seq
+        report.lost_from = "sequence"
     report.lost_per_channel = lost
     report.lost = sum(lost.values())
 

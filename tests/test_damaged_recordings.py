@@ -103,7 +103,7 @@ def test_a_hole_and_a_cut_are_skipped_and_counted(tmp_path, clean):
     got = set(messages_in(holed, rep))
     # the hole moved the summary away from where the footer says: the losses come from the gaps in the
     # sequence numbers, a floor (a channel with no message after the hole would not be counted)
-    assert got < msgs and rep.damaged and rep.lost == len(msgs) - len(got) and not rep.lost_exact, rep
+    assert got < msgs and rep.damaged and rep.lost == len(msgs) - len(got) and rep.lost_from == "sequence", rep
     assert "unreadable region" in rep.describe() and f"at least {rep.lost:,} messages lost" in rep.describe(), rep.describe()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[:chunks[7][0] + 50])
@@ -247,3 +247,36 @@ def test_an_interrupted_write_leaves_no_file_that_reads_complete(tmp_path, monke
     with pytest.raises(KeyboardInterrupt):
         write_flight(veh, flight, tmp_path / "run.mcap")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_losses_are_counted_from_message_indexes_where_a_file_has_them(tmp_path, clean):
+    """A file written with message-index records (older recordings, recover's output) and a damaged
+    chunk with its summary gone: the index records after the chunk count its messages."""
+    from aresim.recording.mcap_out import McapWriter
+    path, _data, msgs, _chunks = clean
+    src = list(read_messages(path))
+    indexed = tmp_path / "indexed.mcap"
+    with open(indexed, "wb") as f:
+        w = McapWriter(f, chunk_size=CHUNK, message_indexes=True)
+        w.start()
+        sids, cids = {}, {}
+        for m in src:
+            if m.schema_name not in sids:
+                sids[m.schema_name] = w.register_schema(m.schema_name, m.schema_encoding, m.schema_data)
+            if m.topic not in cids:
+                cids[m.topic] = w.register_channel(m.topic, m.message_encoding, sids[m.schema_name])
+            w.add_message(cids[m.topic], m.log_time, m.data, m.publish_time, m.sequence)
+        w.finish()
+    with open(indexed, "rb") as f:
+        summary = make_reader(f).get_summary()
+    c = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[3]
+    assert c.message_index_length > 0
+    data = bytearray(indexed.read_bytes())
+    mid = c.chunk_start_offset + c.chunk_length // 2
+    data[mid:mid + 8] = b"\xa5" * 8
+    cut = tmp_path / "bad.mcap"
+    cut.write_bytes(bytes(data[:summary.chunk_indexes[-1].chunk_start_offset]))  # the summary gone too
+    rep = ScanReport()
+    got = messages_in(cut, rep)
+    assert rep.bad_chunks == 1 and rep.lost_from == "indexes" and rep.lost > 0
+    assert rep.lost + len(got) <= len(msgs)

@@ -135,12 +135,12 @@ def test_replay_serves_foxglove_on_loopback(flight_mcap):  # noqa: F811
                             "--no-publish", "--foxglove", str(port), while_running=only_loopback)
     assert f"Foxglove at ws://127.0.0.1:{port}" in err
     n = {t: len(v) for t, v in client.got.items()}
-    # replay sends the data channels: states, imu and control at 100 Hz, conditions and guidance at
-    # 10 Hz (the client subscribes a few hundred ms into the 3 s replay), and the transform of every
+    # replay sends the data channels: states, imu and control at 100 Hz, guidance at 10 Hz, conditions
+    # at 5 Hz (the client subscribes a few hundred ms into the 3 s replay), and the transform of every
     # fourth state (the client's subscriptions take effect one channel after another, so one of the two
     # may start a little earlier)
     assert n["ares/vehicle/state"] > 300 and abs(4 * n[fx.TOPIC] - n["ares/vehicle/state"]) <= 8
-    assert n["ares/guidance/command"] > 30 and n["ares/vehicle/condition"] > 30 and n["ares/sensors/imu"] > 300 and n["ares/control/command"] > 300
+    assert n["ares/guidance/command"] > 30 and n["ares/vehicle/condition"] > 15 and n["ares/sensors/imu"] > 300 and n["ares/control/command"] > 300
     t, payload = client.got["ares/control/command"][-1]
     assert _decoded("ares/control/command", payload)["t_s"] == pytest.approx(t / 1e9)
 

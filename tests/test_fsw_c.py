@@ -137,7 +137,7 @@ def test_the_program_is_out_of_date_when_a_source_is_newer(tmp_path):
     exe = tmp_path / "aresim_fc"
     assert out_of_date(exe)
     exe.write_bytes(b"")
-    newest = max(p.stat().st_mtime for p in SOURCES.glob("*.[ch]"))
+    newest = max(p.stat().st_mtime for p in [*SOURCES.glob("*.[ch]"), SOURCES.parent / "messages" / "c" / "aresim_msgs.h"])
     os.utime(exe, (newest + 10, newest + 10))
     assert not out_of_date(exe)
     os.utime(exe, (newest - 10, newest - 10))

@@ -62,7 +62,7 @@ def test_rrd_verifies_and_holds_the_scene_series_and_lanes(flight_rrd):
     for lane in ("/events/liftoff", "/events/tower_clear", "/phases/vertical_rise", "/phases/roll",
                  "/phases/pitch_program"):
         assert "TextLog:text" in ents[lane][1], lane
-    assert n == 601 + 600 + 200
+    assert n == 601 + 600 + 200 + 101  # states and commands at 30 Hz, guidance at 10 Hz, conditions at 5 Hz
 
 
 def _iso_s(text):
@@ -141,7 +141,7 @@ def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flig
     stats = re.search(r"received (\d+), logged (\d+), dropped (\d+)", v.stderr.read())
     received, logged, dropped = map(int, stats.groups())
     print(f"viewer: received {received}, logged {logged}, dropped {dropped}; replay wall {wall:.2f} s")
-    assert received == 6201  # it saw everything ...
+    assert received == 6302  # it saw everything ...
     assert wall < 4.0 + 3.0  # ... and the 4 s replay ran on time (plus process start)
     rc, text = rrd_verify(rrd)
     assert rc == 0, text
