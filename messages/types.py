@@ -96,8 +96,18 @@ def descriptor_set(file_descriptor):
 
 
 def file_descriptor_set():
-    """The contract (aresim.proto) as the MCAP schema of every aresim channel."""
-    return descriptor_set(pb.DESCRIPTOR)
+    """The contract (aresim.proto) as the MCAP schema of every aresim channel: its messages with their
+    field options, without the declarations of the options (``unit``, ``count``, ``doc``) and so
+    without google/protobuf/descriptor.proto, which they extend. A decoder needs neither; the
+    options' values stay in each field's options as their bytes (field numbers 50001-50011, which
+    aresim.proto names). descriptor.proto would be most of each schema record, which every message
+    type repeats, in a chunk and again uncompressed in the summary (docs/recording.md)."""
+    fdp = descriptor_pb2.FileDescriptorProto.FromString(pb.DESCRIPTOR.serialized_pb)
+    del fdp.dependency[:]
+    del fdp.extension[:]
+    fds = descriptor_pb2.FileDescriptorSet()
+    fds.file.append(fdp)
+    return fds.SerializeToString()
 
 
 # --- the validator --------------------------------------------------------------------------------------
@@ -214,6 +224,26 @@ def _compile(mt):
         if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
             s = m.t_s + sum(values.unpack_from(p, n))
             return s - s == 0.0"""
+    # the same payloads decode from those doubles: reading the protobuf object's repeated fields into
+    # lists costs more than the rest of the decode
+    raw_decode = ""
+    if raw is not None:
+        at, parts = 0, []
+        for f in mt.body:
+            n = max(f.count, 1)
+            parts.append(f"{f.name!r}: list(v[{at}:{at + n}])" if f.count else f"{f.name!r}: v[{at}]")
+            at += n
+        head = ", ".join(f"{n!r}: m.{n}" for n in HEADER_NAMES)
+        raw_decode = f"""
+    if p is not None:
+        n = len(p) - {raw[1].size}
+        h = header(p)
+        if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
+            v = values.unpack_from(p, n)
+            s = m.t_s + sum(v)
+            if s - s != 0.0:
+                return None
+            return {{{head}, {", ".join(parts)}}}"""
     src = f"""
 def fast_check(m, p=None):{raw_check}
     if not ({present} and {lengths} and {m_strings}):
@@ -221,7 +251,7 @@ def fast_check(m, p=None):{raw_check}
     s = {terms}
     return s - s == 0.0
 
-def fast_decode(m):{grab}
+def fast_decode(m, p=None):{raw_decode}{grab}
     if not ({present} and {l_lengths} and {m_strings}):
         return None
     s = {l_terms}
@@ -342,7 +372,7 @@ def decode(mt, payload, topic=None):
     """The dict of a payload (repeated fields as lists), after the contract's checks."""
     where = topic or mt.key
     m = _from_wire(mt, payload, where)
-    d = _fast(mt)[1](m)
+    d = _fast(mt)[1](m, payload if type(payload) is bytes else bytes(payload))
     if d is None:
         _check_parsed(mt, m, where)  # raises, naming the field, unless a finite sum overflowed
         d = {f.name: (list(getattr(m, f.name)) if f.count else getattr(m, f.name)) for f in mt.fields}
@@ -352,12 +382,13 @@ def decode(mt, payload, topic=None):
 # --- the topics ----------------------------------------------------------------------------------------
 
 VEHICLE_STATE = _message_type("VehicleState", "ares/vehicle/state")
+VEHICLE_CONDITION = _message_type("VehicleCondition", "ares/vehicle/condition")
 GUIDANCE_COMMAND = _message_type("GuidanceCommand", "ares/guidance/command")
 IMU = _message_type("Imu", "ares/sensors/imu")
 CONTROL_COMMAND = _message_type("ControlCommand", "ares/control/command")
 STATUS = _message_type("NodeStatus", "ares/{node}/status")
 
-ALL = (VEHICLE_STATE, GUIDANCE_COMMAND, IMU, CONTROL_COMMAND)
+ALL = (VEHICLE_STATE, VEHICLE_CONDITION, GUIDANCE_COMMAND, IMU, CONTROL_COMMAND)
 BY_KEY = {m.key: m for m in ALL}
 BY_NAME = {m.name: m for m in ALL + (STATUS,)}
 
