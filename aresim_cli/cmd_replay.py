@@ -54,7 +54,6 @@ def run(args):
     viewer = None
     if args.rerun != "off":
         from aresim.recording.rerun_log import (
-            LIVE_SERIES_HZ,
             RerunLogger,
             parse_mode,
             recorded_run,
@@ -69,7 +68,7 @@ def run(args):
         except (RuntimeError, OSError) as e:
             raise UserError(str(e)) from None
         live = parse_mode(args.rerun)[0] != "save"
-        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, series_hz=LIVE_SERIES_HZ if live else None,
+        logger = RerunLogger(viewer.rec, hz=args.rerun_hz, live=live,
                              **recorded_run(args.file))
         logger.setup()
         if viewer.url:

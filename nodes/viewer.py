@@ -127,7 +127,7 @@ def launched_faults():
 
 def run(args):
     from aresim.nodes.recorder import open_session, serve_as_sink
-    from aresim.recording.rerun_log import LIVE_SERIES_HZ, RerunLogger, parse_mode, start_rerun
+    from aresim.recording.rerun_log import RerunLogger, parse_mode, start_rerun
     live_sink = parse_mode(args.rerun)[0] in ("serve", "spawn")
     stop = threading.Event()
     restore = stop_on_signals(stop)
@@ -137,7 +137,7 @@ def run(args):
     vehicle = os.environ.get("ARESIM_VEHICLE")  # the run's vehicle file, set by the launcher
     logger = RerunLogger(viewer.rec, hz=0.0,  # the node rate-limits before the queue
                          vehicle_toml=Path(vehicle).read_bytes() if vehicle else None, faults=launched_faults(),
-                         series_hz=LIVE_SERIES_HZ if live_sink else None)
+                         live=live_sink)
     logger.setup()
     session = open_session(args.connect, args.listen)
     live = LiveViewer(session, logger, args.topics, args.hz)

@@ -4,10 +4,11 @@ Everything is logged on the ``sim_time`` timeline (a duration: the messages' ``t
 Scene (feet, the launch-site frame ``site_frame.SiteFrame``: east, north, up at the pad, turning
 with the Earth; geometry in ``vehicle_scene``):
 
-- ``/world/vehicle``: Transform3D (position and attitude) of the body frame; under it the vehicle
-  model, its body axes, the bent centre line ``bent`` and the instrument unit's slope ``iu_slope``
-  (bending exaggerated), the nozzle ``nozzle`` turned by the achieved gimbal angles (exaggerated)
-  with its thrust arrow ``nozzle/thrust`` (length to scale) and the commanded nozzle ``nozzle_cmd``;
+- ``/world/vehicle``: Transform3D (position and attitude) of the body frame and, in the same rows
+  at ``GEOMETRY_HZ``, LineStrips3D in body axes: the bent centre line and the instrument unit's
+  slope (bending exaggerated), the nozzle turned by the achieved gimbal angles (exaggerated) with
+  its thrust arrow (length to scale), the commanded nozzle and the commanded-attitude outline; under
+  it the vehicle model ``body`` and its body axes ``axes``;
 - ``/world/command``: the commanded attitude, the same model in ghost colours beside the vehicle;
 - ``/world/trajectory``, ``/world/ground_track`` (growing lines), ``/world/marker`` (the vehicle in
   the whole-trajectory view), ``/world/earth`` (the surface around the pad), ``/world/pad``.
@@ -21,7 +22,9 @@ max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<nod
 first overruns or rejected messages, where it begins.
 
 Each topic is logged at most ``hz`` times per second of sim time (30 by default); geometry at
-``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. The blueprint is ``rerun_blueprint``'s.
+``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. A live sink (``live=True``) also logs the
+series at ``LIVE_SERIES_HZ`` and the vehicle's transform only with its geometry. The blueprint is
+``rerun_blueprint``'s.
 
 Rerun's analytics are switched off (``rerun analytics disable``) before any Rerun code runs.
 Nothing listens beyond loopback: the served and spawned viewers are ``rerun`` CLI processes bound to
@@ -270,9 +273,17 @@ TRACK_HZ = 1.0
 # without commands for this long, the states carry the rows
 CONTROL_GAP_S = 0.2
 # A live viewer's plots show 40 s in about 300 px: 7.5 px a second resolve nothing above 3.75 Hz, so
-# rows at 10 Hz (Nyquist 5 Hz) draw the same lines as 30 Hz at a third of the viewer's work a frame
-# (12 panels query the one /series entity). A saved .rrd keeps every row, for zooming in.
+# rows at 10 Hz (Nyquist 5 Hz, above the 4.3 Hz third bending mode) draw the same lines as 30 Hz at a
+# third of the viewer's work a frame (12 panels query the one /series entity). A saved .rrd keeps
+# every row, for zooming in.
 LIVE_SERIES_HZ = 10.0
+# The vehicle's strips (bent line, nozzle, thrust, ghost) in the order _geometry draws them, with
+# their colours and widths: constant, so logged once (static) and not with every row
+NOZZLE_STRIPS = 8    # vehicle_scene.nozzle_strips(segments=12): two rims and six generatrices
+GHOST_STRIPS = 11    # vehicle_scene.ghost_strips(lines=6): six profile lines, four rims, the nose
+STRIP_COLORS = ([(255, 200, 0), (255, 60, 200), (255, 110, 30), (90, 90, 100), GHOST_RGBA]
+                + [(80, 80, 90)] * NOZZLE_STRIPS + [GHOST_RGBA] * GHOST_STRIPS)
+STRIP_RADII = [0.8, 0.7, 1.4, 0.5, 0.7] + [0.4] * NOZZLE_STRIPS + [0.6] * GHOST_STRIPS
 FOLLOW_OFFSET_FT = (0.0, 80.0, 0.0)   # the commanded-attitude ghost beside the vehicle (north)
 MARKER_RGB = (255, 0, 255)   # the vehicle in the whole-trajectory view: a colour nothing else there has
 FLEX_STRIPS = ("bent centre line", "IU slope", "thrust", "nozzle axis", "commanded nozzle")
@@ -290,8 +301,13 @@ class RerunLogger:
 
     TOPICS = frozenset(("ares/vehicle/state", "ares/guidance/command", "ares/control/command"))
 
-    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=(), series_hz=None):
+    def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=(), series_hz=None, live=False):
         self.rec = rec
+        # a live viewer shows each entity at the newest row of each flush (LIVE_FLUSH_S) and pays per
+        # chunk: the vehicle's transform goes out only with its geometry, one row of one entity
+        self.live = bool(live)
+        if live and series_hz is None:
+            series_hz = LIVE_SERIES_HZ
         # batch = N > 0: buffer series and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
         self._cols = {}
@@ -361,6 +377,7 @@ class RerunLogger:
                                      half_sizes=[(60, 60, 1)], colors=[(110, 120, 110, 160)]), static=True)
         log("/series", rr.SeriesLines(names=list(SERIES_NAMES), colors=[s[2] for s in SERIES],
                                       widths=[s[3] for s in SERIES]), static=True)
+        log("/world/vehicle", rr.LineStrips3D.from_fields(colors=STRIP_COLORS, radii=STRIP_RADII), static=True)
         self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft,
                                iu_station_ft=vehicle_drawing(self._vehicle_toml)["iu_station_ft"])
         self._setup_done = True
@@ -455,7 +472,9 @@ class RerunLogger:
                                           albedo_factor=(70, 110, 70, 200)), static=True)
         p, q = self._site.pose(t, m["r_eci_ft"], m["q_bi"])
         self._c_lb = quat_matrix(q)
-        self._transform("/world/vehicle", t, q, p)
+        geometry = self._due("geometry", t, GEOMETRY_HZ)
+        if not geometry and not self.live:
+            self._transform("/world/vehicle", t, q, p)
         dy, dz = m["delta_y_achieved_rad"], m["delta_z_achieved_rad"]
         for name, v in zip(("p [deg/s]", "q [deg/s]", "r [deg/s]"), np.degrees(m["omega_b_rad_s"])):
             put(name, v)
@@ -479,8 +498,8 @@ class RerunLogger:
             self._time(te)
             log(f"/events/{name}", rr.TextLog(text, level="INFO"))
             self._time(t)
-        if self._due("geometry", t, GEOMETRY_HZ):
-            self._geometry(m, slope)
+        if geometry:
+            self._geometry(m, slope, t, q, p)
         if self._due("track", t, TRACK_HZ):
             self._track.append(p)
             self._ground.append(ground_point(p, m["altitude_ft"], self._centre_depth))
@@ -491,8 +510,9 @@ class RerunLogger:
                 radii=[rr.Radius.ui_points(2.0), rr.Radius.ui_points(1.5), rr.Radius.ui_points(7.0)],
                 labels=["", "", f"t = {t:.0f} s"]))
 
-    def _geometry(self, m, slope):
-        """The moving parts on the vehicle, in body axes, as one entity of line strips."""
+    def _geometry(self, m, slope, t, q, p):
+        """The vehicle's transform and the moving parts on it, in body axes, as one row of line
+        strips (colours and widths: the static STRIP_COLORS, STRIP_RADII)."""
         rr = self._rr
         xg = self._num["gimbal_station_ft"]
         k = GIMBAL_EXAGGERATION
@@ -506,24 +526,22 @@ class RerunLogger:
         cmd_ext = cmd_axis[1] + (cmd_axis[1] - cmd_axis[0]) * 0.6
         strips = [self._bent.line(m["eta"]), np.vstack([o, o + v]), np.vstack([exit_ - length * thrust_dir, exit_]),
                   axis, np.vstack([cmd_axis[0], cmd_ext])]
-        colors = [(255, 200, 0), (255, 60, 200), (255, 110, 30), (90, 90, 100), GHOST_RGBA]
-        radii = [0.8, 0.7, 1.4, 0.5, 0.7]
         labels = ["", f"IU slope {math.degrees(slope[1]):+.3f}/{math.degrees(slope[2]):+.3f} deg",
                   f"thrust {m['thrust_lbf'] / 1e6:.2f} Mlbf, gimbal {math.degrees(dy):+.2f}/{math.degrees(dz):+.2f} deg",
                   "", "commanded"]
         strips += nozzle
-        colors += [(80, 80, 90)] * len(nozzle)
-        radii += [0.4] * len(nozzle)
         labels += [""] * len(nozzle)
         if self._q_cmd_site is not None:
             rel = self._c_lb.T @ quat_matrix(self._q_cmd_site)
             ghost = ghost_strips(rel, self._c_lb.T @ np.asarray(FOLLOW_OFFSET_FT))
             strips += ghost
-            colors += [GHOST_RGBA] * len(ghost)
-            radii += [0.6] * len(ghost)
             labels += ["commanded attitude"] + [""] * (len(ghost) - 1)
-        self._log("/world/vehicle/bent_body_nozzle_thrust", rr.LineStrips3D([np.asarray(s, np.float32) for s in strips], colors=colors,
-                                                         radii=radii, labels=labels))
+        lines = rr.LineStrips3D.from_fields(strips=[np.asarray(s, np.float32) for s in strips], labels=labels)
+        if self.batch:  # the transforms go out as columns
+            self._transform("/world/vehicle", t, q, p)
+            self._log("/world/vehicle", lines)
+        else:
+            self._log("/world/vehicle", rr.Transform3D(translation=p, quaternion=rr.Quaternion(xyzw=q)), lines)
 
     def _guidance(self, m):
         rr, t = self._rr, float(m["t_s"])

@@ -17,8 +17,9 @@ from aresim.recording.reader import read_messages
 from test_recorder import ROOT, aresim, bench, flight_mcap  # noqa: F401
 
 
-def rrd_entities(path):
-    """{entity path: (rows, set of columns)} of the data store of an .rrd, from `rerun rrd print`."""
+def rrd_entities(path, column=None):
+    """{entity path: (rows, set of columns)} of the data store of an .rrd, from `rerun rrd print`;
+    with ``column``, the rows of the chunks that hold that column only."""
     r = subprocess.run([rerun_cli(), "rrd", "print", str(path)], capture_output=True, text=True, env=rerun_env(),
                        timeout=120)
     assert r.returncode == 0, r.stderr
@@ -26,7 +27,7 @@ def rrd_entities(path):
     for m in re.finditer(r"with (\d+) rows \([^)]*\) - (\S+) - data columns: \[([^\]]*)\]", r.stdout):
         rows, ent, cols = int(m.group(1)), m.group(2), set(m.group(3).split())
         n, c = out.get(ent, (0, set()))
-        out[ent] = (n + rows, c | cols)
+        out[ent] = (n + (rows if column is None or column in cols else 0), c | cols)
     return out
 
 
@@ -48,10 +49,10 @@ def test_rrd_verifies_and_holds_the_scene_series_and_lanes(flight_rrd):
     rc, text = rrd_verify(path)
     assert rc == 0, text
     ents = rrd_entities(path)
-    rows, cols = ents["/world/vehicle"]
+    rows, cols = rrd_entities(path, "Transform3D:translation")["/world/vehicle"]
     assert {"Transform3D:quaternion", "Transform3D:translation"} <= cols and 590 <= rows <= 610  # 30 Hz of 20 s
     assert "Mesh3D:vertex_positions" in ents["/world/vehicle/body"][1]
-    rows, cols = ents["/world/vehicle/bent_body_nozzle_thrust"]
+    rows, cols = rrd_entities(path, "LineStrips3D:strips")["/world/vehicle"]
     assert "LineStrips3D:strips" in cols and 195 <= rows <= 205  # 10 Hz
     rows, cols = ents["/world/trajectory"]
     assert "LineStrips3D:strips" in cols and 19 <= rows <= 22  # 1 Hz
@@ -145,7 +146,7 @@ def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flig
     assert wall < 4.0 + 3.0  # ... and the 4 s replay ran on time (plus process start)
     rc, text = rrd_verify(rrd)
     assert rc == 0, text
-    ents = rrd_entities(rrd)
+    ents = rrd_entities(rrd, "Transform3D:translation")
     rows, cols = ents["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and rows <= 610  # 30 Hz of sim time at most
     assert rows + dropped >= 590  # what it did not log it dropped (queue full), never waited for
@@ -157,7 +158,7 @@ def test_replay_to_rerun_save(tmp_path, flight_mcap):
     r = aresim("replay", str(flight_mcap), "--max", "--no-publish", "--end", "5", "--rerun", f"save:{rrd}")
     assert r.returncode == 0, r.stderr
     assert rrd_verify(rrd)[0] == 0
-    rows, cols = rrd_entities(rrd)["/world/vehicle"]
+    rows, cols = rrd_entities(rrd, "Transform3D:translation")["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and 145 <= rows <= 155
 
 

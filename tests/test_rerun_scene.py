@@ -9,11 +9,13 @@ import pytest
 from aresim.recording.flight_events import TOWER_CLEAR_FT, FlightEvents
 from aresim.recording.foxglove import M_PER_FT
 from aresim.recording.reader import read_messages
-from aresim.recording.rerun_log import GEOMETRY_HZ, RerunLogger
+from aresim.recording.rerun_log import GEOMETRY_HZ, RerunLogger, _import_rerun
 from aresim.recording.rerun_series import INDEX, NAMES, visible
 from aresim.recording.vehicle_scene import (GIMBAL_EXAGGERATION, BentShape, gimbal_quat, ground_point, quat_matrix,
                                             thrust_direction, vehicle_flex)
 from test_recorder import flight_mcap  # noqa: F401
+
+rr = _import_rerun()  # after the analytics are switched off
 
 
 class KeepingStream:
@@ -25,11 +27,13 @@ class KeepingStream:
     def set_time(self, timeline, duration):
         self.t = duration
 
-    def log(self, path, obj, static=False):
-        self.calls.append((None if static else self.t, path, obj))
+    def log(self, path, obj, *more, static=False):
+        for o in (obj, *more):  # archetypes logged together share a row (the same time)
+            self.calls.append((None if static else self.t, path, o))
 
-    def of(self, path):
-        return [(t, o) for t, p, o in self.calls if p == path]
+    def of(self, path, kind=None):
+        """(time, archetype) of an entity's calls, of one archetype class if given."""
+        return [(t, o) for t, p, o in self.calls if p == path and (kind is None or isinstance(o, kind))]
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +61,7 @@ def test_the_vehicle_flies_in_the_site_frame(logged):
     """/world/vehicle's translation is the cg in the site frame: zero at lift-off, and at every
     logged time the Foxglove transform of the same recording (metres) to 1e-6 ft."""
     rec, _, states, transforms = logged
-    tfs = rec.of("/world/vehicle")
+    tfs = rec.of("/world/vehicle", rr.Transform3D)
     assert len(tfs) == 601
     t0, o0 = tfs[0]
     assert t0 == 0.0 and np.allclose(_arr(o0.translation)[0], 0.0)
@@ -73,7 +77,7 @@ def test_trajectory_ends_at_the_vehicle(logged):
     rec, _, _, _ = logged
     tr = rec.of("/world/trajectory")
     assert len(tr) == 21  # 1 Hz of 20 s
-    vehicle = {t: np.array(_arr(o.translation)[0]) for t, o in rec.of("/world/vehicle")}
+    vehicle = {t: np.array(_arr(o.translation)[0]) for t, o in rec.of("/world/vehicle", rr.Transform3D)}
     for t, o in tr:
         strips = _arr(o.strips)
         track, ground, marker = (np.array(s) for s in strips)
@@ -88,8 +92,15 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
     achieved angles times the stated exaggeration; the thrust strip is its length to scale; the bent
     line is the vehicle file's mode shapes times eta."""
     rec, _, states, _ = logged
-    geo = rec.of("/world/vehicle/bent_body_nozzle_thrust")
+    geo = [(t, o) for t, o in rec.of("/world/vehicle", rr.LineStrips3D) if t is not None]
     assert 195 <= len(geo) <= 205 and GEOMETRY_HZ == 10.0
+    # each row of strips shares its time with a transform of the vehicle (one row of one entity)
+    assert {t for t, _ in geo} <= {t for t, _ in rec.of("/world/vehicle", rr.Transform3D)}
+    # the colours and widths are static, one per strip of a full row (the ghost drawn)
+    style = [o for t, o in rec.of("/world/vehicle", rr.LineStrips3D) if t is None]
+    assert len(style) == 1 and style[0].strips is None and style[0].labels is None
+    assert len(_arr(style[0].colors)) == len(_arr(style[0].radii)) == len(_arr(geo[-1][1].strips)) == 24
+    assert all(o.colors is None and o.radii is None for _, o in geo)
     bent = BentShape(*vehicle_flex())
     k = GIMBAL_EXAGGERATION
     moved = 0
