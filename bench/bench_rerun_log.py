@@ -1,6 +1,8 @@
 """What the Rerun view logs per second of sim time: a full ascent through the live viewer's logger
-(30 messages per topic and sim second, logged one by one as the viewer node does) into an .rrd, with
-the entity updates and the rows per entity, the chunks the live batcher would send and the bytes.
+(30 messages per topic and sim second, logged one by one as the viewer node does), with the log
+calls and rows per entity, and what a live viewer receives: the chunks and bytes of the live
+batcher, flushed every ``LIVE_FLUSH_S`` of sim time as a real-time run flushes it; beside it the
+.rrd of ``aresim view F.mcap`` (every row).
 
     python bench/bench_rerun_log.py [--duration S] [--json F]
 """
@@ -13,36 +15,106 @@ import time
 from pathlib import Path
 
 
+def _live_stream(rr):
+    """A recording stream whose batcher flushes only when told (by sim time), into memory."""
+    never = rr.ChunkBatcherConfig(flush_tick=1e6, flush_num_bytes=1 << 40, flush_num_rows=1 << 40)
+    rec = rr.RecordingStream("aresim-bench", batcher_config=never)
+    return rec, rec.binary_stream()
+
+
+class _Tee:
+    """The logger's stream: every call to the live stream and to one stream per entity (its bytes)."""
+
+    def __init__(self, rr, rec):
+        self.rr, self.rec, self.per, self.t = rr, rec, {}, None
+
+    def set_time(self, timeline, duration):
+        self.t = (timeline, duration)
+        self.rec.set_time(timeline, duration=duration)
+
+    def log(self, path, *a, **kw):
+        self.rec.log(path, *a, **kw)
+        if path not in self.per:
+            self.per[path] = _live_stream(self.rr)
+            self.per[path][1].read(flush=False)  # the stream's header is not the entity's
+        rec = self.per[path][0]
+        if self.t is not None:
+            rec.set_time(self.t[0], duration=self.t[1])
+        rec.log(path, *a, **kw)
+
+    def flush(self):
+        self.rec.flush()
+        for rec, _ in self.per.values():
+            rec.flush()
+
+    def entity_bytes(self):
+        return {k: len(s.read(flush=False) or b"") for k, (_, s) in self.per.items()}
+
+
 def measure(duration_s=None, hz=30.0):
+    import numpy as np
+
     from aresim.flight import simulate
     from aresim.messages.types import decode, type_for_key
     from aresim.recording.flight_log import write_flight
     from aresim.recording.reader import read_messages
-    from aresim.recording.rerun_log import LIVE_FLUSH_S, LIVE_SERIES_HZ, RerunLogger, start_rerun
+    from aresim.recording.rerun_log import (LIVE_FLUSH_S, RerunLogger, _import_rerun,
+                                            log_mcap_to_rrd)
     from aresim.vehicle import load
+    rr = _import_rerun()
     veh = load()
     duration_s = duration_s or veh.duration_s
     with tempfile.TemporaryDirectory() as d:
         mcap, rrd = Path(d) / "ascent.mcap", Path(d) / "ascent.rrd"
         write_flight(veh, simulate(veh, duration_s), str(mcap), {"command": "bench"})
-        viewer = start_rerun(f"save:{rrd}", blueprint=False)
-        logger = RerunLogger(viewer.rec, hz=hz, series_hz=LIVE_SERIES_HZ)  # as the live viewer node logs
+        rec, stream = _live_stream(rr)
+        tee = _Tee(rr, rec)
+        logger = RerunLogger(tee, hz=hz, live=True)  # as the live viewer node logs
         logger.setup()
+        tee.flush()
+        setup_bytes = len(stream.read(flush=False) or b"")
+        tee.entity_bytes()
+        ent_bytes = {}
         static = logger.calls
-        t0 = time.perf_counter()
+        flush_bytes, flush_chunks, seen = [], [], dict(logger.stats)
+        next_flush = LIVE_FLUSH_S
+        cpu = 0.0
         for m in read_messages(mcap):
-            if logger.wants(m.topic, m.publish_time / 1e9):
+            t = m.publish_time / 1e9
+            while t >= next_flush:  # the batcher's tick: one chunk per entity with rows since the last
+                t0 = time.perf_counter()
+                tee.flush()
+                cpu += time.perf_counter() - t0
+                flush_bytes.append(len(stream.read(flush=False) or b""))
+                for k, n in tee.entity_bytes().items():
+                    ent_bytes[k] = ent_bytes.get(k, 0) + n
+                flush_chunks.append(sum(1 for k, v in logger.stats.items() if v != seen.get(k, 0)))
+                seen = dict(logger.stats)
+                next_flush += LIVE_FLUSH_S
+            if logger.wants(m.topic, t):
+                t0 = time.perf_counter()
                 logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
-        wall = time.perf_counter() - t0
-        viewer.close()
+                cpu += time.perf_counter() - t0
+        tee.flush()
+        flush_bytes.append(len(stream.read(flush=False) or b""))
+        for k, n in tee.entity_bytes().items():
+            ent_bytes[k] = ent_bytes.get(k, 0) + n
+        t0 = time.perf_counter()
+        log_mcap_to_rrd(mcap, rrd)
+        rrd_wall = time.perf_counter() - t0
         size = rrd.stat().st_size
     per_entity = {k: round(v / duration_s, 2) for k, v in sorted(logger.stats.items()) if v > 1}
-    # the live batcher sends one chunk per entity that has rows in a flush
-    chunks = sum(min(rate, 1.0 / LIVE_FLUSH_S) for rate in per_entity.values())
-    return {"duration_s": duration_s, "updates_per_sim_s": round((logger.calls - static) / duration_s, 1),
-            "per_entity_per_sim_s": per_entity, "live_chunks_per_s": round(chunks, 1),
-            "rrd_bytes": size, "rrd_bytes_per_sim_s": math.floor(size / duration_s),
-            "log_cpu_s_per_sim_s": round(wall / duration_s, 4)}
+    fb = np.asarray(flush_bytes, float)
+    return {"duration_s": duration_s, "live_calls_per_sim_s": round((logger.calls - static) / duration_s, 1),
+            "live_rows_per_entity_per_sim_s": per_entity,
+            "live_bytes_per_entity_per_s": {k: math.floor(v / duration_s) for k, v in sorted(ent_bytes.items())
+                                            if v / duration_s >= 1},
+            "live_chunks_per_s": round(sum(flush_chunks) / (len(flush_chunks) * LIVE_FLUSH_S), 2),
+            "live_bytes_per_s": math.floor(fb.sum() / duration_s), "live_setup_bytes": setup_bytes,
+            "live_bytes_per_flush_p50": int(np.percentile(fb, 50)), "live_bytes_per_flush_max": int(fb.max()),
+            "live_log_cpu_s_per_sim_s": round(cpu / duration_s, 4),
+            "view_rrd_bytes": size, "view_rrd_bytes_per_sim_s": math.floor(size / duration_s),
+            "view_rrd_wall_s": round(rrd_wall, 2)}
 
 
 def main(argv=None):
@@ -51,12 +123,16 @@ def main(argv=None):
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
     r = measure(a.duration)
-    print(f"Rerun view of a {r['duration_s']:.0f} s ascent: {r['updates_per_sim_s']} entity updates per sim second, "
-          f"{r['rrd_bytes_per_sim_s']:,} bytes per sim second ({r['rrd_bytes']:,} B .rrd), "
-          f"{r['live_chunks_per_s']} chunks/s to a live viewer, logging {r['log_cpu_s_per_sim_s'] * 1e3:.1f} ms CPU "
-          "per sim second")
-    for k, v in r["per_entity_per_sim_s"].items():
-        print(f"  {k}: {v} per sim s")
+    print(f"Rerun view of a {r['duration_s']:.0f} s ascent, as a live viewer receives it: "
+          f"{r['live_calls_per_sim_s']} log calls per sim second, {r['live_chunks_per_s']} chunks/s, "
+          f"{r['live_bytes_per_s']:,} bytes/s (per {r['live_bytes_per_flush_p50']:,} B median a flush, "
+          f"max {r['live_bytes_per_flush_max']:,} B; {r['live_setup_bytes']:,} B at the start), logging "
+          f"{r['live_log_cpu_s_per_sim_s'] * 1e3:.1f} ms CPU per sim second")
+    for k, v in r["live_rows_per_entity_per_sim_s"].items():
+        print(f"  {k}: {v} rows, {r['live_bytes_per_entity_per_s'].get(k, 0):,} bytes per sim s")
+    print(f"`aresim view F.mcap --rrd` (every row): {r['view_rrd_bytes']:,} B, "
+          f"{r['view_rrd_bytes_per_sim_s']:,} B per sim second, {r['view_rrd_wall_s']:.2f} s")
+    print(json.dumps(r))
     if a.json:
         Path(a.json).write_text(json.dumps(r, indent=2))
     return 0

@@ -93,6 +93,14 @@ def main():
     if m:
         rows.append(("recorder throughput limit", f"{m.group(1)} msg/s (the node set needs 315)"))
 
+    p, _ = run(["bench/bench_rerun_log.py"])
+    r = last_json(p.stdout)
+    if r:
+        rows.append(("what a live Rerun viewer receives of a real-time ascent (`bench/bench_rerun_log.py`): log calls, "
+                     "chunks and bytes per second",
+                     f"{r['live_calls_per_sim_s']:.0f} calls/s, {r['live_chunks_per_s']:.1f} chunks/s, "
+                     f"{r['live_bytes_per_s'] / 1e3:.1f} kB/s; `aresim view F.mcap` .rrd {r['view_rrd_bytes'] / 1e6:.2f} MB"))
+
     p, _ = run(["bench/bench_mcap_size.py", "--json"])
     r = last_json(p.stdout)
     if r:
