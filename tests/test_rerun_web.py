@@ -208,9 +208,8 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
         for f in shots.values():
             shutil.copy(f, out / f.name)
     assert set(shots) == set(SHOTS), f"the viewer never showed {set(SHOTS) - set(shots)}"
-    # the median within a second; the tail (p95 about 1.0 s on a quiet 2-core machine, printed) holds
-    # the stalls of a software renderer on a machine shared with other work
-    assert p50 < 1.0, f"the web viewer lags {p50:.2f} s (median), {p95:.2f} s (p95), {worst:.2f} s (max)"
+    # the tail, not only the median: a viewer that ingests a flush a frame late shows it here first
+    assert p95 < 1.0, f"the web viewer lags {p50:.2f} s (median), {p95:.2f} s (p95), {worst:.2f} s (max)"
     pts = [marks[k] for k in SHOTS]
     assert all(n > 20 for _, _, n in pts), pts  # the vehicle marker is drawn in each
     for a, c in ((0, 1), (1, 2)):
