@@ -4,7 +4,7 @@ guidance phases and faults, and one time-series panel per group of ``rerun_serie
 rates, gimbal, bending, aero, trajectory, mass, flight modes), its title naming the series and unit,
 its legend right of the time cursor.
 """
-from .rerun_series import GROUPS, legend_names, visible
+from .rerun_series import ENTITY, GROUPS, legend_names, visible
 
 # the plots show this much sim time before the cursor: the last phase of flight at a readable
 # scale, and a drawing cost that does not grow over the ascent
@@ -31,11 +31,11 @@ def default_blueprint():
     start = rrb.TimeRangeBoundary.cursor_relative(seconds=-PLOT_WINDOW_S)
     window = rrb.VisibleTimeRange("sim_time", start=start, end=rrb.TimeRangeBoundary.cursor_relative())
     plots = [rrb.TimeSeriesView(
-        name=title, origin="/series", time_ranges=[window],
+        name=title, origin=ENTITY, contents=[ENTITY], time_ranges=[window],
         plot_legend=rrb.PlotLegend(corner=Corner2D.RightTop, visible=True),
         axis_x=rrb.TimeAxis(view_range=rr.TimeRange(
             start=start, end=rrb.TimeRangeBoundary.cursor_relative(seconds=legend_room_s(group)))),
-        overrides={"/series": rr.SeriesLines.from_fields(visible_series=visible(group), names=legend_names(group))})
+        overrides={ENTITY: rr.SeriesLines.from_fields(visible_series=visible(group), names=legend_names(group))})
         for group, title in GROUPS]
     close = rrb.Spatial3DView(
         origin="/world", name=CLOSE_VIEW, contents=["/world/**", "- /world/trajectory", "- /world/earth"],

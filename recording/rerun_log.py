@@ -13,7 +13,7 @@ with the Earth; geometry in ``vehicle_scene``):
 - ``/world/trajectory``, ``/world/ground_track`` (growing lines), ``/world/marker`` (the vehicle in
   the whole-trajectory view), ``/world/earth`` (the surface around the pad), ``/world/pad``.
 
-Scalar series (``SERIES``: one entity per group, one Scalars instance per series, names with units):
+Scalar series (``SERIES``: one Scalars instance per series, names with units, on ``/world/vehicle``):
 attitude, rates, gimbal, bending, aero, trajectory, mass, and the mode lanes ``/modes/*`` (guidance
 phase, the controller's held flag, gimbal saturation, the age of its IU sample). Text lanes:
 ``/phases/<phase>`` where each guidance phase begins, ``/events/<event>`` at lift-off, tower clear,
@@ -22,8 +22,8 @@ max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<nod
 first overruns or rejected messages, where it begins.
 
 Each topic is logged at most ``hz`` times per second of sim time (30 by default); geometry at
-``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. A live sink (``live=True``) also logs the
-series at ``LIVE_SERIES_HZ`` and the vehicle's transform only with its geometry. The blueprint is
+``GEOMETRY_HZ``, the trajectory strips at ``TRACK_HZ``. A live sink (``live=True``) logs the
+vehicle's transform and the series row only in the rows of its geometry. The blueprint is
 ``rerun_blueprint``'s.
 
 Rerun's analytics are switched off (``rerun analytics disable``) before any Rerun code runs.
@@ -47,6 +47,7 @@ from .fault_lane import FaultLane, recorded_gaps, recorded_plan
 from .flight_events import FlightEvents
 from .rerun_blueprint import default_blueprint
 from .site_frame import SiteFrame
+from .rerun_series import ENTITY as SERIES_ENTITY
 from .rerun_series import INDEX as SERIES_INDEX
 from .rerun_series import NAMES as SERIES_NAMES
 from .rerun_series import FAULT_SERIES, SERIES
@@ -274,9 +275,9 @@ TRACK_HZ = 1.0
 CONTROL_GAP_S = 0.2
 # A live viewer's plots show 40 s in about 300 px: 7.5 px a second resolve nothing above 3.75 Hz, so
 # rows at 10 Hz (Nyquist 5 Hz, above the 4.3 Hz third bending mode) draw the same lines as 30 Hz at a
-# third of the viewer's work a frame (12 panels query the one /series entity). A saved .rrd keeps
-# every row, for zooming in.
-LIVE_SERIES_HZ = 10.0
+# third of the viewer's work a frame (12 panels query the one series entity). A live sink logs them
+# in the rows of the geometry; a saved .rrd keeps every row, for zooming in.
+LIVE_SERIES_HZ = GEOMETRY_HZ
 # The vehicle's strips (bent line, nozzle, thrust, ghost) in the order _geometry draws them, with
 # their colours and widths: constant, so logged once (static) and not with every row
 NOZZLE_STRIPS = 8    # vehicle_scene.nozzle_strips(segments=12): two rims and six generatrices
@@ -304,16 +305,15 @@ class RerunLogger:
     def __init__(self, rec, hz=30.0, vehicle_toml=None, batch=0, faults=None, gaps=(), series_hz=None, live=False):
         self.rec = rec
         # a live viewer shows each entity at the newest row of each flush (LIVE_FLUSH_S) and pays per
-        # chunk: the vehicle's transform goes out only with its geometry, one row of one entity
+        # chunk: the vehicle's transform and the series row go out only with its geometry, one row
+        # of one entity
         self.live = bool(live)
-        if live and series_hz is None:
-            series_hz = LIVE_SERIES_HZ
         # batch = N > 0: buffer series and transforms, send them as columns every N messages (offline)
         self.batch = int(batch)
         self._cols = {}
         self._rr = _import_rerun() if rec is not None else None
         self.period = 1.0 / hz if hz and hz > 0 else 0.0
-        self.series_hz = series_hz  # rows of /series per sim second (None: one per logged frame)
+        self.series_hz = series_hz  # series rows per sim second (None: one per logged frame; live: GEOMETRY_HZ)
         self._last = {}
         self._slots = {}
         self._site = None
@@ -375,8 +375,8 @@ class RerunLogger:
                                                labels=["x", "y", "z"], radii=1.0), static=True)
         log("/world/pad", rr.Boxes3D(centers=[(0, 0, cg_station_ft - LENGTH_FT - 1.0)],
                                      half_sizes=[(60, 60, 1)], colors=[(110, 120, 110, 160)]), static=True)
-        log("/series", rr.SeriesLines(names=list(SERIES_NAMES), colors=[s[2] for s in SERIES],
-                                      widths=[s[3] for s in SERIES]), static=True)
+        log(SERIES_ENTITY, rr.SeriesLines(names=list(SERIES_NAMES), colors=[s[2] for s in SERIES],
+                                          widths=[s[3] for s in SERIES]), static=True)
         log("/world/vehicle", rr.LineStrips3D.from_fields(colors=STRIP_COLORS, radii=STRIP_RADII), static=True)
         self._bent = BentShape(*vehicle_flex(self._vehicle_toml), cg_station_ft=cg_station_ft,
                                iu_station_ft=vehicle_drawing(self._vehicle_toml)["iu_station_ft"])
@@ -398,16 +398,16 @@ class RerunLogger:
     def _series(self, t_s):
         if self.batch:
             self.calls += 1
-            self.stats["/series"] = self.stats.get("/series", 0) + 1
-            self._cols.setdefault("/series", []).append((t_s, self.row.copy()))
+            self.stats[SERIES_ENTITY] = self.stats.get(SERIES_ENTITY, 0) + 1
+            self._cols.setdefault((SERIES_ENTITY, "series"), []).append((t_s, self.row.copy()))
         else:
-            self._log("/series", self._rr.Scalars(self.row.copy()))
+            self._log(SERIES_ENTITY, self._rr.Scalars(self.row.copy()))
 
     def _transform(self, path, t_s, q_xyzw, translation):
         if self.batch:
             self.calls += 1
             self.stats[path] = self.stats.get(path, 0) + 1
-            self._cols.setdefault(path, []).append((t_s, q_xyzw, translation))
+            self._cols.setdefault((path, "transform"), []).append((t_s, q_xyzw, translation))
         else:
             rr = self._rr
             self._log(path, rr.Transform3D(translation=translation, quaternion=rr.Quaternion(xyzw=q_xyzw)))
@@ -417,11 +417,11 @@ class RerunLogger:
         if self.rec is None:
             return
         rr = self._rr
-        for path, rows in self._cols.items():
+        for (path, kind), rows in self._cols.items():
             if not rows:
                 continue
             idx = [rr.TimeColumn("sim_time", duration=np.asarray([r[0] for r in rows]))]
-            if path == "/series":
+            if kind == "series":
                 cols = rr.Scalars.columns(scalars=np.asarray([r[1] for r in rows], float))
             else:
                 cols = rr.Transform3D.columns(quaternion=np.asarray([r[1] for r in rows], np.float32),
@@ -455,7 +455,7 @@ class RerunLogger:
             return
         else:
             return
-        if self.series_hz is None or self._due("series", t, self.series_hz):
+        if not self.live and (self.series_hz is None or self._due("series", t, self.series_hz)):
             self._series(t)
         self.logged += 1
         if self.batch and self.logged % self.batch == 0:
@@ -540,6 +540,9 @@ class RerunLogger:
         if self.batch:  # the transforms go out as columns
             self._transform("/world/vehicle", t, q, p)
             self._log("/world/vehicle", lines)
+        elif self.live:  # the series row too: one chunk a flush for all that moves at 10 Hz
+            self._log("/world/vehicle", rr.Transform3D(translation=p, quaternion=rr.Quaternion(xyzw=q)), lines,
+                      rr.Scalars(self.row.copy()))
         else:
             self._log("/world/vehicle", rr.Transform3D(translation=p, quaternion=rr.Quaternion(xyzw=q)), lines)
 

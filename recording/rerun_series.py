@@ -1,9 +1,11 @@
-"""The scalar series of the Rerun view: one entity, ``/series``, one Scalars instance per series.
+"""The scalar series of the Rerun view: one entity, ``ENTITY`` (the vehicle's), one Scalars instance
+per series.
 
 A single entity because a live web viewer's cost is per chunk received, and the batcher makes one
 chunk per entity and flush: an entity per group kept a headless web viewer far behind a real-time
-run, where one entity of all the series keeps up. Each plot panel shows
-its group (``GROUPS``) by overriding ``visible_series``.
+run, where one entity of all the series keeps up. The vehicle's entity, because a live sink logs
+the series row in the row of the vehicle's transform and strips: one chunk a flush for both. Each
+plot panel shows its group (``GROUPS``) by overriding ``visible_series``.
 """
 
 RED, GREEN, BLUE = (230, 70, 70), (70, 190, 70), (70, 110, 240)
@@ -32,6 +34,7 @@ SERIES = (
     ("modes", "gimbal cmd at limit (1)", YELLOW, 2.0), ("modes", "IU sample age [frames]", GREY, 1.0),
     ("modes", "faults begun [count]", PURPLE, 2.0),
 )
+ENTITY = "/world/vehicle"
 FAULT_SERIES = SERIES[-1][1]
 NAMES = tuple(s[1] for s in SERIES)
 # a panel's legend names its series short (the title has the quantity and unit; hovering a line

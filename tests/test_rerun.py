@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from aresim.recording.rerun_log import disable_analytics, log_mcap_to_rrd, parse_mode, rerun_cli, rerun_env
+from aresim.recording.rerun_series import ENTITY as SERIES_ENTITY
 from aresim.recording.site_frame import dcm_bi, launch_frame, quat_xyzw
 from aresim.recording.reader import read_messages
 from test_recorder import ROOT, aresim, bench, flight_mcap  # noqa: F401
@@ -57,7 +58,7 @@ def test_rrd_verifies_and_holds_the_scene_series_and_lanes(flight_rrd):
     rows, cols = ents["/world/trajectory"]
     assert "LineStrips3D:strips" in cols and 19 <= rows <= 22  # 1 Hz
     assert "Mesh3D:vertex_positions" in ents["/world/earth"][1]
-    rows, cols = ents["/series"]
+    rows, cols = rrd_entities(path, "Scalars:scalars")[SERIES_ENTITY]
     assert "Scalars:scalars" in cols and "SeriesLines:names" in cols
     assert 595 <= rows <= 606  # a row per logged control message (30 Hz): it follows its frame's state
     for lane in ("/events/liftoff", "/events/tower_clear", "/phases/vertical_rise", "/phases/roll",
@@ -76,7 +77,7 @@ def test_gimbal_series_match_the_recording(flight_rrd, flight_mcap):
     """The logged series are the recorded values, in degrees (read back with `rerun rrd print -vvv`)."""
     from aresim.recording.rerun_series import INDEX
     path, _ = flight_rrd
-    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", "/series"],
+    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", SERIES_ENTITY],
                        capture_output=True, text=True, env=rerun_env(), timeout=120)
     assert r.returncode == 0
     assert (INDEX["pitch achieved [deg]"], INDEX["yaw achieved [deg]"]) == (0, 1)  # shown before the cut
@@ -150,7 +151,7 @@ def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flig
     rows, cols = ents["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and rows <= 610  # 30 Hz of sim time at most
     assert rows + dropped >= 590  # what it did not log it dropped (queue full), never waited for
-    assert ents["/series"][0] <= 610
+    assert rrd_entities(rrd, "Scalars:scalars")[SERIES_ENTITY][0] <= 610
 
 
 def test_replay_to_rerun_save(tmp_path, flight_mcap):

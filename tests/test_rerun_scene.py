@@ -10,6 +10,7 @@ from aresim.recording.flight_events import TOWER_CLEAR_FT, FlightEvents
 from aresim.recording.foxglove import M_PER_FT
 from aresim.recording.reader import read_messages
 from aresim.recording.rerun_log import GEOMETRY_HZ, RerunLogger, _import_rerun
+from aresim.recording.rerun_series import ENTITY as SERIES_ENTITY
 from aresim.recording.rerun_series import INDEX, NAMES, visible
 from aresim.recording.vehicle_scene import (GIMBAL_EXAGGERATION, BentShape, gimbal_quat, ground_point, quat_matrix,
                                             thrust_direction, vehicle_flex)
@@ -118,6 +119,33 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
     assert moved > 100
 
 
+def test_a_live_sink_sends_what_moves_in_one_row(flight_mcap):  # noqa: F811
+    """Live, the vehicle's transform, its strips and the series row share one row of one entity at
+    GEOMETRY_HZ (one chunk a flush), each row's values those of its state."""
+    from aresim.messages.types import decode, type_for_key
+    rec = KeepingStream()
+    logger = RerunLogger(rec, hz=30.0, live=True)
+    states = {}
+    for m in read_messages(flight_mcap):
+        if m.topic == "ares/vehicle/state":
+            states[round(m.publish_time / 1e7)] = m.decode()
+        if logger.wants(m.topic, m.publish_time / 1e9):
+            logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
+    moving = {p for t, p, _ in rec.calls if t is not None and not p.startswith(("/events/", "/phases/", "/faults/"))}
+    assert moving == {"/world/vehicle", "/world/trajectory"}
+    by_time = {}
+    for t, p, o in rec.calls:
+        if t is not None and p == "/world/vehicle":
+            by_time.setdefault(t, []).append(type(o))
+    assert 199 <= len(by_time) <= 202  # 10 Hz of 20 s
+    assert all(kinds == [rr.Transform3D, rr.LineStrips3D, rr.Scalars] for kinds in by_time.values())
+    for t, o in rec.of("/world/vehicle", rr.Scalars):
+        if t is not None:
+            row = np.array(_arr(o.scalars))
+            assert row[INDEX["pitch achieved [deg]"]] == pytest.approx(
+                math.degrees(states[round(t * 100)]["delta_y_achieved_rad"]), abs=1e-12)
+
+
 def test_gimbal_frame_and_ground_point():
     for dy, dz in ((0.0, 0.0), (0.01, -0.02), (-0.15, 0.1)):
         r = quat_matrix(gimbal_quat(dy, dz))
@@ -132,7 +160,7 @@ def test_gimbal_frame_and_ground_point():
 
 def test_mode_lanes_and_series_masks(logged):
     rec, _, _, _ = logged
-    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
+    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of(SERIES_ENTITY, rr.Scalars) if t is not None]
     assert len(rows) == 601 and all(len(r) == len(NAMES) for _, r in rows)
     phase = {t: r[INDEX["phase (0 rise, 1 roll, 2 pitch, 3 hold)"]] for t, r in rows}
     assert phase[2.0] == 0 and phase[5.0] == 1 and phase[15.0] == 2
@@ -191,7 +219,7 @@ def test_faults_are_lanes_where_they_begin(flight_mcap):  # noqa: F811
         (12.0, "t = 12.00 s: ares/sensors/imu: 3 messages missing after t = 12.00 s (recorder, by sequence number)")]
     assert [(round(t, 2), x) for t, x in lanes["/faults/controller/overruns"]] == [
         (15.0, "t = 15.00 s: controller: 1 overruns"), (16.0, "t = 16.00 s: controller: 2 overruns")]
-    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
+    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of(SERIES_ENTITY, rr.Scalars) if t is not None]
     count = {round(t * 100): r[INDEX["faults begun [count]"]] for t, r in rows}
     assert count[0] == 1 and count[700] == 1 and count[760] == 2 and count[1190] == 2
     assert count[1210] == 3 and count[1490] == 3 and count[1510] == 4 and count[1990] == 4
