@@ -12,13 +12,15 @@ import numpy as np
 import pytest
 
 from aresim.recording.rerun_log import disable_analytics, log_mcap_to_rrd, parse_mode, rerun_cli, rerun_env
+from aresim.recording.rerun_series import ENTITY as SERIES_ENTITY
 from aresim.recording.site_frame import dcm_bi, launch_frame, quat_xyzw
 from aresim.recording.reader import read_messages
 from test_recorder import ROOT, aresim, bench, flight_mcap  # noqa: F401
 
 
-def rrd_entities(path):
-    """{entity path: (rows, set of columns)} of the data store of an .rrd, from `rerun rrd print`."""
+def rrd_entities(path, column=None):
+    """{entity path: (rows, set of columns)} of the data store of an .rrd, from `rerun rrd print`;
+    with ``column``, the rows of the chunks that hold that column only."""
     r = subprocess.run([rerun_cli(), "rrd", "print", str(path)], capture_output=True, text=True, env=rerun_env(),
                        timeout=120)
     assert r.returncode == 0, r.stderr
@@ -26,7 +28,7 @@ def rrd_entities(path):
     for m in re.finditer(r"with (\d+) rows \([^)]*\) - (\S+) - data columns: \[([^\]]*)\]", r.stdout):
         rows, ent, cols = int(m.group(1)), m.group(2), set(m.group(3).split())
         n, c = out.get(ent, (0, set()))
-        out[ent] = (n + rows, c | cols)
+        out[ent] = (n + (rows if column is None or column in cols else 0), c | cols)
     return out
 
 
@@ -48,15 +50,15 @@ def test_rrd_verifies_and_holds_the_scene_series_and_lanes(flight_rrd):
     rc, text = rrd_verify(path)
     assert rc == 0, text
     ents = rrd_entities(path)
-    rows, cols = ents["/world/vehicle"]
+    rows, cols = rrd_entities(path, "Transform3D:translation")["/world/vehicle"]
     assert {"Transform3D:quaternion", "Transform3D:translation"} <= cols and 590 <= rows <= 610  # 30 Hz of 20 s
     assert "Mesh3D:vertex_positions" in ents["/world/vehicle/body"][1]
-    rows, cols = ents["/world/vehicle/bent_body_nozzle_thrust"]
+    rows, cols = rrd_entities(path, "LineStrips3D:strips")["/world/vehicle"]
     assert "LineStrips3D:strips" in cols and 195 <= rows <= 205  # 10 Hz
     rows, cols = ents["/world/trajectory"]
     assert "LineStrips3D:strips" in cols and 19 <= rows <= 22  # 1 Hz
     assert "Mesh3D:vertex_positions" in ents["/world/earth"][1]
-    rows, cols = ents["/series"]
+    rows, cols = rrd_entities(path, "Scalars:scalars")[SERIES_ENTITY]
     assert "Scalars:scalars" in cols and "SeriesLines:names" in cols
     assert 595 <= rows <= 606  # a row per logged control message (30 Hz): it follows its frame's state
     for lane in ("/events/liftoff", "/events/tower_clear", "/phases/vertical_rise", "/phases/roll",
@@ -75,7 +77,7 @@ def test_gimbal_series_match_the_recording(flight_rrd, flight_mcap):
     """The logged series are the recorded values, in degrees (read back with `rerun rrd print -vvv`)."""
     from aresim.recording.rerun_series import INDEX
     path, _ = flight_rrd
-    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", "/series"],
+    r = subprocess.run([rerun_cli(), "rrd", "print", str(path), "-vvv", "--entity", SERIES_ENTITY],
                        capture_output=True, text=True, env=rerun_env(), timeout=120)
     assert r.returncode == 0
     assert (INDEX["pitch achieved [deg]"], INDEX["yaw achieved [deg]"]) == (0, 1)  # shown before the cut
@@ -145,11 +147,11 @@ def test_viewer_node_save_mode_downsamples_and_never_slows_replay(tmp_path, flig
     assert wall < 4.0 + 3.0  # ... and the 4 s replay ran on time (plus process start)
     rc, text = rrd_verify(rrd)
     assert rc == 0, text
-    ents = rrd_entities(rrd)
+    ents = rrd_entities(rrd, "Transform3D:translation")
     rows, cols = ents["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and rows <= 610  # 30 Hz of sim time at most
     assert rows + dropped >= 590  # what it did not log it dropped (queue full), never waited for
-    assert ents["/series"][0] <= 610
+    assert rrd_entities(rrd, "Scalars:scalars")[SERIES_ENTITY][0] <= 610
 
 
 def test_replay_to_rerun_save(tmp_path, flight_mcap):
@@ -157,7 +159,7 @@ def test_replay_to_rerun_save(tmp_path, flight_mcap):
     r = aresim("replay", str(flight_mcap), "--max", "--no-publish", "--end", "5", "--rerun", f"save:{rrd}")
     assert r.returncode == 0, r.stderr
     assert rrd_verify(rrd)[0] == 0
-    rows, cols = rrd_entities(rrd)["/world/vehicle"]
+    rows, cols = rrd_entities(rrd, "Transform3D:translation")["/world/vehicle"]
     assert "Transform3D:quaternion" in cols and 145 <= rows <= 155
 
 

@@ -9,11 +9,14 @@ import pytest
 from aresim.recording.flight_events import TOWER_CLEAR_FT, FlightEvents
 from aresim.recording.foxglove import M_PER_FT
 from aresim.recording.reader import read_messages
-from aresim.recording.rerun_log import GEOMETRY_HZ, RerunLogger
+from aresim.recording.rerun_log import GEOMETRY_HZ, RerunLogger, _import_rerun
+from aresim.recording.rerun_series import ENTITY as SERIES_ENTITY
 from aresim.recording.rerun_series import INDEX, NAMES, visible
 from aresim.recording.vehicle_scene import (GIMBAL_EXAGGERATION, BentShape, gimbal_quat, ground_point, quat_matrix,
                                             thrust_direction, vehicle_flex)
 from test_recorder import flight_mcap  # noqa: F401
+
+rr = _import_rerun()  # after the analytics are switched off
 
 
 class KeepingStream:
@@ -25,11 +28,13 @@ class KeepingStream:
     def set_time(self, timeline, duration):
         self.t = duration
 
-    def log(self, path, obj, static=False):
-        self.calls.append((None if static else self.t, path, obj))
+    def log(self, path, obj, *more, static=False):
+        for o in (obj, *more):  # archetypes logged together share a row (the same time)
+            self.calls.append((None if static else self.t, path, o))
 
-    def of(self, path):
-        return [(t, o) for t, p, o in self.calls if p == path]
+    def of(self, path, kind=None):
+        """(time, archetype) of an entity's calls, of one archetype class if given."""
+        return [(t, o) for t, p, o in self.calls if p == path and (kind is None or isinstance(o, kind))]
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +65,7 @@ def test_the_vehicle_flies_in_the_site_frame(logged):
     logged time that has one (the transform is at 25 Hz, the view at 30) the Foxglove transform of the
     same recording (metres) to 1e-6 ft."""
     rec, _, _, transforms, conditions = logged
-    tfs = rec.of("/world/vehicle")
+    tfs = rec.of("/world/vehicle", rr.Transform3D)
     assert len(tfs) == 601
     t0, o0 = tfs[0]
     assert t0 == 0.0 and np.allclose(_arr(o0.translation)[0], 0.0)
@@ -81,7 +86,7 @@ def test_trajectory_ends_at_the_vehicle(logged):
     rec, _, _, _, _ = logged
     tr = rec.of("/world/trajectory")
     assert len(tr) == 21  # 1 Hz of 20 s
-    vehicle = {t: np.array(_arr(o.translation)[0]) for t, o in rec.of("/world/vehicle")}
+    vehicle = {t: np.array(_arr(o.translation)[0]) for t, o in rec.of("/world/vehicle", rr.Transform3D)}
     for t, o in tr:
         strips = _arr(o.strips)
         track, ground, marker = (np.array(s) for s in strips)
@@ -96,8 +101,15 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
     achieved angles times the stated exaggeration; the thrust strip is its length to scale; the bent
     line is the vehicle file's mode shapes times eta."""
     rec, _, states, _, conditions = logged
-    geo = rec.of("/world/vehicle/bent_body_nozzle_thrust")
+    geo = [(t, o) for t, o in rec.of("/world/vehicle", rr.LineStrips3D) if t is not None]
     assert 195 <= len(geo) <= 205 and GEOMETRY_HZ == 10.0
+    # each row of strips shares its time with a transform of the vehicle (one row of one entity)
+    assert {t for t, _ in geo} <= {t for t, _ in rec.of("/world/vehicle", rr.Transform3D)}
+    # the colours and widths are static, one per strip of a full row (the ghost drawn)
+    style = [o for t, o in rec.of("/world/vehicle", rr.LineStrips3D) if t is None]
+    assert len(style) == 1 and style[0].strips is None and style[0].labels is None
+    assert len(_arr(style[0].colors)) == len(_arr(style[0].radii)) == len(_arr(geo[-1][1].strips)) == 24
+    assert all(o.colors is None and o.radii is None for _, o in geo)
     bent = BentShape(*vehicle_flex())
     k = GIMBAL_EXAGGERATION
     moved = 0
@@ -116,6 +128,33 @@ def test_nozzle_turns_by_the_achieved_gimbal_and_the_body_bends(logged):
     assert moved > 100
 
 
+def test_a_live_sink_sends_what_moves_in_one_row(flight_mcap):  # noqa: F811
+    """Live, the vehicle's transform, its strips and the series row share one row of one entity at
+    GEOMETRY_HZ (one chunk a flush), each row's values those of its state."""
+    from aresim.messages.types import decode, type_for_key
+    rec = KeepingStream()
+    logger = RerunLogger(rec, hz=30.0, live=True)
+    states = {}
+    for m in read_messages(flight_mcap):
+        if m.topic == "ares/vehicle/state":
+            states[round(m.publish_time / 1e7)] = m.decode()
+        if logger.wants(m.topic, m.publish_time / 1e9):
+            logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
+    moving = {p for t, p, _ in rec.calls if t is not None and not p.startswith(("/events/", "/phases/", "/faults/"))}
+    assert moving == {"/world/vehicle", "/world/trajectory"}
+    by_time = {}
+    for t, p, o in rec.calls:
+        if t is not None and p == "/world/vehicle":
+            by_time.setdefault(t, []).append(type(o))
+    assert 199 <= len(by_time) <= 202  # 10 Hz of 20 s
+    assert all(kinds == [rr.Transform3D, rr.LineStrips3D, rr.Scalars] for kinds in by_time.values())
+    for t, o in rec.of("/world/vehicle", rr.Scalars):
+        if t is not None:
+            row = np.array(_arr(o.scalars))
+            assert row[INDEX["pitch achieved [deg]"]] == pytest.approx(
+                math.degrees(states[round(t * 100)]["delta_y_achieved_rad"]), abs=1e-12)
+
+
 def test_gimbal_frame_and_ground_point():
     for dy, dz in ((0.0, 0.0), (0.01, -0.02), (-0.15, 0.1)):
         r = quat_matrix(gimbal_quat(dy, dz))
@@ -130,7 +169,7 @@ def test_gimbal_frame_and_ground_point():
 
 def test_mode_lanes_and_series_masks(logged):
     rec, _, _, _, _ = logged
-    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
+    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of(SERIES_ENTITY, rr.Scalars) if t is not None]
     assert len(rows) == 601 and all(len(r) == len(NAMES) for _, r in rows)
     phase = {t: r[INDEX["phase (0 rise, 1 roll, 2 pitch, 3 hold)"]] for t, r in rows}
     assert phase[2.0] == 0 and phase[5.0] == 1 and phase[15.0] == 2
@@ -189,7 +228,7 @@ def test_faults_are_lanes_where_they_begin(flight_mcap):  # noqa: F811
         (12.0, "t = 12.00 s: ares/sensors/imu: 3 messages missing after t = 12.00 s (recorder, by sequence number)")]
     assert [(round(t, 2), x) for t, x in lanes["/faults/controller/overruns"]] == [
         (15.0, "t = 15.00 s: controller: 1 overruns"), (16.0, "t = 16.00 s: controller: 2 overruns")]
-    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of("/series") if t is not None]
+    rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of(SERIES_ENTITY, rr.Scalars) if t is not None]
     count = {round(t * 100): r[INDEX["faults begun [count]"]] for t, r in rows}
     assert count[0] == 1 and count[700] == 1 and count[760] == 2 and count[1190] == 2
     assert count[1210] == 3 and count[1490] == 3 and count[1510] == 4 and count[1990] == 4
