@@ -112,7 +112,7 @@ def fly_frames(p, gp, cp, d, imp, k0, k1, n_frames, dt, n_sub, g_every, cs, fifo
         if k == k1:
             rec_y[k] = outputs(p, d, t, x, u)
             break
-        imu = sensor_sample(p.flex.psi, d, k, x)
+        imu = sensor_sample(p.flex.psi, p.flex.psi_aft, d, k, x)
         if k % g_every == 0:
             qc, phase = guidance_step(gp, t)
         cs_new, out = controller_step(cp, cs, t, imu, qc)

@@ -26,6 +26,10 @@ DEFAULT_VEHICLE = Path(__file__).parent / "data" / "ares_i.toml"
 G0_FT_S2 = 32.174048556430446
 DTAU_S = 0.05
 WIND_PROFILES = ("none", "design", "gust")
+# the flight-controller options: the paper's structure (eq. 47-49 on the IU sensors) and, beyond the
+# paper, the IU and aft-skirt rate gyros blended ([controller.blended], docs/linear.md section 9)
+CONTROLLERS = ("paper", "blended")
+CONTROLLER_TABLES = {"paper": "controller", "blended": "controller.blended"}
 
 
 class VehicleDataError(ValueError):
@@ -103,7 +107,7 @@ def _table(doc, path, n_bp):
 def _filter_sets(doc, name, fname):
     """Breakpoints (s) and section lists of a filter entry: one list of sections (a fixed filter), or
     ``t_s`` with one list of sections per breakpoint (a schedule)."""
-    tab = doc.data.get("controller", {}).get(name.split(".")[1])
+    tab = doc.raw(name)
     secs = doc.entry(name)
     if not isinstance(secs, list):
         raise VehicleDataError(f"{fname}: '{name}' must be a list of sections")
@@ -196,6 +200,9 @@ class Vehicle:
     filters: dict          # per axis: the continuous sections of each set of the filter schedule
     sensors: dict
     raw: dict
+    controller_name: str = "paper"   # which of CONTROLLERS ``controller`` is
+    controllers: dict = None         # every option's ControllerParams
+    filters_of: dict = None          # every option's ``filters``
 
 
 def _wind(doc, profile, ep_lat_deg=None):
@@ -285,8 +292,12 @@ def earth_rotation(path=None):
     return DataDoc(data, path.name).num("earth.omega_e_rad_s")
 
 
-def load(path=None, wind="none"):
-    """Read, check and derive a vehicle. Raises VehicleDataError naming the field on bad data."""
+def load(path=None, wind="none", controller=None):
+    """Read, check and derive a vehicle. Raises VehicleDataError naming the field on bad data.
+
+    controller: the flight controller option flown (``CONTROLLERS``; default the file's
+    ``controller.option``); every option is built and checked, ``with_controller`` switches.
+    """
     path = Path(path) if path is not None else DEFAULT_VEHICLE
     try:
         text = path.read_bytes()
@@ -362,8 +373,13 @@ def load(path=None, wind="none"):
     om = doc.arr("flex.omega_rad_s", shape=(6,))
     if np.any(om <= 0):
         raise VehicleDataError(f"{path.name}: field 'flex.omega_rad_s' must be positive")
+    psi_scale = doc.num("flex.psi_scale", True)
+    aft = doc.num("flex.aft_station_ft")
+    if not 0.0 <= aft <= pm.xg_ft:
+        raise VehicleDataError(f"{path.name}: field 'flex.aft_station_ft' must be in [0, {pm.xg_ft:g}] ft "
+                               f"(from the top, not aft of the gimbal), got {aft:g}")
     flex = FlexParams(om, doc.arr("flex.zeta", shape=(6,)), doc.arr("flex.phi", shape=(3, 6)),
-                      doc.arr("flex.psi", shape=(3, 6)) * doc.num("flex.psi_scale", True))
+                      doc.arr("flex.psi", shape=(3, 6)) * psi_scale, doc.arr("flex.psi_aft", shape=(3, 6)) * psi_scale)
 
     act = ActuatorParams(doc.num("actuator.wn_rad_s", True), doc.num("actuator.zeta", True),
                          math.radians(doc.num("actuator.rate_limit_deg_s", True)))
@@ -392,34 +408,15 @@ def load(path=None, wind="none"):
     if rate != frame:
         raise VehicleDataError(f"{path.name}: 'controller.rate_hz' must equal 'sim.frame_rate_hz' (one control cycle a frame)")
     dt = 1.0 / frame
-    gt = doc.arr("controller.gains", key="t_s", increasing=True)
-
-    def g(key):
-        return doc.arr("controller.gains", key=key, length=gt.size)
-    z = np.zeros(gt.size)
-    kp = np.stack([g("kp_roll"), g("kp_pitch"), g("kp_yaw")], axis=1)
-    ki = np.stack([z, g("ki_pitch"), z], axis=1)
-    kd = np.stack([g("kd_roll"), g("kd_pitch"), g("kd_yaw")], axis=1)
-    filters = {}
-    sos = {}
-    sched = {}
-    for axis in ("pitch", "yaw"):
-        name = f"controller.filters_{axis}"
-        ft, sets = _filter_sets(doc, name, path.name)
-        filters[axis] = sets
-        sched[axis] = ft
-        tabs = []
-        for k, secs in enumerate(sets):
-            where = f"{path.name}: {name}" + (f" set {k}" if ft.size > 1 else "")
-            rows = [_tustin_sos(s, dt, f"{where}[{i}]") for i, s in enumerate(secs)]
-            tabs.append(np.array(rows) if rows else np.array([[1.0, 0, 0, 1.0, 0, 0]]))
-        if len({t.shape for t in tabs}) != 1:
-            raise VehicleDataError(f"{path.name}: every set of '{name}' must have the same number of sections")
-        sos[axis] = np.stack(tabs)
-    if not np.array_equal(sched["pitch"], sched["yaw"]):
-        raise VehicleDataError(f"{path.name}: 'controller.filters_pitch' and 'filters_yaw' must share their t_s")
-    cp = ControllerParams(dt, gt, kp, ki, kd, sched["pitch"], sos["pitch"], sos["yaw"],
-                          doc.num("controller.integral_limit_rad_s", True), pm.delta_max_rad, pm.rcs_max_ftlbf)
+    int_limit = doc.num("controller.integral_limit_rad_s", True)
+    controllers, filters = {}, {}
+    for option in CONTROLLERS:
+        controllers[option], filters[option] = _controller(doc, CONTROLLER_TABLES[option], dt, int_limit, pm,
+                                                           path.name, option != "paper")
+    if controller is None:
+        controller = doc.entry("controller.option")
+    if controller not in CONTROLLERS:
+        raise VehicleDataError(f"controller option must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
 
     # initial state: on the rotating Earth, v(0) = omega_e x r(0) (eq. 5)
     x0 = np.zeros(lo.N_STATE)
@@ -452,5 +449,62 @@ def load(path=None, wind="none"):
     if delay < 0 or abs(n_delay * dt - delay) > 1e-9:
         raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be a whole number of frames ({dt} s)")
     return Vehicle(str(doc.entry("meta.name") if isinstance(data.get("meta", {}).get("name"), dict) else data.get("meta", {}).get("name", path.stem)),
-                   str(path), hashlib.sha256(text).hexdigest(), plant, gp, cp, x0, dt, n_sub, g_every, n_delay,
-                   doc.num("sim.duration_s", True), filters, sensors, data)
+                   str(path), hashlib.sha256(text).hexdigest(), plant, gp, controllers[controller], x0, dt, n_sub,
+                   g_every, n_delay, doc.num("sim.duration_s", True), filters[controller], sensors, data, controller,
+                   controllers, filters)
+
+
+def with_controller(veh, option):
+    """The vehicle flying controller ``option`` (one of ``CONTROLLERS``) instead of its own."""
+    import dataclasses
+    if option not in CONTROLLERS:
+        raise VehicleDataError(f"controller option must be one of {', '.join(CONTROLLERS)}, got {option!r}")
+    return dataclasses.replace(veh, controller=veh.controllers[option], filters=veh.filters_of[option],
+                               controller_name=option)
+
+
+def _controller(doc, prefix, dt, int_limit, pm, fname, blended):
+    """ControllerParams and the continuous filter sets of the controller tables under ``prefix``."""
+    gt = doc.arr(f"{prefix}.gains", key="t_s", increasing=True)
+
+    def g(key):
+        return doc.arr(f"{prefix}.gains", key=key, length=gt.size)
+    z = np.zeros(gt.size)
+    kp = np.stack([g("kp_roll"), g("kp_pitch"), g("kp_yaw")], axis=1)
+    ki = np.stack([z, g("ki_pitch"), z], axis=1)
+    kd = np.stack([g("kd_roll"), g("kd_pitch"), g("kd_yaw")], axis=1)
+    filters = {}
+    sos = {}
+    sched = {}
+    for axis in ("pitch", "yaw"):
+        name = f"{prefix}.filters_{axis}"
+        ft, sets = _filter_sets(doc, name, fname)
+        filters[axis] = sets
+        sched[axis] = ft
+        tabs = []
+        for k, secs in enumerate(sets):
+            where = f"{fname}: {name}" + (f" set {k}" if ft.size > 1 else "")
+            rows = [_tustin_sos(s, dt, f"{where}[{i}]") for i, s in enumerate(secs)]
+            tabs.append(np.array(rows) if rows else np.array([[1.0, 0, 0, 1.0, 0, 0]]))
+        if len({t.shape for t in tabs}) != 1:
+            raise VehicleDataError(f"{fname}: every set of '{name}' must have the same number of sections")
+        sos[axis] = np.stack(tabs)
+    if not np.array_equal(sched["pitch"], sched["yaw"]):
+        raise VehicleDataError(f"{fname}: '{prefix}.filters_pitch' and 'filters_yaw' must share their t_s")
+    w_rate, w_att, leak = np.zeros(3), np.zeros(3), 1.0
+    diff = np.array([[[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]])  # a pass-through section
+    if blended:
+        w_rate[1:] = doc.arr(f"{prefix}.blend_rate", shape=(2,))
+        w_att[1:] = doc.arr(f"{prefix}.blend_att", shape=(2,))
+        tau = doc.num(f"{prefix}.slope_leak_tau_s", True)
+        leak = math.exp(-dt / tau)
+        secs = doc.entry(f"{prefix}.filter_difference")
+        if not isinstance(secs, list):
+            raise VehicleDataError(f"{fname}: '{prefix}.filter_difference' must be a list of sections")
+        filters["difference"] = secs
+        if secs:
+            diff = np.array([[_tustin_sos(sec, dt, f"{fname}: {prefix}.filter_difference[{i}]")
+                              for i, sec in enumerate(secs)]])
+    cp = ControllerParams(dt, gt, kp, ki, kd, sched["pitch"], sos["pitch"], sos["yaw"], int_limit, pm.delta_max_rad,
+                          pm.rcs_max_ftlbf, w_rate, w_att, leak, diff)
+    return cp, filters

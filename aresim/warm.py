@@ -39,7 +39,7 @@ def _node_steps(veh, d):
     u = np.zeros(lo.N_INPUT)
     dynamics_frame(veh.plant, d, 0, veh.dt_frame_s, veh.n_sub, x, np.zeros((veh.delay_frames, lo.N_INPUT)), u)
     outputs(veh.plant, d, 0.0, x, u)
-    imu = sensor_sample(veh.plant.flex.psi, d, 0, x)
+    imu = sensor_sample(veh.plant.flex.psi, veh.plant.flex.psi_aft, d, 0, x)
     guidance_step(veh.guidance, 0.0)
     cp = veh.controller
     controller_step(cp, initial_state(cp), 0.0, imu, x[lo.X_Q_BI].copy())

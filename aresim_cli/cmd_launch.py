@@ -26,6 +26,9 @@ def register(sub):
     p.add_argument("--summary", default=None, metavar="JSON", help="write the run summary to this JSON file")
     p.add_argument("--vehicle", default=None, help="vehicle data file (default: the launch file's)")
     p.add_argument("--wind", default=None, help="wind profile: none, design or gust")
+    p.add_argument("--controller", default=None,
+                   help="flight controller: paper (the paper's structure) or blended (beyond the paper: IU and "
+                        "aft-skirt rate gyros blended); default the launch file's, else the vehicle file's")
     p.add_argument("--sensor-noise", action="store_true",
                    help="the instrument unit's noise and bias of the vehicle file, as 'aresim run --sensor-noise'")
     p.add_argument("--noise-seed", type=seed, default=None, help="seed of the sensor noise")
@@ -69,6 +72,11 @@ def run(args):
             if args.wind not in WIND_PROFILES:
                 raise LaunchError(f"--wind must be one of {', '.join(WIND_PROFILES)}")
             spec.wind = args.wind
+        if args.controller is not None:
+            from aresim.vehicle import CONTROLLERS
+            if args.controller not in CONTROLLERS:
+                raise LaunchError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {args.controller!r}")
+            spec.controller = args.controller
         if args.sensor_noise:
             spec.sensor_noise = True
         if args.noise_seed is not None:

@@ -34,8 +34,10 @@ def register(sub):
                    help="also write Bode and Nichols plots at flight time T into --out (repeatable)")
     p.add_argument("--vehicle", default=None, metavar="FILE.toml", help="vehicle data file")
     p.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
-                   help="write the margins as data (one object per slice and axis) to FILE, or to stdout "
-                        "without FILE (the table then goes to stderr)")
+                   help="write the margins as data (one object per slice, axis and controller option) to FILE, "
+                        "or to stdout without FILE (the table then goes to stderr)")
+    p.add_argument("--controller", default=None,
+                   help="analyse only this controller option (paper, blended); default: every option")
     p.set_defaults(func=run)
 
 
@@ -57,17 +59,41 @@ def run(args):
     if args.bode_at and not args.out:
         raise UserError("--bode-at writes plots: give --out DIR")
     veh = vehicle.load(args.vehicle)
+    options = vehicle.CONTROLLERS if args.controller is None else (args.controller,)
+    if any(o not in vehicle.CONTROLLERS for o in options):
+        raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
     for t in args.bode_at:
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")
     out = output_path(args.out, "--out", kind="dir") if args.out else None
     if args.json not in (None, "-"):
         output_path(args.json, "--json")
-    rows, skipped = mg.margins_table(veh, args.step, axes=axes)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    modes = sorted({k.split("_")[0] for r in rows for k in r if k.startswith("mode")})
     w = (sys.stderr if args.json == "-" else sys.stdout).write
+    records = []
+    for option in options:
+        v = vehicle.with_controller(veh, option)
+        rows, skipped = mg.margins_table(v, args.step, axes=axes)
+        w(f"controller {option}" + (" (the paper's structure)" if option == "paper" else " (beyond the paper)") + ":\n")
+        _table(w, rows, skipped)
+        if out is not None:
+            _files(out, option, rows, skipped, v, axes, args.bode_at, w)
+        records += mg.slice_records(rows, option)
+    if args.json is not None:
+        text = json.dumps(records, indent=1) + "\n"
+        if args.json == "-":
+            sys.stdout.write(text)
+        else:
+            make_parent(args.json)
+            with open(args.json, "w") as fh:
+                fh.write(text)
+            w(f"wrote {args.json} ({len(records)} axis-slices)\n")
+    return 0
+
+
+def _table(w, rows, skipped):
+    modes = sorted({k.split("_")[0] for r in rows for k in r if k.startswith("mode")})
     w(" ".join(f"{h:>5}" for _, h, _ in COLS) + "  " + "  ".join(f"{m:>14}" for m in modes) + "   meets\n")
     for r in rows:
         line = " ".join(_fmt(r[k], f) for k, _, f in COLS)
@@ -87,29 +113,27 @@ def run(args):
     if skipped:
         w(f"skipped (thrust below 5 % of peak: burnout tail-off, no control authority): "
           f"{', '.join(f'{t:g}' for t in skipped)} s\n")
-    if out is not None:
-        keys = list(dict.fromkeys(k for r in rows for k in r))
-        with open(out / "margins.csv", "w", newline="") as fh:
-            wr = csv.DictWriter(fh, fieldnames=keys)
-            wr.writeheader()
-            wr.writerows(rows)
-        with open(out / "margins.json", "w") as fh:
-            json.dump({"targets": mg.TARGETS, "skipped_t_s": skipped, "rows": [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                                                         for k, v in r.items()} for r in rows]}, fh, indent=1)
-        mg.plot_margins_vs_time(rows, out / "margins_vs_time.png")
-        flight = linear.reference_flight(veh)
-        for t in args.bode_at:
-            for ax in axes:
-                mg.plot_bode_nichols(veh, t, ax, out / f"bode_{ax}_{t:g}s.png", out / f"nichols_{ax}_{t:g}s.png", flight)
-        w(f"wrote {out}/margins.csv, margins.json, margins_vs_time.png"
-          + (", Bode/Nichols plots" if args.bode_at else "") + "\n")
-    if args.json is not None:
-        text = json.dumps(mg.slice_records(rows), indent=1) + "\n"
-        if args.json == "-":
-            sys.stdout.write(text)
-        else:
-            make_parent(args.json)
-            with open(args.json, "w") as fh:
-                fh.write(text)
-            w(f"wrote {args.json} ({len(rows)} axis-slices)\n")
-    return 0
+
+
+def _files(out, option, rows, skipped, veh, axes, bode_at, w):
+    """DIR/margins.csv, margins.json, margins_vs_time.png (the paper's structure) or margins-<option>.*,
+    and the Bode and Nichols plots."""
+    from aresim.analysis import margins as mg
+    tag = "" if option == "paper" else f"-{option}"
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with open(out / f"margins{tag}.csv", "w", newline="") as fh:
+        wr = csv.DictWriter(fh, fieldnames=keys)
+        wr.writeheader()
+        wr.writerows(rows)
+    with open(out / f"margins{tag}.json", "w") as fh:
+        json.dump({"controller": option, "targets": mg.TARGETS, "skipped_t_s": skipped,
+                   "rows": [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+                            for r in rows]}, fh, indent=1)
+    mg.plot_margins_vs_time(rows, out / f"margins_vs_time{tag}.png")
+    flight = mg.nominal_flight(veh)
+    for t in bode_at:
+        for ax in axes:
+            mg.plot_bode_nichols(veh, t, ax, out / f"bode_{ax}_{t:g}s{tag}.png", out / f"nichols_{ax}_{t:g}s{tag}.png",
+                                 flight)
+    w(f"wrote {out}/margins{tag}.csv, margins{tag}.json, margins_vs_time{tag}.png"
+      + (", Bode/Nichols plots" if bode_at else "") + "\n")

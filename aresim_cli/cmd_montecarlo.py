@@ -13,6 +13,8 @@ def register(sub):
     p = sub.add_parser("montecarlo", help="fly a Monte Carlo dispersion campaign (local cores or a Dask cluster)")
     p.add_argument("campaign", nargs="?", default=None,
                    help="campaign file (TOML; default: the shipped reference campaign, aresim/data/campaign_reference.toml)")
+    p.add_argument("--controller", default="paper",
+                   help="flight controller: paper (default) or blended (beyond the paper: IU and aft-skirt rate gyros)")
     p.add_argument("--runs", type=positive_int, default=None, help="number of runs (default: the campaign's)")
     p.add_argument("--seed", type=seed, default=None, help="campaign seed (default: the campaign's)")
     p.add_argument("--first", type=count, default=0, help="index of the first run (runs FIRST .. FIRST+N-1; default 0)")
@@ -38,8 +40,8 @@ def run(args):
         raise UserError("--duration must be in (0, 600] s")
     if args.scheduler is not None and "://" not in args.scheduler:
         raise UserError("--scheduler must be an address such as tcp://HOST:PORT")
+    camp = _with_controller(args)
     try:
-        camp = mc.resolve_campaign(args.campaign)
         runs = camp.default_runs if args.runs is None else args.runs
         if runs > MAX_RUNS:
             raise UserError(f"--runs must be at most {MAX_RUNS:,} in one campaign (its summaries are held in "
@@ -79,6 +81,21 @@ def run(args):
     return 0
 
 
+def _with_controller(args):
+    """The campaign of the command line with its --controller option."""
+    import dataclasses
+
+    from aresim.analysis import montecarlo as mc
+    from aresim.vehicle import CONTROLLERS
+    option = args.controller or "paper"
+    if option not in CONTROLLERS:
+        raise UserError(f"--controller must be one of {', '.join(CONTROLLERS)}, got {option!r}")
+    try:
+        return dataclasses.replace(mc.resolve_campaign(args.campaign), controller=option)
+    except mc.CampaignError as e:
+        raise UserError(str(e)) from None
+
+
 # ------------------------------------------------------------------ single runs: used by ``aresim run``
 
 def campaign_case(args):
@@ -92,8 +109,8 @@ def campaign_case(args):
         raise UserError("--campaign, --seed and --summary fly one run of a campaign: give --case K")
     if args.vehicle is not None or args.wind != "none" or getattr(args, "sensor_noise", False):
         raise UserError("the campaign sets the vehicle, wind and sensors: drop --vehicle, --wind and --sensor-noise")
+    camp = _with_controller(args)
     try:
-        camp = mc.resolve_campaign(args.campaign)
         seed = camp.default_seed if args.seed is None else args.seed
         veh, d = mc.case_dispersion(camp, seed, args.case)
     except mc.CampaignError as e:

@@ -14,6 +14,9 @@ def register(sub):
     p.add_argument("--plots", default=None, metavar="DIR", help="write Figs. 3-20 as PNG into DIR")
     p.add_argument("--wind", default="none", help="wind profile: none, design or gust")
     p.add_argument("--vehicle", default=None, help="vehicle data file (TOML; default: the Ares-I reference)")
+    p.add_argument("--controller", default=None,
+                   help="flight controller: paper (the paper's structure) or blended (beyond the paper: IU and "
+                        "aft-skirt rate gyros blended); default the vehicle file's")
     p.add_argument("--no-record", action="store_true", help="fly without writing MCAP")
     p.add_argument("--sensor-noise", action="store_true",
                    help="add the instrument unit's noise and bias of the vehicle file's [sensors] table")
@@ -36,6 +39,8 @@ def run(args):
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
+    if args.controller is not None and args.controller not in vehicle.CONTROLLERS:
+        raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
     out = None
     if not args.no_record:
         out = output_path(args.out or Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap"), "--out")
@@ -50,12 +55,12 @@ def run(args):
         camp, seed, veh, d, duration = campaign_case(args)
         args.wind = camp.wind
     else:
-        veh = vehicle.load(args.vehicle, wind=args.wind)
+        veh = vehicle.load(args.vehicle, wind=args.wind, controller=args.controller)
         duration = veh.duration_s if args.duration is None else args.duration
         if duration < veh.dt_frame_s:
             raise UserError(f"--duration must be at least one frame ({veh.dt_frame_s:g} s), got {duration:g}")
         d = vehicle.sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
-    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}"
+    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}, controller {veh.controller_name}"
         f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     t0 = time.perf_counter()
     flight = simulate(veh, duration, d, progress=_progress if sys.stderr.isatty() else None)
@@ -64,7 +69,7 @@ def run(args):
     if out is not None:
         make_parent(out)
         counts = write_flight(veh, flight, str(out), {"command": args.command_line, "duration_s": duration,
-                                                      "wind": args.wind})
+                                                      "wind": args.wind, "controller": veh.controller_name})
         say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)")
     if plots is not None:
         from aresim.recording.plots import plot_recording

@@ -15,8 +15,9 @@ int fsw_run_sequence(const uint8_t *block, size_t len, int n, const double *t_s,
     if (fsw_params_parse(&p, block, len, why, why_cap) != 0) return -1;
     fsw_reset(&s);
     for (k = 0; k < n; k++) {
-        memcpy(m.q_meas_bi, imu + 7 * k, sizeof m.q_meas_bi);
-        memcpy(m.omega_meas_b_rad_s, imu + 7 * k + 4, sizeof m.omega_meas_b_rad_s);
+        memcpy(m.q_meas_bi, imu + 10 * k, sizeof m.q_meas_bi);
+        memcpy(m.omega_meas_b_rad_s, imu + 10 * k + 4, sizeof m.omega_meas_b_rad_s);
+        memcpy(m.omega_aft_meas_b_rad_s, imu + 10 * k + 7, sizeof m.omega_aft_meas_b_rad_s);
         fsw_step(&p, &s, t_s[k], &m, q_cmd + 4 * k, &o);
         row = out + 8 * k;
         row[0] = o.delta_y_cmd_rad;

@@ -6,7 +6,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-/* n cycles from the reset state: t_s[n], imu[n][7] (q_meas_bi, omega_meas_b_rad_s), q_cmd[n][4];
+/* n cycles from the reset state: t_s[n], imu[n][10] (q_meas_bi, omega_meas_b_rad_s, omega_aft_meas_b_rad_s), q_cmd[n][4];
  * out[n][8] receives delta_y, delta_z, t_rcs, q_err[4], held (aresim/models/layout.py's order).
  * Returns 0, or -1 when the parameter block is refused (its reason in why). */
 int fsw_run_sequence(const uint8_t *block, size_t len, int n, const double *t_s, const double *imu,

@@ -60,13 +60,27 @@ static double sos_run(const fsw_params *p, const double (*sos)[FSW_MAX_SECTIONS]
     return y;
 }
 
+/* the rate-difference sections: one fixed set, as aresim's single-breakpoint schedule */
+static double blend_run(const fsw_params *p, double *z, double x) {
+    double y = x, out;
+    int s;
+    for (s = 0; s < p->n_sos_blend; s++) {
+        const double *c = p->sos_blend[s];
+        out = c[0] * y + z[2 * s];
+        z[2 * s] = c[1] * y - c[4] * out + z[2 * s + 1];
+        z[2 * s + 1] = c[2] * y - c[5] * out;
+        y = out;
+    }
+    return y;
+}
+
 static int finite_inputs(const fsw_imu *imu, const double *q_cmd) {
     int i;
     if (imu == NULL || q_cmd == NULL) return 0;
     for (i = 0; i < 4; i++)
         if (!isfinite(imu->q_meas_bi[i]) || !isfinite(q_cmd[i])) return 0;
     for (i = 0; i < 3; i++)
-        if (!isfinite(imu->omega_meas_b_rad_s[i])) return 0;
+        if (!isfinite(imu->omega_meas_b_rad_s[i]) || !isfinite(imu->omega_aft_meas_b_rad_s[i])) return 0;
     return 1;
 }
 
@@ -81,7 +95,7 @@ static void qerr(const double *qc, const double *q, double *out) {
 
 void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu, const double *q_cmd,
               fsw_output *out) {
-    double qe[4], e1, e2, e3, pr, qr, rr, ki, integ, t_rcs, dy, dz;
+    double qe[4], e1, e2, e3, pr, qr, rr, dq, dr, half, s_y, s_z, ki, integ, t_rcs, dy, dz;
     int i;
     memset(out, 0, sizeof *out);
     if (!finite_inputs(imu, q_cmd)) {
@@ -100,6 +114,21 @@ void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu,
     pr = imu->omega_meas_b_rad_s[0];
     qr = imu->omega_meas_b_rad_s[1];
     rr = imu->omega_meas_b_rad_s[2];
+    /* the two stations' rate difference (bending only), filtered; its leaky trapezoidal integrals are
+     * the bending-slope estimates */
+    dq = blend_run(p, s->z_blend_pitch, imu->omega_aft_meas_b_rad_s[1] - qr);
+    dr = blend_run(p, s->z_blend_yaw, imu->omega_aft_meas_b_rad_s[2] - rr);
+    half = 0.5 * p->dt_s;
+    s_y = p->blend_leak * s->slope_rad[0] + half * (dq + s->diff_prev_rad_s[0]);
+    s_z = p->blend_leak * s->slope_rad[1] + half * (dr + s->diff_prev_rad_s[1]);
+    s->slope_rad[0] = s_y;
+    s->slope_rad[1] = s_z;
+    s->diff_prev_rad_s[0] = dq;
+    s->diff_prev_rad_s[1] = dr;
+    e2 = e2 + p->blend_att[1] * s_y;
+    e3 = e3 + p->blend_att[2] * s_z;
+    qr = qr + p->blend_rate[1] * dq;
+    rr = rr + p->blend_rate[2] * dr;
     /* eq. 47-49 */
     ki = gain(p, t_s, p->ki, 1);
     integ = s->integral_rad_s + e2 * p->dt_s;

@@ -4,7 +4,10 @@
  * Quaternion-error PID per axis with gains scheduled on flight time (linear interpolation as
  * numpy's interp), an integral on pitch only, a cascade of second-order sections (direct form II
  * transposed) on the pitch and yaw gimbal commands, their coefficients scheduled on flight time the
- * same way, then the gimbal and RCS limits.
+ * same way, then the gimbal and RCS limits. A blended controller (beyond the paper) also reads the
+ * aft-skirt rate gyros: the filtered rate difference omega_aft - omega_iu, weighted, joins the rate,
+ * and its leaky integral (the bending-slope estimate), weighted, joins the attitude error; the
+ * paper's structure has both weights zero.
  */
 #ifndef ARESIM_FSW_CONTROLLER_H
 #define ARESIM_FSW_CONTROLLER_H
@@ -32,6 +35,11 @@ typedef struct {
     double filter_t_s[FSW_MAX_FILTER_SETS];
     double sos_pitch[FSW_MAX_FILTER_SETS][FSW_MAX_SECTIONS][6]; /* b0 b1 b2 a0 a1 a2, a0 = 1, per set */
     double sos_yaw[FSW_MAX_FILTER_SETS][FSW_MAX_SECTIONS][6];
+    int n_sos_blend;
+    double blend_rate[FSW_AXES];  /* weight of the filtered rate difference in the fed-back rate */
+    double blend_att[FSW_AXES];   /* weight of the slope estimate in the attitude error */
+    double blend_leak;            /* per-cycle factor of the slope estimate's leaky integral */
+    double sos_blend[FSW_MAX_SECTIONS][6]; /* sections on the rate difference (pitch and yaw alike) */
 } fsw_params;
 
 typedef struct {
@@ -39,12 +47,18 @@ typedef struct {
     double z_pitch[2 * FSW_MAX_SECTIONS];    /* two states per section */
     double z_yaw[2 * FSW_MAX_SECTIONS];
     double last_cmd[3];                      /* delta_y_rad, delta_z_rad, t_rcs_ftlbf: held on bad input */
+    double slope_rad[2];                     /* bending-slope estimates, pitch and yaw */
+    double diff_prev_rad_s[2];               /* filtered rate differences of the cycle before */
+    double z_blend_pitch[2 * FSW_MAX_SECTIONS];
+    double z_blend_yaw[2 * FSW_MAX_SECTIONS];
 } fsw_state;
 
-/* the measurement of the instrument unit: attitude (scalar last) and body rates */
+/* the measurement: attitude (scalar last) and body rates at the instrument unit, body rates at the
+ * aft skirt */
 typedef struct {
     double q_meas_bi[4];
     double omega_meas_b_rad_s[3];
+    double omega_aft_meas_b_rad_s[3];
 } fsw_imu;
 
 typedef struct {

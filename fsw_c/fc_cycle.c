@@ -17,6 +17,7 @@ void fc_take_imu(fc_computer *fc, const aresim_Imu *m) {
     fc->imu_frame = m->frame;
     memcpy(fc->imu.q_meas_bi, m->q_meas_bi, sizeof fc->imu.q_meas_bi);
     memcpy(fc->imu.omega_meas_b_rad_s, m->omega_meas_b_rad_s, sizeof fc->imu.omega_meas_b_rad_s);
+    memcpy(fc->imu.omega_aft_meas_b_rad_s, m->omega_aft_meas_b_rad_s, sizeof fc->imu.omega_aft_meas_b_rad_s);
 }
 
 void fc_take_guidance(fc_computer *fc, const aresim_GuidanceCommand *m) {

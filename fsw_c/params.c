@@ -21,7 +21,7 @@ static void take(double *dst, int n, const uint8_t **at) {
 }
 
 int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, size_t cap) {
-    uint32_t ng, np, ny, nf, payload, want, crc;
+    uint32_t ng, np, ny, nf, nb, payload, want, crc;
     const uint8_t *at;
     int i, k;
     if (len < FSW_PARAMS_HEADER_BYTES + 4u) return fail(why, cap, "%lu bytes, shorter than a header", (unsigned long)len);
@@ -33,7 +33,8 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
     np = le_u32(buf + 12);
     ny = le_u32(buf + 16);
     nf = le_u32(buf + 20);
-    payload = le_u32(buf + 24);
+    nb = le_u32(buf + 24);
+    payload = le_u32(buf + 28);
     if (len != (size_t)FSW_PARAMS_HEADER_BYTES + payload + 4u)
         return fail(why, cap, "length %lu, the header says %lu", (unsigned long)len,
                     (unsigned long)FSW_PARAMS_HEADER_BYTES + payload + 4ul);
@@ -47,13 +48,16 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
                     FSW_MAX_SECTIONS);
     if (nf < 1 || nf > FSW_MAX_FILTER_SETS)
         return fail(why, cap, "n_filter_sets %lu outside 1..%d", (unsigned long)nf, FSW_MAX_FILTER_SETS);
-    want = 8u * (4u + ng * 10u + nf + nf * (np + ny) * 6u);
+    if (nb < 1 || nb > FSW_MAX_SECTIONS)
+        return fail(why, cap, "rate-difference sections %lu outside 1..%d", (unsigned long)nb, FSW_MAX_SECTIONS);
+    want = 8u * (4u + ng * 10u + nf + nf * (np + ny) * 6u + 7u + nb * 6u);
     if (payload != want) return fail(why, cap, "payload %lu bytes, the counts need %lu", (unsigned long)payload, (unsigned long)want);
     at = buf + FSW_PARAMS_HEADER_BYTES;
     p->n_gains = (int)ng;
     p->n_sos_pitch = (int)np;
     p->n_sos_yaw = (int)ny;
     p->n_filter_sets = (int)nf;
+    p->n_sos_blend = (int)nb;
     take(&p->dt_s, 1, &at);
     take(&p->int_limit_rad_s, 1, &at);
     take(&p->delta_max_rad, 1, &at);
@@ -67,6 +71,10 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
         for (i = 0; i < (int)np; i++) take(p->sos_pitch[k][i], 6, &at);
     for (k = 0; k < (int)nf; k++)
         for (i = 0; i < (int)ny; i++) take(p->sos_yaw[k][i], 6, &at);
+    take(p->blend_rate, FSW_AXES, &at);
+    take(p->blend_att, FSW_AXES, &at);
+    take(&p->blend_leak, 1, &at);
+    for (i = 0; i < (int)nb; i++) take(p->sos_blend[i], 6, &at);
     if (!(p->dt_s > 0.0) || !isfinite(p->dt_s)) return fail(why, cap, "dt_s is not positive");
     for (i = 1; i < (int)ng; i++)
         if (!(p->gain_t_s[i] > p->gain_t_s[i - 1]))

@@ -76,6 +76,7 @@ class LaunchSpec:
     duration_s: float | None = None
     vehicle: str = ""
     wind: str = "none"
+    controller: str = ""  # the flight-controller option (vehicle.CONTROLLERS); "" = the vehicle file's
     sensor_noise: bool = False
     noise_seed: int = 1
     startup_timeout_s: float = 300.0
@@ -167,6 +168,10 @@ def load_spec(path=None):
     from aresim.vehicle import WIND_PROFILES
     if s.wind not in WIND_PROFILES:
         raise LaunchError(f"{w}: field 'wind' must be one of {', '.join(WIND_PROFILES)}, got {s.wind!r}")
+    s.controller = _get(lt, "controller", str, w, s.controller)
+    from aresim.vehicle import CONTROLLERS
+    if s.controller and s.controller not in CONTROLLERS:
+        raise LaunchError(f"{w}: field 'controller' must be one of {', '.join(CONTROLLERS)}, got {s.controller!r}")
     s.sensor_noise = _get(lt, "sensor_noise", bool, w, s.sensor_noise)
     s.noise_seed = _get(lt, "noise_seed", int, w, s.noise_seed)
     for key in ("startup_timeout_s", "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s",
@@ -252,7 +257,7 @@ def add_fault(spec, table, where):
     spec.faults.setdefault(name, {}).update(f)
 
 
-_LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "sensor_noise", "noise_seed", "startup_timeout_s",
+_LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "controller", "sensor_noise", "noise_seed", "startup_timeout_s",
                 "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s", "stop_timeout_s",
                 "sink_timeout_s", "realtime_lead_s", "restart", "max_restarts", "restart_grace_s", "rt_priority",
                 "cpu_latency_us"}
@@ -785,6 +790,8 @@ class Launch:
             env["ARESIM_RT_PRIORITY"] = str(s.rt_priority)
         if s.vehicle:
             env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
+        if s.controller:
+            env["ARESIM_CONTROLLER"] = s.controller
         if s.faults:  # the whole plan, --fault options included: the recorder and viewer show it
             env["ARESIM_FAULT_PLAN"] = json.dumps(s.faults)
         if n.remap:

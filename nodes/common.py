@@ -180,6 +180,7 @@ class LaunchContext:
         self.status_hz = float(env.get("ARESIM_STATUS_HZ", DEFAULT_STATUS_HZ))
         self.vehicle = env.get("ARESIM_VEHICLE") or None
         self.wind = env.get("ARESIM_WIND", "none")
+        self.controller = env.get("ARESIM_CONTROLLER") or None
         self.sensor_noise = env.get("ARESIM_SENSOR_NOISE", "0") == "1"
         self.noise_seed = int(env.get("ARESIM_NOISE_SEED", "1"))
         # the launch file's remaps: this node's (a topic its module names -> its key in the run), and
@@ -800,10 +801,11 @@ def run_node(logic):
 
 
 def load_vehicle(ctx, vehicle=None, wind=None):
-    """(vehicle, dispersion vector) of the run: the launch context's file, wind and sensor noise."""
+    """(vehicle, dispersion vector) of the run: the launch context's file, wind, controller option and
+    sensor noise."""
     from aresim import vehicle as vmod
     from aresim.models.plant import nominal_dispersion
-    veh = vmod.load(vehicle or ctx.vehicle, wind=wind or ctx.wind)
+    veh = vmod.load(vehicle or ctx.vehicle, wind=wind or ctx.wind, controller=ctx.controller)
     if ctx.sensor_noise:
         from aresim.vehicle import sensor_dispersion
         d = sensor_dispersion(veh, ctx.noise_seed)

@@ -36,6 +36,11 @@ def nominal_rate_hz(veh):
     """The rate the vehicle data sets for this node."""
     return 1.0 / veh.dt_frame_s
 
+def measurement(m):
+    """The controller_step input of an imu message (``layout.IMU_FIELDS`` in order)."""
+    return np.array([v for name, _ in lo.IMU_FIELDS for v in m[name]])
+
+
 class Controller:
     name = "controller"
 
@@ -109,11 +114,10 @@ class Controller:
         """Frame k from its messages (guidance: the command of this frame, or None to hold)."""
         if guidance is not None:
             self.q_cmd = np.array(guidance["q_cmd"])
-        meas = np.array(imu["q_meas_bi"] + imu["omega_meas_b_rad_s"])
-        self.step(k, meas, self.q_cmd)
+        self.step(k, measurement(imu), self.q_cmd)
 
     def on_imu(self, m):
-        self._hold("imu", m["frame"], np.array(m["q_meas_bi"] + m["omega_meas_b_rad_s"]))
+        self._hold("imu", m["frame"], measurement(m))
         if self._want is not None and m["frame"] >= self._want:
             self._arrived.set()
 

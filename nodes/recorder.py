@@ -138,7 +138,8 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
         meta["launch_text"] = ldata.decode("utf-8", "replace")
         attachments.append(("launch/" + meta["launch_file"], ldata))
     # the run's environment as the launcher set it (its command line may override the launch file's)
-    for key, env in (("wind", "ARESIM_WIND"), ("sensor_noise", "ARESIM_SENSOR_NOISE"), ("noise_seed", "ARESIM_NOISE_SEED")):
+    for key, env in (("wind", "ARESIM_WIND"), ("controller", "ARESIM_CONTROLLER"), ("sensor_noise", "ARESIM_SENSOR_NOISE"),
+                     ("noise_seed", "ARESIM_NOISE_SEED")):
         if os.environ.get(env):
             meta[key] = os.environ[env]
     if os.environ.get("ARESIM_FAULT_PLAN"):  # the launcher's fault plan (JSON), for the view's fault lanes

@@ -34,6 +34,7 @@ class Sensors:
         self.veh = veh
         self.d = d
         self.psi = veh.plant.flex.psi
+        self.psi_aft = veh.plant.flex.psi_aft
         self.dt = veh.dt_frame_s
         self.rate_hz = nominal_rate_hz(veh)
         check_rate(self.name, rate_hz, self.rate_hz)
@@ -44,7 +45,7 @@ class Sensors:
         self.k = 0
 
     def warmup(self):
-        sensor_sample(self.psi, self.d, 0, self.veh.x0.copy())
+        sensor_sample(self.psi, self.psi_aft, self.d, 0, self.veh.x0.copy())
         self._sample = direct(sensor_sample)
 
     def setup(self, rt):
@@ -59,7 +60,7 @@ class Sensors:
             self.finished = True
 
     def sample(self, k, x):
-        meas = self._sample(self.psi, self.d, k, x)
+        meas = self._sample(self.psi, self.psi_aft, self.d, k, x)
         t = k * self.dt
         self.pub.put(from_model.imu(self.pub.header(t, k), meas.tolist()))
         self.rt.frame, self.rt.t_s = k, t

@@ -85,7 +85,7 @@ def test_cli_margins(tmp_path):
     from aresim.cli.main import main
     buf = io.StringIO()
     with redirect_stdout(buf):
-        rc = main(["margins", "--step", "60", "--axes", "pitch", "--out", str(tmp_path)])
+        rc = main(["margins", "--step", "60", "--axes", "pitch", "--controller", "paper", "--out", str(tmp_path)])
     assert rc == 0
     rows = json.loads((tmp_path / "margins.json").read_text())["rows"]
     assert [r["t_s"] for r in rows] == [0.0, 60.0, 120.0]
@@ -110,11 +110,16 @@ def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
     from aresim.cli.main import main
     f = tmp_path / "m.json"
     assert main(["margins", "--step", "60", "--json", str(f)]) == 0
-    recs = json.loads(f.read_text())
+    every = json.loads(f.read_text())
     keys = ["controller", "time_s", "axis", "gm_low_db", "gm_high_db", "pm_deg", "crossover_rad_s", "mode1_pm_deg",
             "mode2_atten_db", "mode3_atten_db", "meets"]
-    assert recs and all(list(r) == keys and r["controller"] == "paper" for r in recs)
+    assert every and all(list(r) == keys for r in every)
+    # every controller option, the paper's structure first
+    assert [r["controller"] for r in every] == ["paper"] * 6 + ["blended"] * 6
+    recs = every[:6]
     assert [(r["time_s"], r["axis"]) for r in recs] == [(t, a) for t in (0.0, 60.0, 120.0) for a in ("pitch", "yaw")]
+    # the blended controller meets every target at liftoff, not at max-Q (docs/linear.md section 9)
+    assert [r["meets"] for r in every[6:]] == [True, True, False, False, False, False]
     rows, _ = margins_table(vehicle.load(), 60.0)
     for r, row in zip(recs, rows):
         assert r["pm_deg"] == row["pm_deg"] and r["crossover_rad_s"] == row["wc_rad_s"] and r["meets"] == row["meets_targets"]
@@ -123,4 +128,4 @@ def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
     capsys.readouterr()
     assert main(["margins", "--step", "60", "--json"]) == 0  # no FILE: the data on stdout, the table on stderr
     out = capsys.readouterr()
-    assert json.loads(out.out) == recs and "axis-slices meet every target" in out.err
+    assert json.loads(out.out) == every and "axis-slices meet every target" in out.err

@@ -150,11 +150,12 @@ class Campaign:
     percentiles: tuple
     n_worst: int
     scatter: tuple
+    controller: str = "paper"  # the flight-controller option flown (vehicle.CONTROLLERS)
 
     # ---- the vehicle
     def load_vehicle(self):
         """The campaign's vehicle (with the campaign's wind profile), checked against its sha256."""
-        veh = _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind)
+        veh = _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind, self.controller)
         if self.integration_step_s is None:
             return veh
         import dataclasses
@@ -190,26 +191,26 @@ class Campaign:
         """Key facts for result files (all strings)."""
         return {"campaign_name": self.name, "campaign_file": Path(self.path).name, "campaign_sha256": self.sha256,
                 "vehicle_file": Path(self.vehicle_path).name, "vehicle_sha256": self.vehicle_sha256,
-                "wind": self.wind}
+                "wind": self.wind, "controller": self.controller}
 
 
 _VEHICLE_CACHE = {}
 
 
-def _vehicle(path, data, sha, wind):
-    key = (sha, wind)
+def _vehicle(path, data, sha, wind, controller="paper"):
+    key = (sha, wind, controller)
     veh = _VEHICLE_CACHE.get(key)
     if veh is not None:
         return veh
     from .. import vehicle
     p = Path(path)
     if p.is_file() and hashlib.sha256(p.read_bytes()).hexdigest() == sha:
-        veh = vehicle.load(p, wind=wind)
+        veh = vehicle.load(p, wind=wind, controller=controller)
     else:  # elsewhere (a cluster worker) or edited since: fly the bytes the campaign was read with
         with tempfile.TemporaryDirectory() as tmp:
             f = Path(tmp) / p.name
             f.write_bytes(data)
-            veh = vehicle.load(f, wind=wind)
+            veh = vehicle.load(f, wind=wind, controller=controller)
     if veh.sha256 != sha:
         raise CampaignError(f"vehicle file {path} changed while loading (sha256 mismatch)")
     _VEHICLE_CACHE[key] = veh

@@ -176,11 +176,12 @@ def _simplex(v0, step):
     return np.vstack([v0] + [v0 + step * np.eye(v0.size)[i] for i in range(v0.size)])
 
 
-def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61)):
+def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), flight=None):
     """Pitch gains at each time with the vehicle's filters: list of (t, kp, kd, ki, excess).
 
-    Slices without thrust keep the data's gains (excess NaN)."""
-    flight = linear.reference_flight(veh)
+    Slices without thrust keep the data's gains (excess NaN). flight: the operating points (default
+    the vehicle's own nominal flight; a controller still being designed may not fly one yet)."""
+    flight = linear.reference_flight(veh) if flight is None else flight
     cp = veh.controller
     out = []
     for t in times:
@@ -259,13 +260,16 @@ def main(argv=None):
     ap.add_argument("--ki-ratio", type=float, default=0.05, help="ki / kp (1/s)")
     ap.add_argument("--filter-times", default="", help="breakpoints of the filter sets (s); none: the data's filters")
     ap.add_argument("--vehicle", default=None)
+    ap.add_argument("--controller", default="paper", help="the controller option whose gains are designed")
     a = ap.parse_args(argv)
-    veh = vehicle.load(a.vehicle)
+    veh = vehicle.load(a.vehicle, controller=a.controller)
     ft = [float(x) for x in a.filter_times.split(",") if x.strip()]
     if ft:
         sets, rows, _ = design_controller(veh, ft, a.ki_ratio)
     else:
-        sets, rows = [], design_schedule(veh, [float(t) for t in veh.controller.gain_t_s], a.ki_ratio)
+        # the operating points of the paper's flight: the same trajectory, flown whatever the gains being designed
+        paper = linear.reference_flight(vehicle.with_controller(veh, "paper"))
+        sets, rows = [], design_schedule(veh, [float(t) for t in veh.controller.gain_t_s], a.ki_ratio, flight=paper)
     for t, kp, kd, ki, e in rows:
         print(f"# {t:6.1f}  kp {kp:.4g}  kd {kd:.4g}  ki {ki:.4g}  excess {e:+.2f} dB")
     print("\n".join(toml_lines(sets, rows, ft)))

@@ -83,7 +83,7 @@ def reference_flight(veh, rigid=True, until_s=None):
     flight that reaches until_s is reused.
     """
     from ..flight import simulate
-    key = (veh.sha256, veh.path, rigid, id(veh.plant.wind))
+    key = (veh.sha256, veh.path, rigid, id(veh.plant.wind), veh.controller_name)
     need = veh.duration_s if until_s is None else min(veh.duration_s, until_s + 2 * veh.dt_frame_s)
     f = _FLIGHT_CACHE.get(key)
     if f is None or f.t_s[-1] < need - 1e-9:
@@ -190,29 +190,33 @@ def numeric_jacobians(veh, op, d=None):
     return a, b
 
 
-def measurement(veh, x, q_c, d=None):
-    """What the controller feeds back: (2 q_e[0:3] of the IU attitude against q_c, IU rates)."""
+def measurement(veh, x, q_c, d=None, aft=False):
+    """What the controller feeds back: (2 q_e[0:3] of the IU attitude against q_c, IU rates), and with
+    aft the aft-skirt rates after them (``layout.N_LOOP_MEAS``: what a blended controller reads)."""
     d = pl.nominal_dispersion() if d is None else d
-    imu = sensor_sample(veh.plant.flex.psi, d, 0, x)
+    imu = sensor_sample(veh.plant.flex.psi, veh.plant.flex.psi_aft, d, 0, x)
     qe = qerr(q_c, imu[lo.IMU_Q_MEAS_BI])
     if qe[3] < 0:
         qe = -qe
-    y = np.empty(lo.N_MEAS)
+    y = np.empty(lo.N_LOOP_MEAS if aft else lo.N_MEAS)
     y[lo.MEAS_2QE] = 2.0 * qe[0:3]
     y[lo.MEAS_OMEGA_B_RAD_S] = imu[lo.IMU_OMEGA_MEAS_B_RAD_S]
+    if aft:
+        y[lo.MEAS_OMEGA_AFT_B_RAD_S] = imu[lo.IMU_OMEGA_AFT_MEAS_B_RAD_S]
     return y
 
 
 def numeric_output_jacobian(veh, op, d=None):
-    """C = dy/dx (6x29) of the IU measurement by central differences (D = 0: no feedthrough)."""
+    """C = dy/dx (9x29) of the measurement by central differences (D = 0: no feedthrough): the IU's
+    2 q_e and rates, then the aft-skirt rates (``layout.N_LOOP_MEAS``)."""
     n = op.x.size
-    c = np.empty((lo.N_MEAS, n))
+    c = np.empty((lo.N_LOOP_MEAS, n))
     for i in range(n):
         h = _STEP[i]
         xp, xm = op.x.copy(), op.x.copy()
         xp[i] += h
         xm[i] -= h
-        c[:, i] = (measurement(veh, xp, op.q_c, d) - measurement(veh, xm, op.q_c, d)) / (2.0 * h)
+        c[:, i] = (measurement(veh, xp, op.q_c, d, True) - measurement(veh, xm, op.q_c, d, True)) / (2.0 * h)
     return c
 
 

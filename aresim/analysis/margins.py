@@ -58,12 +58,16 @@ def sos_at(cp, t_s, axis):
 
 
 def controller_ss(cp, t_s, axes=AXES):
-    """Discrete controller of frame time cp.dt_s at flight time t_s: inputs the six measurements
-    (2q1e, 2q2e, 2q3e, p, q, r), outputs the commands of ``axes`` (roll ft-lbf, pitch and yaw rad).
+    """Discrete controller of frame time cp.dt_s at flight time t_s: inputs the nine measurements
+    (2q1e, 2q2e, 2q3e, p, q, r at the IU, then p, q, r at the aft skirt: ``layout.N_LOOP_MEAS``),
+    outputs the commands of ``axes`` (roll ft-lbf, pitch and yaw rad).
 
-    The integral is the flight software's: I_k = I_(k-1) + dt e_k, used in the same frame.
+    The integral is the flight software's: I_k = I_(k-1) + dt e_k, used in the same frame. A blended
+    controller's slope estimate is too: s_k = leak s_(k-1) + dt (omega_aft - omega_iu)_k, added to
+    the attitude error of the same frame; with no attitude blend its state is left out (unobservable).
     """
     dt = cp.dt_s
+    ny = lo.N_LOOP_MEAS
 
     def g(tab, i):
         return float(np.interp(t_s, cp.gain_t_s, tab[:, i]))
@@ -71,41 +75,71 @@ def controller_ss(cp, t_s, axes=AXES):
     blocks = []
     for ax in axes:
         if ax == "roll":
-            d = np.zeros((1, 6))
+            d = np.zeros((1, ny))
             d[0, 0], d[0, 3] = -g(cp.kp, 0), -g(cp.kd, 0)
-            blocks.append((np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((1, 0)), d))
+            blocks.append((np.zeros((0, 0)), np.zeros((0, ny)), np.zeros((1, 0)), d))
             continue
         i = 1 if ax == "pitch" else 2
         kp, kd, ki = g(cp.kp, i), g(cp.kd, i), g(cp.ki, i)
-        # PID part: state s (integral before this frame's sample), output v
+        # the fed-back error e and rate r: y -> (e, r). States: the rate-difference filter F, then the
+        # slope estimate (leaky integral of F's output)
+        diff = np.zeros(ny)
+        diff[6 + i], diff[3 + i] = 1.0, -1.0
+        w_att, w_rate = float(cp.blend_att[i]), float(cp.blend_rate[i])
+        dm = np.zeros((2, ny))
+        dm[0, i] = 1.0
+        dm[1, 3 + i] = 1.0
+        if w_att == 0.0 and w_rate == 0.0:
+            am, bm, cm = np.zeros((0, 0)), np.zeros((0, ny)), np.zeros((2, 0))
+        else:
+            ad_, bd_, cd_, dd_ = sos_to_ss(cp.sos_blend[0])
+            nfd = ad_.shape[0]
+            # F: xf+ = Af xf + Bf d ; u = Cf xf + Df d, with d = diff . y; p = u of the frame before
+            # slope: s+ = leak s + dt/2 (u + p) ; e = y_e + w_att s+, r = y_r + w_rate u
+            lk, h = cp.blend_leak, 0.5 * dt
+            am = np.zeros((nfd + 2, nfd + 2))
+            am[:nfd, :nfd] = ad_
+            am[nfd, :nfd] = h * cd_[0]
+            am[nfd, nfd] = lk
+            am[nfd, nfd + 1] = h
+            am[nfd + 1, :nfd] = cd_[0]
+            bm = np.vstack([bd_ @ diff[None, :], h * dd_[0, 0] * diff[None, :], dd_[0, 0] * diff[None, :]])
+            cm = np.zeros((2, nfd + 2))
+            cm[0, :nfd] = w_att * h * cd_[0]
+            cm[0, nfd] = w_att * lk
+            cm[0, nfd + 1] = w_att * h
+            cm[1, :nfd] = w_rate * cd_[0]
+            dm[0] += w_att * h * dd_[0, 0] * diff
+            dm[1] += w_rate * dd_[0, 0] * diff
+        # PID part on (e, r): state s (integral before this frame's sample), output v
         if ki > 0.0:
             ap = np.array([[1.0]])
-            bp = np.zeros((1, 6))
-            bp[0, i] = dt
+            bp = np.array([[dt, 0.0]])
             cpid = np.array([[-ki]])
-            dpid = np.zeros((1, 6))
-            dpid[0, i] = -kp - ki * dt
-            dpid[0, 3 + i] = -kd
+            dpid = np.array([[-kp - ki * dt, -kd]])
         else:
-            ap, bp, cpid = np.zeros((0, 0)), np.zeros((0, 6)), np.zeros((1, 0))
-            dpid = np.zeros((1, 6))
-            dpid[0, i], dpid[0, 3 + i] = -kp, -kd
+            ap, bp, cpid = np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0))
+            dpid = np.array([[-kp, -kd]])
         af, bf, cf, df = sos_to_ss(sos_at(cp, t_s, ax))
-        # series: v -> filter
-        na, nf = ap.shape[0], af.shape[0]
-        a = np.zeros((na + nf, na + nf))
-        a[:na, :na] = ap
-        a[na:, :na] = bf @ cpid
-        a[na:, na:] = af
-        b = np.vstack([bp, bf @ dpid])
-        c = np.hstack([df @ cpid, cf])
-        dd = df @ dpid
+        # series: y -> (e, r) -> PID -> filter
+        nm, na, nf = am.shape[0], ap.shape[0], af.shape[0]
+        n = nm + na + nf
+        a = np.zeros((n, n))
+        a[:nm, :nm] = am
+        a[nm:nm + na, :nm] = bp @ cm
+        a[nm:nm + na, nm:nm + na] = ap
+        a[nm + na:, :nm] = bf @ dpid @ cm
+        a[nm + na:, nm:nm + na] = bf @ cpid
+        a[nm + na:, nm + na:] = af
+        b = np.vstack([bm, bp @ dm, bf @ dpid @ dm])
+        c = np.hstack([df @ dpid @ cm, df @ cpid, cf])
+        dd = df @ dpid @ dm
         blocks.append((a, b, c, dd))
     n = sum(bk[0].shape[0] for bk in blocks)
     a = np.zeros((n, n))
-    b = np.zeros((n, 6))
+    b = np.zeros((n, ny))
     c = np.zeros((len(axes), n))
-    d = np.zeros((len(axes), 6))
+    d = np.zeros((len(axes), ny))
     k = 0
     for j, (aa, bb, cc, dd) in enumerate(blocks):
         m = aa.shape[0]
@@ -287,11 +321,11 @@ def loop_frequency_response(lm, cp, w_rad_s, nd, plant=None):
 
 
 def plant_frequency_response(lm, w_rad_s):
-    """P(e^{jw dt}) (nw x 6 x 3): plant input (ZOH) -> the six measurements."""
+    """P(e^{jw dt}) (nw x 9 x 3): plant input (ZOH) -> the nine measurements."""
     ad, bd, c_c = lm.info["discrete"]
     z = np.exp(1j * np.asarray(w_rad_s) * lm.dt_s)
     xp = _resolvent_apply(ad, bd, z)               # (nw, n_p, 3)
-    return np.einsum("ij,kjl->kil", c_c, xp)       # (nw, 6, 3)
+    return np.einsum("ij,kjl->kil", c_c, xp)       # (nw, 9, 3)
 
 
 def broken_loop_response(g, axis, others_closed=True):
@@ -553,6 +587,18 @@ def slice_records(rows, controller="paper"):
     return out
 
 
+def nominal_flight(veh):
+    """The flight whose states are every controller option's operating points: the rigid nominal flight
+    of the paper's controller. Every option flies the same guidance, so the trajectory is the one to
+    linearize about; the blended controller does not hold the vehicle with its bending disconnected
+    (its filter counts on the flexible plant, docs/linear.md section 9), so its own rigid flight is no
+    reference."""
+    import dataclasses
+    if veh.controllers is not None and veh.controller_name != "paper":
+        veh = dataclasses.replace(veh, controller=veh.controllers["paper"], controller_name="paper")
+    return linear.reference_flight(veh)
+
+
 def has_authority(veh, flight, t_s, min_thrust_frac=0.05):
     """Whether the flight at t_s (s) still has the thrust a margin means something with: at least
     min_thrust_frac of its peak (in the tail-off no gain can hold the unstable vehicle)."""
@@ -586,9 +632,8 @@ def margins_table(veh, step_s=5.0, t_end_s=None, axes=("pitch", "yaw"), min_thru
     skipped : list of float
         Times (s) skipped for lack of thrust.
     """
-    from . import linear as _lin
     end = veh.duration_s if t_end_s is None else t_end_s
-    flight = _lin.reference_flight(veh)
+    flight = nominal_flight(veh)
     times = np.arange(0.0, end + 1e-9, step_s)
     rows, skipped = [], []
     for t in times:

@@ -5,6 +5,13 @@ cascade of discrete bending filters (second-order sections, Tustin from the vehi
 pitch and yaw gimbal commands. The filter sections are applied in direct form II transposed; their
 coefficients are scheduled on flight time too (a few designed sets, each discrete coefficient
 interpolated linearly between them as the gains are), so the states carry over without a switch.
+
+A blended controller (beyond the paper) also reads the aft-skirt rate gyros: per axis, the rate it
+feeds back is omega_iu + w_rate (omega_aft - omega_iu), and its attitude error is 2 q_e + w_att s, with
+s the leaky integral of omega_aft - omega_iu. The rigid rate is the same at both stations, so the
+difference is the bending alone and s is the difference of the bending slopes at the two stations
+(above the leak's corner): the weights that cancel a mode's slope at the IU remove it from both
+signals. The paper's structure is the same step with both weights zero.
 """
 import math
 from typing import NamedTuple
@@ -30,14 +37,21 @@ class ControllerParams(NamedTuple):
     int_limit_rad_s: float
     delta_max_rad: float
     rcs_max_ftlbf: float
+    blend_rate: np.ndarray  # (3,) weight of the aft-skirt gyros in the fed-back rate (0: the IU's alone)
+    blend_att: np.ndarray   # (3,) weight of the slope estimate in the attitude error (0: none)
+    blend_leak: float       # per-frame factor of the slope estimate's leaky integral, exp(-dt / tau)
+    sos_blend: np.ndarray   # (1, nb, 6) sections on the rate difference omega_aft - omega_iu (pitch and yaw alike)
 
 
 def state_size(cp):
-    return lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1])[2]
+    return lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1], cp.sos_blend.shape[1])[2]
 
 
 def initial_state(cp):
     return np.zeros(state_size(cp))
+
+
+_BLEND_T = np.zeros(1)  # the rate-difference filter is not scheduled
 
 
 # inlined: a call would pass the gain tuple's arrays as flattened words, seven times a cycle
@@ -67,15 +81,15 @@ def _gain(cp, j, t, tab, axis):
 
 @njit(cache=True)
 def controller_step(cp, state, t, imu, q_cmd):
-    """One control cycle at time t from the IU measurement imu = (q_meas[4], omega_meas[3]).
+    """One control cycle at time t from the measurement imu = (q_meas[4], omega_meas[3], omega_aft_meas[3]).
 
     Returns (new_state, out) with out = (delta_y_cmd, delta_z_cmd, t_rcs_cmd, q_err[4], held).
     Non-finite inputs hold the previous command (held = 1) and leave the filter states untouched.
     """
     new = state.copy()
     out = np.zeros(N_CMD_OUT)
-    yaw0, last0, size = lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1])
-    last = new[last0:size]
+    yaw0, last0, size = lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1], cp.sos_blend.shape[1])
+    last = new[last0:last0 + lo.N_CS_LAST_CMD]
     ok = True
     for i in range(imu.shape[0]):
         if not math.isfinite(imu[i]):
@@ -92,6 +106,26 @@ def controller_step(cp, state, t, imu, q_cmd):
         qe = -qe
     e1, e2, e3 = 2.0 * qe[0], 2.0 * qe[1], 2.0 * qe[2]
     p, q, r = imu[lo.IMU_OMEGA_MEAS_B_RAD_S]
+    _, q_aft, r_aft = imu[lo.IMU_OMEGA_AFT_MEAS_B_RAD_S]
+    # the two stations' rate difference (bending only), filtered; the bending-slope estimates (pitch,
+    # yaw) are its leaky integrals, trapezoidal: a rectangle sum leads the slope by half a frame, which
+    # at mode 1 is enough to spoil its cancellation
+    b0 = last0 + lo.N_CS_LAST_CMD
+    nb = cp.sos_blend.shape[1]
+    f0 = b0 + lo.N_CS_BLEND
+    dq = _sos(_BLEND_T, cp.sos_blend, 0, t, new[f0:f0 + 2 * nb], q_aft - q)
+    dr = _sos(_BLEND_T, cp.sos_blend, 0, t, new[f0 + 2 * nb:f0 + 4 * nb], r_aft - r)
+    half = 0.5 * cp.dt_s
+    s_y = cp.blend_leak * state[b0] + half * (dq + state[b0 + 2])
+    s_z = cp.blend_leak * state[b0 + 1] + half * (dr + state[b0 + 3])
+    new[b0] = s_y
+    new[b0 + 1] = s_z
+    new[b0 + 2] = dq
+    new[b0 + 3] = dr
+    e2 = e2 + cp.blend_att[1] * s_y
+    e3 = e3 + cp.blend_att[2] * s_z
+    q = q + cp.blend_rate[1] * dq
+    r = r + cp.blend_rate[2] * dr
     # eq. 47-49
     j = search(cp.gain_t_s, t)
     ki = _gain(cp, j, t, cp.ki, 1)

@@ -1,8 +1,10 @@
-"""Instrument-unit measurement (eq. 51-52): attitude and rate at the IU location, bending included.
+"""Instrument-unit measurement (eq. 51-52): attitude and rate at the IU location, bending included,
+and the rates of the aft-skirt rate gyros (beyond the paper, read by the blended controller only).
 
 The IU sees the rigid attitude rotated by the local bending slope Psi eta and the rigid rate plus
 Psi eta_dot. Composing the slope as a small rotation is the exact form of eq. 51: for small angles the
-controller's 2 q_e of the measured quaternion equals 2 q_e + Psi eta of the paper.
+controller's 2 q_e of the measured quaternion equals 2 q_e + Psi eta of the paper. The aft gyros see
+the rigid rate plus Psi_aft eta_dot, with the IU gyros' bias and noise level (their own draws).
 """
 import numpy as np
 from numba import njit
@@ -16,10 +18,12 @@ from .rng import gauss
 
 
 @njit(cache=True)
-def sensor_sample(psi, d, k, x):
-    """Measurement at frame k of plant state x: (q_meas_bi[4], omega_meas_b_rad_s[3]) as one array.
+def sensor_sample(psi, psi_aft, d, k, x):
+    """Measurement at frame k of plant state x: (q_meas_bi[4], omega_meas_b_rad_s[3],
+    omega_aft_meas_b_rad_s[3]) as one array.
 
-    psi: (3, 6) mode slopes at the IU; d: dispersion vector (noise levels, biases, seed).
+    psi, psi_aft: (3, 6) mode slopes at the IU and at the aft skirt; d: dispersion vector (noise
+    levels, biases, seed).
     """
     slope = matvec(psi, x[lo.X_ETA])
     rate = matvec(psi, x[lo.X_ETA_DOT])
@@ -38,4 +42,10 @@ def sensor_sample(psi, d, k, x):
         meas[i] = omega[i] + rate[i] + bias[i]
         if sig_g > 0.0:
             meas[i] += sig_g * gauss(seed, k, 3 + i)
+    rate_aft = matvec(psi_aft, x[lo.X_ETA_DOT])
+    aft = out[lo.IMU_OMEGA_AFT_MEAS_B_RAD_S]
+    for i in range(3):
+        aft[i] = omega[i] + rate_aft[i] + bias[i]
+        if sig_g > 0.0:
+            aft[i] += sig_g * gauss(seed, k, 6 + i)
     return out

@@ -28,8 +28,9 @@ The names of the published parts are the field names of the vehicle/state messag
 Plant input u (``N_INPUT``): pitch and yaw gimbal commands (rad) as they reach the actuator, RCS roll
 torque command (ft-lbf). Outputs y (``N_OUT``, order of ``OUTPUT_NAMES``): the flight condition
 published with the state. Controller output (``N_CMD_OUT``): the plant input, the error quaternion
-and the held flag. IU measurement (``N_IMU``): measured attitude and rates. Controller state: the
-pitch integral, two states per bending-filter section (pitch cascade, then yaw), the last command.
+and the held flag. IU measurement (``N_IMU``): measured attitude and rates at the instrument unit, and rates at the aft
+skirt. Controller state: the pitch integral, two states per bending-filter section (pitch cascade, then
+yaw), the last command, then the pitch and yaw bending-slope estimates of the blended controller.
 """
 from numba import njit
 
@@ -93,8 +94,10 @@ Y_VM_B_FT_S = slice(Y_VM_B_X_FT_S, Y_VM_B_Z_FT_S + 1)
 # ------------------------------------------------------------------------------------- IU measurement
 IMU_Q_MEAS_BI = slice(0, 4)
 IMU_OMEGA_MEAS_B_RAD_S = slice(4, 7)
-N_IMU = 7
-IMU_FIELDS = (("q_meas_bi", IMU_Q_MEAS_BI), ("omega_meas_b_rad_s", IMU_OMEGA_MEAS_B_RAD_S))
+IMU_OMEGA_AFT_MEAS_B_RAD_S = slice(7, 10)  # the aft-skirt rate gyros (the blended controller's second station)
+N_IMU = 10
+IMU_FIELDS = (("q_meas_bi", IMU_Q_MEAS_BI), ("omega_meas_b_rad_s", IMU_OMEGA_MEAS_B_RAD_S),
+              ("omega_aft_meas_b_rad_s", IMU_OMEGA_AFT_MEAS_B_RAD_S))
 
 # ------------------------------------------------------------------------------------- linear models
 # the analytic models' coordinates (eq. 62-99): body velocity, body rates, attitude, then the bending
@@ -112,6 +115,9 @@ AN_FIELDS = (("uvw_b_ft_s", AN_UVW_B_FT_S), ("omega_b_rad_s", AN_OMEGA_B_RAD_S),
 MEAS_2QE = slice(0, 3)
 MEAS_OMEGA_B_RAD_S = slice(3, 6)
 N_MEAS = 6
+# the loop analysis' measurement: the above and the aft-skirt rates, which only a blended controller reads
+MEAS_OMEGA_AFT_B_RAD_S = slice(6, 9)
+N_LOOP_MEAS = 9
 
 # ------------------------------------------------------------------------------------- controller output
 CMD_DELTA_Y_RAD = 0
@@ -128,14 +134,18 @@ N_CMD_OUT = 8
 CS_INTEGRAL = 0          # pitch integral of 2 q2e (rad s)
 CS_FILTERS = 1           # first bending-filter state: 2 per section, the pitch cascade's, then the yaw one's
 N_CS_LAST_CMD = N_INPUT  # the last command, held when an input is not finite
+N_CS_BLEND = 4           # after the last command: the blended controller's bending-slope estimates (pitch, yaw,
+#                          rad) and the filtered rate differences of the frame before (pitch, yaw, rad/s)
 
 
 @njit(cache=True)
-def controller_state_bounds(n_sections_pitch, n_sections_yaw):
-    """(first yaw-filter state, first state of the last command, size) of the controller state."""
+def controller_state_bounds(n_sections_pitch, n_sections_yaw, n_sections_blend):
+    """(first yaw-filter state, first state of the last command, size) of the controller state. After
+    the last command: the N_CS_BLEND slope-estimate states, then two states per section of the
+    rate-difference filter, pitch then yaw."""
     yaw0 = CS_FILTERS + 2 * n_sections_pitch
     last0 = yaw0 + 2 * n_sections_yaw
-    return yaw0, last0, last0 + N_CS_LAST_CMD
+    return yaw0, last0, last0 + N_CS_LAST_CMD + N_CS_BLEND + 4 * n_sections_blend
 
 
 # ------------------------------------------------------------------------------------- frame-loop carry

@@ -58,6 +58,7 @@ class FlexParams(NamedTuple):
     zeta: np.ndarray          # (6,)
     phi: np.ndarray           # (3, 6) at the gimbal
     psi: np.ndarray           # (3, 6) at the instrument unit, rad per unit eta
+    psi_aft: np.ndarray       # (3, 6) at the aft-skirt rate gyros, rad per unit eta
 
 
 @njit(cache=True)

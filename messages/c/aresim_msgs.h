@@ -585,12 +585,13 @@ typedef struct {
     int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
     double q_meas_bi[4];  /* attitude measured at the instrument unit (bending slope included), scalar last */
     double omega_meas_b_rad_s[3];  /* rates measured at the instrument unit (bending rate, noise and bias included) [rad/s] */
+    double omega_aft_meas_b_rad_s[3];  /* rates measured by the aft-skirt rate gyros (bending rate, noise and bias included); beyond the paper, read by the blended controller only [rad/s] */
 } aresim_Imu;
 
-#define ARESIM_IMU_MAX_BYTES 124
+#define ARESIM_IMU_MAX_BYTES 160
 
 static inline int aresim_Imu_encode(const aresim_Imu *m, uint8_t *buf, size_t cap) {
-    uint8_t tmp[124];
+    uint8_t tmp[160];
     size_t k = 0;
     int i;
     k += aresim_put_varint(tmp + k, 9u);
@@ -607,6 +608,9 @@ static inline int aresim_Imu_encode(const aresim_Imu *m, uint8_t *buf, size_t ca
     k += aresim_put_varint(tmp + k, 50u);
     k += aresim_put_varint(tmp + k, 24u);
     for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->omega_meas_b_rad_s[i]);
+    k += aresim_put_varint(tmp + k, 58u);
+    k += aresim_put_varint(tmp + k, 24u);
+    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->omega_aft_meas_b_rad_s[i]);
     (void)i;
     if (k > cap) return -1;
     memcpy(buf, tmp, k);
@@ -669,12 +673,23 @@ static inline int aresim_Imu_decode(aresim_Imu *m, const uint8_t *b, size_t len)
             pos += (size_t)v;
             seen |= (uint64_t)1 << 5;
             break;
+        case 7:
+            if ((tag & 7) != 2) return ARESIM_E_WIRE;
+            if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
+            if (v != 24u) return ARESIM_E_LENGTH;
+            for (i = 0; i < 3; i++) {
+                m->omega_aft_meas_b_rad_s[i] = aresim_get_double(b + pos + 8 * i);
+                if (!isfinite(m->omega_aft_meas_b_rad_s[i])) return ARESIM_E_NONFINITE;
+            }
+            pos += (size_t)v;
+            seen |= (uint64_t)1 << 6;
+            break;
         default:
             if (aresim_skip(b, len, &pos, (unsigned)(tag & 7)) != ARESIM_OK) return ARESIM_E_TRUNCATED;
         }
     }
     (void)i;
-    if (seen != 63u) return ARESIM_E_MISSING;
+    if (seen != 127u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 

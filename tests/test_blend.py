@@ -1,0 +1,112 @@
+"""The blended controller (beyond the paper, issue 16 item 3): the aft-skirt mode slopes follow their
+stated assumption, the blend weights cancel mode 1, the paper's controller ignores the aft gyros, the
+blended loop's margins, and the blended controller flown in the nonlinear simulation and in Monte Carlo."""
+import dataclasses
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from aresim import vehicle
+from aresim.analysis import margins as mg
+from aresim.flight import simulate
+from aresim.fsw.controller import controller_step, initial_state
+from aresim.models import layout as lo
+
+
+@pytest.fixture(scope="module")
+def blended():
+    return vehicle.load(controller="blended")
+
+
+def _beam_slope(bl, xi):
+    s = (math.cosh(bl) - math.cos(bl)) / (math.sinh(bl) - math.sin(bl))
+    return bl * (math.sinh(bl * xi) - math.sin(bl * xi) - s * (math.cosh(bl * xi) + math.cos(bl * xi)))
+
+
+def test_aft_slopes_are_the_free_free_beam_ratio_of_the_iu_slopes(blended):
+    from recording.vehicle_scene import free_free_roots
+    raw = tomllib.loads(vehicle.DEFAULT_VEHICLE.read_text())
+    length = raw["propulsion"]["gimbal_station_ft"]["value"]
+    xi_iu = raw["viewer"]["iu_station_ft"]["value"] / length
+    xi_aft = raw["flex"]["aft_station_ft"]["value"] / length
+    ratio = [_beam_slope(bl, xi_aft) / _beam_slope(bl, xi_iu) for bl in free_free_roots(3)]
+    assert ratio == pytest.approx([-1.3798, 6.8046, 2.1252], abs=1e-4)
+    fl = blended.plant.flex
+    want = fl.psi * np.array([ratio[i // 2] for i in range(6)])[None, :]
+    assert np.allclose(fl.psi_aft, want, rtol=1e-12, atol=0.0)
+
+
+def test_weights_cancel_mode_1_at_the_blend(blended):
+    fl, cp = blended.plant.flex, blended.controller
+    for axis, mode in ((1, 0), (2, 1)):  # pitch: mode 1 of the pitch plane; yaw: of the yaw plane
+        for w in (cp.blend_rate[axis], cp.blend_att[axis]):
+            blend = fl.psi[axis, mode] + w * (fl.psi_aft[axis, mode] - fl.psi[axis, mode])
+            assert abs(blend) < 2e-5 * abs(fl.psi[axis, mode])
+        # modes 2 and 3 are not cancelled: the aft skirt sees more of mode 2 than the IU
+        m2 = fl.psi[axis, mode + 2] + cp.blend_rate[axis] * (fl.psi_aft[axis, mode + 2] - fl.psi[axis, mode + 2])
+        assert m2 / fl.psi[axis, mode + 2] == pytest.approx(3.439, abs=1e-3)
+
+
+def test_paper_controller_ignores_the_aft_gyros(veh):
+    cp = veh.controller
+    imu = np.zeros(lo.N_IMU)
+    imu[lo.IMU_Q_MEAS_BI] = [0.01, -0.02, 0.005, 1.0]
+    imu[lo.IMU_OMEGA_MEAS_B_RAD_S] = [1e-3, -2e-3, 3e-3]
+    other = imu.copy()
+    other[lo.IMU_OMEGA_AFT_MEAS_B_RAD_S] = [0.3, -0.2, 0.1]
+    qc = np.array([0.0, 0.0, 0.0, 1.0])
+    _, a = controller_step(cp, initial_state(cp), 50.0, imu, qc)
+    _, b = controller_step(cp, initial_state(cp), 50.0, other, qc)
+    assert np.array_equal(a, b)
+
+
+def test_loop_model_reads_the_aft_station(blended):
+    from aresim.analysis import linear
+    op = linear.operating_point(blended, 60.0, flight=linear.reference_flight(vehicle.load()))
+    c = linear.numeric_output_jacobian(blended, op)
+    fl = blended.plant.flex
+    assert c.shape == (lo.N_LOOP_MEAS, lo.N_STATE)
+    assert np.allclose(c[lo.MEAS_OMEGA_AFT_B_RAD_S][:, lo.X_ETA_DOT], fl.psi_aft, rtol=1e-6, atol=1e-12)
+    assert np.allclose(c[lo.MEAS_OMEGA_B_RAD_S][:, lo.X_ETA_DOT], fl.psi, rtol=1e-6, atol=1e-12)
+
+
+def test_blended_margins_at_slices(blended):
+    """All three modes gain-stabilized and the low-frequency gain margin above 6 dB; at max-Q the
+    margins miss the targets (docs/linear.md section 9 says by how much)."""
+    want = {30.0: (9.19, 22.3, 39.2, 11.4, True), 60.0: (7.27, 10.0, 30.1, 9.87, False),
+            75.0: (6.76, 6.62, 26.8, 9.97, False)}
+    for t_s, (gl, gh, pm, m2, meets) in want.items():
+        m = mg.slice_margins(blended, t_s, axes=("pitch",), flight=mg.nominal_flight(blended))[0]
+        assert [md["kind"] for md in m.modes] == ["gain"] * 3
+        assert m.gm_low_db == pytest.approx(gl, abs=0.05) and m.gm_high_db == pytest.approx(gh, abs=0.05)
+        assert m.pm_deg == pytest.approx(pm, abs=0.2)
+        assert m.modes[1]["attenuation_db"] == pytest.approx(m2, abs=0.05)
+        assert mg.table_row(m)["meets_targets"] is meets
+
+
+def test_short_nonlinear_flight_with_the_blended_controller_is_stable():
+    veh = vehicle.load(wind="design", controller="blended")
+    f = simulate(veh, 40.0)
+    eta = f.x[:, lo.X_ETA]
+    qe = f.cmd[:f.n_frames, lo.CMD_Q_ERR]
+    assert np.all(np.isfinite(f.x))
+    # 40 s in the design wind: the bending is the wind's quasi-static load (mode 1 9.88 in, the paper's
+    # controller 9.81 in), no mode runs away, and the attitude error stays smaller than the paper's
+    # controller's (1.13 deg)
+    assert np.abs(eta).max() == pytest.approx(9.88, abs=0.05)
+    assert math.degrees(np.abs(2 * qe[:, 1]).max()) == pytest.approx(0.956, abs=0.01)
+    gimbal = np.abs(f.x[:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]]).max()
+    assert math.degrees(gimbal) == pytest.approx(1.387, abs=0.01)
+
+
+def test_montecarlo_flies_the_blended_controller():
+    from aresim.analysis import montecarlo as mc
+    from aresim.analysis.campaign import load_campaign
+    camp = dataclasses.replace(load_campaign(), controller="blended")
+    res = mc.run_campaign(camp, runs=3, seed=5, duration_s=4.0, threads=1, progress=False)
+    paper = mc.run_campaign(load_campaign(), runs=3, seed=5, duration_s=4.0, threads=1, progress=False)
+    assert res.runs.size == 3 and camp.metadata()["controller"] == "blended"
+    assert np.all(np.isfinite(res.summaries))
+    assert not np.array_equal(res.summaries, paper.summaries)  # a different controller flew
