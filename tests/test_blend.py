@@ -73,16 +73,17 @@ def test_loop_model_reads_the_aft_station(blended):
 
 
 def test_blended_margins_at_slices(blended):
-    """All three modes gain-stabilized and the low-frequency gain margin above 6 dB; at max-Q the
-    margins miss the targets (docs/linear.md section 9 says by how much)."""
-    want = {30.0: (9.19, 22.3, 39.2, 11.4, True), 60.0: (7.27, 10.0, 30.1, 9.87, False),
-            75.0: (6.76, 6.62, 26.8, 9.97, False)}
-    for t_s, (gl, gh, pm, m2, meets) in want.items():
+    """All three modes gain-stabilized and the margins of docs/linear.md section 9: met at 40 s; at
+    60 s mode 1 is 0.004 dB short of 10 dB; at 90 s the rigid margins are short (the worst slice)."""
+    want = {40.0: (7.76, 18.11, 38.79, 10.002, 10.97, True), 60.0: (6.16, 11.15, 30.78, 9.996, 10.89, False),
+            90.0: (5.76, 5.76, 28.79, 12.517, 12.66, False)}
+    for t_s, (gl, gh, pm, m1, m2, meets) in want.items():
         m = mg.slice_margins(blended, t_s, axes=("pitch",), flight=mg.nominal_flight(blended))[0]
         assert [md["kind"] for md in m.modes] == ["gain"] * 3
-        assert m.gm_low_db == pytest.approx(gl, abs=0.05) and m.gm_high_db == pytest.approx(gh, abs=0.05)
-        assert m.pm_deg == pytest.approx(pm, abs=0.2)
-        assert m.modes[1]["attenuation_db"] == pytest.approx(m2, abs=0.05)
+        assert m.gm_low_db == pytest.approx(gl, abs=0.02) and m.gm_high_db == pytest.approx(gh, abs=0.02)
+        assert m.pm_deg == pytest.approx(pm, abs=0.05)
+        assert m.modes[0]["attenuation_db"] == pytest.approx(m1, abs=0.002)
+        assert m.modes[1]["attenuation_db"] == pytest.approx(m2, abs=0.02)
         assert mg.table_row(m)["meets_targets"] is meets
 
 
@@ -92,13 +93,13 @@ def test_short_nonlinear_flight_with_the_blended_controller_is_stable():
     eta = f.x[:, lo.X_ETA]
     qe = f.cmd[:f.n_frames, lo.CMD_Q_ERR]
     assert np.all(np.isfinite(f.x))
-    # 40 s in the design wind: the bending is the wind's quasi-static load (mode 1 9.88 in, the paper's
-    # controller 9.81 in), no mode runs away, and the attitude error stays smaller than the paper's
-    # controller's (1.13 deg)
-    assert np.abs(eta).max() == pytest.approx(9.88, abs=0.05)
-    assert math.degrees(np.abs(2 * qe[:, 1]).max()) == pytest.approx(0.956, abs=0.01)
+    # 40 s in the design wind: the bending is the wind's quasi-static load (mode 1 10.17 in, the paper's
+    # controller 9.81 in), no mode runs away, and the attitude error is the paper's controller's
+    # (1.13 deg) within 0.03 deg
+    assert np.abs(eta).max() == pytest.approx(10.17, abs=0.05)
+    assert math.degrees(np.abs(2 * qe[:, 1]).max()) == pytest.approx(1.153, abs=0.01)
     gimbal = np.abs(f.x[:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]]).max()
-    assert math.degrees(gimbal) == pytest.approx(1.387, abs=0.01)
+    assert math.degrees(gimbal) == pytest.approx(1.435, abs=0.01)
 
 
 def test_montecarlo_flies_the_blended_controller():

@@ -159,3 +159,19 @@ def test_export_fsw_writes_the_block_of_the_vehicle_file(veh, tmp_path):
                        (["--out", str(out), "--vehicle", str(bad_vehicle)], "v.toml")):
         p = export(*args)
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and said in p.stderr, p.stderr
+
+
+def test_c_step_equals_python_with_the_blended_controller(lib):
+    # the beyond-paper option: the aft-skirt gyros blended in (a rate-difference filter section added
+    # so that every part of the blend is compared)
+    from aresim import vehicle
+    from aresim.flight import simulate
+    veh = vehicle.load(wind="design", controller="blended")
+    f = simulate(veh, 30.0)
+    cp = veh.controller._replace(sos_blend=np.array([[[0.9, 0.1, 0.0, 1.0, -0.05, 0.0]]]))
+    t, imu, qc = flight_inputs(f)
+    py = python_sequence(cp, t, imu, qc)
+    c = run_sequence(lib, cp, t, imu, qc)
+    assert np.array_equal(c, py)
+    # the commands of the flight itself (no section on the difference)
+    assert np.array_equal(run_sequence(lib, veh.controller, t, imu, qc), f.cmd[:f.n_frames])

@@ -118,8 +118,8 @@ def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
     assert [r["controller"] for r in every] == ["paper"] * 6 + ["blended"] * 6
     recs = every[:6]
     assert [(r["time_s"], r["axis"]) for r in recs] == [(t, a) for t in (0.0, 60.0, 120.0) for a in ("pitch", "yaw")]
-    # the blended controller meets every target at liftoff, not at max-Q (docs/linear.md section 9)
-    assert [r["meets"] for r in every[6:]] == [True, True, False, False, False, False]
+    # the blended controller: at max-Q pitch misses by mode 1's 0.004 dB (docs/linear.md section 9)
+    assert [r["meets"] for r in every[6:]] == [True, True, False, True, True, True]
     rows, _ = margins_table(vehicle.load(), 60.0)
     for r, row in zip(recs, rows):
         assert r["pm_deg"] == row["pm_deg"] and r["crossover_rad_s"] == row["wc_rad_s"] and r["meets"] == row["meets_targets"]

@@ -589,10 +589,10 @@ def slice_records(rows, controller="paper"):
 
 def nominal_flight(veh):
     """The flight whose states are every controller option's operating points: the rigid nominal flight
-    of the paper's controller. Every option flies the same guidance, so the trajectory is the one to
-    linearize about; the blended controller does not hold the vehicle with its bending disconnected
-    (its filter counts on the flexible plant, docs/linear.md section 9), so its own rigid flight is no
-    reference."""
+    of the paper's controller. Every option flies the same guidance, so the options are compared on
+    the same trajectory; and a controller still being designed need not fly one (the blended
+    controller's filter counts on the flexible plant: with the bending disconnected it holds the
+    vehicle less tightly, docs/linear.md section 9)."""
     import dataclasses
     if veh.controllers is not None and veh.controller_name != "paper":
         veh = dataclasses.replace(veh, controller=veh.controllers["paper"], controller_name="paper")
