@@ -70,9 +70,13 @@ class FakeRT:
         return self.input(mt)
 
 
-def test_node_logic_follows_the_in_process_schedule(veh):
+@pytest.mark.parametrize("option", ["paper", "blended"])
+def test_node_logic_follows_the_in_process_schedule(option):
     """The four nodes' step logic, fed each other's decoded messages frame by frame in one process,
-    gives the in-process run's messages bit for bit (what lockstep does over Zenoh)."""
+    gives the in-process run's messages bit for bit (what lockstep does over Zenoh), with either
+    controller option (the blended one reads the aft-skirt gyros of the imu message)."""
+    from aresim import vehicle
+    veh = vehicle.load(controller=option)
     from aresim.flight import simulate
     from aresim.models.plant import nominal_dispersion
     from aresim.launch.verify import compare, reference_messages
