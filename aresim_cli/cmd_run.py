@@ -12,7 +12,7 @@ def register(sub):
     p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: to burnout)")
     p.add_argument("--out", default=None, help="MCAP file to write (default recordings/run-<time>.mcap)")
     p.add_argument("--plots", default=None, metavar="DIR", help="write Figs. 3-20 as PNG into DIR")
-    p.add_argument("--wind", default="design",
+    p.add_argument("--wind", default=None,
                    help="wind profile: design (default: the paper's Figs. 12-19 are flown in it), gust or none (still air)")
     p.add_argument("--vehicle", default=None, help="vehicle data file (TOML; default: the Ares-I reference)")
     p.add_argument("--controller", default=None,
@@ -36,6 +36,9 @@ def run(args):
     from aresim import vehicle
     from aresim.flight import simulate
     from aresim.vehicle import WIND_PROFILES
+    args.wind_given = args.wind is not None
+    if args.wind is None:
+        args.wind = "design"
     if args.wind not in WIND_PROFILES:
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
     if args.duration is not None and not (0 < args.duration <= 600):

@@ -1200,16 +1200,20 @@ def recording_counts(path):
 def run_launch(spec, out=sys.stderr, summary_path=None):
     """Run a checked LaunchSpec; returns (exit status, summary)."""
     launch = Launch(spec, out, summary_path=None)
-    prev = signal.getsignal(signal.SIGTERM)
+    prev = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
 
     def on_term(_sig, _frame):
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
+    # a shell starts a background command with SIGINT ignored, and Python then installs no handler:
+    # `kill -INT` must stop a launch started with & as Ctrl-C stops one in the foreground
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         code, summary = launch.run()
     finally:
-        signal.signal(signal.SIGTERM, prev)
+        for sig, h in prev.items():
+            signal.signal(sig, h)
     rec = next((c for c in launch.children if c.spec.sink and "--out" in c.spec.args), None)
     if rec is not None:
         from aresim.launch.recording_report import recording_report

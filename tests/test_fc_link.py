@@ -189,7 +189,7 @@ def test_a_computer_left_running_serves_the_next_flight_from_its_start(fc, veh, 
         address = parse_address(board.stdout.readline().strip().rsplit(" ", 1)[1])
         q = veh.x0[lo.X_Q_BI]
         hdr = from_model.header(0.0, 0, 0, 0)
-        imu = encode(IMU, from_model.imu(hdr, np.r_[q, 0.01, 0.002, 0.0]))
+        imu = encode(IMU, from_model.imu(hdr, np.r_[q, 0.01, 0.002, 0.0, 0.01, 0.002, 0.0]))
         guidance = encode(GUIDANCE_COMMAND, from_model.guidance_command(hdr, q, 0))
         replies = []
         for _flight in range(2):

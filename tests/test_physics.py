@@ -6,6 +6,7 @@ from numba import njit
 from aresim.models.eom import inertia_matrix, rigid_body_rates
 from aresim.models.quat import dcm
 from aresim.checkcases import layout as cl
+from aresim.models import layout as lo
 
 G0 = 32.174048556430446
 
@@ -87,7 +88,8 @@ def test_pitch_integral_channel_of_eq48(veh):
     cp = cp._replace(filter_t_s=np.array([0.0]), sos_pitch=ident, sos_yaw=ident, kp=np.zeros((n, 3)), kd=np.zeros((n, 3)),
                      ki=np.tile([0.0, 2.0, 0.0], (n, 1)))
     qc = np.array([0.0, 0.0, 0.0, 1.0])
-    imu = np.concatenate([from_rotvec(np.array([0.0, 0.01, 0.0])), np.zeros(3)])
+    imu = np.zeros(lo.N_IMU)
+    imu[lo.IMU_Q_MEAS_BI] = from_rotvec(np.array([0.0, 0.01, 0.0]))
     e2 = 2.0 * np.sin(0.005)  # 2 q2e of a 0.01 rad pitch error
     s = initial_state(cp)
     for k in range(3):

@@ -42,7 +42,8 @@ def test_stale_imu_holds_or_zeroes_the_gimbal(veh, policy):
     qc = x[lo.X_Q_BI].copy()
     c.latest["guidance"] = (0, qc)
     # a small attitude error so that the command is not zero
-    meas = np.concatenate([x[lo.X_Q_BI] + np.array([0.0, 0.002, 0.0, 0.0]), x[lo.X_OMEGA_B_RAD_S]])
+    # the aft-skirt gyros read the IU's rates (rigid body)
+    meas = np.concatenate([x[lo.X_Q_BI] + np.array([0.0, 0.002, 0.0, 0.0]), x[lo.X_OMEGA_B_RAD_S], x[lo.X_OMEGA_B_RAD_S]])
     for k in range(10):
         if k < 4:  # the sensors stop after frame 3
             c.latest["imu"] = (k, meas)

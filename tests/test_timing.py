@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from aresim.launch import timing
+from aresim.models import layout as lo
 
 
 def test_rate_and_period_jitter():
@@ -46,7 +47,7 @@ def test_e2e_matches_frames():
 def test_peek_header():
     from aresim.messages import from_model
     from aresim.messages.types import IMU, encode
-    m = from_model.imu(from_model.header(12.340000000000001, 1234, 77, 1_734_155_555_123_456_789), [0.0] * 7)
+    m = from_model.imu(from_model.header(12.340000000000001, 1234, 77, 1_734_155_555_123_456_789), [0.0] * lo.N_IMU)
     assert timing.peek_header(IMU.key, encode(IMU, m))[:3] == (1234, 77, 1_734_155_555_123_456_789)
     assert timing.peek_header(IMU.key, b"garbage") is None
     assert timing.peek_header(IMU.key, encode(IMU, m)[:-2]) is None
