@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from aresim.models.ellipsoid import latitude_altitude
+
 
 def dcm_bi(q):
     """C^{B/I} (inertial -> body components) of a scalar-last quaternion, as aresim.models.quat.dcm."""
@@ -53,41 +55,11 @@ def quat_xyzw(m):
 
 
 def geodetic(re_ft, flattening, r_eci_ft):
-    """(geodetic latitude deg, altitude ft) of an ECI position above the ellipsoid: the closed form of
-    ``aresim.models.earth.geodetic_xyz`` (neither depends on the Earth's turn), in plain floats, so
-    that the tools that draw frames need no compiled model."""
-    a, f = float(re_ft), float(flattening)
+    """(geodetic latitude deg, altitude ft) of an ECI position: the plant's closed form
+    (``aresim.models.ellipsoid``; neither depends on the Earth's turn), in plain floats."""
     x, y, z = (float(v) for v in r_eci_ft)
-    rho = math.sqrt(x * x + y * y)
-    try:
-        return _heikkinen(a, f, rho, z)
-    except (ValueError, ZeroDivisionError):  # deep inside the Earth (a made-up state): the geocentric values
-        return math.degrees(math.atan2(z, rho)), math.sqrt(rho * rho + z * z) - a
-
-
-def _heikkinen(a, f, rho, z):
-    if f == 0.0:
-        return math.degrees(math.atan2(z, rho)), math.sqrt(rho * rho + z * z) - a
-    b = a * (1.0 - f)
-    e2 = 1.0 - (b * b) / (a * a)
-    ep2 = (a * a) / (b * b) - 1.0
-    if rho < 1e-6:
-        return (90.0 if z >= 0.0 else -90.0), abs(z) - b
-    ff = 54.0 * b * b * z * z
-    g = rho * rho + (1.0 - e2) * z * z - e2 * (a * a - b * b)
-    if g <= 0.0:
-        raise ValueError("inside the ellipsoid's evolute")
-    c = e2 * e2 * ff * rho * rho / (g * g * g)
-    s = (1.0 + c + math.sqrt(c * c + 2.0 * c)) ** (1.0 / 3.0)
-    k = s + 1.0 + 1.0 / s
-    p = ff / (3.0 * k * k * g * g)
-    qq = math.sqrt(1.0 + 2.0 * e2 * e2 * p)
-    r0 = -(p * e2 * rho) / (1.0 + qq) + math.sqrt(
-        max(0.0, 0.5 * a * a * (1.0 + 1.0 / qq) - p * (1.0 - e2) * z * z / (qq * (1.0 + qq)) - 0.5 * p * rho * rho))
-    uu = math.sqrt((rho - e2 * r0) ** 2 + z * z)
-    vv = math.sqrt((rho - e2 * r0) ** 2 + (1.0 - e2) * z * z)
-    z0 = b * b * z / (a * vv)
-    return math.degrees(math.atan2(z + ep2 * z0, rho)), uu * (1.0 - b * b / (a * vv))
+    lat, h = latitude_altitude(float(re_ft), float(flattening), math.sqrt(x * x + y * y), z)
+    return math.degrees(lat), h
 
 
 def _qmul(a, b):

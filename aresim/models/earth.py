@@ -10,6 +10,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from . import ellipsoid
+
 
 class EarthParams(NamedTuple):
     mu_ft3_s2: float
@@ -112,41 +114,14 @@ def geodetic_exact(ep, r_ecef):
     return geodetic_xyz(ep, r_ecef[0], r_ecef[1], r_ecef[2])
 
 
+_latitude_altitude = njit(cache=True)(ellipsoid.latitude_altitude)
+
+
 @njit(cache=True)
 def geodetic_xyz(ep, x, y, z):
-    """(geodetic latitude rad, longitude rad, altitude ft) of ECEF (x, y, z), closed form.
-
-    Heikkinen's exact solution (as given by Zhu, IEEE TAES 1994): no iteration, accurate to
-    well below a millimetre at any altitude, and it degenerates cleanly to a sphere (f = 0).
-    """
-    a = ep.re_ft
-    f = ep.flattening
-    lon = math.atan2(y, x)
-    rho = math.sqrt(x * x + y * y)
-    if f == 0.0:
-        rn = math.sqrt(rho * rho + z * z)
-        return math.atan2(z, rho), lon, rn - a
-    b = a * (1.0 - f)
-    e2 = 1.0 - (b * b) / (a * a)
-    ep2 = (a * a) / (b * b) - 1.0
-    if rho < 1e-6:
-        lat = math.pi / 2.0 if z >= 0.0 else -math.pi / 2.0
-        return lat, lon, abs(z) - b
-    ff = 54.0 * b * b * z * z
-    g = rho * rho + (1.0 - e2) * z * z - e2 * (a * a - b * b)
-    c = e2 * e2 * ff * rho * rho / (g * g * g)
-    s = (1.0 + c + math.sqrt(c * c + 2.0 * c)) ** (1.0 / 3.0)
-    k = s + 1.0 + 1.0 / s
-    p = ff / (3.0 * k * k * g * g)
-    qq = math.sqrt(1.0 + 2.0 * e2 * e2 * p)
-    r0 = -(p * e2 * rho) / (1.0 + qq) + math.sqrt(
-        max(0.0, 0.5 * a * a * (1.0 + 1.0 / qq) - p * (1.0 - e2) * z * z / (qq * (1.0 + qq)) - 0.5 * p * rho * rho))
-    uu = math.sqrt((rho - e2 * r0) ** 2 + z * z)
-    vv = math.sqrt((rho - e2 * r0) ** 2 + (1.0 - e2) * z * z)
-    z0 = b * b * z / (a * vv)
-    h = uu * (1.0 - b * b / (a * vv))
-    lat = math.atan2(z + ep2 * z0, rho)
-    return lat, lon, h
+    """(geodetic latitude rad, longitude rad, altitude ft) of ECEF (x, y, z): ``ellipsoid.latitude_altitude``."""
+    lat, h = _latitude_altitude(ep.re_ft, ep.flattening, math.sqrt(x * x + y * y), z)
+    return lat, math.atan2(y, x), h
 
 
 @njit(cache=True)
