@@ -107,7 +107,7 @@ def campaign_case(args):
     from aresim.analysis import montecarlo as mc
     if args.case is None:
         raise UserError("--campaign, --seed and --summary fly one run of a campaign: give --case K")
-    if args.vehicle is not None or getattr(args, "wind_given", False) or getattr(args, "sensor_noise", False):
+    if args.vehicle is not None or getattr(args, "wind", None) is not None or getattr(args, "sensor_noise", False):
         raise UserError("the campaign sets the vehicle, wind and sensors: drop --vehicle, --wind and --sensor-noise")
     camp = _with_controller(args)
     try:

@@ -36,10 +36,10 @@ def run(args):
     from aresim import vehicle
     from aresim.flight import simulate
     from aresim.vehicle import WIND_PROFILES
-    args.wind_given = args.wind is not None
-    if args.wind is None:
+    campaign = args.campaign is not None or args.case is not None or args.seed is not None or bool(args.summary)
+    if args.wind is None and not campaign:  # a campaign run takes the campaign's wind
         args.wind = "design"
-    if args.wind not in WIND_PROFILES:
+    if args.wind is not None and args.wind not in WIND_PROFILES:
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
@@ -54,7 +54,7 @@ def run(args):
     if args.summary:
         output_path(args.summary, "--summary")
     camp = None
-    if args.campaign is not None or args.case is not None or args.seed is not None or args.summary:
+    if campaign:
         from aresim.cli.cmd_montecarlo import campaign_case
         camp, seed, veh, d, duration = campaign_case(args)
         args.wind = camp.wind

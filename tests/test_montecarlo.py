@@ -273,6 +273,8 @@ def test_cli_run_case_matches_batch(tmp_path, batch):
     assert main(["run", "--case", "3", "--seed", "11", "--duration", str(T_S), "--no-record",
                  "--summary", str(out)]) == 0
     _same(json.loads(out.read_text())["row"], batch.rows()[3])
+    # the campaign sets the wind: one given as well is refused, the default design wind is not one
+    assert main(["run", "--case", "3", "--wind", "design", "--no-record"]) == 2
 
 
 def test_kernel_cache_is_keyed_on_the_physics_sources():
