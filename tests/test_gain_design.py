@@ -56,3 +56,31 @@ def test_search_recovers_a_detuned_slice(veh, sp60):
     kp2, kd2, ki2, e = gd.design_slice(sp60, 0.6 * kp, 1.6 * kd, ratio)
     assert e > data - 0.1
     assert ki2 == pytest.approx(ratio * kp2)
+
+
+def test_section_knobs_name_every_tunable_number(veh):
+    """Every corner, damping and lag zero and pole of the paper's five sections; a lead's w follows its zero."""
+    knobs = gd.section_knobs(veh.filters["pitch"][0])
+    assert len(knobs) == 13 and (2, "w_rad_s") not in knobs and (2, "w_zero_rad_s") in knobs
+    moved = gd._sections(veh.filters["pitch"][0], [0.0] * len(knobs), knobs)
+    assert all(sec[k] == 1.0 for sec in moved for k in sec if k != "kind")
+
+
+def test_margin_targets_raise_every_target():
+    t = gd.margin_targets(0.2)
+    assert t["gm_db"] == mg.TARGETS["gm_db"] + 0.2 and t["gain_stab_db"] == mg.TARGETS["gain_stab_db"] + 0.2
+    assert t["pm_deg"] == pytest.approx(mg.TARGETS["pm_deg"] + 0.2 * gd.DEG_PER_DB)
+
+
+def test_searches_never_lose_their_start(veh, sp60):
+    """The joint and the global search start from the data's design and return one at least as good."""
+    kp, kd, ki = _gains(veh, 60.0)
+    base = veh.filters["pitch"][0]
+    start = gd.excess(gd.evaluate(sp60, gd.candidate(veh.controller, 60.0, kp, kd, ki)))
+    secs, s_kp, s_kd, e = gd.design_filter_joint([sp60], base, [(kp, kd)], ki / kp, maxiter=40)
+    assert e >= start - 1e-4  # the knobs go through log and exp
+    got = gd.excess(gd.evaluate(sp60, gd.with_filter(gd.candidate(veh.controller, 60.0, s_kp * kp, s_kd * kd,
+                                                                   s_kp * ki), secs, veh.dt_frame_s, 60.0)))
+    assert got == pytest.approx(e, abs=1e-9)
+    secs, kp2, kd2, e2, n = gd.search_global(sp60, base, kp, kd, ki / kp, maxiter=1, popsize=2)
+    assert e2 >= start - 1e-4 and n >= 2 * 15

@@ -94,7 +94,7 @@ def excess(m, targets=mg.TARGETS):
     return float(min(parts))
 
 
-def design_slice(sp, kp0, kd0, ki_ratio, axis="pitch", floor=(KP_MIN, KD_MIN)):
+def design_slice(sp, kp0, kd0, ki_ratio, axis="pitch", floor=(KP_MIN, KD_MIN), targets=mg.TARGETS):
     """PD gains (rad/rad, rad per rad/s) maximizing ``excess`` from the start (kp0, kd0); ki = ki_ratio kp.
 
     floor: the smallest kp and kd allowed. The margins alone would let the gains fall where no
@@ -108,7 +108,7 @@ def design_slice(sp, kp0, kd0, ki_ratio, axis="pitch", floor=(KP_MIN, KD_MIN)):
         kp, kd = (math.exp(x) for x in v)
         if kp < floor[0] or kd < floor[1]:
             return -UNSTABLE
-        return -excess(evaluate(sp, candidate(cp0, sp.t_s, kp, kd, ki_ratio * kp), axis))
+        return -excess(evaluate(sp, candidate(cp0, sp.t_s, kp, kd, ki_ratio * kp), axis), targets)
 
     best = None
     for s in (1.0, 1.3, 1.6):  # a few starts: the worst-margin surface has ridges
@@ -133,12 +133,119 @@ def with_filter(cp, sections, dt_s, t_s):
     return cp._replace(filter_t_s=np.array([t_s]), sos_pitch=tab, sos_yaw=tab)
 
 
-def _sections(base, v):
+def section_knobs(sections):
+    """(section, key) of every tunable number of ``sections``: corner frequencies, dampings, a lead's
+    zero and pole (its ``w_rad_s`` follows the zero)."""
+    keys = ("w_rad_s", "zeta", "zeta_num", "zeta_den", "w_zero_rad_s", "w_pole_rad_s")
+    return tuple((i, k) for i, sec in enumerate(sections) for k in keys
+                 if k in sec and not (k == "w_rad_s" and "w_zero_rad_s" in sec))
+
+
+def margin_targets(margin_db):
+    """``margins.TARGETS`` raised by margin_db (phase by DEG_PER_DB per dB): what a search aims at so that
+    the verdict, read on a finer frequency grid than the search's, still meets the targets."""
+    t = dict(mg.TARGETS)
+    for k in ("gm_db", "gain_stab_db"):
+        t[k] += margin_db
+    for k in ("pm_deg", "phase_stab_deg"):
+        t[k] += DEG_PER_DB * margin_db
+    return t
+
+
+def _plausible(secs, zeta_min=0.05):
+    """Sections a flight filter can have: dampings in (0.05, 2.5), a lowpass damped by more than
+    zeta_min (its peak is in the loop unshaped, where a notch's poles sit over its zeros), a notch
+    shallower in its numerator, corners below 60 rad/s (a fifth of the 100 Hz frame's Nyquist
+    frequency)."""
+    for sec in secs:
+        for k in ("zeta", "zeta_den"):
+            if k in sec and not 0.05 < sec[k] < 2.5:
+                return False
+        if sec.get("kind") == "lowpass2" and not sec["zeta"] > zeta_min:
+            return False
+        if "zeta_num" in sec and not sec["zeta_num"] < sec["zeta_den"]:
+            return False
+        if any(sec[k] >= 60.0 for k in ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s") if k in sec):
+            return False
+    return True
+
+
+def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, maxiter=600, zeta_min=0.05):
+    """One filter set for several slices together: every knob of ``sections`` (``section_knobs``) and one
+    scale on all the slices' kp and one on their kd, maximizing the smallest ``excess`` over the slices.
+
+    plants: ``SlicePlant`` per slice; gains: (kp, kd) per slice, the starting point the scales multiply.
+    Returns (sections, kp scale, kd scale, excess).
+    """
+    knobs = section_knobs(sections)
+    v0 = [math.log(sections[i][k]) for i, k in knobs] + [0.0, 0.0]
+
+    def worst(v):
+        secs = _sections(sections, v[:-2], knobs)
+        if not _plausible(secs, zeta_min):
+            return UNSTABLE
+        sp_, sd = math.exp(v[-2]), math.exp(v[-1])
+        out = math.inf
+        for sp, (kp, kd) in zip(plants, gains):
+            if sp_ * kp < KP_MIN or sd * kd < KD_MIN:
+                return UNSTABLE
+            cp = with_filter(candidate(sp.veh.controller, sp.t_s, sp_ * kp, sd * kd, ki_ratio * sp_ * kp), secs,
+                             sp.veh.dt_frame_s, sp.t_s)
+            out = min(out, excess(evaluate(sp, cp), targets))
+            if out < -5.0:  # hopeless already: spare the other slices
+                break
+        return out
+
+    r = None
+    for step in (0.15, 0.06, 0.03):
+        start = v0 if r is None else r.x
+        r = minimize(lambda v: -worst(v), start, method="Nelder-Mead",
+                     options=dict(xatol=1e-3, fatol=1e-4, maxiter=maxiter, initial_simplex=_simplex(start, step)))
+    *v, log_kp, log_kd = r.x
+    return _sections(sections, v, knobs), math.exp(log_kp), math.exp(log_kd), -float(r.fun)
+
+
+# the box of a global search, per knob key (the corner frequencies: any key not listed)
+SEARCH_BOX = {"zeta": (0.05, 2.4), "zeta_den": (0.05, 2.4), "zeta_num": (0.003, 1.0), "w": (0.5, 59.0),
+              "kp": (0.3, 5.0), "kd": (0.3, 8.0)}
+
+
+def search_global(sp, sections, kp0, kd0, ki_ratio, targets=mg.TARGETS, maxiter=80, popsize=10, seed=1):
+    """Every knob of ``sections`` and the PD gains of one slice by differential evolution over
+    ``SEARCH_BOX`` (log space), started from the given design (which is one of the population, so the
+    result is never worse than it): evidence for what the structure can reach, where the local searches
+    may stop on a ridge. Returns (sections, kp, kd, excess, candidates evaluated)."""
+    from scipy.optimize import differential_evolution
+    knobs = section_knobs(sections)
+    x0 = [math.log(sections[i][k]) for i, k in knobs] + [math.log(kp0), math.log(kd0)]
+    box = [SEARCH_BOX.get(k, SEARCH_BOX["w"]) for _, k in knobs] + [SEARCH_BOX["kp"], SEARCH_BOX["kd"]]
+    # the start inside the box, or differential_evolution refuses it
+    x0 = [min(max(x, math.log(lo)), math.log(hi)) for x, (lo, hi) in zip(x0, box)]
+    cp0 = sp.veh.controller
+    count = [0]
+
+    def cost(v):
+        count[0] += 1
+        secs = _sections(sections, v[:-2], knobs)
+        if not _plausible(secs):
+            return -UNSTABLE
+        kp, kd = math.exp(v[-2]), math.exp(v[-1])
+        cp = with_filter(candidate(cp0, sp.t_s, kp, kd, ki_ratio * kp), secs, sp.veh.dt_frame_s, sp.t_s)
+        return -excess(evaluate(sp, cp), targets)
+
+    r = differential_evolution(cost, [(math.log(lo), math.log(hi)) for lo, hi in box], x0=x0, popsize=popsize,
+                               maxiter=maxiter, polish=False, seed=seed, tol=1e-6)
+    *v, log_kp, log_kd = r.x
+    return _sections(sections, v, knobs), math.exp(log_kp), math.exp(log_kd), -float(r.fun), count[0]
+
+
+def _sections(base, v, knobs=FILTER_KNOBS):
     secs = [dict(sec) for sec in base]
-    for (i, key), x in zip(FILTER_KNOBS, v):
+    for (i, key), x in zip(knobs, v):
         secs[i][key] = float(math.exp(x))
-    if "w_zero_rad_s" in secs[2]:
-        secs[2]["w_rad_s"] = secs[2]["w_zero_rad_s"]
+    for sec in secs:
+        if "w_zero_rad_s" in sec:
+            sec["w_rad_s"] = sec["w_zero_rad_s"]
     return secs
 
 
@@ -176,7 +283,7 @@ def _simplex(v0, step):
     return np.vstack([v0] + [v0 + step * np.eye(v0.size)[i] for i in range(v0.size)])
 
 
-def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), flight=None):
+def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), flight=None, targets=mg.TARGETS):
     """Pitch gains at each time with the vehicle's filters: list of (t, kp, kd, ki, excess).
 
     Slices without thrust keep the data's gains (excess NaN). flight: the operating points (default
@@ -191,7 +298,7 @@ def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), 
             out.append((t, kp0, kd0, ki_ratio * kp0, math.nan))
             continue
         sp = slice_plant(veh, t, flight, *grid)
-        out.append((t, *design_slice(sp, kp0, kd0, ki_ratio)))
+        out.append((t, *design_slice(sp, kp0, kd0, ki_ratio, targets=targets)))
     return out
 
 
@@ -231,6 +338,41 @@ def design_controller(veh, filter_times, ki_ratio, min_thrust_frac=0.05, grid=(6
     return sets, rows, veh3
 
 
+def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, grid=(600, 61), zeta_min=0.05):
+    """A second filter set designed on the slices ``times`` together (``design_filter_joint``, from the
+    vehicle's set at times[0]), flown from times[0] on; the vehicle's set at switch_from_s before, the
+    coefficients interpolated between the two times. Then the gains of every breakpoint with this
+    schedule (``design_schedule``). Operating points: ``margins.nominal_flight``.
+
+    Returns (filter_times, sets, gain rows, vehicle flying the design).
+    """
+    import dataclasses
+    from ..vehicle import _tustin_sos
+    if not switch_from_s < times[0]:
+        raise ValueError("the switch must start before the first slice of the new set")
+    flight = mg.nominal_flight(veh)
+    cp = veh.controller
+    ft = cp.filter_t_s
+
+    def set_at(t):
+        return veh.filters["pitch"][int(np.clip(np.searchsorted(ft, t, side="right") - 1, 0, len(ft) - 1))]
+    plants = [slice_plant(veh, t, flight, *grid) for t in times]
+    gains = [(float(np.interp(t, cp.gain_t_s, cp.kp[:, 1])), float(np.interp(t, cp.gain_t_s, cp.kd[:, 1])))
+             for t in times]
+    new, *_ = design_filter_joint(plants, set_at(times[0]), gains, ki_ratio, targets, zeta_min=zeta_min)
+    sets = [set_at(switch_from_s), new]
+    filter_times = [float(switch_from_s), float(times[0])]
+    dt = veh.dt_frame_s
+    tab = np.array([[_tustin_sos(sec, dt, "design") for sec in secs] for secs in sets])
+    cp2 = cp._replace(filter_t_s=np.asarray(filter_times), sos_pitch=tab, sos_yaw=tab)
+    veh2 = dataclasses.replace(veh, controller=cp2)
+    rows = design_schedule(veh2, [float(t) for t in cp.gain_t_s], ki_ratio, flight=flight, targets=targets)
+    kp, kd, ki = cp.kp.copy(), cp.kd.copy(), cp.ki.copy()
+    for j, (_, kpj, kdj, kij, _e) in enumerate(rows):
+        kp[j, 1:], kd[j, 1:], ki[j, 1] = kpj, kdj, kij
+    return filter_times, sets, rows, dataclasses.replace(veh2, controller=cp2._replace(kp=kp, kd=kd, ki=ki))
+
+
 def with_filter_vehicle(sp, sections):
     """A ``SlicePlant`` whose vehicle flies the fixed filter ``sections`` (the plant is unchanged)."""
     import dataclasses
@@ -261,15 +403,30 @@ def main(argv=None):
     ap.add_argument("--filter-times", default="", help="breakpoints of the filter sets (s); none: the data's filters")
     ap.add_argument("--vehicle", default=None)
     ap.add_argument("--controller", default="paper", help="the controller option whose gains are designed")
+    ap.add_argument("--second-set", default="", metavar="T0,T1,...",
+                    help="design a second filter set on these slices together (s), flown from the first of them")
+    ap.add_argument("--switch-from", type=float, default=None, metavar="T",
+                    help="with --second-set: the last time (s) of the vehicle's set (default 5 s before)")
+    ap.add_argument("--margin-db", type=float, default=0.0,
+                    help="aim this far above every target (phase at 5 deg per dB): the search's frequency grid "
+                         "is coarser than the verdict's")
+    ap.add_argument("--zeta-min", type=float, default=0.05, help="with --second-set: the smallest damping of a section")
     a = ap.parse_args(argv)
     veh = vehicle.load(a.vehicle, controller=a.controller)
+    tg = margin_targets(a.margin_db)
     ft = [float(x) for x in a.filter_times.split(",") if x.strip()]
-    if ft:
+    second = [float(x) for x in a.second_set.split(",") if x.strip()]
+    if second:
+        ft, sets, rows, _ = design_second_set(veh, second, a.ki_ratio,
+                                              second[0] - 5.0 if a.switch_from is None else a.switch_from, tg,
+                                              zeta_min=a.zeta_min)
+    elif ft:
         sets, rows, _ = design_controller(veh, ft, a.ki_ratio)
     else:
         # the operating points of the paper's flight: the same trajectory, flown whatever the gains being designed
         paper = linear.reference_flight(vehicle.with_controller(veh, "paper"))
-        sets, rows = [], design_schedule(veh, [float(t) for t in veh.controller.gain_t_s], a.ki_ratio, flight=paper)
+        sets, rows = [], design_schedule(veh, [float(t) for t in veh.controller.gain_t_s], a.ki_ratio, flight=paper,
+                                         targets=tg)
     for t, kp, kd, ki, e in rows:
         print(f"# {t:6.1f}  kp {kp:.4g}  kd {kd:.4g}  ki {ki:.4g}  excess {e:+.2f} dB")
     print("\n".join(toml_lines(sets, rows, ft)))

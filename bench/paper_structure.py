@@ -1,0 +1,63 @@
+"""How far the paper's controller structure can go at a slice: a global search of its filter and gains.
+
+    python bench/paper_structure.py [--times 75] [--maxiter 80]
+
+For each slice (default 75 s, the worst of ``aresim margins``) it searches every knob of the paper's
+five bending-filter sections (corners, dampings, the lag's zero and pole, the notches' centres,
+depths and widths) and the pitch PD gains, ki = kp / 20 s, by differential evolution
+(``gain_design.search_global``), aiming at the issue's floor for this structure (GM 5 dB, PM 27 deg,
+mode 1 phase-stabilized by 27 deg, modes 2-3 attenuated 10 dB), and prints the data's design and the
+best found with their margins. docs/linear.md section 6 quotes it.
+"""
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from aresim import vehicle  # noqa: E402
+from aresim.analysis import gain_design as gd  # noqa: E402
+from aresim.analysis import margins as mg  # noqa: E402
+
+FLOOR = dict(gm_db=5.0, pm_deg=27.0, gain_stab_db=10.0, phase_stab_deg=27.0)
+
+
+def describe(m):
+    mode1 = m.modes[0]
+    rest = ", ".join(f"mode {k + 1} {md['attenuation_db']:.1f} dB" for k, md in enumerate(m.modes[1:], 1))
+    m1 = f"mode 1 PM {mode1['pm_deg']:.1f} deg" if mode1["kind"] == "phase" else f"mode 1 {mode1['attenuation_db']:.1f} dB"
+    return f"GM {m.gm_low_db:.2f} / {m.gm_high_db:.2f} dB, PM {m.pm_deg:.1f} deg, {m1}, {rest}"
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python bench/paper_structure.py")
+    ap.add_argument("--times", default="75", help="slices (s), comma-separated")
+    ap.add_argument("--maxiter", type=int, default=80, help="generations of the search")
+    a = ap.parse_args(argv)
+    veh = vehicle.load(controller="paper")
+    cp = veh.controller
+    flight = mg.nominal_flight(veh)
+    base = veh.filters["pitch"][0]
+    for t in (float(x) for x in a.times.split(",")):
+        sp = gd.slice_plant(veh, t, flight, 600, 61)
+        kp = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
+        kd = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))
+        data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))
+        t0 = time.perf_counter()
+        secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
+        best = gd.evaluate(sp, gd.with_filter(gd.candidate(cp, t, kp2, kd2, 0.05 * kp2), secs, veh.dt_frame_s, t))
+        print(f"t = {t:g} s, {n} candidates in {time.perf_counter() - t0:.0f} s")
+        print(f"  the data's design: {describe(data)}; excess over the floor {gd.excess(data, FLOOR):+.2f} dB")
+        print(f"  best found:        {describe(best)}; excess over the floor {e:+.2f} dB")
+        print(f"  its gains kp {kp2:.3f}, kd {kd2:.3f}; sections:")
+        for sec in secs:
+            print("    " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in sec.items()))
+        print(f"  floor met: {'yes' if e >= 0.0 and math.isfinite(e) else 'no'}")
+
+
+if __name__ == "__main__":
+    main()
