@@ -70,3 +70,10 @@ def rt_priority(text):
 def window(text):
     """A message window for rates: an integer >= 2 (a rate needs two messages)."""
     return _integer(text, 2, None, ">= 2")
+
+
+def time_or_max_q(text):
+    """A time on the sim timeline (>= 0), or ``max-q``: the nominal flight's peak dynamic pressure."""
+    if text.strip().lower() in ("max-q", "maxq"):
+        return "max-q"
+    return non_negative(text)

@@ -3,6 +3,7 @@
     aresim margins                       # table every 5 s from liftoff to burnout
     aresim margins --step 10 --out DIR   # also DIR/margins.csv, DIR/margins.json, DIR/margins_vs_time.png
     aresim margins --bode-at 60 --out DIR  # Bode and Nichols plots of both loops at t = 60 s
+    aresim margins --bode-at max-q --out DIR  # ... at the nominal flight's peak dynamic pressure
 
 Each loop is broken at its gimbal command with the other loops closed; plant (numerical
 linearization of the 6-DOF model with actuator), ZOH, 100 Hz PID with bending filters and the 20 ms
@@ -15,7 +16,7 @@ import json
 import math
 import sys
 
-from aresim.argtypes import non_negative, positive
+from aresim.argtypes import positive, time_or_max_q
 from aresim.cli.main import UserError, make_parent, output_path
 
 COLS = (("t_s", "t(s)", "{:5.0f}"), ("axis", "axis", "{:>5}"), ("stable", "stab", "{!s:>5}"),
@@ -30,8 +31,9 @@ def register(sub):
     p.add_argument("--step", type=positive, default=5.0, metavar="S", help="time between slices in s (default 5)")
     p.add_argument("--out", default=None, metavar="DIR", help="write margins.csv, margins.json, margins_vs_time.png")
     p.add_argument("--axes", default="pitch,yaw", help="comma-separated loops to analyse (pitch, yaw)")
-    p.add_argument("--bode-at", type=non_negative, action="append", default=[], metavar="T",
-                   help="also write Bode and Nichols plots at flight time T into --out (repeatable)")
+    p.add_argument("--bode-at", type=time_or_max_q, action="append", default=[], metavar="T",
+                   help="also write Bode and Nichols plots at flight time T (s, or max-q: the nominal flight's "
+                        "peak dynamic pressure, to the frame) into --out (repeatable)")
     p.add_argument("--vehicle", default=None, metavar="FILE.toml", help="vehicle data file")
     p.add_argument("--json", nargs="?", const="-", default=None, metavar="FILE",
                    help="write the margins as data (one object per slice, axis and controller option) to FILE, "
@@ -49,7 +51,7 @@ def _fmt(v, f):
 
 def run(args):
     from aresim import vehicle
-    from aresim.analysis import linear, margins as mg
+    from aresim.analysis import margins as mg
     if args.step < 0.5:
         raise UserError(f"--step must be at least 0.5 s (each slice is a full loop analysis), got {args.step:g}")
     axes = tuple(a.strip() for a in args.axes.split(",") if a.strip())
@@ -62,6 +64,10 @@ def run(args):
     options = vehicle.CONTROLLERS if args.controller is None else (args.controller,)
     if any(o not in vehicle.CONTROLLERS for o in options):
         raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
+    if "max-q" in args.bode_at:
+        t_q = mg.max_q_time(veh)
+        args.bode_at = [t_q if t == "max-q" else t for t in args.bode_at]
+        (sys.stderr if args.json == "-" else sys.stdout).write(f"max-q: {t_q:g} s (nominal flight)\n")
     for t in args.bode_at:
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")

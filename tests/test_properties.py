@@ -95,7 +95,8 @@ def test_option_values_are_taken_in_range_or_refused_in_one_line(which, text):
         assert math.isfinite(v)
     if isinstance(v, (int, float)) and kind in (argtypes.positive, argtypes.positive_int):
         assert v > 0
-    if isinstance(v, (int, float)) and kind in (argtypes.non_negative, argtypes.count, argtypes.seed):
+    if isinstance(v, (int, float)) and kind in (argtypes.non_negative, argtypes.count, argtypes.seed,
+                                                 argtypes.time_or_max_q):
         assert v >= 0
 
 

@@ -599,6 +599,12 @@ def nominal_flight(veh):
     return linear.reference_flight(veh)
 
 
+def max_q_time(veh):
+    """Time (s, a frame's) of the peak dynamic pressure of ``nominal_flight``: max-Q."""
+    f = nominal_flight(veh)
+    return float(f.t_s[int(np.argmax(f.y[:, lo.Y_QBAR_PSF]))])
+
+
 def has_authority(veh, flight, t_s, min_thrust_frac=0.05):
     """Whether the flight at t_s (s) still has the thrust a margin means something with: at least
     min_thrust_frac of its peak (in the tail-off no gain can hold the unstable vehicle)."""
