@@ -73,10 +73,11 @@ def test_loop_model_reads_the_aft_station(blended):
 
 
 def test_blended_margins_at_slices(blended):
-    """All three modes gain-stabilized and the margins of docs/linear.md section 9: met at 40 s; at
-    60 s mode 1 is 0.004 dB short of 10 dB; at 90 s the rigid margins are short (the worst slice)."""
-    want = {40.0: (7.76, 18.11, 38.79, 10.002, 10.97, True), 60.0: (6.16, 11.15, 30.78, 9.996, 10.89, False),
-            90.0: (5.76, 5.76, 28.79, 12.517, 12.66, False)}
+    """All three modes gain-stabilized and every target met, with the margins of docs/linear.md section 9:
+    at 40 s on the first filter set, at 62.5 s halfway through the switch to the second (its
+    coefficients interpolated), at 90 s on the second."""
+    want = {40.0: (7.70, 18.15, 38.50, 10.100, 11.07, True), 62.5: (6.25, 13.70, 31.51, 10.003, 11.16, True),
+            90.0: (7.05, 7.04, 35.25, 11.382, 11.40, True)}
     for t_s, (gl, gh, pm, m1, m2, meets) in want.items():
         m = mg.slice_margins(blended, t_s, axes=("pitch",), flight=mg.nominal_flight(blended))[0]
         assert [md["kind"] for md in m.modes] == ["gain"] * 3
@@ -97,9 +98,9 @@ def test_short_nonlinear_flight_with_the_blended_controller_is_stable():
     # controller 9.81 in), no mode runs away, and the attitude error is the paper's controller's
     # (1.13 deg) within 0.03 deg
     assert np.abs(eta).max() == pytest.approx(10.17, abs=0.05)
-    assert math.degrees(np.abs(2 * qe[:, 1]).max()) == pytest.approx(1.153, abs=0.01)
+    assert math.degrees(np.abs(2 * qe[:, 1]).max()) == pytest.approx(1.147, abs=0.01)
     gimbal = np.abs(f.x[:, [lo.X_DELTA_Y_RAD, lo.X_DELTA_Z_RAD]]).max()
-    assert math.degrees(gimbal) == pytest.approx(1.435, abs=0.01)
+    assert math.degrees(gimbal) == pytest.approx(1.434, abs=0.01)
 
 
 def test_montecarlo_flies_the_blended_controller():

@@ -85,8 +85,14 @@ def test_cli_margins(tmp_path):
     from aresim.cli.main import main
     buf = io.StringIO()
     with redirect_stdout(buf):
-        rc = main(["margins", "--step", "60", "--axes", "pitch", "--controller", "paper", "--out", str(tmp_path)])
+        rc = main(["margins", "--step", "60", "--axes", "pitch", "--controller", "paper", "--out", str(tmp_path),
+                   "--bode-at", "max-q"])
     assert rc == 0
+    # max-Q of the nominal flight: 583 psf at 77 s (Fig. 7's peak is in the same 70-80 s)
+    t_q = float(buf.getvalue().split("max-q: ")[1].split(" s")[0])
+    assert 75.0 < t_q < 79.0
+    for kind in ("bode", "nichols"):
+        assert (tmp_path / f"{kind}_pitch_{t_q:g}s.png").stat().st_size > 10_000
     rows = json.loads((tmp_path / "margins.json").read_text())["rows"]
     assert [r["t_s"] for r in rows] == [0.0, 60.0, 120.0]
     assert (tmp_path / "margins.csv").read_text().count("\n") == 4
@@ -98,6 +104,7 @@ def test_cli_margins_bad_input():
     from aresim.cli.main import main
     assert main(["margins", "--step", "0"]) == 2
     assert main(["margins", "--axes", "roll"]) == 2
+    assert main(["margins", "--bode-at", "soon", "--out", "/tmp"]) == 2
 
 
 def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
@@ -118,8 +125,10 @@ def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
     assert [r["controller"] for r in every] == ["paper"] * 6 + ["blended"] * 6
     recs = every[:6]
     assert [(r["time_s"], r["axis"]) for r in recs] == [(t, a) for t in (0.0, 60.0, 120.0) for a in ("pitch", "yaw")]
-    # the blended controller: at max-Q pitch misses by mode 1's 0.004 dB (docs/linear.md section 9)
-    assert [r["meets"] for r in every[6:]] == [True, True, False, True, True, True]
+    # the blended controller meets every target (docs/linear.md section 9); the paper's structure
+    # only at 0 and 120 s
+    assert all(r["meets"] for r in every[6:])
+    assert [r["meets"] for r in recs] == [True, True, False, False, True, True]
     rows, _ = margins_table(vehicle.load(), 60.0)
     for r, row in zip(recs, rows):
         assert r["pm_deg"] == row["pm_deg"] and r["crossover_rad_s"] == row["wc_rad_s"] and r["meets"] == row["meets_targets"]
