@@ -1,5 +1,5 @@
 import sys
 
-from aresim.cli.main import main
+from aresim.cli.main import console
 
-sys.exit(main())
+sys.exit(console())

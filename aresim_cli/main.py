@@ -1,6 +1,7 @@
 """The ``aresim`` command line. Each ``cmd_*.py`` module beside this one registers one subcommand,
 so that a new tool is a new file. Errors the user can fix print one line and exit 2."""
 import argparse
+import gc
 import importlib
 import pkgutil
 import sys
@@ -114,16 +115,22 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser():
+def build_parser(command=None):
+    """The parser of every subcommand, or of ``command`` alone when it names one (``cmd_<name>.py``,
+    dashes as underscores): a command line that names its command imports only that module."""
     parser = Parser(prog="aresim", description="Ares-I ascent simulation and analysis")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for mod in sorted(m.name for m in pkgutil.iter_modules(aresim.cli.__path__) if m.name.startswith("cmd_")):
+    mods = sorted(m.name for m in pkgutil.iter_modules(aresim.cli.__path__) if m.name.startswith("cmd_"))
+    if command is not None and f"cmd_{command.replace('-', '_')}" in mods:
+        mods = [f"cmd_{command.replace('-', '_')}"]
+    for mod in mods:
         importlib.import_module(f"aresim.cli.{mod}").register(sub)
     return parser
 
 
 def main(argv=None):
-    parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(words[0] if words and not words[0].startswith("-") else None)
     try:
         args = parser.parse_args(argv)
     except SystemExit as e:  # a usage error (one line, printed) or --help: its status, as a return value
@@ -155,6 +162,22 @@ def main(argv=None):
         print(f"aresim {args.command}: internal error: {type(e).__name__}: {e} (at {where}); this is a bug: "
               f"please report it with the command line (ARESIM_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 1
+
+
+def console(argv=None):
+    """The ``aresim`` command and ``python -m aresim.cli``: ``main`` in a process of its own.
+
+    The cyclic collector is tuned for such a process: young collections come every 50,000
+    allocations instead of 700, and at exit nothing is left for a last pass. A command makes and
+    drops tens of thousands of acyclic messages among the hundreds of thousands of long-lived
+    objects that numba and scipy build, and the default thresholds walk those again and again.
+    The process frees everything at once when it ends. ``main`` itself leaves the collector alone:
+    the tests call it in their own process.
+    """
+    gc.set_threshold(50_000, 20, 10)
+    rc = main(argv)
+    gc.freeze()
+    return rc
 
 
 def _innermost_frame(exc):

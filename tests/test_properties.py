@@ -47,6 +47,22 @@ def numeric_options():
 OPTIONS = numeric_options()
 
 
+def test_a_named_command_builds_its_own_parser_alone():
+    """``aresim NAME ...`` imports cmd_NAME only; every command is reachable so, and anything else
+    (a typo, an option first) still gets every command, so its error lists them."""
+    every = set(subcommands())
+    assert len(every) > 15
+    for name in every:
+        sub = build_parser(name)._subparsers._group_actions[0].choices
+        assert set(sub) == {name}, name
+    for other in ("nonsense", None):
+        assert set(build_parser(other)._subparsers._group_actions[0].choices) == every
+    err = io.StringIO()
+    with redirect_stderr(err):
+        assert main(["runn"]) == 2
+    assert "invalid choice: 'runn'" in err.getvalue() and "'run'" in err.getvalue()
+
+
 def test_every_numeric_option_has_a_checked_type():
     """No bare float or int: those take nan, inf and negatives (a --duration nan records forever)."""
     assert len(OPTIONS) > 30
