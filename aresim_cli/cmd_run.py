@@ -73,7 +73,9 @@ def run(args):
     if out is not None:
         make_parent(out)
         counts = write_flight(veh, flight, str(out), {"command": args.command_line, "duration_s": duration,
-                                                      "wind": args.wind, "controller": veh.controller_name})
+                                                      "wind": args.wind, "controller": veh.controller_name,
+                                                      "sensor_noise": "1" if args.sensor_noise else "0",
+                                                      "noise_seed": args.noise_seed})
         say(f"aresim run: wrote {out} ({sum(counts.values())} messages on {len(counts)} topics)")
     if plots is not None:
         from aresim.recording.plots import plot_recording

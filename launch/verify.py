@@ -1,8 +1,9 @@
 """Compare a node-set recording with the in-process run: message for message, field for field.
 
-    python -m aresim.launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--duration S]
+    python -m aresim.launch.verify RECORDING.mcap [--vehicle F] [--wind W] [--controller C] [--duration S]
 
-The wind defaults to the one the recording's ``aresim.run`` metadata names (still air if none).
+The wind, the controller option and the sensor noise default to those the recording's ``aresim.run``
+metadata names (still air, the paper's controller and no noise if it names none).
 
 Every numeric field of every message of the five data topics is compared with the message the
 in-process run (``aresim.flight.simulate`` through ``aresim.messages.from_model``) publishes for the same
@@ -56,14 +57,14 @@ def recorded_messages(path, topics=tuple(mt.key for mt in TOPICS)):
     return out
 
 
-def recorded_wind(path):
-    """The wind profile a recording names in its ``aresim.run`` metadata, or None."""
+def recorded_run(path):
+    """The recording's ``aresim.run`` metadata ({} without it)."""
     from mcap.reader import make_reader
     with open(path, "rb") as f:
         for rec in make_reader(f).iter_metadata():
             if rec.name == "aresim.run":
-                return rec.metadata.get("wind")
-    return None
+                return dict(rec.metadata)
+    return {}
 
 
 def _flat(mt, msg):
@@ -116,6 +117,7 @@ def main(argv=None):
     p.add_argument("recording")
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default=None, help="wind profile (default: the recording's)")
+    p.add_argument("--controller", default=None, help="controller option (default: the recording's)")
     p.add_argument("--duration", type=positive, default=None)
     a = p.parse_args(argv)
     from aresim import vehicle
@@ -125,21 +127,29 @@ def main(argv=None):
         # a recording is compared whole or not at all: a torn or damaged file is refused
         if not has_summary(a.recording):
             raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
-        wind = a.wind or recorded_wind(a.recording) or "none"
+        run = recorded_run(a.recording)
+        wind = a.wind or run.get("wind") or "none"
+        controller = a.controller or run.get("controller") or "paper"
+        noise_seed = int(run.get("noise_seed", "1")) if run.get("sensor_noise") == "1" else None
         rec = recorded_messages(a.recording)
     except (OSError, ValueError, McapError, struct.error, zstandard.ZstdError) as e:
         print(f"verify: {a.recording}: {e.strerror if isinstance(e, OSError) and e.strerror else e}", file=sys.stderr)
         return 2
+    if controller not in vehicle.CONTROLLERS:
+        print(f"verify: {a.recording}: controller {controller!r} is not one of {', '.join(vehicle.CONTROLLERS)}",
+              file=sys.stderr)
+        return 2
     try:
-        veh = vehicle.load(a.vehicle, wind=wind)
+        veh = vehicle.load(a.vehicle, wind=wind, controller=controller)
     except (OSError, ValueError) as e:
         print(f"verify: {e}", file=sys.stderr)
         return 2
+    d = None if noise_seed is None else vehicle.sensor_dispersion(veh, noise_seed)
     duration = a.duration
     if duration is None:
         frames = [m["frame"] for m in rec[VEHICLE_STATE.key]]
         duration = (max(frames) if frames else 0) * veh.dt_frame_s
-    res = compare(rec, reference_messages(veh, simulate(veh, duration)))
+    res = compare(rec, reference_messages(veh, simulate(veh, duration, d)))
     print(json.dumps(res, indent=1))
     return 0 if all(r["identical"] for r in res.values()) else 1
 

@@ -66,7 +66,7 @@ def test_cli_run_and_plot(tmp_path):
     assert len(list((tmp_path / "figs").glob("fig*.png"))) == 18
 
 
-def test_verify_flies_the_recorded_wind_and_refuses_a_torn_file(tmp_path):
+def test_verify_flies_the_recorded_wind_controller_and_noise_and_refuses_a_torn_file(tmp_path):
     # 30 s: past the calm layer of the design wind, so still air would not compare equal
     out = tmp_path / "w.mcap"
     r = subprocess.run([sys.executable, "-m", "aresim.cli", "run", "--duration", "30", "--out", str(out)],
@@ -79,6 +79,16 @@ def test_verify_flies_the_recorded_wind_and_refuses_a_torn_file(tmp_path):
     r = verify(str(out))
     assert r.returncode == 0 and r.stdout.count('"identical": true') == 5, r.stdout + r.stderr
     assert verify(str(out), "--wind", "none").returncode == 1
+    # the recording's controller option and sensor noise as well
+    other = tmp_path / "b.mcap"
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "run", "--duration", "30", "--controller", "blended",
+                        "--sensor-noise", "--noise-seed", "4", "--out", str(other)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    r = verify(str(other))
+    assert r.returncode == 0 and r.stdout.count('"identical": true') == 5, r.stdout + r.stderr
+    assert verify(str(other), "--controller", "paper").returncode == 1
+    assert verify(str(other), "--controller", "pid").returncode == 2
     torn = tmp_path / "torn.mcap"
     torn.write_bytes(out.read_bytes()[:5000])
     r = verify(str(torn))
