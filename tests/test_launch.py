@@ -126,6 +126,20 @@ def test_lockstep_with_wind_and_sensor_noise_is_bit_identical(tmp_path):
     assert (ref.imu[:400] != nominal.imu[:400]).any()
 
 
+def test_lockstep_blended_controller_through_its_filter_switch_is_bit_identical(tmp_path):
+    """The beyond-paper controller in the node set, 70 s: past the switch to its second filter set
+    (coefficients interpolated over 60-65 s), the same bits as in process."""
+    from aresim import vehicle
+    from aresim.flight import simulate
+    rec = tmp_path / "blended.mcap"
+    la = Launch(tmp_path, "--duration", "70", "--controller", "blended", "--record", str(rec))
+    assert la.wait() == 0, la.text()
+    veh = vehicle.load(wind="design", controller="blended")
+    assert list(veh.controller.filter_t_s) == [60.0, 65.0]
+    res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, 70.0)))
+    assert all(r["identical"] and r["compared"] > 0 for r in res.values()), res
+
+
 def test_lockstep_without_transport_delay_is_bit_identical(tmp_path):
     """A vehicle with no actuator transport delay: the dynamics then waits for the command of the
     frame before (no slot to fill later), and the flight is still the in-process one."""
