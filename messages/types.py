@@ -154,12 +154,25 @@ def check(mt, msg, topic=None):
 
 def varint(v):
     """Protobuf's varint of a non-negative integer."""
+    b = _VARINTS.get(v)
+    if b is not None:
+        return b
     out = bytearray()
-    while v > 0x7F:
-        out.append((v & 0x7F) | 0x80)
-        v >>= 7
-    out.append(v)
-    return bytes(out)
+    w = v
+    while w > 0x7F:
+        out.append((w & 0x7F) | 0x80)
+        w >>= 7
+    out.append(w)
+    b = bytes(out)
+    if v < _VARINT_MEMO_BELOW:
+        _VARINTS[v] = b
+    return b
+
+
+# frames and sequence numbers repeat on every topic: their varints are kept (at most 65,536 of them,
+# a few MB), wall stamps are not
+_VARINTS = {}
+_VARINT_MEMO_BELOW = 1 << 16
 
 
 # the header as protobuf writes it: t_s (tag 1, 8 bytes), then frame, seq and stamp_ns (tags 2-4), each
@@ -330,6 +343,7 @@ class RowEncoder:
             start += n
         self._blob = rec.tobytes()
         self._size = rec.dtype.itemsize
+        self._stamp, self._stamp_b = None, b""
 
     def payload(self, row, t_s, frame, seq, stamp_ns):
         """The bytes of message ``row`` with its header (the header's values checked as ``encode`` does)."""
@@ -339,8 +353,10 @@ class RowEncoder:
         if type(t_s) is not float or t_s - t_s != 0.0:
             raise MessageError(f"{self.where}: field 't_s' {'is not finite' if type(t_s) is float else 'must be a number'}")
         m = 0xFFFF_FFFF_FFFF_FFFF
+        if stamp_ns != self._stamp:  # in process one stamp serves every message
+            self._stamp, self._stamp_b = stamp_ns, varint(stamp_ns & m)
         return b"".join((_T_S.pack(0x09, t_s), b"\x10", varint(frame & m), b"\x18", varint(seq & m), b"\x20",
-                         varint(stamp_ns & m), self._blob[row * self._size:(row + 1) * self._size]))
+                         self._stamp_b, self._blob[row * self._size:(row + 1) * self._size]))
 
 
 _T_S = struct.Struct("<Bd")
