@@ -5,6 +5,14 @@ import argparse
 import math
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors in one line naming the command and the option (its own prints the
+    usage first); exit status 2 as before. Subcommands' parsers are of this class too."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
 def _number(text):
     try:
         v = float(text)
@@ -77,3 +85,14 @@ def time_or_max_q(text):
     if text.strip().lower() in ("max-q", "maxq"):
         return "max-q"
     return non_negative(text)
+
+
+def time_list(text):
+    """Comma-separated times on the sim timeline (each a finite number >= 0), in increasing order."""
+    parts = [p.strip() for p in text.split(",") if p.strip()]
+    if not parts:
+        raise argparse.ArgumentTypeError(f"no times in {text!r}")
+    out = [non_negative(p) for p in parts]
+    if any(b <= a for a, b in zip(out, out[1:])):
+        raise argparse.ArgumentTypeError(f"times must increase, got {text!r}")
+    return out

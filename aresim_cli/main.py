@@ -1,12 +1,12 @@
 """The ``aresim`` command line. Each ``cmd_*.py`` module beside this one registers one subcommand,
 so that a new tool is a new file. Errors the user can fix print one line and exit 2."""
-import argparse
 import gc
 import importlib
 import pkgutil
 import sys
 
 import aresim.cli
+from aresim.argtypes import Parser
 
 
 # the commands that run compiled code: a cold cache is filled first, with a progress line per target
@@ -105,14 +105,6 @@ def add_fault_options(p):
                         "stop_at_s (SIGKILL / SIGSTOP at that flight time); repeatable")
     p.add_argument("--restart", choices=("never", "on-failure"), default=None,
                    help="restart policy of every flight node (realtime clock; default: the launch file's, never)")
-
-
-class Parser(argparse.ArgumentParser):
-    """argparse with its errors in one line naming the command and the option (its own prints the
-    usage first); exit status 2 as before. Subcommands' parsers are of this class too."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def build_parser(command=None):

@@ -9,7 +9,6 @@ depths and widths) and the pitch PD gains, ki = kp / 20 s, by differential evolu
 mode 1 phase-stabilized by 27 deg, modes 2-3 attenuated 10 dB), and prints the data's design and the
 best found with their margins. docs/linear.md section 6 quotes it.
 """
-import argparse
 import math
 import sys
 import time
@@ -20,6 +19,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from aresim import vehicle  # noqa: E402
+from aresim.argtypes import Parser, positive_int, time_list  # noqa: E402
 from aresim.analysis import gain_design as gd  # noqa: E402
 from aresim.analysis import margins as mg  # noqa: E402
 
@@ -34,15 +34,17 @@ def describe(m):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python bench/paper_structure.py")
-    ap.add_argument("--times", default="75", help="slices (s), comma-separated")
-    ap.add_argument("--maxiter", type=int, default=80, help="generations of the search")
+    ap = Parser(prog="python bench/paper_structure.py")
+    ap.add_argument("--times", type=time_list, default=[75.0], help="slices (s), comma-separated")
+    ap.add_argument("--maxiter", type=positive_int, default=80, help="generations of the search")
     a = ap.parse_args(argv)
     veh = vehicle.load(controller="paper")
     cp = veh.controller
     flight = mg.nominal_flight(veh)
     base = veh.filters["pitch"][0]
-    for t in (float(x) for x in a.times.split(",")):
+    if a.times[-1] > veh.duration_s:
+        ap.exit(2, f"{ap.prog}: error: --times reaches past the flight ({veh.duration_s:g} s)\n")
+    for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         kp = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
         kd = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))

@@ -84,3 +84,19 @@ def test_searches_never_lose_their_start(veh, sp60):
     assert got == pytest.approx(e, abs=1e-9)
     secs, kp2, kd2, e2, n = gd.search_global(sp60, base, kp, kd, ki / kp, maxiter=1, popsize=2)
     assert e2 >= start - 1e-4 and n >= 2 * 15
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--second-set", "abc"], "argument --second-set: not a number"),
+    (["--ki-ratio", "nan"], "argument --ki-ratio: must be a finite number"),
+    (["--second-set", "70,65"], "times must increase"),
+    (["--second-set", "65,70", "--switch-from", "70"], "--switch-from must lie before"),
+    (["--second-set", "65,200"], "reaches past the flight"),
+    (["--controller", "pid"], "controller option must be one of"),
+    (["--vehicle", "/nonexistent.toml"], "cannot read vehicle file"),
+])
+def test_design_command_refuses_bad_input_in_one_line(args, needle, capsys):
+    with pytest.raises(SystemExit) as e:
+        gd.main(args)
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and needle in err and err.count("\n") == 1, err

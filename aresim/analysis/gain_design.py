@@ -396,30 +396,38 @@ def toml_lines(sets, rows, filter_times):
 
 
 def main(argv=None):
-    import argparse
     from .. import vehicle
-    ap = argparse.ArgumentParser(prog="python -m aresim.analysis.gain_design")
-    ap.add_argument("--ki-ratio", type=float, default=0.05, help="ki / kp (1/s)")
-    ap.add_argument("--filter-times", default="", help="breakpoints of the filter sets (s); none: the data's filters")
+    from ..argtypes import Parser, non_negative, positive, time_list
+    ap = Parser(prog="python -m aresim.analysis.gain_design")
+    ap.add_argument("--ki-ratio", type=non_negative, default=0.05, help="ki / kp (1/s)")
+    ap.add_argument("--filter-times", type=time_list, default=[],
+                    help="breakpoints of the filter sets (s); none: the data's filters")
     ap.add_argument("--vehicle", default=None)
     ap.add_argument("--controller", default="paper", help="the controller option whose gains are designed")
-    ap.add_argument("--second-set", default="", metavar="T0,T1,...",
+    ap.add_argument("--second-set", type=time_list, default=[], metavar="T0,T1,...",
                     help="design a second filter set on these slices together (s), flown from the first of them")
-    ap.add_argument("--switch-from", type=float, default=None, metavar="T",
+    ap.add_argument("--switch-from", type=non_negative, default=None, metavar="T",
                     help="with --second-set: the last time (s) of the vehicle's set (default 5 s before)")
-    ap.add_argument("--margin-db", type=float, default=0.0,
+    ap.add_argument("--margin-db", type=non_negative, default=0.0,
                     help="aim this far above every target (phase at 5 deg per dB): the search's frequency grid "
                          "is coarser than the verdict's")
-    ap.add_argument("--zeta-min", type=float, default=0.05, help="with --second-set: the smallest damping of a section")
+    ap.add_argument("--zeta-min", type=positive, default=0.05,
+                    help="with --second-set: the smallest damping of a lowpass section")
     a = ap.parse_args(argv)
-    veh = vehicle.load(a.vehicle, controller=a.controller)
+    try:
+        veh = vehicle.load(a.vehicle, controller=a.controller)
+    except (vehicle.VehicleDataError, OSError) as e:
+        ap.exit(2, f"{ap.prog}: error: {e}\n")
     tg = margin_targets(a.margin_db)
-    ft = [float(x) for x in a.filter_times.split(",") if x.strip()]
-    second = [float(x) for x in a.second_set.split(",") if x.strip()]
+    ft, second = a.filter_times, a.second_set
     if second:
-        ft, sets, rows, _ = design_second_set(veh, second, a.ki_ratio,
-                                              second[0] - 5.0 if a.switch_from is None else a.switch_from, tg,
-                                              zeta_min=a.zeta_min)
+        switch = second[0] - 5.0 if a.switch_from is None else a.switch_from
+        if not 0.0 <= switch < second[0]:
+            ap.exit(2, f"{ap.prog}: error: --switch-from must lie before the first --second-set time "
+                       f"({second[0]:g} s), got {switch:g}\n")
+        if second[-1] > veh.duration_s:
+            ap.exit(2, f"{ap.prog}: error: --second-set reaches past the flight ({veh.duration_s:g} s)\n")
+        ft, sets, rows, _ = design_second_set(veh, second, a.ki_ratio, switch, tg, zeta_min=a.zeta_min)
     elif ft:
         sets, rows, _ = design_controller(veh, ft, a.ki_ratio)
     else:
