@@ -416,6 +416,9 @@ def load(path=None, wind="none", controller=None):
                                                            path.name, option != "paper")
     if controller is None:
         controller = doc.entry("controller.option")
+        if controller not in CONTROLLERS:
+            raise VehicleDataError(f"{path.name}: 'controller.option' must be one of {', '.join(CONTROLLERS)}, "
+                                   f"got {controller!r}")
     if controller not in CONTROLLERS:
         raise VehicleDataError(f"controller option must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
 

@@ -56,6 +56,7 @@ def _load_modified(tmp_path, old, new):
     # a filter schedule needs one list of sections per breakpoint, and increasing breakpoints
     ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [0.0, 50.0]\n", "controller.filters_pitch"),
     ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [50.0, 0.0]\n", "controller.filters_pitch.t_s"),
+    ('option = { value = "paper"', 'option = { value = "pid"', "bad.toml: 'controller.option' must be one of"),
 ])
 def test_bad_data_is_refused_naming_the_field(tmp_path, old, new, field):
     with pytest.raises(VehicleDataError, match=re.escape(field)):
