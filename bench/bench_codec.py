@@ -7,7 +7,6 @@ previous encoding; shortest round-trip floats, no checks) and a CDR-like fixed l
 endian, what ROS 2 CDR puts on the wire for these messages; no checks). Sizes are the mean over the
 flight's messages of each topic, zstd-compressed MCAP size aside.
 """
-import argparse
 import json
 import struct
 import sys
@@ -64,8 +63,9 @@ def measure(fn, items, repeat=3):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--duration", type=float, default=20.0)
+    from aresim.argtypes import Parser, positive
+    p = Parser(description=__doc__.split("\n")[0])
+    p.add_argument("--duration", type=positive, default=20.0)
     a = p.parse_args(argv)
     from aresim.messages.types import decode, encode
     rows = []

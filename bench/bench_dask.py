@@ -7,7 +7,6 @@ workers load numba's cached batch kernel in a warm-up task before the clock star
 times, the speed-up of two workers over one and whether the results are identical (they must be:
 each task draws its runs from (seed, k)), then a JSON line.
 """
-import argparse
 import json
 import sys
 import time
@@ -35,9 +34,10 @@ def campaign_on(n_workers, camp, runs, duration_s, seed=5):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--runs", type=int, default=160)
-    ap.add_argument("--duration", type=float, default=128.0)
+    from aresim.argtypes import Parser, positive, positive_int
+    ap = Parser(description=__doc__.split("\n")[0])
+    ap.add_argument("--runs", type=positive_int, default=160)
+    ap.add_argument("--duration", type=positive, default=128.0)
     a = ap.parse_args(argv)
     from aresim.analysis.campaign import load_campaign
     camp = load_campaign()

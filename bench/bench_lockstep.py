@@ -15,7 +15,6 @@
 Prints one summary line per run and a final JSON line. The machine's load average is printed too:
 on a 2-core machine anything else running costs the flight directly.
 """
-import argparse
 import json
 import os
 import subprocess
@@ -121,10 +120,11 @@ def flight(record, duration, config=None):
 
 
 def main():
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    from aresim.argtypes import Parser, positive, positive_int
+    p = Parser(description=__doc__.split("\n")[0])
     p.add_argument("--record", action="store_true", help="record to MCAP as 'make run' does")
-    p.add_argument("--repeat", type=int, default=1)
-    p.add_argument("--duration", type=float, default=None, help="sim seconds (default: the full ascent)")
+    p.add_argument("--repeat", type=positive_int, default=1)
+    p.add_argument("--duration", type=positive, default=None, help="sim seconds (default: the full ascent)")
     p.add_argument("--config", default=None, help="launch file (default launch/reference.toml)")
     a = p.parse_args()
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")

@@ -13,7 +13,6 @@ the Foxglove transform with every state, a wall stamp per message, the schema wi
 descriptor.proto. Each double of this flight costs about 7.5 bytes compressed: the mantissas of a
 smooth trajectory are noise to a byte-oriented compressor.
 """
-import argparse
 import contextlib
 import io
 import json
@@ -123,7 +122,8 @@ def rewrite(msgs, chunk_size=1 << 20, level=None, message_indexes=False):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    from aresim.argtypes import Parser
+    p = Parser(description=__doc__.split("\n")[0])
     p.add_argument("file", nargs="?", help="an MCAP recording (default: the reference ascent, written now)")
     p.add_argument("--wind", default="design", choices=("none", "design", "gust"),
                    help="the flight's wind without a file (default: the paper's design wind, as make run)")
@@ -141,8 +141,13 @@ def main(argv=None):
                          "schema with descriptor.proto"):
                 with changed(what):
                     recorded[what] = write(veh, flight, Path(d) / "changed.mcap")
-        size = path.stat().st_size
-        msgs, summary = records(path)
+        try:
+            size = path.stat().st_size
+            msgs, summary = records(path)
+            if summary is None:
+                raise ValueError("no summary (torn, damaged or not MCAP)")
+        except Exception as e:  # noqa: BLE001  the mcap reader raises several kinds for a damaged file
+            p.exit(2, f"{p.prog}: error: {path}: {e.strerror if isinstance(e, OSError) and e.strerror else e}\n")
     by = {}
     for _sch, ch, m in msgs:
         by.setdefault(ch.topic, []).append(m.data)

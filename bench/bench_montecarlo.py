@@ -6,7 +6,6 @@ all local cores; prints runs/s and the total against the issue-8 target (1,000 r
 The kernel is compiled (or loaded from numba's cache) before the clock starts; that time is printed
 separately. A serial sample (--serial N runs on one thread) gives the per-core cost and the scaling.
 """
-import argparse
 import json
 import os
 import sys
@@ -18,12 +17,13 @@ TARGET_RUNS, TARGET_S = 1000, 120.0
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--runs", type=int, default=TARGET_RUNS)
-    ap.add_argument("--threads", type=int, default=None)
-    ap.add_argument("--duration", type=float, default=None, help="seconds of flight (default: burnout)")
-    ap.add_argument("--seed", type=int, default=2008)
-    ap.add_argument("--serial", type=int, default=0, help="also fly this many runs on one thread first")
+    from aresim.argtypes import Parser, count, positive, positive_int, seed
+    ap = Parser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=positive_int, default=TARGET_RUNS)
+    ap.add_argument("--threads", type=positive_int, default=None)
+    ap.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: burnout)")
+    ap.add_argument("--seed", type=seed, default=2008)
+    ap.add_argument("--serial", type=count, default=0, help="also fly this many runs on one thread first")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     a = ap.parse_args(argv)
     camp = mc.resolve_campaign(None)

@@ -13,7 +13,6 @@ written over the time from the first receive to the last write. It also times th
 The publisher mode, at ``--rates`` (default the node set's: 100/100/100/10 Hz plus 1 Hz status of
 five nodes) or ``--blast N``, writes a JSON report of what it sent: (topic, seq, stamp_ns) per message.
 """
-import argparse
 import json
 import os
 import socket
@@ -207,15 +206,16 @@ def bench(n=60000):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    from aresim.argtypes import Parser, count, positive, positive_int
+    p = Parser(description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="cmd")
     pp = sub.add_parser("publish", help="synthetic publisher")
     pp.add_argument("--connect", action="append", required=True)
-    pp.add_argument("--duration", type=float, default=5.0)
-    pp.add_argument("--blast", type=int, default=0, help="send N messages as fast as possible (blocking QoS)")
+    pp.add_argument("--duration", type=positive, default=5.0)
+    pp.add_argument("--blast", type=count, default=0, help="send N messages as fast as possible (blocking QoS)")
     pp.add_argument("--report", default=None, help="JSON file of what was sent")
     pp.add_argument("--no-status", action="store_true")
-    p.add_argument("--messages", type=int, default=60000, help="messages of the end-to-end run")
+    p.add_argument("--messages", type=positive_int, default=60000, help="messages of the end-to-end run")
     args = p.parse_args(argv)
     if args.cmd == "publish":
         sent = publish(args.connect, duration=args.duration, blast=args.blast, report=args.report,

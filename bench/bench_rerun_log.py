@@ -6,7 +6,6 @@ batcher, flushed every ``LIVE_FLUSH_S`` of sim time as a real-time run flushes i
 
     python bench/bench_rerun_log.py [--duration S] [--json F]
 """
-import argparse
 import json
 import math
 import sys
@@ -118,8 +117,9 @@ def measure(duration_s=None, hz=30.0):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--duration", type=float, default=None)
+    from aresim.argtypes import Parser, positive
+    p = Parser(description=__doc__.split("\n")[0])
+    p.add_argument("--duration", type=positive, default=None)
     p.add_argument("--json", default=None)
     a = p.parse_args(argv)
     r = measure(a.duration)

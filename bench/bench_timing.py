@@ -12,7 +12,6 @@ loops (ordinary priority) beside the node set for the whole run: what SCHED_FIFO
 default the launch file's 10; 0 = off) buys on a loaded machine. ``--config`` flies another launch
 file (``launch/hil.toml``: the C flight computer on its UDP link; the summary adds the link).
 """
-import argparse
 import json
 import os
 import subprocess
@@ -67,12 +66,13 @@ def line(r):
 
 
 def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--duration", type=float, default=30.0)
-    ap.add_argument("--repeat", type=int, default=1)
+    from aresim.argtypes import Parser, count, positive, positive_int, rt_priority
+    ap = Parser(description=__doc__.split("\n")[0])
+    ap.add_argument("--duration", type=positive, default=30.0)
+    ap.add_argument("--repeat", type=positive_int, default=1)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--load", type=int, default=0, help="busy loops beside the node set")
-    ap.add_argument("--rt-priority", type=int, default=None, help="SCHED_FIFO priority (0 = off)")
+    ap.add_argument("--load", type=count, default=0, help="busy loops beside the node set")
+    ap.add_argument("--rt-priority", type=rt_priority, default=None, help="SCHED_FIFO priority (0 = off)")
     ap.add_argument("--config", default=None, help="launch file (default launch/reference.toml)")
     a = ap.parse_args()
     reps = []

@@ -1,13 +1,15 @@
 """How far the paper's controller structure can go at a slice: a global search of its filter and gains.
 
-    python bench/paper_structure.py [--times 75] [--maxiter 80]
+    python bench/paper_structure.py [--times 75] [--maxiter 80] [--sixth nmp]
 
 For each slice (default 75 s, the worst of ``aresim margins``) it searches every knob of the paper's
 five bending-filter sections (corners, dampings, the lag's zero and pole, the notches' centres,
 depths and widths) and the pitch PD gains, ki = kp / 20 s, by differential evolution
 (``gain_design.search_global``), aiming at the issue's floor for this structure (GM 5 dB, PM 27 deg,
 mode 1 phase-stabilized by 27 deg, modes 2-3 attenuated 10 dB), and prints the data's design and the
-best found with their margins. docs/linear.md section 6 quotes it.
+best found with their margins. ``--sixth nmp`` adds a sixth section, a free second-order
+non-minimum-phase one (started at 40 rad/s), to the family searched. docs/linear.md section 6 quotes
+it.
 """
 import math
 import sys
@@ -37,18 +39,22 @@ def main(argv=None):
     ap = Parser(prog="python bench/paper_structure.py")
     ap.add_argument("--times", type=time_list, default=[75.0], help="slices (s), comma-separated")
     ap.add_argument("--maxiter", type=positive_int, default=80, help="generations of the search")
+    ap.add_argument("--sixth", choices=("none", "nmp"), default="none",
+                    help="search with a sixth, non-minimum-phase section as well")
     a = ap.parse_args(argv)
     veh = vehicle.load(controller="paper")
     cp = veh.controller
     flight = mg.nominal_flight(veh)
-    base = veh.filters["pitch"][0]
+    base = [dict(sec) for sec in veh.filters["pitch"][0]]
+    if a.sixth == "nmp":
+        base.append({"kind": "nmp", "w_rad_s": 40.0, "zeta_num": 0.5, "zeta_den": 0.6})
     if a.times[-1] > veh.duration_s:
         ap.exit(2, f"{ap.prog}: error: --times reaches past the flight ({veh.duration_s:g} s)\n")
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         kp = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
         kd = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))
-        data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))
+        data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))  # the data's five sections
         t0 = time.perf_counter()
         secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
         best = gd.evaluate(sp, gd.with_filter(gd.candidate(cp, t, kp2, kd2, 0.05 * kp2), secs, veh.dt_frame_s, t))

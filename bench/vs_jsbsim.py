@@ -16,7 +16,6 @@ Prints each round's real-time factors, the medians and their ratio (aresim / JSB
 The two vehicles are not the same model: JSBSim's J246 is a rigid body with its own aerodynamics; the
 comparison is of what each tool does per second of flight on this machine.
 """
-import argparse
 import json
 import statistics
 import subprocess
@@ -81,8 +80,9 @@ def one(py, code):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--rounds", type=int, default=5, help="alternating rounds (default 5)")
+    from aresim.argtypes import Parser, positive_int
+    ap = Parser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rounds", type=positive_int, default=5, help="alternating rounds (default 5)")
     ap.add_argument("--jsbsim-env", type=Path, default=ROOT / ".venv-jsbsim", help="JSBSim's environment")
     a = ap.parse_args(argv)
     if not 1 <= a.rounds <= 100:
