@@ -4,11 +4,11 @@ warning an error. ``make fsw-c`` and the tests build through here, so the flags 
 
     python -m aresim.build_c [--out build/fsw/aresim_fc]
 """
-import argparse
 import os
 import shutil
 import subprocess
 from pathlib import Path
+from aresim.argtypes import Parser
 
 ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ROOT / "fsw_c"
@@ -62,7 +62,7 @@ def build_library(out):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.build_c", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.build_c", description=__doc__.split("\n")[0])
     p.add_argument("--out", default=str(DEFAULT_OUT))
     a = p.parse_args(argv)
     try:

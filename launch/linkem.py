@@ -23,7 +23,7 @@ import selectors
 import signal
 import sys
 
-from aresim.argtypes import non_negative, seed
+from aresim.argtypes import Parser, non_negative, seed
 
 SPIN_S = 0.001   # the last SPIN_S before a release is a yield loop (covers the wake-up lag)
 QUEUE = 1024     # chunks held per direction before reading stops (back-pressure)
@@ -170,7 +170,7 @@ async def serve(relay, stats_file):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.launch.linkem", description=__doc__.splitlines()[0])
+    p = Parser(prog="python -m aresim.launch.linkem", description=__doc__.splitlines()[0])
     p.error = lambda message: p.exit(2, f"linkem: error: {message}\n")  # one line, no usage block
     for opt, what in (("--listen", "accept on"), ("--to", "connect to (pairs match in order)")):
         p.add_argument(opt, type=parse_addr, action="append", required=True, help=f"HOST:PORT to {what}")

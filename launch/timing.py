@@ -18,7 +18,6 @@ What is measured where (see docs/hil.md):
 
 ``python -m aresim.launch.timing floor --port P --id ID`` is the floor process (run by ``aresim timing``).
 """
-import argparse
 import json
 import os
 import sys
@@ -27,7 +26,7 @@ import time
 
 import numpy as np
 
-from aresim.argtypes import port
+from aresim.argtypes import Parser, port
 
 NS_MS = 1e-6
 
@@ -402,7 +401,7 @@ def floor_main(port, run_id, rate_hz=100.0, max_s=900.0):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.launch.timing")
+    p = Parser(prog="python -m aresim.launch.timing")
     sub = p.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("floor", help="the floor process of aresim timing")
     f.add_argument("--port", type=port, required=True)

@@ -10,7 +10,6 @@ in-process run (``aresim.flight.simulate`` through ``aresim.messages.from_model`
 frame; seq and stamp_ns are left out (per-publisher counters and wall clock). Prints the largest
 difference per topic and exits 1 unless they are all exactly 0.
 """
-import argparse
 import json
 import struct
 import sys
@@ -19,7 +18,7 @@ import numpy as np
 import zstandard
 from mcap.exceptions import McapError
 
-from aresim.argtypes import positive
+from aresim.argtypes import Parser, positive
 from aresim.messages import from_model
 from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU, VEHICLE_CONDITION, VEHICLE_STATE, decode
 
@@ -113,7 +112,7 @@ def compare(recorded, reference):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.launch.verify", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.launch.verify", description=__doc__.split("\n")[0])
     p.add_argument("recording")
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default=None, help="wind profile (default: the recording's)")

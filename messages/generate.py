@@ -5,10 +5,10 @@
 --check compiles into a scratch folder and exits 1 if the committed file differs (the test suite's
 guard that the .proto stays the one definition).
 """
-import argparse
 import sys
 import tempfile
 from pathlib import Path
+from aresim.argtypes import Parser
 
 HERE = Path(__file__).resolve().parent
 
@@ -25,7 +25,7 @@ def compile_proto(out_dir):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.messages.generate", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.messages.generate", description=__doc__.split("\n")[0])
     p.add_argument("--check", action="store_true", help="compare with the committed file instead of writing it")
     a = p.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:

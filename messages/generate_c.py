@@ -9,9 +9,9 @@ int64, string, fixed-length packed double arrays). The bytes are the ones Python
 present, arrays of their declared length, numbers finite, strings of at most 64 bytes. --check exits
 1 if the committed header differs from what this writes (the tests' guard).
 """
-import argparse
 import sys
 from pathlib import Path
+from aresim.argtypes import Parser
 
 HERE = Path(__file__).resolve().parent
 TARGET = HERE / "c" / "aresim_msgs.h"
@@ -192,7 +192,7 @@ def render():
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m aresim.messages.generate_c", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.messages.generate_c", description=__doc__.split("\n")[0])
     p.add_argument("--check", action="store_true", help="compare with the committed header instead of writing it")
     a = p.parse_args(argv)
     text = render()

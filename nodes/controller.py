@@ -8,7 +8,6 @@ a command yet the controller holds (its ``held`` flag).
 
 Run by the launcher as ``python -m aresim.nodes.controller [--vehicle F] [--rate-hz 100] [--phase-ms 5]``.
 """
-import argparse
 import math
 import sys
 import threading
@@ -16,7 +15,7 @@ import time
 
 import numpy as np
 
-from aresim.argtypes import non_negative, positive, positive_int
+from aresim.argtypes import Parser, non_negative, positive, positive_int
 from aresim.fsw.controller import controller_step, initial_state
 from aresim.messages import from_model
 from aresim.models import layout as lo
@@ -179,7 +178,7 @@ class Controller:
 
 def build_parser():
     """The node's options (the launcher checks a launch file's args with it before starting)."""
-    p = argparse.ArgumentParser(prog="python -m aresim.nodes.controller", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.nodes.controller", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--rate-hz", type=positive, default=None)
     p.add_argument("--phase-ms", type=non_negative, default=5.0)

@@ -11,11 +11,10 @@ command it holds (sample and hold) and counts the frames it was not k - 1 ("stal
 
 Run by the launcher as ``python -m aresim.nodes.dynamics [--vehicle F] [--wind W] [--rate-hz 100]``.
 """
-import argparse
 
 import numpy as np
 
-from aresim.argtypes import non_negative, positive
+from aresim.argtypes import Parser, non_negative, positive
 from aresim.flight import dynamics_frame
 from aresim.models.plant import outputs
 from aresim.messages import from_model
@@ -164,7 +163,7 @@ class Dynamics:
 
 def build_parser():
     """The node's options (the launcher checks a launch file's args with it before starting)."""
-    p = argparse.ArgumentParser(prog="python -m aresim.nodes.dynamics", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.nodes.dynamics", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None, help="vehicle data file (default: the launch context's)")
     p.add_argument("--wind", default=None, help="wind profile (default: the launch context's)")
     p.add_argument("--rate-hz", type=positive, default=None, help="must equal the vehicle's frame rate")

@@ -8,13 +8,12 @@ slow one: a publisher is never blocked.
 
 The launcher starts it as ``python -m aresim.nodes.foxglove_bridge`` (``aresim launch --foxglove``).
 """
-import argparse
 import os
 import sys
 import threading
 import time
 
-from aresim.argtypes import port, positive
+from aresim.argtypes import Parser, port, positive
 from aresim.nodes.common import stop_on_signals
 
 MODULE = "aresim.nodes.foxglove_bridge"
@@ -69,7 +68,7 @@ class Bridge:
 def build_parser(p=None):
     from aresim.nodes.recorder import add_zenoh_args
     from aresim.recording.foxglove_live import DEFAULT_PORT, LOOPBACK
-    p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.foxglove_bridge",
+    p = p or Parser(prog="python -m aresim.nodes.foxglove_bridge",
                                      description=__doc__.split("\n")[0])
     p.add_argument("--port", type=port, default=DEFAULT_PORT, help=f"WebSocket port (default {DEFAULT_PORT})")
     p.add_argument("--bind", default=LOOPBACK, metavar="ADDRESS",

@@ -9,9 +9,8 @@ the command of frame j * guidance_every from its own clock.
 
 Run by the launcher as ``python -m aresim.nodes.guidance [--vehicle F] [--rate-hz 10] [--phase-ms 1]``.
 """
-import argparse
 
-from aresim.argtypes import non_negative, positive
+from aresim.argtypes import Parser, non_negative, positive
 from aresim.fsw.guidance import guidance_step
 from aresim.messages import from_model
 from aresim.messages.types import GUIDANCE_COMMAND, STATUS
@@ -92,7 +91,7 @@ class Guidance:
 
 def build_parser():
     """The node's options (the launcher checks a launch file's args with it before starting)."""
-    p = argparse.ArgumentParser(prog="python -m aresim.nodes.guidance", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.nodes.guidance", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--rate-hz", type=positive, default=None)
     p.add_argument("--phase-ms", type=non_negative, default=1.0)

@@ -18,7 +18,6 @@ them in order, stamps the receive time as it takes them, validates and writes.
 
 Run as ``python -m aresim.nodes.recorder --out FILE`` (the launcher) or ``aresim record --out FILE``.
 """
-import argparse
 import collections
 import json
 import os
@@ -28,7 +27,7 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.argtypes import positive, positive_int
+from aresim.argtypes import Parser, positive, positive_int
 from aresim.nodes.common import (LaunchContext, check_key_expr, close_quietly, open_session, run_bounded,
                                  stop_on_signals, undeclare_all)
 from aresim.provenance import command_line, file_ref
@@ -367,7 +366,7 @@ class Recorder:
 # --- command line -----------------------------------------------------------------------------------
 
 def build_parser(p=None):
-    p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.recorder", description=__doc__.split("\n")[0])
+    p = p or Parser(prog="python -m aresim.nodes.recorder", description=__doc__.split("\n")[0])
     p.add_argument("--out", required=True, help="MCAP file to write")
     p.add_argument("--duration", type=positive, default=None, help="stop after this many seconds (wall)")
     p.add_argument("--topics", nargs="+", default=list(DEFAULT_TOPICS), metavar="PATTERN",

@@ -6,10 +6,9 @@ the newest state held (counted "stale" when it is not state_k); the noise sample
 
 Run by the launcher as ``python -m aresim.nodes.sensors [--vehicle F] [--rate-hz 100] [--phase-ms 2]``.
 """
-import argparse
 
 
-from aresim.argtypes import non_negative, positive
+from aresim.argtypes import Parser, non_negative, positive
 from aresim.fsw.sensors import sensor_sample
 from aresim.messages import from_model
 from aresim.messages.from_model import state_vector
@@ -93,7 +92,7 @@ class Sensors:
 
 def build_parser():
     """The node's options (the launcher checks a launch file's args with it before starting)."""
-    p = argparse.ArgumentParser(prog="python -m aresim.nodes.sensors", description=__doc__.split("\n")[0])
+    p = Parser(prog="python -m aresim.nodes.sensors", description=__doc__.split("\n")[0])
     p.add_argument("--vehicle", default=None)
     p.add_argument("--wind", default=None)
     p.add_argument("--rate-hz", type=positive, default=None)

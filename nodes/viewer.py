@@ -10,14 +10,13 @@ Modes (``--rerun``): ``serve`` (a web viewer on 127.0.0.1, its URL printed on st
 
 The launcher starts it as ``python -m aresim.nodes.viewer`` with ``viewer_node_args(mode)``.
 """
-import argparse
 import collections
 import os
 import sys
 import threading
 from pathlib import Path
 
-from aresim.argtypes import port, positive
+from aresim.argtypes import Parser, port, positive
 from aresim.nodes.common import stop_on_signals
 
 MODULE = "aresim.nodes.viewer"
@@ -99,7 +98,7 @@ class LiveViewer:
 
 def build_parser(p=None):
     from aresim.nodes.recorder import add_zenoh_args
-    p = p or argparse.ArgumentParser(prog="python -m aresim.nodes.viewer", description=__doc__.split("\n")[0])
+    p = p or Parser(prog="python -m aresim.nodes.viewer", description=__doc__.split("\n")[0])
     p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve, save:PATH or off (default serve)")
     p.add_argument("--hz", type=positive, default=DEFAULT_HZ, help="messages per topic per second of sim time (30)")
     p.add_argument("--topics", nargs="+", default=["ares/**"], metavar="PATTERN")
