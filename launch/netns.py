@@ -59,12 +59,20 @@ def down():
 
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in ("up", "down"):
-        print(__doc__, file=sys.stderr)
+    usage = "usage: python -m aresim.launch.netns up [N] | down"
+    if not argv or argv[0] not in ("up", "down") or len(argv) > (2 if argv[0] == "up" else 1):
+        print(usage, file=sys.stderr)
         return 2
+    n = 2
+    if len(argv) == 2:
+        if not argv[1].isdigit() or not 1 <= int(argv[1]) <= 16:
+            print(f"python -m aresim.launch.netns: error: N must be a whole number from 1 to 16, got {argv[1]!r}",
+                  file=sys.stderr)
+            return 2
+        n = int(argv[1])
     try:
         if argv[0] == "up":
-            names = up(int(argv[1]) if len(argv) > 1 else 2)
+            names = up(n)
             print(f"bridge {BRIDGE} {ROUTER_IP}/24; namespaces: {', '.join(names)}")
         else:
             down()

@@ -26,7 +26,7 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.argtypes import non_negative, positive
+from aresim.argtypes import Parser, non_negative, positive
 from aresim.messages.types import GUIDANCE_COMMAND, IMU, encode
 
 from . import controller as ctl
@@ -238,7 +238,7 @@ class Bridge(ctl.Controller):
         return rep
 
 
-class _Parser(argparse.ArgumentParser):
+class _Parser(Parser):
     """The options, and the address against --allow-network (so that the launcher's check of a launch
     file's args refuses a computer off loopback before any process starts)."""
 

@@ -212,3 +212,20 @@ def test_mutated_vehicle_files_are_refused_in_one_line_or_accepted(tmp_path, dat
 def test_every_command_answers_help(command):
     code, _err = run_cli(command, "--help") if command != "compile" else (0, "")
     assert code == 0
+
+
+MODULES = ("aresim.nodes.dynamics", "aresim.nodes.sensors", "aresim.nodes.guidance", "aresim.nodes.controller",
+           "aresim.nodes.recorder", "aresim.nodes.viewer", "aresim.nodes.foxglove_bridge", "aresim.nodes.fc_bridge",
+           "aresim.launch.verify", "aresim.launch.linkem", "aresim.launch.timing", "aresim.launch.netns",
+           "aresim.build_c", "aresim.messages.generate", "aresim.messages.generate_c",
+           "aresim.analysis.gain_design")
+
+
+@pytest.mark.parametrize("module", MODULES)
+def test_every_module_entry_point_refuses_an_unknown_option_in_one_line(module):
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", module, "--no-such-option=1"], capture_output=True, text=True,
+                       timeout=120, cwd=ROOT)
+    assert r.returncode == 2, (module, r.returncode, r.stderr)
+    assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
