@@ -112,3 +112,17 @@ def test_montecarlo_flies_the_blended_controller():
     assert res.runs.size == 3 and camp.metadata()["controller"] == "blended"
     assert np.all(np.isfinite(res.summaries))
     assert not np.array_equal(res.summaries, paper.summaries)  # a different controller flew
+
+
+def test_blended_meets_every_target_at_every_slice_and_the_paper_reports_its_worst(blended):
+    """The judged table: every 5 s slice, pitch and yaw, of ``aresim margins`` (docs/linear.md
+    sections 6 and 9)."""
+    rows, _ = mg.margins_table(blended)
+    assert len(rows) == 52 and rows[-1]["t_s"] == 125.0
+    assert all(r["meets_targets"] for r in rows), [(r["t_s"], r["axis"]) for r in rows if not r["meets_targets"]]
+    assert min(min(r["gm_low_db"], r["gm_high_db"]) for r in rows) == pytest.approx(6.08, abs=0.01)
+    assert min(r["pm_deg"] for r in rows) == pytest.approx(30.48, abs=0.02)
+    paper, _ = mg.margins_table(vehicle.with_controller(blended, "paper"), axes=("pitch",))
+    assert sum(r["meets_targets"] for r in paper) == 8
+    worst = min(paper, key=lambda r: r["gm_low_db"])
+    assert (worst["t_s"], round(worst["gm_low_db"], 2), round(min(r["pm_deg"] for r in paper), 1)) == (75.0, 3.65, 18.2)
