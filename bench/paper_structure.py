@@ -16,8 +16,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from aresim import vehicle  # noqa: E402
@@ -52,12 +50,11 @@ def main(argv=None):
         ap.exit(2, f"{ap.prog}: error: --times reaches past the flight ({veh.duration_s:g} s)\n")
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
-        kp = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
-        kd = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))
+        kp, kd = gd.pd_gains(cp, t)
         data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))  # the data's five sections
         t0 = time.perf_counter()
         secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
-        best = gd.evaluate(sp, gd.with_filter(gd.candidate(cp, t, kp2, kd2, 0.05 * kp2), secs, veh.dt_frame_s, t))
+        best = gd.evaluate(sp, gd.filtered_candidate(sp, secs, kp2, kd2, 0.05))
         print(f"t = {t:g} s, {n} candidates in {time.perf_counter() - t0:.0f} s")
         print(f"  the data's design: {describe(data)}; excess over the floor {gd.excess(data, FLOOR):+.2f} dB")
         print(f"  best found:        {describe(best)}; excess over the floor {e:+.2f} dB")

@@ -10,6 +10,7 @@ an unstable closed loop scores far below any stable one.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -46,6 +47,11 @@ def slice_plant(veh, t_s, flight=None, n_log=1500, n_band=201):
     lm_r = mg.loop_model(veh, t_s, flex=False, cont=lm.info["cont"])
     w = mg.frequency_grid(veh, n_log=n_log, n_band=n_band)
     return SlicePlant(veh, t_s, lm, lm_r, w, mg.plant_frequency_response(lm, w))
+
+
+def pd_gains(cp, t_s):
+    """(kp, kd) of the pitch loop at t_s (s), as the gain schedule interpolates them."""
+    return float(np.interp(t_s, cp.gain_t_s, cp.kp[:, 1])), float(np.interp(t_s, cp.gain_t_s, cp.kd[:, 1]))
 
 
 def candidate(cp, t_s, kp, kd, ki, axes=(1, 2)):
@@ -128,9 +134,29 @@ FILTER_KNOBS = ((0, "w_rad_s"), (0, "zeta"), (1, "w_rad_s"), (1, "zeta_num"), (1
 
 def with_filter(cp, sections, dt_s, t_s):
     """``cp`` whose pitch and yaw filters are the continuous ``sections`` at all times."""
+    return with_filter_schedule(cp, [t_s], [sections], dt_s)
+
+
+def filtered_candidate(sp, sections, kp, kd, ki_ratio):
+    """The slice's controller with constant gains kp, kd, ki = ki_ratio kp and the filter ``sections``."""
+    cp = candidate(sp.veh.controller, sp.t_s, kp, kd, ki_ratio * kp)
+    return with_filter(cp, sections, sp.veh.dt_frame_s, sp.t_s)
+
+
+def with_filter_schedule(cp, filter_times, sets, dt_s):
+    """``cp`` whose pitch and yaw filters are the continuous section lists ``sets`` at ``filter_times``
+    (s; the flight software interpolates the discrete coefficients between them)."""
     from ..vehicle import _tustin_sos
-    tab = np.array([[_tustin_sos(sec, dt_s, "design") for sec in sections]])
-    return cp._replace(filter_t_s=np.array([t_s]), sos_pitch=tab, sos_yaw=tab)
+    tab = np.array([[_tustin_sos(sec, dt_s, "design") for sec in secs] for secs in sets])
+    return cp._replace(filter_t_s=np.asarray(filter_times, float), sos_pitch=tab, sos_yaw=tab)
+
+
+def with_gain_rows(cp, rows):
+    """``cp`` with the pitch and yaw gains of ``design_schedule`` rows, one per gain breakpoint."""
+    kp, kd, ki = cp.kp.copy(), cp.kd.copy(), cp.ki.copy()
+    for j, (_t, kpj, kdj, kij, _e) in enumerate(rows):
+        kp[j, 1:], kd[j, 1:], ki[j, 1] = kpj, kdj, kij
+    return cp._replace(kp=kp, kd=kd, ki=ki)
 
 
 def section_knobs(sections):
@@ -189,9 +215,7 @@ def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, m
         for sp, (kp, kd) in zip(plants, gains):
             if sp_ * kp < KP_MIN or sd * kd < KD_MIN:
                 return UNSTABLE
-            cp = with_filter(candidate(sp.veh.controller, sp.t_s, sp_ * kp, sd * kd, ki_ratio * sp_ * kp), secs,
-                             sp.veh.dt_frame_s, sp.t_s)
-            out = min(out, excess(evaluate(sp, cp), targets))
+            out = min(out, excess(evaluate(sp, filtered_candidate(sp, secs, sp_ * kp, sd * kd, ki_ratio)), targets))
             if out < -5.0:  # hopeless already: spare the other slices
                 break
         return out
@@ -221,7 +245,6 @@ def search_global(sp, sections, kp0, kd0, ki_ratio, targets=mg.TARGETS, maxiter=
     box = [SEARCH_BOX.get(k, SEARCH_BOX["w"]) for _, k in knobs] + [SEARCH_BOX["kp"], SEARCH_BOX["kd"]]
     # the start inside the box, or differential_evolution refuses it
     x0 = [min(max(x, math.log(lo)), math.log(hi)) for x, (lo, hi) in zip(x0, box)]
-    cp0 = sp.veh.controller
     count = [0]
 
     def cost(v):
@@ -230,8 +253,7 @@ def search_global(sp, sections, kp0, kd0, ki_ratio, targets=mg.TARGETS, maxiter=
         if not _plausible(secs):
             return -UNSTABLE
         kp, kd = math.exp(v[-2]), math.exp(v[-1])
-        cp = with_filter(candidate(cp0, sp.t_s, kp, kd, ki_ratio * kp), secs, sp.veh.dt_frame_s, sp.t_s)
-        return -excess(evaluate(sp, cp), targets)
+        return -excess(evaluate(sp, filtered_candidate(sp, secs, kp, kd, ki_ratio)), targets)
 
     r = differential_evolution(cost, [(math.log(lo), math.log(hi)) for lo, hi in box], x0=x0, popsize=popsize,
                                maxiter=maxiter, polish=False, seed=seed, tol=1e-6)
@@ -292,8 +314,7 @@ def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), 
     cp = veh.controller
     out = []
     for t in times:
-        kp0 = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
-        kd0 = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))
+        kp0, kd0 = pd_gains(cp, t)
         if not mg.has_authority(veh, flight, t, min_thrust_frac):
             out.append((t, kp0, kd0, ki_ratio * kp0, math.nan))
             continue
@@ -305,8 +326,6 @@ def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), 
 def design_controller(veh, filter_times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61)):
     """Filter sets at ``filter_times`` (each designed with its slice's gains), then the gains of every
     gain breakpoint with the scheduled filters. Returns (filter_sets, gain_rows, vehicle)."""
-    import dataclasses
-    from ..vehicle import _tustin_sos
     flight = linear.reference_flight(veh)
     cp = veh.controller
     base = veh.filters["pitch"][0]
@@ -317,25 +336,13 @@ def design_controller(veh, filter_times, ki_ratio, min_thrust_frac=0.05, grid=(6
             continue
         sp = slice_plant(veh, t, flight, *grid)
         prev = base  # from the data's filter: each set is then at least as good as it on its own slice
-        kp0 = float(np.interp(t, cp.gain_t_s, cp.kp[:, 1]))
-        kd0 = float(np.interp(t, cp.gain_t_s, cp.kd[:, 1]))
-        kp0, kd0, _, _ = design_slice(with_filter_vehicle(sp, prev), kp0, kd0, ki_ratio)
+        kp0, kd0, _, _ = design_slice(with_filter_vehicle(sp, prev), *pd_gains(cp, t), ki_ratio)
         secs, *_ = design_filter_slice(sp, prev, kp0, kd0, ki_ratio)
         sets.append(secs)
-    dt = veh.dt_frame_s
-    tab = np.array([[_tustin_sos(sec, dt, "design") for sec in secs] for secs in sets])
-    cp2 = cp._replace(filter_t_s=np.asarray(filter_times, float), sos_pitch=tab, sos_yaw=tab)
+    cp2 = with_filter_schedule(cp, filter_times, sets, veh.dt_frame_s)
     veh2 = dataclasses.replace(veh, controller=cp2)
     rows = design_schedule(veh2, [float(t) for t in cp.gain_t_s], ki_ratio, min_thrust_frac, grid)
-    kp = cp.kp.copy()
-    kd = cp.kd.copy()
-    ki = cp.ki.copy()
-    for j, (t, kpj, kdj, kij, _) in enumerate(rows):
-        kp[j, 1:] = kpj
-        kd[j, 1:] = kdj
-        ki[j, 1] = kij
-    veh3 = dataclasses.replace(veh2, controller=cp2._replace(kp=kp, kd=kd, ki=ki))
-    return sets, rows, veh3
+    return sets, rows, dataclasses.replace(veh2, controller=with_gain_rows(cp2, rows))
 
 
 def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, grid=(600, 61), zeta_min=0.05):
@@ -346,8 +353,6 @@ def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, g
 
     Returns (filter_times, sets, gain rows, vehicle flying the design).
     """
-    import dataclasses
-    from ..vehicle import _tustin_sos
     if not switch_from_s < times[0]:
         raise ValueError("the switch must start before the first slice of the new set")
     flight = mg.nominal_flight(veh)
@@ -357,25 +362,18 @@ def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, g
     def set_at(t):
         return veh.filters["pitch"][int(np.clip(np.searchsorted(ft, t, side="right") - 1, 0, len(ft) - 1))]
     plants = [slice_plant(veh, t, flight, *grid) for t in times]
-    gains = [(float(np.interp(t, cp.gain_t_s, cp.kp[:, 1])), float(np.interp(t, cp.gain_t_s, cp.kd[:, 1])))
-             for t in times]
+    gains = [pd_gains(cp, t) for t in times]
     new, *_ = design_filter_joint(plants, set_at(times[0]), gains, ki_ratio, targets, zeta_min=zeta_min)
     sets = [set_at(switch_from_s), new]
     filter_times = [float(switch_from_s), float(times[0])]
-    dt = veh.dt_frame_s
-    tab = np.array([[_tustin_sos(sec, dt, "design") for sec in secs] for secs in sets])
-    cp2 = cp._replace(filter_t_s=np.asarray(filter_times), sos_pitch=tab, sos_yaw=tab)
+    cp2 = with_filter_schedule(cp, filter_times, sets, veh.dt_frame_s)
     veh2 = dataclasses.replace(veh, controller=cp2)
     rows = design_schedule(veh2, [float(t) for t in cp.gain_t_s], ki_ratio, flight=flight, targets=targets)
-    kp, kd, ki = cp.kp.copy(), cp.kd.copy(), cp.ki.copy()
-    for j, (_, kpj, kdj, kij, _e) in enumerate(rows):
-        kp[j, 1:], kd[j, 1:], ki[j, 1] = kpj, kdj, kij
-    return filter_times, sets, rows, dataclasses.replace(veh2, controller=cp2._replace(kp=kp, kd=kd, ki=ki))
+    return filter_times, sets, rows, dataclasses.replace(veh2, controller=with_gain_rows(cp2, rows))
 
 
 def with_filter_vehicle(sp, sections):
     """A ``SlicePlant`` whose vehicle flies the fixed filter ``sections`` (the plant is unchanged)."""
-    import dataclasses
     cp = with_filter(sp.veh.controller, sections, sp.veh.dt_frame_s, sp.t_s)
     return dataclasses.replace(sp, veh=dataclasses.replace(sp.veh, controller=cp))
 
