@@ -204,6 +204,13 @@ class Vehicle:
     controllers: dict = None         # every option's ControllerParams
     filters_of: dict = None          # every option's ``filters``
 
+    @property
+    def aft_gyros_fitted(self):
+        """Whether the vehicle carries the aft-skirt rate gyros: with a controller that reads them
+        (the blended one, beyond the paper); without them their field of sensors/imu is empty."""
+        from .fsw.controller import reads_aft_gyros
+        return bool(reads_aft_gyros(self.controller))
+
 
 def _wind(doc, profile, ep_lat_deg=None):
     if profile == "none":

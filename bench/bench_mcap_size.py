@@ -10,7 +10,8 @@ sizes and zstd settings (with the compression time) and with message indexes. Wi
 also writes the flight again with what is recorded changed, one thing at a time, back to the
 layout before the recording was made smaller: the flight condition at 10 Hz and at every frame,
 the Foxglove transform with every state, a wall stamp per message, the schema with
-descriptor.proto. Each double of this flight costs about 7.5 bytes compressed: the mantissas of a
+descriptor.proto; and with the aft-skirt gyros' rates in the IMU samples (the blended controller's
+vehicle carries them). Each double of this flight costs about 7.5 bytes compressed: the mantissas of a
 smooth trajectory are noise to a byte-oriented compressor.
 """
 import contextlib
@@ -63,6 +64,10 @@ def changed(what):
     elif what == "stamp per message":
         # the flight's messages as if each took the wall clock when made
         put(flight_log, "flight_messages", _stamped(flight_log.flight_messages, _time.time_ns))
+    elif what == "aft-skirt gyro rates":
+        # the IMU samples with the aft-skirt gyros' rates, as the blended controller's vehicle records them
+        from aresim import vehicle
+        put(vehicle.Vehicle, "aft_gyros_fitted", True)
     elif what == "schema with descriptor.proto":
         from aresim.messages import aresim_pb2
         put(writer, "_FDS", [types.descriptor_set(aresim_pb2.DESCRIPTOR)])
@@ -138,7 +143,7 @@ def main(argv=None):
             path = Path(d) / "ascent.mcap"
             write(veh, flight, path)
             for what in ("condition 10 Hz", "condition every frame", "transform every state", "stamp per message",
-                         "schema with descriptor.proto"):
+                         "aft-skirt gyro rates", "schema with descriptor.proto"):
                 with changed(what):
                     recorded[what] = write(veh, flight, Path(d) / "changed.mcap")
         try:

@@ -74,13 +74,17 @@ static double blend_run(const fsw_params *p, double *z, double x) {
     return y;
 }
 
-static int finite_inputs(const fsw_imu *imu, const double *q_cmd) {
-    int i;
+int fsw_reads_aft_gyros(const fsw_params *p) {
+    return p->blend_rate[1] != 0.0 || p->blend_rate[2] != 0.0 || p->blend_att[1] != 0.0 || p->blend_att[2] != 0.0;
+}
+
+static int finite_inputs(const fsw_params *p, const fsw_imu *imu, const double *q_cmd) {
+    int i, aft = fsw_reads_aft_gyros(p);
     if (imu == NULL || q_cmd == NULL) return 0;
     for (i = 0; i < 4; i++)
         if (!isfinite(imu->q_meas_bi[i]) || !isfinite(q_cmd[i])) return 0;
     for (i = 0; i < 3; i++)
-        if (!isfinite(imu->omega_meas_b_rad_s[i]) || !isfinite(imu->omega_aft_meas_b_rad_s[i])) return 0;
+        if (!isfinite(imu->omega_meas_b_rad_s[i]) || (aft && !isfinite(imu->omega_aft_meas_b_rad_s[i]))) return 0;
     return 1;
 }
 
@@ -98,7 +102,7 @@ void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu,
     double qe[4], e1, e2, e3, pr, qr, rr, dq, dr, half, s_y, s_z, ki, integ, t_rcs, dy, dz;
     int i;
     memset(out, 0, sizeof *out);
-    if (!finite_inputs(imu, q_cmd)) {
+    if (!finite_inputs(p, imu, q_cmd)) {
         out->delta_y_cmd_rad = s->last_cmd[0];
         out->delta_z_cmd_rad = s->last_cmd[1];
         out->t_rcs_cmd_ftlbf = s->last_cmd[2];
@@ -115,20 +119,22 @@ void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu,
     qr = imu->omega_meas_b_rad_s[1];
     rr = imu->omega_meas_b_rad_s[2];
     /* the two stations' rate difference (bending only), filtered; its leaky trapezoidal integrals are
-     * the bending-slope estimates */
-    dq = blend_run(p, s->z_blend_pitch, imu->omega_aft_meas_b_rad_s[1] - qr);
-    dr = blend_run(p, s->z_blend_yaw, imu->omega_aft_meas_b_rad_s[2] - rr);
-    half = 0.5 * p->dt_s;
-    s_y = p->blend_leak * s->slope_rad[0] + half * (dq + s->diff_prev_rad_s[0]);
-    s_z = p->blend_leak * s->slope_rad[1] + half * (dr + s->diff_prev_rad_s[1]);
-    s->slope_rad[0] = s_y;
-    s->slope_rad[1] = s_z;
-    s->diff_prev_rad_s[0] = dq;
-    s->diff_prev_rad_s[1] = dr;
-    e2 = e2 + p->blend_att[1] * s_y;
-    e3 = e3 + p->blend_att[2] * s_z;
-    qr = qr + p->blend_rate[1] * dq;
-    rr = rr + p->blend_rate[2] * dr;
+     * the bending-slope estimates (the paper's structure reads no aft-skirt gyro) */
+    if (fsw_reads_aft_gyros(p)) {
+        dq = blend_run(p, s->z_blend_pitch, imu->omega_aft_meas_b_rad_s[1] - qr);
+        dr = blend_run(p, s->z_blend_yaw, imu->omega_aft_meas_b_rad_s[2] - rr);
+        half = 0.5 * p->dt_s;
+        s_y = p->blend_leak * s->slope_rad[0] + half * (dq + s->diff_prev_rad_s[0]);
+        s_z = p->blend_leak * s->slope_rad[1] + half * (dr + s->diff_prev_rad_s[1]);
+        s->slope_rad[0] = s_y;
+        s->slope_rad[1] = s_z;
+        s->diff_prev_rad_s[0] = dq;
+        s->diff_prev_rad_s[1] = dr;
+        e2 = e2 + p->blend_att[1] * s_y;
+        e3 = e3 + p->blend_att[2] * s_z;
+        qr = qr + p->blend_rate[1] * dq;
+        rr = rr + p->blend_rate[2] * dr;
+    }
     /* eq. 47-49 */
     ki = gain(p, t_s, p->ki, 1);
     integ = s->integral_rad_s + e2 * p->dt_s;

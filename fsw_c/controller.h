@@ -74,7 +74,11 @@ void fsw_reset(fsw_state *s);
 /* numpy's interp of a scalar x (and numba's facsimile of it): the same bracket and formula */
 double fsw_interp(double x, const double *xp, const double *fp, int n, int fp_stride);
 
-/* one control cycle at t_s; imu or q_cmd NULL, or holding a non-finite value, holds the last command */
+/* whether the controller reads the aft-skirt rate gyros (a blend weight is not zero); the paper's
+ * structure does not, and its imu's aft rates may then be anything */
+int fsw_reads_aft_gyros(const fsw_params *p);
+
+/* one control cycle at t_s; imu or q_cmd NULL, or holding a non-finite value it reads, holds the last command */
 void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu, const double *q_cmd,
               fsw_output *out);
 

@@ -17,7 +17,10 @@ void fc_take_imu(fc_computer *fc, const aresim_Imu *m) {
     fc->imu_frame = m->frame;
     memcpy(fc->imu.q_meas_bi, m->q_meas_bi, sizeof fc->imu.q_meas_bi);
     memcpy(fc->imu.omega_meas_b_rad_s, m->omega_meas_b_rad_s, sizeof fc->imu.omega_meas_b_rad_s);
-    memcpy(fc->imu.omega_aft_meas_b_rad_s, m->omega_aft_meas_b_rad_s, sizeof fc->imu.omega_aft_meas_b_rad_s);
+    if (m->has_omega_aft_meas_b_rad_s)
+        memcpy(fc->imu.omega_aft_meas_b_rad_s, m->omega_aft_meas_b_rad_s, sizeof fc->imu.omega_aft_meas_b_rad_s);
+    else  /* no aft-skirt gyros: a controller that reads them holds its command */
+        fc->imu.omega_aft_meas_b_rad_s[0] = fc->imu.omega_aft_meas_b_rad_s[1] = fc->imu.omega_aft_meas_b_rad_s[2] = NAN;
 }
 
 void fc_take_guidance(fc_computer *fc, const aresim_GuidanceCommand *m) {

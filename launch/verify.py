@@ -38,7 +38,7 @@ def reference_messages(veh, flight):
             out[VEHICLE_CONDITION.key][k] = from_model.vehicle_condition(hdr, flight.y[k])
         if k == n:
             break
-        out[IMU.key][k] = from_model.imu(hdr, flight.imu[k])
+        out[IMU.key][k] = from_model.imu(hdr, flight.imu[k], veh.aft_gyros_fitted)
         if k % veh.guidance_every == 0:
             out[GUIDANCE_COMMAND.key][k] = from_model.guidance_command(hdr, flight.q_cmd[k], flight.phase[k])
         out[CONTROL_COMMAND.key][k] = from_model.control_command(hdr, flight.cmd[k])

@@ -52,9 +52,18 @@ def vehicle_condition_rows(y):
     return _columns(y, VEHICLE_CONDITION_FIELDS)
 
 
-def imu_rows(meas):
-    """The sensors/imu bodies of the flight's instrument-unit samples, one row per frame."""
-    return _columns(meas, lo.IMU_FIELDS)
+def imu_table(aft_fitted):
+    """sensors/imu's fields after the header that hold numbers: the aft-skirt gyros' only when fitted."""
+    return lo.IMU_FIELDS if aft_fitted else tuple(f for f in lo.IMU_FIELDS if f[0] != AFT_GYROS)
+
+
+AFT_GYROS = "omega_aft_meas_b_rad_s"  # sensors/imu's field of the aft-skirt rate gyros (empty when not fitted)
+
+
+def imu_rows(meas, aft_fitted=True):
+    """The sensors/imu bodies of the flight's samples, one row per frame (``RowEncoder`` with
+    ``empty=(AFT_GYROS,)`` when the aft-skirt gyros are not fitted)."""
+    return _columns(meas, imu_table(aft_fitted))
 
 
 def header(t_s, frame, seq, stamp_ns):
@@ -106,8 +115,21 @@ def guidance_command(hdr, q_cmd, phase_id):
     return m
 
 
-def imu(hdr, meas):
-    return _fields(hdr, meas, lo.IMU_FIELDS)
+def imu(hdr, meas, aft_fitted=True):
+    m = _fields(hdr, meas, imu_table(aft_fitted))
+    if not aft_fitted:
+        m[AFT_GYROS] = []
+    return m
+
+
+def imu_vector(m):
+    """The model's measurement array of a sensors/imu message (``layout.IMU_FIELDS`` in order); NaN
+    for the aft-skirt rates of a vehicle without those gyros, which only the blended controller reads
+    (it holds its command on them)."""
+    return np.array([v for name, _ in lo.IMU_FIELDS for v in (m[name] or _ABSENT[name])])
+
+
+_ABSENT = {name: [float("nan")] * (ix.stop - ix.start) for name, ix in lo.IMU_FIELDS}
 
 
 def control_command(hdr, out, imu_frame=None):

@@ -101,6 +101,8 @@ def _struct(mt):
         unit = f" [{f.unit}]" if f.unit else ""
         if f.count:
             lines.append(f"    double {f.name}[{f.count}];  /* {f.doc}{unit} */")
+            if f.fitted:
+                lines.append(f"    int has_{f.name};  /* 1 when the {f.fitted} are fitted and {f.name} holds their values */")
         elif f.kind == "f64":
             lines.append(f"    double {f.name};  /* {f.doc}{unit} */")
         elif f.kind == "i64":
@@ -124,9 +126,11 @@ def _encoder(mt):
     for f in mt.fields:
         t = num[f.name]
         if f.count:
-            out += [f"    k += aresim_put_varint(tmp + k, {t << 3 | 2}u);",
-                    f"    k += aresim_put_varint(tmp + k, {8 * f.count}u);",
-                    f"    for (i = 0; i < {f.count}; i++) k += aresim_put_double(tmp + k, m->{f.name}[i]);"]
+            put = [f"    k += aresim_put_varint(tmp + k, {t << 3 | 2}u);",
+                   f"    k += aresim_put_varint(tmp + k, {8 * f.count}u);",
+                   f"    for (i = 0; i < {f.count}; i++) k += aresim_put_double(tmp + k, m->{f.name}[i]);"]
+            # an empty packed field is not written at all, as protobuf does
+            out += [f"    if (m->has_{f.name}) {{"] + ["    " + x for x in put] + ["    }"] if f.fitted else put
         elif f.kind == "f64":
             out += [f"    k += aresim_put_varint(tmp + k, {t << 3 | 1}u);",
                     f"    k += aresim_put_double(tmp + k, m->{f.name});"]
@@ -155,7 +159,9 @@ def _decoder(mt):
         if f.count:
             out += ["            if ((tag & 7) != 2) return ARESIM_E_WIRE;",
                     "            if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;",
-                    f"            if (v != {8 * f.count}u) return ARESIM_E_LENGTH;",
+                    *([f"            m->has_{f.name} = v != 0u;"] if f.fitted else []),
+                    f"            if (v != {8 * f.count}u{' && v != 0u' if f.fitted else ''}) return ARESIM_E_LENGTH;",
+                    f"            for (i = 0; i < {f.count} && v != 0u; i++) {{" if f.fitted else
                     f"            for (i = 0; i < {f.count}; i++) {{",
                     f"                m->{f.name}[i] = aresim_get_double(b + pos + 8 * i);",
                     f"                if (!isfinite(m->{f.name}[i])) return ARESIM_E_NONFINITE;", "            }",
@@ -176,9 +182,9 @@ def _decoder(mt):
                     f"            memcpy(m->{f.name}, b + pos, (size_t)v);", f"            m->{f.name}[v] = 0;",
                     "            pos += (size_t)v;"]
         out += [f"            seen |= (uint64_t)1 << {bit};", "            break;"]
-    full = (1 << len(mt.fields)) - 1
+    full = sum(1 << bit for bit, f in enumerate(mt.fields) if not f.fitted)  # a fitted field may be absent
     out += ["        default:", "            if (aresim_skip(b, len, &pos, (unsigned)(tag & 7)) != ARESIM_OK) return ARESIM_E_TRUNCATED;",
-            "        }", "    }", "    (void)i;", f"    if (seen != {full}u) return ARESIM_E_MISSING;", "    return ARESIM_OK;", "}"]
+            "        }", "    }", "    (void)i;", f"    if ((seen & {full}u) != {full}u) return ARESIM_E_MISSING;", "    return ARESIM_OK;", "}"]
     return "\n".join(out)
 
 

@@ -8,7 +8,8 @@ Foxglove and the MCAP tools decode every recording. Every message carries ``t_s`
 (wall-clock publish time, integer ns since the epoch).
 
 The validator adds what the wire format leaves open, at publish and at receipt alike: every field
-present, repeated fields of their declared length, every number finite, strings short. A violation is
+present, repeated fields of their declared length (or empty, for a field of equipment the vehicle
+may not carry: ``Field.fitted``), every number finite, strings short. A violation is
 a ``MessageError`` naming the topic and the field.
 """
 import re
@@ -38,6 +39,7 @@ class Field:
     unit: str
     doc: str
     count: int   # elements of a repeated field, 0 for a scalar
+    fitted: str = ""  # the equipment that fills it: the field is empty when the vehicle lacks it
 
 
 @dataclass(frozen=True)
@@ -71,8 +73,11 @@ def _message_type(proto_name, key):
         repeated = fd.is_repeated
         if repeated != (count > 0):
             raise RuntimeError(f"aresim.proto: {desc.name}.{fd.name}: a repeated field needs (aresim.count)")
+        fitted = opts.Extensions[pb.fitted]
+        if fitted and not repeated:
+            raise RuntimeError(f"aresim.proto: {desc.name}.{fd.name}: (aresim.fitted) is for repeated fields")
         fields.append(Field(fd.name, f"{base}[{count}]" if repeated else base, opts.Extensions[pb.unit],
-                            opts.Extensions[pb.doc], count))
+                            opts.Extensions[pb.doc], count, fitted))
     if tuple(f.name for f in fields[:4]) != HEADER_NAMES:
         raise RuntimeError(f"aresim.proto: {desc.name} must start with the header {HEADER_NAMES}")
     return MessageType(desc.full_name, key, cls, tuple(fields), desc.GetOptions().Extensions[pb.summary])
@@ -125,8 +130,9 @@ def _check_fields(mt, get, where):
         if v is None:
             raise MessageError(f"{where}: missing field '{f.name}'")
         if f.count:
-            if len(v) != f.count:
-                raise MessageError(f"{where}: field '{f.name}' must be an array of {f.count} numbers")
+            if len(v) != f.count and not (f.fitted and len(v) == 0):
+                empty = f" (or empty without the {f.fitted})" if f.fitted else ""
+                raise MessageError(f"{where}: field '{f.name}' must be an array of {f.count} numbers{empty}")
             for a in v:
                 if isinstance(a, bool) or not isinstance(a, (int, float)) or a - a != 0.0:
                     raise _bad_number(where, f, a)
@@ -181,17 +187,18 @@ _HEADER = re.compile(rb"\x09.{8}\x10[\x80-\xff]{0,9}[\x00-\x7f]\x18[\x80-\xff]{0
                      rb"\x20[\x80-\xff]{0,9}[\x00-\x7f]", re.DOTALL)
 
 
-def _canonical_body(mt):
+def _canonical_body(mt, body=None):
     """(tags, values) structs of the body as protobuf writes it when every body field is a double or
     an array of doubles (fields in number order, arrays packed): ``tags`` reads the tag and length
-    bytes, ``values`` every double. None for a body of another kind, or a header not as expected."""
+    bytes, ``values`` every double. None for a body of another kind, or a header not as expected.
+    ``body``: the body fields present (default all; an empty array is not written at all)."""
     desc = mt.cls.DESCRIPTOR
     by_name = {f.name: f for f in desc.fields}
     head = [(by_name[n].number, by_name[n].type) for n in HEADER_NAMES]
     if head != [(1, 1), (2, 3), (3, 3), (4, 3)] or not all(f.kind.startswith("f64") for f in mt.body):
         return None
     tag_fmt, val_fmt, expect = "<", "<", []
-    for f in mt.body:
+    for f in mt.body if body is None else body:
         num = by_name[f.name].number
         tag = varint((num << 3) | 2) + varint(8 * f.count) if f.count else varint((num << 3) | 1)
         n = max(f.count, 1)
@@ -202,6 +209,11 @@ def _canonical_body(mt):
     return tags, values, tuple(expect)
 
 
+def _length(expr, f):
+    """The fast paths' length condition of an array field."""
+    return f"len({expr}) in (0, {f.count})" if f.fitted else f"len({expr}) == {f.count}"
+
+
 def _compile(mt):
     """(fast_encode, fast_decode, fast_check) of one message type: the contract's checks unrolled into straight
     code, the way protoc writes per-message code, because a generic loop over thirty fields costs more
@@ -210,11 +222,11 @@ def _compile(mt):
     or finite ones overflowed), a type the protobuf constructor refuses."""
     doubles = [f for f in mt.fields if f.kind.startswith("f64")]
     terms = " + ".join(f"sum(m.{f.name})" if f.count else f"m.{f.name}" for f in doubles) or "0.0"
-    lengths = " and ".join(f"len(m.{f.name}) == {f.count}" for f in mt.fields if f.count) or "True"
+    lengths = " and ".join(_length(f"m.{f.name}", f) for f in mt.fields if f.count) or "True"
     scalars = [f.name for f in mt.fields if not f.count]
     present = " and ".join(f"m.HasField({n!r})" for n in scalars) or "True"
     d_terms = " + ".join(f"sum(d[{f.name!r}])" if f.count else f"d[{f.name!r}]" for f in doubles) or "0.0"
-    d_lengths = " and ".join(f"len(d[{f.name!r}]) == {f.count}" for f in mt.fields if f.count) or "True"
+    d_lengths = " and ".join(_length(f"d[{f.name!r}]", f) for f in mt.fields if f.count) or "True"
     # exact scalar types: the protobuf constructor would take True for a double or an int
     py = {"f64": "float", "i64": "int", "str": "str"}
     d_types = " and ".join(f"type(d[{f.name!r}]) is {py[f.kind]}" for f in mt.fields if not f.count) or "True"
@@ -223,7 +235,7 @@ def _compile(mt):
     m_strings = " and ".join(f"len(m.{n}.encode()) <= {MAX_STRING}" for n in strings) or "True"
     reps = [f.name for f in mt.fields if f.count]
     grab = "".join(f"\n    {n} = list(m.{n})" for n in reps)
-    l_lengths = " and ".join(f"len({f.name}) == {f.count}" for f in mt.fields if f.count) or "True"
+    l_lengths = " and ".join(_length(f.name, f) for f in mt.fields if f.count) or "True"
     l_terms = " + ".join(f"sum({f.name})" if f.count else f"m.{f.name}" for f in doubles) or "0.0"
     l_dict = ", ".join(f"{f.name!r}: " + (f.name if f.count else f"m.{f.name}") for f in mt.fields)
     raw = _canonical_body(mt)
@@ -316,22 +328,27 @@ class RowEncoder:
     matrix of bodies: one row per message, the body's doubles in field order. The contract's checks
     hold (every number finite, checked for the whole matrix at once, the first offending field named;
     the lengths are the matrix's shape) and the bytes are protobuf's, the body packed at once by
-    numpy; ``payload`` adds each header as the message goes out (its stamp is that instant)."""
+    numpy; ``payload`` adds each header as the message goes out (its stamp is that instant).
+    ``empty``: names of fitted-equipment fields left empty, whose columns the matrix does not hold."""
 
-    def __init__(self, mt, body, topic=None):
+    def __init__(self, mt, body, topic=None, empty=()):
         import numpy as np
-        raw = _canonical_body(mt)
+        fields = [f for f in mt.body if f.name not in empty]
+        for name in empty:
+            if not any(f.name == name and f.fitted for f in mt.body):
+                raise MessageError(f"{topic or mt.key}: field '{name}' must hold {mt.name}'s numbers")
+        raw = _canonical_body(mt, fields)
         if raw is None:
             raise TypeError(f"{mt.name}: the body is not all doubles")
         self.where = topic or mt.key
         body = np.asarray(body, dtype=np.float64)
-        counts = [max(f.count, 1) for f in mt.body]
+        counts = [max(f.count, 1) for f in fields]
         if body.ndim != 2 or body.shape[1] != sum(counts):
             raise MessageError(f"{self.where}: a body row holds {sum(counts)} numbers, got shape {body.shape}")
         bad = ~np.isfinite(body).all(axis=0)
         if bad.any():
             col = int(np.argmax(bad))
-            f = mt.body[int(np.searchsorted(np.cumsum(counts), col, side="right"))]
+            f = fields[int(np.searchsorted(np.cumsum(counts), col, side="right"))]
             raise MessageError(f"{self.where}: field '{f.name}' "
                                f"{'holds a non-finite number' if f.count else 'is not finite'}")
         start = 0

@@ -35,9 +35,7 @@ def nominal_rate_hz(veh):
     """The rate the vehicle data sets for this node."""
     return 1.0 / veh.dt_frame_s
 
-def measurement(m):
-    """The controller_step input of an imu message (``layout.IMU_FIELDS`` in order)."""
-    return np.array([v for name, _ in lo.IMU_FIELDS for v in m[name]])
+measurement = from_model.imu_vector  # the controller_step input of an imu message
 
 
 class Controller:

@@ -34,6 +34,7 @@ class Sensors:
         self.d = d
         self.psi = veh.plant.flex.psi
         self.psi_aft = veh.plant.flex.psi_aft
+        self.aft = veh.aft_gyros_fitted  # the aft-skirt gyros' rates are published only when fitted
         self.dt = veh.dt_frame_s
         self.rate_hz = nominal_rate_hz(veh)
         check_rate(self.name, rate_hz, self.rate_hz)
@@ -61,7 +62,7 @@ class Sensors:
     def sample(self, k, x):
         meas = self._sample(self.psi, self.psi_aft, self.d, k, x)
         t = k * self.dt
-        self.pub.put(from_model.imu(self.pub.header(t, k), meas))
+        self.pub.put(from_model.imu(self.pub.header(t, k), meas, self.aft))
         self.rt.frame, self.rt.t_s = k, t
         self.rt.cycles += 1
 

@@ -26,7 +26,8 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
     every = from_model.condition_every(veh.dt_frame_s)
     states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(flight.x))
     conditions = RowEncoder(VEHICLE_CONDITION, from_model.vehicle_condition_rows(flight.y[::every]))
-    imus = RowEncoder(IMU, from_model.imu_rows(flight.imu))
+    aft = veh.aft_gyros_fitted
+    imus = RowEncoder(IMU, from_model.imu_rows(flight.imu, aft), empty=() if aft else (from_model.AFT_GYROS,))
     t_all = flight.t_s.tolist()
     x = flight.x
     stamp = wall_ns()

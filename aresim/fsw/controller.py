@@ -11,7 +11,8 @@ feeds back is omega_iu + w_rate (omega_aft - omega_iu), and its attitude error i
 s the leaky integral of omega_aft - omega_iu. The rigid rate is the same at both stations, so the
 difference is the bending alone and s is the difference of the bending slopes at the two stations
 (above the leak's corner): the weights that cancel a mode's slope at the IU remove it from both
-signals. The paper's structure is the same step with both weights zero.
+signals. The paper's structure is the same step with both weights zero; it never reads the aft-skirt
+gyros, which a vehicle flying it does not carry (their field of the IMU message is empty).
 """
 import math
 from typing import NamedTuple
@@ -54,6 +55,13 @@ def initial_state(cp):
 _BLEND_T = np.zeros(1)  # the rate-difference filter is not scheduled
 
 
+@njit(cache=True)
+def reads_aft_gyros(cp):
+    """Whether the controller reads the aft-skirt rate gyros (a blend weight is not zero): the vehicle
+    carries them, and the sensors publish them, only then."""
+    return cp.blend_rate[1] != 0.0 or cp.blend_rate[2] != 0.0 or cp.blend_att[1] != 0.0 or cp.blend_att[2] != 0.0
+
+
 # inlined: a call would pass the gain tuple's arrays as flattened words, seven times a cycle
 @njit(cache=True, inline="always")
 def _sos(ft, sos, jf, t, z, x):
@@ -84,14 +92,17 @@ def controller_step(cp, state, t, imu, q_cmd):
     """One control cycle at time t from the measurement imu = (q_meas[4], omega_meas[3], omega_aft_meas[3]).
 
     Returns (new_state, out) with out = (delta_y_cmd, delta_z_cmd, t_rcs_cmd, q_err[4], held).
-    Non-finite inputs hold the previous command (held = 1) and leave the filter states untouched.
+    Non-finite inputs hold the previous command (held = 1) and leave the filter states untouched; the
+    aft-skirt rates are inputs only where ``reads_aft_gyros`` (else they may be anything, NaN included).
     """
     new = state.copy()
     out = np.zeros(N_CMD_OUT)
     yaw0, last0, size = lo.controller_state_bounds(cp.sos_pitch.shape[1], cp.sos_yaw.shape[1], cp.sos_blend.shape[1])
     last = new[last0:last0 + lo.N_CS_LAST_CMD]
     ok = True
-    for i in range(imu.shape[0]):
+    blend = reads_aft_gyros(cp)
+    n_in = imu.shape[0] if blend else lo.N_IMU_IU
+    for i in range(n_in):
         if not math.isfinite(imu[i]):
             ok = False
     for i in range(q_cmd.shape[0]):
@@ -106,26 +117,27 @@ def controller_step(cp, state, t, imu, q_cmd):
         qe = -qe
     e1, e2, e3 = 2.0 * qe[0], 2.0 * qe[1], 2.0 * qe[2]
     p, q, r = imu[lo.IMU_OMEGA_MEAS_B_RAD_S]
-    _, q_aft, r_aft = imu[lo.IMU_OMEGA_AFT_MEAS_B_RAD_S]
-    # the two stations' rate difference (bending only), filtered; the bending-slope estimates (pitch,
-    # yaw) are its leaky integrals, trapezoidal: a rectangle sum leads the slope by half a frame, which
-    # at mode 1 is enough to spoil its cancellation
-    b0 = last0 + lo.N_CS_LAST_CMD
-    nb = cp.sos_blend.shape[1]
-    f0 = b0 + lo.N_CS_BLEND
-    dq = _sos(_BLEND_T, cp.sos_blend, 0, t, new[f0:f0 + 2 * nb], q_aft - q)
-    dr = _sos(_BLEND_T, cp.sos_blend, 0, t, new[f0 + 2 * nb:f0 + 4 * nb], r_aft - r)
-    half = 0.5 * cp.dt_s
-    s_y = cp.blend_leak * state[b0] + half * (dq + state[b0 + 2])
-    s_z = cp.blend_leak * state[b0 + 1] + half * (dr + state[b0 + 3])
-    new[b0] = s_y
-    new[b0 + 1] = s_z
-    new[b0 + 2] = dq
-    new[b0 + 3] = dr
-    e2 = e2 + cp.blend_att[1] * s_y
-    e3 = e3 + cp.blend_att[2] * s_z
-    q = q + cp.blend_rate[1] * dq
-    r = r + cp.blend_rate[2] * dr
+    if blend:
+        _, q_aft, r_aft = imu[lo.IMU_OMEGA_AFT_MEAS_B_RAD_S]
+        # the two stations' rate difference (bending only), filtered; the bending-slope estimates
+        # (pitch, yaw) are its leaky integrals, trapezoidal: a rectangle sum leads the slope by half a
+        # frame, which at mode 1 is enough to spoil its cancellation
+        b0 = last0 + lo.N_CS_LAST_CMD
+        nb = cp.sos_blend.shape[1]
+        f0 = b0 + lo.N_CS_BLEND
+        dq = _sos(_BLEND_T, cp.sos_blend, 0, t, new[f0:f0 + 2 * nb], q_aft - q)
+        dr = _sos(_BLEND_T, cp.sos_blend, 0, t, new[f0 + 2 * nb:f0 + 4 * nb], r_aft - r)
+        half = 0.5 * cp.dt_s
+        s_y = cp.blend_leak * state[b0] + half * (dq + state[b0 + 2])
+        s_z = cp.blend_leak * state[b0 + 1] + half * (dr + state[b0 + 3])
+        new[b0] = s_y
+        new[b0 + 1] = s_z
+        new[b0 + 2] = dq
+        new[b0 + 3] = dr
+        e2 = e2 + cp.blend_att[1] * s_y
+        e3 = e3 + cp.blend_att[2] * s_z
+        q = q + cp.blend_rate[1] * dq
+        r = r + cp.blend_rate[2] * dr
     # eq. 47-49
     j = search(cp.gain_t_s, t)
     ki = _gain(cp, j, t, cp.ki, 1)

@@ -96,6 +96,7 @@ IMU_Q_MEAS_BI = slice(0, 4)
 IMU_OMEGA_MEAS_B_RAD_S = slice(4, 7)
 IMU_OMEGA_AFT_MEAS_B_RAD_S = slice(7, 10)  # the aft-skirt rate gyros (the blended controller's second station)
 N_IMU = 10
+N_IMU_IU = 7  # the instrument unit's measurements, ahead of the aft-skirt gyros'
 IMU_FIELDS = (("q_meas_bi", IMU_Q_MEAS_BI), ("omega_meas_b_rad_s", IMU_OMEGA_MEAS_B_RAD_S),
               ("omega_aft_meas_b_rad_s", IMU_OMEGA_AFT_MEAS_B_RAD_S))
 

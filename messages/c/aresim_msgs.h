@@ -251,7 +251,7 @@ static inline int aresim_VehicleState_decode(aresim_VehicleState *m, const uint8
         }
     }
     (void)i;
-    if (seen != 4095u) return ARESIM_E_MISSING;
+    if ((seen & 4095u) != 4095u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 
@@ -540,7 +540,7 @@ static inline int aresim_VehicleCondition_decode(aresim_VehicleCondition *m, con
         }
     }
     (void)i;
-    if (seen != 4194303u) return ARESIM_E_MISSING;
+    if ((seen & 4194303u) != 4194303u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 
@@ -644,7 +644,7 @@ static inline int aresim_GuidanceCommand_decode(aresim_GuidanceCommand *m, const
         }
     }
     (void)i;
-    if (seen != 63u) return ARESIM_E_MISSING;
+    if ((seen & 63u) != 63u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 
@@ -656,7 +656,8 @@ typedef struct {
     int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
     double q_meas_bi[4];  /* attitude measured at the instrument unit (bending slope included), scalar last */
     double omega_meas_b_rad_s[3];  /* rates measured at the instrument unit (bending rate, noise and bias included) [rad/s] */
-    double omega_aft_meas_b_rad_s[3];  /* rates measured by the aft-skirt rate gyros (bending rate, noise and bias included); beyond the paper, read by the blended controller only [rad/s] */
+    double omega_aft_meas_b_rad_s[3];  /* rates measured by the aft-skirt rate gyros (bending rate, noise and bias included); beyond the paper: fitted with the blended controller, which alone reads them, and empty otherwise [rad/s] */
+    int has_omega_aft_meas_b_rad_s;  /* 1 when the aft-skirt rate gyros are fitted and omega_aft_meas_b_rad_s holds their values */
 } aresim_Imu;
 
 #define ARESIM_IMU_MAX_BYTES 160
@@ -679,9 +680,11 @@ static inline int aresim_Imu_encode(const aresim_Imu *m, uint8_t *buf, size_t ca
     k += aresim_put_varint(tmp + k, 50u);
     k += aresim_put_varint(tmp + k, 24u);
     for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->omega_meas_b_rad_s[i]);
-    k += aresim_put_varint(tmp + k, 58u);
-    k += aresim_put_varint(tmp + k, 24u);
-    for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->omega_aft_meas_b_rad_s[i]);
+    if (m->has_omega_aft_meas_b_rad_s) {
+        k += aresim_put_varint(tmp + k, 58u);
+        k += aresim_put_varint(tmp + k, 24u);
+        for (i = 0; i < 3; i++) k += aresim_put_double(tmp + k, m->omega_aft_meas_b_rad_s[i]);
+    }
     (void)i;
     if (k > cap) return -1;
     memcpy(buf, tmp, k);
@@ -747,8 +750,9 @@ static inline int aresim_Imu_decode(aresim_Imu *m, const uint8_t *b, size_t len)
         case 7:
             if ((tag & 7) != 2) return ARESIM_E_WIRE;
             if (aresim_get_varint(b, len, &pos, &v) != ARESIM_OK || v > len - pos) return ARESIM_E_TRUNCATED;
-            if (v != 24u) return ARESIM_E_LENGTH;
-            for (i = 0; i < 3; i++) {
+            m->has_omega_aft_meas_b_rad_s = v != 0u;
+            if (v != 24u && v != 0u) return ARESIM_E_LENGTH;
+            for (i = 0; i < 3 && v != 0u; i++) {
                 m->omega_aft_meas_b_rad_s[i] = aresim_get_double(b + pos + 8 * i);
                 if (!isfinite(m->omega_aft_meas_b_rad_s[i])) return ARESIM_E_NONFINITE;
             }
@@ -760,7 +764,7 @@ static inline int aresim_Imu_decode(aresim_Imu *m, const uint8_t *b, size_t len)
         }
     }
     (void)i;
-    if (seen != 127u) return ARESIM_E_MISSING;
+    if ((seen & 63u) != 63u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 
@@ -897,7 +901,7 @@ static inline int aresim_ControlCommand_decode(aresim_ControlCommand *m, const u
         }
     }
     (void)i;
-    if (seen != 1023u) return ARESIM_E_MISSING;
+    if ((seen & 1023u) != 1023u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 
@@ -1033,7 +1037,7 @@ static inline int aresim_NodeStatus_decode(aresim_NodeStatus *m, const uint8_t *
         }
     }
     (void)i;
-    if (seen != 1023u) return ARESIM_E_MISSING;
+    if ((seen & 1023u) != 1023u) return ARESIM_E_MISSING;
     return ARESIM_OK;
 }
 
