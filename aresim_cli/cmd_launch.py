@@ -41,7 +41,8 @@ def register(sub):
 
 
 def run(args):
-    from aresim.launch.launcher import (
+    from aresim.launch.launcher import run_launch
+    from aresim.launch.spec import (
         LaunchError,
         NodeSpec,
         apply_fault_options,
@@ -50,7 +51,6 @@ def run(args):
         check_spec,
         load_spec,
         recorder_node,
-        run_launch,
         set_port_base,
         viewer_node,
     )

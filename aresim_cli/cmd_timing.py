@@ -26,13 +26,7 @@ def register(sub):
 
 
 def run(args):
-    from aresim.launch.launcher import (
-        LaunchError,
-        apply_fault_options,
-        check_spec,
-        load_spec,
-        set_port_base,
-    )
+    from aresim.launch.spec import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
     from aresim.launch.timing import run_timing, table
     try:
         spec = load_spec(args.config)

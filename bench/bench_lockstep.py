@@ -68,7 +68,8 @@ os._exit(0)
 
 
 def raw_hop(n=3000, config=None):
-    from aresim.launch.launcher import free_port_base, load_spec
+    from aresim.launch.ports import free_port_base
+    from aresim.launch.spec import load_spec
     port = free_port_base(2)
     ll = "1" if load_spec(config).lowlatency else "0"
     code = PING % {"root": str(ROOT)}

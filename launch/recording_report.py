@@ -57,3 +57,16 @@ def _json(v):
         return json.loads(v)
     except (TypeError, ValueError):
         return v
+
+
+def recording_counts(path):
+    """Messages per topic of a finished MCAP file (from its summary), or None."""
+    try:
+        from mcap.reader import make_reader
+        with open(path, "rb") as f:
+            s = make_reader(f).get_summary()
+        if s is None or s.statistics is None:
+            return None
+        return {s.channels[cid].topic: int(n) for cid, n in s.statistics.channel_message_counts.items()}
+    except Exception:  # noqa: BLE001
+        return None

@@ -487,7 +487,7 @@ def run_timing(spec, out=sys.stderr, floor=True):
     """Fly the checked realtime LaunchSpec with the observer (and the floor); returns
     (exit status, timing report or None, launcher summary)."""
     import signal
-    from aresim.launch.launcher import free_port_base
+    from aresim.launch.ports import free_port_base
     spec.clock = "realtime"
     if spec.rt_priority:  # the observer and the pinger measure on the nodes' scheduler too
         from aresim.nodes.common import realtime_scheduling

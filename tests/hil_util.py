@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from aresim.launch.launcher import free_port_base
+from aresim.launch.ports import free_port_base
 
 ROOT = Path(__file__).resolve().parent.parent
 START_TIMEOUT = 400.0  # a cold numba cache compiles for 30-60 s per process (more on a loaded machine)

@@ -17,7 +17,8 @@ import pytest
 
 from hil_util import Proc, processes_of_run, run_id_of, running
 from aresim import vehicle
-from aresim.launch.launcher import free_port_base, recording_counts
+from aresim.launch.recording_report import recording_counts
+from aresim.launch.ports import free_port_base
 from aresim.launch.verify import compare, recorded_messages, reference_messages
 
 ROOT = Path(__file__).resolve().parent.parent

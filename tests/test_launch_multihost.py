@@ -8,7 +8,8 @@ import subprocess
 
 import pytest
 
-from aresim.launch.launcher import free_port_base, recording_counts
+from aresim.launch.recording_report import recording_counts
+from aresim.launch.ports import free_port_base
 from aresim.launch.verify import compare, recorded_messages, reference_messages
 
 from test_launch import ROOT, Launch

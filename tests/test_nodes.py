@@ -120,7 +120,7 @@ def test_node_logic_follows_the_in_process_schedule(option):
 # --- launch files --------------------------------------------------------------------------------------
 
 def test_reference_launch_file_loads():
-    from aresim.launch.launcher import DEFAULT_LAUNCH, load_spec
+    from aresim.launch.spec import DEFAULT_LAUNCH, load_spec
     s = load_spec(DEFAULT_LAUNCH)
     assert [n.name for n in s.nodes] == ["dynamics", "sensors", "guidance", "controller"]
     assert s.clock == "lockstep" and s.host == "127.0.0.1" and s.router is None
@@ -131,7 +131,8 @@ def test_reference_launch_file_loads():
 
 
 def test_endpoints_full_mesh_and_router(tmp_path):
-    from aresim.launch.launcher import Launch, load_spec
+    from aresim.launch.launcher import Launch
+    from aresim.launch.spec import load_spec
     s = load_spec()
     s.base_port = 9000
     mine, nodes = Launch(s).endpoints()
@@ -159,7 +160,7 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[nodes]\n", "unknown field 'nodes' (did you mean 'node'?)"),
 ])
 def test_launch_file_errors_name_the_field(tmp_path, text, error):
-    from aresim.launch.launcher import LaunchError, load_spec
+    from aresim.launch.spec import LaunchError, load_spec
     f = tmp_path / "bad.toml"
     f.write_text(text)
     with pytest.raises(LaunchError, match=".*" + __import__("re").escape(error)):
@@ -177,7 +178,7 @@ def test_cli_user_errors_exit_2(tmp_path, capsys):
 
 
 def test_record_adds_a_recorder_node(tmp_path):
-    from aresim.launch.launcher import load_spec, recorder_node
+    from aresim.launch.spec import load_spec, recorder_node
     s = load_spec()
     n = recorder_node(s, tmp_path / "x.mcap")
     assert n.name == "recorder" and n.sink and n.args[:2] == ["--out", str(tmp_path / "x.mcap")]
@@ -253,7 +254,7 @@ def _with(text, old, new):
 def test_a_broken_graph_is_refused_before_anything_starts(tmp_path, edit, words):
     import subprocess
     import sys
-    from aresim.launch.launcher import DEFAULT_LAUNCH
+    from aresim.launch.spec import DEFAULT_LAUNCH
     cfg = tmp_path / "bad.toml"
     cfg.write_text(_with(Path(DEFAULT_LAUNCH).read_text(), *edit))
     p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--config", str(cfg), "--port-base", "auto"],
@@ -266,7 +267,7 @@ def test_a_broken_graph_is_refused_before_anything_starts(tmp_path, edit, words)
 
 def test_an_input_nobody_publishes_is_refused(tmp_path):
     from aresim import vehicle
-    from aresim.launch.launcher import LaunchError, check_graph, load_spec
+    from aresim.launch.spec import LaunchError, check_graph, load_spec
     s = load_spec()
     s.nodes = [n for n in s.nodes if n.name != "sensors"]
     with pytest.raises(LaunchError, match="node 'controller' reads ares/sensors/imu, which no node publishes"):

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from aresim import vehicle
-from aresim.launch.launcher import LaunchError, check_graph, load_spec
+from aresim.launch.spec import LaunchError, check_graph, load_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 REFERENCE = (ROOT / "launch" / "reference.toml").read_text()

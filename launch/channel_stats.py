@@ -1,0 +1,39 @@
+"""The data channels of a launch as its monitor saw them: rates, jitter, gaps and latency."""
+import numpy as np
+
+
+def channel_stats(monitor, done, rejected):
+    """Per data topic the launcher watched: rate against the publisher's configured one, period
+    jitter, missing frames, rejected samples and publish-to-receipt latency.
+
+    monitor: topic -> [(publish stamp ns, frame, receipt ns), ...]; done: node -> its final report
+    (``rate_hz``, ``published``); rejected: topic -> samples the monitor refused."""
+    nominal = {}
+    for name, rep in done.items():
+        rate = rep.get("rate_hz")
+        for k in rep.get("published", {}):
+            if rate:
+                nominal[k] = rate
+    res = {}
+    for k, buf in monitor.items():
+        if len(buf) < 2:
+            res[k] = {"n": len(buf)}
+            continue
+        a = np.array(buf, dtype=np.int64)
+        stamps, frames, rx = a[:, 0], a[:, 1], a[:, 2]
+        nom = nominal.get(k, 0.0)
+        rate = (len(a) - 1) / ((stamps[-1] - stamps[0]) * 1e-9)
+        d = np.diff(stamps) * 1e-3
+        per = 1e6 / nom if nom else float(np.median(d))
+        dev = np.abs(d - per)
+        step = int(np.median(np.diff(frames))) if len(frames) > 1 else 1
+        expected = (frames[-1] - frames[0]) // max(step, 1) + 1
+        rx_rate = (len(a) - 1) / ((rx[-1] - rx[0]) * 1e-9)
+        res[k] = {"n": int(len(a)), "rate_hz": rate, "rx_rate_hz": rx_rate, "nominal_hz": nom,
+                  "rate_error_pct": (rate / nom - 1.0) * 100 if nom else 0.0,
+                  "jitter_std_us": float(np.std(d)), "jitter_p99_us": float(np.percentile(dev, 99)),
+                  "jitter_max_us": float(dev.max()), "missing_frames": int(expected - len(a)),
+                  "rejected": rejected.get(k, 0),
+                  "latency_p50_us": float(np.percentile((rx - stamps) * 1e-3, 50)),
+                  "latency_p99_us": float(np.percentile((rx - stamps) * 1e-3, 99))}
+    return res

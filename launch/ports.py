@@ -1,0 +1,38 @@
+"""Free loopback ports for a launch: a base with n consecutive ports free, below the ephemeral range."""
+import secrets
+import socket
+
+
+class PortError(OSError):
+    """No free range of ports."""
+
+
+def port_free(host, port):
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def _ephemeral_range():
+    try:
+        lo, hi = (int(v) for v in open("/proc/sys/net/ipv4/ip_local_port_range").read().split())
+        return lo, hi
+    except (OSError, ValueError):
+        return 32768, 60999  # Linux's default
+
+
+def free_port_base(n, host="127.0.0.1"):
+    """A base port with n free consecutive ports (for tests and concurrent runs), below the kernel's
+    ephemeral range: the nodes' own outgoing connections take ports from that range, and one of them
+    could take a listening port of the set before its node binds it."""
+    lo, hi = _ephemeral_range()
+    top, bottom = (lo, 10000) if lo - n > 10000 else (65535, hi + 1)
+    for _ in range(200):
+        base = bottom + secrets.randbelow(max(1, top - n - bottom))
+        if all(port_free(host, base + i) for i in range(n)):
+            return base
+    raise PortError("no free port range found")

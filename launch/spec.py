@@ -1,0 +1,436 @@
+"""The launch file: its tables as ``LaunchSpec`` and ``NodeSpec``, read, checked and completed (the
+nodes that --record and --rerun add, ports, faults) before any process starts. See docs/nodes.md."""
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+
+from aresim.fields import check_fields
+
+from .ports import PortError, free_port_base, port_free
+
+LAUNCH_DIR = Path(__file__).resolve().parent
+DEFAULT_LAUNCH = LAUNCH_DIR / "reference.toml"
+CLOCKS = ("lockstep", "realtime")
+READY = ("token", "stdout")
+RESTART = ("never", "on-failure")
+
+
+class LaunchError(ValueError):
+    """A bad launch file or option; the text names the file and the field."""
+
+
+@dataclass
+class NodeSpec:
+    name: str
+    module: str
+    args: list = field(default_factory=list)
+    rate_hz: float | None = None
+    phase_ms: float | None = None
+    ready: str = "token"
+    sink: bool = False
+    prefix: list = field(default_factory=list)
+    remote: bool = False
+    python: str = ""
+    env: dict = field(default_factory=dict)
+    connect: list | None = None
+    inputs: list | None = None       # topic keys it reads / publishes (launch/graph.py); None: its module's
+    outputs: list | None = None
+    remap: dict = field(default_factory=dict)  # a topic its module names -> the key it takes in this run
+    heartbeat_timeout_s: float | None = None
+    restart: str | None = None       # never | on-failure; None: the [launch] default
+    max_restarts: int | None = None
+
+
+@dataclass
+class LaunchSpec:
+    path: str
+    clock: str = "lockstep"
+    duration_s: float | None = None
+    vehicle: str = ""
+    wind: str = "none"
+    controller: str = ""  # the flight-controller option (vehicle.CONTROLLERS); "" = the vehicle file's
+    sensor_noise: bool = False
+    noise_seed: int = 1
+    startup_timeout_s: float = 300.0
+    heartbeat_timeout_s: float = 0.6
+    stall_timeout_s: float = 10.0
+    status_rate_hz: float = 10.0
+    settle_s: float = 0.2
+    stop_timeout_s: float = 1.0
+    sink_timeout_s: float = 120.0
+    realtime_lead_s: float = 0.5
+    zenoh_mode: str = "peer"
+    host: str = "127.0.0.1"
+    base_port: int = 7460
+    lowlatency: bool = False
+    router: dict | None = None
+    security: dict | None = None     # [zenoh.security] (launch/security.py), applied to every session
+    record_module: str = ""
+    restart: str = "never"
+    max_restarts: int = 3
+    rt_priority: int = 0             # realtime: SCHED_FIFO priority of the nodes (0 = the ordinary scheduler)
+    cpu_latency_us: int = -1         # PM QoS CPU wake-up latency bound held for the run (-1 = none)
+    restart_grace_s: float = 60.0
+    nodes: list = field(default_factory=list)
+    faults: dict = field(default_factory=dict)   # node name -> checked fault table (launch/faults.py)
+
+    def restart_policy(self, node):
+        """(policy, max restarts) of a NodeSpec."""
+        pol = node.restart if node.restart is not None else self.restart
+        return pol, (node.max_restarts if node.max_restarts is not None else self.max_restarts)
+
+
+# --- launch file -----------------------------------------------------------------------------------------
+
+def _get(table, key, kinds, where, default):
+    if key not in table:
+        return default
+    v = table[key]
+    if kinds is float and isinstance(v, int) and not isinstance(v, bool):
+        v = float(v)
+    if not isinstance(v, kinds) or (kinds is not bool and isinstance(v, bool)):
+        raise LaunchError(f"{where}: field '{key}' has the wrong type ({type(v).__name__})")
+    if kinds is float and not math.isfinite(v):
+        raise LaunchError(f"{where}: field '{key}' must be a finite number, got {v}")
+    return v
+
+
+def _restart_fields(table, where, policy, most):
+    """The 'restart' policy and 'max_restarts' of a [launch] or [[node]] table (None: not given)."""
+    policy = _get(table, "restart", str, where, policy)
+    if policy is not None and policy not in RESTART:
+        raise LaunchError(f"{where}: field 'restart' must be never or on-failure, got {policy!r}")
+    most = _get(table, "max_restarts", int, where, most)
+    if most is not None and most < 0:
+        raise LaunchError(f"{where}: field 'max_restarts' must be >= 0")
+    return policy, most
+
+
+def _strlist(table, key, where, default):
+    v = table.get(key, default)
+    if v is None:
+        return None
+    if not isinstance(v, list) or not all(isinstance(a, str) for a in v):
+        raise LaunchError(f"{where}: field '{key}' must be a list of strings")
+    return list(v)
+
+
+def load_spec(path=None):
+    """Read and check a launch file (default launch/reference.toml)."""
+    path = Path(path) if path else DEFAULT_LAUNCH
+    if not path.exists() and not path.is_absolute() and (LAUNCH_DIR / path.name).exists() and path.parent == Path("launch"):
+        path = LAUNCH_DIR / path.name
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except OSError as e:
+        raise LaunchError(f"cannot read launch file {path}: {e.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise LaunchError(f"{path.name}: not valid TOML: {e}") from None
+    check_fields(data, {"launch", "zenoh", "record", "node", "fault"}, path.name, LaunchError)
+    s = LaunchSpec(path=str(path))
+    w = f"{path.name} [launch]"
+    lt = _table(data, "launch", path.name)
+    check_fields(lt, _LAUNCH_KEYS, w, LaunchError)
+    s.clock = _get(lt, "clock", str, w, s.clock)
+    s.duration_s = _get(lt, "duration_s", float, w, None)
+    s.vehicle = _get(lt, "vehicle", str, w, s.vehicle)
+    if s.vehicle and not Path(s.vehicle).is_file():
+        raise LaunchError(f"{w}: field 'vehicle': no such file {s.vehicle}")
+    s.wind = _get(lt, "wind", str, w, s.wind)
+    from aresim.vehicle import WIND_PROFILES
+    if s.wind not in WIND_PROFILES:
+        raise LaunchError(f"{w}: field 'wind' must be one of {', '.join(WIND_PROFILES)}, got {s.wind!r}")
+    s.controller = _get(lt, "controller", str, w, s.controller)
+    from aresim.vehicle import CONTROLLERS
+    if s.controller and s.controller not in CONTROLLERS:
+        raise LaunchError(f"{w}: field 'controller' must be one of {', '.join(CONTROLLERS)}, got {s.controller!r}")
+    s.sensor_noise = _get(lt, "sensor_noise", bool, w, s.sensor_noise)
+    s.noise_seed = _get(lt, "noise_seed", int, w, s.noise_seed)
+    for key in ("startup_timeout_s", "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s",
+                "stop_timeout_s", "sink_timeout_s", "realtime_lead_s"):
+        v = _get(lt, key, float, w, getattr(s, key))
+        if not v > 0:
+            raise LaunchError(f"{w}: field '{key}' must be positive")
+        setattr(s, key, v)
+    s.restart, s.max_restarts = _restart_fields(lt, w, s.restart, s.max_restarts)
+    s.restart_grace_s = _get(lt, "restart_grace_s", float, w, s.restart_grace_s)
+    s.rt_priority = _get(lt, "rt_priority", int, w, s.rt_priority)
+    s.cpu_latency_us = _get(lt, "cpu_latency_us", int, w, s.cpu_latency_us)
+    if s.cpu_latency_us < -1:
+        raise LaunchError(f"{w}: field 'cpu_latency_us' must be -1 (off) or a latency >= 0 us")
+    if not 0 <= s.rt_priority <= 99:
+        raise LaunchError(f"{w}: field 'rt_priority' must be 0 (off) or a SCHED_FIFO priority 1..99")
+    if s.status_rate_hz < 1.0:
+        raise LaunchError(f"{w}: field 'status_rate_hz' must be at least 1 Hz")
+    if s.heartbeat_timeout_s < 3.0 / s.status_rate_hz:
+        raise LaunchError(f"{w}: 'heartbeat_timeout_s' must cover 3 status periods ({3.0 / s.status_rate_hz:.2f} s)")
+    zt = _table(data, "zenoh", path.name)
+    w = f"{path.name} [zenoh]"
+    check_fields(zt, _ZENOH_KEYS, w, LaunchError)
+    if "security" in zt:
+        from aresim.launch.security import SecurityError, parse_security
+        try:
+            s.security = parse_security(zt["security"], f"{path.name} [zenoh.security]", base=path.parent)
+        except SecurityError as e:
+            raise LaunchError(str(e)) from None
+    s.zenoh_mode = _get(zt, "mode", str, w, s.zenoh_mode)
+    if s.zenoh_mode not in ("peer", "client"):
+        raise LaunchError(f"{w}: 'mode' must be peer or client, got {s.zenoh_mode!r}")
+    s.host = _get(zt, "host", str, w, s.host)
+    s.base_port = _get(zt, "base_port", int, w, s.base_port)
+    s.lowlatency = _get(zt, "lowlatency", bool, w, s.lowlatency)
+    if "router" in zt:
+        r = zt["router"]
+        if not isinstance(r, dict):
+            raise LaunchError(f"{w}: 'router' must be a table with 'listen' and 'connect'")
+        s.router = {"listen": _strlist(r, "listen", w + " router", []),
+                    "connect": _strlist(r, "connect", w + " router", [])}
+        if not s.router["listen"] or not s.router["connect"]:
+            raise LaunchError(f"{w}: 'router' needs 'listen' (the launcher's router) and 'connect' (the nodes')")
+    elif s.zenoh_mode == "client":
+        raise LaunchError(f"{w}: mode 'client' needs a [zenoh.router]")
+    from aresim.nodes.common import is_loopback_endpoint
+    allow = _get(zt, "allow_network", bool, w, False)
+    eps = [f"tcp/{s.host}:0"] + (s.router["listen"] + s.router["connect"] if s.router else [])
+    off = [ep for ep in eps if not is_loopback_endpoint(ep)]
+    if off and not allow:
+        raise LaunchError(f"{w}: {off[0]} is not on loopback; set allow_network = true to listen or connect "
+                          "beyond this machine")
+    rt = _table(data, "record", path.name)
+    check_fields(rt, {"module"}, f"{path.name} [record]", LaunchError)
+    s.record_module = _get(rt, "module", str, f"{path.name} [record]", "")
+    nodes = data.get("node", [])
+    if not isinstance(nodes, list) or not nodes:
+        raise LaunchError(f"{path.name}: no [[node]] entries")
+    names = set()
+    for i, nt in enumerate(nodes):
+        if not isinstance(nt, dict):
+            raise LaunchError(f"{path.name}: [[node]] #{i + 1} must be a table")
+        s.nodes.append(_node(nt, f"{path.name} [[node]] #{i + 1}"))
+        if s.nodes[-1].name in names:
+            raise LaunchError(f"{path.name}: node name '{s.nodes[-1].name}' used twice")
+        names.add(s.nodes[-1].name)
+    faults = data.get("fault", [])
+    if not isinstance(faults, list):
+        raise LaunchError(f"{path.name}: 'fault' must be an array of tables ([[fault]])")
+    for i, ft in enumerate(faults):
+        add_fault(s, ft, f"{path.name} [[fault]] #{i + 1}")
+    check_spec(s)
+    return s
+
+
+def add_fault(spec, table, where):
+    """Check one fault table and merge it into spec.faults (several tables for one node merge)."""
+    from aresim.launch.faults import FaultSpecError, check_fault
+    try:
+        name, f = check_fault(table, where)
+    except FaultSpecError as e:
+        raise LaunchError(str(e)) from None
+    spec.faults.setdefault(name, {}).update(f)
+
+
+_LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "controller", "sensor_noise", "noise_seed", "startup_timeout_s",
+                "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s", "stop_timeout_s",
+                "sink_timeout_s", "realtime_lead_s", "restart", "max_restarts", "restart_grace_s", "rt_priority",
+                "cpu_latency_us"}
+_ZENOH_KEYS = {"mode", "host", "base_port", "lowlatency", "router", "security", "allow_network"}
+_NODE_KEYS = {"name", "module", "args", "rate_hz", "phase_ms", "ready", "sink", "prefix", "remote", "python",
+              "env", "connect", "heartbeat_timeout_s", "restart", "max_restarts", "inputs", "outputs", "remap"}
+
+
+def _table(data, name, where):
+    t = data.get(name, {})
+    if not isinstance(t, dict):
+        raise LaunchError(f"{where}: '{name}' must be a table ([{name}])")
+    return t
+
+
+def _node(nt, where):
+    check_fields(nt, _NODE_KEYS, where, LaunchError)
+    name = _get(nt, "name", str, where, "")
+    if not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise LaunchError(f"{where}: 'name' must be a word of letters, digits, - and _, got {name!r}")
+    if name == "launcher":
+        raise LaunchError(f"{where}: 'name' 'launcher' is the launcher's own (its status and tokens use it)")
+    where = f"{where} ({name})"
+    module = _get(nt, "module", str, where, "")
+    if not module:
+        raise LaunchError(f"{where}: missing field 'module'")
+    n = NodeSpec(name=name, module=module)
+    n.args = _strlist(nt, "args", where, [])
+    n.rate_hz = _get(nt, "rate_hz", float, where, None)
+    n.phase_ms = _get(nt, "phase_ms", float, where, None)
+    if n.rate_hz is not None and not n.rate_hz > 0:
+        raise LaunchError(f"{where}: 'rate_hz' must be positive")
+    n.ready = _get(nt, "ready", str, where, "token")
+    if n.ready not in READY:
+        raise LaunchError(f"{where}: 'ready' must be token or stdout")
+    n.sink = _get(nt, "sink", bool, where, False)
+    n.prefix = _strlist(nt, "prefix", where, [])
+    n.remote = _get(nt, "remote", bool, where, False)
+    if n.remote and not n.prefix:
+        raise LaunchError(f"{where}: a remote node needs a 'prefix' (e.g. [\"ssh\", \"host\", \"--\"])")
+    n.python = _get(nt, "python", str, where, "")
+    env = nt.get("env", {})
+    if not isinstance(env, dict) or not all(isinstance(v, str) for v in env.values()):
+        raise LaunchError(f"{where}: 'env' must be a table of strings")
+    n.env = dict(env)
+    n.connect = _strlist(nt, "connect", where, None)
+    n.inputs = _strlist(nt, "inputs", where, None)
+    n.outputs = _strlist(nt, "outputs", where, None)
+    remap = nt.get("remap", {})
+    if not isinstance(remap, dict) or not all(isinstance(v, str) for v in remap.values()):
+        raise LaunchError(f"{where}: 'remap' must be a table of topic keys, e.g. "
+                          "remap = { \"ares/sensors/imu\" = \"ares/sensors/imu_b\" }")
+    n.remap = dict(remap)
+    n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
+    n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
+    if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
+        from aresim.nodes.faults import FaultError, parse
+        try:
+            parse(n.env["ARESIM_FAULTS"], f"{where}: env ARESIM_FAULTS")
+        except FaultError as e:
+            raise LaunchError(str(e)) from None
+    return n
+
+
+def check_ports(spec):
+    """LaunchError unless every port of the loopback mesh (the launcher's and one per node) is free."""
+    if spec.router is None:
+        for i in range(len(spec.nodes) + 1):
+            if not port_free(spec.host, spec.base_port + i):
+                raise LaunchError(f"port {spec.base_port + i} on {spec.host} is in use "
+                                  "(another launch?): choose another --port-base")
+
+
+def check_graph(spec, vehicle):
+    """The run's graph (launch/graph.py) checked whole against the node modules and the vehicle data,
+    and every node's args against its own options: lines describing the graph, or LaunchError naming
+    the node and the topic or option."""
+    from aresim.launch import graph
+    where = Path(spec.path).name
+    try:
+        g = graph.resolve(spec, where, vehicle)
+        owner = graph.check(g, where)
+    except graph.GraphError as e:
+        raise LaunchError(str(e)) from None
+    for n in spec.nodes:
+        check_node_args(n, where)
+    return graph.describe(spec, g, owner)
+
+
+def remapped_topic_types(spec):
+    """{key: message type name} of the topics the launch file's remaps make (graph.remapped_types)."""
+    from aresim.launch import graph
+    return graph.remapped_types(spec)
+
+
+def check_node_args(n, where):
+    """Parse a node's args with the options of its module (those that declare ``build_parser``), as the
+    node will: a bad value is named here, before any process starts."""
+    import importlib
+    if n.remote or n.prefix:
+        return  # another host's or namespace's installation parses them
+    try:
+        build = getattr(importlib.import_module(n.module), "build_parser", None)
+    except ImportError:
+        return  # graph.resolve names a module that does not import
+    if build is None:
+        return
+    parser = build()
+
+    def refuse(message):
+        raise LaunchError(f"{where}: node '{n.name}': args: {message}")
+
+    parser.error = refuse
+    argv = list(n.args)
+    if n.rate_hz is not None:
+        argv += ["--rate-hz", repr(n.rate_hz)]
+    if n.phase_ms is not None:
+        argv += ["--phase-ms", repr(n.phase_ms)]
+    parser.parse_args(argv)
+
+
+def check_spec(s):
+    if s.clock not in CLOCKS:
+        raise LaunchError(f"{Path(s.path).name}: clock must be lockstep or realtime, got {s.clock!r}")
+    if s.duration_s is not None and not (0 < s.duration_s <= 600):
+        raise LaunchError(f"{Path(s.path).name}: duration_s must be in (0, 600] s")
+    if not any(not n.sink for n in s.nodes):
+        raise LaunchError(f"{Path(s.path).name}: no flight node (every node is a sink)")
+    if s.router is None and not (1 <= s.base_port <= 65535 - len(s.nodes) - 2):
+        raise LaunchError(f"{Path(s.path).name}: base_port {s.base_port} out of range")
+    fname = Path(s.path).name
+    for n in s.nodes:
+        pol, _m = s.restart_policy(n)
+        if pol == "on-failure" and not n.sink and s.clock != "realtime":
+            raise LaunchError(f"{fname}: node '{n.name}': restart on-failure needs the realtime clock (a lockstep "
+                              "run replays the in-process simulation bit for bit: a node brought back mid-run cannot rejoin it)")
+    from aresim.launch.faults import check_against
+    try:
+        check_against(s.faults, {n.name: n for n in s.nodes}, s.clock, fname, mesh=s.router is None)
+    except ValueError as e:
+        raise LaunchError(str(e)) from None
+
+
+def recorder_node(spec, out):
+    """The node entry that --record adds: aresim.nodes.recorder unless [record] names another module."""
+    module = spec.record_module or "aresim.nodes.recorder"
+    args = ["--out", str(out)]
+    ready, hb = "token", None
+    if module == "aresim.nodes.recorder":
+        ready, hb = "stdout", 3.5  # it says "ready" on stdout and sends its status at 1 Hz
+        args += ["--launch-file", str(spec.path)]
+        if spec.vehicle:
+            args += ["--vehicle", spec.vehicle]
+    return NodeSpec(name="recorder", module=module, args=args, ready=ready, sink=True, heartbeat_timeout_s=hb)
+
+
+def set_port_base(spec, value):
+    """Apply a --port-base option: a port number, or 'auto' for free loopback ports."""
+    if value == "auto":
+        try:
+            spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
+        except PortError as e:
+            raise LaunchError(f"--port-base auto: {e}") from None
+        return
+    try:
+        spec.base_port = int(value)
+    except ValueError:
+        raise LaunchError(f"--port-base must be a port number or 'auto', got {value!r}") from None
+    if not 1 <= spec.base_port <= 65535 - len(spec.nodes) - 2:
+        raise LaunchError(f"--port-base must leave room for {len(spec.nodes) + 2} ports below 65536, got {value}")
+
+
+def apply_fault_options(spec, faults=(), restart=None):
+    """--fault NODE:KEY=VALUE items (as [[fault]] tables) and --restart POLICY (every node's default)."""
+    from aresim.launch.faults import FaultSpecError, parse_option
+    for item in faults:
+        try:
+            table = parse_option(item)
+        except FaultSpecError as e:
+            raise LaunchError(str(e)) from None
+        add_fault(spec, table, f"--fault {item!r}")
+    if restart is not None:
+        if restart not in RESTART:
+            raise LaunchError(f"--restart must be never or on-failure, got {restart!r}")
+        spec.restart = restart
+        for n in spec.nodes:  # over any per-node policy of the launch file
+            if not n.sink:
+                n.restart = None
+
+
+def viewer_node(mode, hz=30.0):
+    """The node entry that --rerun adds: aresim.nodes.viewer (Rerun logging, downsampled; never blocks publishers)."""
+    from aresim.nodes.viewer import viewer_node_args
+    from aresim.recording.rerun_log import parse_mode
+    try:
+        parse_mode(mode)
+    except ValueError as e:
+        raise LaunchError(f"--rerun: {e}") from None
+    return NodeSpec(name="viewer", module="aresim.nodes.viewer", args=viewer_node_args(mode, hz=hz), ready="stdout",
+                    sink=True, heartbeat_timeout_s=0.0)  # it sends no status: exit and token only
+
+

@@ -1,0 +1,27 @@
+"""The launcher's channel statistics from a monitor's samples: rate, jitter, gaps and latency."""
+import pytest
+
+from aresim.launch.channel_stats import channel_stats
+
+
+def test_a_100_hz_channel_with_a_gap_and_one_late_sample():
+    t0 = 1_700_000_000_000_000_000
+    frames = [k for k in range(201) if k not in (50, 51, 52)]  # three frames never arrived
+    buf = []
+    for k in frames:
+        stamp = t0 + k * 10_000_000 + (400_000 if k == 100 else 0)  # frame 100 published 0.4 ms late
+        buf.append((stamp, k, stamp + 250_000))                    # 250 us publish to receipt
+    st = channel_stats({"ares/sensors/imu": buf, "ares/x": [(t0, 0, t0)]},
+                       {"sensors": {"rate_hz": 100.0, "published": {"ares/sensors/imu": 201}}},
+                       {"ares/sensors/imu": 2})["ares/sensors/imu"]
+    assert st["n"] == 198 and st["missing_frames"] == 3 and st["rejected"] == 2
+    assert st["nominal_hz"] == 100.0
+    assert st["rate_hz"] == pytest.approx(197 / 2.0, rel=1e-12)  # 198 samples over frames 0-200
+    assert st["rate_error_pct"] == pytest.approx((197 / 2.0 / 100.0 - 1.0) * 100, rel=1e-9)
+    # periods: 10 ms, the gap (40 ms: 30 ms off) and 10.4 / 9.6 ms either side of the late sample
+    assert st["jitter_max_us"] == pytest.approx(30_000.0)
+    assert st["latency_p50_us"] == st["latency_p99_us"] == 250.0
+
+
+def test_a_channel_of_one_sample_says_only_its_count():
+    assert channel_stats({"k": [(1, 0, 2)]}, {}, {}) == {"k": {"n": 1}}
