@@ -45,25 +45,30 @@ def reference_messages(veh, flight):
     return out
 
 
-def recorded_messages(path, topics=tuple(mt.key for mt in TOPICS)):
-    """{topic: [message dict, ...]} in recorded order (non-finite numbers allowed)."""
+def read_recording(path):
+    """(the ``aresim.run`` metadata, {topic: [message dict, ...]} in recorded order) of a complete
+    recording, through one reader. A recording is compared whole or not at all: a file without a
+    summary (torn, damaged or not MCAP) is a ValueError."""
     from mcap.reader import make_reader
     by = {mt.key: mt for mt in TOPICS}
-    out = {t: [] for t in topics}
+    out = {t: [] for t in by}
     with open(path, "rb") as f:
-        for _schema, channel, message in make_reader(f).iter_messages(topics=list(topics)):
+        reader = make_reader(f)
+        try:
+            summary = reader.get_summary()
+        except Exception:  # noqa: BLE001  a torn file may fail anywhere in the footer parse
+            summary = None
+        if summary is None:
+            raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
+        run = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == "aresim.run"), {})
+        for _schema, channel, message in reader.iter_messages(topics=list(by)):
             out[channel.topic].append(decode(by[channel.topic], message.data, channel.topic))
-    return out
+    return run, out
 
 
-def recorded_run(path):
-    """The recording's ``aresim.run`` metadata ({} without it)."""
-    from mcap.reader import make_reader
-    with open(path, "rb") as f:
-        for rec in make_reader(f).iter_metadata():
-            if rec.name == "aresim.run":
-                return dict(rec.metadata)
-    return {}
+def recorded_messages(path):
+    """{topic: [message dict, ...]} of a complete recording, in recorded order."""
+    return read_recording(path)[1]
 
 
 def _flat(mt, msg):
@@ -94,6 +99,10 @@ def compare(recorded, reference):
         str_diff = 0
         for k in common:
             a, b = _flat(mt, by_frame[k]), _flat(mt, ref[k])
+            if a.shape != b.shape:  # an array empty on one side only (equipment fitted on one side)
+                if maxdiff != float("inf"):
+                    maxdiff, worst = float("inf"), k
+                continue
             same = (a == b) | (np.isnan(a) & np.isnan(b))
             if not same.all():
                 d = float(np.nanmax(np.where(same, 0.0, np.abs(a - b))))
@@ -105,7 +114,9 @@ def compare(recorded, reference):
                     str_diff += 1
         res[mt.key] = {"recorded": len(rec), "reference": len(ref), "compared": len(common),
                        "missing": len(set(ref) - set(by_frame)), "extra": len(set(by_frame) - set(ref)),
-                       "duplicates": dup, "max_abs_diff": maxdiff, "worst_frame": worst, "string_diffs": str_diff,
+                       "duplicates": dup, "worst_frame": worst, "string_diffs": str_diff,
+                       # null: a difference that is no number (NaN against a number, an array empty on one side)
+                       "max_abs_diff": maxdiff if maxdiff != float("inf") else None,
                        "identical": len(common) == len(ref) and not dup and maxdiff == 0.0 and worst is None
                        and not str_diff and len(set(by_frame) - set(ref)) == 0}
     return res
@@ -121,16 +132,11 @@ def main(argv=None):
     a = p.parse_args(argv)
     from aresim import vehicle
     from aresim.flight import simulate
-    from aresim.recording.reader import has_summary
     try:
-        # a recording is compared whole or not at all: a torn or damaged file is refused
-        if not has_summary(a.recording):
-            raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
-        run = recorded_run(a.recording)
+        run, rec = read_recording(a.recording)
         wind = a.wind or run.get("wind") or "none"
         controller = a.controller or run.get("controller") or "paper"
         noise_seed = int(run.get("noise_seed", "1")) if run.get("sensor_noise") == "1" else None
-        rec = recorded_messages(a.recording)
     except (OSError, ValueError, McapError, struct.error, zstandard.ZstdError) as e:
         print(f"verify: {a.recording}: {e.strerror if isinstance(e, OSError) and e.strerror else e}", file=sys.stderr)
         return 2

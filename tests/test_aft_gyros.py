@@ -129,3 +129,25 @@ def test_c_reads_and_writes_both_forms(tmp_path):
         if fitted:
             assert [float(v) for v in got["aft"].split()] == [0.04, -0.05, 0.06]
         assert (tmp_path / "out.bin").read_bytes() == payload
+
+
+def test_verify_names_a_recording_without_the_gyros_different_in_strict_json(tmp_path, veh):
+    """A paper-controller recording checked against the blended controller: every IMU sample lacks
+    the aft rates the reference has; the report says so (null, no Infinity) and exits 1."""
+    import json
+    import sys
+
+    path = tmp_path / "paper.mcap"
+    write_flight(veh, simulate(veh, 0.5), path, {"wind": "none", "controller": "paper"})
+    p = subprocess.run([sys.executable, "-m", "aresim.launch.verify", str(path), "--controller", "blended"],
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 1, p.stderr
+
+    def refuse(name):
+        raise AssertionError(f"not JSON: {name}")
+    res = json.loads(p.stdout, parse_constant=refuse)
+    imu = res[IMU.key]
+    assert imu["compared"] == 50 and imu["max_abs_diff"] is None and imu["worst_frame"] == 0 and not imu["identical"]
+    p = subprocess.run([sys.executable, "-m", "aresim.launch.verify", str(path)], capture_output=True, text=True,
+                       timeout=300)
+    assert p.returncode == 0 and all(r["identical"] for r in json.loads(p.stdout).values())
