@@ -19,9 +19,9 @@ def sp60(veh):
 
 
 def _gains(veh, t):
+    """(kp, kd, ki) of the pitch loop at t as the schedule interpolates them."""
     cp = veh.controller
-    return (float(np.interp(t, cp.gain_t_s, cp.kp[:, 1])), float(np.interp(t, cp.gain_t_s, cp.kd[:, 1])),
-            float(np.interp(t, cp.gain_t_s, cp.ki[:, 1])))
+    return (*gd.pd_gains(cp, t), float(np.interp(t, cp.gain_t_s, cp.ki[:, 1])))
 
 
 def test_grid_crossings_match_python_control(veh, sp60):
