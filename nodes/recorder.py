@@ -448,8 +448,15 @@ def run(args):
         run_bounded(lambda: (undeclare_all(held), close_quietly(session)), 0.3)
         restore()
     total_missed = sum(st["missed_by_seq"].values())
-    say(f"aresim record: wrote {st['written']} messages on {len(st['counts'])} topics to {out} "
-        f"(missed by seq {total_missed}, unknown keys {sum(st['unknown_keys'].values())}, "
+    # where they were missed: the nodes' status goes out best-effort (a loaded machine drops some),
+    # the data topics reliably
+    where = ", ".join(f"{k} {n}" for k, n in sorted(st["missed_by_seq"].items()) if n)
+    total = sum(st["counts"].values())
+    made = f"{st['written']} received, {total - st['written']} Foxglove transforms made from the states; " \
+        if total != st["written"] else ""
+    say(f"aresim record: wrote {total} messages on {len(st['counts'])} topics to {out} "
+        f"({made}missed by seq {total_missed}{': ' + where if where else ''}, "
+        f"unknown keys {sum(st['unknown_keys'].values())}, "
         f"rejected {sum(st['rejected'].values())}, overflow {st['overflow']})")
     if st["error"]:
         print(f"aresim record: error: {st['error']}", file=sys.stderr)

@@ -28,6 +28,13 @@ def test_make_run_flies_records_and_draws(tmp_path):
     # 3 s at 100 Hz: states 0..300, 300 sensor samples and commands, the condition at 5 Hz (0..300),
     # guidance at 10 Hz
     assert [rec["counts"][t] for t in DATA_TOPICS] == [301, 16, 300, 30, 300]
+    # the recorder's closing line counts every message of the file, the transforms it made included,
+    # and names where sequence numbers were missed: never on a data topic (they travel reliably)
+    line = next(x for x in p.stderr.splitlines() if "aresim record: wrote" in x)
+    total = sum(rec["counts"].values())
+    assert f"wrote {total} messages" in line and f"{total - 76} received, 76 Foxglove transforms" in line
+    missed = line.split("missed by seq ", 1)[1].split(", unknown keys", 1)[0]
+    assert all(t not in missed for t in DATA_TOPICS), line
     assert rrd.stat().st_size > 100_000 and rrd.read_bytes()[:4] == b"RRF2"
     figures = list((tmp_path / f"{mcap.stem}-figures").glob("*.png"))
     assert len(figures) >= 15
