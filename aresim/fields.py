@@ -1,6 +1,23 @@
-"""Unknown fields in configuration files (launch, campaign, vehicle): one rule and one message, with
-the nearest valid name, so that a typo is an error that says what was meant."""
+"""Configuration files (launch, campaign, vehicle, check-case data): reading them, and unknown fields,
+each with one rule and one message; an unknown field names the nearest valid one, so that a typo is
+an error that says what was meant."""
 import difflib
+import tomllib
+from pathlib import Path
+
+
+def read_toml(path, kind, error=ValueError):
+    """(table, bytes) of a TOML file; ``error`` in one line naming the file when it cannot be read or
+    is not UTF-8 TOML. ``kind``: what the file is, for the message ("vehicle file"; "" for none)."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise error(f"cannot read {kind + ' ' if kind else ''}{path}: {e.strerror}") from None
+    try:
+        return tomllib.loads(raw.decode("utf-8")), raw
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise error(f"{path.name}: not valid TOML: {e}") from None
 
 
 def unknown_field(table, known, where):

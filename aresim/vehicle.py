@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from .fields import unknown_field
+from .fields import read_toml, unknown_field
 from .models import layout as lo
 from .models.atmosphere import build_table
 from .models.earth import EarthParams
@@ -290,12 +290,7 @@ def earth_numbers(path=None):
     """The Earth's rate (rad/s), equatorial radius (ft) and flattening of a vehicle file, without
     loading the whole vehicle (for tools that only draw frames, such as the recorder), as a dict."""
     path = Path(path) if path is not None else DEFAULT_VEHICLE
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except OSError as e:
-        raise VehicleDataError(f"cannot read vehicle file {path}: {e.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
+    data, _ = read_toml(path, "vehicle file", VehicleDataError)
     doc = DataDoc(data, path.name)
     return {k: doc.num(f"earth.{k}") for k in ("omega_e_rad_s", "re_ft", "flattening")}
 
@@ -307,14 +302,7 @@ def load(path=None, wind="none", controller=None):
     ``controller.option``); every option is built and checked, ``with_controller`` switches.
     """
     path = Path(path) if path is not None else DEFAULT_VEHICLE
-    try:
-        text = path.read_bytes()
-    except OSError as e:
-        raise VehicleDataError(f"cannot read vehicle file {path}: {e.strerror}") from None
-    try:
-        data = tomllib.loads(text.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
+    data, text = read_toml(path, "vehicle file", VehicleDataError)
     doc = DataDoc(data, path.name)
     _check_known(data, path.name)
     if "viewer" in data:  # optional: without it the view draws with the reference vehicle's
@@ -421,13 +409,11 @@ def load(path=None, wind="none", controller=None):
     for option in CONTROLLERS:
         controllers[option], filters[option] = _controller(doc, CONTROLLER_TABLES[option], dt, int_limit, pm,
                                                            path.name, option != "paper")
+    where = "controller option"
     if controller is None:
-        controller = doc.entry("controller.option")
-        if controller not in CONTROLLERS:
-            raise VehicleDataError(f"{path.name}: 'controller.option' must be one of {', '.join(CONTROLLERS)}, "
-                                   f"got {controller!r}")
+        controller, where = doc.entry("controller.option"), f"{path.name}: 'controller.option'"
     if controller not in CONTROLLERS:
-        raise VehicleDataError(f"controller option must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+        raise VehicleDataError(f"{where} must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
 
     # initial state: on the rotating Earth, v(0) = omega_e x r(0) (eq. 5)
     x0 = np.zeros(lo.N_STATE)

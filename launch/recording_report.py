@@ -61,12 +61,14 @@ def _json(v):
 
 def recording_counts(path):
     """Messages per topic of a finished MCAP file (from its summary), or None."""
+    from mcap.reader import make_reader
+
+    from aresim.recording.reader import summary_of
     try:
-        from mcap.reader import make_reader
         with open(path, "rb") as f:
-            s = make_reader(f).get_summary()
-        if s is None or s.statistics is None:
-            return None
-        return {s.channels[cid].topic: int(n) for cid, n in s.statistics.channel_message_counts.items()}
-    except Exception:  # noqa: BLE001
+            s = summary_of(make_reader(f))
+    except OSError:
         return None
+    if s is None or s.statistics is None:
+        return None
+    return {s.channels[cid].topic: int(n) for cid, n in s.statistics.channel_message_counts.items()}

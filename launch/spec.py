@@ -1,12 +1,11 @@
 """The launch file: its tables as ``LaunchSpec`` and ``NodeSpec``, read, checked and completed (the
 nodes that --record and --rerun add, ports, faults) before any process starts. See docs/nodes.md."""
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 
-from aresim.fields import check_fields
+from aresim.fields import check_fields, read_toml
 
 from .ports import PortError, free_port_base, port_free
 
@@ -122,12 +121,7 @@ def load_spec(path=None):
     path = Path(path) if path else DEFAULT_LAUNCH
     if not path.exists() and not path.is_absolute() and (LAUNCH_DIR / path.name).exists() and path.parent == Path("launch"):
         path = LAUNCH_DIR / path.name
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except OSError as e:
-        raise LaunchError(f"cannot read launch file {path}: {e.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise LaunchError(f"{path.name}: not valid TOML: {e}") from None
+    data, _ = read_toml(path, "launch file", LaunchError)
     check_fields(data, {"launch", "zenoh", "record", "node", "fault"}, path.name, LaunchError)
     s = LaunchSpec(path=str(path))
     w = f"{path.name} [launch]"

@@ -50,15 +50,13 @@ def read_recording(path):
     recording, through one reader. A recording is compared whole or not at all: a file without a
     summary (torn, damaged or not MCAP) is a ValueError."""
     from mcap.reader import make_reader
+
+    from aresim.recording.reader import summary_of
     by = {mt.key: mt for mt in TOPICS}
     out = {t: [] for t in by}
     with open(path, "rb") as f:
         reader = make_reader(f)
-        try:
-            summary = reader.get_summary()
-        except Exception:  # noqa: BLE001  a torn file may fail anywhere in the footer parse
-            summary = None
-        if summary is None:
+        if summary_of(reader) is None:
             raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
         run = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == "aresim.run"), {})
         for _schema, channel, message in reader.iter_messages(topics=list(by)):

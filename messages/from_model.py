@@ -52,12 +52,12 @@ def vehicle_condition_rows(y):
     return _columns(y, VEHICLE_CONDITION_FIELDS)
 
 
+AFT_GYROS = "omega_aft_meas_b_rad_s"  # sensors/imu's field of the aft-skirt rate gyros (empty when not fitted)
+
+
 def imu_table(aft_fitted):
     """sensors/imu's fields after the header that hold numbers: the aft-skirt gyros' only when fitted."""
     return lo.IMU_FIELDS if aft_fitted else tuple(f for f in lo.IMU_FIELDS if f[0] != AFT_GYROS)
-
-
-AFT_GYROS = "omega_aft_meas_b_rad_s"  # sensors/imu's field of the aft-skirt rate gyros (empty when not fitted)
 
 
 def imu_rows(meas, aft_fitted=True):

@@ -336,7 +336,7 @@ class RowEncoder:
         fields = [f for f in mt.body if f.name not in empty]
         for name in empty:
             if not any(f.name == name and f.fitted for f in mt.body):
-                raise MessageError(f"{topic or mt.key}: field '{name}' must hold {mt.name}'s numbers")
+                raise MessageError(f"{topic or mt.key}: field '{name}' cannot be empty (no (aresim.fitted) equipment)")
         raw = _canonical_body(mt, fields)
         if raw is None:
             raise TypeError(f"{mt.name}: the body is not all doubles")

@@ -6,7 +6,6 @@ Also the small helpers shared by the recorder, replay and viewer: Zenoh-style ke
 import re
 from typing import NamedTuple
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 
@@ -68,14 +67,18 @@ def sim_time_ns(t_s):
 
 # --- reading -----------------------------------------------------------------------------------------
 
+def summary_of(reader):
+    """The summary of an open MCAP reader, or None: a torn or damaged file has none (and may fail
+    anywhere in the footer parse)."""
+    try:
+        return reader.get_summary()
+    except Exception:  # noqa: BLE001  McapError, or whatever a damaged footer raises
+        return None
+
+
 def has_summary(path):
     with open(path, "rb") as f:
-        try:
-            return make_reader(f).get_summary() is not None
-        except McapError:
-            return False
-        except Exception:  # noqa: BLE001  a torn file may fail anywhere in the footer parse
-            return False
+        return summary_of(make_reader(f)) is not None
 
 
 def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file", report=None):

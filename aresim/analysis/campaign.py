@@ -18,13 +18,12 @@ from __future__ import annotations
 import hashlib
 import math
 import tempfile
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..fields import check_fields
+from ..fields import check_fields, read_toml
 from ..models.plant import DISP_NAMES, N_DISP, nominal_dispersion
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -286,16 +285,8 @@ def load_campaign(path=None):
     from ..vehicle import DEFAULT_VEHICLE, WIND_PROFILES
 
     path = Path(path) if path is not None else REFERENCE_CAMPAIGN
-    try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise CampaignError(f"cannot read campaign file {path}: {e.strerror}") from None
-    fname = path.name
-    try:
-        text = raw.decode("utf-8")
-        data = tomllib.loads(text)
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise CampaignError(f"{fname}: not valid TOML: {e}") from None
+    data, raw = read_toml(path, "campaign file", CampaignError)
+    fname, text = path.name, raw.decode("utf-8")
 
     check_fields(data, {"campaign", "dispersions", "requirements", "summary", "report"}, fname, CampaignError)
     c = data.get("campaign", {})

@@ -4,7 +4,6 @@ Every number comes from a file entry with a ``source``; this module only convert
 (geodetic position and NED velocity to ECI, Euler angles to the quaternion C^{B/I}).
 """
 import math
-import tomllib
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -16,6 +15,7 @@ from ..models.earth import EarthParams, ecef_to_eci, ned_to_eci
 from ..models.eom import inertia_matrix
 from ..models.quat import from_dcm
 from ..models.wind import WindParams
+from ..fields import read_toml
 from ..vehicle import VehicleDataError, DataDoc
 from . import layout as lo
 from .dynamics import BodyParams, CaseParams
@@ -62,13 +62,7 @@ class CaseSetup:
 
 
 def _read(path):
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise VehicleDataError(f"cannot read {path}: {e.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise VehicleDataError(f"{path.name}: not valid TOML: {e}") from None
-    return DataDoc(data, path.name)
+    return DataDoc(read_toml(path, "", VehicleDataError)[0], path.name)
 
 
 def _bool(doc, path):
