@@ -128,11 +128,14 @@ class Launch:
 
     # zenoh
     def endpoints(self):
-        """(launcher session spec, {name: node session spec})."""
+        """(launcher session spec, {name: node session spec}). ``lowlatency`` applies to the nodes'
+        sessions only: a link is low-latency when both ends ask for it, and such a link cannot
+        fragment, so the launcher keeps the normal transport for the start message and the nodes'
+        reports (a realtime report is larger than one batch)."""
         s = self.spec
         sec = {"security": s.security} if s.security else {}
         if s.router is not None:
-            mine = {"mode": "router", "listen": s.router["listen"], "lowlatency": s.lowlatency, **sec}
+            mine = {"mode": "router", "listen": s.router["listen"], "lowlatency": False, **sec}
             nodes = {}
             for c in self.children:
                 ns = {"mode": s.zenoh_mode, "connect": c.spec.connect or s.router["connect"],
@@ -144,7 +147,7 @@ class Launch:
         from aresim.launch.security import uses_tls
         scheme = "tls" if s.security and uses_tls(s.security) else "tcp"
         eps = [f"{scheme}/{s.host}:{s.base_port + i}" for i in range(len(self.children) + 1)]
-        mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": s.lowlatency, **sec}
+        mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": False, **sec}
         nodes = {c.name: {"mode": "peer", "listen": [eps[c.index]], "connect": c.spec.connect or eps[:c.index],
                           "lowlatency": s.lowlatency, **sec} for c in self.children}
         return mine, nodes

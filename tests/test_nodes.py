@@ -138,6 +138,7 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     mine, nodes = Launch(s).endpoints()
     assert mine == {"mode": "peer", "listen": ["tcp/127.0.0.1:9000"], "lowlatency": False}
     assert nodes["dynamics"]["listen"] == ["tcp/127.0.0.1:9001"]
+    assert all(v["lowlatency"] for v in nodes.values())  # the launcher's own links stay normal (above)
     assert nodes["controller"]["connect"] == [f"tcp/127.0.0.1:{9000 + i}" for i in range(4)]
     m = load_spec("launch/multihost.toml")
     mine, nodes = Launch(m).endpoints()
