@@ -8,92 +8,26 @@ process and prints a summary. A node that exits, loses its Zenoh session or stop
 heartbeat is named, the rest are stopped and the launch fails (exit 1) within the heartbeat timeout
 plus the stop timeout. Ctrl-C stops everything (exit 130). See docs/nodes.md.
 
-The launch file itself is read and checked by ``spec`` before this module starts anything.
+The launch file itself is read and checked by ``spec`` before this module starts anything; the
+launcher's Zenoh side is ``control``, the processes ``processes``, link faults ``link_relays`` and the
+closing summary ``run_summary``.
 """
 import json
 import os
 import secrets
-import shlex
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
-from .channel_stats import channel_stats
-from .ports import free_port_base
-from .spec import LaunchError, check_ports, remapped_topic_types
+from .control import ControlPlane, announce, session_specs
+from .link_relays import start_relays, stop_relays
+from .processes import Child, NodeFailure, node_command
+from .processes import start as start_child
+from .run_summary import summarize
+from .spec import check_ports
 
-DATA_KEYS = ("ares/vehicle/state", "ares/sensors/imu", "ares/guidance/command", "ares/control/command")
-
-
-class NodeFailure(RuntimeError):
-    """A node died, left the network, stopped answering or stalled; the text names it."""
-
-    def __init__(self, text, node=None):
-        super().__init__(text)
-        self.node = node
-
-
-# --- processes -------------------------------------------------------------------------------------------
-
-class Child:
-    def __init__(self, spec, index):
-        self.spec = spec
-        self.name = spec.name
-        self.index = index
-        self.proc = None
-        self.ready_line = threading.Event()
-        self.reader = None
-        self.pid = None
-        self.restarts = 0
-        self.restart_entry = None      # its entry in the launch's restart log, while it comes back
-        self.restarting_since = None   # monotonic time of the respawn while the node comes back
-        self.back_at = None            # monotonic time it came back (heartbeat and tokens count from then)
-
-    @property
-    def local(self):
-        """A child of the launcher on this machine (directly or through ``ip netns exec``)."""
-        return not self.spec.remote
-
-    def alive(self):
-        return self.proc is not None and self.proc.poll() is None
-
-    def signal(self, sig):
-        if self.alive():
-            try:
-                os.kill(self.proc.pid, sig)
-            except ProcessLookupError:
-                pass
-
-    def exit_text(self):
-        rc = self.proc.returncode
-        if rc is None:
-            return "running"
-        if rc < 0:
-            try:
-                return f"killed by {signal.Signals(-rc).name}"
-            except ValueError:
-                return f"killed by signal {-rc}"
-        return f"exited with status {rc}"
-
-
-def _forward(child, stream, out):
-    for raw in iter(stream.readline, b""):
-        line = raw.decode("utf-8", "replace").rstrip("\n")
-        if line.strip() == "ready":
-            child.ready_line.set()
-            continue
-        text = line if line.startswith("[") else f"[{child.name}] {line}"
-        try:
-            print(text, file=out, flush=True)
-        except ValueError:
-            break
-    stream.close()
-
-
-# --- the launch ------------------------------------------------------------------------------------------
 
 class Launch:
     def __init__(self, spec, out=sys.stderr, summary_path=None):
@@ -103,54 +37,18 @@ class Launch:
         self.run_id = secrets.token_hex(4)
         self.children = [Child(n, i + 1) for i, n in enumerate(spec.nodes)]
         self.by_name = {c.name: c for c in self.children}
-        self.lock = threading.Lock()
-        self.alive = set()
-        self.lost = []
-        self.status = {}      # name -> (monotonic rx, decoded status)
+        self.ctl = ControlPlane(self.run_id)  # the session, and what the launcher hears on it
         self.sink_failure = None
-        self.pids = {}        # name -> set of pids seen in status
-        self.done = {}        # name -> report
-        self.stopping = False
-        self.session = None
-        self.monitor = {}     # topic -> list of (stamp_ns, frame, rx_ns) in realtime
-        self.monitor_rejected = {}
-        self._held = []
         self.restart_log = []   # one entry per restart (summary "restarts")
         self.injected = []      # signals sent by the fault plan (summary "faults_injected")
-        self.last_state = None  # newest ares/vehicle/state payload (realtime): a restarted dynamics resumes from it
         self.relays = []        # launch/linkem.py processes of link faults
 
     def say(self, text):
         print(f"aresim launch: {text}", file=self.out, flush=True)
 
-    def key(self, *parts):
-        return "/".join(("aresctl", self.run_id) + parts)
-
-    # zenoh
     def endpoints(self):
-        """(launcher session spec, {name: node session spec}). ``lowlatency`` applies to the nodes'
-        sessions only: a link is low-latency when both ends ask for it, and such a link cannot
-        fragment, so the launcher keeps the normal transport for the start message and the nodes'
-        reports (a realtime report is larger than one batch)."""
-        s = self.spec
-        sec = {"security": s.security} if s.security else {}
-        if s.router is not None:
-            mine = {"mode": "router", "listen": s.router["listen"], "lowlatency": False, **sec}
-            nodes = {}
-            for c in self.children:
-                ns = {"mode": s.zenoh_mode, "connect": c.spec.connect or s.router["connect"],
-                      "lowlatency": s.lowlatency, **sec}
-                if s.zenoh_mode == "peer":
-                    ns["listen"] = []
-                nodes[c.name] = ns
-            return mine, nodes
-        from aresim.launch.security import uses_tls
-        scheme = "tls" if s.security and uses_tls(s.security) else "tcp"
-        eps = [f"{scheme}/{s.host}:{s.base_port + i}" for i in range(len(self.children) + 1)]
-        mine = {"mode": "peer", "listen": [eps[0]], "lowlatency": False, **sec}
-        nodes = {c.name: {"mode": "peer", "listen": [eps[c.index]], "connect": c.spec.connect or eps[:c.index],
-                          "lowlatency": s.lowlatency, **sec} for c in self.children}
-        return mine, nodes
+        """(launcher session spec, {name: node session spec}): ``control.session_specs``."""
+        return session_specs(self.spec, self.children)
 
     def hold_cpu_latency(self):
         """Ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep every CPU's wake-up latency under
@@ -173,152 +71,10 @@ class Launch:
             os.close(self._qos)
             self._qos = None
 
-    def announce(self, mine, nodes):
-        """Put the run's loopback endpoints in the tools' registry (aresim.nodes.discovery), so that
-        ``aresim record``, ``topic``, ``view`` and ``replay`` started with no endpoint find it."""
-        from aresim.nodes import discovery
-        from aresim.nodes.common import is_loopback_endpoint
-        if self.spec.security:  # a secured run: the tools need its credentials, named explicitly
-            return
-        eps = [ep for spec in [mine, *nodes.values()] for ep in spec.get("listen", [])]
-        eps = [ep for ep in eps if ep.startswith("tcp/") and is_loopback_endpoint(ep)]
-        if eps:
-            discovery.register(eps)
-
     def open_session(self, mine):
-        import zenoh
-        from aresim.nodes.common import zenoh_open
         check_ports(self.spec)
-        try:
-            self.session = zenoh_open(mine)
-        except zenoh.ZError as e:
-            raise LaunchError(f"cannot open the launcher's Zenoh session: {e}") from None
-        ses = self.session
-        self._held.append(ses.liveliness().declare_token(self.key("up", "launcher")))
-        self._held.append(ses.liveliness().declare_subscriber(self.key("alive", "*"), self._on_alive, history=True))
-        self._held.append(ses.declare_subscriber(self.key("done", "*"), self._on_done))
-        self._held.append(ses.declare_subscriber("ares/*/status", self._on_status))
-        from aresim.launch.graph import published_key
-        if any(self.spec.restart_policy(c.spec)[0] == "on-failure" for c in self.children):
-            self._held.append(ses.declare_subscriber(published_key(self.spec, "ares/vehicle/state"),
-                                                     self._on_state_keep))
-        if self.spec.clock == "realtime":
-            for k in DATA_KEYS:
-                self.monitor[k] = []
-                self._held.append(ses.declare_subscriber(published_key(self.spec, k), self._monitor_cb(k)))
-        import zenoh as _z
-        self._start_pub = ses.declare_publisher(self.key("start"), congestion_control=_z.CongestionControl.BLOCK,
-                                                reliability=_z.Reliability.RELIABLE)
-
-    def _on_alive(self, sample):
-        import zenoh
-        name = str(sample.key_expr).rsplit("/", 1)[-1]
-        with self.lock:
-            if sample.kind == zenoh.SampleKind.PUT:
-                self.alive.add(name)
-            elif name in self.alive:
-                self.alive.discard(name)
-                if not self.stopping:
-                    self.lost.append((time.monotonic(), name))
-
-    def _on_state_keep(self, sample):
-        self.last_state = sample.payload.to_bytes()
-
-    def _on_done(self, sample):
-        name = str(sample.key_expr).rsplit("/", 1)[-1]
-        try:
-            rep = json.loads(sample.payload.to_bytes())
-        except ValueError:
-            return
-        with self.lock:
-            self.done[name] = rep
-            self.done[name]["_rx"] = time.monotonic()
-
-    def _on_status(self, sample):
-        from aresim.messages.types import STATUS, MessageError, decode
-        key = str(sample.key_expr)
-        try:
-            m = decode(STATUS, sample.payload.to_bytes(), key)
-        except MessageError:
-            return
-        name = key.split("/")[1]
-        with self.lock:
-            self.status[name] = (time.monotonic(), m)
-            self.pids.setdefault(name, set()).add(m["pid"])
-
-    def _monitor_cb(self, key):
-        """Realtime: note (publish stamp, frame, receipt) of every well-formed message of a channel."""
-        from aresim.messages.types import MessageError, parse, type_for_key
-        buf = self.monitor[key]
-        mt = type_for_key(key)
-
-        def cb(sample):
-            rx = time.time_ns()
-            try:
-                m = parse(mt, sample.payload.to_bytes(), key)
-            except MessageError:
-                self.monitor_rejected[key] = self.monitor_rejected.get(key, 0) + 1
-                return
-            buf.append((m.stamp_ns, m.frame, rx))
-        return cb
-
-    # link faults: a delaying relay (launch/linkem.py) on every Zenoh link of the node
-    def start_links(self, nodes):
-        """Route every link of each link-faulted node through a relay process; rewrites ``nodes``."""
-        import tempfile
-        s = self.spec
-        used = set(range(s.base_port, s.base_port + len(self.children) + 2))
-        for name, f in s.faults.items():
-            if not {"link_delay_ms", "link_jitter_ms"} & f.keys():
-                continue
-            pairs = []
-
-            def relay_for(ep):
-                scheme, _, addr = ep.partition("/")
-                host, _, port = addr.rpartition(":")
-                rp = free_port_base(1, host)
-                while rp in used:
-                    rp = free_port_base(1, host)
-                used.add(rp)
-                pairs.append((f"{host}:{rp}", f"{host}:{port}"))
-                return f"{scheme}/{host}:{rp}"
-            me = nodes[name]
-            me["connect"] = [relay_for(ep) for ep in me["connect"]]   # the node's own connections
-            if me["listen"]:                                          # and every connection to it
-                inbound = relay_for(me["listen"][0])
-                for other, ns in nodes.items():
-                    if other != name:
-                        ns["connect"] = [inbound if ep == me["listen"][0] else ep for ep in ns["connect"]]
-            stats = tempfile.NamedTemporaryFile(prefix=f"linkem-{name}-", suffix=".json", delete=False)
-            stats.close()
-            cmd = [sys.executable, "-m", "aresim.launch.linkem", "--delay-ms", repr(f.get("link_delay_ms", 0.0)),
-                   "--jitter-ms", repr(f.get("link_jitter_ms", 0.0)), "--seed", str(int(f.get("seed", 1))),
-                   "--stats", stats.name]
-            for lis, to in pairs:
-                cmd += ["--listen", lis, "--to", to]
-            proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    env=dict(os.environ, ARESIM_PARENT_PID=str(os.getpid())), start_new_session=True)
-            line = proc.stdout.readline().decode().strip()
-            if line != "ready":
-                err = proc.stderr.read().decode().strip() if proc.poll() is not None else "no ready line"
-                proc.kill()
-                raise LaunchError(f"link fault of node '{name}': the relay did not start: {err}")
-            self.relays.append((name, proc, stats.name))
-            self.say(f"link fault: every Zenoh link of node '{name}' through a relay adding "
-                     f"{f.get('link_delay_ms', 0.0):g} +- {f.get('link_jitter_ms', 0.0):g} ms ({len(pairs)} links)")
-
-    def stop_links(self):
-        out = {}
-        for name, proc, stats in self.relays:
-            proc.terminate()
-            try:
-                proc.wait(5.0)
-                out[name] = json.loads(Path(stats).read_text())
-            except (subprocess.TimeoutExpired, ValueError, OSError):
-                proc.kill()
-            Path(stats).unlink(missing_ok=True)
-        self.relays = []
-        return out
+        keep = any(self.spec.restart_policy(c.spec)[0] == "on-failure" for c in self.children)
+        self.ctl.open(self.spec, mine, keep_state=keep)
 
     # processes
     def spawn(self, node_specs):
@@ -328,64 +84,18 @@ class Launch:
 
     def spawn_one(self, c):
         """Start (or restart) the process of one node."""
-        from aresim.launch.faults import node_env
-        s = self.spec
-        peers = ",".join(["launcher"] + [c.name for c in self.children])
-        n = c.spec
-        env = {"ARESIM_RUN_ID": self.run_id, "ARESIM_NODE": n.name, "ARESIM_CLOCK": s.clock,
-               "ARESIM_PEERS": peers, "ARESIM_ZENOH": json.dumps(self.node_specs[n.name]),
-               "ARESIM_STATUS_HZ": str(s.status_rate_hz), "ARESIM_WIND": s.wind,
-               "ARESIM_SENSOR_NOISE": "1" if s.sensor_noise else "0", "ARESIM_NOISE_SEED": str(s.noise_seed),
-               "ARESIM_LAUNCH_FILE": str(Path(s.path).resolve()), "PYTHONUNBUFFERED": "1"}
-        if s.rt_priority and s.clock == "realtime" and not n.sink:
-            env["ARESIM_RT_PRIORITY"] = str(s.rt_priority)
-        if s.vehicle:
-            env["ARESIM_VEHICLE"] = str(Path(s.vehicle).resolve())
-        if s.controller:
-            env["ARESIM_CONTROLLER"] = s.controller
-        if s.faults:  # the whole plan, --fault options included: the recorder and viewer show it
-            env["ARESIM_FAULT_PLAN"] = json.dumps(s.faults)
-        if n.remap:
-            env["ARESIM_REMAP"] = json.dumps(n.remap)
-        topics = remapped_topic_types(s)
-        if topics:  # every process of the run: which message a remapped topic carries
-            env["ARESIM_TOPICS"] = json.dumps(topics)
-        env.update(n.env)
-        faults = node_env(s.faults, n)
-        if faults:
-            env["ARESIM_FAULTS"] = faults
-        args = list(n.args)
-        if n.rate_hz is not None:
-            args += ["--rate-hz", repr(n.rate_hz)]
-        if n.phase_ms is not None:
-            args += ["--phase-ms", repr(n.phase_ms)]
-        py = n.python or sys.executable
-        if not n.remote:  # our child: it dies with us (PR_SET_PDEATHSIG, armed in the node)
-            env["ARESIM_PARENT_PID"] = str(os.getpid())
-        if n.prefix:  # a network namespace or another host: the context travels on the command line
-            cmd = list(n.prefix) + ["env"] + [f"{k}={v}" for k, v in env.items()] + [py, "-m", n.module] + args
-            penv = dict(os.environ)
-        else:
-            cmd = [py, "-m", n.module] + args
-            penv = dict(os.environ)
-            penv.update(env)
-        try:
-            c.proc = subprocess.Popen(cmd, env=penv, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
-                                      stderr=subprocess.STDOUT, start_new_session=True)
-        except OSError as e:
-            raise LaunchError(f"cannot start node '{n.name}' ({shlex.join(cmd[:3])}): {e.strerror}") from None
-        c.pid = c.proc.pid
-        c.reader = threading.Thread(target=_forward, args=(c, c.proc.stdout, self.out), daemon=True)
-        c.reader.start()
+        cmd, env = node_command(self.spec, self.run_id, [x.name for x in self.children], c.spec,
+                                self.node_specs[c.name])
+        start_child(c, cmd, env, self.out)
 
     def check_health(self, now, started):
         """Raise NodeFailure naming the first node that died, left or stopped answering."""
         for c in self.children:
             if c.proc.poll() is not None:
                 raise NodeFailure(f"node '{c.name}' (pid {c.pid}) {c.exit_text()}", c.name)
-        with self.lock:
-            lost = [(t, n) for t, n in self.lost if n not in self.by_name or self._counts(self.by_name[n], t)]
-            status = dict(self.status)
+        with self.ctl.lock:
+            lost = [(t, n) for t, n in self.ctl.lost if n not in self.by_name or self._counts(self.by_name[n], t)]
+            status = dict(self.ctl.status)
         if lost:
             c = self.by_name.get(lost[0][1])
             if c is not None and c.local:  # it is probably exiting: name the exit, not the symptom
@@ -436,9 +146,7 @@ class Launch:
         flight_s = time.perf_counter() - self.t_start
         self.say(f"restarting node '{c.name}' (restart {c.restarts} of {most}) at {flight_s:.2f} s of flight "
                  f"after: {failure}")
-        with self.lock:
-            self.alive.discard(c.name)
-            self.status.pop(c.name, None)
+        self.ctl.forget(c.name)
         c.ready_line.clear()
         c.restarting_since = now
         c.restart_entry = {"node": c.name, "reason": str(failure), "old_pid": old, "at_flight_s": flight_s,
@@ -452,17 +160,17 @@ class Launch:
         for c in self.children:
             if c.restarting_since is None:
                 continue
-            with self.lock:
-                up = c.name in self.alive and (c.spec.ready != "stdout" or c.ready_line.is_set())
+            with self.ctl.lock:
+                up = c.name in self.ctl.alive and (c.spec.ready != "stdout" or c.ready_line.is_set())
             if up:
                 start = dict(self.start_msg)
-                if self.last_state is not None:
+                if self.ctl.last_state is not None:
                     from aresim.messages.types import MessageError, VEHICLE_STATE, decode
                     try:
-                        start["resume"] = {VEHICLE_STATE.key: decode(VEHICLE_STATE, self.last_state)}
+                        start["resume"] = {VEHICLE_STATE.key: decode(VEHICLE_STATE, self.ctl.last_state)}
                     except MessageError:
                         pass  # resumes from the file's initial state
-                self._start_pub.put(json.dumps(start).encode())
+                self.ctl.say_start(start)
                 down = now - c.restarting_since
                 c.restarting_since, c.back_at = None, now
                 c.restart_entry.update({"new_pid": c.pid, "down_s": round(down, 3),
@@ -489,8 +197,8 @@ class Launch:
         while True:
             now = time.monotonic()
             self.check_health(now, None)
-            with self.lock:
-                missing = sorted(want_tok - self.alive)
+            with self.ctl.lock:
+                missing = sorted(want_tok - self.ctl.alive)
             missing += [c.name for c in want_out if not c.ready_line.is_set()]
             if not missing:
                 return now - t0
@@ -508,7 +216,7 @@ class Launch:
         self.plan = signal_plan(s.faults)
         t0_ns = time.time_ns() + (round(s.realtime_lead_s * 1e9) if s.clock == "realtime" else 0)
         self.start_msg = {"t0_ns": t0_ns, "duration_s": s.duration_s, "clock": s.clock}
-        self._start_pub.put(json.dumps(self.start_msg).encode())
+        self.ctl.say_start(self.start_msg)
         started = time.monotonic()
         self.t_start = time.perf_counter() + (t0_ns - time.time_ns()) * 1e-9  # realtime: the clock's t0
         last_progress, progress = started, -1
@@ -522,17 +230,17 @@ class Launch:
                     raise
                 continue
             self.poll_restarts(now)
-            with self.lock:
-                done = all(c.name in self.done for c in flight)
-                prog = sum(m["cycles"] for _t, m in self.status.values())
+            with self.ctl.lock:
+                done = all(c.name in self.ctl.done for c in flight)
+                prog = sum(m["cycles"] for _t, m in self.ctl.status.values())
             if done:
                 self.t_end = time.perf_counter()
                 return
             if prog != progress:
                 progress, last_progress = prog, now
             elif s.clock == "lockstep" and now - last_progress > s.stall_timeout_s:
-                with self.lock:
-                    frames = {n: m["frame"] for n, (_t, m) in self.status.items()}
+                with self.ctl.lock:
+                    frames = {n: m["frame"] for n, (_t, m) in self.ctl.status.items()}
                 raise NodeFailure(f"lockstep stalled: no progress for {s.stall_timeout_s:g} s; frames {frames}")
             time.sleep(0.01)
 
@@ -547,7 +255,7 @@ class Launch:
                 signal.signal(sig, h)
 
     def _stop(self, failed):
-        self.stopping = True
+        self.ctl.stopping = True
         s = self.spec
         flight = [c for c in self.children if not c.spec.sink]
         sinks = [c for c in self.children if c.spec.sink]
@@ -555,10 +263,7 @@ class Launch:
         for c in first:
             c.signal(signal.SIGCONT)
             c.signal(signal.SIGTERM)
-        try:
-            self.session.put(self.key("stop"), b"{}")
-        except Exception:  # noqa: BLE001
-            pass
+        self.ctl.say_stop()
         self._reap(first, s.stop_timeout_s)
         if not failed and sinks:
             time.sleep(0.3)  # let the last messages reach the recorder before it stops subscribing
@@ -591,7 +296,7 @@ class Launch:
             hb = self._heartbeat(c)
             if hb <= 0 or not c.alive():
                 continue
-            last = self.status.get(c.name, (since, None))[0]
+            last = self.ctl.status.get(c.name, (since, None))[0]
             if now - last > hb and now - since > hb:
                 return c, now - last
         return None
@@ -612,13 +317,6 @@ class Launch:
                 except subprocess.TimeoutExpired:
                     pass
 
-    def close(self):
-        """Close the session, bounded in time (a hung close must not hang the launch)."""
-        if self.session is None:
-            return
-        from aresim.nodes.common import close_quietly, run_bounded
-        run_bounded(lambda: close_quietly(self.session), 2.0)
-
     # the whole thing
     def run(self):
         """Returns (exit status, summary dict)."""
@@ -626,14 +324,14 @@ class Launch:
         self.qos_held_us = None
         mine, nodes = self.endpoints()
         self.open_session(mine)
-        self.announce(mine, nodes)
+        announce(self.spec, mine, nodes)
         failed = None
         code = 0
         try:
             self.say(f"{len(self.children)} nodes ({', '.join(c.name for c in self.children)}), clock "
                      f"{self.spec.clock}, Zenoh {'router ' + ','.join(mine['listen']) if self.spec.router else 'peer mesh on ' + self.spec.host}")
             self.hold_cpu_latency()
-            self.start_links(nodes)
+            self.relays = start_relays(self.spec, len(self.children), nodes, self.say)
             self.spawn(nodes)
             t_ready = self.wait_ready()
             summary["startup_s"] = round(t_ready, 3)
@@ -659,49 +357,16 @@ class Launch:
         left = [c.name for c in self.children if c.alive()]
         self.release_cpu_latency()
         summary["cpu_latency_held_us"] = self.qos_held_us
-        links = self.stop_links()
-        summary.update(self.summarize(failed))
+        links = stop_relays(self.relays)
+        wall = self.t_end - self.t_start if hasattr(self, "t_end") else None
+        summary.update(summarize(self.spec, self.ctl, failed, wall, self.restart_log, self.injected, self.say))
         if links:
             summary["link_faults"] = links
         summary["left_running"] = left
-        self.close()
+        self.ctl.close()
         if self.summary_path:
             Path(self.summary_path).write_text(json.dumps(summary, indent=1, default=str))
         return code, summary
-
-    # summary
-    def summarize(self, failed):
-        out = {"failed": failed, "pids": {n: sorted(p) for n, p in self.pids.items()}, "nodes": {},
-               "restarts": self.restart_log, "faults_injected": self.injected,
-               "faults": self.spec.faults}
-        for name, rep in self.done.items():
-            out["nodes"][name] = {k: v for k, v in rep.items() if not k.startswith("_")}
-        dyn = next((r for r in self.done.values() if "n_frames" in r), None)
-        if not failed and dyn is not None:
-            wall = self.t_end - self.t_start
-            sim = dyn["n_frames"] * dyn["dt_s"]
-            out.update({"frames": dyn["n_frames"], "sim_s": sim, "wall_s": wall, "real_time_factor": sim / wall})
-            self.say(f"flew {dyn['n_frames']} frames ({sim:.2f} s) in {wall:.2f} s wall: "
-                     f"{sim / wall:.2f}x real time ({self.spec.clock})")
-        for name, rep in sorted(out["nodes"].items()):
-            lat = "; ".join(f"{k.split('/', 1)[1]} latency p50 {v['p50']:.0f} us p99 {v['p99']:.0f} us"
-                            for k, v in rep.get("hop_latency_us", {}).items() if v.get("n"))
-            extra = ""
-            if "wake_late_us" in rep and rep["wake_late_us"].get("n"):
-                extra = f", wake late p50 {rep['wake_late_us']['p50']:.0f} us p99 {rep['wake_late_us']['p99']:.0f} us"
-            self.say(f"  {name:<10} pid {rep['pid']:>7} cycles {rep['cycles']:>6} overruns {rep['overruns']} "
-                     f"rejected {sum(rep['rejected'].values())} stale {rep.get('stale_inputs', 0)} cpu {rep.get('cpu_s', 0):.2f} s{extra}"
-                     f"{'; ' + lat if lat else ''}")
-        if self.monitor and not failed:
-            out["channels"] = channel_stats(self.monitor, self.done, self.monitor_rejected)
-            for k, st in out["channels"].items():
-                if st.get("n", 0) > 1:
-                    self.say(f"  {k:<22} {st['n']:>6} msgs {st['rate_hz']:.3f} Hz (nominal {st['nominal_hz']:g}, "
-                             f"{st['rate_error_pct']:+.3f} %), period jitter std {st['jitter_std_us']:.0f} us "
-                             f"p99 {st['jitter_p99_us']:.0f} us max {st['jitter_max_us']:.0f} us, "
-                             f"missing frames {st['missing_frames']}")
-        out["distinct_pids"] = len({p for ps in self.pids.values() for p in ps})
-        return out
 
 
 def run_launch(spec, out=sys.stderr, summary_path=None):

@@ -445,7 +445,7 @@ def _timing_launch_class():
 
         def open_session(self, mine):
             super().open_session(mine)
-            self._held.append(self.session.declare_subscriber("ares/**", self._on_data))
+            self.ctl.held.append(self.ctl.session.declare_subscriber("ares/**", self._on_data))
 
         def _on_data(self, sample):
             rx = time.time_ns()
