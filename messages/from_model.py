@@ -142,6 +142,18 @@ def control_command(hdr, out, imu_frame=None):
     return m
 
 
+def control_command_rows(cmd):
+    """(doubles, integers) of the control/command bodies of frames 0..n-1 (``cmd``: the flight's
+    controller outputs, one row per frame), as ``RowEncoder`` takes them: the fields of
+    ``control_command`` in order, each command computed from its own frame's IMU sample."""
+    doubles = np.column_stack([cmd[:, lo.CMD_DELTA_Y_RAD], cmd[:, lo.CMD_DELTA_Z_RAD], cmd[:, lo.CMD_T_RCS_FTLBF],
+                               cmd[:, lo.CMD_Q_ERR]])
+    held = cmd[:, lo.CMD_HELD]
+    if not np.all(np.isin(held, (0.0, 1.0))):
+        raise ValueError("control/command: 'held' of a controller output must be 0 or 1")
+    return doubles, np.column_stack([held.astype(np.int64), np.arange(len(cmd), dtype=np.int64)])
+
+
 def command_vector(m):
     """(delta_y, delta_z, T_rcs) of a control/command message: the plant's actuator input."""
     u = np.empty(lo.N_INPUT)

@@ -195,10 +195,11 @@ def _canonical_body(mt, body=None):
     desc = mt.cls.DESCRIPTOR
     by_name = {f.name: f for f in desc.fields}
     head = [(by_name[n].number, by_name[n].type) for n in HEADER_NAMES]
-    if head != [(1, 1), (2, 3), (3, 3), (4, 3)] or not all(f.kind.startswith("f64") for f in mt.body):
+    body = mt.body if body is None else body
+    if head != [(1, 1), (2, 3), (3, 3), (4, 3)] or not all(f.kind.startswith("f64") for f in body):
         return None
     tag_fmt, val_fmt, expect = "<", "<", []
-    for f in mt.body if body is None else body:
+    for f in body:
         num = by_name[f.name].number
         tag = varint((num << 3) | 2) + varint(8 * f.count) if f.count else varint((num << 3) | 1)
         n = max(f.count, 1)
@@ -324,23 +325,29 @@ def encode(mt, msg, topic=None):
 
 
 class RowEncoder:
-    """Payloads of many messages of one type whose body is all doubles (vehicle state, IMU), from a
-    matrix of bodies: one row per message, the body's doubles in field order. The contract's checks
-    hold (every number finite, checked for the whole matrix at once, the first offending field named;
-    the lengths are the matrix's shape) and the bytes are protobuf's, the body packed at once by
-    numpy; ``payload`` adds each header as the message goes out (its stamp is that instant).
-    ``empty``: names of fitted-equipment fields left empty, whose columns the matrix does not hold."""
+    """Payloads of many messages of one type whose body is doubles (vehicle state, IMU), or doubles
+    and then integers (control command), from a matrix of bodies: one row per message, the body's
+    doubles in field order, and ``ints`` (one row per message) the integer fields that follow them.
+    The contract's checks hold (every number finite, checked for the whole matrix at once, the first
+    offending field named; the lengths are the matrix's shape) and the bytes are protobuf's, the
+    doubles packed at once by numpy; ``payload`` adds each header as the message goes out (its stamp
+    is that instant). ``empty``: names of fitted-equipment fields left empty, whose columns the
+    matrix does not hold."""
 
-    def __init__(self, mt, body, topic=None, empty=()):
+    def __init__(self, mt, body, topic=None, empty=(), ints=None):
         import numpy as np
         fields = [f for f in mt.body if f.name not in empty]
         for name in empty:
             if not any(f.name == name and f.fitted for f in mt.body):
                 raise MessageError(f"{topic or mt.key}: field '{name}' cannot be empty (no (aresim.fitted) equipment)")
+        int_fields = []
+        while fields and fields[-1].kind == "i64":
+            int_fields.insert(0, fields.pop())
         raw = _canonical_body(mt, fields)
         if raw is None:
-            raise TypeError(f"{mt.name}: the body is not all doubles")
+            raise TypeError(f"{mt.name}: the body is not doubles followed by integers")
         self.where = topic or mt.key
+        self._tails = self._int_tails(mt, int_fields, ints, len(body))
         body = np.asarray(body, dtype=np.float64)
         counts = [max(f.count, 1) for f in fields]
         if body.ndim != 2 or body.shape[1] != sum(counts):
@@ -373,7 +380,24 @@ class RowEncoder:
         if stamp_ns != self._stamp:  # in process one stamp serves every message
             self._stamp, self._stamp_b = stamp_ns, varint(stamp_ns & m)
         return b"".join((_T_S.pack(0x09, t_s), b"\x10", varint(frame & m), b"\x18", varint(seq & m), b"\x20",
-                         self._stamp_b, self._blob[row * self._size:(row + 1) * self._size]))
+                         self._stamp_b, self._blob[row * self._size:(row + 1) * self._size],
+                         self._tails[row] if self._tails else b""))
+
+    def _int_tails(self, mt, int_fields, ints, n_rows):
+        """The bytes of each row's integer fields (tag and varint), or None for a body of doubles."""
+        import numpy as np
+        if not int_fields:
+            if ints is not None:
+                raise MessageError(f"{self.where}: {mt.name} has no integer fields after its doubles")
+            return None
+        ints = np.asarray(ints)
+        if ints.dtype.kind not in "iu" or ints.shape != (n_rows, len(int_fields)):
+            raise MessageError(f"{self.where}: 'ints' must be integers of shape ({n_rows}, {len(int_fields)}) for "
+                               f"{', '.join(f.name for f in int_fields)}, got {ints.dtype} {ints.shape}")
+        by_name = {f.name: f for f in mt.cls.DESCRIPTOR.fields}
+        tags = [varint(by_name[f.name].number << 3) for f in int_fields]  # wire type 0, varint
+        m = 0xFFFF_FFFF_FFFF_FFFF
+        return [b"".join(t + varint(v & m) for t, v in zip(tags, row)) for row in ints.tolist()]
 
 
 _T_S = struct.Struct("<Bd")

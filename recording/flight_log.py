@@ -20,14 +20,16 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
     nothing is published, and a stamp per message would hold only the encoder's pace, in low bytes
     that are noise to the compressor (docs/recording.md, how large a recording is).
 
-    The vehicle states, conditions and IMU samples are encoded a flight at a time (``RowEncoder``, the
-    same bytes and checks as ``encode``), each message's header as it goes out."""
+    The vehicle states, conditions, IMU samples and control commands are encoded a flight at a time
+    (``RowEncoder``, the same bytes and checks as ``encode``), each message's header as it goes out."""
     seq = {mt.key: 0 for mt in (VEHICLE_STATE, VEHICLE_CONDITION, IMU, GUIDANCE_COMMAND, CONTROL_COMMAND)}
     every = from_model.condition_every(veh.dt_frame_s)
     states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(flight.x))
     conditions = RowEncoder(VEHICLE_CONDITION, from_model.vehicle_condition_rows(flight.y[::every]))
     aft = veh.aft_gyros_fitted
     imus = RowEncoder(IMU, from_model.imu_rows(flight.imu, aft), empty=() if aft else (from_model.AFT_GYROS,))
+    cmd_doubles, cmd_ints = from_model.control_command_rows(flight.cmd[:flight.n_frames])
+    commands = RowEncoder(CONTROL_COMMAND, cmd_doubles, ints=cmd_ints)
     t_all = flight.t_s.tolist()
     x = flight.x
     stamp = wall_ns()
@@ -53,7 +55,7 @@ def flight_messages(veh, flight, wall_ns=time.time_ns):
         yield row(imus, IMU, k, k)
         if k % veh.guidance_every == 0:
             yield emit(GUIDANCE_COMMAND, from_model.guidance_command, k, flight.q_cmd[k], flight.phase[k])
-        yield emit(CONTROL_COMMAND, from_model.control_command, k, flight.cmd[k])
+        yield row(commands, CONTROL_COMMAND, k, k)
 
 
 def run_metadata(veh, config):

@@ -235,6 +235,8 @@ def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
     states = RowEncoder(VEHICLE_STATE, from_model.vehicle_state_rows(f.x))
     conditions = RowEncoder(VEHICLE_CONDITION, from_model.vehicle_condition_rows(f.y))
     imus = RowEncoder(IMU, from_model.imu_rows(f.imu))
+    cmd_doubles, cmd_ints = from_model.control_command_rows(f.cmd[:f.n_frames])
+    commands = RowEncoder(CONTROL_COMMAND, cmd_doubles, ints=cmd_ints)
     for k in range(f.n_frames):
         hdr = from_model.header(f.t_s[k], k, 2 * k, 1_765_000_000_000_000_000 + k)
         assert states.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
@@ -242,6 +244,22 @@ def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
         assert conditions.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
             VEHICLE_CONDITION, from_model.vehicle_condition(hdr, f.y[k]))
         assert imus.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(IMU, from_model.imu(hdr, f.imu[k]))
+        assert commands.payload(k, hdr["t_s"], k, 2 * k, hdr["stamp_ns"]) == encode(
+            CONTROL_COMMAND, from_model.control_command(hdr, f.cmd[k]))
+    # a negative integer is protobuf's ten-byte varint, as encode writes it
+    doubles, ints = from_model.control_command_rows(f.cmd[:2])
+    ints[:, 1] = -1
+    hdr = from_model.header(0.0, 0, 0, 7)
+    assert RowEncoder(CONTROL_COMMAND, doubles, ints=ints).payload(0, 0.0, 0, 0, 7) == encode(
+        CONTROL_COMMAND, from_model.control_command(hdr, f.cmd[0], imu_frame=-1))
+    with pytest.raises(MessageError, match=r"'ints' must be integers of shape \(2, 2\) for held, imu_frame"):
+        RowEncoder(CONTROL_COMMAND, doubles, ints=ints[:, :1])
+    with pytest.raises(MessageError, match="has no integer fields"):
+        RowEncoder(IMU, from_model.imu_rows(f.imu), ints=ints)
+    bad = f.cmd[:2].copy()
+    bad[0, lo.CMD_HELD] = 0.5
+    with pytest.raises(ValueError, match="'held' of a controller output must be 0 or 1"):
+        from_model.control_command_rows(bad)
     rec_y = f.y.copy()
     rec_y[5, lo.Y_QBAR_PSF] = math.nan
     rows = from_model.vehicle_condition_rows(rec_y)
