@@ -165,6 +165,12 @@ class Flight:
         self.n_frames = n
 
 
+def frames_of(veh, duration_s=None):
+    """Frame count of a run of duration_s (the vehicle file's duration when None)."""
+    duration = veh.duration_s if duration_s is None else float(duration_s)
+    return int(round(duration / veh.dt_frame_s))
+
+
 def simulate(veh, duration_s=None, d=None, progress=None, chunk_s=8.0, impair=None):
     """Fly the vehicle in process; returns a ``Flight``. Deterministic: same inputs, same bits.
 
@@ -175,7 +181,7 @@ def simulate(veh, duration_s=None, d=None, progress=None, chunk_s=8.0, impair=No
     from .models.plant import nominal_dispersion
 
     duration = veh.duration_s if duration_s is None else float(duration_s)
-    n = int(round(duration / veh.dt_frame_s))
+    n = frames_of(veh, duration)
     d = nominal_dispersion() if d is None else np.asarray(d, dtype=float)
     imp = impairments() if impair is None else impair
     f = Flight(n)

@@ -814,12 +814,6 @@ def load_vehicle(ctx, vehicle=None, wind=None):
     return veh, d
 
 
-def frames_of(veh, duration_s):
-    """Frame count of a run of duration_s (the vehicle file's duration when None), as simulate()."""
-    duration = veh.duration_s if duration_s is None else float(duration_s)
-    return int(round(duration / veh.dt_frame_s))
-
-
 def check_rate(name, rate_hz, nominal_hz):
     if rate_hz is not None and not math.isclose(float(rate_hz), nominal_hz, rel_tol=1e-9):
         raise SystemExit(f"[{name}] rate_hz {rate_hz} does not match the vehicle data file's {nominal_hz:g} Hz")

@@ -16,12 +16,13 @@ import time
 import numpy as np
 
 from aresim.argtypes import Parser, non_negative, positive, positive_int
+from aresim.flight import frames_of
 from aresim.fsw.controller import controller_step, initial_state
 from aresim.messages import from_model
 from aresim.models import layout as lo
 from aresim.messages.types import CONTROL_COMMAND, GUIDANCE_COMMAND, IMU
 
-from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
+from .common import LaunchContext, check_rate, direct, load_vehicle, run_node
 
 _NAN4 = [math.nan] * 4
 

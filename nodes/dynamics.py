@@ -15,12 +15,12 @@ Run by the launcher as ``python -m aresim.nodes.dynamics [--vehicle F] [--wind W
 import numpy as np
 
 from aresim.argtypes import Parser, non_negative, positive
-from aresim.flight import dynamics_frame
+from aresim.flight import dynamics_frame, frames_of
 from aresim.models.plant import outputs
 from aresim.messages import from_model
 from aresim.messages.types import CONTROL_COMMAND, VEHICLE_CONDITION, VEHICLE_STATE
 
-from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
+from .common import LaunchContext, check_rate, direct, load_vehicle, run_node
 
 
 # the node's graph (launch/graph.py checks a launch file against it before any process starts)

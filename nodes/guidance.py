@@ -11,11 +11,12 @@ Run by the launcher as ``python -m aresim.nodes.guidance [--vehicle F] [--rate-h
 """
 
 from aresim.argtypes import Parser, non_negative, positive
+from aresim.flight import frames_of
 from aresim.fsw.guidance import guidance_step
 from aresim.messages import from_model
 from aresim.messages.types import GUIDANCE_COMMAND, STATUS
 
-from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
+from .common import LaunchContext, check_rate, direct, load_vehicle, run_node
 
 
 # the node's graph (launch/graph.py checks a launch file against it before any process starts)

@@ -9,12 +9,13 @@ Run by the launcher as ``python -m aresim.nodes.sensors [--vehicle F] [--rate-hz
 
 
 from aresim.argtypes import Parser, non_negative, positive
+from aresim.flight import frames_of
 from aresim.fsw.sensors import sensor_sample
 from aresim.messages import from_model
 from aresim.messages.from_model import state_vector
 from aresim.messages.types import IMU, VEHICLE_STATE
 
-from .common import LaunchContext, check_rate, direct, frames_of, load_vehicle, run_node
+from .common import LaunchContext, check_rate, direct, load_vehicle, run_node
 
 
 # the node's graph (launch/graph.py checks a launch file against it before any process starts)
