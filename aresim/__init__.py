@@ -1,6 +1,7 @@
 """aresim: Ares-I flexible launch vehicle ascent simulation (Du, Wie & Whorton, AIAA 2008-6620)."""
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 __version__ = "0.1.0"
@@ -29,6 +30,31 @@ def _numba_cache_dir():
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "aresim" / "numba"
     return str(base / h.hexdigest()[:16])
 
+
+class _NoScipyForNumbasBlasProbe:
+    """Refuse ``scipy.linalg`` to numba's BLAS probe, and to nobody else.
+
+    When numba sets up its CPU target (the first call of any compiled function) it imports
+    scipy.linalg only to learn whether np.dot may call BLAS (``numba.np.arraymath._check_blas``);
+    that import is about 0.2 s of every command that flies. aresim's compiled code asks no such
+    answer of it (the small products are written out, models/eom.py); code that calls BLAS still
+    imports it itself when it is compiled or run, and scipy.linalg stays importable for everyone.
+    No library offers this switch, hence the import hook."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "scipy.linalg":
+            return None
+        f = sys._getframe(1)
+        for _ in range(12):  # the import machinery's frames, then ensure_blas, then the probe
+            if f is None:
+                break
+            if f.f_code.co_name == "_check_blas" and f.f_globals.get("__name__") == "numba.np.arraymath":
+                raise ModuleNotFoundError("scipy.linalg is not offered to numba's BLAS probe (aresim/__init__.py)")
+            f = f.f_back
+        return None
+
+
+sys.meta_path.insert(0, _NoScipyForNumbasBlasProbe())
 
 if "NUMBA_CACHE_DIR" not in os.environ:
     try:
