@@ -12,6 +12,17 @@ class Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
+    def parse_known_args(self, args=None, namespace=None):
+        """As argparse's, and an empty value (``--out ""``) is an error naming the option: no option
+        takes one, and a truthiness test would otherwise read it as "not given" and use a default."""
+        ns, rest = super().parse_known_args(args, namespace)
+        for a in self._actions:
+            v = getattr(ns, a.dest, None)
+            given = v if isinstance(v, list) else [v]
+            if a.default != v and any(isinstance(x, str) and not x.strip() for x in given):
+                self.error(f"argument {'/'.join(a.option_strings) or a.dest}: empty value")
+        return ns, rest
+
 
 def _number(text):
     try:
@@ -96,3 +107,34 @@ def time_list(text):
     if any(b <= a for a, b in zip(out, out[1:])):
         raise argparse.ArgumentTypeError(f"times must increase, got {text!r}")
     return out
+
+
+def is_loopback_endpoint(ep):
+    """Whether a Zenoh endpoint (``tcp/127.0.0.1:7447``, ``udp/[::1]:7447``, ``tcp/localhost:0``)
+    names this machine's loopback interface."""
+    import ipaddress
+    host = ep.split("/", 1)[-1].split("#", 1)[0].rsplit(":", 1)[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_endpoint(ep):
+    """A standalone tool's Zenoh endpoint: on loopback, with a port of 0-65535 (ValueError naming it)."""
+    if not is_loopback_endpoint(ep):
+        raise ValueError(f"endpoint {ep!r} is not on loopback (standalone tools talk to this machine only)")
+    port = ep.split("#", 1)[0].rsplit(":", 1)[-1]
+    if not port.isdigit() or int(port) > 65535:
+        raise ValueError(f"endpoint {ep!r}: the port must be a number from 0 to 65535, got {port!r}")
+    return ep
+
+
+def endpoint(text):
+    """``check_endpoint`` as an option type: the error before anything starts."""
+    try:
+        return check_endpoint(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None

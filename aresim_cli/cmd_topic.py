@@ -9,7 +9,7 @@ import sys
 import threading
 import time
 
-from aresim.argtypes import positive, positive_int, window
+from aresim.argtypes import endpoint, positive, positive_int, window
 from aresim.cli.main import UserError
 
 
@@ -32,7 +32,7 @@ def register(sub):
     hz.add_argument("--wait", type=positive, default=10.0, metavar="S",
                     help="give up when no message has come in S seconds (default 10)")
     for v in (lst, echo, hz):
-        v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+        v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", type=endpoint,
                        help="Zenoh endpoint of a node (default: the running node sets and tools on this machine)")
     p.set_defaults(func=run)
 

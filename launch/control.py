@@ -38,7 +38,7 @@ def announce(spec, mine, nodes):
     """Put the run's loopback endpoints in the tools' registry (aresim.nodes.discovery), so that
     ``aresim record``, ``topic``, ``view`` and ``replay`` started with no endpoint find it."""
     from aresim.nodes import discovery
-    from aresim.nodes.common import is_loopback_endpoint
+    from aresim.argtypes import is_loopback_endpoint
     if spec.security:  # a secured run: the tools need its credentials, named explicitly
         return
     eps = [ep for s in [mine, *nodes.values()] for ep in s.get("listen", [])]

@@ -61,12 +61,11 @@ def _json(v):
 
 def recording_counts(path):
     """Messages per topic of a finished MCAP file (from its summary), or None."""
-    from mcap.reader import make_reader
-
-    from aresim.recording.reader import summary_of
+    from aresim.recording.reader import reader_of, summary_of
     try:
         with open(path, "rb") as f:
-            s = summary_of(make_reader(f))
+            r = reader_of(f)
+            s = None if r is None else summary_of(r)
     except OSError:
         return None
     if s is None or s.statistics is None:

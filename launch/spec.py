@@ -185,7 +185,7 @@ def load_spec(path=None):
             raise LaunchError(f"{w}: 'router' needs 'listen' (the launcher's router) and 'connect' (the nodes')")
     elif s.zenoh_mode == "client":
         raise LaunchError(f"{w}: mode 'client' needs a [zenoh.router]")
-    from aresim.nodes.common import is_loopback_endpoint
+    from aresim.argtypes import is_loopback_endpoint
     allow = _get(zt, "allow_network", bool, w, False)
     eps = [f"tcp/{s.host}:0"] + (s.router["listen"] + s.router["connect"] if s.router else [])
     off = [ep for ep in eps if not is_loopback_endpoint(ep)]

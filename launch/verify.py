@@ -49,14 +49,12 @@ def read_recording(path):
     """(the ``aresim.run`` metadata, {topic: [message dict, ...]} in recorded order) of a complete
     recording, through one reader. A recording is compared whole or not at all: a file without a
     summary (torn, damaged or not MCAP) is a ValueError."""
-    from mcap.reader import make_reader
-
-    from aresim.recording.reader import summary_of
+    from aresim.recording.reader import reader_of, summary_of
     by = {mt.key: mt for mt in TOPICS}
     out = {t: [] for t in by}
     with open(path, "rb") as f:
-        reader = make_reader(f)
-        if summary_of(reader) is None:
+        reader = reader_of(f)
+        if reader is None or summary_of(reader) is None:
             raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
         run = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == "aresim.run"), {})
         for _schema, channel, message in reader.iter_messages(topics=list(by)):

@@ -30,6 +30,7 @@ import time
 
 import numpy as np
 
+from aresim.argtypes import check_endpoint
 from aresim.messages import from_model
 from aresim.messages.types import STATUS, MessageError, decode, encode
 
@@ -147,19 +148,6 @@ def check_key_expr(pattern, what="topic"):
         raise ValueError(f"{what}: {pattern!r} is not a valid Zenoh key expression ({reason})") from None
 
 
-def is_loopback_endpoint(ep):
-    """Whether a Zenoh endpoint (``tcp/127.0.0.1:7447``, ``udp/[::1]:7447``, ``tcp/localhost:0``)
-    names this machine's loopback interface."""
-    import ipaddress
-    host = ep.split("/", 1)[-1].split("#", 1)[0].rsplit(":", 1)[0].strip("[]")
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
 def zenoh_open(spec):
     import zenoh
     return zenoh.open(zenoh.Config.from_json5(json.dumps(session_config_dict(spec))))
@@ -220,8 +208,7 @@ def open_session(connect=(), listen=(), name=None):
     if not ctx.launched:  # gossip on: a tool attached to one peer learns of the others
         from aresim.nodes import discovery
         for ep in list(connect) + list(listen):
-            if not is_loopback_endpoint(ep):
-                raise ValueError(f"endpoint {ep!r} is not on loopback (standalone tools talk to this machine only)")
+            check_endpoint(ep)
         if not connect and not listen:
             connect, listen = discovery.known_endpoints(), [discovery.free_loopback_endpoint()]
         session = zenoh_open({"mode": "peer", "connect": list(connect), "gossip": True,

@@ -27,7 +27,7 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.argtypes import Parser, positive, positive_int
+from aresim.argtypes import Parser, endpoint, positive, positive_int
 from aresim.nodes.common import (LaunchContext, check_key_expr, close_quietly, open_session, run_bounded,
                                  stop_on_signals, undeclare_all)
 from aresim.provenance import command_line, file_ref
@@ -47,9 +47,9 @@ IDLE_S = 0.001   # the writer's poll of an empty queue: the receive times are th
 # --- Zenoh session (loopback peer, no multicast scouting) --------------------------------------------
 
 def add_zenoh_args(p):
-    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT",
+    p.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", type=endpoint,
                    help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
-    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT",
+    p.add_argument("--listen", action="append", default=[], metavar="ENDPOINT", type=endpoint,
                    help="Zenoh endpoint to listen on (repeatable; default tcp/127.0.0.1:0)")
 
 

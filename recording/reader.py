@@ -76,9 +76,19 @@ def summary_of(reader):
         return None
 
 
+def reader_of(f):
+    """An MCAP reader of the binary file ``f``, or None where even its header does not parse (a
+    file shorter than the magic and header record, say)."""
+    try:
+        return make_reader(f)
+    except Exception:  # noqa: BLE001  McapError, struct.error, ...: not a file to read
+        return None
+
+
 def has_summary(path):
     with open(path, "rb") as f:
-        return summary_of(make_reader(f)) is not None
+        r = reader_of(f)
+        return r is not None and summary_of(r) is not None
 
 
 def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file", report=None):

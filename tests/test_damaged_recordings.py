@@ -114,7 +114,7 @@ def test_a_hole_and_a_cut_are_skipped_and_counted(tmp_path, clean):
 
 def test_nothing_readable_is_an_error_not_an_empty_success(tmp_path, clean):
     _path, data, _msgs, chunks = clean
-    for name, blob in (("head.mcap", data[:100]), ("magic.mcap", data[:8])):
+    for name, blob in (("head.mcap", data[:100]), ("magic.mcap", data[:8]), ("short.mcap", data[:7])):
         f = tmp_path / name
         f.write_bytes(blob)
         with pytest.raises(NoMessages):
@@ -122,7 +122,8 @@ def test_nothing_readable_is_an_error_not_an_empty_success(tmp_path, clean):
         assert not (tmp_path / "r.mcap").exists() and not (tmp_path / "r.mcap.part").exists()
         for args in (("info", str(f)), ("recover", str(f), "--out", str(tmp_path / "r.mcap")),
                      ("view", str(f), "--rrd", str(tmp_path / "v.rrd")),
-                     ("plot", str(f), "--out", str(tmp_path / "figs"))):
+                     ("plot", str(f), "--out", str(tmp_path / "figs")),
+                     ("replay", str(f), "--max", "--no-publish", "--rerun", "save:" + str(tmp_path / "p.rrd"))):
             code, _out, err = run_cli(*args)
             assert code == 2 and "no readable message" in err and len(err.strip().splitlines()) == 1, (args, err)
         assert not (tmp_path / "v.rrd").exists() and not (tmp_path / "figs").exists()
@@ -280,3 +281,32 @@ def test_losses_are_counted_from_message_indexes_where_a_file_has_them(tmp_path,
     got = messages_in(cut, rep)
     assert rep.bad_chunks == 1 and rep.lost_from == "indexes" and rep.lost > 0
     assert rep.lost + len(got) <= len(msgs)
+
+
+EMPTY = [("run", "--duration", "1", "--out", ""), ("run", "--duration", "1", "--out", "{tmp}/a.mcap", "--plots", " "),
+         ("montecarlo", "--runs", "1", "--out", ""), ("margins", "--out", ""), ("linearize", "--time", "60", "--plot", ""),
+         ("launch", "--check", "--record", ""), ("view", "{rec}", "--rrd", ""), ("info", ""),
+         ("record", "--out", "{tmp}/r.mcap", "--name", "", "--duration", "1")]
+
+
+@pytest.mark.parametrize("args", EMPTY, ids=lambda a: " ".join(a[:1] + a[-2:-1]))
+def test_an_empty_value_is_refused_naming_the_option_not_read_as_the_default(tmp_path, clean, monkeypatch, args):
+    monkeypatch.chdir(tmp_path)  # a default output would land here
+    argv = [a.format(tmp=str(tmp_path), rec=str(clean[0])) for a in args]
+    code, _out, err = run_cli(*argv)
+    where = next((a for a, b in zip(args, args[1:]) if not b.strip() and a.startswith("--")), "file")
+    assert code == 2 and err.strip() == f"aresim {args[0]}: error: argument {where}: empty value", err
+    assert list(tmp_path.iterdir()) == []
+
+
+ENDPOINTS = [("replay", "{rec}", "--max", "--listen", "tcp/127.0.0.1:99999"), ("record", "--out", "{tmp}/r.mcap", "--connect",
+             "tcp/127.0.0.1:abc"), ("topic", "list", "--connect", "tcp/127.0.0.1:70000"),
+             ("view", "--connect", "tcp/8.8.8.8:7447"), ("view", "--listen", "bogus")]
+
+
+@pytest.mark.parametrize("args", ENDPOINTS, ids=lambda a: " ".join(a[:1] + a[-1:]))
+def test_a_bad_endpoint_is_refused_before_anything_starts(tmp_path, clean, args):
+    code, _out, err = run_cli(*[a.format(tmp=str(tmp_path), rec=str(clean[0])) for a in args])
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"argument {args[-2]}: endpoint '{args[-1]}'" in err and ("port must be" in err or "not on loopback" in err), err
+    assert list(tmp_path.iterdir()) == []

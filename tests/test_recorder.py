@@ -13,7 +13,7 @@ import pytest
 from mcap.reader import make_reader
 
 from aresim.messages.types import ALL, decode, type_for_key
-from aresim.nodes.common import is_loopback_endpoint
+from aresim.argtypes import is_loopback_endpoint
 from aresim.recording.reader import info, key_matches, read_messages
 
 ROOT = Path(__file__).resolve().parent.parent
