@@ -61,14 +61,22 @@ def _integer(text, lo, hi, words):
     return v
 
 
+INT64_MAX = 2 ** 63 - 1  # indices and counts travel as 64-bit integers (numpy, the messages, numba)
+
+
 def count(text):
-    """An integer >= 0 (indices, counts)."""
-    return _integer(text, 0, None, ">= 0")
+    """An integer >= 0 that fits 64 bits (indices, counts)."""
+    return _integer(text, 0, INT64_MAX, "in [0, 2**63)")
 
 
 def positive_int(text):
-    """An integer >= 1 (run counts, workers, sizes)."""
-    return _integer(text, 1, None, ">= 1")
+    """An integer >= 1 that fits 64 bits (run counts, sizes)."""
+    return _integer(text, 1, INT64_MAX, "in [1, 2**63)")
+
+
+def threads(text):
+    """A number of threads or workers: 1 .. 1024."""
+    return _integer(text, 1, 1024, "in 1 .. 1024")
 
 
 def seed(text):

@@ -61,7 +61,7 @@ class DataDoc:
             return node[key]
         raise VehicleDataError(f"{self.name}: field '{path}' must be a table with 'value' and 'source'")
 
-    def num(self, path, positive=False):
+    def num(self, path, positive=False, non_negative=False):
         v = self.entry(path)
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             raise VehicleDataError(f"{self.name}: field '{path}' must be a number, got {v!r}")
@@ -70,6 +70,8 @@ class DataDoc:
             raise VehicleDataError(f"{self.name}: field '{path}' is not finite ({v})")
         if positive and v <= 0.0:
             raise VehicleDataError(f"{self.name}: field '{path}' must be positive, got {v}")
+        if non_negative and v < 0.0:
+            raise VehicleDataError(f"{self.name}: field '{path}' must be >= 0, got {v}")
         return v
 
     def arr(self, path, shape=None, key="value", increasing=False, length=None):
@@ -225,6 +227,9 @@ def _wind(doc, profile, ep_lat_deg=None):
     north = spd * (math.cos(az) + cf * math.cos(az + math.pi / 2))
     east = spd * (math.sin(az) + cf * math.sin(az + math.pi / 2))
     if profile == "gust":
+        if doc.entry("winds.gust.base") != base:  # the one profile a gust rides on
+            raise VehicleDataError(f"{doc.name}: field 'winds.gust.base' must be {base!r}, "
+                                   f"got {doc.entry('winds.gust.base')!r}")
         return WindParams(alt, north, east, doc.num("winds.gust.amp_ft_s"), doc.num("winds.gust.center_ft"),
                           doc.num("winds.gust.half_width_ft", positive=True),
                           math.radians(doc.num("winds.gust.toward_azimuth_deg")))
@@ -383,6 +388,9 @@ def load(path=None, wind="none", controller=None):
 
     # guidance: launch frame frozen at t = 0, vertical = body x of the liftoff attitude
     q0 = doc.arr("initial.q_bi", shape=(4,))
+    if not abs(np.linalg.norm(q0) - 1.0) <= 1e-3:  # normalised below (the paper prints four digits)
+        raise VehicleDataError(f"{doc.name}: field 'initial.q_bi' must be a unit quaternion, its norm is "
+                               f"{np.linalg.norm(q0):.6g}")
     q0 = q0 / np.linalg.norm(q0)
     from .models.quat import dcm
     up = dcm(q0)[0].copy()
@@ -422,8 +430,8 @@ def load(path=None, wind="none", controller=None):
     x0[lo.X_Q_BI] = q0
     x0[lo.X_OMEGA_B_RAD_S] = doc.arr("initial.omega_b_rad_s", shape=(3,))
 
-    sensors = {"gyro_noise_rad_s": doc.num("sensors.gyro_noise_rad_s"),
-               "attitude_noise_rad": doc.num("sensors.attitude_noise_rad"),
+    sensors = {"gyro_noise_rad_s": doc.num("sensors.gyro_noise_rad_s", non_negative=True),  # standard deviations
+               "attitude_noise_rad": doc.num("sensors.attitude_noise_rad", non_negative=True),
                "gyro_bias_rad_s": doc.arr("sensors.gyro_bias_rad_s", shape=(3,))}
     if not 1.0 <= frame <= 1000.0:
         raise VehicleDataError(f"{path.name}: 'sim.frame_rate_hz' must be in [1, 1000] Hz, got {frame:g}")

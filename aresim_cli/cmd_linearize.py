@@ -60,8 +60,16 @@ def _model(args):
     return veh, op, m
 
 
+PLOT_TYPES = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "pgf", "svgz")
+
+
 def run(args):
     from aresim.analysis import linear
+    from aresim.cli.main import output_path
+    if args.plot:  # before the model is built: the file name decides the format
+        path = output_path(args.plot, "--plot")
+        if path.suffix.lstrip(".").lower() not in PLOT_TYPES:
+            raise UserError(f"--plot {path}: the name must end in one of .{', .'.join(PLOT_TYPES)}")
     veh, op, m = _model(args)
     tf = linear.factored_tf(m)
     poles = np.concatenate([tf.poles, tf.slow_poles])

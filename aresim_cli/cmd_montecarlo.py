@@ -5,7 +5,7 @@ import sys
 import time
 from pathlib import Path
 
-from aresim.argtypes import count, positive, positive_int, seed
+from aresim.argtypes import INT64_MAX, count, positive, positive_int, seed, threads
 from aresim.cli.main import UserError, output_path
 
 
@@ -21,10 +21,10 @@ def register(sub):
     p.add_argument("--out", default=None, metavar="DIR", help="result folder (default montecarlo/<campaign>-<time>)")
     p.add_argument("--duration", type=positive, default=None, help="seconds of flight (default: the campaign's, else burnout)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT", help="fly on this Dask cluster")
-    p.add_argument("--threads", type=positive_int, default=None, help="local threads (default: one per core)")
+    p.add_argument("--threads", type=threads, default=None, help="local threads (default: one per core)")
     p.add_argument("--chunk", type=positive_int, default=None,
                    help="runs per batch (local default: up to 4; Dask: runs per task, default 8)")
-    p.add_argument("--worker-threads", type=positive_int, default=1,
+    p.add_argument("--worker-threads", type=threads, default=1,
                    help="threads each Dask task uses (default 1: start workers with --nthreads = cores)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--check", action="store_true", help="exit with status 1 when the campaign fails its requirements")
@@ -38,14 +38,19 @@ def run(args):
 
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
-    if args.scheduler is not None and "://" not in args.scheduler:
-        raise UserError("--scheduler must be an address such as tcp://HOST:PORT")
+    if args.scheduler is not None:
+        port = args.scheduler.rsplit(":", 1)[-1] if args.scheduler.count(":") >= 2 else ""
+        if "://" not in args.scheduler or not port.isdigit() or not 0 < int(port) < 65536:
+            raise UserError(f"--scheduler must be an address such as tcp://HOST:PORT (port 1-65535), got "
+                            f"{args.scheduler!r}")
     camp = _with_controller(args)
     try:
         runs = camp.default_runs if args.runs is None else args.runs
         if runs > MAX_RUNS:
             raise UserError(f"--runs must be at most {MAX_RUNS:,} in one campaign (its summaries are held in "
                             f"memory); fly more as several with --first, got {runs:,}")
+        if args.first + runs - 1 > INT64_MAX:
+            raise UserError(f"--first {args.first} with {runs:,} runs: the last index passes 2**63 - 1")
         seed = camp.default_seed if args.seed is None else args.seed
         veh = camp.load_vehicle()
         duration = mc.case_duration(camp, veh, args.duration)

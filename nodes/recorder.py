@@ -412,6 +412,12 @@ def run(args):
         raise ValueError(str(e)) from None
     for pat in args.topics:  # before the file is opened: a pattern Zenoh refuses leaves nothing behind
         check_key_expr(pat, "--topics")
+    if args.launch_file:  # named by hand: it must be a launch file (the launcher's own is checked already)
+        from aresim.launch.spec import LaunchError, load_spec
+        try:
+            load_spec(args.launch_file)
+        except LaunchError as e:
+            raise ValueError(f"--launch-file: {e}") from None
     meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics))
     out = Path(args.out)
     if out.parent and not out.parent.exists():

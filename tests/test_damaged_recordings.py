@@ -310,3 +310,27 @@ def test_a_bad_endpoint_is_refused_before_anything_starts(tmp_path, clean, args)
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert f"argument {args[-2]}: endpoint '{args[-1]}'" in err and ("port must be" in err or "not on loopback" in err), err
     assert list(tmp_path.iterdir()) == []
+
+
+REFUSED = [
+    (("linearize", "--time", "10", "--plot", "{tmp}/map.bogus"), "--plot {tmp}/map.bogus: the name must end in one of .png"),
+    (("linearize", "--time", "10", "--plot", "{tmp}"), "--plot {tmp} is a directory, not a file"),
+    (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--launch-file", "{tmp}"),
+     "--launch-file: cannot read launch file {tmp}: Is a directory"),
+    (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--launch-file", "{rec}"), "--launch-file: clean.mcap: not valid TOML"),
+    (("montecarlo", "--runs", "2", "--first", "9223372036854775807", "--out", "{tmp}/mc"),
+     "--first 9223372036854775807 with 2 runs: the last index passes 2**63 - 1"),
+    (("montecarlo", "--runs", "1", "--first", "99999999999999999999", "--out", "{tmp}/mc"),
+     "argument --first: must be in [0, 2**63)"),
+    (("montecarlo", "--runs", "1", "--threads", "100000", "--out", "{tmp}/mc"), "argument --threads: must be in 1 .. 1024"),
+    (("montecarlo", "--runs", "1", "--scheduler", "tcp://127.0.0.1:99999", "--out", "{tmp}/mc"), "port 1-65535"),
+    (("run", "--duration", "1", "--no-record", "--case", "99999999999999999999"), "argument --case: must be in [0, 2**63)"),
+]
+
+
+@pytest.mark.parametrize("args,words", REFUSED, ids=lambda a: " ".join(a[:1] + a[-2:-1]) if isinstance(a, tuple) else "")
+def test_out_of_range_values_and_wrong_files_are_refused_in_one_line(tmp_path, clean, args, words):
+    names = {"tmp": str(tmp_path), "rec": str(clean[0])}
+    code, _out, err = run_cli(*[a.format(**names) for a in args])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and words.format(**names) in err, err
+    assert list(tmp_path.iterdir()) == []

@@ -57,6 +57,14 @@ def _load_modified(tmp_path, old, new):
     ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [0.0, 50.0]\n", "controller.filters_pitch"),
     ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [50.0, 0.0]\n", "controller.filters_pitch.t_s"),
     ('option = { value = "paper"', 'option = { value = "pid"', "bad.toml: 'controller.option' must be one of"),
+    # a zero or mistyped attitude (normalised at load, so only a norm near 1 is a typing slip)
+    ("q_bi = { value = [0.3594, -0.6089, -0.3625, 0.6072]", "q_bi = { value = [0.0, 0.0, 0.0, 0.0]",
+     "field 'initial.q_bi' must be a unit quaternion, its norm is 0"),
+    ("q_bi = { value = [0.3594, -0.6089, -0.3625, 0.6072]", "q_bi = { value = [0.3594, -0.6089, -0.3625, 0.7072]",
+     "field 'initial.q_bi' must be a unit quaternion"),
+    # a standard deviation is not negative
+    ("gyro_noise_rad_s = { value = 2.0e-5", "gyro_noise_rad_s = { value = -2.0e-5",
+     "field 'sensors.gyro_noise_rad_s' must be >= 0"),
 ])
 def test_bad_data_is_refused_naming_the_field(tmp_path, old, new, field):
     with pytest.raises(VehicleDataError, match=re.escape(field)):
@@ -70,6 +78,14 @@ def test_unreadable_and_invalid_files(tmp_path):
     p.write_text("[earth\n")
     with pytest.raises(VehicleDataError, match="not valid TOML"):
         vehicle.load(p)
+
+
+def test_a_gust_rides_on_the_design_profile_only(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text(TEXT.replace('base = { value = "design"', 'base = { value = "nosuch"', 1))
+    vehicle.load(p)  # still air and the design wind do not read it
+    with pytest.raises(VehicleDataError, match="field 'winds.gust.base' must be 'design', got 'nosuch'"):
+        vehicle.load(p, wind="gust")
 
 
 def test_unknown_wind_profile():
