@@ -49,6 +49,8 @@ def run(args):
     except ValueError as e:
         raise UserError(str(e)) from None
     fox = foxglove_endpoint(args)
+    if args.no_publish and args.rerun == "off" and fox is None:
+        raise UserError("--no-publish leaves nowhere to replay to: add --rerun MODE or --foxglove")
     say_read("replay", path, info(path)["scan"])
     logger = None
     viewer = None

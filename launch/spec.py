@@ -142,6 +142,8 @@ def load_spec(path=None):
         raise LaunchError(f"{w}: field 'controller' must be one of {', '.join(CONTROLLERS)}, got {s.controller!r}")
     s.sensor_noise = _get(lt, "sensor_noise", bool, w, s.sensor_noise)
     s.noise_seed = _get(lt, "noise_seed", int, w, s.noise_seed)
+    if not 0 <= s.noise_seed < 2 ** 63:  # as --noise-seed
+        raise LaunchError(f"{w}: field 'noise_seed' must be in [0, 2**63), got {s.noise_seed}")
     for key in ("startup_timeout_s", "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s",
                 "stop_timeout_s", "sink_timeout_s", "realtime_lead_s"):
         v = _get(lt, key, float, w, getattr(s, key))
@@ -258,6 +260,10 @@ def _node(nt, where):
     n.phase_ms = _get(nt, "phase_ms", float, where, None)
     if n.rate_hz is not None and not n.rate_hz > 0:
         raise LaunchError(f"{where}: 'rate_hz' must be positive")
+    period_ms = 1000.0 / n.rate_hz if n.rate_hz is not None else 1000.0
+    if n.phase_ms is not None and not 0.0 <= n.phase_ms < period_ms:
+        raise LaunchError(f"{where}: 'phase_ms' is an offset inside the node's period: it must be in "
+                          f"[0, {period_ms:g}) ms, got {n.phase_ms:g}")
     n.ready = _get(nt, "ready", str, where, "token")
     if n.ready not in READY:
         raise LaunchError(f"{where}: 'ready' must be token or stdout")

@@ -137,6 +137,9 @@ noise_seed = { dist = "seed" }
     ('[requirements]\nqbar_max_psf = { limit = 700.0 }\n', ["requirements.qbar_max_psf"]),
     ('[campaign]\nvehicle = "nope.toml"\n', ["nope.toml"]),
     ('[campaign\n', ["not valid TOML"]),
+    ('# nothing\n', ["no [campaign], [dispersions] or [requirements] table: not a campaign file"]),
+    ('[campaign]\nname = ""\n', ["'campaign.name' names the result folder", "got ''"]),
+    ('[campaign]\nname = "../../etc/x"\n', ["'campaign.name' names the result folder", "got '../../etc/x'"]),
 ])
 def test_bad_campaign_files_name_the_entry(tmp_path, body, words):
     with pytest.raises(CampaignError) as e:

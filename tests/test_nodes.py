@@ -159,6 +159,9 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[launch]\nheartbeat_timeout_s = 0.1\n[[node]]\nname='a'\nmodule='m'\n", "heartbeat_timeout_s"),
     ("[launch\n", "not valid TOML"),
     ("[nodes]\n", "unknown field 'nodes' (did you mean 'node'?)"),
+    ("[launch]\nnoise_seed = -1\n[[node]]\nname='a'\nmodule='m'\n", "field 'noise_seed' must be in [0, 2**63), got -1"),
+    ("[[node]]\nname='a'\nmodule='m'\nrate_hz = 100.0\nphase_ms = 50.0\n", "it must be in [0, 10) ms, got 50"),
+    ("[[node]]\nname='a'\nmodule='m'\nphase_ms = -1.0\n", "it must be in [0, 1000) ms, got -1"),
 ])
 def test_launch_file_errors_name_the_field(tmp_path, text, error):
     from aresim.launch.spec import LaunchError, load_spec

@@ -66,13 +66,17 @@ def test_topics_filter_and_loop(tmp_path, flight_mcap):
     assert got["ares/guidance/command"][:12] == one_pass * 2
 
 
-def test_replay_errors(flight_mcap):
+def test_replay_errors(flight_mcap, tmp_path):
+    rrd = ("--rerun", f"save:{tmp_path / 'r.rrd'}")
     r = aresim("replay", "/nonexistent.mcap")
     assert r.returncode == 2 and "no such file" in r.stderr
-    r = aresim("replay", str(ROOT / "pyproject.toml"), "--max", "--no-publish")
+    r = aresim("replay", str(ROOT / "pyproject.toml"), "--max", "--no-publish", *rrd)
     assert r.returncode == 2 and "not an MCAP" in r.stderr
-    r = aresim("replay", str(flight_mcap), "--no-publish", "--start", "500")
+    r = aresim("replay", str(flight_mcap), "--no-publish", "--start", "500", *rrd)
     assert r.returncode == 2 and "no message in the selection" in r.stderr
+    r = aresim("replay", str(flight_mcap), "--max", "--no-publish")
+    assert r.returncode == 2 and r.stderr.strip() == ("aresim replay: error: --no-publish leaves nowhere to replay "
+                                                      "to: add --rerun MODE or --foxglove")
     r = aresim("replay", str(flight_mcap), "--rerun", "bogus", "--no-publish")
     assert r.returncode == 2 and "--rerun must be" in r.stderr
     r = aresim("recover", str(ROOT / "pyproject.toml"), "--out", "/tmp/x.mcap")

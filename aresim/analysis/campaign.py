@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import re
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -289,11 +290,18 @@ def load_campaign(path=None):
     fname, text = path.name, raw.decode("utf-8")
 
     check_fields(data, {"campaign", "dispersions", "requirements", "summary", "report"}, fname, CampaignError)
+    if not data:  # an empty file is a mistake, not a campaign of nominal flights
+        raise CampaignError(f"{fname}: no [campaign], [dispersions] or [requirements] table: not a campaign file")
     c = data.get("campaign", {})
     if not isinstance(c, dict):
         raise CampaignError(f"{fname}: 'campaign' must be a table")
     check_fields(c, {"name", "description", "vehicle", "wind", "duration_s", "integration_step_s", "pass_fraction",
                      "runs", "seed"}, f"{fname} [campaign]", CampaignError)
+
+    name = c.get("name", path.stem)
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}", name):
+        raise CampaignError(f"{fname}: 'campaign.name' names the result folder: letters, digits, '.', '_' "
+                            f"and '-', at most 64, got {name!r}")
 
     # vehicle: relative to the campaign file, then to the packaged data directory
     vname = c.get("vehicle")
@@ -383,7 +391,7 @@ def load_campaign(path=None):
         raise CampaignError(f"{fname}: 'report.scatter' must be a list of [x, y] pairs of dispersion or summary names")
 
     return Campaign(
-        name=str(c.get("name", path.stem)), description=str(c.get("description", "")), path=str(path),
+        name=name, description=str(c.get("description", "")), path=str(path),
         text=text, sha256=hashlib.sha256(raw).hexdigest(), vehicle_path=str(vpath), vehicle_bytes=vbytes,
         vehicle_sha256=hashlib.sha256(vbytes).hexdigest(), wind=wind, duration_s=duration,
         integration_step_s=step, dispersions=dispersions, requirements=tuple(reqs), pass_fraction=pass_fraction,
