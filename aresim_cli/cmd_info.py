@@ -18,7 +18,7 @@ def run(args):
     path = recording_path(args.file)
     rep = info(path)
     if not rep["messages"]:
-        say_read("info", path, rep["scan"])
+        say_read("info", path, rep["scan"], rep["complete"])
     span = (rep["t_last_s"] - rep["t_first_s"]) if rep["t_first_s"] is not None else 0.0
     rows = []
     for topic in sorted(rep["counts"]):

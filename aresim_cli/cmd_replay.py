@@ -51,7 +51,8 @@ def run(args):
     fox = foxglove_endpoint(args)
     if args.no_publish and args.rerun == "off" and fox is None:
         raise UserError("--no-publish leaves nowhere to replay to: add --rerun MODE or --foxglove")
-    say_read("replay", path, info(path)["scan"])
+    rep = info(path)
+    say_read("replay", path, rep["scan"], rep["complete"])
     logger = None
     viewer = None
     if args.rerun != "off":

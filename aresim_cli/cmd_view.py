@@ -49,7 +49,8 @@ def run(args):
         raise UserError("--duration is for the live viewer; a recording is shown whole")
     out = output_path(args.rrd, "--rrd") if args.rrd else rerun_save_path(args.rerun)
     from aresim.recording.reader import info
-    say_read("view", path, info(path)["scan"])
+    rep = info(path)
+    say_read("view", path, rep["scan"], rep["complete"])
     from aresim.recording.rerun_log import log_mcap_to_rrd
     if out is not None:
         n = log_mcap_to_rrd(path, out, hz=args.hz)

@@ -86,11 +86,14 @@ def rerun_save_path(mode, option="--rerun"):
     return output_path(path, f"{option} save:") if kind == "save" else None
 
 
-def say_read(command, path, report):
+def say_read(command, path, report, complete=True):
     """One line on stderr saying how much of a recording was read and what was skipped (a
-    ``ScanReport``); not one message read is a UserError."""
+    ``ScanReport``; ``complete``: whether the file has its summary); not one message read is a
+    UserError."""
     damage = report.describe()
     hint = "" if report.intact else "; aresim recover writes a complete file of what is readable"
+    if report.intact and not complete:  # the messages are whole, the index after them is not
+        damage, hint = "every message intact, the summary missing", "; aresim recover rebuilds it"
     if not report.messages:
         raise UserError(f"{path} holds no message" if report.intact else f"{path}: no readable message ({damage}){hint}")
     print(f"aresim {command}: read {report.messages:,} messages of {path} ({damage}){hint}", file=sys.stderr)

@@ -334,3 +334,12 @@ def test_out_of_range_values_and_wrong_files_are_refused_in_one_line(tmp_path, c
     code, _out, err = run_cli(*[a.format(**names) for a in args])
     assert code == 2 and len(err.strip().splitlines()) == 1 and words.format(**names) in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_file_cut_in_its_summary_says_so_where_every_message_is_whole(tmp_path, clean):
+    _path, data, msgs, _chunks = clean
+    f = tmp_path / "cut.mcap"
+    f.write_bytes(data[:len(data) - 40])  # into the footer and the summary, after the data section
+    assert set(messages_in(f)) == msgs and not has_summary(f)
+    code, _out, err = run_cli("view", str(f), "--rrd", str(tmp_path / "v.rrd"))
+    assert code == 0 and "(every message intact, the summary missing); aresim recover rebuilds it" in err, err
