@@ -54,10 +54,10 @@ def run(args):
     from aresim.analysis import margins as mg
     if args.step < 0.5:
         raise UserError(f"--step must be at least 0.5 s (each slice is a full loop analysis), got {args.step:g}")
-    axes = tuple(a.strip() for a in args.axes.split(",") if a.strip())
+    axes = tuple(a.strip() for a in args.axes.split(","))
     bad = [a for a in axes if a not in ("pitch", "yaw")]
-    if bad or not axes:
-        raise UserError(f"--axes takes pitch and/or yaw, got {args.axes!r}")
+    if bad or not axes or len(set(axes)) != len(axes):
+        raise UserError(f"--axes takes pitch and/or yaw, each once, comma-separated, got {args.axes!r}")
     if args.bode_at and not args.out:
         raise UserError("--bode-at writes plots: give --out DIR")
     veh = vehicle.load(args.vehicle)

@@ -38,6 +38,8 @@ def run(args):
 
     if args.duration is not None and not (0 < args.duration <= 600):
         raise UserError("--duration must be in (0, 600] s")
+    if args.worker_threads != 1 and args.scheduler is None:
+        raise UserError("--worker-threads is per Dask worker: give --scheduler too (local runs take --threads)")
     if args.scheduler is not None:
         port = args.scheduler.rsplit(":", 1)[-1] if args.scheduler.count(":") >= 2 else ""
         if "://" not in args.scheduler or not port.isdigit() or not 0 < int(port) < 65536:

@@ -21,7 +21,7 @@ def register(sub):
     p.add_argument("--no-record", action="store_true", help="fly without writing MCAP")
     p.add_argument("--sensor-noise", action="store_true",
                    help="add the instrument unit's noise and bias of the vehicle file's [sensors] table")
-    p.add_argument("--noise-seed", type=seed, default=1, help="seed of the sensor noise (with --sensor-noise)")
+    p.add_argument("--noise-seed", type=seed, default=None, help="seed of the sensor noise (with --sensor-noise; default 1)")
     p.add_argument("--campaign", default=None, metavar="F",
                    help="Monte Carlo campaign file of --case (default: the shipped reference campaign)")
     p.add_argument("--seed", type=seed, default=None, help="campaign seed (default: the campaign's)")
@@ -45,6 +45,11 @@ def run(args):
         raise UserError("--duration must be in (0, 600] s")
     if args.controller is not None and args.controller not in vehicle.CONTROLLERS:
         raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
+    if args.no_record and args.out is not None:
+        raise UserError("--out names the recording that --no-record leaves out: give one of them")
+    if not args.sensor_noise and args.noise_seed is not None:
+        raise UserError("--noise-seed seeds the sensor noise: give --sensor-noise too")
+    args.noise_seed = 1 if args.noise_seed is None else args.noise_seed
     out = None
     if not args.no_record:
         out = output_path(args.out or Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap"), "--out")

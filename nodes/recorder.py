@@ -21,6 +21,7 @@ Run as ``python -m aresim.nodes.recorder --out FILE`` (the launcher) or ``aresim
 import collections
 import json
 import os
+import re
 import subprocess
 import sys
 import threading
@@ -400,9 +401,9 @@ def run(args):
     """Record until SIGINT/SIGTERM or --duration; returns the statistics dict."""
     extra = {}
     for kv in args.meta:
-        if "=" not in kv:
+        k, eq, v = kv.partition("=")
+        if not eq or not k.strip():
             raise ValueError(f"--meta takes KEY=VALUE, got {kv!r}")
-        k, v = kv.split("=", 1)
         extra[k] = v
     from aresim.vehicle import VehicleDataError, earth_numbers
     vehicle_path = args.vehicle or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()
@@ -424,6 +425,9 @@ def run(args):
         out.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
     restore = stop_on_signals(stop)
+    if args.name is not None and not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", args.name):
+        raise ValueError(f"--name is a word of the status key ares/<name>/status (letters, digits, '_', '-'), "
+                         f"got {args.name!r}")
     name = args.name or node_name("recorder")
     session = open_session(args.connect, args.listen)
     held = []

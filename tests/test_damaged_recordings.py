@@ -325,6 +325,15 @@ REFUSED = [
     (("montecarlo", "--runs", "1", "--threads", "100000", "--out", "{tmp}/mc"), "argument --threads: must be in 1 .. 1024"),
     (("montecarlo", "--runs", "1", "--scheduler", "tcp://127.0.0.1:99999", "--out", "{tmp}/mc"), "port 1-65535"),
     (("run", "--duration", "1", "--no-record", "--case", "99999999999999999999"), "argument --case: must be in [0, 2**63)"),
+    # options that the others make meaningless are refused, not ignored
+    (("run", "--duration", "1", "--no-record", "--out", "{tmp}/a.mcap"), "--out names the recording that --no-record"),
+    (("run", "--duration", "1", "--no-record", "--noise-seed", "3"), "--noise-seed seeds the sensor noise: give --sensor-noise"),
+    (("montecarlo", "--runs", "1", "--worker-threads", "4", "--out", "{tmp}/mc"), "--worker-threads is per Dask worker"),
+    (("margins", "--axes", "pitch,"), "--axes takes pitch and/or yaw, each once"),
+    (("margins", "--axes", "pitch,pitch"), "--axes takes pitch and/or yaw, each once"),
+    (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--meta", "=x"), "--meta takes KEY=VALUE, got '=x'"),
+    (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--name", "a/b"), "--name is a word of the status key"),
+    (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--name", "**"), "--name is a word of the status key"),
 ]
 
 
