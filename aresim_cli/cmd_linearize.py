@@ -34,7 +34,7 @@ def register(sub):
     p.add_argument("--vehicle", default=None, metavar="FILE.toml", help="vehicle data file (default: built-in Ares-I)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.add_argument("--plot", default=None, metavar="FILE.png", help="write the pole-zero map of 2q2e/delta_y")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, precheck=precheck)
 
 
 def _c(z):
@@ -63,13 +63,19 @@ def _model(args):
 PLOT_TYPES = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "pgf", "svgz")
 
 
-def run(args):
-    from aresim.analysis import linear
+def precheck(args):
+    """The options alone, before any compiled code (the file name of --plot decides the format)."""
     from aresim.cli.main import output_path
-    if args.plot:  # before the model is built: the file name decides the format
+    if not math.isfinite(args.time):
+        raise UserError(f"--time must be a finite number of seconds, got {args.time}")
+    if args.plot:
         path = output_path(args.plot, "--plot")
         if path.suffix.lstrip(".").lower() not in PLOT_TYPES:
             raise UserError(f"--plot {path}: the name must end in one of .{', .'.join(PLOT_TYPES)}")
+
+
+def run(args):
+    from aresim.analysis import linear
     veh, op, m = _model(args)
     tf = linear.factored_tf(m)
     poles = np.concatenate([tf.poles, tf.slow_poles])

@@ -40,7 +40,7 @@ def register(sub):
                         "or to stdout without FILE (the table then goes to stderr)")
     p.add_argument("--controller", default=None,
                    help="analyse only this controller option (paper, blended); default: every option")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, precheck=precheck)
 
 
 def _fmt(v, f):
@@ -49,9 +49,9 @@ def _fmt(v, f):
     return f.format(v)
 
 
-def run(args):
+def precheck(args):
+    """The options alone, before any compiled code."""
     from aresim import vehicle
-    from aresim.analysis import margins as mg
     if args.step < 0.5:
         raise UserError(f"--step must be at least 0.5 s (each slice is a full loop analysis), got {args.step:g}")
     axes = tuple(a.strip() for a in args.axes.split(","))
@@ -60,10 +60,20 @@ def run(args):
         raise UserError(f"--axes takes pitch and/or yaw, each once, comma-separated, got {args.axes!r}")
     if args.bode_at and not args.out:
         raise UserError("--bode-at writes plots: give --out DIR")
+    if args.controller is not None and args.controller not in vehicle.CONTROLLERS:
+        raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
+    args.axes_list = axes
+    args.out_path = output_path(args.out, "--out", kind="dir") if args.out else None
+    if args.json not in (None, "-"):
+        output_path(args.json, "--json")
+
+
+def run(args):
+    from aresim import vehicle
+    from aresim.analysis import margins as mg
+    axes = args.axes_list
     veh = vehicle.load(args.vehicle)
     options = vehicle.CONTROLLERS if args.controller is None else (args.controller,)
-    if any(o not in vehicle.CONTROLLERS for o in options):
-        raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
     if "max-q" in args.bode_at:
         t_q = mg.max_q_time(veh)
         args.bode_at = [t_q if t == "max-q" else t for t in args.bode_at]
@@ -71,9 +81,7 @@ def run(args):
     for t in args.bode_at:
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")
-    out = output_path(args.out, "--out", kind="dir") if args.out else None
-    if args.json not in (None, "-"):
-        output_path(args.json, "--json")
+    out = args.out_path
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     w = (sys.stderr if args.json == "-" else sys.stdout).write

@@ -27,14 +27,12 @@ def register(sub):
     p.add_argument("--seed", type=seed, default=None, help="campaign seed (default: the campaign's)")
     p.add_argument("--case", type=count, default=None, metavar="K", help="fly run K of the campaign alone")
     p.add_argument("--summary", default=None, metavar="FILE.json", help="write run K's Monte Carlo summary row")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, precheck=precheck)
 
 
-def run(args):
-    from aresim.recording.flight_log import write_flight
-
+def precheck(args):
+    """The options alone, before any compiled code (a cold cache compiles for half a minute first)."""
     from aresim import vehicle
-    from aresim.flight import simulate
     from aresim.vehicle import WIND_PROFILES
     campaign = args.campaign is not None or args.case is not None or args.seed is not None or bool(args.summary)
     if args.wind is None and not campaign:  # a campaign run takes the campaign's wind
@@ -58,6 +56,15 @@ def run(args):
     plots = output_path(args.plots, "--plots", kind="dir") if args.plots else None
     if args.summary:
         output_path(args.summary, "--summary")
+    args.campaign_run, args.out_path, args.plots_path = campaign, out, plots
+
+
+def run(args):
+    from aresim.recording.flight_log import write_flight
+
+    from aresim import vehicle
+    from aresim.flight import simulate
+    campaign, out, plots = args.campaign_run, args.out_path, args.plots_path
     camp = None
     if campaign:
         from aresim.cli.cmd_montecarlo import campaign_case

@@ -11,12 +11,13 @@ def register(sub):
     p.add_argument("--wind", default="gust", help="wind profile (default gust: the design wind with its gust)")
     p.add_argument("--seed", type=seed, default=1, help="seed of the message-loss draws")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, precheck=precheck)
 
 
-def run(args):
+def precheck(args):
+    """The options alone, before any compiled code."""
     from aresim import vehicle
-    from aresim.analysis.timing_effect import T_FROM_S, T_TO_S, effect_table
+    from aresim.analysis.timing_effect import T_FROM_S
     if not T_FROM_S + 1.0 <= args.duration <= 600.0:
         raise UserError(f"--duration must be in [{T_FROM_S + 1:g}, 600] s: the peaks are taken from "
                         f"{T_FROM_S:g} s on (after the roll and the pitch-over kick), got {args.duration:g}")
@@ -24,6 +25,11 @@ def run(args):
         raise UserError(f"--wind must be one of {', '.join(vehicle.WIND_PROFILES)}, got {args.wind!r}")
     if args.json:
         output_path(args.json, "--json")
+
+
+def run(args):
+    from aresim import vehicle
+    from aresim.analysis.timing_effect import T_FROM_S, T_TO_S, effect_table
     veh = vehicle.load(wind=args.wind)
     rows, m = effect_table(veh, args.duration, seed=args.seed)
     print(f"closed-loop effect of loop timing ({args.wind} wind, {args.duration:g} s); predicted phase-margin "

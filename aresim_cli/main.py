@@ -135,6 +135,8 @@ def main(argv=None):
     from aresim.recording.scan import RecordingError
     from aresim.vehicle import VehicleDataError
     try:
+        if getattr(args, "precheck", None) is not None:  # the options, before a cold cache compiles
+            args.precheck(args)
         if args.command in COMPILED:
             from aresim.warm import ensure_compiled
             ensure_compiled(lambda line: print(line, file=sys.stderr, flush=True))

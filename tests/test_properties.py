@@ -229,3 +229,18 @@ def test_every_module_entry_point_refuses_an_unknown_option_in_one_line(module):
                        timeout=120, cwd=ROOT)
     assert r.returncode == 2, (module, r.returncode, r.stderr)
     assert r.stderr.count("\n") == 1 and "Traceback" not in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("args", [("run", "--no-record", "--wind", "bogus"), ("timing-effect", "--wind", "bogus"),
+                                  ("linearize", "--time", "10", "--plot", "pz.bogus"), ("margins", "--axes", "roll")],
+                         ids=lambda a: a[0])
+def test_a_cold_cache_does_not_compile_before_the_options_are_checked(tmp_path, args):
+    import os
+    import subprocess
+    import sys
+    env = dict(os.environ, XDG_CACHE_HOME=str(tmp_path))  # a cache folder with nothing compiled in it
+    env.pop("NUMBA_CACHE_DIR", None)
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", *args], capture_output=True, text=True, timeout=120,
+                       env=env, cwd=tmp_path)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "not cached yet" not in r.stderr and f"aresim {args[0]}: error: " in r.stderr
