@@ -63,7 +63,7 @@ class LaunchSpec:
     zenoh_mode: str = "peer"
     host: str = "127.0.0.1"
     base_port: int = 7460
-    lowlatency: bool = True
+    lowlatency: bool = False
     router: dict | None = None
     security: dict | None = None     # [zenoh.security] (launch/security.py), applied to every session
     record_module: str = ""

@@ -298,7 +298,7 @@ def test_a_bad_node_option_is_named_before_anything_starts(tmp_path):
     rc = la.wait(120)
     assert rc == 2, la.text()
     assert la.text().strip() == ("aresim launch: error: broken.toml: node 'controller': args: argument "
-                                 "--stale-limit: must be >= 1, got '0'"), la.text()
+                                 "--stale-limit: must be in [1, 2**63), got '0'"), la.text()
 
 
 def test_startup_failure_is_named(tmp_path):

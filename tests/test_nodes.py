@@ -138,7 +138,9 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     mine, nodes = Launch(s).endpoints()
     assert mine == {"mode": "peer", "listen": ["tcp/127.0.0.1:9000"], "lowlatency": False}
     assert nodes["dynamics"]["listen"] == ["tcp/127.0.0.1:9001"]
-    assert all(v["lowlatency"] for v in nodes.values())  # the launcher's own links stay normal (above)
+    s.lowlatency = True
+    mine, nodes = Launch(s).endpoints()
+    assert all(v["lowlatency"] for v in nodes.values()) and mine["lowlatency"] is False  # the launcher's links stay normal
     assert nodes["controller"]["connect"] == [f"tcp/127.0.0.1:{9000 + i}" for i in range(4)]
     m = load_spec("launch/multihost.toml")
     mine, nodes = Launch(m).endpoints()
