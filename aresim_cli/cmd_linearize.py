@@ -10,7 +10,6 @@ The operating point is the nominal (rigid-body) nonlinear flight at the given ti
 commanded attitude equal to the attitude there. Exit status 2 on bad input.
 """
 import json
-import math
 import sys
 
 import numpy as np
@@ -44,8 +43,6 @@ def _c(z):
 def _model(args):
     from aresim import vehicle
     from aresim.analysis import linear
-    if not math.isfinite(args.time):
-        raise UserError(f"--time must be a finite number of seconds, got {args.time}")
     veh = vehicle.load(args.vehicle)
     end = veh.duration_s
     if not 0.0 <= args.time <= end:
@@ -66,8 +63,6 @@ PLOT_TYPES = ("png", "pdf", "svg", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "w
 def precheck(args):
     """The options alone, before any compiled code (the file name of --plot decides the format)."""
     from aresim.cli.main import output_path
-    if not math.isfinite(args.time):
-        raise UserError(f"--time must be a finite number of seconds, got {args.time}")
     if args.plot:
         path = output_path(args.plot, "--plot")
         if path.suffix.lstrip(".").lower() not in PLOT_TYPES:

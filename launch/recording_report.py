@@ -64,8 +64,7 @@ def recording_counts(path):
     from aresim.recording.reader import reader_of, summary_of
     try:
         with open(path, "rb") as f:
-            r = reader_of(f)
-            s = None if r is None else summary_of(r)
+            s = summary_of(reader_of(f))
     except OSError:
         return None
     if s is None or s.statistics is None:

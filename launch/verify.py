@@ -54,7 +54,7 @@ def read_recording(path):
     out = {t: [] for t in by}
     with open(path, "rb") as f:
         reader = reader_of(f)
-        if reader is None or summary_of(reader) is None:
+        if summary_of(reader) is None:
             raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
         run = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == "aresim.run"), {})
         for _schema, channel, message in reader.iter_messages(topics=list(by)):

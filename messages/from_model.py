@@ -11,6 +11,11 @@ VEHICLE_STATE_FIELDS = (
     ("omega_b_rad_s", lo.X_OMEGA_B_RAD_S), ("eta", lo.X_ETA), ("eta_dot", lo.X_ETA_DOT),
     ("delta_y_achieved_rad", lo.X_DELTA_Y_RAD), ("delta_z_achieved_rad", lo.X_DELTA_Z_RAD),
 )
+# control/command's doubles: (field, index or range of the controller output); then held and imu_frame
+CONTROL_COMMAND_FIELDS = (
+    ("delta_y_cmd_rad", lo.CMD_DELTA_Y_RAD), ("delta_z_cmd_rad", lo.CMD_DELTA_Z_RAD),
+    ("t_rcs_cmd_ftlbf", lo.CMD_T_RCS_FTLBF), ("q_err", lo.CMD_Q_ERR),
+)
 # vehicle/condition's: (field, index or range of the plant outputs)
 VEHICLE_CONDITION_FIELDS = (
     ("mass_slug", lo.Y_MASS_SLUG), ("weight_lbf", lo.Y_WEIGHT_LBF), ("cg_ft", lo.Y_CG_FT),
@@ -134,11 +139,9 @@ _ABSENT = {name: [float("nan")] * (ix.stop - ix.start) for name, ix in lo.IMU_FI
 
 def control_command(hdr, out, imu_frame=None):
     """imu_frame: the frame of the measurement used; None = this frame's (lockstep, in process)."""
-    m = dict(hdr)
-    m.update({"delta_y_cmd_rad": float(out[lo.CMD_DELTA_Y_RAD]), "delta_z_cmd_rad": float(out[lo.CMD_DELTA_Z_RAD]),
-              "t_rcs_cmd_ftlbf": float(out[lo.CMD_T_RCS_FTLBF]), "q_err": _vec(out[lo.CMD_Q_ERR]),
-              "held": int(out[lo.CMD_HELD]),
-              "imu_frame": int(hdr["frame"] if imu_frame is None else imu_frame)})
+    m = _fields(hdr, out, CONTROL_COMMAND_FIELDS)
+    m["held"] = int(out[lo.CMD_HELD])
+    m["imu_frame"] = int(hdr["frame"] if imu_frame is None else imu_frame)
     return m
 
 
@@ -146,8 +149,7 @@ def control_command_rows(cmd):
     """(doubles, integers) of the control/command bodies of frames 0..n-1 (``cmd``: the flight's
     controller outputs, one row per frame), as ``RowEncoder`` takes them: the fields of
     ``control_command`` in order, each command computed from its own frame's IMU sample."""
-    doubles = np.column_stack([cmd[:, lo.CMD_DELTA_Y_RAD], cmd[:, lo.CMD_DELTA_Z_RAD], cmd[:, lo.CMD_T_RCS_FTLBF],
-                               cmd[:, lo.CMD_Q_ERR]])
+    doubles = _columns(cmd, CONTROL_COMMAND_FIELDS)
     held = cmd[:, lo.CMD_HELD]
     if not np.all(np.isin(held, (0.0, 1.0))):
         raise ValueError("control/command: 'held' of a controller output must be 0 or 1")

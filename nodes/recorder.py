@@ -387,16 +387,6 @@ def build_parser(p=None):
     return p
 
 
-def recorder_node_args(out, launch_file=None, vehicle=None):
-    """Arguments of ``python -m aresim.nodes.recorder`` for the launcher (Zenoh options are the launcher's)."""
-    args = ["--out", str(out)]
-    if launch_file:
-        args += ["--launch-file", str(launch_file)]
-    if vehicle:
-        args += ["--vehicle", str(vehicle)]
-    return args
-
-
 def run(args):
     """Record until SIGINT/SIGTERM or --duration; returns the statistics dict."""
     extra = {}
@@ -413,21 +403,21 @@ def run(args):
         raise ValueError(str(e)) from None
     for pat in args.topics:  # before the file is opened: a pattern Zenoh refuses leaves nothing behind
         check_key_expr(pat, "--topics")
-    if args.launch_file:  # named by hand: it must be a launch file (the launcher's own is checked already)
+    if args.launch_file and not LaunchContext().launched:  # by hand (the launcher checked its own before)
         from aresim.launch.spec import LaunchError, load_spec
         try:
             load_spec(args.launch_file)
         except LaunchError as e:
             raise ValueError(f"--launch-file: {e}") from None
+    if args.name is not None and not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", args.name):
+        raise ValueError(f"--name is a word of the status key ares/<name>/status (letters, digits, '_', '-'), "
+                         f"got {args.name!r}")
     meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics))
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
     stop = threading.Event()
     restore = stop_on_signals(stop)
-    if args.name is not None and not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", args.name):
-        raise ValueError(f"--name is a word of the status key ares/<name>/status (letters, digits, '_', '-'), "
-                         f"got {args.name!r}")
     name = args.name or node_name("recorder")
     session = open_session(args.connect, args.listen)
     held = []

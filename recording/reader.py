@@ -68,8 +68,10 @@ def sim_time_ns(t_s):
 # --- reading -----------------------------------------------------------------------------------------
 
 def summary_of(reader):
-    """The summary of an open MCAP reader, or None: a torn or damaged file has none (and may fail
-    anywhere in the footer parse)."""
+    """The summary of an open MCAP reader (``reader_of``), or None: a torn or damaged file has none
+    (and may fail anywhere in the footer parse), and neither has a file with no reader."""
+    if reader is None:
+        return None
     try:
         return reader.get_summary()
     except Exception:  # noqa: BLE001  McapError, or whatever a damaged footer raises
@@ -87,8 +89,7 @@ def reader_of(f):
 
 def has_summary(path):
     with open(path, "rb") as f:
-        r = reader_of(f)
-        return r is not None and summary_of(r) is not None
+        return summary_of(reader_of(f)) is not None
 
 
 def read_messages(path, topics=None, start_ns=None, end_ns=None, order="file", report=None):
