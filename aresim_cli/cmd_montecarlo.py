@@ -29,10 +29,11 @@ def register(sub):
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
     p.add_argument("--check", action="store_true", help="exit with status 1 when the campaign fails its requirements")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, precheck=precheck)
 
 
-def run(args):
+def precheck(args):
+    """The options and the campaign file, before a cold cache compiles the batch kernel."""
     from aresim.analysis import montecarlo as mc
     from aresim.analysis.campaign import MAX_RUNS
 
@@ -46,18 +47,27 @@ def run(args):
             raise UserError(f"--scheduler must be an address such as tcp://HOST:PORT (port 1-65535), got "
                             f"{args.scheduler!r}")
     camp = _with_controller(args)
+    runs = camp.default_runs if args.runs is None else args.runs
+    if runs > MAX_RUNS:
+        raise UserError(f"--runs must be at most {MAX_RUNS:,} in one campaign (its summaries are held in "
+                        f"memory); fly more as several with --first, got {runs:,}")
+    if args.first + runs - 1 > INT64_MAX:
+        raise UserError(f"--first {args.first} with {runs:,} runs: the last index passes 2**63 - 1")
     try:
-        runs = camp.default_runs if args.runs is None else args.runs
-        if runs > MAX_RUNS:
-            raise UserError(f"--runs must be at most {MAX_RUNS:,} in one campaign (its summaries are held in "
-                            f"memory); fly more as several with --first, got {runs:,}")
-        if args.first + runs - 1 > INT64_MAX:
-            raise UserError(f"--first {args.first} with {runs:,} runs: the last index passes 2**63 - 1")
-        seed = camp.default_seed if args.seed is None else args.seed
         veh = camp.load_vehicle()
-        duration = mc.case_duration(camp, veh, args.duration)
-        out = output_path(args.out or Path("montecarlo") / f"{camp.name}-{time.strftime('%Y%m%d-%H%M%S')}", "--out",
-                          kind="dir")
+        args.flight_s = mc.case_duration(camp, veh, args.duration)
+    except mc.CampaignError as e:
+        raise UserError(str(e)) from None
+    args.out_dir = output_path(args.out or Path("montecarlo") / f"{camp.name}-{time.strftime('%Y%m%d-%H%M%S')}",
+                               "--out", kind="dir")
+    args.camp, args.n_runs = camp, runs
+    args.campaign_seed = camp.default_seed if args.seed is None else args.seed
+
+
+def run(args):
+    from aresim.analysis import montecarlo as mc
+    camp, runs, seed, duration, out = args.camp, args.n_runs, args.campaign_seed, args.flight_s, args.out_dir
+    try:
         where = args.scheduler or f"{args.threads or mc.default_threads()} local thread(s)"
         print(f"aresim montecarlo: campaign '{camp.name}' ({camp.path}), {len(camp.dispersions)} dispersions, "
               f"seed {seed}, runs {args.first}..{args.first + runs - 1}, {duration:g} s flights, on {where}",

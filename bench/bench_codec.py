@@ -23,32 +23,46 @@ def messages(duration_s):
     from aresim.recording.flight_log import flight_messages
     veh = vehicle.load()
     out = {}
-    for key, _msg, payload, _t in flight_messages(veh, simulate(veh, duration_s)):
+    for key, payload, _t, _seq, _state in flight_messages(veh, simulate(veh, duration_s)):
         mt = type_for_key(key)
         out.setdefault(key, (mt, []))[1].append(decode(mt, payload))
     return out
 
 
 def _cdr(mt):
-    fmt = "<"
-    for f in mt.fields:
-        fmt += {"f64": "d", "i64": "q"}.get(f.kind, "") if not f.count else "I" + "d" * f.count
+    """A CDR-like packed struct: counts and doubles; a field of missing equipment is empty, so the
+    layout is keyed on the lengths of the repeated fields."""
     strings = [f.name for f in mt.fields if f.kind == "str"]
-    st = struct.Struct(fmt)
+    structs = {}
 
-    def enc(m):
-        vals = []
+    def layout(lengths):
+        fmt, i = "<", 0
         for f in mt.fields:
             if f.count:
-                vals.append(f.count)
-                vals.extend(m[f.name])
+                fmt += "I" + "d" * lengths[i]
+                i += 1
+            else:
+                fmt += {"f64": "d", "i64": "q"}.get(f.kind, "")
+        return struct.Struct(fmt)
+
+    def enc(m):
+        vals, lengths = [], []
+        for f in mt.fields:
+            if f.count:
+                v = m[f.name]
+                lengths.append(len(v))
+                vals.append(len(v))
+                vals.extend(v)
             elif f.kind != "str":
                 vals.append(m[f.name])
+        key = tuple(lengths)
+        st = structs.get(key) or structs.setdefault(key, layout(key))
         tail = b"".join(struct.pack("<I", len(m[s]) + 1) + m[s].encode() + b"\0" for s in strings)
-        return st.pack(*vals) + tail
+        return struct.pack("<B", len(key)) + st.pack(*vals) + tail
 
-    def dec(b):
-        return st.unpack_from(b)
+    def dec(b):  # every message of a flight has the same lengths: the one layout seen
+        (st,) = structs.values()
+        return st.unpack_from(b, 1)
     return enc, dec
 
 

@@ -3,6 +3,7 @@ the names of what is wrong, and the .proto as the only definition."""
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -271,3 +272,19 @@ def test_a_flight_encoded_at_once_is_the_bytes_encode_writes(veh):
         states.payload(0, math.inf, 0, 0, 0)
     with pytest.raises(MessageError, match="field 'seq' must be a 64-bit integer"):
         states.payload(0, 0.0, 0, 2 ** 63, 0)
+
+
+def test_the_codec_benchmark_measures_every_topic_and_candidate():
+    """bench/bench_codec.py (the figures of docs/contract.md) runs on a short flight: three candidates
+    on each of the five data topics, protobuf a third of JSON's size and within the CDR layout's."""
+    p = subprocess.run([sys.executable, "bench/bench_codec.py", "--duration", "0.5"], capture_output=True,
+                       text=True, timeout=300, cwd=Path(__file__).resolve().parent.parent)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = [line.split("|")[1:-1] for line in p.stdout.splitlines() if line.startswith("| ares/")]
+    size = {(r[0].strip(), r[1].split()[0]): int(r[4]) for r in rows}
+    assert len(rows) == 15 and {t for t, _ in size} == {"ares/vehicle/state", "ares/vehicle/condition",
+                                                        "ares/sensors/imu", "ares/guidance/command",
+                                                        "ares/control/command"}
+    for topic in {t for t, _ in size}:
+        assert size[topic, "protobuf"] * 2.4 < size[topic, "JSON"]
+        assert size[topic, "protobuf"] <= size[topic, "CDR-like"] + 2

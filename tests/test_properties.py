@@ -232,7 +232,8 @@ def test_every_module_entry_point_refuses_an_unknown_option_in_one_line(module):
 
 
 @pytest.mark.parametrize("args", [("run", "--no-record", "--wind", "bogus"), ("timing-effect", "--wind", "bogus"),
-                                  ("linearize", "--time", "10", "--plot", "pz.bogus"), ("margins", "--axes", "roll")],
+                                  ("linearize", "--time", "10", "--plot", "pz.bogus"), ("margins", "--axes", "roll"),
+                                  ("montecarlo", "--controller", "bogus"), ("montecarlo", "--duration", "700")],
                          ids=lambda a: a[0])
 def test_a_cold_cache_does_not_compile_before_the_options_are_checked(tmp_path, args):
     import os
