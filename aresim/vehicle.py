@@ -360,6 +360,19 @@ def load(path=None, wind="none", controller=None):
     i0, i1 = doc.arr("mass.inertia_liftoff", shape=(6,)), doc.arr("mass.inertia_burnout", shape=(6,))
     if np.any(i0[:3] <= 0) or np.any(i1[:3] <= 0):
         raise VehicleDataError(f"{path.name}: principal moments in 'mass.inertia_*' must be positive")
+    for name, i in (("inertia_liftoff", i0), ("inertia_burnout", i1)):
+        ixx, iyy, izz = i[:3]
+        if ixx + iyy < izz or iyy + izz < ixx or izz + ixx < iyy:  # no body has these moments
+            raise VehicleDataError(f"{path.name}: field 'mass.{name}' breaks the triangle inequality of a body's "
+                                   f"moments (each at most the sum of the other two): {ixx:g}, {iyy:g}, {izz:g}")
+        if np.linalg.eigvalsh(np.array([[ixx, i[3], i[4]], [i[3], iyy, i[5]], [i[4], i[5], izz]])).min() <= 0:
+            raise VehicleDataError(f"{path.name}: field 'mass.{name}' is not positive definite (its products of "
+                                   f"inertia are too large for its moments)")
+    xg = doc.num("propulsion.gimbal_station_ft")
+    for name, c in (("cg_liftoff_ft", cg0), ("cg_burnout_ft", cg1)):
+        if not 0.0 < c[0] < xg:  # the structure frame runs aft from the nose; the engine is at the tail
+            raise VehicleDataError(f"{path.name}: field 'mass.{name}' puts the cg at station {c[0]:g} ft, outside "
+                                   f"the vehicle (0 to the gimbal at {xg:g} ft)")
     cg = cg0[None, :] + fb[:, None] * (cg1 - cg0)[None, :]
     inertia = i0[None, :] + fb[:, None] * (i1 - i0)[None, :]
     gimbal_limit = doc.num("propulsion.gimbal_limit_deg", True)

@@ -35,7 +35,7 @@ def register(sub):
 
 def run(args):
     from aresim.recording.reader import info
-    from aresim.recording.replay import replay
+    from aresim.recording.replay import replay, selection
     path = recording_path(args.file)
     if not args.max and not 1e-3 <= args.rate <= 1e6:
         raise UserError(f"--rate must be in [0.001, 1e6] (use --max for as fast as possible), got {args.rate:g}")
@@ -52,6 +52,9 @@ def run(args):
     if args.no_publish and args.rerun == "off" and fox is None:
         raise UserError("--no-publish leaves nowhere to replay to: add --rerun MODE or --foxglove")
     rep = info(path)
+    msgs = selection(path, args.topics, args.start, args.end)
+    if not msgs:
+        raise UserError("no message in the selection (--start/--end/--topics)")
     say_read("replay", path, rep["scan"], rep["complete"])
     logger = None
     viewer = None
@@ -99,7 +102,7 @@ def run(args):
     try:
         res = replay(path, session, rate=args.rate, max_speed=args.max, start_s=args.start, end_s=args.end,
                      loop=args.loop, topics=args.topics, logger=logger, progress=True if args.progress else False,
-                     stop=stop, wait_s=args.wait if session is not None else 0.0,
+                     stop=stop, wait_s=args.wait if session is not None else 0.0, msgs=msgs,
                      sink=None if server is None else
                      (lambda m: server.publish(m.topic, m.data, m.publish_time)))
     finally:

@@ -399,6 +399,9 @@ def run(args):
     vehicle_path = args.vehicle or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()
     try:
         earth = earth_numbers(vehicle_path)
+        if args.vehicle and not LaunchContext().launched:  # named by hand: a file that cannot fly is not attached
+            from aresim import vehicle
+            vehicle.load(args.vehicle)
     except VehicleDataError as e:
         raise ValueError(str(e)) from None
     for pat in args.topics:  # before the file is opened: a pattern Zenoh refuses leaves nothing behind

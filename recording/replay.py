@@ -64,25 +64,31 @@ def wait_for_subscribers(pubs, timeout_s):
         time.sleep(0.01)
 
 
+def selection(path, topics=None, start_s=None, end_s=None):
+    """The data messages of a recording that a replay sends, in file order: the data channels only (by
+    their schema: a remapped topic is one too). A recorded ares/<node>/status was the health of
+    processes long gone, and replayed it would mix with the live tools' own (a live recorder would count
+    it as its missed messages); the Foxglove transform is the recorder's work, which a live recorder
+    redoes."""
+    from aresim.messages.types import ALL
+    start_ns = None if start_s is None else round(start_s * 1e9)
+    end_ns = None if end_s is None else round(end_s * 1e9)
+    data = {mt.name for mt in ALL}
+    return [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns)
+            if m.schema_name in data and m.schema_encoding == "protobuf"]
+
+
 def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=None, loop=False, topics=None,
-           logger=None, progress=False, stop=None, wait_s=0.0, linger_s=0.3, sink=None):
+           logger=None, progress=False, stop=None, wait_s=0.0, linger_s=0.3, sink=None, msgs=None):
     """Republish a recording. ``session``: an open Zenoh session (None: publish nothing, e.g. to only
     feed ``logger``, a ``aresim.recording.rerun_log.RerunLogger``); ``sink``: called with each message
-    sent (the Foxglove server). Returns {"published": n, "per_topic": {...},
-    "wall_s": s, "loops": k}."""
+    sent (the Foxglove server); ``msgs``: the ``selection`` already read. Returns {"published": n,
+    "per_topic": {...}, "wall_s": s, "loops": k}."""
     if not max_speed and not (rate and rate > 0):
         raise ValueError("rate must be > 0 (or use max_speed)")
     stop = stop or threading.Event()
-    start_ns = None if start_s is None else round(start_s * 1e9)
-    end_ns = None if end_s is None else round(end_s * 1e9)
-    from aresim.messages.types import ALL
-    # the data channels only (by their schema: a remapped topic is one too): a recorded
-    # ares/<node>/status was the health of processes long gone, and replayed it would mix with the
-    # live tools' own (a live recorder would count it as its missed messages); the Foxglove transform
-    # is the recorder's work, which a live recorder redoes
-    data = {mt.name for mt in ALL}
-    msgs = [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns)
-            if m.schema_name in data and m.schema_encoding == "protobuf"]
+    if msgs is None:
+        msgs = selection(path, topics, start_s, end_s)
     per_topic = {}
     out = {"published": 0, "per_topic": per_topic, "wall_s": 0.0, "loops": 0, "matched": None}
     if not msgs:

@@ -352,3 +352,17 @@ def test_a_file_cut_in_its_summary_says_so_where_every_message_is_whole(tmp_path
     assert set(messages_in(f)) == msgs and not has_summary(f)
     code, _out, err = run_cli("view", str(f), "--rrd", str(tmp_path / "v.rrd"))
     assert code == 0 and "(every message intact, the summary missing); aresim recover rebuilds it" in err, err
+
+
+def test_a_recorder_refuses_a_vehicle_file_that_cannot_fly(tmp_path, tmp_path_factory):
+    """record --vehicle F attaches F to the recording: a file whose Earth numbers read but whose
+    inertia no body has is refused before anything is written."""
+    src = vehicle.DEFAULT_VEHICLE.read_text()
+    old = "inertia_liftoff = { value = [1.2634e6, 2.8797e8, 2.8798e8,"
+    assert old in src
+    bad = tmp_path_factory.mktemp("vehicle") / "bad.toml"
+    bad.write_text(src.replace(old, "inertia_liftoff = { value = [1.2634e6, 2.8797e8, 1e3,"))
+    code, _out, err = run_cli("record", "--duration", "1", "--out", f"{tmp_path}/r.mcap", "--vehicle", str(bad))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert "field 'mass.inertia_liftoff' breaks the triangle inequality" in err
+    assert list(tmp_path.iterdir()) == []

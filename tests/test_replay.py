@@ -73,7 +73,8 @@ def test_replay_errors(flight_mcap, tmp_path):
     r = aresim("replay", str(ROOT / "pyproject.toml"), "--max", "--no-publish", *rrd)
     assert r.returncode == 2 and "not an MCAP" in r.stderr
     r = aresim("replay", str(flight_mcap), "--no-publish", "--start", "500", *rrd)
-    assert r.returncode == 2 and "no message in the selection" in r.stderr
+    assert r.returncode == 2 and r.stderr.strip() == "aresim replay: error: no message in the selection (--start/--end/--topics)"
+    assert not (tmp_path / "r.rrd").exists()  # nothing started before the selection was known empty
     r = aresim("replay", str(flight_mcap), "--max", "--no-publish")
     assert r.returncode == 2 and r.stderr.strip() == ("aresim replay: error: --no-publish leaves nowhere to replay "
                                                       "to: add --rerun MODE or --foxglove")

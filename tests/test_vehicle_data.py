@@ -65,6 +65,12 @@ def _load_modified(tmp_path, old, new):
     # a standard deviation is not negative
     ("gyro_noise_rad_s = { value = 2.0e-5", "gyro_noise_rad_s = { value = -2.0e-5",
      "field 'sensors.gyro_noise_rad_s' must be >= 0"),
+    # moments no body has, and a cg outside the vehicle
+    ("inertia_liftoff = { value = [1.2634e6, 2.8797e8, 2.8798e8,", "inertia_liftoff = { value = [1.2634e6, 2.8797e8, 1e3,",
+     "field 'mass.inertia_liftoff' breaks the triangle inequality"),
+    ("inertia_burnout = { value = [0.45e6, 0.95e8, 0.95e8, -0.57e3,", "inertia_burnout = { value = [0.45e6, 0.95e8, 0.95e8, -1e8,",
+     "field 'mass.inertia_burnout' is not positive definite"),
+    ("cg_burnout_ft = { value = [216.0,", "cg_burnout_ft = { value = [-216.0,", "field 'mass.cg_burnout_ft' puts the cg at"),
 ])
 def test_bad_data_is_refused_naming_the_field(tmp_path, old, new, field):
     with pytest.raises(VehicleDataError, match=re.escape(field)):
