@@ -63,9 +63,11 @@ def run(args):
     have_ref, where = available()
     if not have_ref:  # only when ARESIM_NESC_DIR names a folder without the data: the package ships them
         raise UserError(str(where))
-    dirs = [output_path(d, o, kind="dir") for d, o in ((args.plots, "--plots"), (args.out_dir, "--out-dir")) if d]
+    outs = ((args.out, "the --out table"), (args.plots, "the --plots folder"), (args.out_dir, "the --out-dir folder"))
+    dirs = [output_path(d, o, kind="dir", inputs=[x for x in outs if x[0] is not d])
+            for d, o in ((args.plots, "--plots"), (args.out_dir, "--out-dir")) if d]
     if args.out:
-        output_path(args.out, "--out")
+        output_path(args.out, "--out", inputs=outs[1:])
     for d in dirs:
         d.mkdir(parents=True, exist_ok=True)
     rows = []

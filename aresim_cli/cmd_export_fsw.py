@@ -1,7 +1,7 @@
 """``aresim export-fsw``: the C flight computer's parameter block from a vehicle data file."""
 import os
 
-from .main import UserError
+from .main import UserError, output_path
 
 
 def register(sub):
@@ -17,6 +17,7 @@ def run(args):
     folder = os.path.dirname(os.path.abspath(args.out))
     if not os.path.isdir(folder):
         raise UserError(f"--out {args.out}: folder {folder} does not exist")
+    output_path(args.out, "--out", inputs=((args.vehicle, "the vehicle file"),))
     veh = vehicle.load(args.vehicle)
     try:
         data = param_block(veh.controller)

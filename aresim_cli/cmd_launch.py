@@ -83,15 +83,16 @@ def run(args):
             spec.noise_seed = args.noise_seed
         if args.port_base is not None:
             set_port_base(spec, args.port_base)
+        mine = ((args.config, "the launch file"), (spec.vehicle or None, "the vehicle file"))
         if args.summary:
-            output_path(args.summary, "--summary")
+            output_path(args.summary, "--summary", inputs=(*mine, (args.record, "the --record recording")))
         if args.record:
-            out = output_path(args.record, "--record")
+            out = output_path(args.record, "--record", inputs=mine)
             if any(n.name == "recorder" for n in spec.nodes):
                 raise LaunchError("--record: the launch file already has a node named 'recorder'")
             spec.nodes.append(recorder_node(spec, out))
         if args.rerun != "off":
-            rerun_save_path(args.rerun)
+            rerun_save_path(args.rerun, inputs=(*mine, (args.record, "the --record recording")))
             spec.nodes.append(viewer_node(args.rerun))
         fox = foxglove_endpoint(args)
         if fox is not None:

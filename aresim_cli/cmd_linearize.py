@@ -64,7 +64,7 @@ def precheck(args):
     """The options alone, before any compiled code (the file name of --plot decides the format)."""
     from aresim.cli.main import output_path
     if args.plot:
-        path = output_path(args.plot, "--plot")
+        path = output_path(args.plot, "--plot", inputs=((args.vehicle, "the vehicle file"),))
         if path.suffix.lstrip(".").lower() not in PLOT_TYPES:
             raise UserError(f"--plot {path}: the name must end in one of .{', .'.join(PLOT_TYPES)}")
 

@@ -63,9 +63,10 @@ def precheck(args):
     if args.controller is not None and args.controller not in vehicle.CONTROLLERS:
         raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
     args.axes_list = axes
-    args.out_path = output_path(args.out, "--out", kind="dir") if args.out else None
+    mine = ((args.vehicle, "the vehicle file"),)
+    args.out_path = output_path(args.out, "--out", kind="dir", inputs=mine) if args.out else None
     if args.json not in (None, "-"):
-        output_path(args.json, "--json")
+        output_path(args.json, "--json", inputs=mine)
 
 
 def run(args):

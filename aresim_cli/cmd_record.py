@@ -14,7 +14,7 @@ def register(sub):
 
 def run(args):
     from aresim.nodes.recorder import run as record
-    output_path(args.out, "--out")
+    output_path(args.out, "--out", inputs=((args.vehicle, "the vehicle file"), (args.launch_file, "the launch file")))
     try:
         st = record(args)
     except ValueError as e:

@@ -14,9 +14,7 @@ def register(sub):
 def run(args):
     from aresim.recording.recover import recover
     src = recording_path(args.input, "input")
-    out = output_path(args.out, "--out")
-    if src.resolve() == out.resolve():
-        raise UserError("--out must differ from the input file")
+    out = output_path(args.out, "--out", inputs=((src, "the input file"),))
     rep = recover(src, out)
     lost = f", {rep['lost']:,} lost" if rep["lost"] else ""
     print(f"aresim recover: {src}: {rep['damage']}; kept {rep['messages']:,} messages{lost} -> {out}",

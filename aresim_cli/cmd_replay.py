@@ -41,7 +41,7 @@ def run(args):
         raise UserError(f"--rate must be in [0.001, 1e6] (use --max for as fast as possible), got {args.rate:g}")
     if args.start is not None and args.end is not None and args.end < args.start:
         raise UserError("--end must not be before --start")
-    rerun_save_path(args.rerun)
+    rerun_save_path(args.rerun, inputs=((path, "the recording replayed"),))
     from aresim.nodes.common import check_key_expr
     try:
         for pat in args.topics or ():
@@ -54,6 +54,10 @@ def run(args):
     rep = info(path)
     msgs = selection(path, args.topics, args.start, args.end)
     if not msgs:
+        if not rep["scan"].messages:
+            say_read("replay", path, rep["scan"], rep["complete"])  # the error of a file with nothing readable
+        if args.start is None and args.end is None and not args.topics:
+            raise UserError(f"{path} holds no message of the contract's data topics to replay")
         raise UserError("no message in the selection (--start/--end/--topics)")
     say_read("replay", path, rep["scan"], rep["complete"])
     logger = None

@@ -49,13 +49,15 @@ def precheck(args):
         raise UserError("--noise-seed seeds the sensor noise: give --sensor-noise too")
     args.noise_seed = 1 if args.noise_seed is None else args.noise_seed
     out = None
+    mine = ((args.vehicle, "the vehicle file"), (args.campaign, "the campaign file"))
     if not args.no_record:
-        out = output_path(args.out or Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap"), "--out")
+        out = output_path(args.out or Path("recordings") / time.strftime("run-%Y%m%d-%H%M%S.mcap"), "--out",
+                          inputs=(*mine, (args.plots, "the --plots folder"), (args.summary, "the --summary file")))
     elif args.plots:
         raise UserError("--plots draws from the recording: drop --no-record")
-    plots = output_path(args.plots, "--plots", kind="dir") if args.plots else None
+    plots = output_path(args.plots, "--plots", kind="dir", inputs=mine) if args.plots else None
     if args.summary:
-        output_path(args.summary, "--summary")
+        output_path(args.summary, "--summary", inputs=(*mine, (args.plots, "the --plots folder")))
     args.campaign_run, args.out_path, args.plots_path = campaign, out, plots
 
 

@@ -47,7 +47,8 @@ def run(args):
     path = recording_path(args.file)
     if args.duration is not None:
         raise UserError("--duration is for the live viewer; a recording is shown whole")
-    out = output_path(args.rrd, "--rrd") if args.rrd else rerun_save_path(args.rerun)
+    mine = ((path, "the recording shown"),)
+    out = output_path(args.rrd, "--rrd", inputs=mine) if args.rrd else rerun_save_path(args.rerun, inputs=mine)
     from aresim.recording.reader import info
     rep = info(path)
     say_read("view", path, rep["scan"], rep["complete"])

@@ -38,20 +38,29 @@ def recording_path(text, option="file"):
     return path
 
 
-def output_path(text, option, kind="file"):
+def output_path(text, option, kind="file", inputs=()):
     """The Path an output goes to, checked before any work starts, with nothing created (UserError
-    naming the option): ``kind`` "file" must not name a directory, "dir" must not name a file; the
-    nearest existing folder above must take a new file (tried, so that a read-only file system is
-    caught too). The writer creates missing folders (``make_parent``)."""
+    naming the option): ``kind`` "file" must not name a directory or an existing file that is not a
+    regular one (a device or a pipe: the writer replaces its target with a finished file), "dir"
+    must not name a file; the nearest existing folder above must take a new file (tried, so that a
+    read-only file system is caught too); ``inputs``, (path or None, what it is) pairs, are the
+    command's inputs and other outputs, which the output must not be. The writer creates missing
+    folders (``make_parent``)."""
     import os
+    import stat
     import tempfile
     from pathlib import Path
     if not str(text).strip():
         raise UserError(f"{option}: empty path")
     path = Path(text)
+    for other, what in inputs:
+        if other is not None and str(other).strip() and _same_path(path, Path(other)):
+            raise UserError(f"{option} {path} is also {what}: writing it would destroy that")
     if kind == "file":
         if path.is_dir() or str(text).endswith(("/", os.sep)):
             raise UserError(f"{option} {path} is a directory, not a file")
+        if path.exists() and not stat.S_ISREG(path.stat().st_mode):
+            raise UserError(f"{option} {path} is not a regular file (a device or a pipe)")
         if path.exists() and not os.access(path, os.W_OK):
             raise UserError(f"{option} {path} is not writable")
     elif path.exists() and not path.is_dir():
@@ -69,6 +78,17 @@ def output_path(text, option, kind="file"):
     return path
 
 
+def _same_path(a, b):
+    """Whether two paths name one file: the same inode when both exist, else the same absolute path."""
+    import os
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
+    except OSError:
+        return False
+
+
 def make_parent(path):
     """Create the folder an output file goes to (checked by ``output_path`` beforehand)."""
     from pathlib import Path
@@ -76,14 +96,14 @@ def make_parent(path):
     return path
 
 
-def rerun_save_path(mode, option="--rerun"):
+def rerun_save_path(mode, option="--rerun", inputs=()):
     """The checked output path of a ``save:PATH`` Rerun mode, or None for the other modes."""
     from aresim.recording.rerun_log import parse_mode
     try:
         kind, path = parse_mode(mode)
     except ValueError as e:
         raise UserError(str(e)) from None
-    return output_path(path, f"{option} save:") if kind == "save" else None
+    return output_path(path, f"{option} save:", inputs=inputs) if kind == "save" else None
 
 
 def say_read(command, path, report, complete=True):

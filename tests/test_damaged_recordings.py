@@ -366,3 +366,33 @@ def test_a_recorder_refuses_a_vehicle_file_that_cannot_fly(tmp_path, tmp_path_fa
     assert code == 2 and len(err.strip().splitlines()) == 1, err
     assert "field 'mass.inertia_liftoff' breaks the triangle inequality" in err
     assert list(tmp_path.iterdir()) == []
+
+
+OWN_INPUT = [
+    (("view", "{rec}", "--rrd", "{rec}"), "--rrd {rec} is also the recording shown"),
+    (("view", "{rec}", "--rerun", "save:{rec}"), "--rerun save: {rec} is also the recording shown"),
+    (("replay", "{rec}", "--max", "--no-publish", "--rerun", "save:{rec}"), "is also the recording replayed"),
+    (("recover", "{rec}", "--out", "{rec}"), "--out {rec} is also the input file"),
+    (("export-fsw", "--out", "{veh}", "--vehicle", "{veh}"), "--out {veh} is also the vehicle file"),
+    (("run", "--duration", "1", "--out", "{veh}", "--vehicle", "{veh}"), "--out {veh} is also the vehicle file"),
+    (("run", "--duration", "1", "--out", "{tmp}/x", "--plots", "{tmp}/x"), "--out {tmp}/x is also the --plots folder"),
+    (("checkcase", "1", "--out", "{tmp}/c.csv", "--plots", "{tmp}/c.csv"), "--plots {tmp}/c.csv is also the --out table"),
+    (("margins", "--json", "{veh}", "--vehicle", "{veh}"), "--json {veh} is also the vehicle file"),
+    (("run", "--duration", "1", "--out", "/dev/null"), "--out /dev/null is not a regular file"),
+]
+
+
+@pytest.mark.parametrize("args,words", OWN_INPUT, ids=lambda a: " ".join(a[:1] + a[-2:-1]) if isinstance(a, tuple) else "")
+def test_an_output_that_is_an_input_or_a_device_is_refused_and_nothing_changes(tmp_path, tmp_path_factory, clean,
+                                                                                args, words):
+    """The writers replace their target with a finished file: given the command's own input (or a
+    device) as the output, that input would be gone. Refused in one line, every file as it was."""
+    keep = tmp_path_factory.mktemp("own")
+    rec, veh = keep / "own.mcap", keep / "own.toml"
+    rec.write_bytes(clean[1])
+    veh.write_bytes(vehicle.DEFAULT_VEHICLE.read_bytes())
+    names = {"tmp": str(tmp_path), "rec": str(rec), "veh": str(veh)}
+    code, _out, err = run_cli(*[a.format(**names) for a in args])
+    assert code == 2 and len(err.strip().splitlines()) == 1 and words.format(**names) in err, err
+    assert rec.read_bytes() == clean[1] and veh.read_bytes() == vehicle.DEFAULT_VEHICLE.read_bytes()
+    assert list(tmp_path.iterdir()) == []
