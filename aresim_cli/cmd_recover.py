@@ -1,7 +1,7 @@
 """``aresim recover IN --out OUT``: rebuild a complete MCAP from one cut short by a crash."""
 import sys
 
-from aresim.cli.main import UserError, output_path, recording_path
+from aresim.cli.main import output_path, recording_path
 
 
 def register(sub):
