@@ -122,31 +122,51 @@ def _filter_sets(doc, name, fname):
     return ft, secs
 
 
+# the numbers of each kind of filter section; every one is positive (a damping of zero on the
+# denominator would leave an undamped mode in the filter, a negative one an unstable filter)
+FILTER_KINDS = {"nmp": ("w_rad_s", "zeta_num", "zeta_den"), "notch": ("w_rad_s", "zeta_num", "zeta_den"),
+                "lowpass2": ("w_rad_s", "zeta"), "lead": ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s")}
+
+
+def _section_numbers(sec, name):
+    """The checked numbers of a filter section (a table with its kind): each finite and positive (a
+    notch's or non-minimum-phase section's numerator damping may be zero)."""
+    if not isinstance(sec, dict):
+        raise VehicleDataError(f"{name}: a filter section is a table with 'kind' and its numbers, got {sec!r}")
+    kind = sec.get("kind")
+    if kind not in FILTER_KINDS:
+        raise VehicleDataError(f"{name}: unknown filter kind {kind!r} ({', '.join(FILTER_KINDS)})")
+    out = {}
+    for key in FILTER_KINDS[kind]:
+        if key not in sec:
+            raise VehicleDataError(f"{name}: filter section of kind {kind!r} lacks '{key}'")
+        v = sec[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise VehicleDataError(f"{name}: '{key}' of a {kind} section must be a finite number, got {v!r}")
+        if v < 0 or (v == 0 and key != "zeta_num"):
+            raise VehicleDataError(f"{name}: '{key}' of a {kind} section must be "
+                                   f"{'>= 0' if key == 'zeta_num' else 'positive'}, got {v!r}")
+        out[key] = float(v)
+    extra = sorted(set(sec) - set(FILTER_KINDS[kind]) - {"kind", "note"})
+    if extra:
+        raise VehicleDataError(f"{name}: a {kind} section has no field {extra[0]!r} "
+                               f"(it takes {', '.join(FILTER_KINDS[kind])})")
+    return kind, out
+
+
 def _tustin_sos(sec, dt, name):
     """Continuous second-order section -> discrete (b0 b1 b2 1 a1 a2) by Tustin with pre-warping."""
-    kind = sec.get("kind")
-    try:
-        w = float(sec["w_rad_s"])
-        if kind == "nmp":
-            zn, zd = float(sec["zeta_num"]), float(sec["zeta_den"])
-            num, den = [1.0, -2.0 * zn * w, w * w], [1.0, 2.0 * zd * w, w * w]
-        elif kind == "notch":
-            zn, zd = float(sec["zeta_num"]), float(sec["zeta_den"])
-            num, den = [1.0, 2.0 * zn * w, w * w], [1.0, 2.0 * zd * w, w * w]
-        elif kind == "lowpass2":
-            z = float(sec["zeta"])
-            num, den = [0.0, 0.0, w * w], [1.0, 2.0 * z * w, w * w]
-        elif kind == "lead":
-            # (s/wz + 1)/(s/wp + 1) as a degenerate second-order section
-            wz, wp = float(sec["w_zero_rad_s"]), float(sec["w_pole_rad_s"])
-            num, den = [0.0, 1.0 / wz, 1.0], [0.0, 1.0 / wp, 1.0]
-        else:
-            raise VehicleDataError(f"{name}: unknown filter kind {kind!r} (nmp, notch, lowpass2, lead)")
-    except KeyError as e:
-        raise VehicleDataError(f"{name}: filter section of kind {kind!r} lacks '{e.args[0]}'") from None
-    except (TypeError, ValueError):
-        raise VehicleDataError(f"{name}: filter section values must be numbers") from None
-    if not (w > 0 and math.isfinite(w)) or w >= math.pi / dt:
+    kind, n = _section_numbers(sec, name)
+    w = n["w_rad_s"]
+    if kind == "nmp":
+        num, den = [1.0, -2.0 * n["zeta_num"] * w, w * w], [1.0, 2.0 * n["zeta_den"] * w, w * w]
+    elif kind == "notch":
+        num, den = [1.0, 2.0 * n["zeta_num"] * w, w * w], [1.0, 2.0 * n["zeta_den"] * w, w * w]
+    elif kind == "lowpass2":
+        num, den = [0.0, 0.0, w * w], [1.0, 2.0 * n["zeta"] * w, w * w]
+    else:  # lead: (s/wz + 1)/(s/wp + 1) as a degenerate second-order section
+        num, den = [0.0, 1.0 / n["w_zero_rad_s"], 1.0], [0.0, 1.0 / n["w_pole_rad_s"], 1.0]
+    if w >= math.pi / dt:
         raise VehicleDataError(f"{name}: filter frequency {w} rad/s must be positive and below Nyquist {math.pi / dt:.1f}")
     k = w / math.tan(w * dt / 2.0)  # pre-warp at the section frequency
     if num[0] == 0.0 and den[0] == 0.0:

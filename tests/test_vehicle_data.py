@@ -65,6 +65,15 @@ def _load_modified(tmp_path, old, new):
     # a standard deviation is not negative
     ("gyro_noise_rad_s = { value = 2.0e-5", "gyro_noise_rad_s = { value = -2.0e-5",
      "field 'sensors.gyro_noise_rad_s' must be >= 0"),
+    # filter sections: a table of its kind's numbers, each finite and positive
+    ('{ kind = "lowpass2", w_rad_s = 20.17, zeta = 0.9118 }', "1",
+     "controller.filters_pitch[0]: a filter section is a table with 'kind'"),
+    ("zeta = 0.9118 }", "zeta = nan }", "'zeta' of a lowpass2 section must be a finite number, got nan"),
+    ("zeta = 0.9118 }", "zeta = -0.9 }", "'zeta' of a lowpass2 section must be positive"),
+    ("w_rad_s = 20.17,", "w_rad_s = true,", "'w_rad_s' of a lowpass2 section must be a finite number, got True"),
+    ("w_zero_rad_s = 6.822,", "w_zero_rad_s = 0.0,", "controller.filters_pitch[2]: 'w_zero_rad_s' of a lead section must be positive"),
+    ('kind = "lowpass2"', 'kind = "bogus"', "unknown filter kind 'bogus'"),
+    ("zeta_den = 0.3645 }", "zeta_den = 0.3645, zeta = 1 }", "a notch section has no field 'zeta'"),
     # moments no body has, and a cg outside the vehicle
     ("inertia_liftoff = { value = [1.2634e6, 2.8797e8, 2.8798e8,", "inertia_liftoff = { value = [1.2634e6, 2.8797e8, 1e3,",
      "field 'mass.inertia_liftoff' breaks the triangle inequality"),

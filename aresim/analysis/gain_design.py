@@ -189,7 +189,9 @@ def _plausible(secs, zeta_min=0.05):
                 return False
         if sec.get("kind") == "lowpass2" and not sec["zeta"] > zeta_min:
             return False
-        if "zeta_num" in sec and not sec["zeta_num"] < sec["zeta_den"]:
+        if "zeta_num" in sec and not 0.0 <= sec["zeta_num"] < sec["zeta_den"]:
+            return False
+        if any(not sec[k] > 0.0 for k in ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s") if k in sec):
             return False
         if any(sec[k] >= 60.0 for k in ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s") if k in sec):
             return False
