@@ -36,6 +36,12 @@ class VehicleDataError(ValueError):
     """A vehicle data file is missing a field or holds a bad value; the message names the field."""
 
 
+def _numbers_only(v):
+    if isinstance(v, list):
+        return all(_numbers_only(x) for x in v)
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 class DataDoc:
     """A parsed data file whose accessors check each field and name it in every error."""
 
@@ -54,7 +60,7 @@ class DataDoc:
     def entry(self, path, key="value"):
         node = self.raw(path)
         if isinstance(node, dict):
-            if "source" not in node or not str(node["source"]).strip():
+            if not isinstance(node.get("source"), str) or not node["source"].strip():
                 raise VehicleDataError(f"{self.name}: field '{path}' has no 'source' (provenance)")
             if key not in node:
                 raise VehicleDataError(f"{self.name}: field '{path}' has no '{key}'")
@@ -77,6 +83,8 @@ class DataDoc:
     def arr(self, path, shape=None, key="value", increasing=False, length=None):
         v = self.entry(path, key)
         where = path if key == "value" else f"{path}.{key}"
+        if not _numbers_only(v):  # numpy would read "1.5" and true as numbers
+            raise VehicleDataError(f"{self.name}: field '{where}' must be an array of numbers")
         try:
             a = np.array(v, dtype=float)
         except (TypeError, ValueError):
@@ -227,6 +235,13 @@ class Vehicle:
     filters_of: dict = None          # every option's ``filters``
 
     @property
+    def data_end_s(self):
+        """The last flight time the data tabulate: the thrust table's end and its tail. The model has no
+        ground, so a flight much longer would carry the spent stage on into the Earth."""
+        pm = self.plant.pm
+        return (pm.table.shape[0] - 1) * pm.dtau_s
+
+    @property
     def aft_gyros_fitted(self):
         """Whether the vehicle carries the aft-skirt rate gyros: with a controller that reads them
         (the blended one, beyond the paper); without them their field of sensors/imu is empty."""
@@ -263,7 +278,7 @@ def drawing_values(doc):
     """The ``[viewer]`` fields, checked: what the Rerun view draws the bent vehicle with and nothing a
     model reads (``{"iu_station_ft": float, "mode_shape": str}``)."""
     iu = doc.num("viewer.iu_station_ft")
-    xg = doc.num("propulsion.gimbal_station_ft")
+    xg = doc.num("propulsion.gimbal_station_ft", positive=True)
     if not 0.0 <= iu < xg:
         raise VehicleDataError(f"{doc.name}: field 'viewer.iu_station_ft' must be in [0, {xg:g}) ft "
                                f"(from the top, forward of the gimbal), got {iu:g}")
@@ -311,13 +326,38 @@ def _check_known(data, name):
         raise VehicleDataError(msg)
 
 
+def check_duration(veh, duration_s, what="--duration"):
+    """VehicleDataError unless a flight of ``duration_s`` is at least one frame and ends within the data
+    (``Vehicle.data_end_s``): the one check of every command's flight length."""
+    if not veh.dt_frame_s <= duration_s <= veh.data_end_s + 1e-9:
+        raise VehicleDataError(f"{what} must be in [{veh.dt_frame_s:g}, {veh.data_end_s:g}] s: at least one frame, "
+                               f"and within the vehicle data (the thrust table and its tail; the model has no ground, so the "
+                               f"spent stage would fly on into the Earth), "
+                               f"got {duration_s:g}")
+    return duration_s
+
+
 def earth_numbers(path=None):
     """The Earth's rate (rad/s), equatorial radius (ft) and flattening of a vehicle file, without
     loading the whole vehicle (for tools that only draw frames, such as the recorder), as a dict."""
     path = Path(path) if path is not None else DEFAULT_VEHICLE
     data, _ = read_toml(path, "vehicle file", VehicleDataError)
-    doc = DataDoc(data, path.name)
-    return {k: doc.num(f"earth.{k}") for k in ("omega_e_rad_s", "re_ft", "flattening")}
+    return _earth(DataDoc(data, path.name))
+
+
+def _earth(doc):
+    """The Earth's rate, radius and flattening, each within what a planet can have (the recorder's
+    and the viewer's frames, and the flight, divide by them)."""
+    re_ft = doc.num("earth.re_ft", True)
+    f = doc.num("earth.flattening", non_negative=True)
+    w = doc.num("earth.omega_e_rad_s")
+    if not 1e5 <= re_ft <= 1e10:
+        raise VehicleDataError(f"{doc.name}: field 'earth.re_ft' must be in [1e5, 1e10] ft, got {re_ft:g}")
+    if f >= 0.5:
+        raise VehicleDataError(f"{doc.name}: field 'earth.flattening' must be in [0, 0.5), got {f:g}")
+    if abs(w) >= 0.01:
+        raise VehicleDataError(f"{doc.name}: field 'earth.omega_e_rad_s' must be below 0.01 rad/s in size, got {w:g}")
+    return {"omega_e_rad_s": w, "re_ft": re_ft, "flattening": f}
 
 
 def load(path=None, wind="none", controller=None):
@@ -330,6 +370,8 @@ def load(path=None, wind="none", controller=None):
     data, text = read_toml(path, "vehicle file", VehicleDataError)
     doc = DataDoc(data, path.name)
     _check_known(data, path.name)
+    if not isinstance(data.get("meta", {}), dict):
+        raise VehicleDataError(f"{path.name}: 'meta' must be a table (name, description), got {data['meta']!r}")
     if "viewer" in data:  # optional: without it the view draws with the reference vehicle's
         drawing_values(doc)
 
@@ -337,12 +379,21 @@ def load(path=None, wind="none", controller=None):
     r0 = doc.arr("initial.r_eci_ft", shape=(3,))
     lon0 = math.radians(doc.num("earth.launch_longitude_deg"))
     theta_g0 = math.atan2(r0[1], r0[0]) - lon0
-    ep = EarthParams(doc.num("earth.mu_ft3_s2", True), doc.num("earth.re_ft", True), doc.num("earth.flattening"),
-                     doc.num("earth.j2"), doc.num("earth.j3"), doc.num("earth.j4"), doc.num("earth.omega_e_rad_s"),
+    earth = _earth(doc)
+    if np.linalg.norm(r0) < earth["re_ft"] * (1.0 - earth["flattening"]) - 1e4:
+        raise VehicleDataError(f"{path.name}: field 'initial.r_eci_ft' is {np.linalg.norm(r0):.6g} ft from the centre, "
+                               f"inside the Earth (polar radius {earth['re_ft'] * (1.0 - earth['flattening']):.6g} ft)")
+    for j in ("j2", "j3", "j4"):
+        if abs(doc.num(f"earth.{j}")) >= 0.1:
+            raise VehicleDataError(f"{path.name}: field 'earth.{j}' must be below 0.1 in size, got {doc.num(f'earth.{j}'):g}")
+    ep = EarthParams(doc.num("earth.mu_ft3_s2", True), earth["re_ft"], earth["flattening"],
+                     doc.num("earth.j2"), doc.num("earth.j3"), doc.num("earth.j4"), earth["omega_e_rad_s"],
                      theta_g0)
 
     # aerodynamics
     mach = doc.arr("aero.mach", increasing=True)
+    if mach[0] < 0:
+        raise VehicleDataError(f"{path.name}: field 'aero.mach' starts below 0, at {mach[0]:g}")
     n = mach.size
     cna = _table(doc, "aero.cn_alpha_per_rad", n)
     xcp = _table(doc, "aero.x_cp_ft", n)
@@ -357,12 +408,15 @@ def load(path=None, wind="none", controller=None):
 
     # propulsion and mass: mdot = T_vac / (Isp g0); T_vac = mdot Ve + pe Ae at every instant
     t_tab = doc.arr("propulsion.thrust_fraction", key="t_s", increasing=True)
+    if t_tab[0] < 0 or t_tab[-1] > 600.0:  # the mass tables are sampled every DTAU_S over it
+        raise VehicleDataError(f"{path.name}: field 'propulsion.thrust_fraction.t_s' must lie in [0, 600] s, "
+                               f"got {t_tab[0]:g} .. {t_tab[-1]:g}")
     f_tab = doc.arr("propulsion.thrust_fraction", length=t_tab.size)
     if np.any(f_tab < 0) or f_tab.max() <= 0:
         raise VehicleDataError(f"{path.name}: field 'propulsion.thrust_fraction' must be >= 0 with a positive peak")
     tvac_peak = doc.num("propulsion.peak_vacuum_thrust_lbf", True)
     isp = doc.num("propulsion.isp_vacuum_s", True)
-    pe_peak = doc.num("propulsion.exit_pressure_peak_psf")
+    pe_peak = doc.num("propulsion.exit_pressure_peak_psf", non_negative=True)
     ae = doc.num("propulsion.nozzle_exit_area_ft2", True)
     mdot_peak = tvac_peak / (isp * G0_FT_S2)
     ve = (tvac_peak - pe_peak * ae) / mdot_peak
@@ -373,6 +427,9 @@ def load(path=None, wind="none", controller=None):
     mdot = mdot_peak * frac
     burned = np.concatenate([[0.0], np.cumsum(0.5 * (mdot[1:] + mdot[:-1]) * DTAU_S)])
     m0 = doc.num("mass.liftoff_weight_lbf", True) / G0_FT_S2
+    if tvac_peak <= m0 * G0_FT_S2:
+        raise VehicleDataError(f"{path.name}: field 'mass.liftoff_weight_lbf' ({m0 * G0_FT_S2:g} lbf) is not below the "
+                               f"peak vacuum thrust ({tvac_peak:g} lbf): the vehicle would never leave the pad")
     if burned[-1] >= m0:
         raise VehicleDataError(f"{path.name}: propellant burned ({burned[-1]:.0f} slug) exceeds the liftoff mass")
     fb = burned / burned[-1]
@@ -388,7 +445,7 @@ def load(path=None, wind="none", controller=None):
         if np.linalg.eigvalsh(np.array([[ixx, i[3], i[4]], [i[3], iyy, i[5]], [i[4], i[5], izz]])).min() <= 0:
             raise VehicleDataError(f"{path.name}: field 'mass.{name}' is not positive definite (its products of "
                                    f"inertia are too large for its moments)")
-    xg = doc.num("propulsion.gimbal_station_ft")
+    xg = doc.num("propulsion.gimbal_station_ft", positive=True)
     for name, c in (("cg_liftoff_ft", cg0), ("cg_burnout_ft", cg1)):
         if not 0.0 < c[0] < xg:  # the structure frame runs aft from the nose; the engine is at the tail
             raise VehicleDataError(f"{path.name}: field 'mass.{name}' puts the cg at station {c[0]:g} ft, outside "
@@ -412,7 +469,10 @@ def load(path=None, wind="none", controller=None):
     if not 0.0 <= aft <= pm.xg_ft:
         raise VehicleDataError(f"{path.name}: field 'flex.aft_station_ft' must be in [0, {pm.xg_ft:g}] ft "
                                f"(from the top, not aft of the gimbal), got {aft:g}")
-    flex = FlexParams(om, doc.arr("flex.zeta", shape=(6,)), doc.arr("flex.phi", shape=(3, 6)),
+    zeta = doc.arr("flex.zeta", shape=(6,))
+    if np.any(zeta < 0):
+        raise VehicleDataError(f"{path.name}: field 'flex.zeta' must be >= 0 (a negative damping is a mode that grows)")
+    flex = FlexParams(om, zeta, doc.arr("flex.phi", shape=(3, 6)),
                       doc.arr("flex.psi", shape=(3, 6)) * psi_scale, doc.arr("flex.psi_aft", shape=(3, 6)) * psi_scale)
 
     act = ActuatorParams(doc.num("actuator.wn_rad_s", True), doc.num("actuator.zeta", True),
@@ -434,8 +494,8 @@ def load(path=None, wind="none", controller=None):
     downrange = math.cos(az) * north + math.sin(az) * east
     tt = doc.arr("guidance.tilt", key="t_s", increasing=True)
     tilt = np.radians(doc.arr("guidance.tilt", key="value_deg", length=tt.size))
-    gp = GuidanceParams(q0, up, downrange, doc.num("guidance.t_roll_start_s"), doc.num("guidance.t_roll_end_s"),
-                        tt, tilt, doc.num("guidance.t_hold_s"))
+    gp = GuidanceParams(q0, up, downrange, doc.num("guidance.t_roll_start_s", non_negative=True),
+                        doc.num("guidance.t_roll_end_s"), tt, tilt, doc.num("guidance.t_hold_s", non_negative=True))
     if not gp.t_roll_start_s < gp.t_roll_end_s:
         raise VehicleDataError(f"{path.name}: 'guidance.t_roll_start_s' must precede 't_roll_end_s'")
 
@@ -484,12 +544,16 @@ def load(path=None, wind="none", controller=None):
         raise VehicleDataError(f"{path.name}: 'sim.duration_s' must be in (0, 600] s")
     delay = doc.num("actuator.transport_delay_s")
     n_delay = round(delay / dt)
-    if delay < 0 or abs(n_delay * dt - delay) > 1e-9:
+    if not 0 <= delay <= 1.0:
+        raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be in [0, 1] s, got {delay:g}")
+    if abs(n_delay * dt - delay) > 1e-9:
         raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be a whole number of frames ({dt} s)")
-    return Vehicle(str(doc.entry("meta.name") if isinstance(data.get("meta", {}).get("name"), dict) else data.get("meta", {}).get("name", path.stem)),
+    veh = Vehicle(str(doc.entry("meta.name") if isinstance(data.get("meta", {}).get("name"), dict) else data.get("meta", {}).get("name", path.stem)),
                    str(path), hashlib.sha256(text).hexdigest(), plant, gp, controllers[controller], x0, dt, n_sub,
                    g_every, n_delay, doc.num("sim.duration_s", True), filters[controller], sensors, data, controller,
                    controllers, filters)
+    check_duration(veh, veh.duration_s, f"{path.name}: 'sim.duration_s'")
+    return veh
 
 
 def with_controller(veh, option):

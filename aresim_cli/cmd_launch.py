@@ -103,11 +103,11 @@ def run(args):
         apply_fault_options(spec, args.fault, args.restart)
         check_spec(spec)
         # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts
+        from aresim.vehicle import check_duration
         from aresim.vehicle import load as load_vehicle
         veh = load_vehicle(spec.vehicle or None, wind=spec.wind)
-        if spec.duration_s is not None and spec.duration_s < veh.dt_frame_s:
-            raise LaunchError(f"--duration (or duration_s) must be at least one frame ({veh.dt_frame_s:g} s), "
-                              f"got {spec.duration_s:g}")
+        if spec.duration_s is not None:
+            check_duration(veh, spec.duration_s, "--duration (or duration_s)")
         lines = check_graph(spec, veh)
         check_ports(spec)
     except (LaunchError, OSError) as e:

@@ -74,9 +74,7 @@ def run(args):
         args.wind = camp.wind
     else:
         veh = vehicle.load(args.vehicle, wind=args.wind, controller=args.controller)
-        duration = veh.duration_s if args.duration is None else args.duration
-        if duration < veh.dt_frame_s:
-            raise UserError(f"--duration must be at least one frame ({veh.dt_frame_s:g} s), got {duration:g}")
+        duration = veh.duration_s if args.duration is None else vehicle.check_duration(veh, args.duration)
         d = vehicle.sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
     say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}, controller {veh.controller_name}"
         f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")

@@ -40,10 +40,10 @@ def run(args):
         if args.rt_priority is not None:
             spec.rt_priority = args.rt_priority
         check_spec(spec)
+        from aresim.vehicle import check_duration
         from aresim.vehicle import load as load_vehicle
         veh = load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
-        if spec.duration_s < veh.dt_frame_s:
-            raise LaunchError(f"--duration must be at least one frame ({veh.dt_frame_s:g} s), got {spec.duration_s:g}")
+        check_duration(veh, spec.duration_s)
         if args.json:
             output_path(args.json, "--json")
     except (LaunchError, OSError) as e:

@@ -31,6 +31,7 @@ def run(args):
     from aresim import vehicle
     from aresim.analysis.timing_effect import T_FROM_S, T_TO_S, effect_table
     veh = vehicle.load(wind=args.wind)
+    vehicle.check_duration(veh, args.duration)
     rows, m = effect_table(veh, args.duration, seed=args.seed)
     print(f"closed-loop effect of loop timing ({args.wind} wind, {args.duration:g} s); predicted phase-margin "
           f"loss = omega_c * added delay, omega_c = {m.wc_rad_s:.2f} rad/s at 60 s (PM there {m.pm_deg:.1f} deg)")

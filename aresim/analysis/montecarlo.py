@@ -153,9 +153,12 @@ def n_frames_for(veh, duration_s):
 
 def case_duration(campaign, veh, duration_s=None):
     """Flight duration of a campaign's runs: the override, else the campaign's, else the vehicle's."""
+    from ..vehicle import check_duration
     if duration_s is not None:
-        return float(duration_s)
-    return float(campaign.duration_s if campaign.duration_s is not None else veh.duration_s)
+        return check_duration(veh, float(duration_s))
+    if campaign.duration_s is not None:
+        return check_duration(veh, float(campaign.duration_s), f"{campaign.path}: 'campaign.duration_s'")
+    return float(veh.duration_s)
 
 
 # --------------------------------------------------------------------------------------------- progress
