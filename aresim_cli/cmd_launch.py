@@ -41,6 +41,7 @@ def register(sub):
 
 
 def run(args):
+    from aresim.launch.faults import FaultSpecError, check_times
     from aresim.launch.launcher import run_launch
     from aresim.launch.spec import (
         LaunchError,
@@ -108,9 +109,10 @@ def run(args):
         veh = load_vehicle(spec.vehicle or None, wind=spec.wind)
         if spec.duration_s is not None:
             check_duration(veh, spec.duration_s, "--duration (or duration_s)")
+        check_times(spec.faults, spec.duration_s or veh.duration_s, "--fault (or [[fault]])")
         lines = check_graph(spec, veh)
         check_ports(spec)
-    except (LaunchError, OSError) as e:
+    except (LaunchError, OSError, FaultSpecError) as e:
         raise UserError(str(e)) from None
     if args.check:
         print(f"{Path(spec.path).name}: {len(spec.nodes)} nodes, clock {spec.clock}; every check passed")

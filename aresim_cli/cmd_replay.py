@@ -39,6 +39,9 @@ def run(args):
     path = recording_path(args.file)
     if not args.max and not 1e-3 <= args.rate <= 1e6:
         raise UserError(f"--rate must be in [0.001, 1e6] (use --max for as fast as possible), got {args.rate:g}")
+    for name, v in (("--start", args.start), ("--end", args.end)):
+        if v is not None and v > 1e9:  # its nanoseconds must fit the 64-bit log time
+            raise UserError(f"{name} must be at most 1e9 s (sim time of the recording), got {v:g}")
     if args.start is not None and args.end is not None and args.end < args.start:
         raise UserError("--end must not be before --start")
     rerun_save_path(args.rerun, inputs=((path, "the recording replayed"),))

@@ -26,6 +26,7 @@ def register(sub):
 
 
 def run(args):
+    from aresim.launch.faults import FaultSpecError, check_times
     from aresim.launch.spec import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
     from aresim.launch.timing import run_timing, table
     try:
@@ -44,9 +45,10 @@ def run(args):
         from aresim.vehicle import load as load_vehicle
         veh = load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
         check_duration(veh, spec.duration_s)
+        check_times(spec.faults, spec.duration_s, "--fault (or [[fault]])")
         if args.json:
             output_path(args.json, "--json")
-    except (LaunchError, OSError) as e:
+    except (LaunchError, OSError, FaultSpecError) as e:
         raise UserError(str(e)) from None
     try:
         code, rep, _summary = run_timing(spec, out=sys.stderr, floor=not args.no_floor)

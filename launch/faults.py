@@ -22,7 +22,13 @@ LINK_KEYS = {"link_delay_ms", "link_jitter_ms"}
 SIGNAL_KEYS = {"kill_at_s", "stop_at_s"}
 ALL_KEYS = NODE_KEYS | LINK_KEYS | SIGNAL_KEYS
 REALTIME_ONLY = {"compute_ms": "it is added to realtime ticks only",
-                 "drop": "a lockstep node waits for every message: a lost one stalls the run"}
+                 "drop": "a lockstep node waits for every message: a lost one stalls the run",
+                 "kill_at_s": "the launcher sends it on the wall clock, which is flight time in realtime only",
+                 "stop_at_s": "the launcher sends it on the wall clock, which is flight time in realtime only"}
+# the largest value of each key: beyond it a fault is no longer a timing fault (a 1 s compute time or
+# delay is a hundred frames), and a signal beyond the longest flight would never be sent
+LIMITS = {"compute_ms": 1000.0, "drop": 1.0, "delay_ms": 1000.0, "link_delay_ms": 1000.0,
+          "link_jitter_ms": 1000.0, "kill_at_s": 600.0, "stop_at_s": 600.0, "seed": 2.0 ** 63 - 1}
 
 
 class FaultSpecError(ValueError):
@@ -46,9 +52,11 @@ def check_fault(table, where):
             raise FaultSpecError(msg)
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
             raise FaultSpecError(f"{where}: field '{k}' must be a number >= 0, got {v!r}")
+        if k == "drop" and v > 1.0:
+            raise FaultSpecError(f"{where}: field 'drop' is a probability (0..1)")
+        if v > LIMITS[k]:
+            raise FaultSpecError(f"{where}: field '{k}' must be at most {LIMITS[k]:g}, got {v!r}")
         out[k] = float(v) if k != "seed" else int(v)
-    if out.get("drop", 0.0) > 1.0:
-        raise FaultSpecError(f"{where}: field 'drop' is a probability (0..1)")
     if not out:
         raise FaultSpecError(f"{where}: no fault given")
     return node, out
@@ -81,6 +89,15 @@ def check_against(faults, nodes, clock, where, mesh=True):
         if LINK_KEYS & f.keys() and (nodes[name].prefix or nodes[name].connect or not mesh):
             raise FaultSpecError(f"{where}: link faults of node '{name}' act on the loopback peer mesh only "
                                  "(not through a router, nor on a node with 'prefix' or 'connect')")
+
+
+def check_times(faults, duration_s, where):
+    """A signal fault at or after the end of the flight would never be sent: an error."""
+    for name, f in faults.items():
+        for k in sorted(SIGNAL_KEYS & f.keys()):
+            if f[k] >= duration_s:
+                raise FaultSpecError(f"{where}: fault '{k}' = {f[k]:g} s of node '{name}' is not within the "
+                                     f"{duration_s:g} s flight")
 
 
 def node_env(faults, node):

@@ -313,6 +313,7 @@ def test_a_bad_endpoint_is_refused_before_anything_starts(tmp_path, clean, args)
 
 
 REFUSED = [
+    (("replay", "{rec}", "--max", "--start", "1e300"), "--start must be at most 1e9 s"),
     (("linearize", "--time", "10", "--plot", "{tmp}/map.bogus"), "--plot {tmp}/map.bogus: the name must end in one of .png"),
     (("linearize", "--time", "10", "--plot", "{tmp}"), "--plot {tmp} is a directory, not a file"),
     (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--launch-file", "{tmp}"),

@@ -141,6 +141,11 @@ def test_replay_publishes_data_channels_only(tmp_path, registry):
     (["launch", "--duration", "300", "--check"], "the model has no ground"),
     (["montecarlo", "--runs", "2", "--duration", "0.001", "--out", "/tmp/never-written"], "--duration must be in [0.01, 133] s"),
     (["timing-effect", "--duration", "200"], "--duration must be in [0.01, 133] s"),
+    # a signal fault is sent on the wall clock, so realtime only, and within the flight
+    (["launch", "--fault", "dynamics:kill_at_s=5", "--check"], "needs the realtime clock"),
+    (["launch", "--clock", "realtime", "--duration", "2", "--fault", "dynamics:kill_at_s=5", "--check"],
+     "fault 'kill_at_s' = 5 s of node 'dynamics' is not within the 2 s flight"),
+    (["launch", "--fault", "dynamics:delay_ms=1e300", "--check"], "field 'delay_ms' must be at most 1000"),
     (["montecarlo", "--runs", "100000000"], "--runs must be at most 1,000,000"),
     (["margins", "--step", "0.001"], "--step must be at least 0.5 s"),
     (["launch", "--config", "aresim/data/nesc/reference/SHA256SUMS"], "SHA256SUMS: not valid TOML"),
