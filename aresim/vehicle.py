@@ -342,10 +342,10 @@ def earth_numbers(path=None):
     loading the whole vehicle (for tools that only draw frames, such as the recorder), as a dict."""
     path = Path(path) if path is not None else DEFAULT_VEHICLE
     data, _ = read_toml(path, "vehicle file", VehicleDataError)
-    return _earth(DataDoc(data, path.name))
+    return checked_earth(DataDoc(data, path.name))
 
 
-def _earth(doc):
+def checked_earth(doc):
     """The Earth's rate, radius and flattening, each within what a planet can have (the recorder's
     and the viewer's frames, and the flight, divide by them)."""
     re_ft = doc.num("earth.re_ft", True)
@@ -379,7 +379,7 @@ def load(path=None, wind="none", controller=None):
     r0 = doc.arr("initial.r_eci_ft", shape=(3,))
     lon0 = math.radians(doc.num("earth.launch_longitude_deg"))
     theta_g0 = math.atan2(r0[1], r0[0]) - lon0
-    earth = _earth(doc)
+    earth = checked_earth(doc)
     if np.linalg.norm(r0) < earth["re_ft"] * (1.0 - earth["flattening"]) - 1e4:
         raise VehicleDataError(f"{path.name}: field 'initial.r_eci_ft' is {np.linalg.norm(r0):.6g} ft from the centre, "
                                f"inside the Earth (polar radius {earth['re_ft'] * (1.0 - earth['flattening']):.6g} ft)")

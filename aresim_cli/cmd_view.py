@@ -47,18 +47,37 @@ def run(args):
     path = recording_path(args.file)
     if args.duration is not None:
         raise UserError("--duration is for the live viewer; a recording is shown whole")
+    if kind == "off":
+        raise UserError("--rerun off shows nothing")
+    if args.connect or args.listen:
+        raise UserError("--connect and --listen are for the live viewer; a recording is read from its file")
+    if args.rrd and (args.rerun != "serve" or args.web_port is not None or args.grpc_port is not None):
+        raise UserError("--rrd writes a file and serves nothing: drop --rerun, --web-port and --grpc-port "
+                        "(or use --rerun save:PATH alone)")
+    if kind == "save" and (args.web_port is not None or args.grpc_port is not None):
+        raise UserError("--rerun save:PATH writes a file and serves nothing: drop --web-port and --grpc-port")
     mine = ((path, "the recording shown"),)
     out = output_path(args.rrd, "--rrd", inputs=mine) if args.rrd else rerun_save_path(args.rerun, inputs=mine)
     from aresim.recording.reader import info
     rep = info(path)
-    say_read("view", path, rep["scan"], rep["complete"])
+    from aresim.messages.types import ALL
+    data = {mt.name for mt in ALL}
+    if rep["scan"].messages and not any(rep["schemas"][t] in data and rep["encodings"][t] == "protobuf"
+                                        for t in rep["counts"]):
+        raise UserError(f"{path} holds no message of the contract's data topics to show")
     from aresim.recording.rerun_log import log_mcap_to_rrd
     if out is not None:
+        if not rep["scan"].messages:
+            say_read("view", path, rep["scan"], rep["complete"])  # the error of a file with nothing readable
         n = log_mcap_to_rrd(path, out, hz=args.hz)
+        if n == 0:  # data schemas on topics the view does not draw (a remapped run): nothing to show
+            out.unlink(missing_ok=True)
+            raise UserError(f"{path}: no message on a topic the view draws (ares/vehicle/state, ares/sensors/imu, ...); "
+                            f"nothing written")
+        say_read("view", path, rep["scan"], rep["complete"])
         print(f"aresim view: wrote {out} ({n} messages logged)", file=sys.stderr)
         return 0
-    if kind == "off":
-        raise UserError("--rerun off shows nothing")
+    say_read("view", path, rep["scan"], rep["complete"])
     from aresim.messages.types import decode, type_for_key
     from aresim.recording.reader import read_messages
     from aresim.recording.rerun_log import RerunLogger, recorded_run, start_rerun

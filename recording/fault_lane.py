@@ -7,6 +7,7 @@ the number begun so far (the step series of the flight-modes panel).
 Pure Python, no Rerun: the logger asks ``due(t)`` for the lines whose time has come.
 """
 import json
+import math
 import tomllib
 
 # the launcher's fault keys (launch/faults.py), as a reader of the timeline wants them said
@@ -28,14 +29,18 @@ PLAN_ENV = "ARESIM_FAULT_PLAN"
 def _clean(plan):
     """{node: {key: number}} of the known fault keys of a plan (anything else left out)."""
     out = {}
-    for node, f in (plan or {}).items():
+    for node, f in (plan if isinstance(plan, dict) else {}).items():  # a damaged recording's may be anything
         if not isinstance(node, str) or not isinstance(f, dict):
             continue
         keep = {k: float(v) for k, v in f.items()
-                if k in DESCRIBE and isinstance(v, (int, float)) and not isinstance(v, bool)}
+                if k in DESCRIBE and _number(v) and 0.0 <= v <= 1e9}
         if keep:
             out[node] = keep
     return out
+
+
+def _number(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def plan_from_json(text):
@@ -76,7 +81,8 @@ def recorded_gaps(recorder_meta):
     out = []
     for topic, rows in gaps.items() if isinstance(gaps, dict) else ():
         for row in rows if isinstance(rows, list) else ():
-            if isinstance(row, list) and len(row) == 3:
+            if (isinstance(row, list) and len(row) == 3 and all(_number(v) for v in row)
+                    and 0.0 <= row[0] <= 1e9 and 0 < row[2] < 2 ** 63):  # a damaged file's rows are left out
                 out.append((float(row[0]), str(topic), int(row[2])))
     return sorted(out)
 

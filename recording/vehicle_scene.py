@@ -196,12 +196,14 @@ def vehicle_drawing(vehicle_toml=None):
 def vehicle_numbers(vehicle_toml=None):
     """The constants the scene draws with, from the vehicle file: Earth rate, radius and flattening,
     gimbal station and limit."""
-    def pick(doc):
-        return {"omega_e_rad_s": float(doc["earth"]["omega_e_rad_s"]["value"]),
-                "re_ft": float(doc["earth"]["re_ft"]["value"]),
-                "flattening": float(doc["earth"]["flattening"]["value"]),
-                "gimbal_station_ft": float(doc["propulsion"]["gimbal_station_ft"]["value"]),
-                "gimbal_limit_rad": math.radians(float(doc["propulsion"]["gimbal_limit_deg"]["value"]))}
+    def pick(doc):  # checked as the vehicle file is (a damaged attachment falls back to the reference)
+        from aresim.vehicle import DataDoc, checked_earth
+        d = DataDoc(doc, "the attached vehicle file")
+        limit = d.num("propulsion.gimbal_limit_deg", positive=True)
+        if limit > 45.0:
+            raise ValueError("gimbal limit out of range")
+        return {**checked_earth(d), "gimbal_station_ft": d.num("propulsion.gimbal_station_ft", positive=True),
+                "gimbal_limit_rad": math.radians(limit)}
     return _vehicle_values(vehicle_toml, pick)
 
 

@@ -313,6 +313,10 @@ def test_a_bad_endpoint_is_refused_before_anything_starts(tmp_path, clean, args)
 
 
 REFUSED = [
+    (("view", "{rec}", "--rerun", "off"), "--rerun off shows nothing"),
+    (("view", "{rec}", "--rrd", "{tmp}/a.rrd", "--rerun", "save:{tmp}/b.rrd"), "--rrd writes a file and serves nothing"),
+    (("view", "{rec}", "--rerun", "save:{tmp}/b.rrd", "--web-port", "9100"), "--rerun save:PATH writes a file and serves"),
+    (("view", "{rec}", "--rrd", "{tmp}/a.rrd", "--connect", "tcp/127.0.0.1:7447"), "--connect and --listen are for the live"),
     (("replay", "{rec}", "--max", "--start", "1e300"), "--start must be at most 1e9 s"),
     (("linearize", "--time", "10", "--plot", "{tmp}/map.bogus"), "--plot {tmp}/map.bogus: the name must end in one of .png"),
     (("linearize", "--time", "10", "--plot", "{tmp}"), "--plot {tmp} is a directory, not a file"),
@@ -397,3 +401,22 @@ def test_an_output_that_is_an_input_or_a_device_is_refused_and_nothing_changes(t
     assert code == 2 and len(err.strip().splitlines()) == 1 and words.format(**names) in err, err
     assert rec.read_bytes() == clean[1] and veh.read_bytes() == vehicle.DEFAULT_VEHICLE.read_bytes()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_damaged_metadata_and_attachments_are_left_out_of_the_view():
+    """A recording's fault plan, gaps and attached vehicle feed the view; damaged ones (wrong types,
+    strings, infinities, a planet no vehicle file may hold) are left out or replaced by the reference
+    vehicle's numbers instead of crashing the view."""
+    from aresim.recording.fault_lane import recorded_gaps, recorded_plan
+    from aresim.recording.vehicle_scene import vehicle_numbers
+    assert recorded_plan({"faults": "[1, 2]"}) == {}
+    assert recorded_plan({"faults": '{"dynamics": {"kill_at_s": 1e999, "delay_ms": 2}}'}) == {"dynamics": {"delay_ms": 2.0}}
+    assert recorded_gaps({"gaps": '{"ares/vehicle/state": [["a", 1, 2], [1e999, 1, 1e999], [1.5, 3, 4]]}'}) == \
+        [(1.5, "ares/vehicle/state", 4)]
+    ref = vehicle_numbers(None)
+    text = vehicle.DEFAULT_VEHICLE.read_text()
+    for old, new in (("re_ft = { value = 20925646.0", "re_ft = { value = 1.0"),
+                     ("flattening = { value = 0.0033528131778969143", "flattening = { value = 1.0"),
+                     ("omega_e_rad_s = { value = 7.2921e-5", "omega_e_rad_s = { value = inf")):
+        assert old in text
+        assert vehicle_numbers(text.replace(old, new).encode()) == ref, new
