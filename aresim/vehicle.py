@@ -32,6 +32,9 @@ CONTROLLERS = ("paper", "blended")
 CONTROLLER_TABLES = {"paper": "controller", "blended": "controller.blended"}
 
 
+MAX_SUBSTEPS = 1000  # integration steps a frame: more would take hours a flight
+
+
 class VehicleDataError(ValueError):
     """A vehicle data file is missing a field or holds a bad value; the message names the field."""
 
@@ -532,9 +535,9 @@ def load(path=None, wind="none", controller=None):
     n_sub = round(dt / h)
     if n_sub < 1 or abs(n_sub * h - dt) > 1e-12:
         raise VehicleDataError(f"{path.name}: 'sim.integration_step_s' must divide the frame ({dt} s)")
-    if n_sub > 1000:
+    if n_sub > MAX_SUBSTEPS:
         raise VehicleDataError(f"{path.name}: 'sim.integration_step_s' {h:g} s makes {n_sub} steps a frame "
-                               "(at most 1000)")
+                               f"(at most {MAX_SUBSTEPS})")
     g_rate = doc.num("sim.guidance_rate_hz", True)
     g_every = round(frame / g_rate)
     if g_every < 1 or abs(g_every * g_rate - frame) > 1e-9 * frame:

@@ -21,11 +21,11 @@ def register(sub):
     p.add_argument("--end", type=non_negative, default=None, metavar="S", help="last sim time to replay (s)")
     p.add_argument("--loop", action="store_true", help="start again at the end, until SIGINT")
     p.add_argument("--topics", nargs="+", default=None, metavar="PATTERN", help="key expressions to replay")
-    p.add_argument("--wait", type=non_negative, default=2.0, metavar="S",
+    p.add_argument("--wait", type=non_negative, default=None, metavar="S",
                    help="wait up to S seconds for subscribers before the first message (default 2)")
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="also log to Rerun: spawn, serve, save:PATH or off (default)")
-    p.add_argument("--rerun-hz", type=positive, default=30.0, help="Rerun logging rate per topic (default 30)")
+    p.add_argument("--rerun-hz", type=positive, default=None, help="Rerun logging rate per topic (default 30)")
     p.add_argument("--no-publish", action="store_true", help="do not publish on Zenoh (Rerun only)")
     p.add_argument("--progress", action="store_true", help="show the progress line even off a terminal")
     add_foxglove_options(p)
@@ -54,6 +54,14 @@ def run(args):
     fox = foxglove_endpoint(args)
     if args.no_publish and args.rerun == "off" and fox is None:
         raise UserError("--no-publish leaves nowhere to replay to: add --rerun MODE or --foxglove")
+    if args.no_publish and args.wait is not None:
+        raise UserError("--wait waits for Zenoh subscribers, and --no-publish publishes nothing: drop one")
+    if args.rerun == "off" and args.rerun_hz is not None:
+        raise UserError("--rerun-hz is the Rerun logging rate: give --rerun MODE too")
+    if args.loop and args.rerun.startswith("save:"):
+        raise UserError("--loop replays until SIGINT, and --rerun save:PATH would grow without end: drop one")
+    args.wait = 2.0 if args.wait is None else args.wait
+    args.rerun_hz = 30.0 if args.rerun_hz is None else args.rerun_hz
     rep = info(path)
     msgs = selection(path, args.topics, args.start, args.end)
     if not msgs:

@@ -313,6 +313,9 @@ def test_a_bad_endpoint_is_refused_before_anything_starts(tmp_path, clean, args)
 
 
 REFUSED = [
+    (("replay", "{rec}", "--max", "--loop", "--rerun", "save:{tmp}/r.rrd"), "--loop replays until SIGINT"),
+    (("replay", "{rec}", "--max", "--wait", "1", "--no-publish", "--rerun", "save:{tmp}/r.rrd"), "--wait waits for Zenoh"),
+    (("replay", "{rec}", "--max", "--rerun-hz", "10"), "--rerun-hz is the Rerun logging rate"),
     (("view", "{rec}", "--rerun", "off"), "--rerun off shows nothing"),
     (("view", "{rec}", "--rrd", "{tmp}/a.rrd", "--rerun", "save:{tmp}/b.rrd"), "--rrd writes a file and serves nothing"),
     (("view", "{rec}", "--rerun", "save:{tmp}/b.rrd", "--web-port", "9100"), "--rerun save:PATH writes a file and serves"),

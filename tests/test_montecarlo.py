@@ -148,6 +148,19 @@ def test_bad_campaign_files_name_the_entry(tmp_path, body, words):
         assert w in str(e.value)
 
 
+@pytest.mark.parametrize("body, words", [
+    ('[requirements]\nqbar_max_psf = { max = 750.0, min = 900.0 }\n', ["min 900 above max 750: no run could pass"]),
+    ('[campaign]\nintegration_step_s = 1e-9\n', ["into 1 to 1000 steps"]),
+    ('[dispersions]\nmass_add_slug = { dist = "normal", mean = -1e6, sigma = 1.0, truncate_sigma = 3.0 }\n',
+     ["'dispersions.mass_add_slug' can draw", "more than half the vehicle's least mass"]),
+])
+def test_campaigns_no_run_could_fly_or_pass_are_refused(tmp_path, body, words):
+    with pytest.raises(CampaignError) as e:
+        load_campaign(_write_campaign(tmp_path, body)).load_vehicle()
+    for w in words:
+        assert w in str(e.value)
+
+
 def test_draw_rejects_bad_seed(camp):
     for bad in (-1, 1.5, True):
         with pytest.raises(CampaignError):

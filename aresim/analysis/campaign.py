@@ -155,14 +155,20 @@ class Campaign:
     # ---- the vehicle
     def load_vehicle(self):
         """The campaign's vehicle (with the campaign's wind profile), checked against its sha256."""
+        from ..vehicle import MAX_SUBSTEPS
         veh = _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind, self.controller)
+        for disp in self.dispersions:  # an added mass may be negative, but never the whole of the vehicle
+            m_min = float(veh.plant.pm.mass_slug.min())
+            if disp.name == "mass_add_slug" and not disp.support()[0] > -0.5 * m_min:
+                raise CampaignError(f"{self.path}: 'dispersions.mass_add_slug' can draw {disp.support()[0]:g} slug, "
+                                    f"more than half the vehicle's least mass ({m_min:.0f} slug) taken away")
         if self.integration_step_s is None:
             return veh
         import dataclasses
         n = round(veh.dt_frame_s / self.integration_step_s)
-        if n < 1 or abs(n * self.integration_step_s - veh.dt_frame_s) > 1e-12:
+        if n < 1 or n > MAX_SUBSTEPS or abs(n * self.integration_step_s - veh.dt_frame_s) > 1e-12:
             raise CampaignError(f"{self.path}: 'campaign.integration_step_s' must divide the vehicle's "
-                                f"{veh.dt_frame_s * 1e3:g} ms frame")
+                                f"{veh.dt_frame_s * 1e3:g} ms frame into 1 to {MAX_SUBSTEPS} steps")
         return dataclasses.replace(veh, n_sub=n)
 
     # ---- the draws
@@ -363,6 +369,8 @@ def load_campaign(path=None):
         check_fields(spec, {"max", "min", "source"}, f"{fname} [{where}]", CampaignError)
         hi = _num(fname, f"{where}.max", spec["max"]) if "max" in spec else None
         lo = _num(fname, f"{where}.min", spec["min"]) if "min" in spec else None
+        if hi is not None and lo is not None and lo > hi:
+            raise CampaignError(f"{fname}: '{where}' has min {lo:g} above max {hi:g}: no run could pass")
         reqs.append(Requirement(metric, hi, lo, str(spec.get("source", ""))))
 
     s = data.get("summary", {})
