@@ -158,10 +158,12 @@ def plot_recording(path, out_dir, report=None, before_drawing=None):
     from .tables import read_topics
 
     data = read_topics(path, report=report)
-    if before_drawing is not None:
-        before_drawing()
     need = ("ares/vehicle/state", "ares/vehicle/condition", "ares/guidance/command", "ares/control/command")
     missing = [k for k in need if k not in data]
+    if missing and data:  # (nothing read at all is before_drawing's error)
+        raise ValueError(f"{path}: recording lacks topic(s) {', '.join(missing)}")
+    if before_drawing is not None:
+        before_drawing()
     if missing:
         raise ValueError(f"{path}: recording lacks topic(s) {', '.join(missing)}")
     s, fc, g, c = (data[k] for k in need)

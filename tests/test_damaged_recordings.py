@@ -250,15 +250,11 @@ def test_an_interrupted_write_leaves_no_file_that_reads_complete(tmp_path, monke
     assert list(tmp_path.iterdir()) == []
 
 
-def test_losses_are_counted_from_message_indexes_where_a_file_has_them(tmp_path, clean):
-    """A file written with message-index records (older recordings, recover's output) and a damaged
-    chunk with its summary gone: the index records after the chunk count its messages."""
+def _write_messages(path, src, **writer_options):
+    """An MCAP file of the messages ``src`` (read_messages' records), in their order."""
     from aresim.recording.mcap_out import McapWriter
-    path, _data, msgs, _chunks = clean
-    src = list(read_messages(path))
-    indexed = tmp_path / "indexed.mcap"
-    with open(indexed, "wb") as f:
-        w = McapWriter(f, chunk_size=CHUNK, message_indexes=True)
+    with open(path, "wb") as f:
+        w = McapWriter(f, **writer_options)
         w.start()
         sids, cids = {}, {}
         for m in src:
@@ -268,6 +264,15 @@ def test_losses_are_counted_from_message_indexes_where_a_file_has_them(tmp_path,
                 cids[m.topic] = w.register_channel(m.topic, m.message_encoding, sids[m.schema_name])
             w.add_message(cids[m.topic], m.log_time, m.data, m.publish_time, m.sequence)
         w.finish()
+
+
+def test_losses_are_counted_from_message_indexes_where_a_file_has_them(tmp_path, clean):
+    """A file written with message-index records (older recordings, recover's output) and a damaged
+    chunk with its summary gone: the index records after the chunk count its messages."""
+    path, _data, msgs, _chunks = clean
+    src = list(read_messages(path))
+    indexed = tmp_path / "indexed.mcap"
+    _write_messages(indexed, src, chunk_size=CHUNK, message_indexes=True)
     with open(indexed, "rb") as f:
         summary = make_reader(f).get_summary()
     c = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[3]
@@ -423,3 +428,13 @@ def test_damaged_metadata_and_attachments_are_left_out_of_the_view():
                      ("omega_e_rad_s = { value = 7.2921e-5", "omega_e_rad_s = { value = inf")):
         assert old in text
         assert vehicle_numbers(text.replace(old, new).encode()) == ref, new
+
+
+def test_a_recording_without_a_topic_the_figures_need_is_one_line(tmp_path, clean):
+    src = [m for m in read_messages(clean[0]) if m.topic != "ares/vehicle/condition"]
+    path = tmp_path / "no_condition.mcap"
+    _write_messages(path, src)
+    code, _out, err = run_cli("plot", str(path), "--out", str(tmp_path / "figs"))
+    assert code == 2 and err.strip().splitlines() == [f"aresim plot: error: {path}: recording lacks topic(s) "
+                                                      "ares/vehicle/condition"], err
+    assert not (tmp_path / "figs").exists()

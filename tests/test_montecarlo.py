@@ -132,6 +132,8 @@ noise_seed = { dist = "seed" }
     ('[campaign]\nwind = "design"\n[dispersions]\ngust_extra_ft_s = { dist = "uniform", low = 0.0, high = 1.0 }\n',
      ["gust_extra_ft_s", "gust"]),
     ('[requirements]\nqbar_peak = { max = 700.0 }\n', ["[requirements]: unknown field 'qbar_peak'"]),
+    ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0, sigma = 0.1, truncate_sigma = 1e-300 }\n',
+     ["'dispersions.ca_scale.truncate_sigma' must be at least 0.1"]),
     ('[campaign]\nrun = 5\n', ["[campaign]: unknown field 'run' (did you mean 'runs'?)"]),
     ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0, sigam = 0.1 }\n', ["did you mean 'sigma'?"]),
     ('[requirements]\nqbar_max_psf = { limit = 700.0 }\n', ["requirements.qbar_max_psf"]),

@@ -261,8 +261,9 @@ def _dispersion(fname, name, spec):
     if dist == "normal":
         if params["sigma"] < 0:
             raise CampaignError(f"{fname}: '{where}.sigma' must be >= 0")
-        if "truncate_sigma" in params and params["truncate_sigma"] <= 0:
-            raise CampaignError(f"{fname}: '{where}.truncate_sigma' must be positive")
+        if "truncate_sigma" in params and params["truncate_sigma"] < 0.1:  # redrawn outside: 8 % of draws kept at 0.1
+            raise CampaignError(f"{fname}: '{where}.truncate_sigma' must be at least 0.1 (a narrower normal is "
+                                f"a constant: use dist = \"constant\")")
     if dist in ("uniform", "triangular") and not params["low"] <= params["high"]:
         raise CampaignError(f"{fname}: '{where}' needs low <= high")
     if dist == "triangular" and not params["low"] <= params["mode"] <= params["high"]:
