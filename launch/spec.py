@@ -83,6 +83,9 @@ class LaunchSpec:
 
 # --- launch file -----------------------------------------------------------------------------------------
 
+MAX_WAIT_S = 3600.0  # the longest timeout a launch file may set: longer is a hang, not a wait
+
+
 def _get(table, key, kinds, where, default):
     if key not in table:
         return default
@@ -102,8 +105,8 @@ def _restart_fields(table, where, policy, most):
     if policy is not None and policy not in RESTART:
         raise LaunchError(f"{where}: field 'restart' must be never or on-failure, got {policy!r}")
     most = _get(table, "max_restarts", int, where, most)
-    if most is not None and most < 0:
-        raise LaunchError(f"{where}: field 'max_restarts' must be >= 0")
+    if most is not None and not 0 <= most <= 1000:
+        raise LaunchError(f"{where}: field 'max_restarts' must be in [0, 1000]")
     return policy, most
 
 
@@ -147,15 +150,18 @@ def load_spec(path=None):
     for key in ("startup_timeout_s", "heartbeat_timeout_s", "stall_timeout_s", "status_rate_hz", "settle_s",
                 "stop_timeout_s", "sink_timeout_s", "realtime_lead_s"):
         v = _get(lt, key, float, w, getattr(s, key))
-        if not v > 0:
-            raise LaunchError(f"{w}: field '{key}' must be positive")
+        if not 0 < v <= (1000.0 if key == "status_rate_hz" else MAX_WAIT_S):
+            raise LaunchError(f"{w}: field '{key}' must be positive and at most "
+                              f"{'1000 Hz' if key == 'status_rate_hz' else f'{MAX_WAIT_S:g} s'}, got {v:g}")
         setattr(s, key, v)
     s.restart, s.max_restarts = _restart_fields(lt, w, s.restart, s.max_restarts)
     s.restart_grace_s = _get(lt, "restart_grace_s", float, w, s.restart_grace_s)
+    if not 0 <= s.restart_grace_s <= MAX_WAIT_S:
+        raise LaunchError(f"{w}: field 'restart_grace_s' must be in [0, {MAX_WAIT_S:g}] s, got {s.restart_grace_s:g}")
     s.rt_priority = _get(lt, "rt_priority", int, w, s.rt_priority)
     s.cpu_latency_us = _get(lt, "cpu_latency_us", int, w, s.cpu_latency_us)
-    if s.cpu_latency_us < -1:
-        raise LaunchError(f"{w}: field 'cpu_latency_us' must be -1 (off) or a latency >= 0 us")
+    if not -1 <= s.cpu_latency_us <= 1_000_000:
+        raise LaunchError(f"{w}: field 'cpu_latency_us' must be -1 (off) or a latency of 0 to 1,000,000 us")
     if not 0 <= s.rt_priority <= 99:
         raise LaunchError(f"{w}: field 'rt_priority' must be 0 (off) or a SCHED_FIFO priority 1..99")
     if s.status_rate_hz < 1.0:
@@ -286,6 +292,9 @@ def _node(nt, where):
                           "remap = { \"ares/sensors/imu\" = \"ares/sensors/imu_b\" }")
     n.remap = dict(remap)
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
+    if n.heartbeat_timeout_s is not None and not 0 <= n.heartbeat_timeout_s <= MAX_WAIT_S:
+        raise LaunchError(f"{where}: field 'heartbeat_timeout_s' must be in [0, {MAX_WAIT_S:g}] s (0: no heartbeat "
+                          f"watch), got {n.heartbeat_timeout_s:g}")
     n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
     if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
         from aresim.nodes.faults import FaultError, parse

@@ -164,6 +164,12 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[launch]\nnoise_seed = -1\n[[node]]\nname='a'\nmodule='m'\n", "field 'noise_seed' must be in [0, 2**63), got -1"),
     ("[[node]]\nname='a'\nmodule='m'\nrate_hz = 100.0\nphase_ms = 50.0\n", "it must be in [0, 10) ms, got 50"),
     ("[[node]]\nname='a'\nmodule='m'\nphase_ms = -1.0\n", "it must be in [0, 1000) ms, got -1"),
+    # a wait that never ends, a negative one, a latency bound of days
+    ("[launch]\nstartup_timeout_s = 1e300\n[[node]]\nname='a'\nmodule='m'\n", "'startup_timeout_s' must be positive and at most 3600 s"),
+    ("[launch]\nrestart_grace_s = -5.0\n[[node]]\nname='a'\nmodule='m'\n", "'restart_grace_s' must be in [0, 3600] s"),
+    ("[launch]\ncpu_latency_us = 99999999999999\n[[node]]\nname='a'\nmodule='m'\n", "'cpu_latency_us' must be -1 (off)"),
+    ("[[node]]\nname='a'\nmodule='m'\nheartbeat_timeout_s = -1.0\n", "'heartbeat_timeout_s' must be in [0, 3600] s"),
+    ("[[node]]\nname='a'\nmodule='m'\nmax_restarts = 100000\n", "'max_restarts' must be in [0, 1000]"),
 ])
 def test_launch_file_errors_name_the_field(tmp_path, text, error):
     from aresim.launch.spec import LaunchError, load_spec
