@@ -332,6 +332,10 @@ def _check_known(data, name):
 def check_duration(veh, duration_s, what="--duration"):
     """VehicleDataError unless a flight of ``duration_s`` is at least one frame and ends within the data
     (``Vehicle.data_end_s``): the one check of every command's flight length."""
+    frames = round(duration_s / veh.dt_frame_s)
+    if veh.dt_frame_s <= duration_s and abs(frames * veh.dt_frame_s - duration_s) > 1e-9 * max(1.0, duration_s):
+        raise VehicleDataError(f"{what} must be a whole number of {veh.dt_frame_s * 1e3:g} ms frames, got {duration_s:g} "
+                               f"(the flight would end at {frames * veh.dt_frame_s:g} s)")
     if not veh.dt_frame_s <= duration_s <= veh.data_end_s + 1e-9:
         raise VehicleDataError(f"{what} must be in [{veh.dt_frame_s:g}, {veh.data_end_s:g}] s: at least one frame, "
                                f"and within the vehicle data (the thrust table and its tail; the model has no ground, so the "

@@ -65,6 +65,8 @@ def precheck(args):
     from aresim.cli.main import output_path
     if args.plot:
         path = output_path(args.plot, "--plot", inputs=((args.vehicle, "the vehicle file"),))
+        if path.name.startswith(".") and path.name.count(".") == 1:  # ".png": Path reads it as a name, no suffix
+            raise UserError(f"--plot {path}: the file needs a name before its extension")
         if path.suffix.lstrip(".").lower() not in PLOT_TYPES:
             raise UserError(f"--plot {path}: the name must end in one of .{', .'.join(PLOT_TYPES)}")
 

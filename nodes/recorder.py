@@ -394,6 +394,8 @@ def run(args):
         k, eq, v = kv.partition("=")
         if not eq or not k.strip():
             raise ValueError(f"--meta takes KEY=VALUE, got {kv!r}")
+        if k in extra:
+            raise ValueError(f"--meta {k} given twice ({extra[k]!r} and {v!r})")
         extra[k] = v
     from aresim.vehicle import VehicleDataError, earth_numbers
     vehicle_path = args.vehicle or os.environ.get("ARESIM_VEHICLE") or default_vehicle_path()

@@ -141,6 +141,9 @@ def test_replay_publishes_data_channels_only(tmp_path, registry):
     (["launch", "--duration", "300", "--check"], "the model has no ground"),
     (["montecarlo", "--runs", "2", "--duration", "0.001", "--out", "/tmp/never-written"], "--duration must be in [0.01, 133] s"),
     (["timing-effect", "--duration", "200"], "--duration must be in [0.01, 133] s"),
+    (["run", "--duration", "0.015", "--no-record"], "--duration must be a whole number of 10 ms frames, got 0.015"),
+    (["linearize", "--time", "10", "--plot", "/tmp/.png"], "the file needs a name before its extension"),
+    (["record", "--out", "/tmp/never.mcap", "--duration", "1", "--meta", "a=1", "--meta", "a=2"], "--meta a given twice"),
     # a signal fault is sent on the wall clock, so realtime only, and within the flight
     (["launch", "--fault", "dynamics:kill_at_s=5", "--check"], "needs the realtime clock"),
     (["launch", "--clock", "realtime", "--duration", "2", "--fault", "dynamics:kill_at_s=5", "--check"],
