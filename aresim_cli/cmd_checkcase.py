@@ -64,7 +64,7 @@ def run(args):
     if not have_ref:  # only when ARESIM_NESC_DIR names a folder without the data: the package ships them
         raise UserError(str(where))
     outs = ((args.out, "the --out table"), (args.plots, "the --plots folder"), (args.out_dir, "the --out-dir folder"))
-    dirs = [output_path(d, o, kind="dir", inputs=[x for x in outs if x[0] is not d])
+    dirs = [output_path(d, o, kind="dir", inputs=[(other, w) for other, w in outs if other is not d])
             for d, o in ((args.plots, "--plots"), (args.out_dir, "--out-dir")) if d]
     if args.out:
         output_path(args.out, "--out", inputs=outs[1:])
