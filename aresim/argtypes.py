@@ -42,6 +42,14 @@ def positive(text):
     return v
 
 
+def wait_s(text):
+    """A wait or listening time in seconds: > 0 and at most an hour (longer is a hang, not a wait)."""
+    v = positive(text)
+    if v > 3600.0:
+        raise argparse.ArgumentTypeError(f"must be at most 3600 s, got {text!r}")
+    return v
+
+
 def non_negative(text):
     """A finite number >= 0 (times on the sim timeline, waits)."""
     v = _number(text)

@@ -54,6 +54,9 @@ def _model(args):
         m = linear.rigid_model(veh, args.time, op, velocity=args.velocity, coriolis=args.velocity == "relative")
     else:
         m = linear.flex_model(veh, args.time, op, velocity=args.velocity, coriolis=args.velocity == "relative")
+    if not all(np.isfinite(a).all() for a in (m.a, m.b, m.c, m.d)):
+        raise UserError(f"the linear model at t = {args.time:g} s is not finite: the nominal flight diverged before "
+                        f"it (data no vehicle has: check the vehicle file)")
     return veh, op, m
 
 

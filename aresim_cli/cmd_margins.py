@@ -15,6 +15,7 @@ import csv
 import json
 import math
 import sys
+from pathlib import Path
 
 from aresim.argtypes import positive, time_or_max_q
 from aresim.cli.main import UserError, make_parent, output_path
@@ -66,7 +67,9 @@ def precheck(args):
     mine = ((args.vehicle, "the vehicle file"),)
     args.out_path = output_path(args.out, "--out", kind="dir", inputs=mine) if args.out else None
     if args.json not in (None, "-"):
-        output_path(args.json, "--json", inputs=mine)
+        json_path = output_path(args.json, "--json", inputs=(*mine, (args.out, "the --out folder")))
+        if args.out and Path(args.out).resolve() in json_path.resolve().parents:
+            raise UserError(f"--json {json_path} is inside the --out folder, whose files margins writes: put it elsewhere")
 
 
 def run(args):

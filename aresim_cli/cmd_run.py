@@ -76,11 +76,12 @@ def run(args):
         veh = vehicle.load(args.vehicle, wind=args.wind, controller=args.controller)
         duration = veh.duration_s if args.duration is None else vehicle.check_duration(veh, args.duration)
         d = vehicle.sensor_dispersion(veh, args.noise_seed) if args.sensor_noise else None
-    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}, controller {veh.controller_name}"
-        f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     t0 = time.perf_counter()
     flight = simulate(veh, duration, d, progress=_progress if sys.stderr.isatty() else None)
     wall = time.perf_counter() - t0
+    check_flight(flight)
+    say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}, controller {veh.controller_name}"
+        f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     say(f"aresim run: flew {duration:.1f} s in {wall:.2f} s wall ({duration / wall:.0f}x real time)")
     if out is not None:
         make_parent(out)
@@ -101,6 +102,26 @@ def run(args):
         from aresim.cli.cmd_montecarlo import finish_case
         finish_case(args, camp, seed, veh, flight, d, duration)
     return 0
+
+
+def check_flight(flight):
+    """UserError when the flight is no flight: its state stops being finite, or the vehicle goes
+    below the ground (the model has none), which vehicle or campaign data that no vehicle has do."""
+    import numpy as np
+
+    from aresim.models import layout as lo
+    n = flight.n_frames + 1
+    bad = ~np.isfinite(flight.x[:n]).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise UserError(f"the flight diverged: its state is not finite from t = {flight.t_s[k]:.2f} s (data no "
+                        f"vehicle has: check the vehicle or campaign file)")
+    alt = flight.y[:n, lo.Y_ALTITUDE_FT]
+    under = (alt < -100.0) & (flight.t_s[:n] > 1.0)
+    if under.any():
+        k = int(np.argmax(under))
+        raise UserError(f"the vehicle is below the ground at t = {flight.t_s[k]:.2f} s (altitude {alt[k]:.0f} ft): "
+                        f"it does not fly (the model has no ground; check the vehicle or campaign file)")
 
 
 def say(text):

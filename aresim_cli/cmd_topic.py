@@ -9,7 +9,7 @@ import sys
 import threading
 import time
 
-from aresim.argtypes import endpoint, positive, positive_int, window
+from aresim.argtypes import endpoint, positive, positive_int, wait_s, window
 from aresim.cli.main import UserError
 
 
@@ -17,19 +17,19 @@ def register(sub):
     p = sub.add_parser("topic", help="list, echo or measure the rate of the node set's topics (ros2 topic)")
     verbs = p.add_subparsers(dest="verb", required=True, metavar="VERB")
     lst = verbs.add_parser("list", help="the topics heard in a listening window, with type and rate")
-    lst.add_argument("--window", type=positive, default=1.5, metavar="S", help="seconds to listen (default 1.5)")
+    lst.add_argument("--window", type=wait_s, default=1.5, metavar="S", help="seconds to listen (default 1.5)")
     echo = verbs.add_parser("echo", help="print each message of a topic, decoded")
     echo.add_argument("topic", help="a key or key expression, e.g. ares/control/command")
     echo.add_argument("--count", type=positive_int, default=None, metavar="N", help="stop after N messages")
     echo.add_argument("--fields", default=None, metavar="A,B", help="print only these fields")
-    echo.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
-    echo.add_argument("--wait", type=positive, default=10.0, metavar="S",
+    echo.add_argument("--duration", type=wait_s, default=None, metavar="S", help="stop after S seconds")
+    echo.add_argument("--wait", type=wait_s, default=10.0, metavar="S",
                       help="give up when no message has come in S seconds (default 10)")
     hz = verbs.add_parser("hz", help="the rate of a topic over a sliding window")
     hz.add_argument("topic", help="a key, e.g. ares/sensors/imu")
     hz.add_argument("--window", type=window, default=100, metavar="N", help="messages in the window (default 100)")
     hz.add_argument("--duration", type=positive, default=None, metavar="S", help="stop after S seconds")
-    hz.add_argument("--wait", type=positive, default=10.0, metavar="S",
+    hz.add_argument("--wait", type=wait_s, default=10.0, metavar="S",
                     help="give up when no message has come in S seconds (default 10)")
     for v in (lst, echo, hz):
         v.add_argument("--connect", action="append", default=[], metavar="ENDPOINT", type=endpoint,

@@ -141,6 +141,10 @@ def test_replay_publishes_data_channels_only(tmp_path, registry):
     (["launch", "--duration", "300", "--check"], "the model has no ground"),
     (["montecarlo", "--runs", "2", "--duration", "0.001", "--out", "/tmp/never-written"], "--duration must be in [0.01, 133] s"),
     (["timing-effect", "--duration", "200"], "--duration must be in [0.01, 133] s"),
+    (["topic", "list", "--window", "1e300"], "argument --window: must be at most 3600 s"),
+    (["topic", "echo", "ares/control/command", "--wait", "1e10"], "argument --wait: must be at most 3600 s"),
+    (["margins", "--step", "50", "--json", "/tmp/m.json", "--out", "/tmp/m.json"], "--json /tmp/m.json is also the --out folder"),
+    (["margins", "--step", "50", "--out", "/tmp/m4", "--json", "/tmp/m4/margins.csv"], "is inside the --out folder"),
     (["run", "--duration", "0.015", "--no-record"], "--duration must be a whole number of 10 ms frames, got 0.015"),
     (["linearize", "--time", "10", "--plot", "/tmp/.png"], "the file needs a name before its extension"),
     (["record", "--out", "/tmp/never.mcap", "--duration", "1", "--meta", "a=1", "--meta", "a=2"], "--meta a given twice"),
@@ -157,3 +161,22 @@ def test_bad_numbers_and_options_are_one_line(args, words):
     r = aresim(*args)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and words in r.stderr, r.stderr
     assert "usage" not in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_vehicle_that_cannot_fly_is_an_error_not_a_flight(tmp_path):
+    """Vehicle data that pass every field's check but fly no flight: a state that stops being finite
+    (a cg 1,000 ft off the axis) or a vehicle that sinks (thrust barely above the weight, less the
+    exit pressure at sea level) is one line and exit 2, not a summary of NaN or of -90,000 ft."""
+    from aresim.vehicle import DEFAULT_VEHICLE
+    text = DEFAULT_VEHICLE.read_text()
+    cases = {"cg.toml": ("cg_liftoff_ft = { value = [220.31, 0.02,", "cg_liftoff_ft = { value = [220.31, 1000.0,"),
+             "heavy.toml": ("liftoff_weight_lbf = { value = 2.0e6", "liftoff_weight_lbf = { value = 2.95e6")}
+    for name, (old, new) in cases.items():
+        assert old in text
+        (tmp_path / name).write_text(text.replace(old, new, 1))
+    r = aresim("run", "--vehicle", str(tmp_path / "cg.toml"), "--no-record")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the flight diverged: its state is not finite" in r.stderr
+    r = aresim("linearize", "--time", "60", "--vehicle", str(tmp_path / "cg.toml"), "--model", "rigid")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the linear model at t = 60 s is not finite" in r.stderr
+    r = aresim("run", "--vehicle", str(tmp_path / "heavy.toml"), "--no-record")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the vehicle is below the ground at t = 25.9" in r.stderr
