@@ -36,8 +36,12 @@ def module_io(module):
         found = None
     if found is None:
         raise GraphError(f"module '{module}' not found")
+    if found.submodule_search_locations is not None and importlib.util.find_spec(f"{module}.__main__") is None:
+        raise GraphError(f"module '{module}' is a package without __main__: `python -m {module}` runs nothing")
     mod = importlib.import_module(module)
     if not hasattr(mod, "INPUTS") or not hasattr(mod, "OUTPUTS"):
+        if not callable(getattr(mod, "main", None)):  # `python -m os` would start and end at once
+            raise GraphError(f"module '{module}' is not a node: it declares no INPUTS and OUTPUTS and no main()")
         return None
     return tuple(mod.INPUTS), tuple(mod.OUTPUTS), getattr(mod, "nominal_rate_hz", None)
 

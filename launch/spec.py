@@ -283,6 +283,10 @@ def _node(nt, where):
     if not isinstance(env, dict) or not all(isinstance(v, str) for v in env.values()):
         raise LaunchError(f"{where}: 'env' must be a table of strings")
     n.env = dict(env)
+    ours = sorted(k for k in n.env if k.startswith("ARESIM_") and k != "ARESIM_FAULTS")
+    if ours:  # the launch context: the launcher sets these for every node alike
+        raise LaunchError(f"{where}: 'env' may not set {ours[0]}: the launcher sets the run's ARESIM_* context "
+                          f"(only ARESIM_FAULTS is a node's own)")
     n.connect = _strlist(nt, "connect", where, None)
     n.inputs = _strlist(nt, "inputs", where, None)
     n.outputs = _strlist(nt, "outputs", where, None)
@@ -326,7 +330,15 @@ def check_graph(spec, vehicle):
     except graph.GraphError as e:
         raise LaunchError(str(e)) from None
     for n in spec.nodes:
-        check_node_args(n, where)
+        a = check_node_args(n, where)
+        for opt, mine in (("vehicle", vehicle.path if vehicle is not None else None), ("wind", spec.wind)):
+            v = getattr(a, opt, None)
+            if v is None or mine is None:
+                continue
+            same = Path(v).resolve() == Path(mine).resolve() if opt == "vehicle" else v == mine
+            if not same:  # the nodes of one run fly one vehicle in one wind
+                raise LaunchError(f"{where}: node '{n.name}': args: --{opt} {v} differs from the run's ({mine}): "
+                                  f"set it once, in [launch] {opt}")
     return graph.describe(spec, g, owner)
 
 
@@ -341,13 +353,13 @@ def check_node_args(n, where):
     node will: a bad value is named here, before any process starts."""
     import importlib
     if n.remote or n.prefix:
-        return  # another host's or namespace's installation parses them
+        return None  # another host's or namespace's installation parses them
     try:
         build = getattr(importlib.import_module(n.module), "build_parser", None)
     except ImportError:
-        return  # graph.resolve names a module that does not import
+        return None  # graph.resolve names a module that does not import
     if build is None:
-        return
+        return None
     parser = build()
 
     def refuse(message):
@@ -359,7 +371,7 @@ def check_node_args(n, where):
         argv += ["--rate-hz", repr(n.rate_hz)]
     if n.phase_ms is not None:
         argv += ["--phase-ms", repr(n.phase_ms)]
-    parser.parse_args(argv)
+    return parser.parse_args(argv)
 
 
 def check_spec(s):

@@ -16,11 +16,11 @@ START_TIMEOUT = 400.0  # a cold numba cache compiles for 30-60 s per process (mo
 class Proc:
     """``python -m aresim.cli ARGS`` in a subprocess, stdout+stderr in a file."""
 
-    def __init__(self, tmp_path, *args, name="launch"):
+    def __init__(self, tmp_path, *args, name="launch", env=None):
         self.log = tmp_path / f"{name}.log"
         self._f = open(self.log, "w")
         self.proc = subprocess.Popen([sys.executable, "-m", "aresim.cli", *args], cwd=ROOT, stdout=self._f,
-                                     stderr=subprocess.STDOUT)
+                                     stderr=subprocess.STDOUT, env=env)
         self.t_exit = None
 
     def text(self):

@@ -46,10 +46,11 @@ time.sleep(0.5)
 class Launch(Proc):
     """``aresim launch`` in a subprocess, its output in a file (see ``hil_util.Proc``)."""
 
-    def __init__(self, tmp_path, *args, port_base=None):
+    def __init__(self, tmp_path, *args, port_base=None, env=None):
         self.base = port_base or free_port_base(8)
         self.summary = tmp_path / "summary.json"
-        super().__init__(tmp_path, "launch", "--port-base", str(self.base), "--summary", str(self.summary), *args)
+        super().__init__(tmp_path, "launch", "--port-base", str(self.base), "--summary", str(self.summary), *args,
+                         env=env)
 
     def summary_json(self):
         return json.loads(self.summary.read_text())
@@ -302,17 +303,33 @@ def test_a_bad_node_option_is_named_before_anything_starts(tmp_path):
 
 
 def test_startup_failure_is_named(tmp_path):
-    """A node that exits while starting (here: a controller whose vehicle file vanished after the
-    launcher's checks) is named with its exit status."""
+    """A node that exits while starting (here: a module of the lab's that passes the checks, declaring
+    no topics, and exits with status 3 at once) is named with its exit status."""
+    (tmp_path / "dies_at_start.py").write_text("INPUTS = ()\nOUTPUTS = ()\n\n\ndef main():\n    raise SystemExit(3)\n\n\n"
+                                               "if __name__ == '__main__':\n    main()\n")
     cfg = tmp_path / "late.toml"
+    cfg.write_text((ROOT / "launch" / "reference.toml").read_text() + '\n[[node]]\nname = "doomed"\nmodule = "dies_at_start"\n')
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(tmp_path), os.environ.get("PYTHONPATH")) if p))
+    la = Launch(tmp_path, "--config", str(cfg), env=env)
+    rc = la.wait(120)
+    assert rc == 1, la.text()
+    assert "FAILED: node 'doomed'" in la.text() and "exited with status 3" in la.text(), la.text()
+
+
+def test_a_node_may_not_fly_its_own_vehicle_or_wind(tmp_path):
+    """The nodes of one run fly one vehicle in one wind: a node's --vehicle or --wind other than the
+    run's is refused before anything starts (the controller would fly another vehicle than the plant)."""
     text = (ROOT / "launch" / "reference.toml").read_text()
     assert 'args = ["--input-wait-ms", "5"]' in text
-    cfg.write_text(text.replace('args = ["--input-wait-ms", "5"]',
-                                f'args = ["--input-wait-ms", "5", "--vehicle", "{tmp_path / "gone.toml"}"]'))
-    la = Launch(tmp_path, "--config", str(cfg))
-    rc = la.wait(120)
-    assert rc == 1
-    assert "FAILED: node 'controller'" in la.text() and "exited with status" in la.text()
+    dyn = 'module = "aresim.nodes.dynamics"\n'
+    assert dyn in text
+    for old, new, words in (('args = ["--input-wait-ms", "5"]', 'args = ["--input-wait-ms", "5", "--vehicle", "gone.toml"]',
+                             "node 'controller': args: --vehicle gone.toml differs from the run's"),
+                            (dyn, dyn + 'args = ["--wind", "gust"]\n', "node 'dynamics': args: --wind gust differs from the run's (design)")):
+        cfg = tmp_path / "own.toml"
+        cfg.write_text(text.replace(old, new, 1))
+        la = Launch(tmp_path, "--config", str(cfg), "--check")
+        assert la.wait(120) == 2 and words in la.text(), la.text()
 
 
 def test_a_missing_module_is_refused_before_anything_starts(tmp_path):
@@ -323,3 +340,8 @@ def test_a_missing_module_is_refused_before_anything_starts(tmp_path):
     assert la.wait(120) == 2
     assert "broken.toml: node 'ghost': module 'aresim.nodes.does_not_exist' not found" in la.text()
     assert "alive" not in la.text()
+    for module, words in (("os", "module 'os' is not a node: it declares no INPUTS and OUTPUTS and no main()"),
+                          ("aresim.nodes", "module 'aresim.nodes' is a package without __main__")):
+        cfg.write_text((ROOT / "launch" / "reference.toml").read_text() + f'\n[[node]]\nname = "ghost"\nmodule = "{module}"\n')
+        la = Launch(tmp_path, "--config", str(cfg), "--check")
+        assert la.wait(120) == 2 and words in la.text(), la.text()
