@@ -42,6 +42,16 @@ def positive(text):
     return v
 
 
+def at_most(hi, unit):
+    """The type of a positive number up to ``hi`` (a wait, a timeout: beyond it the node would hang)."""
+    def parse(text):
+        v = positive(text)
+        if v > hi:
+            raise argparse.ArgumentTypeError(f"must be at most {hi:g} {unit}, got {text!r}")
+        return v
+    return parse
+
+
 def wait_s(text):
     """A wait or listening time in seconds: > 0 and at most an hour (longer is a hang, not a wait)."""
     v = positive(text)

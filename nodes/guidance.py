@@ -10,7 +10,7 @@ the command of frame j * guidance_every from its own clock.
 Run by the launcher as ``python -m aresim.nodes.guidance [--vehicle F] [--rate-hz 10] [--phase-ms 1]``.
 """
 
-from aresim.argtypes import Parser, non_negative, positive
+from aresim.argtypes import Parser, at_most, non_negative, positive
 from aresim.flight import frames_of
 from aresim.fsw.guidance import guidance_step
 from aresim.messages import from_model
@@ -96,7 +96,7 @@ def build_parser():
     p.add_argument("--vehicle", default=None)
     p.add_argument("--rate-hz", type=positive, default=None)
     p.add_argument("--phase-ms", type=non_negative, default=1.0)
-    p.add_argument("--lead-s", type=positive, default=5.0, help="lockstep: how far ahead of the flight to command")
+    p.add_argument("--lead-s", type=at_most(600.0, "s"), default=5.0, help="lockstep: how far ahead of the flight to command")
     return p
 
 

@@ -300,6 +300,16 @@ def test_a_bad_node_option_is_named_before_anything_starts(tmp_path):
     assert rc == 2, la.text()
     assert la.text().strip() == ("aresim launch: error: broken.toml: node 'controller': args: argument "
                                  "--stale-limit: must be in [1, 2**63), got '0'"), la.text()
+    # waits that would hang a node: the controller's input wait, the bridge's link timeout and spin
+    hil = (ROOT / "launch" / "hil.toml").read_text()
+    bridge = 'args = ["--input-wait-ms", "5", "--reply-timeout-ms", "3"]'
+    assert bridge in hil
+    for args, words in (('args = ["--input-wait-ms", "1e9"]', "argument --input-wait-ms: must be at most 1000"),
+                        ('args = ["--link-timeout-s", "1e300"]', "argument --link-timeout-s: must be at most 3600 s"),
+                        ('args = ["--spin-us", "1e12"]', "argument --spin-us: must be at most 10000 (a frame)")):
+        cfg.write_text(hil.replace(bridge, args))
+        la = Launch(tmp_path, "--config", str(cfg), "--check")
+        assert la.wait(120) == 2 and f"node 'fc_bridge': args: {words}" in la.text(), la.text()
 
 
 def test_startup_failure_is_named(tmp_path):
