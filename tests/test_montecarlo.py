@@ -134,6 +134,11 @@ noise_seed = { dist = "seed" }
     ('[requirements]\nqbar_peak = { max = 700.0 }\n', ["[requirements]: unknown field 'qbar_peak'"]),
     ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0, sigma = 0.1, truncate_sigma = 1e-300 }\n',
      ["'dispersions.ca_scale.truncate_sigma' must be at least 0.1"]),
+    ('[campaign]\nseed = 18446744073709551616\n', ["'campaign.seed' must be in [0, 2**63)"]),
+    ('[dispersions]\ncg_y_ft = { dist = "normal", mean = 1000.0, sigma = 0.1, truncate_sigma = 3.0 }\n',
+     ["'dispersions.cg_y_ft' can reach 1000.3", "beyond 100 it is no longer a dispersion of a vehicle"]),
+    ('[dispersions]\nmisalign_y_rad = { dist = "normal", mean = 90.0, sigma = 0.1, unit = "deg" }\n',
+     ["'dispersions.misalign_y_rad' can reach 1.58"]),
     ('[campaign]\nrun = 5\n', ["[campaign]: unknown field 'run' (did you mean 'runs'?)"]),
     ('[dispersions]\nca_scale = { dist = "normal", mean = 1.0, sigam = 0.1 }\n', ["did you mean 'sigma'?"]),
     ('[requirements]\nqbar_max_psf = { limit = 700.0 }\n', ["requirements.qbar_max_psf"]),
@@ -153,6 +158,8 @@ def test_bad_campaign_files_name_the_entry(tmp_path, body, words):
 @pytest.mark.parametrize("body, words", [
     ('[requirements]\nqbar_max_psf = { max = 750.0, min = 900.0 }\n', ["min 900 above max 750: no run could pass"]),
     ('[campaign]\nintegration_step_s = 1e-9\n', ["into 1 to 1000 steps"]),
+    ('[dispersions]\nthrust_scale = { dist = "uniform", low = 0.1, high = 1.0 }\n',
+     ["'dispersions.thrust_scale' can draw 0.1, below 0.667"]),
     ('[dispersions]\nmass_add_slug = { dist = "normal", mean = -1e6, sigma = 1.0, truncate_sigma = 3.0 }\n',
      ["'dispersions.mass_add_slug' can draw", "more than half the vehicle's least mass"]),
 ])

@@ -37,6 +37,15 @@ SEED_MAX = 2 ** 31 - 1  # noise seeds stay exact in the float dispersion vector
 _POSITIVE = {"ca_scale", "cn_scale", "thrust_scale", "burn_rate_scale", "bend_freq_scale", "bend_damp_scale",
              "act_wn_scale", "act_zeta_scale"}
 _NON_NEGATIVE = {"wind_scale", "gyro_noise_rad_s", "att_noise_rad"}
+# the largest size a dispersed value may reach (an untruncated normal: its mean +- 6 sigma), in d
+# units: a campaign may fly into failure (its report counts the runs lost), but beyond these the
+# value is no longer a dispersion of a vehicle (a cg off the axis by a third of its length)
+_LARGEST = {"ca_scale": 10.0, "cn_scale": 10.0, "cp_shift_ft": 100.0, "thrust_scale": 10.0, "burn_rate_scale": 10.0,
+            "cg_y_ft": 100.0, "cg_z_ft": 100.0, "misalign_y_rad": math.radians(45.0), "misalign_z_rad": math.radians(45.0),
+            "bend_freq_scale": 10.0, "bend_damp_scale": 100.0, "act_wn_scale": 10.0, "act_zeta_scale": 10.0,
+            "wind_scale": 10.0, "wind_dir_offset_rad": 2.0 * math.pi, "gust_extra_ft_s": 500.0,
+            "gyro_noise_rad_s": 0.1, "att_noise_rad": 0.1, "gyro_bias_x_rad_s": 0.1, "gyro_bias_y_rad_s": 0.1,
+            "gyro_bias_z_rad_s": 0.1}
 # keys of each distribution: required, optional
 _KEYS = {
     "normal": ({"mean", "sigma"}, {"truncate_sigma"}),
@@ -157,11 +166,15 @@ class Campaign:
         """The campaign's vehicle (with the campaign's wind profile), checked against its sha256."""
         from ..vehicle import MAX_SUBSTEPS
         veh = _vehicle(self.vehicle_path, self.vehicle_bytes, self.vehicle_sha256, self.wind, self.controller)
+        m_min = float(veh.plant.pm.mass_slug.min())
+        lift = veh.raw["mass"]["liftoff_weight_lbf"]["value"] / veh.raw["propulsion"]["peak_vacuum_thrust_lbf"]["value"]
         for disp in self.dispersions:  # an added mass may be negative, but never the whole of the vehicle
-            m_min = float(veh.plant.pm.mass_slug.min())
             if disp.name == "mass_add_slug" and not disp.support()[0] > -0.5 * m_min:
                 raise CampaignError(f"{self.path}: 'dispersions.mass_add_slug' can draw {disp.support()[0]:g} slug, "
                                     f"more than half the vehicle's least mass ({m_min:.0f} slug) taken away")
+            if disp.name == "thrust_scale" and not disp.support()[0] > lift:  # below it the vehicle never lifts off
+                raise CampaignError(f"{self.path}: 'dispersions.thrust_scale' can draw {disp.support()[0]:g}, below "
+                                    f"{lift:.3f} (the liftoff weight over the peak vacuum thrust)")
         if self.integration_step_s is None:
             return veh
         import dataclasses
@@ -224,8 +237,8 @@ def _vehicle(path, data, sha, wind, controller="paper"):
 
 
 def _check_int(v, what):
-    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 0:
-        raise CampaignError(f"{what} must be a non-negative integer, got {v!r}")
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or not 0 <= v < 2 ** 63:
+        raise CampaignError(f"{what} must be an integer in [0, 2**63), got {v!r}")
     return int(v)
 
 
@@ -284,6 +297,13 @@ def _dispersion(fname, name, spec):
                             "(truncate the normal or raise the lower bound)")
     if name in _NON_NEGATIVE and not lo >= 0:
         raise CampaignError(f"{fname}: '{where}' can draw {lo:g}; this parameter must stay >= 0")
+    if name in _LARGEST:
+        if dist == "normal" and "truncate_sigma" not in params:
+            lo, hi = params["mean"] - 6.0 * params["sigma"], params["mean"] + 6.0 * params["sigma"]
+        big = max(abs(lo), abs(hi))
+        if big > _LARGEST[name]:
+            raise CampaignError(f"{fname}: '{where}' can reach {big:g} (in {'rad' if name.endswith(('_rad', '_rad_s')) else 'its units'}); "
+                                f"beyond {_LARGEST[name]:g} it is no longer a dispersion of a vehicle")
     return d
 
 
@@ -348,6 +368,8 @@ def load_campaign(path=None):
             raise CampaignError(f"{fname}: 'campaign.{key}' must be a {'positive' if key == 'runs' else 'non-negative'} integer")
     if runs > MAX_RUNS:
         raise CampaignError(f"{fname}: 'campaign.runs' must be at most {MAX_RUNS:,} (fly more as several campaigns)")
+    if seed >= 2 ** 63:  # as --seed
+        raise CampaignError(f"{fname}: 'campaign.seed' must be in [0, 2**63), got {seed}")
 
     disp = data.get("dispersions", {})
     if not isinstance(disp, dict):
