@@ -177,6 +177,10 @@ def load_spec(path=None):
             s.security = parse_security(zt["security"], f"{path.name} [zenoh.security]", base=path.parent)
         except SecurityError as e:
             raise LaunchError(str(e)) from None
+        from aresim.launch.security import uses_tls
+        if uses_tls(s.security) and s.security["tls_cert"] is None:  # the launcher's session always listens
+            raise LaunchError(f"{path.name} [zenoh.security]: TLS is on ('tls_root_ca'), and the launcher listens for "
+                              f"its nodes: give 'tls_cert' and 'tls_key' too (its certificate and key)")
     s.zenoh_mode = _get(zt, "mode", str, w, s.zenoh_mode)
     if s.zenoh_mode not in ("peer", "client"):
         raise LaunchError(f"{w}: 'mode' must be peer or client, got {s.zenoh_mode!r}")
