@@ -185,6 +185,11 @@ def load_spec(path=None):
     if s.zenoh_mode not in ("peer", "client"):
         raise LaunchError(f"{w}: 'mode' must be peer or client, got {s.zenoh_mode!r}")
     s.host = _get(zt, "host", str, w, s.host)
+    import ipaddress
+    try:
+        ipaddress.IPv4Address(s.host)
+    except ValueError:  # the launcher builds tcp/HOST:PORT endpoints and probes the ports over IPv4
+        raise LaunchError(f"{w}: 'host' must be an IPv4 address (127.0.0.1 for this machine), got {s.host!r}") from None
     s.base_port = _get(zt, "base_port", int, w, s.base_port)
     s.lowlatency = _get(zt, "lowlatency", bool, w, s.lowlatency)
     if "router" in zt:

@@ -171,6 +171,7 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[[node]]\nname='a'\nmodule='m'\nheartbeat_timeout_s = -1.0\n", "'heartbeat_timeout_s' must be in [0, 3600] s"),
     ("[[node]]\nname='a'\nmodule='m'\nmax_restarts = 100000\n", "'max_restarts' must be in [0, 1000]"),
     ("[[node]]\nname='a'\nmodule='m'\nenv = { ARESIM_VEHICLE = 'x.toml' }\n", "'env' may not set ARESIM_VEHICLE"),
+    ("[zenoh]\nhost = '::1'\n[[node]]\nname='a'\nmodule='m'\n", "'host' must be an IPv4 address (127.0.0.1"),
     (f"[zenoh.security]\ntls_root_ca = '{__file__}'\n[[node]]\nname='a'\nmodule='m'\n",
      "TLS is on ('tls_root_ca'), and the launcher listens for its nodes: give 'tls_cert' and 'tls_key' too"),
 ])
