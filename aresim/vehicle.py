@@ -405,6 +405,12 @@ def load(path=None, wind="none", controller=None):
     cna = _table(doc, "aero.cn_alpha_per_rad", n)
     xcp = _table(doc, "aero.x_cp_ft", n)
     xa = doc.num("aero.xa_ft")
+    if np.any(cna <= 0) or np.any(_table(doc, "aero.ca", n) < 0):  # lift grows with alpha; drag is not thrust
+        raise VehicleDataError(f"{path.name}: 'aero.cn_alpha_per_rad' must be positive and 'aero.ca' >= 0")
+    length = 2.0 * doc.num("propulsion.gimbal_station_ft", positive=True)
+    if not 0.0 <= xa <= length:  # the reference point lies on (or near) the vehicle
+        raise VehicleDataError(f"{path.name}: field 'aero.xa_ft' must be in [0, {length:g}] ft (twice the gimbal "
+                               f"station), got {xa:g}")
     b = doc.num("aero.b_ref_ft", True)
     cmpa = cna * (xa - xcp) / b  # eq. 61 solved for CM_p_alpha
     balt = doc.arr("aero.base_force", key="alt_ft", increasing=True)
@@ -497,14 +503,17 @@ def load(path=None, wind="none", controller=None):
     east = np.cross([0.0, 0.0, 1.0], up)
     east /= np.linalg.norm(east)
     north = np.cross(up, east)
-    az = math.radians(doc.num("guidance.launch_azimuth_deg"))
+    az_deg = doc.num("guidance.launch_azimuth_deg")
+    if not -360.0 <= az_deg <= 360.0:
+        raise VehicleDataError(f"{path.name}: field 'guidance.launch_azimuth_deg' must be in [-360, 360], got {az_deg:g}")
+    az = math.radians(az_deg)
     downrange = math.cos(az) * north + math.sin(az) * east
     tt = doc.arr("guidance.tilt", key="t_s", increasing=True)
     tilt = np.radians(doc.arr("guidance.tilt", key="value_deg", length=tt.size))
     gp = GuidanceParams(q0, up, downrange, doc.num("guidance.t_roll_start_s", non_negative=True),
                         doc.num("guidance.t_roll_end_s"), tt, tilt, doc.num("guidance.t_hold_s", non_negative=True))
-    if not gp.t_roll_start_s < gp.t_roll_end_s:
-        raise VehicleDataError(f"{path.name}: 'guidance.t_roll_start_s' must precede 't_roll_end_s'")
+    if not gp.t_roll_start_s < gp.t_roll_end_s <= 600.0:
+        raise VehicleDataError(f"{path.name}: 'guidance.t_roll_start_s' must precede 't_roll_end_s', within 600 s")
 
     # controller
     rate = doc.num("controller.rate_hz", True)
@@ -576,8 +585,11 @@ def _controller(doc, prefix, dt, int_limit, pm, fname, blended):
     """ControllerParams and the continuous filter sets of the controller tables under ``prefix``."""
     gt = doc.arr(f"{prefix}.gains", key="t_s", increasing=True)
 
-    def g(key):
-        return doc.arr(f"{prefix}.gains", key=key, length=gt.size)
+    def g(key):  # a negative gain turns the loop's feedback into positive feedback
+        a = doc.arr(f"{prefix}.gains", key=key, length=gt.size)
+        if np.any(a < 0):
+            raise VehicleDataError(f"{fname}: field '{prefix}.gains.{key}' must be >= 0, got {a.min():g}")
+        return a
     z = np.zeros(gt.size)
     kp = np.stack([g("kp_roll"), g("kp_pitch"), g("kp_yaw")], axis=1)
     ki = np.stack([z, g("ki_pitch"), z], axis=1)

@@ -90,6 +90,10 @@ def _load_modified(tmp_path, old, new):
     ("zeta = { value = [0.005, 0.005,", "zeta = { value = [-0.005, 0.005,", "'flex.zeta' must be >= 0"),
     ('[meta]\nname = "Ares-I reference model (AIAA 2008-6620), first-stage ascent"\nversion = 1\n', 'meta = "x"\n',
      "'meta' must be a table"),
+    ("kp_pitch = [0.1502", "kp_pitch = [-0.1502", "field 'controller.gains.kp_pitch' must be >= 0"),
+    ("ca = { value = [0.37,", "ca = { value = [-0.37,", "'aero.cn_alpha_per_rad' must be positive and 'aero.ca' >= 0"),
+    ('xa_ft = { value = 275.6', 'xa_ft = { value = 1e7', "field 'aero.xa_ft' must be in [0, 528.94] ft"),
+    ('launch_azimuth_deg = { value = 45.0', 'launch_azimuth_deg = { value = 1e300', "'guidance.launch_azimuth_deg' must be in [-360, 360]"),
     # moments no body has, and a cg outside the vehicle
     ("inertia_liftoff = { value = [1.2634e6, 2.8797e8, 2.8798e8,", "inertia_liftoff = { value = [1.2634e6, 2.8797e8, 1e3,",
      "field 'mass.inertia_liftoff' breaks the triangle inequality"),
