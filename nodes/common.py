@@ -780,6 +780,10 @@ def run_node(logic):
         code = 1 if rt.fatal is not None else 0
     except KeyboardInterrupt:
         code = 0
+    except MessageError as e:  # its own output broke the contract: a state gone non-finite (data that diverge)
+        say(logic.name, f"stopped: it made a message the contract refuses ({e}); a state that is not finite is a "
+                        f"flight that diverged: check the vehicle data")
+        code = 1
     except Exception:  # noqa: BLE001
         import traceback
         traceback.print_exc()

@@ -355,3 +355,19 @@ def test_a_missing_module_is_refused_before_anything_starts(tmp_path):
         cfg.write_text((ROOT / "launch" / "reference.toml").read_text() + f'\n[[node]]\nname = "ghost"\nmodule = "{module}"\n')
         la = Launch(tmp_path, "--config", str(cfg), "--check")
         assert la.wait(120) == 2 and words in la.text(), la.text()
+
+
+def test_a_diverging_flight_stops_the_node_set_in_plain_words(tmp_path):
+    """Vehicle data that pass every check but diverge (a cg 1,000 ft off the axis): the dynamics node's
+    first non-finite state is refused by the contract, and the node says so in a line, no traceback."""
+    from aresim.vehicle import DEFAULT_VEHICLE
+    text = DEFAULT_VEHICLE.read_text()
+    old = "cg_liftoff_ft = { value = [220.31, 0.02,"
+    assert old in text
+    vf = tmp_path / "cg.toml"
+    vf.write_text(text.replace(old, "cg_liftoff_ft = { value = [220.31, 1000.0,", 1))
+    la = Launch(tmp_path, "--duration", "5", "--vehicle", str(vf))
+    assert la.wait(120) == 1, la.text()
+    assert ("[dynamics] stopped: it made a message the contract refuses (ares/vehicle/state: field 'r_eci_ft' holds "
+            "a non-finite number)") in la.text() and "Traceback" not in la.text(), la.text()
+    assert "FAILED: node 'dynamics'" in la.text()
