@@ -52,12 +52,7 @@ def at_most(hi, unit):
     return parse
 
 
-def wait_s(text):
-    """A wait or listening time in seconds: > 0 and at most an hour (longer is a hang, not a wait)."""
-    v = positive(text)
-    if v > 3600.0:
-        raise argparse.ArgumentTypeError(f"must be at most 3600 s, got {text!r}")
-    return v
+wait_s = at_most(3600.0, "s")  # a wait or listening time: longer than an hour is a hang, not a wait
 
 
 def non_negative(text):
