@@ -134,9 +134,11 @@ def _filter_sets(doc, name, fname):
 
 
 # the numbers of each kind of filter section; every one is positive (a damping of zero on the
-# denominator would leave an undamped mode in the filter, a negative one an unstable filter)
+# denominator would leave an undamped mode in the filter, a negative one an unstable filter), except
+# a biquad's numerator damping, whose sign says on which side of the imaginary axis its zeros lie
 FILTER_KINDS = {"nmp": ("w_rad_s", "zeta_num", "zeta_den"), "notch": ("w_rad_s", "zeta_num", "zeta_den"),
-                "lowpass2": ("w_rad_s", "zeta"), "lead": ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s")}
+                "lowpass2": ("w_rad_s", "zeta"), "lead": ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s"),
+                "biquad": ("w_num_rad_s", "zeta_num", "w_den_rad_s", "zeta_den")}
 
 
 def _section_numbers(sec, name):
@@ -154,7 +156,9 @@ def _section_numbers(sec, name):
         v = sec[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise VehicleDataError(f"{name}: '{key}' of a {kind} section must be a finite number, got {v!r}")
-        if v < 0 or (v == 0 and key != "zeta_num"):
+        if kind == "biquad" and key == "zeta_num":
+            pass
+        elif v < 0 or (v == 0 and key != "zeta_num"):
             raise VehicleDataError(f"{name}: '{key}' of a {kind} section must be "
                                    f"{'>= 0' if key == 'zeta_num' else 'positive'}, got {v!r}")
         out[key] = float(v)
@@ -165,21 +169,34 @@ def _section_numbers(sec, name):
     return kind, out
 
 
+def section_polynomials(kind, n):
+    """(numerator, denominator, pre-warp frequency) of a continuous section: polynomials in s,
+    highest power first, each padded to three coefficients; n holds the kind's numbers."""
+    if kind == "biquad":
+        # unit gain at zero frequency, so that the gains keep their meaning whatever the filter
+        wn, wd = n["w_num_rad_s"], n["w_den_rad_s"]
+        g = (wd / wn) ** 2
+        return [g, g * 2.0 * n["zeta_num"] * wn, g * wn * wn], [1.0, 2.0 * n["zeta_den"] * wd, wd * wd], wd
+    w = n["w_rad_s"]
+    if kind == "nmp":
+        return [1.0, -2.0 * n["zeta_num"] * w, w * w], [1.0, 2.0 * n["zeta_den"] * w, w * w], w
+    if kind == "notch":
+        return [1.0, 2.0 * n["zeta_num"] * w, w * w], [1.0, 2.0 * n["zeta_den"] * w, w * w], w
+    if kind == "lowpass2":
+        return [0.0, 0.0, w * w], [1.0, 2.0 * n["zeta"] * w, w * w], w
+    # lead: (s/wz + 1)/(s/wp + 1) as a degenerate second-order section
+    return [0.0, 1.0 / n["w_zero_rad_s"], 1.0], [0.0, 1.0 / n["w_pole_rad_s"], 1.0], w
+
+
 def _tustin_sos(sec, dt, name):
     """Continuous second-order section -> discrete (b0 b1 b2 1 a1 a2) by Tustin with pre-warping."""
     kind, n = _section_numbers(sec, name)
-    w = n["w_rad_s"]
-    if kind == "nmp":
-        num, den = [1.0, -2.0 * n["zeta_num"] * w, w * w], [1.0, 2.0 * n["zeta_den"] * w, w * w]
-    elif kind == "notch":
-        num, den = [1.0, 2.0 * n["zeta_num"] * w, w * w], [1.0, 2.0 * n["zeta_den"] * w, w * w]
-    elif kind == "lowpass2":
-        num, den = [0.0, 0.0, w * w], [1.0, 2.0 * n["zeta"] * w, w * w]
-    else:  # lead: (s/wz + 1)/(s/wp + 1) as a degenerate second-order section
-        num, den = [0.0, 1.0 / n["w_zero_rad_s"], 1.0], [0.0, 1.0 / n["w_pole_rad_s"], 1.0]
-    if w >= math.pi / dt:
-        raise VehicleDataError(f"{name}: filter frequency {w} rad/s must be positive and below Nyquist {math.pi / dt:.1f}")
-    k = w / math.tan(w * dt / 2.0)  # pre-warp at the section frequency
+    num, den, w = section_polynomials(kind, n)
+    for key in ("w_rad_s", "w_num_rad_s", "w_den_rad_s"):
+        if key in n and n[key] >= math.pi / dt:
+            raise VehicleDataError(f"{name}: filter frequency {key} = {n[key]} rad/s must be below Nyquist "
+                                   f"{math.pi / dt:.1f}")
+    k = w / math.tan(w * dt / 2.0)  # pre-warp at the section frequency (a biquad's: its poles')
     if num[0] == 0.0 and den[0] == 0.0:
         # first order: map it as such, or the section gets a cancelling pole-zero pair at z = -1
         # (an undamped Nyquist mode in the filter state)
@@ -201,17 +218,8 @@ def continuous_filter(sections):
     """Numerator and denominator polynomials (highest power first) of a filter cascade, for analysis."""
     num, den = np.array([1.0]), np.array([1.0])
     for sec in sections:
-        kind = sec["kind"]
-        w = float(sec["w_rad_s"])
-        if kind == "nmp":
-            n, d = [1.0, -2 * sec["zeta_num"] * w, w * w], [1.0, 2 * sec["zeta_den"] * w, w * w]
-        elif kind == "notch":
-            n, d = [1.0, 2 * sec["zeta_num"] * w, w * w], [1.0, 2 * sec["zeta_den"] * w, w * w]
-        elif kind == "lowpass2":
-            n, d = [w * w], [1.0, 2 * sec["zeta"] * w, w * w]
-        else:
-            n, d = [1.0 / sec["w_zero_rad_s"], 1.0], [1.0 / sec["w_pole_rad_s"], 1.0]
-        num, den = np.polymul(num, n), np.polymul(den, d)
+        n, d, _w = section_polynomials(sec["kind"], sec)
+        num, den = np.polymul(num, np.trim_zeros(n, "f")), np.polymul(den, np.trim_zeros(d, "f"))
     return num, den
 
 

@@ -208,3 +208,25 @@ def test_the_drawing_reads_its_assumptions_from_the_vehicle_file():
     import math
     for x, ref in zip(free_free_roots(), (4.7300408, 7.8532046, 10.9956078)):
         assert x == pytest.approx(ref, abs=1e-7) and abs(math.cos(x) * math.cosh(x) - 1.0) < 1e-9
+
+
+def test_biquad_section_has_unit_dc_gain_and_its_continuous_response_at_its_poles():
+    """A biquad's zeros and poles each have their own frequency and damping, its gain at zero frequency
+    is 1 (the gains keep their meaning), a negative numerator damping puts its zeros in the right half
+    plane, and the Tustin map pre-warps at the poles' frequency, where the discrete response equals
+    the continuous one."""
+    dt = 0.01
+    sec = {"kind": "biquad", "w_num_rad_s": 6.0, "zeta_num": -0.05, "w_den_rad_s": 11.0, "zeta_den": 0.3}
+    b0, b1, b2, a0, a1, a2 = vehicle._tustin_sos(sec, dt, "t")
+    assert (b0 + b1 + b2) / (a0 + a1 + a2) == pytest.approx(1.0, rel=1e-12)
+    z = np.exp(1j * 11.0 * dt)
+    disc = (b0 + b1 / z + b2 / z ** 2) / (a0 + a1 / z + a2 / z ** 2)
+    num, den = vehicle.continuous_filter([sec])
+    cont = np.polyval(num, 11.0j) / np.polyval(den, 11.0j)
+    assert disc == pytest.approx(cont, rel=1e-9)
+    assert np.roots([b0, b1, b2]).real.min() > 0 and abs(np.roots([b0, b1, b2])).min() > 1.0  # z outside |z| = 1
+    assert abs(np.roots([a0, a1, a2])).max() < 1.0
+    with pytest.raises(VehicleDataError, match="'zeta_den' of a biquad section must be positive"):
+        vehicle._tustin_sos(dict(sec, zeta_den=-0.3), dt, "t")
+    with pytest.raises(VehicleDataError, match="must be below Nyquist"):
+        vehicle._tustin_sos(dict(sec, w_num_rad_s=400.0), dt, "t")
