@@ -8,8 +8,10 @@ depths and widths) and the pitch PD gains, ki = kp / 20 s, by differential evolu
 (``gain_design.search_global``), aiming at the issue's floor for this structure (GM 5 dB, PM 27 deg,
 mode 1 phase-stabilized by 27 deg, modes 2-3 attenuated 10 dB), and prints the data's design and the
 best found with their margins. ``--sixth nmp`` adds a sixth section, a free second-order
-non-minimum-phase one (started at 40 rad/s), to the family searched. docs/linear.md section 6 quotes
-it.
+non-minimum-phase one (started at 40 rad/s), to the family searched. ``--from-bound N`` searches
+another family instead, locally: N/2 general second-order sections (biquads) started from an order-N
+rational fitted to the filter that the Youla bound's controller needs (``aresim.analysis.youla``).
+docs/linear.md section 6 quotes it.
 """
 import math
 import sys
@@ -18,10 +20,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+import numpy as np  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
+
 from aresim import vehicle  # noqa: E402
 from aresim.argtypes import Parser, positive_int, time_list  # noqa: E402
 from aresim.analysis import gain_design as gd  # noqa: E402
 from aresim.analysis import margins as mg  # noqa: E402
+from aresim.analysis import youla  # noqa: E402
 
 FLOOR = dict(gm_db=5.0, pm_deg=27.0, gain_stab_db=10.0, phase_stab_deg=27.0)
 
@@ -33,12 +39,60 @@ def describe(m):
     return f"GM {m.gm_low_db:.2f} / {m.gm_high_db:.2f} dB, PM {m.pm_deg:.1f} deg, {m1}, {rest}"
 
 
+def from_bound(sp, kp, kd, order):
+    """Biquads fitted to the filter the Youla bound's controller needs after the PID (0.05-35 rad/s,
+    weighted where its loop passes near -1), then searched locally (``local_search``)."""
+    b = youla.best_disk(sp)
+    f = youla.needed_filter(sp, b)
+    sel = (b.w_rad_s >= 0.05) & (b.w_rad_s <= 35.0)
+    wt = np.abs(b.loop[sel] / f[sel]) / np.abs(1.0 + b.loop[sel])
+    zeros, poles = youla.fit_rational(b.w_rad_s[sel], f[sel], sp.lm.dt_s, order, wt / wt.max() + 0.02)
+    return local_search(sp, youla.biquad_sections(zeros, poles), kp, kd, FLOOR)
+
+
+def local_search(sp, start, kp, kd, targets, ki_ratio=0.05):
+    """Every knob of the sections ``start`` and the PD gains (kp >= 0.15, kd >= 0.5 as
+    ``gain_design``) by Nelder-Mead, restarted with smaller simplices; a biquad's numerator damping
+    may change sign. Returns (sections, kp, kd, excess over targets, candidates evaluated)."""
+    keys = ("w_num_rad_s", "zeta_num", "w_den_rad_s", "zeta_den", "w_rad_s", "zeta")
+
+    def unpack(v):
+        secs, i = [], 0
+        for sec in start:
+            new = dict(sec)
+            for k in keys:
+                if k in sec:
+                    new[k] = float(v[i]) if k == "zeta_num" else math.exp(v[i])
+                    i += 1
+            secs.append(new)
+        return secs, math.exp(v[i]), math.exp(v[i + 1])
+
+    def cost(v):
+        secs, kp_, kd_ = unpack(v)
+        if not (gd._plausible(secs) and all(-2.0 < s.get("zeta_num", 0.0) < 5.0 for s in secs)
+                and kp_ >= gd.KP_MIN and kd_ >= gd.KD_MIN):
+            return -gd.UNSTABLE
+        return -gd.excess(gd.evaluate(sp, gd.filtered_candidate(sp, secs, kp_, kd_, ki_ratio)), targets)
+
+    v = [sec[k] if k == "zeta_num" else math.log(sec[k]) for sec in start for k in keys if k in sec]
+    v += [math.log(kp), math.log(kd)]
+    n = 0
+    for step in (0.1, 0.04, 0.02):
+        r = minimize(cost, v, method="Nelder-Mead", options=dict(maxiter=800, xatol=1e-4, fatol=1e-4,
+                                                                 initial_simplex=gd._simplex(v, step)))
+        v, n = r.x, n + r.nfev
+    secs, kp2, kd2 = unpack(v)
+    return secs, kp2, kd2, -float(r.fun), n
+
+
 def main(argv=None):
     ap = Parser(prog="python bench/paper_structure.py")
     ap.add_argument("--times", type=time_list, default=[75.0], help="slices (s), comma-separated")
     ap.add_argument("--maxiter", type=positive_int, default=80, help="generations of the search")
     ap.add_argument("--sixth", choices=("none", "nmp"), default="none",
                     help="search with a sixth, non-minimum-phase section as well")
+    ap.add_argument("--from-bound", type=positive_int, default=None, metavar="N",
+                    help="search biquads started from an order-N fit to the Youla bound's filter instead")
     a = ap.parse_args(argv)
     veh = vehicle.load(controller="paper")
     cp = veh.controller
@@ -53,7 +107,10 @@ def main(argv=None):
         kp, kd = gd.pd_gains(cp, t)
         data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))  # the data's five sections
         t0 = time.perf_counter()
-        secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
+        if a.from_bound:
+            secs, kp2, kd2, e, n = from_bound(sp, kp, kd, a.from_bound)
+        else:
+            secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
         best = gd.evaluate(sp, gd.filtered_candidate(sp, secs, kp2, kd2, 0.05))
         print(f"t = {t:g} s, {n} candidates in {time.perf_counter() - t0:.0f} s")
         print(f"  the data's design: {describe(data)}; excess over the floor {gd.excess(data, FLOOR):+.2f} dB")

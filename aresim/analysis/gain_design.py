@@ -162,7 +162,7 @@ def with_gain_rows(cp, rows):
 def section_knobs(sections):
     """(section, key) of every tunable number of ``sections``: corner frequencies, dampings, a lead's
     zero and pole (its ``w_rad_s`` follows the zero)."""
-    keys = ("w_rad_s", "zeta", "zeta_num", "zeta_den", "w_zero_rad_s", "w_pole_rad_s")
+    keys = ("w_rad_s", "zeta", "zeta_num", "zeta_den", "w_zero_rad_s", "w_pole_rad_s", "w_num_rad_s", "w_den_rad_s")
     return tuple((i, k) for i, sec in enumerate(sections) for k in keys
                  if k in sec and not (k == "w_rad_s" and "w_zero_rad_s" in sec))
 
@@ -189,11 +189,12 @@ def _plausible(secs, zeta_min=0.05):
                 return False
         if sec.get("kind") == "lowpass2" and not sec["zeta"] > zeta_min:
             return False
-        if "zeta_num" in sec and not 0.0 <= sec["zeta_num"] < sec["zeta_den"]:
+        if sec.get("kind") != "biquad" and "zeta_num" in sec and not 0.0 <= sec["zeta_num"] < sec["zeta_den"]:
             return False
-        if any(not sec[k] > 0.0 for k in ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s") if k in sec):
+        corners = ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s", "w_num_rad_s", "w_den_rad_s")
+        if any(not sec[k] > 0.0 for k in corners if k in sec):
             return False
-        if any(sec[k] >= 60.0 for k in ("w_rad_s", "w_zero_rad_s", "w_pole_rad_s") if k in sec):
+        if any(sec[k] >= 60.0 for k in corners if k in sec):
             return False
     return True
 

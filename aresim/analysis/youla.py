@@ -1,0 +1,218 @@
+"""What any linear controller on the IU sensors could reach at a frozen-time slice: a Youla bound.
+
+Every controller that stabilizes the loop is the data's controller K0 plus a change dK that
+stabilizes the closed loop P0 = P (I + K0 P)^-1, and every such dK comes from a stable Q as
+dK = Q (I - P0 Q)^-1. The input sensitivity is then affine in Q: S = S0 (I - Q P0). With Q a sum of
+fixed stable transfer functions, bounds on |S| on a frequency grid are linear constraints on its
+coefficients, so the best achievable balanced disk margin is a linear programme (scipy's HiGHS).
+
+The balanced disk margin alpha = 1 / max |S - 1/2| guarantees gain margins of
+(1 + alpha/2)/(1 - alpha/2) both ways and a phase margin of 2 atan(alpha/2) at every crossing at
+once; a bending mode is held gain-stabilized by |1 - S| <= tau, which keeps |L| <= tau / (1 - tau).
+The result answers whether the margins a structure misses are out of reach of any controller that
+reads the IU attitude and rate of the axis, or only of the filter family searched.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+
+from . import margins as mg
+
+# rows of the nine loop measurements (margins.controller_ss): an axis' attitude error and IU rate
+_MEAS = {"pitch": (1, 4), "yaw": (2, 5)}
+# the basis of Q: (pole, count) of Laguerre functions; pole 0 is a plain delay line (FIR taps)
+BASIS = ((0.0, 12), (0.9, 16), (0.97, 16), (0.995, 12))
+_POLYGON = 16  # |x| <= r as 16 half-planes
+
+
+@dataclass
+class Bound:
+    """The best balanced disk margin found at one slice and axis, and the loop that reaches it."""
+    t_s: float
+    axis: str
+    gamma_nominal: float     # max |S - 1/2| of the data's controller
+    gamma: float             # the best found
+    w_rad_s: np.ndarray
+    s: np.ndarray            # its input sensitivity on the grid
+    loop: np.ndarray         # its negative-feedback loop gain L = 1/S - 1
+
+    @property
+    def disk_gm_db(self):
+        """Gain margin (dB, both ways) that the disk margin guarantees."""
+        a = 1.0 / self.gamma
+        return 20.0 * math.log10((1 + a / 2) / (1 - a / 2)) if a < 2 else math.inf
+
+    @property
+    def disk_pm_deg(self):
+        """Phase margin (deg) that the disk margin guarantees at every gain crossover."""
+        return math.degrees(2.0 * math.atan(0.5 / self.gamma))
+
+
+def disk_gamma(gm_db):
+    """max |S - 1/2| of a balanced disk margin that guarantees gm_db of gain margin both ways."""
+    g = 10.0 ** (gm_db / 20.0)
+    return 1.0 / (2.0 * (g - 1.0) / (g + 1.0))
+
+
+def laguerre_basis(z, basis=BASIS):
+    """Columns: 1, then the Laguerre functions of each (pole, count) at the points z (all stable)."""
+    cols = [np.ones_like(z)]
+    for a, n in basis:
+        if a == 0.0:
+            cols += [z ** -(k + 1) for k in range(n)]
+            continue
+        cur = math.sqrt(1.0 - a * a) / (z - a)
+        allpass = (1.0 - a * z) / (z - a)
+        for _ in range(n):
+            cols.append(cur)
+            cur = cur * allpass
+    return np.array(cols).T
+
+
+def sensitivity_terms(sp, axis="pitch"):
+    """(s0, c_att, c_rate) on the slice's frequency grid: the axis' input sensitivity of the controller
+    K0 + Q (I - P0 Q)^-1, Q acting on the axis' attitude error and IU rate alone, is
+    s0 + c_att Q_att + c_rate Q_rate."""
+    veh = sp.veh
+    nd = 1 + veh.delay_frames
+    z = np.exp(1j * sp.w * sp.lm.dt_s)
+    g = mg.loop_frequency_response(sp.lm, veh.controller, sp.w, nd, plant=sp.p_flex)
+    s0u = np.linalg.inv(np.eye(3)[None] - g)     # G closes with positive feedback
+    p0 = np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp.p_flex, s0u)
+    j = mg.AXES.index(axis)
+    s0 = s0u[:, j, j]
+    att, rate = _MEAS[axis]
+    return s0, -s0 * p0[:, att, j], -s0 * p0[:, rate, j]
+
+
+def affine_sensitivity(sp, axis="pitch"):
+    """(s0, m): the axis' input sensitivity is s0 + m @ theta for the coefficients theta of Q on the
+    axis' attitude and rate (``laguerre_basis`` each), on the slice's frequency grid."""
+    s0, c_att, c_rate = sensitivity_terms(sp, axis)
+    b = laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s))
+    return s0, np.hstack([c_att[:, None] * b, c_rate[:, None] * b])
+
+
+def _within(x0, mx, radius):
+    """Rows (A, b) of A [theta, gamma] <= b for |x0 + mx theta| <= radius, as the polygon around the
+    circle (at most 2 % beyond it: the answer is read again exactly); radius None: the disk's own
+    gamma, the last variable."""
+    rows, rhs = [], []
+    for k in range(_POLYGON):
+        ph = np.exp(-2j * math.pi * k / _POLYGON)
+        col = -np.ones((len(x0), 1)) if radius is None else np.zeros((len(x0), 1))
+        rows.append(np.hstack([(mx * ph).real, col]))
+        rhs.append((0.0 if radius is None else radius) - (x0 * ph).real)
+    return np.vstack(rows), np.concatenate(rhs)
+
+
+def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0):
+    """The controller on the axis' IU attitude and rate with the best balanced disk margin.
+
+    Parameters
+    ----------
+    sp : aresim.analysis.gain_design.SlicePlant
+    axis : str
+        "pitch" or "yaw".
+    atten_db : float
+        Modes 2 and 3 of the axis (within 5 % of their frequencies), and every frequency above
+        ``rolloff_rad_s``, are held gain-stabilized by at least this much.
+    rolloff_rad_s : float
+        Above this the loop must roll off (a flight controller does not act where the model ends).
+
+    Returns
+    -------
+    Bound
+    """
+    s0, m = affine_sensitivity(sp, axis)
+    w = sp.w
+    n = m.shape[1]
+    a1, b1 = _within(s0 - 0.5, m, None)
+    eps = 10.0 ** (-atten_db / 20.0)
+    tau = eps / (1.0 + eps)
+    om = sp.veh.plant.flex.omega_rad_s
+    sel = w > rolloff_rad_s
+    for k in mg._MODE_W[axis][1:]:
+        sel |= (w > 0.95 * om[k]) & (w < 1.05 * om[k])
+    a2, b2 = _within(1.0 - s0[sel], -m[sel], tau)
+    cost = np.zeros(n + 1)
+    cost[-1] = 1.0
+    res = linprog(cost, A_ub=np.vstack([a1, a2]), b_ub=np.concatenate([b1, b2]),
+                  bounds=[(-1e4, 1e4)] * n + [(0.0, None)], method="highs")
+    if res.status != 0:
+        raise RuntimeError(f"the linear programme at {sp.t_s:g} s found no controller: {res.message}")
+    s = s0 + m @ res.x[:n]
+    return Bound(sp.t_s, axis, float(np.max(np.abs(s0 - 0.5))), float(np.max(np.abs(s - 0.5))), w, s, 1.0 / s - 1.0)
+
+
+def needed_filter(sp, bound, axis="pitch"):
+    """The bending filter F that, after the data's PID gains of the slice, gives the bound's loop:
+    F = L / L_pid on the grid, with L_pid the loop with the PID alone (the other axes as the data)."""
+    veh = sp.veh
+    cp = veh.controller
+    nd = 1 + veh.delay_frames
+    ident = np.zeros_like(cp.sos_pitch[:, :1, :])
+    ident[..., 0] = ident[..., 3] = 1.0
+    bare = cp._replace(sos_pitch=ident, sos_yaw=ident)
+    g = mg.loop_frequency_response(sp.lm, cp, sp.w, nd, plant=sp.p_flex)
+    j = mg.AXES.index(axis)
+    g[:, j, :] = mg.loop_frequency_response(sp.lm, bare, sp.w, nd, plant=sp.p_flex)[:, j, :]
+    return bound.loop / mg.broken_loop_response(g, axis)
+
+
+def fit_rational(w_rad_s, f, dt_s, order=10, weight=None, iterations=30):
+    """Zeros and poles (rad/s, continuous, in Tustin-warped frequency) of a stable rational of the given
+    order fitted to the response f, by Sanathanan-Koerner iteration: a linear least-squares fit of
+    N - f D, reweighted by the last 1 / |D| so that the fit becomes one of N / D. Poles in the right
+    half plane are mirrored at every step. By hand because neither scipy nor python-control fits a
+    rational to a frequency response."""
+    s = 2j / dt_s * np.tan(np.asarray(w_rad_s) * dt_s / 2.0) / 10.0  # scaled by 10 rad/s for conditioning
+    wt = np.ones(len(s)) if weight is None else np.asarray(weight, float)
+    den = np.ones_like(s)
+    for _ in range(iterations):
+        v = np.vander(s, order + 1, increasing=True)
+        a = np.hstack([v, -f[:, None] * v[:, 1:]]) * (wt / np.abs(den))[:, None]
+        b = f * wt / np.abs(den)
+        coef, *_ = np.linalg.lstsq(np.vstack([a.real, a.imag]), np.concatenate([b.real, b.imag]), rcond=None)
+        num_c, den_tail = np.split(coef, [order + 1])
+        den_c = np.r_[1.0, den_tail]
+        r = np.roots(den_c[::-1])
+        r = np.where(r.real > 0, -np.conj(r), r)
+        den_c = np.real(np.poly(r))[::-1] / np.real(np.prod(-r))
+        den = np.polyval(den_c[::-1], s)
+    return np.roots(num_c[::-1]) * 10.0, np.roots(den_c[::-1]) * 10.0
+
+
+def _quadratics(roots):
+    """(w, zeta) of the real second-order factors of roots: conjugate pairs, then reals two by two
+    (a lone real root is left out)."""
+    out = [(abs(r), -r.real / abs(r)) for r in roots if r.imag > 1e-9]
+    re = sorted((r.real for r in roots if abs(r.imag) <= 1e-9), key=abs)
+    while len(re) >= 2:
+        a, b = re.pop(0), re.pop(0)
+        if a * b > 0:
+            w = math.sqrt(a * b)
+            out.append((w, -(a + b) / (2.0 * w)))
+    return sorted(out)
+
+
+def biquad_sections(zeros, poles, w_band=(0.2, 250.0), zeta_min=0.06):
+    """Filter sections (vehicle-file tables) of a fitted rational: the zeros' and poles' second-order
+    factors within w_band (rad/s) paired by frequency into biquads, a pole pair left over as a lowpass2.
+    Roots outside the band (a dipole near zero frequency, a corner beyond Nyquist) are left out and
+    poles damped by at least zeta_min: a start for a search."""
+    inside = [r for r in zeros if w_band[0] < abs(r) < w_band[1]]
+    qz = _quadratics(inside)
+    qp = [(w, max(z, zeta_min)) for w, z in _quadratics([r for r in poles if w_band[0] < abs(r) < w_band[1]])]
+    secs = []
+    for k, (wd, zd) in enumerate(qp):
+        if k < len(qz):
+            wn, zn = qz[k]
+            secs.append({"kind": "biquad", "w_num_rad_s": wn, "zeta_num": zn, "w_den_rad_s": wd, "zeta_den": zd})
+        else:
+            secs.append({"kind": "lowpass2", "w_rad_s": wd, "zeta": zd})
+    return secs

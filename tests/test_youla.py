@@ -1,0 +1,82 @@
+"""The Youla bound (aresim.analysis.youla): its algebra against a second controller, and what it finds
+at the worst slice of the paper's structure."""
+import math
+
+import numpy as np
+import pytest
+
+from aresim import vehicle
+from aresim.analysis import gain_design as gd
+from aresim.analysis import margins as mg
+from aresim.analysis import youla
+
+
+@pytest.fixture(scope="module")
+def sp75():
+    veh = vehicle.load(controller="paper")
+    return gd.slice_plant(veh, 75.0, mg.nominal_flight(veh), 600, 61)
+
+
+def _pitch_row(cp, t_s, w, dt):
+    """The pitch command's response to the nine measurements (the controller carries the minus)."""
+    a, b, c, d = mg.controller_ss(cp, t_s, axes=("pitch",))
+    z = np.exp(1j * w * dt)
+    eye = np.eye(a.shape[0])
+    return np.array([(c @ np.linalg.solve(zk * eye - a, b) + d)[0] for zk in z])
+
+
+def test_sensitivity_of_another_controller_is_the_affine_form_at_its_q(sp75):
+    """A second controller (pitch kp x 1.2, kd x 0.8) is K0 + dK; its Q = dK (I + P0 dK)^-1 put into
+    s0 + c_att Q_att + c_rate Q_rate must give its own sensitivity 1 / (1 + L) at every frequency."""
+    cp = sp75.veh.controller
+    kp, kd = gd.pd_gains(cp, 75.0)
+    cp1 = gd.candidate(cp, 75.0, 1.2 * kp, 0.8 * kd, 0.05 * 1.2 * kp, axes=(1,))
+    w, dt = sp75.w, sp75.lm.dt_s
+    nd = 1 + sp75.veh.delay_frames
+    dk = -(_pitch_row(cp1, 75.0, w, dt) - _pitch_row(cp, 75.0, w, dt))   # negative-feedback convention
+    assert np.abs(dk[:, [0, 2, 3, 5, 6, 7, 8]]).max() == 0.0  # the pitch loop reads its attitude and rate only
+    s0, c_att, c_rate = youla.sensitivity_terms(sp75)
+    g = mg.loop_frequency_response(sp75.lm, cp, w, nd, plant=sp75.p_flex)
+    z = np.exp(1j * w * dt)
+    p0 = np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp75.p_flex, np.linalg.inv(np.eye(3)[None] - g))
+    q = dk / (1.0 + np.einsum("ki,ki->k", dk, p0[:, :, 1]))[:, None]   # Sherman-Morrison: dK is one row
+    s1 = 1.0 / (1.0 + mg.broken_loop_response(mg.loop_frequency_response(sp75.lm, cp1, w, nd, plant=sp75.p_flex),
+                                              "pitch"))
+    assert np.abs(s0 + c_att * q[:, 1] + c_rate * q[:, 4] - s1).max() < 1e-6 * np.abs(s1).max()  # rounding near the lightly damped modes
+    assert np.abs(s1 - s0).max() > 0.1  # the second controller is not the first
+
+
+def test_best_disk_margin_at_the_worst_slice(sp75):
+    """At 75 s the data's controller has max |S - 1/2| = 3.13 (a 2.9 dB disk); the programme finds a
+    controller on the same sensors with 1.80 (4.9 dB, 31 deg), modes 2-3 and all above 12 rad/s held
+    10 dB down, whose own margins read on its loop clear the floor of 5 dB and 27 deg."""
+    b = youla.best_disk(sp75)
+    assert b.gamma_nominal == pytest.approx(3.126, abs=0.01)
+    assert b.gamma == pytest.approx(1.803, abs=0.02)
+    assert b.disk_gm_db == pytest.approx(4.93, abs=0.1) and b.disk_pm_deg == pytest.approx(31.0, abs=0.5)
+    assert youla.disk_gamma(5.0) == pytest.approx(1.785, abs=1e-3)
+    veh = sp75.veh
+    wm = [float(veh.plant.flex.omega_rad_s[k]) for k in mg._MODE_W["pitch"]]
+    c = mg._classify(mg.grid_margins(b.loop, b.w_rad_s), b.loop, b.w_rad_s, wm)
+    assert c["gl"] >= 5.0 and c["gh"] >= 5.0 and c["pm"] >= 27.0
+    for wk in wm[1:]:
+        band = np.abs(b.w_rad_s / wk - 1.0) < 0.05
+        assert 20 * math.log10(np.abs(b.loop[band]).max()) <= -10.0 + 0.2
+
+
+def test_a_known_filter_is_fitted_back_to_its_sections():
+    """An order-6 filter of three biquads (a notch, a lag and a lowpass-like pair), sampled through
+    the same Tustin map as the flight software, is fitted back to its own zeros and poles."""
+    dt = 0.01
+    truth = [{"kind": "biquad", "w_num_rad_s": 6.0, "zeta_num": 0.05, "w_den_rad_s": 7.0, "zeta_den": 0.4},
+             {"kind": "biquad", "w_num_rad_s": 3.0, "zeta_num": 0.8, "w_den_rad_s": 1.5, "zeta_den": 0.7},
+             {"kind": "biquad", "w_num_rad_s": 40.0, "zeta_num": 0.3, "w_den_rad_s": 20.0, "zeta_den": 0.5}]
+    w = np.logspace(-1, 2, 400)
+    num, den = vehicle.continuous_filter(truth)
+    s = 2j / dt * np.tan(w * dt / 2)  # the fit works in Tustin-warped frequency
+    zeros, poles = youla.fit_rational(w, np.polyval(num, s) / np.polyval(den, s), dt, order=6)
+    got = youla.biquad_sections(zeros, poles)
+    assert len(got) == 3
+    for g, t in zip(got, sorted(truth, key=lambda x: x["w_den_rad_s"])):
+        for k in ("w_num_rad_s", "zeta_num", "w_den_rad_s", "zeta_den"):
+            assert g[k] == pytest.approx(t[k], rel=1e-6), k
