@@ -1,11 +1,13 @@
-"""The best balanced disk margin of any controller on the IU attitude and rate, slice by slice.
+"""The best balanced disk margin the Youla programme finds for a controller on the IU attitude and rate.
 
     python bench/youla_bound.py [--times 60,75,90] [--axis pitch]
 
 For each slice it prints the data's controller's disk figure max |S - 1/2|, the best one the Youla
 linear programme finds (``aresim.analysis.youla``: modes 2-3 and everything above 12 rad/s kept
 10 dB below 0 dB), the margins that disk guarantees, and the classical margins of the loop that
-reaches it. docs/linear.md section 6 quotes it.
+reaches it. ``--hf-max-db DB`` also bounds the command's response to each sensor above 40 rad/s to
+DB relative to the PID gain on that sensor (the roll-off a flight filter must keep). docs/linear.md
+section 6 quotes it.
 """
 import sys
 from pathlib import Path
@@ -15,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import numpy as np  # noqa: E402
 
 from aresim import vehicle  # noqa: E402
-from aresim.argtypes import Parser, time_list  # noqa: E402
+from aresim.argtypes import Parser, _number, time_list  # noqa: E402
 from aresim.analysis import gain_design as gd  # noqa: E402
 from aresim.analysis import margins as mg  # noqa: E402
 from aresim.analysis import youla  # noqa: E402
@@ -25,7 +27,12 @@ def main(argv=None):
     ap = Parser(prog="python bench/youla_bound.py")
     ap.add_argument("--times", type=time_list, default=[60.0, 75.0, 90.0], help="slices (s), comma-separated")
     ap.add_argument("--axis", choices=("pitch", "yaw"), default="pitch")
+    ap.add_argument("--hf-max-db", type=_number, default=None, metavar="DB",
+                    help="above 40 rad/s, the command's response to each sensor at most DB relative to the PID gain on it")
     a = ap.parse_args(argv)
+    if a.hf_max_db is not None and abs(a.hf_max_db) > 60.0:
+        ap.exit(2, f"{ap.prog}: error: argument --hf-max-db: must be within +-60 dB, got {a.hf_max_db:g}\n")
+    command_gain = None if a.hf_max_db is None else (40.0, 10.0 ** (a.hf_max_db / 20.0))
     veh = vehicle.load(controller="paper")
     if a.times[-1] > veh.duration_s:
         ap.exit(2, f"{ap.prog}: error: --times reaches past the flight ({veh.duration_s:g} s)\n")
@@ -34,7 +41,7 @@ def main(argv=None):
     print("t (s) | data's controller | best found | its disk: GM, PM | its loop: GM low / high, PM (rigid crossover)")
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
-        b = youla.best_disk(sp, a.axis)
+        b = youla.best_disk(sp, a.axis, command_gain=command_gain)
         cr = mg.grid_margins(b.loop, b.w_rad_s)
         wm = [float(veh.plant.flex.omega_rad_s[k]) for k in mg._MODE_W[a.axis]]
         c = mg._classify(cr, b.loop, b.w_rad_s, wm)

@@ -44,6 +44,13 @@ def test_sensitivity_of_another_controller_is_the_affine_form_at_its_q(sp75):
                                               "pitch"))
     assert np.abs(s0 + c_att * q[:, 1] + c_rate * q[:, 4] - s1).max() < 1e-6 * np.abs(s1).max()  # rounding near the lightly damped modes
     assert np.abs(s1 - s0).max() > 0.1  # the second controller is not the first
+    # and the command's response to each sensor's noise, T = -(I + K Pa)^-1 K, is affine the same way
+    k1 = youla._controller_response(cp1, 75.0, z)
+    pa = (z ** -nd)[:, None, None] * sp75.p_flex
+    t1 = np.linalg.solve(np.eye(3)[None] + np.einsum("kij,kjl->kil", k1, pa), k1)
+    for (t0, a_att, a_rate), col in zip(youla.noise_terms(sp75), (1, 4)):
+        want = -t1[:, 1, col]
+        assert np.abs(t0 + a_att * q[:, 1] + a_rate * q[:, 4] - want).max() < 1e-6 * np.abs(want).max()
 
 
 def test_best_disk_margin_at_the_worst_slice(sp75):
@@ -80,3 +87,20 @@ def test_a_known_filter_is_fitted_back_to_its_sections():
     for g, t in zip(got, sorted(truth, key=lambda x: x["w_den_rad_s"])):
         for k in ("w_num_rad_s", "zeta_num", "w_den_rad_s", "zeta_den"):
             assert g[k] == pytest.approx(t[k], rel=1e-6), k
+
+
+def test_command_gain_bound_holds_and_costs_margin(sp75):
+    """With the command's response to each sensor above 40 rad/s held to the PID's own gain, the
+    programme's controller keeps that bound (to the polygon's 2 %) and reaches less: 4.61 dB of disk
+    against 4.95 dB without it."""
+    cp = sp75.veh.controller
+    b = youla.best_disk(sp75, command_gain=(40.0, 1.0))
+    assert b.disk_gm_db == pytest.approx(4.61, abs=0.05)
+    assert b.disk_gm_db < youla.best_disk(sp75).disk_gm_db - 0.2
+    theta = b.theta
+    hi = sp75.w > 40.0
+    basis = youla.laguerre_basis(np.exp(1j * sp75.w[hi] * sp75.lm.dt_s))
+    kp, kd = gd.pd_gains(cp, 75.0)
+    for (t0, c_att, c_rate), gain in zip(youla.noise_terms(sp75), (kp, kd)):
+        t = t0[hi] + np.hstack([c_att[hi, None] * basis, c_rate[hi, None] * basis]) @ theta
+        assert np.abs(t).max() <= 1.02 * gain

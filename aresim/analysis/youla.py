@@ -1,4 +1,4 @@
-"""What any linear controller on the IU sensors could reach at a frozen-time slice: a Youla bound.
+"""What a linear controller on the IU sensors can reach at a frozen-time slice, by the Youla parameter.
 
 Every controller that stabilizes the loop is the data's controller K0 plus a change dK that
 stabilizes the closed loop P0 = P (I + K0 P)^-1, and every such dK comes from a stable Q as
@@ -9,8 +9,9 @@ coefficients, so the best achievable balanced disk margin is a linear programme 
 The balanced disk margin alpha = 1 / max |S - 1/2| guarantees gain margins of
 (1 + alpha/2)/(1 - alpha/2) both ways and a phase margin of 2 atan(alpha/2) at every crossing at
 once; a bending mode is held gain-stabilized by |1 - S| <= tau, which keeps |L| <= tau / (1 - tau).
-The result answers whether the margins a structure misses are out of reach of any controller that
-reads the IU attitude and rate of the axis, or only of the filter family searched.
+The answer is a controller that exists, so a lower bound on the best margin: a richer basis for Q
+can only find more. It shows that margins a filter family misses are within reach of a controller
+that reads the IU attitude and rate of the axis; it cannot show that they are out of reach.
 """
 from __future__ import annotations
 
@@ -39,6 +40,7 @@ class Bound:
     w_rad_s: np.ndarray
     s: np.ndarray            # its input sensitivity on the grid
     loop: np.ndarray         # its negative-feedback loop gain L = 1/S - 1
+    theta: np.ndarray        # Q's coefficients (``affine_sensitivity``)
 
     @property
     def disk_gm_db(self):
@@ -58,10 +60,11 @@ def disk_gamma(gm_db):
     return 1.0 / (2.0 * (g - 1.0) / (g + 1.0))
 
 
-def laguerre_basis(z, basis=BASIS):
-    """Columns: 1, then the Laguerre functions of each (pole, count) at the points z (all stable)."""
+def laguerre_basis(z, basis=None):
+    """Columns: 1, then the Laguerre functions of each (pole, count) at the points z (all stable);
+    basis None: ``BASIS``."""
     cols = [np.ones_like(z)]
-    for a, n in basis:
+    for a, n in BASIS if basis is None else basis:
         if a == 0.0:
             cols += [z ** -(k + 1) for k in range(n)]
             continue
@@ -110,7 +113,32 @@ def _within(x0, mx, radius):
     return np.vstack(rows), np.concatenate(rhs)
 
 
-def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0):
+def _controller_response(cp, t_s, z):
+    """K0(z) (nw x 3 x 9) of the data's controller, in the negative-feedback sign (u = -K y)."""
+    a, b, c, d = mg.controller_ss(cp, t_s)
+    eye = np.eye(a.shape[0])
+    return -np.array([c @ np.linalg.solve(zk * eye - a, b) + d for zk in z])
+
+
+def noise_terms(sp, axis="pitch"):
+    """(t0, c_att, c_rate) per sensor (the axis' attitude error, then its IU rate): the command's
+    response to that sensor's noise, T = -S K, is t0 + c_att Q_att + c_rate Q_rate, because
+    S K = S0 K0 + S0 Q (I - P0 K0)."""
+    veh = sp.veh
+    nd = 1 + veh.delay_frames
+    z = np.exp(1j * sp.w * sp.lm.dt_s)
+    g = mg.loop_frequency_response(sp.lm, veh.controller, sp.w, nd, plant=sp.p_flex)
+    s0u = np.linalg.inv(np.eye(3)[None] - g)
+    p0 = np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp.p_flex, s0u)
+    k0 = _controller_response(veh.controller, sp.t_s, z)
+    m = np.eye(p0.shape[1])[None] - np.einsum("kij,kjl->kil", p0, k0)
+    j = mg.AXES.index(axis)
+    att, rate = _MEAS[axis]
+    sk0 = np.einsum("kij,kjl->kil", s0u, k0)
+    return [(-sk0[:, j, c], -s0u[:, j, j] * m[:, att, c], -s0u[:, j, j] * m[:, rate, c]) for c in (att, rate)]
+
+
+def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=None):
     """The controller on the axis' IU attitude and rate with the best balanced disk margin.
 
     Parameters
@@ -123,6 +151,10 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0):
         ``rolloff_rad_s``, are held gain-stabilized by at least this much.
     rolloff_rad_s : float
         Above this the loop must roll off (a flight controller does not act where the model ends).
+    command_gain : tuple, optional
+        (w_min_rad_s, factor): above w_min the command's response to each sensor's noise is at most
+        factor times the slice's PID gain on that sensor (kp on the attitude, kd on the rate), as a
+        filter of gain ``factor`` there would give.
 
     Returns
     -------
@@ -139,14 +171,29 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0):
     for k in mg._MODE_W[axis][1:]:
         sel |= (w > 0.95 * om[k]) & (w < 1.05 * om[k])
     a2, b2 = _within(1.0 - s0[sel], -m[sel], tau)
+    rows, rhs = [a1, a2], [b1, b2]
+    if command_gain is not None:
+        w_min, factor = command_gain
+        hi = w > w_min
+        b = laguerre_basis(np.exp(1j * w[hi] * sp.lm.dt_s))
+        cp = sp.veh.controller
+        j = mg.AXES.index(axis)
+        gains = (float(np.interp(sp.t_s, cp.gain_t_s, cp.kp[:, j])), float(np.interp(sp.t_s, cp.gain_t_s, cp.kd[:, j])))
+        for (t0, c_att, c_rate), gain in zip(noise_terms(sp, axis), gains):
+            mx = np.hstack([c_att[hi, None] * b, c_rate[hi, None] * b])
+            a3, b3 = _within(t0[hi], mx, factor * gain)
+            rows.append(a3)
+            rhs.append(b3)
     cost = np.zeros(n + 1)
     cost[-1] = 1.0
-    res = linprog(cost, A_ub=np.vstack([a1, a2]), b_ub=np.concatenate([b1, b2]),
+    res = linprog(cost, A_ub=np.vstack(rows), b_ub=np.concatenate(rhs),
                   bounds=[(-1e4, 1e4)] * n + [(0.0, None)], method="highs")
     if res.status != 0:
         raise RuntimeError(f"the linear programme at {sp.t_s:g} s found no controller: {res.message}")
-    s = s0 + m @ res.x[:n]
-    return Bound(sp.t_s, axis, float(np.max(np.abs(s0 - 0.5))), float(np.max(np.abs(s - 0.5))), w, s, 1.0 / s - 1.0)
+    theta = res.x[:n]
+    s = s0 + m @ theta
+    return Bound(sp.t_s, axis, float(np.max(np.abs(s0 - 0.5))), float(np.max(np.abs(s - 0.5))), w, s, 1.0 / s - 1.0,
+                 theta)
 
 
 def needed_filter(sp, bound, axis="pitch"):
