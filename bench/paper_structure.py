@@ -11,11 +11,12 @@ best found with their margins. ``--sixth nmp`` adds a sixth section, a free seco
 non-minimum-phase one (started at 40 rad/s), to the family searched. ``--from-bound N`` searches
 another family instead, locally: N/2 general second-order sections (biquads) started from an order-N
 rational fitted to the filter that the Youla bound's controller needs (``aresim.analysis.youla``).
-``--schedule`` designs such a filter for every slice of --times: ``--from-bound`` at the first, then
-each next slice from its neighbour's design (so neighbouring sets are alike and their coefficients
-interpolate), and prints the vehicle file's tables. docs/linear.md section 6 quotes it.
+``--schedule`` designs such a filter for every slice of --times: ``--from-bound`` at ``--seed-at``
+(default 75 s, the worst), then outwards, each slice from its neighbour's design (so neighbouring sets
+are alike and their coefficients interpolate), and prints the vehicle file's tables. docs/linear.md
+section 6 quotes it.
 
-    python bench/paper_structure.py --from-bound 10 --schedule --times 75,80,...,125,70,65,...,0
+    python bench/paper_structure.py --from-bound 10 --schedule --times 0,5,10,...,125
 """
 import math
 import sys
@@ -29,7 +30,7 @@ import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
 from aresim import vehicle  # noqa: E402
-from aresim.argtypes import Parser, _number, positive_int, time_list  # noqa: E402
+from aresim.argtypes import Parser, _number, non_negative, positive_int, time_list  # noqa: E402
 from aresim.analysis import gain_design as gd  # noqa: E402
 from aresim.analysis import margins as mg  # noqa: E402
 from aresim.analysis import youla  # noqa: E402
@@ -52,7 +53,15 @@ def from_bound(sp, kp, kd, order, hf_max_db=None):
     sel = (b.w_rad_s >= 0.05) & (b.w_rad_s <= 35.0)
     wt = np.abs(b.loop[sel] / f[sel]) / np.abs(1.0 + b.loop[sel])
     zeros, poles = youla.fit_rational(b.w_rad_s[sel], f[sel], sp.lm.dt_s, order, wt / wt.max() + 0.02)
-    return local_search(sp, youla.biquad_sections(zeros, poles), kp, kd, FLOOR, hf_max_db=hf_max_db)
+    start = youla.biquad_sections(zeros, poles)
+    for sec in start:  # inside the box a flight filter keeps (gain_design._plausible), or no step is taken
+        for k in ("w_num_rad_s", "w_den_rad_s", "w_rad_s"):
+            if k in sec:
+                sec[k] = min(sec[k], 59.0)
+        for k in ("zeta_den", "zeta"):
+            if k in sec:
+                sec[k] = min(max(sec[k], 0.06), 2.4)
+    return local_search(sp, start, kp, kd, FLOOR, hf_max_db=hf_max_db)
 
 
 # where --hf-max-db bounds the filter's own gain: above the modes, where the guidance's 10 Hz steps
@@ -109,8 +118,9 @@ def local_search(sp, start, kp, kd, targets, ki_ratio=0.05, hf_max_db=None):
 
 
 def schedule(veh, flight, times, order, hf_max_db=None):
-    """``--schedule``: one design per slice in the order given, each started from the last one whose
-    slice lies on the same side of the first (or from the bound where that misses the floor)."""
+    """``--schedule``: one design per slice in the order given (the seed, then outwards), each started
+    from the nearest one designed on the same side of the seed (or from the bound where that misses
+    the floor)."""
     cp = veh.controller
     first = designs = None
     for t in times:
@@ -153,6 +163,8 @@ def main(argv=None):
                     help="with --from-bound: bound the filter's own gain above 40 rad/s (dB)")
     ap.add_argument("--schedule", action="store_true",
                     help="with --from-bound: design the slices in turn, each from the last (print TOML tables)")
+    ap.add_argument("--seed-at", type=non_negative, default=75.0, metavar="T",
+                    help="with --schedule: the slice designed first (s, one of --times)")
     a = ap.parse_args(argv)
     veh = vehicle.load(controller="paper")
     cp = veh.controller
@@ -165,7 +177,10 @@ def main(argv=None):
     if a.schedule:
         if not a.from_bound:
             ap.exit(2, f"{ap.prog}: error: --schedule needs --from-bound\n")
-        return schedule(veh, flight, a.times, a.from_bound, a.hf_max_db)
+        if a.seed_at not in a.times:
+            ap.exit(2, f"{ap.prog}: error: --seed-at {a.seed_at:g} is not one of --times\n")
+        walk = [a.seed_at] + [t for t in a.times if t > a.seed_at] + [t for t in reversed(a.times) if t < a.seed_at]
+        return schedule(veh, flight, walk, a.from_bound, a.hf_max_db)
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         kp, kd = gd.pd_gains(cp, t)

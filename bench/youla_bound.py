@@ -6,8 +6,8 @@ For each slice it prints the data's controller's disk figure max |S - 1/2|, the 
 linear programme finds (``aresim.analysis.youla``: modes 2-3 and everything above 12 rad/s kept
 10 dB below 0 dB), the margins that disk guarantees, and the classical margins of the loop that
 reaches it. ``--hf-max-db DB`` also bounds the command's response to each sensor above 40 rad/s to
-DB relative to the PID gain on that sensor (the roll-off a flight filter must keep). docs/linear.md
-section 6 quotes it.
+DB relative to the PID gain on that sensor (the roll-off a flight filter must keep); ``--kautz``
+adds second-order functions to Q's basis. docs/linear.md section 6 quotes it.
 """
 import sys
 from pathlib import Path
@@ -29,6 +29,8 @@ def main(argv=None):
     ap.add_argument("--axis", choices=("pitch", "yaw"), default="pitch")
     ap.add_argument("--hf-max-db", type=_number, default=None, metavar="DB",
                     help="above 40 rad/s, the command's response to each sensor at most DB relative to the PID gain on it")
+    ap.add_argument("--kautz", action="store_true",
+                    help="add Kautz functions at the crossover and modes 1-2 to Q's basis (youla.KAUTZ)")
     a = ap.parse_args(argv)
     if a.hf_max_db is not None and abs(a.hf_max_db) > 60.0:
         ap.exit(2, f"{ap.prog}: error: argument --hf-max-db: must be within +-60 dB, got {a.hf_max_db:g}\n")
@@ -41,7 +43,7 @@ def main(argv=None):
     print("t (s) | data's controller | best found | its disk: GM, PM | its loop: GM low / high, PM (rigid crossover)")
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
-        b = youla.best_disk(sp, a.axis, command_gain=command_gain)
+        b = youla.best_disk(sp, a.axis, command_gain=command_gain, kautz=youla.KAUTZ if a.kautz else ())
         cr = mg.grid_margins(b.loop, b.w_rad_s)
         wm = [float(veh.plant.flex.omega_rad_s[k]) for k in mg._MODE_W[a.axis]]
         c = mg._classify(cr, b.loop, b.w_rad_s, wm)

@@ -104,3 +104,22 @@ def test_command_gain_bound_holds_and_costs_margin(sp75):
     for (t0, c_att, c_rate), gain in zip(youla.noise_terms(sp75), (kp, kd)):
         t = t0[hi] + np.hstack([c_att[hi, None] * basis, c_rate[hi, None] * basis]) @ theta
         assert np.abs(t).max() <= 1.02 * gain
+
+
+def test_with_kautz_functions_a_bounded_command_clears_the_floor(sp75):
+    """Kautz functions at the crossover and modes 1-2 let Q shape what real poles shape poorly: with the
+    command's response above 40 rad/s held to the PID's gain, the programme then reaches a disk of
+    5.02 dB and 31.4 deg at 75 s, a controller that clears the floor and does not amplify the sensors
+    (or the guidance's steps) above the modes."""
+    b = youla.best_disk(sp75, command_gain=(40.0, 1.0), kautz=youla.KAUTZ)
+    assert b.disk_gm_db == pytest.approx(5.02, abs=0.05) and b.disk_gm_db >= 5.0 and b.disk_pm_deg >= 27.0
+    wm = [float(sp75.veh.plant.flex.omega_rad_s[k]) for k in mg._MODE_W["pitch"]]
+    c = mg._classify(mg.grid_margins(b.loop, b.w_rad_s), b.loop, b.w_rad_s, wm)
+    assert c["gl"] >= 5.0 and c["gh"] >= 5.0 and c["pm"] >= 27.0
+    hi = sp75.w > 40.0
+    z = np.exp(1j * sp75.w[hi] * sp75.lm.dt_s)
+    basis = youla.laguerre_basis(z, kautz=youla._kautz_poles(youla.KAUTZ, sp75.lm.dt_s))
+    kp, kd = gd.pd_gains(sp75.veh.controller, 75.0)
+    for (t0, c_att, c_rate), gain in zip(youla.noise_terms(sp75), (kp, kd)):
+        t = t0[hi] + np.hstack([c_att[hi, None] * basis, c_rate[hi, None] * basis]) @ b.theta
+        assert np.abs(t).max() <= 1.02 * gain

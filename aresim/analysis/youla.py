@@ -60,9 +60,11 @@ def disk_gamma(gm_db):
     return 1.0 / (2.0 * (g - 1.0) / (g + 1.0))
 
 
-def laguerre_basis(z, basis=None):
-    """Columns: 1, then the Laguerre functions of each (pole, count) at the points z (all stable);
-    basis None: ``BASIS``."""
+def laguerre_basis(z, basis=None, kautz=()):
+    """Columns: 1, then the Laguerre functions of each (pole, count) at the points z (all stable;
+    basis None: ``BASIS``), then for each (complex pole, count) of kautz that many pairs of Kautz
+    functions: second-order ones, for a Q that must shape a resonance or a crossover, which real
+    poles reach only with many functions."""
     cols = [np.ones_like(z)]
     for a, n in BASIS if basis is None else basis:
         if a == 0.0:
@@ -73,7 +75,23 @@ def laguerre_basis(z, basis=None):
         for _ in range(n):
             cols.append(cur)
             cur = cur * allpass
+    for p, n in kautz:
+        den = (1.0 - p / z) * (1.0 - np.conj(p) / z)
+        allpass = (np.conj(p) - 1.0 / z) * (p - 1.0 / z) / den
+        pair = [(1.0 / z) / den, (1.0 / z ** 2) / den]
+        for _ in range(n):
+            cols += [f / np.abs(f).max() for f in pair]  # scaled: their peaks differ by orders of magnitude
+            pair = [f * allpass for f in pair]
     return np.array(cols).T
+
+
+# Kautz poles (rad/s, radius per frame, pairs) for ``best_disk(kautz=KAUTZ)``: at the rigid crossover,
+# mode 1 and mode 2
+KAUTZ = ((1.3, 0.985, 6), (6.0, 0.97, 8), (14.0, 0.9, 6))
+
+
+def _kautz_poles(kautz, dt_s):
+    return tuple((r * np.exp(1j * w * dt_s), n) for w, r, n in kautz)
 
 
 def sensitivity_terms(sp, axis="pitch"):
@@ -92,11 +110,12 @@ def sensitivity_terms(sp, axis="pitch"):
     return s0, -s0 * p0[:, att, j], -s0 * p0[:, rate, j]
 
 
-def affine_sensitivity(sp, axis="pitch"):
+def affine_sensitivity(sp, axis="pitch", kautz=()):
     """(s0, m): the axis' input sensitivity is s0 + m @ theta for the coefficients theta of Q on the
-    axis' attitude and rate (``laguerre_basis`` each), on the slice's frequency grid."""
+    axis' attitude and rate (``laguerre_basis`` each, with the Kautz poles (rad/s, radius, pairs)),
+    on the slice's frequency grid."""
     s0, c_att, c_rate = sensitivity_terms(sp, axis)
-    b = laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s))
+    b = laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s), kautz=_kautz_poles(kautz, sp.lm.dt_s))
     return s0, np.hstack([c_att[:, None] * b, c_rate[:, None] * b])
 
 
@@ -138,7 +157,7 @@ def noise_terms(sp, axis="pitch"):
     return [(-sk0[:, j, c], -s0u[:, j, j] * m[:, att, c], -s0u[:, j, j] * m[:, rate, c]) for c in (att, rate)]
 
 
-def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=None):
+def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=None, kautz=()):
     """The controller on the axis' IU attitude and rate with the best balanced disk margin.
 
     Parameters
@@ -155,12 +174,14 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
         (w_min_rad_s, factor): above w_min the command's response to each sensor's noise is at most
         factor times the slice's PID gain on that sensor (kp on the attitude, kd on the rate), as a
         filter of gain ``factor`` there would give.
+    kautz : tuple, optional
+        (w_rad_s, radius, pairs) of Kautz functions added to Q's basis (``KAUTZ``).
 
     Returns
     -------
     Bound
     """
-    s0, m = affine_sensitivity(sp, axis)
+    s0, m = affine_sensitivity(sp, axis, kautz)
     w = sp.w
     n = m.shape[1]
     a1, b1 = _within(s0 - 0.5, m, None)
@@ -175,7 +196,7 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
     if command_gain is not None:
         w_min, factor = command_gain
         hi = w > w_min
-        b = laguerre_basis(np.exp(1j * w[hi] * sp.lm.dt_s))
+        b = laguerre_basis(np.exp(1j * w[hi] * sp.lm.dt_s), kautz=_kautz_poles(kautz, sp.lm.dt_s))
         cp = sp.veh.controller
         j = mg.AXES.index(axis)
         gains = (float(np.interp(sp.t_s, cp.gain_t_s, cp.kp[:, j])), float(np.interp(sp.t_s, cp.gain_t_s, cp.kd[:, j])))
