@@ -94,16 +94,21 @@ def _kautz_poles(kautz, dt_s):
     return tuple((r * np.exp(1j * w * dt_s), n) for w, r, n in kautz)
 
 
+def _closed_loop(sp):
+    """(z, S0, P0) of the data's controller on the slice's grid: the input sensitivity (nw x 3 x 3)
+    and the closed loop from the plant input to the nine measurements (nw x 9 x 3)."""
+    nd = 1 + sp.veh.delay_frames
+    z = np.exp(1j * sp.w * sp.lm.dt_s)
+    g = mg.loop_frequency_response(sp.lm, sp.veh.controller, sp.w, nd, plant=sp.p_flex)
+    s0u = np.linalg.inv(np.eye(3)[None] - g)     # G closes with positive feedback
+    return z, s0u, np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp.p_flex, s0u)
+
+
 def sensitivity_terms(sp, axis="pitch"):
     """(s0, c_att, c_rate) on the slice's frequency grid: the axis' input sensitivity of the controller
     K0 + Q (I - P0 Q)^-1, Q acting on the axis' attitude error and IU rate alone, is
     s0 + c_att Q_att + c_rate Q_rate."""
-    veh = sp.veh
-    nd = 1 + veh.delay_frames
-    z = np.exp(1j * sp.w * sp.lm.dt_s)
-    g = mg.loop_frequency_response(sp.lm, veh.controller, sp.w, nd, plant=sp.p_flex)
-    s0u = np.linalg.inv(np.eye(3)[None] - g)     # G closes with positive feedback
-    p0 = np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp.p_flex, s0u)
+    _z, s0u, p0 = _closed_loop(sp)
     j = mg.AXES.index(axis)
     s0 = s0u[:, j, j]
     att, rate = _MEAS[axis]
@@ -143,13 +148,8 @@ def noise_terms(sp, axis="pitch"):
     """(t0, c_att, c_rate) per sensor (the axis' attitude error, then its IU rate): the command's
     response to that sensor's noise, T = -S K, is t0 + c_att Q_att + c_rate Q_rate, because
     S K = S0 K0 + S0 Q (I - P0 K0)."""
-    veh = sp.veh
-    nd = 1 + veh.delay_frames
-    z = np.exp(1j * sp.w * sp.lm.dt_s)
-    g = mg.loop_frequency_response(sp.lm, veh.controller, sp.w, nd, plant=sp.p_flex)
-    s0u = np.linalg.inv(np.eye(3)[None] - g)
-    p0 = np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp.p_flex, s0u)
-    k0 = _controller_response(veh.controller, sp.t_s, z)
+    z, s0u, p0 = _closed_loop(sp)
+    k0 = _controller_response(sp.veh.controller, sp.t_s, z)
     m = np.eye(p0.shape[1])[None] - np.einsum("kij,kjl->kil", p0, k0)
     j = mg.AXES.index(axis)
     att, rate = _MEAS[axis]
