@@ -21,6 +21,8 @@ from test_recorder import ROOT, bench
 
 SHOTS = ("liftoff", "max_q", "burnout")
 SHOT_SETTLE_S = 3.0
+VIEWPORT = (640, 360)
+DOCS_VIEWPORT = (1280, 720)
 MARKER = np.array((255, 0, 255))  # rerun_log.MARKER_RGB
 
 
@@ -154,8 +156,11 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
             b = p.chromium.launch(executable_path=_browser()[0], headless=True,
                                   args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
             try:
-                # the size decides the frame rate of a software-rendered viewer, and so how soon it ingests
-                page = b.new_page(viewport={"width": 1280, "height": 720})
+                # the size decides the frame rate of a software-rendered viewer, and so how soon it
+                # ingests: the rasteriser's cost is per pixel and is the machine's, not what aresim
+                # sends, so the lag is measured on a small page and the docs' pictures on a large one
+                w, h = DOCS_VIEWPORT if os.environ.get("ARESIM_DOCS_IMG") else VIEWPORT
+                page = b.new_page(viewport={"width": w, "height": h})
                 page.set_default_timeout(30_000)
                 page.goto(url)
                 page.wait_for_function("typeof window._handle !== 'undefined'", timeout=60_000)
@@ -209,8 +214,7 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
             shutil.copy(f, out / f.name)
     assert set(shots) == set(SHOTS), f"the viewer never showed {set(SHOTS) - set(shots)}"
     # the median within 1 s, and the tail too: a viewer that ingests a flush a frame late shows it in
-    # the tail first. The tail is held to 2 s: on this 2-core machine a software-rendered viewer's p95
-    # was 0.78-0.83 s when the machine was quiet and 1.49-1.57 s when it ran slower (docs/recording.md)
+    # the tail first. The tail is held to 2 s, for the host's stalls (docs/recording.md has the figures)
     msg = f"the web viewer lags {p50:.2f} s (median), {p95:.2f} s (p95), {worst:.2f} s (max)"
     assert p50 < 1.0 and p95 < 2.0, msg
     pts = [marks[k] for k in SHOTS]
