@@ -10,7 +10,9 @@ mode 1 phase-stabilized by 27 deg, modes 2-3 attenuated 10 dB), and prints the d
 best found with their margins. ``--sixth nmp`` adds a sixth section, a free second-order
 non-minimum-phase one (started at 40 rad/s), to the family searched. ``--from-bound N`` searches
 another family instead, locally: N/2 general second-order sections (biquads) started from an order-N
-rational fitted to the filter that the Youla bound's controller needs (``aresim.analysis.youla``).
+rational fitted to the filter that the Youla bound's controller needs (``aresim.analysis.youla``;
+``--hf-max-db``, ``--kautz``, ``--filter-only`` and ``--basis-scale`` shape that programme as in
+bench/youla_bound.py).
 ``--schedule`` designs such a filter for every slice of --times: ``--from-bound`` at ``--seed-at``
 (default 75 s, the worst), then outwards, each slice from its neighbour's design (so neighbouring sets
 are alike and their coefficients interpolate), and prints the vehicle file's tables. docs/linear.md
@@ -20,7 +22,6 @@ section 6 quotes it.
 """
 import math
 import sys
-from argparse import ArgumentTypeError
 import time
 from pathlib import Path
 
@@ -30,7 +31,8 @@ import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
 from aresim import vehicle  # noqa: E402
-from aresim.argtypes import Parser, _number, non_negative, positive_int, time_list  # noqa: E402
+from aresim.argtypes import Parser, non_negative, positive_int, time_list  # noqa: E402
+from youla_bound import add_programme_options, finite_db  # noqa: E402
 from aresim.analysis import gain_design as gd  # noqa: E402
 from aresim.analysis import margins as mg  # noqa: E402
 from aresim.analysis import youla  # noqa: E402
@@ -45,10 +47,17 @@ def describe(m):
     return f"GM {m.gm_low_db:.2f} / {m.gm_high_db:.2f} dB, PM {m.pm_deg:.1f} deg, {m1}, {rest}"
 
 
-def from_bound(sp, kp, kd, order, hf_max_db=None):
+def from_bound(sp, kp, kd, order, hf_max_db=None, kautz=False, filter_only=False, basis_scale=1.0):
     """Biquads fitted to the filter the Youla bound's controller needs after the PID (0.05-35 rad/s,
-    weighted where its loop passes near -1), then searched locally (``local_search``)."""
-    b = youla.best_disk(sp)
+    weighted where its loop passes near -1), then searched locally (``local_search``). With
+    hf_max_db the programme's command is held to that gain above 40 rad/s as well; kautz adds
+    ``youla.KAUTZ`` to its basis; filter_only restricts it to a filter after the PID aimed at the
+    floor's region (``youla.pid_mix``, ``youla.floor_support``), so that the filter is exact."""
+    command_gain = None if hf_max_db is None else (HF_W_RAD_S[0], 10.0 ** (hf_max_db / 20.0))
+    basis, kz = youla.scaled_basis(basis_scale)
+    b = youla.best_disk(sp, command_gain=command_gain, kautz=kz if kautz else (), basis=basis,
+                        mix=youla.pid_mix(sp) if filter_only else None,
+                        floor=(FLOOR["gm_db"], FLOOR["pm_deg"]) if filter_only else None)
     f = youla.needed_filter(sp, b)
     sel = (b.w_rad_s >= 0.05) & (b.w_rad_s <= 35.0)
     wt = np.abs(b.loop[sel] / f[sel]) / np.abs(1.0 + b.loop[sel])
@@ -117,7 +126,7 @@ def local_search(sp, start, kp, kd, targets, ki_ratio=0.05, hf_max_db=None):
     return secs, kp2, kd2, -float(r.fun), n
 
 
-def schedule(veh, flight, times, order, hf_max_db=None):
+def schedule(veh, flight, times, order, hf_max_db=None, kautz=False):
     """``--schedule``: one design per slice in the order given (the seed, then outwards), each started
     from the nearest one designed on the same side of the seed (or from the bound where that misses
     the floor)."""
@@ -126,14 +135,14 @@ def schedule(veh, flight, times, order, hf_max_db=None):
     for t in times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         if designs is None:
-            designs = {t: from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db)[:4]}
+            designs = {t: from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db, kautz)[:4]}
             first = t
         else:
             near = min((u for u in designs if (u - first) * (t - first) > 0 or u == first), key=lambda u: abs(u - t))
             secs, kp, kd, e = designs[near]
             got = local_search(sp, secs, kp, kd, FLOOR, hf_max_db=hf_max_db)[:4]
             if got[3] < 0.0:
-                other = from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db)[:4]
+                other = from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db, kautz)[:4]
                 got = other if other[3] > got[3] and len(other[0]) == len(secs) else got
             designs[t] = got
         secs, kp, kd, e = designs[t]
@@ -141,14 +150,6 @@ def schedule(veh, flight, times, order, hf_max_db=None):
     order_t = sorted(designs)
     rows = [(t, designs[t][1], designs[t][2], 0.05 * designs[t][1], designs[t][3]) for t in order_t]
     print("\n".join(gd.toml_lines([designs[t][0] for t in order_t], rows, order_t)))
-
-
-def finite_db(text):
-    """A gain bound in dB within +-60 dB (a finite number; beyond that it bounds nothing)."""
-    v = _number(text)
-    if abs(v) > 60.0:
-        raise ArgumentTypeError(f"must be within +-60 dB, got {text!r}")
-    return v
 
 
 def main(argv=None):
@@ -161,6 +162,7 @@ def main(argv=None):
                     help="search biquads started from an order-N fit to the Youla bound's filter instead")
     ap.add_argument("--hf-max-db", type=finite_db, default=None, metavar="DB",
                     help="with --from-bound: bound the filter's own gain above 40 rad/s (dB)")
+    add_programme_options(ap, "with --from-bound: ")  # --filter-only also aims at the floor's region
     ap.add_argument("--schedule", action="store_true",
                     help="with --from-bound: design the slices in turn, each from the last (print TOML tables)")
     ap.add_argument("--seed-at", type=non_negative, default=75.0, metavar="T",
@@ -180,14 +182,15 @@ def main(argv=None):
         if a.seed_at not in a.times:
             ap.exit(2, f"{ap.prog}: error: --seed-at {a.seed_at:g} is not one of --times\n")
         walk = [a.seed_at] + [t for t in a.times if t > a.seed_at] + [t for t in reversed(a.times) if t < a.seed_at]
-        return schedule(veh, flight, walk, a.from_bound, a.hf_max_db)
+        return schedule(veh, flight, walk, a.from_bound, a.hf_max_db, a.kautz)
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         kp, kd = gd.pd_gains(cp, t)
         data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))  # the data's five sections
         t0 = time.perf_counter()
         if a.from_bound:
-            secs, kp2, kd2, e, n = from_bound(sp, kp, kd, a.from_bound, a.hf_max_db)
+            secs, kp2, kd2, e, n = from_bound(sp, kp, kd, a.from_bound, a.hf_max_db, a.kautz, a.filter_only,
+                                              a.basis_scale)
         else:
             secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
         best = gd.evaluate(sp, gd.filtered_candidate(sp, secs, kp2, kd2, 0.05))

@@ -106,20 +106,82 @@ def test_command_gain_bound_holds_and_costs_margin(sp75):
         assert np.abs(t).max() <= 1.02 * gain
 
 
-def test_with_kautz_functions_a_bounded_command_clears_the_floor(sp75):
+def test_with_kautz_functions_a_bounded_command_reaches_more(sp75):
     """Kautz functions at the crossover and modes 1-2 let Q shape what real poles shape poorly: with the
-    command's response above 40 rad/s held to the PID's gain, the programme then reaches a disk of
-    5.02 dB and 31.4 deg at 75 s, a controller that clears the floor and does not amplify the sensors
-    (or the guidance's steps) above the modes."""
+    command's response above 40 rad/s held to the PID's gain, the programme reaches a disk of 4.77 dB
+    at 75 s (4.61 dB with the Laguerre functions alone), its loop 4.88 / 4.91 dB and 30.6 deg, and the
+    bound holds on Q as it is on the whole grid (a Kautz function's scale is its peak on the points it
+    is built on, so a basis built on the points above 40 rad/s alone would be another Q)."""
     b = youla.best_disk(sp75, command_gain=(40.0, 1.0), kautz=youla.KAUTZ)
-    assert b.disk_gm_db == pytest.approx(5.02, abs=0.05) and b.disk_gm_db >= 5.0 and b.disk_pm_deg >= 27.0
+    assert b.disk_gm_db == pytest.approx(4.77, abs=0.05)
     wm = [float(sp75.veh.plant.flex.omega_rad_s[k]) for k in mg._MODE_W["pitch"]]
     c = mg._classify(mg.grid_margins(b.loop, b.w_rad_s), b.loop, b.w_rad_s, wm)
-    assert c["gl"] >= 5.0 and c["gh"] >= 5.0 and c["pm"] >= 27.0
+    assert c["gl"] == pytest.approx(4.88, abs=0.05) and c["gh"] == pytest.approx(4.91, abs=0.05)
+    assert c["pm"] == pytest.approx(30.6, abs=0.5)
     hi = sp75.w > 40.0
-    z = np.exp(1j * sp75.w[hi] * sp75.lm.dt_s)
-    basis = youla.laguerre_basis(z, kautz=youla._kautz_poles(youla.KAUTZ, sp75.lm.dt_s))
+    z = np.exp(1j * sp75.w * sp75.lm.dt_s)
+    basis = youla.laguerre_basis(z, kautz=youla._kautz_poles(youla.KAUTZ, sp75.lm.dt_s))[hi]
     kp, kd = gd.pd_gains(sp75.veh.controller, 75.0)
     for (t0, c_att, c_rate), gain in zip(youla.noise_terms(sp75), (kp, kd)):
         t = t0[hi] + np.hstack([c_att[hi, None] * basis, c_rate[hi, None] * basis]) @ b.theta
         assert np.abs(t).max() <= 1.02 * gain
+    # and the filter the loop needs after the PID stays within the PID's gain there too (|S| ~ 1)
+    assert 20 * np.log10(np.abs(youla.needed_filter(sp75, b)[hi]).max()) < 1.5
+
+
+def test_a_filter_change_is_q_on_the_pid_mix(sp75):
+    """Another filter after the same PID (the data's sections and one more biquad) is K0 + dK whose Q
+    is proportional to ``pid_mix`` at every frequency, the push-through form that restricts the
+    programme to the paper's structure; a PD change is not (its Q mixes the sensors otherwise)."""
+    cp = sp75.veh.controller
+    kp, kd = gd.pd_gains(cp, 75.0)
+    w, dt = sp75.w, sp75.lm.dt_s
+    nd = 1 + sp75.veh.delay_frames
+    z = np.exp(1j * w * dt)
+    g = mg.loop_frequency_response(sp75.lm, cp, w, nd, plant=sp75.p_flex)
+    p0 = np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp75.p_flex, np.linalg.inv(np.eye(3)[None] - g))
+    base = gd.candidate(cp, 75.0, kp, kd, float(np.interp(75.0, cp.gain_t_s, cp.ki[:, 1])), axes=(1,))
+    extra = {"kind": "biquad", "w_num_rad_s": 9.0, "zeta_num": 0.1, "w_den_rad_s": 11.0, "zeta_den": 0.3}
+    secs = [dict(s) for s in sp75.veh.filters["pitch"][0]] + [extra]
+    mix_att, mix_rate = youla.pid_mix(sp75)
+    ratios = []
+    for cp1 in (gd.with_filter(base, secs, sp75.veh.dt_frame_s, 75.0), gd.candidate(cp, 75.0, 1.2 * kp, 0.8 * kd, 0.06 * kp, axes=(1,))):
+        dk = -(_pitch_row(cp1, 75.0, w, dt) - _pitch_row(cp, 75.0, w, dt))
+        q = dk / (1.0 + np.einsum("ki,ki->k", dk, p0[:, :, 1]))[:, None]
+        ratios.append(np.abs(q[:, 1] - q[:, 4] * mix_att / mix_rate).max() / np.abs(q[:, 1]).max())
+    assert ratios[0] < 1e-4 and ratios[1] > 0.1  # rounding where the notches' zeros make Q small
+    # the mix is kp / kd at high frequency, with the integral's ki / (j w) at low
+    ki = float(np.interp(75.0, cp.gain_t_s, cp.ki[:, 1]))
+    assert mix_att[-1].real == pytest.approx(kp / kd, rel=0.02)
+    assert mix_att[0] == pytest.approx((kp + ki / (1j * w[0])) / kd, rel=0.02)
+
+
+def test_floor_region_is_the_floor():
+    """The region of ``floor_support(5, 27)`` reaches S = 1/(1 - x) of a loop crossing the real axis at
+    -x = -10^(+-5/20), and S = 1/2 -+ j cot(13.5 deg) / 2 of one crossing the unit circle 27 deg from
+    -1, each at scale 1; it holds the balanced 5 dB disk, and a loop of 4 dB or 25 deg lies outside."""
+    sup = youla.floor_support(5.0, 27.0)
+    g = 10.0 ** (5.0 / 20.0)
+    edge = np.array([1.0 / (1.0 - g), 1.0 / (1.0 - 1.0 / g), 0.5 - 0.5j / math.tan(math.radians(13.5)),
+                     0.5 + 0.5j / math.tan(math.radians(13.5))]) - 0.5
+    for x in edge:
+        assert youla._size(np.array([x]), sup) == pytest.approx(1.0, abs=2e-3)
+    disk = youla.disk_gamma(5.0) * np.exp(1j * np.linspace(0, 2 * math.pi, 97))
+    assert youla._size(disk, sup) <= 1.0 + 1e-9
+    worse = np.array([1.0 / (1.0 - 10.0 ** (4.0 / 20.0)) - 0.5, -0.5j / math.tan(math.radians(12.5))])
+    assert all(youla._size(np.array([x]), sup) > 1.05 for x in worse)
+
+
+def test_a_flyable_filter_after_the_pid_falls_short_at_the_worst_slice(sp75):
+    """The paper's structure alone (``pid_mix``: a bending filter after the data's PID), aimed at the
+    floor's own region, the command above 40 rad/s held to the PID's gain, Kautz functions in q: the
+    loop found keeps 4.79 / 4.89 dB and 27.1 deg at 75 s (scale 1.055 > 1); its filter is within
+    the PID's gain above 40 rad/s."""
+    b = youla.best_disk(sp75, command_gain=(40.0, 1.0), kautz=youla.KAUTZ, mix=youla.pid_mix(sp75),
+                        floor=(5.0, 27.0))
+    assert b.gamma_nominal == pytest.approx(1.728, abs=0.01) and b.gamma == pytest.approx(1.055, abs=0.01)
+    wm = [float(sp75.veh.plant.flex.omega_rad_s[k]) for k in mg._MODE_W["pitch"]]
+    c = mg._classify(mg.grid_margins(b.loop, b.w_rad_s), b.loop, b.w_rad_s, wm)
+    assert c["gl"] == pytest.approx(4.79, abs=0.05) and c["gh"] == pytest.approx(4.89, abs=0.05)
+    assert c["pm"] == pytest.approx(27.1, abs=0.5)
+    assert 20 * np.log10(np.abs(youla.needed_filter(sp75, b)[sp75.w > 40.0]).max()) < 1.5

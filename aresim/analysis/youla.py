@@ -115,26 +115,76 @@ def sensitivity_terms(sp, axis="pitch"):
     return s0, -s0 * p0[:, att, j], -s0 * p0[:, rate, j]
 
 
-def affine_sensitivity(sp, axis="pitch", kautz=()):
+def affine_sensitivity(sp, axis="pitch", kautz=(), mix=None, basis=None):
     """(s0, m): the axis' input sensitivity is s0 + m @ theta for the coefficients theta of Q on the
     axis' attitude and rate (``laguerre_basis`` each, with the Kautz poles (rad/s, radius, pairs)),
-    on the slice's frequency grid."""
+    on the slice's frequency grid. With mix (``pid_mix``), Q is one function q on the sensors mixed
+    so, Q = q (mix_att, mix_rate), and theta holds q's coefficients."""
     s0, c_att, c_rate = sensitivity_terms(sp, axis)
-    b = laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s), kautz=_kautz_poles(kautz, sp.lm.dt_s))
-    return s0, np.hstack([c_att[:, None] * b, c_rate[:, None] * b])
+    b = laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s), basis, _kautz_poles(kautz, sp.lm.dt_s))
+    return s0, _columns(c_att, c_rate, b, mix)
 
 
-def _within(x0, mx, radius):
+def scaled_basis(factor):
+    """(basis, kautz): ``BASIS`` and ``KAUTZ`` with factor times as many functions of each pole, for a
+    convergence study (the answer can only grow with the basis)."""
+    return (tuple((a, int(round(n * factor))) for a, n in BASIS),
+            tuple((w, r, int(round(n * factor))) for w, r, n in KAUTZ))
+
+
+def _columns(c_att, c_rate, b, mix):
+    if mix is None:
+        return np.hstack([c_att[:, None] * b, c_rate[:, None] * b])
+    return (c_att * mix[0] + c_rate * mix[1])[:, None] * b
+
+
+def pid_mix(sp, axis="pitch", kp_over_kd=None):
+    """(mix_att, mix_rate) on the slice's grid: the data's PID's weights on the axis' attitude error
+    and IU rate, up to a common factor (K0's row over its rate entry, in which the filter after the
+    PID cancels), with the integral where the axis has one. kp_over_kd sets another ratio (ki / kp
+    kept).
+
+    Every controller of the paper's structure with these PID weights, F (PID), is K0 + dF (PID) with
+    dF = q / (1 - (PID) P0 q) for a stable q, so ``best_disk(mix=pid_mix(sp))`` bounds what a
+    bending filter alone can reach: Q = q (PID) is the push-through form of that dF."""
+    z = np.exp(1j * sp.w * sp.lm.dt_s)
+    k0 = _controller_response(sp.veh.controller, sp.t_s, z)
+    j = mg.AXES.index(axis)
+    att, rate = _MEAS[axis]
+    r = k0[:, j, att] / k0[:, j, rate]
+    if kp_over_kd is not None:
+        cp = sp.veh.controller
+        kp = float(np.interp(sp.t_s, cp.gain_t_s, cp.kp[:, j]))
+        kd = float(np.interp(sp.t_s, cp.gain_t_s, cp.kd[:, j]))
+        r = r * (kp_over_kd * kd / kp)
+    return r, np.ones_like(r)
+
+
+def _within(x0, mx, radius, support=None):
     """Rows (A, b) of A [theta, gamma] <= b for |x0 + mx theta| <= radius, as the polygon around the
     circle (at most 2 % beyond it: the answer is read again exactly); radius None: the disk's own
-    gamma, the last variable."""
+    gamma, the last variable. support (a function of the direction's angle): x0 + mx theta within
+    gamma times the convex region of that support function instead of a disk of radius gamma."""
     rows, rhs = [], []
-    for k in range(_POLYGON):
-        ph = np.exp(-2j * math.pi * k / _POLYGON)
-        col = -np.ones((len(x0), 1)) if radius is None else np.zeros((len(x0), 1))
+    n = _POLYGON if support is None else 4 * _POLYGON
+    for k in range(n):
+        phi = 2.0 * math.pi * k / n
+        ph = np.exp(-1j * phi)
+        scale = 1.0 if support is None else support(phi)
+        col = -scale * np.ones((len(x0), 1)) if radius is None else np.zeros((len(x0), 1))
         rows.append(np.hstack([(mx * ph).real, col]))
         rhs.append((0.0 if radius is None else radius) - (x0 * ph).real)
     return np.vstack(rows), np.concatenate(rhs)
+
+
+def floor_support(gm_db, pm_deg):
+    """Support function of a convex region for S - 1/2 whose points keep gm_db of gain margin both
+    ways and pm_deg of phase margin: the hull of the balanced disk of gm_db and the two points
+    +-j cot(pm / 2) / 2. A loop L = 1/S - 1 crosses the negative real axis at -x exactly where S is
+    the real 1 / (1 - x), and the unit circle at pm from -1 where S = 1/2 -+ j cot(pm / 2) / 2, so
+    S inside the hull reaches neither; scaled by gamma <= 1 the floor holds at every frequency."""
+    r, a = disk_gamma(gm_db), 0.5 / math.tan(math.radians(pm_deg) / 2.0)
+    return lambda phi: max(r, a * abs(math.sin(phi)))
 
 
 def _controller_response(cp, t_s, z):
@@ -157,7 +207,8 @@ def noise_terms(sp, axis="pitch"):
     return [(-sk0[:, j, c], -s0u[:, j, j] * m[:, att, c], -s0u[:, j, j] * m[:, rate, c]) for c in (att, rate)]
 
 
-def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=None, kautz=()):
+def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=None, kautz=(), mix=None,
+              floor=None, basis=None):
     """The controller on the axis' IU attitude and rate with the best balanced disk margin.
 
     Parameters
@@ -176,15 +227,24 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
         filter of gain ``factor`` there would give.
     kautz : tuple, optional
         (w_rad_s, radius, pairs) of Kautz functions added to Q's basis (``KAUTZ``).
+    mix : tuple, optional
+        (mix_att, mix_rate) on the grid (``pid_mix``): Q acts on the sensors mixed so, as a filter
+        after a PID does; None: on each sensor freely.
+    floor : tuple, optional
+        (gm_db, pm_deg): minimise the scale of ``floor_support``'s region instead of the disk's
+        radius (gamma <= 1: the loop keeps that gain and phase margin at every crossing).
+    basis : tuple, optional
+        (pole, count) of Q's Laguerre functions (None: ``BASIS``; ``scaled_basis``).
 
     Returns
     -------
     Bound
     """
-    s0, m = affine_sensitivity(sp, axis, kautz)
+    s0, m = affine_sensitivity(sp, axis, kautz, mix, basis)
     w = sp.w
     n = m.shape[1]
-    a1, b1 = _within(s0 - 0.5, m, None)
+    support = None if floor is None else floor_support(*floor)
+    a1, b1 = _within(s0 - 0.5, m, None, support)
     eps = 10.0 ** (-atten_db / 20.0)
     tau = eps / (1.0 + eps)
     om = sp.veh.plant.flex.omega_rad_s
@@ -196,12 +256,13 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
     if command_gain is not None:
         w_min, factor = command_gain
         hi = w > w_min
-        b = laguerre_basis(np.exp(1j * w[hi] * sp.lm.dt_s), kautz=_kautz_poles(kautz, sp.lm.dt_s))
+        # the basis of the whole grid, cut: a Kautz function's scale is its peak on the points given
+        b = laguerre_basis(np.exp(1j * w * sp.lm.dt_s), basis, _kautz_poles(kautz, sp.lm.dt_s))[hi]
         cp = sp.veh.controller
         j = mg.AXES.index(axis)
         gains = (float(np.interp(sp.t_s, cp.gain_t_s, cp.kp[:, j])), float(np.interp(sp.t_s, cp.gain_t_s, cp.kd[:, j])))
         for (t0, c_att, c_rate), gain in zip(noise_terms(sp, axis), gains):
-            mx = np.hstack([c_att[hi, None] * b, c_rate[hi, None] * b])
+            mx = _columns(c_att[hi], c_rate[hi], b, None if mix is None else (mix[0][hi], mix[1][hi]))
             a3, b3 = _within(t0[hi], mx, factor * gain)
             rows.append(a3)
             rhs.append(b3)
@@ -213,8 +274,15 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
         raise RuntimeError(f"the linear programme at {sp.t_s:g} s found no controller: {res.message}")
     theta = res.x[:n]
     s = s0 + m @ theta
-    return Bound(sp.t_s, axis, float(np.max(np.abs(s0 - 0.5))), float(np.max(np.abs(s - 0.5))), w, s, 1.0 / s - 1.0,
-                 theta)
+    return Bound(sp.t_s, axis, _size(s0 - 0.5, support), _size(s - 0.5, support), w, s, 1.0 / s - 1.0, theta)
+
+
+def _size(x, support):
+    """max |x|, or with a support function the smallest scale of its region holding every x."""
+    if support is None:
+        return float(np.max(np.abs(x)))
+    phis = np.linspace(0.0, 2.0 * math.pi, 4 * _POLYGON * 16, endpoint=False)
+    return float(max(np.max((x * np.exp(-1j * p)).real) / support(p) for p in phis))
 
 
 def needed_filter(sp, bound, axis="pitch"):
