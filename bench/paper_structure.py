@@ -126,23 +126,23 @@ def local_search(sp, start, kp, kd, targets, ki_ratio=0.05, hf_max_db=None):
     return secs, kp2, kd2, -float(r.fun), n
 
 
-def schedule(veh, flight, times, order, hf_max_db=None, kautz=False):
+def schedule(veh, flight, times, order, hf_max_db=None, **programme):
     """``--schedule``: one design per slice in the order given (the seed, then outwards), each started
     from the nearest one designed on the same side of the seed (or from the bound where that misses
-    the floor)."""
+    the floor). programme: ``from_bound``'s kautz, filter_only and basis_scale."""
     cp = veh.controller
     first = designs = None
     for t in times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         if designs is None:
-            designs = {t: from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db, kautz)[:4]}
+            designs = {t: from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db, **programme)[:4]}
             first = t
         else:
             near = min((u for u in designs if (u - first) * (t - first) > 0 or u == first), key=lambda u: abs(u - t))
             secs, kp, kd, e = designs[near]
             got = local_search(sp, secs, kp, kd, FLOOR, hf_max_db=hf_max_db)[:4]
             if got[3] < 0.0:
-                other = from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db, kautz)[:4]
+                other = from_bound(sp, *gd.pd_gains(cp, t), order, hf_max_db, **programme)[:4]
                 got = other if other[3] > got[3] and len(other[0]) == len(secs) else got
             designs[t] = got
         secs, kp, kd, e = designs[t]
@@ -168,6 +168,7 @@ def main(argv=None):
     ap.add_argument("--seed-at", type=non_negative, default=75.0, metavar="T",
                     help="with --schedule: the slice designed first (s, one of --times)")
     a = ap.parse_args(argv)
+    programme = dict(kautz=a.kautz, filter_only=a.filter_only, basis_scale=a.basis_scale)
     veh = vehicle.load(controller="paper")
     cp = veh.controller
     flight = mg.nominal_flight(veh)
@@ -182,15 +183,14 @@ def main(argv=None):
         if a.seed_at not in a.times:
             ap.exit(2, f"{ap.prog}: error: --seed-at {a.seed_at:g} is not one of --times\n")
         walk = [a.seed_at] + [t for t in a.times if t > a.seed_at] + [t for t in reversed(a.times) if t < a.seed_at]
-        return schedule(veh, flight, walk, a.from_bound, a.hf_max_db, a.kautz)
+        return schedule(veh, flight, walk, a.from_bound, a.hf_max_db, **programme)
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         kp, kd = gd.pd_gains(cp, t)
         data = gd.evaluate(sp, gd.candidate(cp, t, kp, kd, 0.05 * kp))  # the data's five sections
         t0 = time.perf_counter()
         if a.from_bound:
-            secs, kp2, kd2, e, n = from_bound(sp, kp, kd, a.from_bound, a.hf_max_db, a.kautz, a.filter_only,
-                                              a.basis_scale)
+            secs, kp2, kd2, e, n = from_bound(sp, kp, kd, a.from_bound, a.hf_max_db, **programme)
         else:
             secs, kp2, kd2, e, n = gd.search_global(sp, base, kp, kd, 0.05, FLOOR, maxiter=a.maxiter)
         best = gd.evaluate(sp, gd.filtered_candidate(sp, secs, kp2, kd2, 0.05))

@@ -104,11 +104,11 @@ def _closed_loop(sp):
     return z, s0u, np.einsum("kij,kjl->kil", (z ** -nd)[:, None, None] * sp.p_flex, s0u)
 
 
-def sensitivity_terms(sp, axis="pitch"):
+def sensitivity_terms(sp, axis="pitch", cl=None):
     """(s0, c_att, c_rate) on the slice's frequency grid: the axis' input sensitivity of the controller
     K0 + Q (I - P0 Q)^-1, Q acting on the axis' attitude error and IU rate alone, is
-    s0 + c_att Q_att + c_rate Q_rate."""
-    _z, s0u, p0 = _closed_loop(sp)
+    s0 + c_att Q_att + c_rate Q_rate. cl: ``_closed_loop(sp)`` if already computed."""
+    _z, s0u, p0 = _closed_loop(sp) if cl is None else cl
     j = mg.AXES.index(axis)
     s0 = s0u[:, j, j]
     att, rate = _MEAS[axis]
@@ -121,8 +121,18 @@ def affine_sensitivity(sp, axis="pitch", kautz=(), mix=None, basis=None):
     on the slice's frequency grid. With mix (``pid_mix``), Q is one function q on the sensors mixed
     so, Q = q (mix_att, mix_rate), and theta holds q's coefficients."""
     s0, c_att, c_rate = sensitivity_terms(sp, axis)
-    b = laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s), basis, _kautz_poles(kautz, sp.lm.dt_s))
-    return s0, _columns(c_att, c_rate, b, mix)
+    return s0, _columns(c_att, c_rate, _grid_basis(sp, basis, kautz), mix)
+
+
+def _grid_basis(sp, basis, kautz):
+    """Q's basis on the slice's whole grid (a Kautz function's scale is its peak on the points given,
+    so a part of the grid is cut from this, never built on its own)."""
+    return laguerre_basis(np.exp(1j * sp.w * sp.lm.dt_s), basis, _kautz_poles(kautz, sp.lm.dt_s))
+
+
+def _pid_gains(cp, t_s, j):
+    """(kp, kd) of axis j at t_s, as the gain schedule interpolates them."""
+    return float(np.interp(t_s, cp.gain_t_s, cp.kp[:, j])), float(np.interp(t_s, cp.gain_t_s, cp.kd[:, j]))
 
 
 def scaled_basis(factor):
@@ -153,9 +163,7 @@ def pid_mix(sp, axis="pitch", kp_over_kd=None):
     att, rate = _MEAS[axis]
     r = k0[:, j, att] / k0[:, j, rate]
     if kp_over_kd is not None:
-        cp = sp.veh.controller
-        kp = float(np.interp(sp.t_s, cp.gain_t_s, cp.kp[:, j]))
-        kd = float(np.interp(sp.t_s, cp.gain_t_s, cp.kd[:, j]))
+        kp, kd = _pid_gains(sp.veh.controller, sp.t_s, j)
         r = r * (kp_over_kd * kd / kp)
     return r, np.ones_like(r)
 
@@ -194,11 +202,11 @@ def _controller_response(cp, t_s, z):
     return -np.array([c @ np.linalg.solve(zk * eye - a, b) + d for zk in z])
 
 
-def noise_terms(sp, axis="pitch"):
+def noise_terms(sp, axis="pitch", cl=None):
     """(t0, c_att, c_rate) per sensor (the axis' attitude error, then its IU rate): the command's
     response to that sensor's noise, T = -S K, is t0 + c_att Q_att + c_rate Q_rate, because
-    S K = S0 K0 + S0 Q (I - P0 K0)."""
-    z, s0u, p0 = _closed_loop(sp)
+    S K = S0 K0 + S0 Q (I - P0 K0). cl: ``_closed_loop(sp)`` if already computed."""
+    z, s0u, p0 = _closed_loop(sp) if cl is None else cl
     k0 = _controller_response(sp.veh.controller, sp.t_s, z)
     m = np.eye(p0.shape[1])[None] - np.einsum("kij,kjl->kil", p0, k0)
     j = mg.AXES.index(axis)
@@ -240,7 +248,10 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
     -------
     Bound
     """
-    s0, m = affine_sensitivity(sp, axis, kautz, mix, basis)
+    cl = _closed_loop(sp)
+    s0, c_att, c_rate = sensitivity_terms(sp, axis, cl)
+    full = _grid_basis(sp, basis, kautz)
+    m = _columns(c_att, c_rate, full, mix)
     w = sp.w
     n = m.shape[1]
     support = None if floor is None else floor_support(*floor)
@@ -256,13 +267,9 @@ def best_disk(sp, axis="pitch", atten_db=10.0, rolloff_rad_s=12.0, command_gain=
     if command_gain is not None:
         w_min, factor = command_gain
         hi = w > w_min
-        # the basis of the whole grid, cut: a Kautz function's scale is its peak on the points given
-        b = laguerre_basis(np.exp(1j * w * sp.lm.dt_s), basis, _kautz_poles(kautz, sp.lm.dt_s))[hi]
-        cp = sp.veh.controller
-        j = mg.AXES.index(axis)
-        gains = (float(np.interp(sp.t_s, cp.gain_t_s, cp.kp[:, j])), float(np.interp(sp.t_s, cp.gain_t_s, cp.kd[:, j])))
-        for (t0, c_att, c_rate), gain in zip(noise_terms(sp, axis), gains):
-            mx = _columns(c_att[hi], c_rate[hi], b, None if mix is None else (mix[0][hi], mix[1][hi]))
+        gains = _pid_gains(sp.veh.controller, sp.t_s, mg.AXES.index(axis))
+        for (t0, n_att, n_rate), gain in zip(noise_terms(sp, axis, cl), gains):
+            mx = _columns(n_att[hi], n_rate[hi], full[hi], None if mix is None else (mix[0][hi], mix[1][hi]))
             a3, b3 = _within(t0[hi], mx, factor * gain)
             rows.append(a3)
             rhs.append(b3)
