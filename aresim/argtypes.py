@@ -42,12 +42,13 @@ def positive(text):
     return v
 
 
-def at_most(hi, unit):
-    """The type of a positive number up to ``hi`` (a wait, a timeout: beyond it the node would hang)."""
+def at_most(hi, unit, zero=False):
+    """The type of a positive number (``zero``: or 0) up to ``hi`` (a wait, a timeout: beyond it the
+    node would hang)."""
     def parse(text):
-        v = positive(text)
+        v = non_negative(text) if zero else positive(text)
         if v > hi:
-            raise argparse.ArgumentTypeError(f"must be at most {hi:g} {unit}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be at most {hi:g}{' ' + unit if unit else ''}, got {text!r}")
         return v
     return parse
 

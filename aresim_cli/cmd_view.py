@@ -69,18 +69,15 @@ def run(args):
     if out is not None:
         if not rep["scan"].messages:
             say_read("view", path, rep["scan"], rep["complete"])  # the error of a file with nothing readable
-        n = log_mcap_to_rrd(path, out, hz=args.hz)
+        n, refused = log_mcap_to_rrd(path, out, hz=args.hz)
         if n == 0:  # data schemas on topics the view does not draw (a remapped run): nothing to show
             out.unlink(missing_ok=True)
             raise UserError(f"{path}: no message on a topic the view draws (ares/vehicle/state, ares/sensors/imu, ...); "
                             f"nothing written")
-        say_read("view", path, rep["scan"], rep["complete"])
+        say_read("view", path, rep["scan"], rep["complete"], refused)
         print(f"aresim view: wrote {out} ({n} messages logged)", file=sys.stderr)
         return 0
-    say_read("view", path, rep["scan"], rep["complete"])
-    from aresim.messages.types import decode, type_for_key
-    from aresim.recording.reader import read_messages
-    from aresim.recording.rerun_log import RerunLogger, recorded_run, start_rerun
+    from aresim.recording.rerun_log import RerunLogger, log_recording, recorded_run, start_rerun
     try:
         viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     except (RuntimeError, OSError) as e:
@@ -89,13 +86,8 @@ def run(args):
         # columns of ~2 s: arrive in time order
         logger = RerunLogger(viewer.rec, hz=args.hz, batch=140, **recorded_run(path))
         logger.setup()
-        for m in read_messages(path):
-            if logger.wants(m.topic, m.publish_time / 1e9):
-                try:
-                    logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
-                except ValueError:
-                    pass
-        logger.flush()
+        refused = log_recording(logger, path)
+        say_read("view", path, rep["scan"], rep["complete"], refused)
         viewer.rec.flush()
         if viewer.url:
             print(f"aresim view: {path} at {viewer.url} (Ctrl-C to stop)", file=sys.stderr, flush=True)

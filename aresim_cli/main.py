@@ -106,14 +106,18 @@ def rerun_save_path(mode, option="--rerun", inputs=()):
     return output_path(path, f"{option} save:", inputs=inputs) if kind == "save" else None
 
 
-def say_read(command, path, report, complete=True):
+def say_read(command, path, report, complete=True, refused=None):
     """One line on stderr saying how much of a recording was read and what was skipped (a
-    ``ScanReport``; ``complete``: whether the file has its summary); not one message read is a
-    UserError."""
+    ``ScanReport``; ``complete``: whether the file has its summary; ``refused``: a Counter of the
+    messages per topic whose payload the contract refused); not one message read is a UserError."""
     damage = report.describe()
     hint = "" if report.intact else "; aresim recover writes a complete file of what is readable"
     if report.intact and not complete:  # the messages are whole, the index after them is not
         damage, hint = "every message intact, the summary missing", "; aresim recover rebuilds it"
+    if refused:  # framed and CRC-checked, yet not a valid message of its topic: a writer's fault
+        per = ", ".join(f"{t} {k:,}" for t, k in sorted(refused.items()))
+        bad = f"{sum(refused.values()):,} messages skipped whose payload the contract refuses ({per})"
+        damage = bad if damage == "intact" else f"{damage}; {bad}"
     if not report.messages:
         raise UserError(f"{path} holds no message" if report.intact else f"{path}: no readable message ({damage}){hint}")
     print(f"aresim {command}: read {report.messages:,} messages of {path} ({damage}){hint}", file=sys.stderr)

@@ -8,7 +8,6 @@ a command yet the controller holds (its ``held`` flag).
 
 Run by the launcher as ``python -m aresim.nodes.controller [--vehicle F] [--rate-hz 100] [--phase-ms 5]``.
 """
-import argparse
 import math
 import sys
 import threading
@@ -16,7 +15,7 @@ import time
 
 import numpy as np
 
-from aresim.argtypes import Parser, non_negative, positive, positive_int
+from aresim.argtypes import Parser, at_most, non_negative, positive, positive_int
 from aresim.flight import frames_of
 from aresim.fsw.controller import controller_step, initial_state
 from aresim.messages import from_model
@@ -176,13 +175,6 @@ class Controller:
                 "stale_policy_cycles": self.stale_actions, "input_wait_ms": self.input_wait_ns * 1e-6}
 
 
-def _input_wait_ms(text):
-    v = non_negative(text)
-    if v > 1000.0:  # past a second every realtime cycle would be late
-        raise argparse.ArgumentTypeError(f"must be at most 1000, got {text!r}")
-    return v
-
-
 def build_parser():
     """The node's options (the launcher checks a launch file's args with it before starting)."""
     p = Parser(prog="python -m aresim.nodes.controller", description=__doc__.split("\n")[0])
@@ -193,7 +185,8 @@ def build_parser():
                    help="realtime: sensor data older than this many cycles triggers the stale policy")
     p.add_argument("--stale-policy", choices=("hold", "zero"), default="hold",
                    help="on stale sensor data hold the last gimbal command or zero it (default hold)")
-    p.add_argument("--input-wait-ms", type=_input_wait_ms, default=0.0,
+    # past a second every realtime cycle would be late
+    p.add_argument("--input-wait-ms", type=at_most(1000.0, "ms", zero=True), default=0.0,
                    help="realtime: after its tick, wait up to this long for the imu sample of the frame "
                         "(default 0: use the newest sample held)")
     return p

@@ -17,7 +17,6 @@ the bridge holds the last command, and once the link has been silent for more th
 
 Run by the launcher as ``python -m aresim.nodes.fc_bridge [--fc-program F | --fc-address H:P] ...``.
 """
-import argparse
 import os
 import subprocess
 import sys
@@ -26,7 +25,7 @@ import threading
 import time
 from pathlib import Path
 
-from aresim.argtypes import Parser, at_most, non_negative, seed
+from aresim.argtypes import Parser, at_most, seed
 from aresim.messages.types import GUIDANCE_COMMAND, IMU, encode
 
 from . import controller as ctl
@@ -266,31 +265,17 @@ def build_parser():
     p.add_argument("--allow-network", action="store_true", help="allow a flight computer off loopback")
     p.add_argument("--reply-timeout-ms", type=at_most(1000.0, "ms"), default=3.0,
                    help="realtime: how long a cycle waits for its reply (never past the next deadline)")
-    p.add_argument("--spin-us", type=_spin_us, default=0.0,
+    p.add_argument("--spin-us", type=at_most(10000.0, "us", zero=True), default=0.0,
                    help="poll for the reply this long before sleeping on the socket (saves a wake-up, costs CPU)")
     p.add_argument("--resend-ms", type=at_most(10000.0, "ms"), default=20.0, help="lockstep: send a cycle again after this long")
     p.add_argument("--link-timeout-s", type=at_most(3600.0, "s"), default=10.0,
                    help="no answer to the start of the flight, or lockstep: to a cycle, for this long is an error "
                         "naming the link")
     for what in ("drop", "corrupt", "duplicate"):
-        p.add_argument(f"--link-{what}", type=_probability, default=0.0,
+        p.add_argument(f"--link-{what}", type=at_most(1.0, "", zero=True), default=0.0,
                        help=f"impair the link: probability that a datagram is {what}{'ped' if what == 'drop' else 'd'}")
     p.add_argument("--link-seed", type=seed, default=1, help="seed of the impairment draws")
     return p
-
-
-def _spin_us(text):
-    v = non_negative(text)
-    if v > 10000.0:  # a whole 100 Hz frame
-        raise argparse.ArgumentTypeError(f"must be at most 10000 (a frame), got {text!r}")
-    return v
-
-
-def _probability(text):
-    v = non_negative(text)
-    if v > 1.0:
-        raise argparse.ArgumentTypeError(f"must be at most 1, got {text!r}")
-    return v
 
 
 def main(argv=None):

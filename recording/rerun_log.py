@@ -606,26 +606,36 @@ class RerunLogger:
         self._set(FAULT_SERIES, self._faults.count)
 
 
-def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
-    """Write an .rrd with the Rerun view of an MCAP recording (sim_time timeline, default
-    blueprint). Returns the number of messages logged."""
-    from aresim.messages.types import decode, type_for_key
+def log_recording(logger, mcap_path):
+    """Log the messages of an MCAP recording that ``logger`` wants; returns a Counter of the messages
+    skipped per topic because the contract refuses their payload (the caller says so)."""
+    import collections
+
+    from aresim.messages.types import MessageError, decode, parse, type_for_key
 
     from .reader import read_messages
-    viewer = start_rerun(f"save:{rrd_path}", app_id=app_id)
-    logger = RerunLogger(viewer.rec, hz=hz, batch=2000, **recorded_run(mcap_path))
-    logger.setup()
+    refused = collections.Counter()
     for m in read_messages(mcap_path):
-        if not logger.wants(m.topic, m.publish_time / 1e9):
-            continue
         mt = type_for_key(m.topic)
         if mt is None:
             continue
-        try:
-            d = decode(mt, m.data, m.topic)
-        except ValueError:
+        try:  # every message, the ones the view's rate thins out too: the count is the file's
+            parse(mt, m.data, m.topic)
+        except MessageError:
+            refused[m.topic] += 1
             continue
-        logger.log(m.topic, d)
+        if logger.wants(m.topic, m.publish_time / 1e9):
+            logger.log(m.topic, decode(mt, m.data, m.topic))
     logger.flush()
+    return refused
+
+
+def log_mcap_to_rrd(mcap_path, rrd_path, hz=30.0, app_id="aresim"):
+    """Write an .rrd with the Rerun view of an MCAP recording (sim_time timeline, default
+    blueprint). Returns (messages logged, Counter of refused payloads per topic)."""
+    viewer = start_rerun(f"save:{rrd_path}", app_id=app_id)
+    logger = RerunLogger(viewer.rec, hz=hz, batch=2000, **recorded_run(mcap_path))
+    logger.setup()
+    refused = log_recording(logger, mcap_path)
     viewer.close()
-    return logger.logged
+    return logger.logged, refused

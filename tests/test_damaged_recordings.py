@@ -438,3 +438,33 @@ def test_a_recording_without_a_topic_the_figures_need_is_one_line(tmp_path, clea
     assert code == 2 and err.strip().splitlines() == [f"aresim plot: error: {path}: recording lacks topic(s) "
                                                       "ares/vehicle/condition"], err
     assert not (tmp_path / "figs").exists()
+
+
+def test_the_view_says_how_many_payloads_the_contract_refused(tmp_path, clean):
+    """A message framed and CRC-checked whose payload is not a valid message of its topic (a state
+    with a NaN, a truncated body) is skipped by the view, and its read line counts it by topic."""
+    import math
+    import struct
+    from collections import namedtuple
+
+    path = clean[0]
+    nan_at = struct.pack("<d", math.nan)
+    M = namedtuple("M", "topic schema_name schema_encoding schema_data message_encoding log_time data "
+                        "publish_time sequence")
+    src, bad = [], 0
+    for m in read_messages(path):
+        data = m.data
+        if m.topic == "ares/vehicle/state" and bad < 3:
+            # the first double of the payload made NaN: t_s (field 1, wire type 1)
+            assert data[0] == 0x09
+            data, bad = data[:1] + nan_at + data[9:], bad + 1
+        src.append(M(m.topic, m.schema_name, m.schema_encoding, m.schema_data, m.message_encoding,
+                     m.log_time, data, m.publish_time, m.sequence))
+    damaged = tmp_path / "refused.mcap"
+    _write_messages(damaged, src)
+    code, _out, err = run_cli("view", str(damaged), "--rrd", str(tmp_path / "v.rrd"))
+    assert code == 0, err
+    line = err.splitlines()[0]
+    assert "intact" not in line and "3 messages skipped whose payload the contract refuses (ares/vehicle/state 3)" in line
+    code, _out, err = run_cli("view", str(path), "--rrd", str(tmp_path / "w.rrd"))
+    assert code == 0 and "(intact)" in err.splitlines()[0]

@@ -41,7 +41,8 @@ def rrd_verify(path):
 @pytest.fixture(scope="module")
 def flight_rrd(tmp_path_factory, flight_mcap):
     path = tmp_path_factory.mktemp("rrd") / "flight20.rrd"
-    n = log_mcap_to_rrd(flight_mcap, path)
+    n, refused = log_mcap_to_rrd(flight_mcap, path)
+    assert not refused
     return path, n
 
 
