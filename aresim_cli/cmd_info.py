@@ -13,6 +13,20 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+def recorder_counts(metadata, key):
+    """{topic: n} of the recorder's own count ``key`` (``missed_by_seq``, ``rejected``) in a
+    recording's ``aresim.recorder`` metadata; None when the file has none or it does not read (a
+    damaged record is left out, not trusted)."""
+    try:
+        counts = json.loads(metadata["aresim.recorder"][key])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not isinstance(counts, dict) or not all(isinstance(k, str) and type(v) is int and v >= 0
+                                               for k, v in counts.items()):
+        return None
+    return {k: v for k, v in sorted(counts.items()) if v}
+
+
 def run(args):
     from aresim.recording.reader import info
     path = recording_path(args.file)
@@ -27,9 +41,12 @@ def run(args):
         rate = (n - 1) / (last - first) if n > 1 and last > first else None
         rows.append({"topic": topic, "messages": n, "rate_hz": rate, "schema": rep["schemas"][topic],
                      "encoding": rep["encodings"][topic]})
+    missed = recorder_counts(rep["metadata"], "missed_by_seq")
+    refused = recorder_counts(rep["metadata"], "rejected")
     if args.json:
         json.dump({"file": path.name, "complete": rep["complete"], "truncated": rep["truncated"],
                    "damage": rep["damage"], "lost_messages": rep["scan"].lost,
+                   "missed_by_recorder": missed, "rejected_by_recorder": refused,
                    "messages": rep["messages"], "sim_time_s": [rep["t_first_s"], rep["t_last_s"]],
                    "topics": rows, "metadata": rep["metadata"],
                    "attachments": [{"name": n, "bytes": b} for n, b in rep["attachments"]]}, sys.stdout, indent=1)
@@ -41,13 +58,20 @@ def run(args):
     print(f"messages:    {rep['messages']:,}")
     if not rep["scan"].intact:
         print(f"damage:      {rep['damage']}")
+    for what, counts, how in (("missed:", missed, "never reached the recorder (gaps in their sequence numbers; "
+                                                  "node status goes out best effort)"),
+                              ("rejected:", refused, "refused by the recorder's contract checks, not written")):
+        if counts:
+            per = ", ".join(f"{t} {n:,}" for t, n in counts.items())
+            print(f"{what:<13}{sum(counts.values()):,} messages {how}: {per}")
     print(f"sim time:    {rep['t_first_s']:.3f} .. {rep['t_last_s']:.3f} s ({span:.3f} s)")
     run_meta = rep["metadata"].get("aresim.run", {})
     for key in ("vehicle_file", "command"):
         if key in run_meta:
             print(f"{key + ':':<13}{run_meta[key]}")
     width = max(len(r["topic"]) for r in rows)
-    print(f"\n{'topic':<{width}}  {'messages':>9}  {'rate (Hz)':>9}  schema")
+    # per second of sim time (a lockstep run's status, paced by the wall clock, shows below its rate)
+    print(f"\n{'topic':<{width}}  {'messages':>9}  {'rate (Hz)':>9}  schema (rates per second of sim time)")
     for r in rows:
         rate = f"{r['rate_hz']:9.2f}" if r["rate_hz"] is not None else f"{'-':>9}"
         print(f"{r['topic']:<{width}}  {r['messages']:>9,}  {rate}  {r['schema']} ({r['encoding']})")

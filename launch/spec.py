@@ -411,7 +411,7 @@ def recorder_node(spec, out):
     args = ["--out", str(out)]
     ready, hb = "token", None
     if module == "aresim.nodes.recorder":
-        ready, hb = "stdout", 3.5  # it says "ready" on stdout and sends its status at 1 Hz
+        ready, hb = "stdout", 3.5  # it says "ready" on stdout and sends its status at the run's status rate
         args += ["--launch-file", str(spec.path)]
         if spec.vehicle:
             args += ["--vehicle", spec.vehicle]

@@ -305,7 +305,7 @@ class Recorder:
             last_seq[key] = seq
             last_t[key] = t_s
             if 0.0 <= t_s < 1e9:
-                self.last_t_s = t_s
+                self.last_t_s, self.last_frame = t_s, msg.frame  # the status' header: the newest sample's
                 pub_ns = round(t_s * 1e9)  # recording.reader.sim_time_ns
             else:
                 pub_ns = rx_ns

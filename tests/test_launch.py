@@ -62,7 +62,9 @@ def inject(base, n, count=20):
                             text=True)
 
 
-def status_pids(path):
+def status_pids(path, frame_s=0.01):
+    """{node: its pids} of the status messages of a recording, whose headers must hold t_s = k dt
+    (the recorder's own, which says the newest sample it wrote, included)."""
     from mcap.reader import make_reader
 
     from aresim.messages.types import STATUS, decode
@@ -71,6 +73,7 @@ def status_pids(path):
         for _s, ch, msg in make_reader(f).iter_messages():
             if ch.topic.endswith("/status"):
                 m = decode(STATUS, msg.data)
+                assert abs(m["t_s"] - m["frame"] * frame_s) < 1e-9, (ch.topic, m["t_s"], m["frame"])
                 pids.setdefault(m["node"], set()).add(m["pid"])
     return pids
 
@@ -99,7 +102,7 @@ def test_lockstep_full_ascent_is_bit_identical_to_the_in_process_run(tmp_path, d
         assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
     assert res["ares/vehicle/state"]["compared"] == 12801 and res["ares/vehicle/condition"]["compared"] == 641
     pids = status_pids(rec)
-    assert {"dynamics", "sensors", "guidance", "controller"} <= set(pids)
+    assert {"dynamics", "sensors", "guidance", "controller", "recorder"} <= set(pids)
     assert len({p for ps in pids.values() for p in ps}) >= 4
     assert s["distinct_pids"] >= 4
     # the injected payloads reached the nodes (before or during the flight) and were rejected, counted

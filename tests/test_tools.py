@@ -45,6 +45,41 @@ def test_info_lists_topics_counts_rates_and_schemas(flight5):
     assert j["complete"] and j["messages"] == 501 + 26 + 126 + 500 * 2 + 50 and j["sim_time_s"] == [0.0, 5.0]
 
 
+def test_info_says_what_the_recorder_missed_and_refused_and_leaves_damaged_counts_out(tmp_path, flight5):
+    """A live recording's own counts (the recorder's metadata): messages it never received, by gaps
+    in their sequence numbers, and payloads its checks refused; a damaged record of them is left out."""
+    from aresim.cli.cmd_info import recorder_counts
+    from aresim.recording.mcap_out import McapWriter
+    from aresim.recording.reader import read_messages
+    out = tmp_path / "live.mcap"
+    with open(out, "wb") as f:
+        w = McapWriter(f)
+        w.start()
+        sids, cids = {}, {}
+        for m in read_messages(flight5):
+            if m.schema_name not in sids:
+                sids[m.schema_name] = w.register_schema(m.schema_name, m.schema_encoding, m.schema_data)
+            if m.topic not in cids:
+                cids[m.topic] = w.register_channel(m.topic, m.message_encoding, sids[m.schema_name])
+            w.add_message(cids[m.topic], m.log_time, m.data, m.publish_time, m.sequence)
+        w.add_metadata("aresim.recorder", {"missed_by_seq": json.dumps({"ares/sensors/status": 2, "ares/vehicle/state": 0}),
+                                           "rejected": json.dumps({"ares/control/command": 3})})
+        w.finish()
+    r = aresim("info", str(out))
+    assert r.returncode == 0, r.stderr
+    lines = {ln.split(":")[0]: ln for ln in r.stdout.splitlines()}
+    assert lines["missed"].endswith("(gaps in their sequence numbers; node status goes out best effort): "
+                                    "ares/sensors/status 2")
+    assert lines["rejected"].endswith("not written: ares/control/command 3")
+    j = json.loads(aresim("info", str(out), "--json").stdout)
+    assert j["missed_by_recorder"] == {"ares/sensors/status": 2} and j["rejected_by_recorder"] == {"ares/control/command": 3}
+    plain = aresim("info", str(flight5))
+    assert "missed:" not in plain.stdout and json.loads(aresim("info", str(flight5), "--json").stdout)["missed_by_recorder"] is None
+    for bad in ("[1, 2]", '{"a": -1}', '{"a": 1.5}', "not json", '{"a": true}'):
+        assert recorder_counts({"aresim.recorder": {"missed_by_seq": bad}}, "missed_by_seq") is None, bad
+    assert recorder_counts({"aresim.recorder": "x"}, "missed_by_seq") is None
+
+
 def test_info_on_bad_files_is_one_line(tmp_path, flight5):
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(flight5.read_bytes()[:100])

@@ -77,7 +77,7 @@ typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
     int64_t seq;  /* sequence number of this publisher, from 0 */
-    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch (in process, where nothing is published: the one instant the run's messages are made) [ns] */
     double r_eci_ft[3];  /* cg position, Earth-centred inertial frame [ft] */
     double v_eci_ft_s[3];  /* inertial velocity, ECI components [ft/s] */
     double q_bi[4];  /* attitude quaternion of the body frame w.r.t. ECI, scalar last */
@@ -260,7 +260,7 @@ typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
     int64_t seq;  /* sequence number of this publisher, from 0 */
-    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch (in process, where nothing is published: the one instant the run's messages are made) [ns] */
     double mass_slug;  /* vehicle mass [slug] */
     double weight_lbf;  /* mass times standard gravity (Fig. 8) [lbf] */
     double cg_ft[3];  /* centre of gravity, structure frame (origin at the top, x aft) [ft] */
@@ -549,7 +549,7 @@ typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
     int64_t seq;  /* sequence number of this publisher, from 0 */
-    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch (in process, where nothing is published: the one instant the run's messages are made) [ns] */
     double q_cmd[4];  /* commanded attitude quaternion w.r.t. ECI, scalar last */
     char phase[ARESIM_MAX_STRING + 1];  /* guidance phase: vertical_rise, roll, pitch_program, hold (NUL-terminated) */
 } aresim_GuidanceCommand;
@@ -653,7 +653,7 @@ typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
     int64_t seq;  /* sequence number of this publisher, from 0 */
-    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch (in process, where nothing is published: the one instant the run's messages are made) [ns] */
     double q_meas_bi[4];  /* attitude measured at the instrument unit (bending slope included), scalar last */
     double omega_meas_b_rad_s[3];  /* rates measured at the instrument unit (bending rate, noise and bias included) [rad/s] */
     double omega_aft_meas_b_rad_s[3];  /* rates measured by the aft-skirt rate gyros (bending rate, noise and bias included); beyond the paper: fitted with the blended controller, which alone reads them, and empty otherwise [rad/s] */
@@ -773,7 +773,7 @@ typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
     int64_t seq;  /* sequence number of this publisher, from 0 */
-    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch (in process, where nothing is published: the one instant the run's messages are made) [ns] */
     double delta_y_cmd_rad;  /* pitch gimbal command (after bending filters and limit) [rad] */
     double delta_z_cmd_rad;  /* yaw gimbal command [rad] */
     double t_rcs_cmd_ftlbf;  /* RCS roll torque command [ft*lbf] */
@@ -910,12 +910,12 @@ typedef struct {
     double t_s;  /* simulation time of the sample [s] */
     int64_t frame;  /* frame index k, t_s = k * frame period */
     int64_t seq;  /* sequence number of this publisher, from 0 */
-    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch [ns] */
+    int64_t stamp_ns;  /* wall-clock publish time, ns since the Unix epoch (in process, where nothing is published: the one instant the run's messages are made) [ns] */
     char node[ARESIM_MAX_STRING + 1];  /* node name (NUL-terminated) */
     int64_t pid;  /* operating-system process id */
-    double rate_hz;  /* configured rate [Hz] */
-    int64_t cycles;  /* cycles run */
-    int64_t overruns;  /* missed deadlines */
+    double rate_hz;  /* configured tick rate (a recorder, which has no tick: its status rate) [Hz] */
+    int64_t cycles;  /* cycles run (a recorder: messages written) */
+    int64_t overruns;  /* missed deadlines (a recorder: messages lost to its full queue) */
     int64_t rejected;  /* rejected (malformed) messages */
 } aresim_NodeStatus;
 
