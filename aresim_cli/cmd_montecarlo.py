@@ -134,7 +134,6 @@ def campaign_case(args):
         raise UserError(str(e)) from None
     duration = mc.case_duration(camp, veh, args.duration)
     args.noise_seed = int(d[mc.DISP_NAMES.index("noise_seed")])  # for aresim run's banner
-    print(f"aresim run: campaign '{camp.name}' ({camp.path}), seed {seed}, case {args.case}", file=sys.stderr)
     return camp, seed, veh, d, duration
 
 

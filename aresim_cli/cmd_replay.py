@@ -1,8 +1,9 @@
 """``aresim replay FILE``: republish a recording on Zenoh with its recorded timing, optionally to Rerun."""
+import collections
 import sys
 import threading
 
-from aresim.argtypes import non_negative, positive
+from aresim.argtypes import at_most, non_negative, positive
 from aresim.cli.foxglove_opts import add_foxglove_options, foxglove_endpoint
 from aresim.cli.main import UserError, recording_path, rerun_save_path, say_read
 
@@ -25,7 +26,8 @@ def register(sub):
                    help="wait up to S seconds for subscribers before the first message (default 2)")
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="also log to Rerun: spawn, serve, save:PATH or off (default)")
-    p.add_argument("--rerun-hz", type=positive, default=None, help="Rerun logging rate per topic (default 30)")
+    p.add_argument("--rerun-hz", type=at_most(1000.0, "Hz"), default=None,
+                   help="Rerun logging rate per topic (default 30; at 100 or more every message is logged)")
     p.add_argument("--no-publish", action="store_true", help="do not publish on Zenoh (Rerun only)")
     p.add_argument("--progress", action="store_true", help="show the progress line even off a terminal")
     add_foxglove_options(p)
@@ -63,14 +65,18 @@ def run(args):
     args.wait = 2.0 if args.wait is None else args.wait
     args.rerun_hz = 30.0 if args.rerun_hz is None else args.rerun_hz
     rep = info(path)
-    msgs = selection(path, args.topics, args.start, args.end)
+    refused = collections.Counter()
+    msgs = selection(path, args.topics, args.start, args.end, refused)
     if not msgs:
         if not rep["scan"].messages:
             say_read("replay", path, rep["scan"], rep["complete"])  # the error of a file with nothing readable
+        if refused:
+            per = ", ".join(f"{t} {k:,}" for t, k in sorted(refused.items()))
+            raise UserError(f"{path}: the contract refuses the payload of every message selected ({per})")
         if args.start is None and args.end is None and not args.topics:
             raise UserError(f"{path} holds no message of the contract's data topics to replay")
         raise UserError("no message in the selection (--start/--end/--topics)")
-    say_read("replay", path, rep["scan"], rep["complete"])
+    say_read("replay", path, rep["scan"], rep["complete"], refused)
     logger = None
     viewer = None
     if args.rerun != "off":
@@ -132,6 +138,7 @@ def run(args):
         raise UserError("no message in the selection (--start/--end/--topics)")
     if res.get("matched") is False:
         print("aresim replay: warning: not every topic had a subscriber when replay started", file=sys.stderr)
-    print(f"aresim replay: published {res['published']} messages on {len(res['per_topic'])} topics in "
+    verb = "replayed" if args.no_publish else "published"
+    print(f"aresim replay: {verb} {res['published']} messages on {len(res['per_topic'])} topics in "
           f"{res['wall_s']:.2f} s ({res['loops']} pass{'es' if res['loops'] != 1 else ''})", file=sys.stderr)
     return 0

@@ -72,6 +72,11 @@ def run(args):
         from aresim.cli.cmd_montecarlo import campaign_case
         camp, seed, veh, d, duration = campaign_case(args)
         args.wind = camp.wind
+        named = ((camp.vehicle_path, "the vehicle file the campaign names"),)  # known only now
+        for path, option in ((out, "--out"), (args.summary, "--summary")):
+            if path is not None:
+                output_path(path, option, inputs=named)
+        say(f"aresim run: campaign '{camp.name}' ({camp.path}), seed {seed}, case {args.case}")
     else:
         veh = vehicle.load(args.vehicle, wind=args.wind, controller=args.controller)
         duration = veh.duration_s if args.duration is None else vehicle.check_duration(veh, args.duration)

@@ -23,8 +23,11 @@ def recording_path(text, option="file"):
     unreadable, or not an MCAP file (its magic)."""
     from pathlib import Path
     path = Path(text)
-    if not path.is_file():
-        raise UserError(f"no such file: {path}" if not path.exists() else f"{option} {path} is not a file")
+    try:
+        if not path.is_file():
+            raise UserError(f"no such file: {path}" if not path.exists() else f"{option} {path} is not a file")
+    except OSError as e:  # a name too long, a loop of links
+        raise UserError(f"cannot read {path}: {e.strerror}") from None
     try:
         with open(path, "rb") as f:
             head = f.read(8)
@@ -36,6 +39,9 @@ def recording_path(text, option="file"):
     if not MAGIC.startswith(head):  # a file shorter than the magic but its start: read as cut short
         raise UserError(f"{path} is not an MCAP file (bad magic)")
     return path
+
+
+NAME_MAX = 255  # bytes of one name in a path, on Linux's file systems
 
 
 def output_path(text, option, kind="file", inputs=()):
@@ -53,6 +59,12 @@ def output_path(text, option, kind="file", inputs=()):
     if not str(text).strip():
         raise UserError(f"{option}: empty path")
     path = Path(text)
+    try:  # the writers (Rerun, the MCAP library) take UTF-8 names only
+        str(text).encode("utf-8")
+    except UnicodeEncodeError:
+        raise UserError(f"{option} {os.fsencode(text)!r}: the path is not valid UTF-8") from None
+    if any(len(os.fsencode(part)) > NAME_MAX for part in path.parts):
+        raise UserError(f"{option} {path}: a name in the path is longer than {NAME_MAX} bytes")
     for other, what in inputs:
         if other is not None and str(other).strip() and _same_path(path, Path(other)):
             raise UserError(f"{option} {path} is also {what}: writing it would destroy that")
@@ -175,14 +187,49 @@ def main(argv=None):
         import os
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except Exception as e:  # noqa: BLE001  a bug, not bad input: a short report, the trace on request
-        import os
-        if os.environ.get("ARESIM_DEBUG"):
-            raise
-        where = _innermost_frame(e)
-        print(f"aresim {args.command}: internal error: {type(e).__name__}: {e} (at {where}); this is a bug: "
-              f"please report it with the command line (ARESIM_DEBUG=1 shows the traceback)", file=sys.stderr)
-        return 1
+    except OSError as e:
+        why = _environment_error(e, args)
+        if why is None:
+            return _internal_error(args, e)
+        print(f"aresim {args.command}: error: {why}", file=sys.stderr)
+        return 2
+    except Exception as e:  # noqa: BLE001
+        return _internal_error(args, e)
+
+
+# the machine refused a write or a name: not a bug of the command, and no traceback helps
+_ENVIRONMENT_ERRNOS = ("ENOSPC", "EDQUOT", "EFBIG", "EROFS", "ENAMETOOLONG", "EACCES", "EPERM", "EIO")
+
+
+def _environment_error(e, args):
+    """The one line for an OSError the machine raised (disk full, a file too large, a read-only file
+    system, a name too long, no permission), or None for another (a bug). Without the file's name in
+    the error (image and table writers drop it), the line names the command's outputs."""
+    import errno
+    import os
+    codes = {getattr(errno, n) for n in _ENVIRONMENT_ERRNOS if hasattr(errno, n)}
+    text = e.strerror or str(e)
+    if e.errno not in codes and "No space left on device" not in text:  # pyarrow's errors carry no errno
+        return None
+    if e.filename:
+        where = f"{e.filename}: "
+    else:
+        given = [f"--{a.replace('_', '-')} {v}" for a in ("out", "rrd", "json", "plots", "summary", "rerun")
+                 if isinstance(v := getattr(args, a, None), (str, os.PathLike))
+                 and (a != "rerun" or str(v).startswith("save:"))]
+        where = f"writing {', '.join(given)}: " if given else ""
+    return f"{where}{text}; the command stopped there"
+
+
+def _internal_error(args, e):
+    """A bug, not bad input: a short report, the trace on request."""
+    import os
+    if os.environ.get("ARESIM_DEBUG"):
+        raise e
+    where = _innermost_frame(e)
+    print(f"aresim {args.command}: internal error: {type(e).__name__}: {e} (at {where}); this is a bug: "
+          f"please report it with the command line (ARESIM_DEBUG=1 shows the traceback)", file=sys.stderr)
+    return 1
 
 
 def console(argv=None):

@@ -64,18 +64,30 @@ def wait_for_subscribers(pubs, timeout_s):
         time.sleep(0.01)
 
 
-def selection(path, topics=None, start_s=None, end_s=None):
+def selection(path, topics=None, start_s=None, end_s=None, refused=None):
     """The data messages of a recording that a replay sends, in file order: the data channels only (by
-    their schema: a remapped topic is one too). A recorded ares/<node>/status was the health of
-    processes long gone, and replayed it would mix with the live tools' own (a live recorder would count
-    it as its missed messages); the Foxglove transform is the recorder's work, which a live recorder
-    redoes."""
-    from aresim.messages.types import ALL
+    their schema: a remapped topic is one too), each payload one the contract accepts. A recorded
+    ares/<node>/status was the health of processes long gone, and replayed it would mix with the live
+    tools' own (a live recorder would count it as its missed messages); the Foxglove transform is the
+    recorder's work, which a live recorder redoes. ``refused``: a Counter, given the number of messages
+    per topic left out because the contract refuses their payload (a live subscriber would refuse them
+    too)."""
+    from aresim.messages.types import ALL, BY_NAME, MessageError, parse
     start_ns = None if start_s is None else round(start_s * 1e9)
     end_ns = None if end_s is None else round(end_s * 1e9)
     data = {mt.name for mt in ALL}
-    return [m for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns)
-            if m.schema_name in data and m.schema_encoding == "protobuf"]
+    out = []
+    for m in read_messages(path, topics=topics, start_ns=start_ns, end_ns=end_ns):
+        if m.schema_name not in data or m.schema_encoding != "protobuf":
+            continue
+        try:
+            parse(BY_NAME[m.schema_name], m.data, m.topic)
+        except MessageError:
+            if refused is not None:
+                refused[m.topic] += 1
+            continue
+        out.append(m)
+    return out
 
 
 def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=None, loop=False, topics=None,

@@ -164,18 +164,23 @@ def parse_mode(mode):
 
 
 class Viewer:
-    """An open Rerun sink: ``rec`` (a RecordingStream or None), ``url`` of a served web viewer, and
-    the rerun CLI process we started, if any."""
+    """An open Rerun sink: ``rec`` (a RecordingStream or None), ``url`` of a served web viewer, the
+    rerun CLI process we started, if any, and for ``save:PATH`` the memory sink and the path."""
 
-    def __init__(self, rec, proc=None, url=None, grpc_url=None):
+    def __init__(self, rec, proc=None, url=None, grpc_url=None, memory=None, path=None):
         self.rec, self.proc, self.url, self.grpc_url = rec, proc, url, grpc_url
+        self.memory, self.path = memory, path
 
     def close(self, keep_serving=False):
+        """Flush and leave; a saved view is written here, whole or not at all (OSError: a full disk)."""
         if self.rec is not None:
             try:
                 self.rec.flush()
             except Exception:  # noqa: BLE001
                 pass
+            memory, self.memory = self.memory, None
+            if memory is not None:
+                _write_whole(self.path, memory.drain_as_bytes())
             try:
                 self.rec.disconnect()
             except Exception:  # noqa: BLE001
@@ -188,6 +193,18 @@ class Viewer:
                 self.proc.kill()
                 self.proc.wait()
             self.proc = None
+
+
+def _write_whole(path, data):
+    """Write ``data`` to ``path`` through a file beside it, renamed once complete: a failed write
+    (OSError, re-raised) leaves neither a cut file nor the partial one."""
+    tmp = path.with_name(path.name + ".part")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 LIVE_FLUSH_S = 0.2
@@ -207,9 +224,13 @@ def start_rerun(mode, app_id="aresim", recording_id=None, grpc_port=None, web_po
     rec = rr.RecordingStream(app_id, recording_id=recording_id or str(uuid.uuid4()), batcher_config=batcher)
     bp = default_blueprint() if blueprint else None
     if kind == "save":
+        # into memory, then written by close(): Rerun's own file sink retries a full disk forever
+        # and reports a file cut short by a size limit as written
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-        rec.save(path, default_blueprint=bp)
-        return Viewer(rec)
+        memory = rec.memory_recording()
+        if bp is not None:
+            rec.send_blueprint(bp, make_active=False, make_default=True)
+        return Viewer(rec, memory=memory, path=Path(path))
     grpc_port = grpc_port or _free_port()
     cmd = [rerun_cli(), "--bind", "127.0.0.1", "--port", str(grpc_port)]
     url = None

@@ -347,7 +347,32 @@ REFUSED = [
     (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--meta", "=x"), "--meta takes KEY=VALUE, got '=x'"),
     (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--name", "a/b"), "--name is a word of the status key"),
     (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--name", "**"), "--name is a word of the status key"),
+    (("view", "{rec}", "--hz", "1e308", "--rrd", "{tmp}/h.rrd"), "argument --hz: must be at most 1000 Hz"),
+    (("replay", "{rec}", "--max", "--no-publish", "--rerun", "save:{tmp}/h.rrd", "--rerun-hz", "1e308"),
+     "argument --rerun-hz: must be at most 1000 Hz"),
+    # names the file system or the writers cannot take, refused before any work
+    (("run", "--duration", "1", "--out", "{tmp}/" + "x" * 300 + ".mcap"), "a name in the path is longer than 255 bytes"),
+    (("view", "{rec}", "--rrd", "{tmp}/" + "x" * 300 + ".rrd"), "a name in the path is longer than 255 bytes"),
+    (("run", "--duration", "1", "--out", "{tmp}/run\udcff.mcap"), "the path is not valid UTF-8"),
+    (("recover", "{rec}", "--out", "{tmp}/o\udcff.mcap"), "the path is not valid UTF-8"),
 ]
+
+
+def test_a_full_disk_or_a_file_size_limit_is_one_line_and_leaves_no_file(tmp_path, clean):
+    """A write the machine refuses (here a file-size limit, EFBIG; a full disk, ENOSPC, takes the same
+    path) stops the command with exit 2 and one line naming the output, and no cut file stays."""
+    import subprocess
+    import sys
+    for args in (["view", str(clean[0]), "--rrd", str(tmp_path / "v.rrd")],
+                 ["recover", str(clean[0]), "--out", str(tmp_path / "r.mcap")],
+                 ["replay", str(clean[0]), "--max", "--no-publish", "--rerun", f"save:{tmp_path / 'p.rrd'}"],
+                 ["run", "--duration", "5", "--out", str(tmp_path / "f.mcap")]):
+        cmd = " ".join(f"'{a}'" for a in [sys.executable, "-m", "aresim.cli", *args])
+        r = subprocess.run(["bash", "-c", f"ulimit -f 40; exec {cmd}"], capture_output=True, text=True, timeout=120)
+        last = r.stderr.strip().splitlines()[-1]
+        assert r.returncode == 2 and "File too large; the command stopped there" in last, r.stderr
+        assert "Traceback" not in r.stderr and ("writing --" in last or str(tmp_path) in last), last
+        assert list(tmp_path.iterdir()) == [], (args, list(tmp_path.iterdir()))
 
 
 @pytest.mark.parametrize("args,words", REFUSED, ids=lambda a: " ".join(a[:1] + a[-2:-1]) if isinstance(a, tuple) else "")
@@ -468,3 +493,33 @@ def test_the_view_says_how_many_payloads_the_contract_refused(tmp_path, clean):
     assert "intact" not in line and "3 messages skipped whose payload the contract refuses (ares/vehicle/state 3)" in line
     code, _out, err = run_cli("view", str(path), "--rrd", str(tmp_path / "w.rrd"))
     assert code == 0 and "(intact)" in err.splitlines()[0]
+    # replay leaves them out too (a live subscriber would refuse them), and says so
+    code, _out, err = run_cli("replay", str(damaged), "--no-publish", "--max", "--rerun", f"save:{tmp_path / 'r.rrd'}")
+    assert code == 0, err
+    assert "3 messages skipped whose payload the contract refuses (ares/vehicle/state 3)" in err.splitlines()[0]
+    n_data = sum(1 for m in src if m.topic in ("ares/vehicle/state", "ares/vehicle/condition", "ares/sensors/imu",
+                                              "ares/control/command", "ares/guidance/command"))
+    assert f"replayed {n_data - 3} messages" in err, err
+    only_bad = tmp_path / "only_bad.mcap"
+    _write_messages(only_bad, [m for m in src if m.topic == "ares/vehicle/state"][:3])
+    code, _out, err = run_cli("replay", str(only_bad), "--no-publish", "--max", "--rerun", f"save:{tmp_path / 'o.rrd'}")
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "the contract refuses the payload of every message selected (ares/vehicle/state 3)" in err
+
+
+def test_an_output_that_is_the_campaigns_vehicle_file_is_refused(tmp_path, tmp_path_factory):
+    """run --campaign F --case K: the vehicle file the campaign names is an input too, known once the
+    campaign is read; --summary or --out given its path is refused and it stays as it was."""
+    keep = tmp_path_factory.mktemp("camp")
+    veh = keep / "own.toml"
+    veh.write_bytes(vehicle.DEFAULT_VEHICLE.read_bytes())
+    text = (vehicle.DEFAULT_VEHICLE.parent / "campaign_reference.toml").read_text()
+    assert 'vehicle = "ares_i.toml"' in text
+    camp = keep / "camp.toml"
+    camp.write_text(text.replace('vehicle = "ares_i.toml"', f'vehicle = "{veh}"'))
+    for extra in (["--no-record", "--summary", str(veh)], ["--out", str(veh)]):
+        code, _out, err = run_cli("run", "--duration", "1", "--case", "0", "--campaign", str(camp), *extra)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert f"{veh} is also the vehicle file the campaign names" in err, err
+        assert veh.read_bytes() == vehicle.DEFAULT_VEHICLE.read_bytes()
+    assert list(tmp_path.iterdir()) == []
