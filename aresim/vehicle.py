@@ -314,15 +314,41 @@ def sensor_dispersion(veh, seed):
 
 
 def _reference_layout():
-    """{section: set of field names} of the packaged reference vehicle file: the fields a vehicle file
-    may have (``meta`` is free)."""
+    """The packaged reference vehicle file, parsed: its tables are the fields a vehicle file may have,
+    at every depth (``meta`` and the tables of its filter sections, checked by their kind, aside)."""
     if not _LAYOUT:
-        ref = tomllib.loads(DEFAULT_VEHICLE.read_text())
-        _LAYOUT.update({sec: set(t) for sec, t in ref.items() if isinstance(t, dict)})
+        _LAYOUT.update(tomllib.loads(DEFAULT_VEHICLE.read_text()))
     return _LAYOUT
 
 
 _LAYOUT = {}
+
+
+# fields a vehicle file may add to a table of the reference: a schedule of filter sections
+_OPTIONAL = {"filters_pitch": {"t_s"}, "filters_yaw": {"t_s"}}
+
+
+def _unknown(table, ref, name, dotted):
+    """The message for the first key of the table at ``dotted``, or of a table inside it, that the
+    reference table ``ref`` does not have, or None."""
+    msg = unknown_field(table, set(ref) | _OPTIONAL.get(dotted.rsplit(".", 1)[-1], set()), f"{name} [{dotted}]")
+    for key, sub in table.items():
+        if msg is not None:
+            break
+        if isinstance(sub, dict) and isinstance(ref.get(key), dict):
+            msg = _unknown(sub, ref[key], name, f"{dotted}.{key}")
+    return msg
+
+
+def _vehicle_name(data, path):
+    """``meta.name`` (a string, or a table with its value): a line of printable text, or the file's stem."""
+    name = data.get("meta", {}).get("name", path.stem)
+    if isinstance(name, dict):
+        name = name.get("value", path.stem)
+    if not (isinstance(name, str) and name.isprintable() and 0 < len(name) <= 200):
+        raise VehicleDataError(f"{path.name}: field 'meta.name' must be one line of printable text, at most 200 "
+                               f"characters, got {name!r:.80}")
+    return name
 
 
 def _check_known(data, name):
@@ -331,8 +357,8 @@ def _check_known(data, name):
     for sec, table in data.items():
         if msg is not None:
             break
-        if sec != "meta" and isinstance(table, dict):
-            msg = unknown_field(table, layout[sec], f"{name} [{sec}]")
+        if sec != "meta" and isinstance(table, dict) and isinstance(layout.get(sec), dict):
+            msg = _unknown(table, layout[sec], name, sec)
     if msg is not None:
         raise VehicleDataError(msg)
 
@@ -392,7 +418,10 @@ def load(path=None, wind="none", controller=None):
 
     # Earth; the Greenwich angle at t = 0 puts r(0) at the launch longitude
     r0 = doc.arr("initial.r_eci_ft", shape=(3,))
-    lon0 = math.radians(doc.num("earth.launch_longitude_deg"))
+    lon_deg = doc.num("earth.launch_longitude_deg")
+    if not -180.0 <= lon_deg <= 360.0:
+        raise VehicleDataError(f"{path.name}: field 'earth.launch_longitude_deg' must be in [-180, 360], got {lon_deg:g}")
+    lon0 = math.radians(lon_deg)
     theta_g0 = math.atan2(r0[1], r0[0]) - lon0
     earth = checked_earth(doc)
     if np.linalg.norm(r0) < earth["re_ft"] * (1.0 - earth["flattening"]) - 1e4:
@@ -413,11 +442,14 @@ def load(path=None, wind="none", controller=None):
     cna = _table(doc, "aero.cn_alpha_per_rad", n)
     xcp = _table(doc, "aero.x_cp_ft", n)
     xa = doc.num("aero.xa_ft")
+    span = 2.0 * doc.num("propulsion.gimbal_station_ft", positive=True)
+    if not np.all((xcp >= -span) & (xcp <= span)):  # a cp off the body by more than its length: a typo
+        raise VehicleDataError(f"{path.name}: field 'aero.x_cp_ft' must lie in [{-span:g}, {span:g}] ft (within twice the "
+                               f"gimbal station of the top), got {xcp[np.argmax(np.abs(xcp))]:g}")
     if np.any(cna <= 0) or np.any(_table(doc, "aero.ca", n) < 0):  # lift grows with alpha; drag is not thrust
         raise VehicleDataError(f"{path.name}: 'aero.cn_alpha_per_rad' must be positive and 'aero.ca' >= 0")
-    length = 2.0 * doc.num("propulsion.gimbal_station_ft", positive=True)
-    if not 0.0 <= xa <= length:  # the reference point lies on (or near) the vehicle
-        raise VehicleDataError(f"{path.name}: field 'aero.xa_ft' must be in [0, {length:g}] ft (twice the gimbal "
+    if not 0.0 <= xa <= span:  # the reference point lies on (or near) the vehicle
+        raise VehicleDataError(f"{path.name}: field 'aero.xa_ft' must be in [0, {span:g}] ft (twice the gimbal "
                                f"station), got {xa:g}")
     b = doc.num("aero.b_ref_ft", True)
     cmpa = cna * (xa - xcp) / b  # eq. 61 solved for CM_p_alpha
@@ -486,6 +518,8 @@ def load(path=None, wind="none", controller=None):
     if np.any(om <= 0):
         raise VehicleDataError(f"{path.name}: field 'flex.omega_rad_s' must be positive")
     psi_scale = doc.num("flex.psi_scale", True)
+    if psi_scale > 1.0:  # a unit factor on slopes in rad/ft (the paper's table is x 1e-3)
+        raise VehicleDataError(f"{path.name}: field 'flex.psi_scale' must be in (0, 1], got {psi_scale:g}")
     aft = doc.num("flex.aft_station_ft")
     if not 0.0 <= aft <= pm.xg_ft:
         raise VehicleDataError(f"{path.name}: field 'flex.aft_station_ft' must be in [0, {pm.xg_ft:g}] ft "
@@ -517,7 +551,11 @@ def load(path=None, wind="none", controller=None):
     az = math.radians(az_deg)
     downrange = math.cos(az) * north + math.sin(az) * east
     tt = doc.arr("guidance.tilt", key="t_s", increasing=True)
-    tilt = np.radians(doc.arr("guidance.tilt", key="value_deg", length=tt.size))
+    tilt_deg = doc.arr("guidance.tilt", key="value_deg", length=tt.size)
+    if not np.all(np.abs(tilt_deg) <= 180.0):
+        raise VehicleDataError(f"{path.name}: field 'guidance.tilt.value_deg' must lie in [-180, 180] deg, "
+                               f"got {tilt_deg[np.argmax(np.abs(tilt_deg))]:g}")
+    tilt = np.radians(tilt_deg)
     gp = GuidanceParams(q0, up, downrange, doc.num("guidance.t_roll_start_s", non_negative=True),
                         doc.num("guidance.t_roll_end_s"), tt, tilt, doc.num("guidance.t_hold_s", non_negative=True))
     if not gp.t_roll_start_s < gp.t_roll_end_s <= 600.0:
@@ -559,6 +597,9 @@ def load(path=None, wind="none", controller=None):
     if n_sub > MAX_SUBSTEPS:
         raise VehicleDataError(f"{path.name}: 'sim.integration_step_s' {h:g} s makes {n_sub} steps a frame "
                                f"(at most {MAX_SUBSTEPS})")
+    if act.wn_rad_s * h > 2.5:  # RK4 follows a mode only while |lambda h| stays inside its stability region
+        raise VehicleDataError(f"{path.name}: field 'actuator.wn_rad_s' must be at most {2.5 / h:.0f} rad/s at the "
+                               f"{h:g} s integration step, got {act.wn_rad_s:g}")
     g_rate = doc.num("sim.guidance_rate_hz", True)
     g_every = round(frame / g_rate)
     if g_every < 1 or abs(g_every * g_rate - frame) > 1e-9 * frame:
@@ -572,7 +613,7 @@ def load(path=None, wind="none", controller=None):
         raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be in [0, 1] s, got {delay:g}")
     if abs(n_delay * dt - delay) > 1e-9:
         raise VehicleDataError(f"{path.name}: 'actuator.transport_delay_s' must be a whole number of frames ({dt} s)")
-    veh = Vehicle(str(doc.entry("meta.name") if isinstance(data.get("meta", {}).get("name"), dict) else data.get("meta", {}).get("name", path.stem)),
+    veh = Vehicle(_vehicle_name(data, path),
                    str(path), hashlib.sha256(text).hexdigest(), plant, gp, controllers[controller], x0, dt, n_sub,
                    g_every, n_delay, doc.num("sim.duration_s", True), filters[controller], sensors, data, controller,
                    controllers, filters)

@@ -101,6 +101,17 @@ def _load_modified(tmp_path, old, new):
     ("inertia_burnout = { value = [0.45e6, 0.95e8, 0.95e8, -0.57e3,", "inertia_burnout = { value = [0.45e6, 0.95e8, 0.95e8, -1e8,",
      "field 'mass.inertia_burnout' is not positive definite"),
     ("cg_burnout_ft = { value = [216.0,", "cg_burnout_ft = { value = [-216.0,", "field 'mass.cg_burnout_ft' puts the cg at"),
+    # numbers that read but no vehicle has, and keys in nested tables the format does not know
+    ("x_cp_ft = { value = [90.5,", "x_cp_ft = { value = [1e300,", "field 'aero.x_cp_ft' must lie in [-528.94, 528.94] ft"),
+    ("launch_longitude_deg = { value = -80.6,", "launch_longitude_deg = { value = 400.0,",
+     "field 'earth.launch_longitude_deg' must be in [-180, 360], got 400"),
+    ("[flex.psi_scale]\nvalue = 1.0e-3", "[flex.psi_scale]\nvalue = 1e300", "field 'flex.psi_scale' must be in (0, 1]"),
+    ("wn_rad_s = { value = 70.0,", "wn_rad_s = { value = 1e9,", "field 'actuator.wn_rad_s' must be at most 250 rad/s"),
+    ("value_deg = [0.0, 0.0, 3.5,", "value_deg = [0.0, 0.0, 1e6,", "field 'guidance.tilt.value_deg' must lie in [-180, 180]"),
+    ('name = "Ares-I reference', 'name = "Ares\\nI reference', "field 'meta.name' must be one line of printable text"),
+    ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nzz = 1\n", "[controller.filters_pitch]: unknown field 'zz'"),
+    ("liftoff_weight_lbf = { value = 2.0e6,", 'liftoff_weight_lbf = { value = 2.0e6, unit = "kg",',
+     "[mass.liftoff_weight_lbf]: unknown field 'unit'"),
 ])
 def test_bad_data_is_refused_naming_the_field(tmp_path, old, new, field):
     with pytest.raises(VehicleDataError, match=re.escape(field)):
