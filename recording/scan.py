@@ -69,11 +69,13 @@ class ScanReport:
     data_end: bool = False                        # the writer finished the data section
     orphans: int = 0                              # messages whose channel record is not in the file
     topics: dict = field(default_factory=dict)    # channel id -> topic, as declared
+    bad_attachments: list = field(default_factory=list)  # names of attachments failing their CRC, left out
     schemas: set = field(default_factory=set)     # schema ids declared
 
     @property
     def intact(self):
-        return not self.damaged and not self.bad_chunks and self.truncated_at is None and self.data_end
+        return (not self.damaged and not self.bad_chunks and not self.bad_attachments and self.truncated_at is None
+                and self.data_end)
 
     def describe(self):
         """One clause: "intact", or what was skipped and lost."""
@@ -95,6 +97,9 @@ class ScanReport:
             parts.append("the number of messages lost is unknown")
         if self.orphans:
             parts.append(f"{self.orphans:,} messages of undeclared channels dropped")
+        if self.bad_attachments:
+            names = ", ".join(repr(a) for a in self.bad_attachments)
+            parts.append(f"attachment{'s' if len(self.bad_attachments) != 1 else ''} {names} failing the CRC left out")
         if self.truncated_at is not None and self.truncated_at >= self.size_bytes:
             parts.append("no end-of-data record after the last one (the writer did not finish)")
         elif self.truncated_at is not None:
@@ -125,6 +130,13 @@ def _parse(buf, pos, n):
     except Exception:  # noqa: BLE001  (EndOfFile, UnicodeDecodeError, struct.error): not a record
         return None
     return (op, rec), end
+
+
+def _crc_holds(buf, start, end):
+    """Whether an attachment record's CRC (its last 4 bytes, over the fields before it; 0 = none)
+    matches."""
+    stored = int.from_bytes(buf[end - 4:end], "little")
+    return stored == 0 or stored == zlib.crc32(buf[start + 9:end - 4])
 
 
 def _frames(buf, pos, n):
@@ -331,7 +343,10 @@ def _walk(buf, n, report):
             pos = j
             continue
         (op, rec), end = got
-        pos = end
+        start, pos = pos, end
+        if op == Opcode.ATTACHMENT and not _crc_holds(buf, start, end):
+            report.bad_attachments.append(rec.name)  # a vehicle file we would fly or show as it is not
+            continue
         if op == Opcode.CHUNK:
             report.chunks += 1
             lost_after = False

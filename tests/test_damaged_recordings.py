@@ -523,3 +523,24 @@ def test_an_output_that_is_the_campaigns_vehicle_file_is_refused(tmp_path, tmp_p
         assert f"{veh} is also the vehicle file the campaign names" in err, err
         assert veh.read_bytes() == vehicle.DEFAULT_VEHICLE.read_bytes()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_an_attachment_failing_its_crc_is_left_out_and_said(tmp_path, clean):
+    """The attached vehicle file with one number changed under its CRC: info says so, recover leaves
+    it out (it does not give it a fresh, valid CRC), and the view draws with the reference instead."""
+    from aresim.recording.reader import info
+    data = bytearray(clean[1])
+    key = b"gimbal_limit_deg = { value = 10.0"
+    i = data.find(key)
+    assert i > 0
+    data[i + len(key) - 4:i + len(key)] = b"40.0"
+    bad = tmp_path / "att.mcap"
+    bad.write_bytes(bytes(data))
+    rep = info(bad)
+    assert rep["attachments"] == [] and not rep["scan"].intact
+    assert rep["scan"].describe() == "attachment 'ares_i.toml' failing the CRC left out"
+    assert info(clean[0])["attachments"] and info(clean[0])["scan"].intact
+    code, _out, err = run_cli("recover", str(bad), "--out", str(tmp_path / "r.mcap"))
+    assert code == 0 and "attachment 'ares_i.toml' failing the CRC left out" in err, err
+    again = info(tmp_path / "r.mcap")
+    assert again["attachments"] == [] and again["scan"].intact and again["messages"] == len(clean[2])
