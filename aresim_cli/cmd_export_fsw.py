@@ -1,6 +1,8 @@
 """``aresim export-fsw``: the C flight computer's parameter block from a vehicle data file."""
 import os
 
+from aresim.outfile import write_whole
+
 from .main import UserError, output_path
 
 
@@ -21,8 +23,7 @@ def run(args):
     veh = vehicle.load(args.vehicle)
     try:
         data = param_block(veh.controller)
-        with open(args.out, "wb") as f:
-            f.write(data)
+        write_whole(args.out, data)
     except OSError as e:
         raise UserError(f"--out {args.out}: {e.strerror}") from None
     print(f"aresim export-fsw: {args.out} ({len(data)} bytes, from {os.path.basename(veh.path)})")

@@ -16,6 +16,7 @@ import numpy as np
 
 from aresim.argtypes import non_negative
 from aresim.cli.main import UserError
+from aresim.outfile import save_figure
 
 
 def register(sub):
@@ -144,6 +145,6 @@ def plot_pz(tf, path, t_s, kind):
     ax.legend(loc="upper left")
     fig.tight_layout()
     try:
-        fig.savefig(path, dpi=120)
+        save_figure(fig, path, dpi=120)
     except OSError as e:
         raise UserError(f"cannot write {path}: {e.strerror}") from None

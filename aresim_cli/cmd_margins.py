@@ -19,6 +19,7 @@ from pathlib import Path
 
 from aresim.argtypes import positive, time_or_max_q
 from aresim.cli.main import UserError, make_parent, output_path
+from aresim.outfile import write_whole
 
 COLS = (("t_s", "t(s)", "{:5.0f}"), ("axis", "axis", "{:>5}"), ("stable", "stab", "{!s:>5}"),
         ("wc_rad_s", "wc", "{:5.2f}"), ("pm_deg", "PM", "{:5.1f}"), ("gm_low_db", "GMlo", "{:5.1f}"),
@@ -104,8 +105,7 @@ def run(args):
             sys.stdout.write(text)
         else:
             make_parent(args.json)
-            with open(args.json, "w") as fh:
-                fh.write(text)
+            write_whole(args.json, text)
             w(f"wrote {args.json} ({len(records)} axis-slices)\n")
     return 0
 

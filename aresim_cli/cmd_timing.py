@@ -3,10 +3,10 @@ jitter, overruns and compute time; per link latency and losses; end-to-end senso
 latency; the machine's floor: raw Zenoh round trip and sleep wake-up lateness). See docs/hil.md."""
 import json
 import sys
-from pathlib import Path
 
 from aresim.argtypes import positive, rt_priority
 from aresim.cli.main import UserError, add_fault_options, make_parent, output_path
+from aresim.outfile import write_whole
 
 
 def register(sub):
@@ -60,5 +60,5 @@ def run(args):
     print(table(rep))
     if args.json:
         make_parent(args.json)
-        Path(args.json).write_text(json.dumps(rep, indent=1))
+        write_whole(args.json, json.dumps(rep, indent=1))
     return code

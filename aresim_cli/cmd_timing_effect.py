@@ -3,6 +3,7 @@ import json
 
 from aresim.argtypes import positive, seed
 from aresim.cli.main import UserError, make_parent, output_path
+from aresim.outfile import write_whole
 
 
 def register(sub):
@@ -43,8 +44,8 @@ def run(args):
         label = f"delay +{val:g} ms" if kind == "delay_ms" else f"loss {val * 100:g} %"
         print(f"{label:>14} {att:20.3f} {gim:18.3f} {eta:14.2f} {dpm:24.2f}")
     if args.json:
-        with open(make_parent(args.json), "w") as fh:
-            json.dump({"wc_rad_s": m.wc_rad_s, "pm_deg_60s": m.pm_deg,
-                       "rows": [dict(kind=k, value=v, att_err_max_deg=a, gimbal_max_deg=g, eta_max_in=e,
-                                     predicted_pm_loss_deg=p) for k, v, a, g, e, p in rows]}, fh, indent=1)
+        write_whole(make_parent(args.json), json.dumps(
+            {"wc_rad_s": m.wc_rad_s, "pm_deg_60s": m.pm_deg,
+             "rows": [dict(kind=k, value=v, att_err_max_deg=a, gimbal_max_deg=g, eta_max_in=e,
+                           predicted_pm_loss_deg=p) for k, v, a, g, e, p in rows]}, indent=1))
     return 0

@@ -157,10 +157,14 @@ def plot_recording(path, out_dir, report=None, before_drawing=None):
 
     from .tables import read_topics
 
-    data = read_topics(path, report=report)
+    from aresim.messages.types import MessageError
+    try:
+        data = read_topics(path, report=report)
+    except MessageError as e:  # a figure from a refused message would be a figure of nothing known
+        raise ValueError(f"{path}: {e}") from None
     need = ("ares/vehicle/state", "ares/vehicle/condition", "ares/guidance/command", "ares/control/command")
     missing = [k for k in need if k not in data]
-    if missing and data:  # (nothing read at all is before_drawing's error)
+    if missing and (data or report is None or report.messages):  # (nothing read at all is before_drawing's error)
         raise ValueError(f"{path}: recording lacks topic(s) {', '.join(missing)}")
     if before_drawing is not None:
         before_drawing()

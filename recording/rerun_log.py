@@ -180,7 +180,8 @@ class Viewer:
                 pass
             memory, self.memory = self.memory, None
             if memory is not None:
-                _write_whole(self.path, memory.drain_as_bytes())
+                from aresim.outfile import write_whole
+                write_whole(self.path, memory.drain_as_bytes())
             try:
                 self.rec.disconnect()
             except Exception:  # noqa: BLE001
@@ -193,18 +194,6 @@ class Viewer:
                 self.proc.kill()
                 self.proc.wait()
             self.proc = None
-
-
-def _write_whole(path, data):
-    """Write ``data`` to ``path`` through a file beside it, renamed once complete: a failed write
-    (OSError, re-raised) leaves neither a cut file nor the partial one."""
-    tmp = path.with_name(path.name + ".part")
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 LIVE_FLUSH_S = 0.2

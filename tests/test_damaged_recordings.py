@@ -363,14 +363,17 @@ def test_a_full_disk_or_a_file_size_limit_is_one_line_and_leaves_no_file(tmp_pat
     path) stops the command with exit 2 and one line naming the output, and no cut file stays."""
     import subprocess
     import sys
-    for args in (["view", str(clean[0]), "--rrd", str(tmp_path / "v.rrd")],
-                 ["recover", str(clean[0]), "--out", str(tmp_path / "r.mcap")],
-                 ["replay", str(clean[0]), "--max", "--no-publish", "--rerun", f"save:{tmp_path / 'p.rrd'}"],
-                 ["run", "--duration", "5", "--out", str(tmp_path / "f.mcap")]):
+    for blocks, args in ((40, ["view", str(clean[0]), "--rrd", str(tmp_path / "v.rrd")]),
+                         (40, ["recover", str(clean[0]), "--out", str(tmp_path / "r.mcap")]),
+                         (40, ["replay", str(clean[0]), "--max", "--no-publish", "--rerun", f"save:{tmp_path / 'p.rrd'}"]),
+                         (40, ["run", "--duration", "5", "--out", str(tmp_path / "f.mcap")]),
+                         (0, ["export-fsw", "--out", str(tmp_path / "p.h")]),
+                         (0, ["margins", "--step", "60", "--json", str(tmp_path / "m.json")]),
+                         (0, ["linearize", "--time", "60", "--plot", str(tmp_path / "pz.png")])):
         cmd = " ".join(f"'{a}'" for a in [sys.executable, "-m", "aresim.cli", *args])
-        r = subprocess.run(["bash", "-c", f"ulimit -f 40; exec {cmd}"], capture_output=True, text=True, timeout=120)
+        r = subprocess.run(["bash", "-c", f"ulimit -f {blocks}; exec {cmd}"], capture_output=True, text=True, timeout=120)
         last = r.stderr.strip().splitlines()[-1]
-        assert r.returncode == 2 and "File too large; the command stopped there" in last, r.stderr
+        assert r.returncode == 2 and "File too large" in last, r.stderr
         assert "Traceback" not in r.stderr and ("writing --" in last or str(tmp_path) in last), last
         assert list(tmp_path.iterdir()) == [], (args, list(tmp_path.iterdir()))
 

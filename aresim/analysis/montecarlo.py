@@ -32,6 +32,7 @@ from ..flight import fly
 from ..fsw.controller import N_CMD_OUT, initial_state
 from ..fsw.sensors import N_IMU
 from ..models.plant import DISP_NAMES, N_DISP, N_OUT
+from ..outfile import write_whole
 from .campaign import REFERENCE_CAMPAIGN, Campaign, CampaignError, load_campaign
 from .summary import INT_FIELDS, N_SUMMARY, SUMMARY_FIELDS, row_dict, summarize, summarize_flight
 
@@ -422,7 +423,7 @@ def write_case_summary(path, row, campaign, seed, duration_s):
     camp = resolve_campaign(campaign)
     doc = {"meta": dict(camp.metadata(), seed=int(seed), duration_s=float(duration_s)), "row": _json_clean(row)}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(doc, indent=1) + "\n")
+    write_whole(path, json.dumps(doc, indent=1) + "\n")
     return path
 
 
