@@ -83,6 +83,9 @@ def run(args):
         t_q = mg.max_q_time(veh)
         args.bode_at = [t_q if t == "max-q" else t for t in args.bode_at]
         (sys.stderr if args.json == "-" else sys.stdout).write(f"max-q: {t_q:g} s (nominal flight)\n")
+    if args.step > veh.duration_s / 2:
+        raise UserError(f"--step must be at most half the flight ({veh.duration_s / 2:g} s) for two slices or more, "
+                        f"got {args.step:g}")
     for t in args.bode_at:
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")

@@ -46,6 +46,13 @@ def precheck(args):
         if "://" not in args.scheduler or not port.isdigit() or not 0 < int(port) < 65536:
             raise UserError(f"--scheduler must be an address such as tcp://HOST:PORT (port 1-65535), got "
                             f"{args.scheduler!r}")
+        if args.scheduler.startswith("tcp://"):  # a port nobody listens on: say so now, not after Dask's 30 s
+            import socket
+            host = args.scheduler[len("tcp://"):].rsplit(":", 1)[0].strip("[]")
+            try:
+                socket.create_connection((host, int(port)), timeout=5.0).close()
+            except OSError as e:
+                raise UserError(f"cannot reach the Dask scheduler {args.scheduler}: {e.strerror or e}") from None
     camp = _with_controller(args)
     runs = camp.default_runs if args.runs is None else args.runs
     if runs > MAX_RUNS:

@@ -131,7 +131,8 @@ def say_read(command, path, report, complete=True, refused=None):
         bad = f"{sum(refused.values()):,} messages skipped whose payload the contract refuses ({per})"
         damage = bad if damage == "intact" else f"{damage}; {bad}"
     if not report.messages:
-        raise UserError(f"{path} holds no message" if report.intact else f"{path}: no readable message ({damage}){hint}")
+        # (nothing to recover either: no hint)
+        raise UserError(f"{path} holds no message" if report.intact else f"{path}: no readable message ({damage})")
     print(f"aresim {command}: read {report.messages:,} messages of {path} ({damage}){hint}", file=sys.stderr)
 
 

@@ -100,7 +100,10 @@ class ScanReport:
         if self.bad_attachments:
             names = ", ".join(repr(a) for a in self.bad_attachments)
             parts.append(f"attachment{'s' if len(self.bad_attachments) != 1 else ''} {names} failing the CRC left out")
-        if self.truncated_at is not None and self.truncated_at >= self.size_bytes:
+        if self.truncated_at is not None and self.size_bytes <= len(MAGIC):
+            parts.append(f"only {self.size_bytes} byte{'s' if self.size_bytes != 1 else ''}: the start of an MCAP "
+                         f"file, cut before its first record")
+        elif self.truncated_at is not None and self.truncated_at >= self.size_bytes:
             parts.append("no end-of-data record after the last one (the writer did not finish)")
         elif self.truncated_at is not None:
             parts.append(f"cut short at byte {self.truncated_at:,} of {self.size_bytes:,}")

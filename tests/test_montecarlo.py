@@ -157,6 +157,9 @@ def test_bad_campaign_files_name_the_entry(tmp_path, body, words):
 
 @pytest.mark.parametrize("body, words", [
     ('[requirements]\nqbar_max_psf = { max = 750.0, min = 900.0 }\n', ["min 900 above max 750: no run could pass"]),
+    ('[requirements]\nqbar_max_psf = { max = -750.0 }\n',
+     ["'requirements.qbar_max_psf.max' is -750, but qbar_max_psf is a magnitude (>= 0): no run could pass"]),
+    ('[report]\npercentiles = []\n', ["'report.percentiles' must be a non-empty list"]),
     ('[campaign]\nintegration_step_s = 1e-9\n', ["into 1 to 1000 steps"]),
     ('[dispersions]\nthrust_scale = { dist = "uniform", low = 0.1, high = 1.0 }\n',
      ["'dispersions.thrust_scale' can draw 0.1, below 0.667"]),

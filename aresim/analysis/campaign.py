@@ -309,7 +309,7 @@ def _dispersion(fname, name, spec):
 
 def load_campaign(path=None):
     """Read and check a campaign file (default: the shipped reference campaign)."""
-    from .summary import SUMMARY_FIELDS
+    from .summary import SIGNED_FIELDS, SUMMARY_FIELDS
     from ..vehicle import DEFAULT_VEHICLE, WIND_PROFILES
 
     path = Path(path) if path is not None else REFERENCE_CAMPAIGN
@@ -394,6 +394,8 @@ def load_campaign(path=None):
         lo = _num(fname, f"{where}.min", spec["min"]) if "min" in spec else None
         if hi is not None and lo is not None and lo > hi:
             raise CampaignError(f"{fname}: '{where}' has min {lo:g} above max {hi:g}: no run could pass")
+        if hi is not None and hi < 0 and metric not in SIGNED_FIELDS:
+            raise CampaignError(f"{fname}: '{where}.max' is {hi:g}, but {metric} is a magnitude (>= 0): no run could pass")
         reqs.append(Requirement(metric, hi, lo, str(spec.get("source", ""))))
 
     s = data.get("summary", {})
@@ -409,9 +411,9 @@ def load_campaign(path=None):
         raise CampaignError(f"{fname}: 'report' must be a table")
     check_fields(r, {"percentiles", "worst", "scatter"}, f"{fname} [report]", CampaignError)
     pct = r.get("percentiles", [0.135, 1.0, 5.0, 50.0, 95.0, 99.0, 99.865])
-    if not isinstance(pct, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+    if not isinstance(pct, list) or not pct or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                             and 0 <= v <= 100 for v in pct):
-        raise CampaignError(f"{fname}: 'report.percentiles' must be a list of numbers in [0, 100]")
+        raise CampaignError(f"{fname}: 'report.percentiles' must be a non-empty list of numbers in [0, 100]")
     n_worst = r.get("worst", 5)
     if isinstance(n_worst, bool) or not isinstance(n_worst, int) or n_worst < 1:
         raise CampaignError(f"{fname}: 'report.worst' must be a positive integer")

@@ -42,6 +42,7 @@ SUMMARY_FIELDS = (
     "burnout_gamma_deg", "burnout_mass_slug", "burnout_lat_deg", "burnout_lon_deg", "burnout_qbar_psf",
 )
 N_SUMMARY = len(SUMMARY_FIELDS)
+SIGNED_FIELDS = ("burnout_gamma_deg", "burnout_lat_deg", "burnout_lon_deg")  # every other field is >= 0
 INT_FIELDS = ("held_frames", "nonfinite")
 _S = {n: i for i, n in enumerate(SUMMARY_FIELDS)}
 S_QBAR, S_T_QBAR, S_MACH_QBAR = _S["qbar_max_psf"], _S["t_qbar_max_s"], _S["mach_at_qbar_max"]
