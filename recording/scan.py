@@ -142,6 +142,20 @@ def _crc_holds(buf, start, end):
     return stored == 0 or stored == zlib.crc32(buf[start + 9:end - 4])
 
 
+# records whose content is checked (a chunk's and an attachment's CRC) or whose parse ignores what follows
+# its fields: one of them followed by a record the end of the file cuts is whole, and the cut is after it
+_CHECKED_OPS = frozenset((Opcode.CHUNK, Opcode.ATTACHMENT, Opcode.METADATA, Opcode.SCHEMA, Opcode.CHANNEL,
+                          Opcode.HEADER))
+
+
+def _cut_at(buf, pos, n):
+    """A record of a known opcode starts at pos and the file ends inside it (a file cut short there)."""
+    if pos + 9 > n:
+        return True
+    op, length = _FRAME.unpack_from(buf, pos)
+    return op in _KNOWN and pos + 9 + length > n
+
+
 def _frames(buf, pos, n):
     """A record frames at pos: a known opcode and a length that stays inside the file."""
     if pos + 9 > n:
@@ -334,7 +348,8 @@ def _walk(buf, n, report):
                 yield _SKIP
                 pos = got[1]
                 continue
-        elif got is None or (got[1] < n and not _frames(buf, got[1], n) and got[0][0] != Opcode.FOOTER):
+        elif got is None or (got[1] < n and not _frames(buf, got[1], n) and got[0][0] != Opcode.FOOTER
+                             and not (got[0][0] in _CHECKED_OPS and _cut_at(buf, got[1], n))):
             # the record here does not frame (or the next does not, so its length is suspect)
             j, got = _resync(buf, pos + 1, n)
             if j is None:

@@ -550,3 +550,20 @@ def test_an_attachment_failing_its_crc_is_left_out_and_said(tmp_path, clean):
     assert code == 0 and "attachment 'ares_i.toml' failing the CRC left out" in err, err
     again = info(tmp_path / "r.mcap")
     assert again["attachments"] == [] and again["scan"].intact and again["messages"] == len(clean[2])
+
+
+def test_a_cut_is_placed_after_the_last_whole_record(tmp_path, clean):
+    """A file cut inside a record: the records before it are whole and read (the run's metadata
+    too), and the cut is placed where the cut record begins (by the file's own indexes)."""
+    from aresim.recording.reader import info
+    path, data, _msgs, chunks = clean
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    att = summary.attachment_indexes[0]
+    for cut_in, start in ((att.offset + 100, att.offset), (chunks[1][0] + 100, chunks[1][0])):
+        f = tmp_path / f"cut{cut_in}.mcap"
+        f.write_bytes(data[:cut_in])
+        rep = info(f)
+        assert rep["scan"].truncated_at == start, (cut_in, rep["scan"].truncated_at, start)
+        assert "aresim.run" in rep["metadata"]
+        assert rep["scan"].describe().endswith(f"cut short at byte {start:,} of {cut_in:,}")
