@@ -3,7 +3,7 @@ import collections
 import sys
 import threading
 
-from aresim.argtypes import at_most, non_negative, positive
+from aresim.argtypes import log_rate_hz, non_negative, positive
 from aresim.cli.foxglove_opts import add_foxglove_options, foxglove_endpoint
 from aresim.cli.main import UserError, recording_path, rerun_save_path, say_read
 
@@ -26,7 +26,7 @@ def register(sub):
                    help="wait up to S seconds for subscribers before the first message (default 2)")
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="also log to Rerun: spawn, serve, save:PATH or off (default)")
-    p.add_argument("--rerun-hz", type=at_most(1000.0, "Hz"), default=None,
+    p.add_argument("--rerun-hz", type=log_rate_hz, default=None,
                    help="Rerun logging rate per topic (default 30; at 100 or more every message is logged)")
     p.add_argument("--no-publish", action="store_true", help="do not publish on Zenoh (Rerun only)")
     p.add_argument("--progress", action="store_true", help="show the progress line even off a terminal")

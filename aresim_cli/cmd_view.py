@@ -8,7 +8,7 @@ import argparse
 import sys
 import threading
 
-from aresim.argtypes import at_most, port, positive
+from aresim.argtypes import log_rate_hz, port, positive
 from aresim.cli.main import UserError, output_path, recording_path, rerun_save_path, say_read
 
 
@@ -19,7 +19,7 @@ def register(sub):
     p.add_argument("file", nargs="?", default=None, help="MCAP recording (omit for the live viewer)")
     p.add_argument("--rrd", default=None, metavar="PATH", help="write an .rrd file instead of serving")
     p.add_argument("--rerun", default="serve", metavar="MODE", help="spawn, serve or save:PATH (default serve)")
-    p.add_argument("--hz", type=at_most(1000.0, "Hz"), default=30.0,
+    p.add_argument("--hz", type=log_rate_hz, default=30.0,
                    help="logging rate per topic, per second of sim time (at 100 or more every message is logged)")
     p.add_argument("--duration", type=positive, default=None, help="live: stop after this many seconds")
     p.add_argument("--web-port", type=port, default=None)

@@ -309,7 +309,7 @@ def test_a_bad_node_option_is_named_before_anything_starts(tmp_path):
     assert bridge in hil
     for args, words in (('args = ["--input-wait-ms", "1e9"]', "argument --input-wait-ms: must be at most 1000"),
                         ('args = ["--link-timeout-s", "1e300"]', "argument --link-timeout-s: must be at most 3600 s"),
-                        ('args = ["--spin-us", "1e12"]', "argument --spin-us: must be at most 10000 (a frame)")):
+                        ('args = ["--spin-us", "1e12"]', "argument --spin-us: must be at most 10000 us")):
         cfg.write_text(hil.replace(bridge, args))
         la = Launch(tmp_path, "--config", str(cfg), "--check")
         assert la.wait(120) == 2 and f"node 'fc_bridge': args: {words}" in la.text(), la.text()
