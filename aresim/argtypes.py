@@ -145,13 +145,25 @@ def is_loopback_endpoint(ep):
         return False
 
 
+def endpoint_problem(ep):
+    """What is wrong with the form of a Zenoh endpoint ``PROTOCOL/HOST:PORT[?metadata][#config]``, or
+    None."""
+    proto, sep, rest = ep.partition("/")
+    if not sep or not proto or not rest:
+        return "an endpoint has the form PROTOCOL/HOST:PORT, e.g. tcp/127.0.0.1:7447"
+    port = rest.split("#", 1)[0].split("?", 1)[0].rsplit(":", 1)[-1]
+    if ":" not in rest or not port.isdigit() or int(port) > 65535:
+        return f"the port must be a number from 0 to 65535, got {port!r}"
+    return None
+
+
 def check_endpoint(ep):
     """A standalone tool's Zenoh endpoint: on loopback, with a port of 0-65535 (ValueError naming it)."""
+    why = endpoint_problem(ep)
+    if why is not None:
+        raise ValueError(f"endpoint {ep!r}: {why}")
     if not is_loopback_endpoint(ep):
         raise ValueError(f"endpoint {ep!r} is not on loopback (standalone tools talk to this machine only)")
-    port = ep.split("#", 1)[0].rsplit(":", 1)[-1]
-    if not port.isdigit() or int(port) > 65535:
-        raise ValueError(f"endpoint {ep!r}: the port must be a number from 0 to 65535, got {port!r}")
     return ep
 
 

@@ -52,9 +52,9 @@ def _stop_event():
     return stop
 
 
-def _nothing_heard(args):
-    print(f"aresim topic {args.verb}: no message on {args.topic} in {args.wait:g} s (aresim topic list shows "
-          f"what is published)", file=sys.stderr)
+def _nothing_heard(args, waited_s=None):
+    print(f"aresim topic {args.verb}: no message on {args.topic} in {waited_s or args.wait:g} s (aresim topic list "
+          f"shows what is published)", file=sys.stderr)
     return 1
 
 
@@ -132,7 +132,7 @@ def run(args):
                     break
                 if not count[0] and time.monotonic() - t0 >= args.wait:
                     return _nothing_heard(args)
-            return 0 if count[0] or args.duration else 1
+            return 0 if count[0] else _nothing_heard(args, min(args.duration, args.wait))
         # hz
         times = []
         state = {"next": time.monotonic() + 1.0}
@@ -161,7 +161,7 @@ def run(args):
             sd = math.sqrt(sum((x - mean) ** 2 for x in d) / len(d))
             print(f"{args.topic}: average rate {1.0 / mean:.3f} Hz  min {min(d) * 1e3:.2f} ms  max {max(d) * 1e3:.2f} ms"
                   f"  std dev {sd * 1e3:.3f} ms  window {len(d)}", flush=True)
-        return 0 if heard else 1
+        return 0 if heard else _nothing_heard(args, min(args.duration or args.wait, args.wait))
     finally:
         from aresim.nodes.common import close_quietly, run_bounded
         run_bounded(lambda: close_quietly(session), 0.3)

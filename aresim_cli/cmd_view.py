@@ -37,6 +37,7 @@ def run(args):
     if args.file is None:
         if args.rrd:
             raise UserError("--rrd needs a recording (aresim view RUN.mcap --rrd RUN.rrd)")
+        rerun_save_path(args.rerun)  # checked now, not after the flight it was to keep
         from aresim.nodes.viewer import run as live
         args.topics = ["ares/**"]
         args.keep_serving = False

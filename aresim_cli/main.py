@@ -195,6 +195,9 @@ def main(argv=None):
         print(f"aresim {args.command}: error: {why}", file=sys.stderr)
         return 2
     except Exception as e:  # noqa: BLE001
+        if type(e).__name__ == "ZError":  # Zenoh refused what it was given (an endpoint in use, a bad one)
+            print(f"aresim {args.command}: error: Zenoh: {str(e).split(' at /')[0]}", file=sys.stderr)
+            return 2
         return _internal_error(args, e)
 
 

@@ -2,12 +2,14 @@
 import numpy as np
 
 
-def channel_stats(monitor, done, rejected):
+def channel_stats(monitor, done, rejected, n_frames=None):
     """Per data topic the launcher watched: rate against the publisher's configured one, period
     jitter, missing frames, rejected samples and publish-to-receipt latency.
 
     monitor: topic -> [(publish stamp ns, frame, receipt ns), ...]; done: node -> its final report
-    (``rate_hz``, ``published``); rejected: topic -> samples the monitor refused."""
+    (``rate_hz``, ``published``); rejected: topic -> samples the monitor refused; n_frames: the
+    flight's frames (frames 0 .. n_frames - 1 are due on every topic at its own step), None when
+    unknown (then only the frames between the first and the last heard are)."""
     nominal = {}
     for name, rep in done.items():
         rate = rep.get("rate_hz")
@@ -26,13 +28,18 @@ def channel_stats(monitor, done, rejected):
         d = np.diff(stamps) * 1e-3
         per = 1e6 / nom if nom else float(np.median(d))
         dev = np.abs(d - per)
-        step = int(np.median(np.diff(frames))) if len(frames) > 1 else 1
-        expected = (frames[-1] - frames[0]) // max(step, 1) + 1
+        # the topic's own frame step: the least between two frames heard (a median would grow with
+        # the losses and scale them away)
+        gaps = np.diff(np.unique(frames))
+        step = int(gaps.min()) if gaps.size else 1
+        lo, hi = (0, n_frames) if n_frames else (int(frames.min()), int(frames.max()) + 1)
+        due = np.arange(lo - lo % step + (step if lo % step else 0), hi, step)
+        missing = int(np.setdiff1d(due, frames).size)
         rx_rate = (len(a) - 1) / ((rx[-1] - rx[0]) * 1e-9)
         res[k] = {"n": int(len(a)), "rate_hz": rate, "rx_rate_hz": rx_rate, "nominal_hz": nom,
                   "rate_error_pct": (rate / nom - 1.0) * 100 if nom else 0.0,
                   "jitter_std_us": float(np.std(d)), "jitter_p99_us": float(np.percentile(dev, 99)),
-                  "jitter_max_us": float(dev.max()), "missing_frames": int(expected - len(a)),
+                  "jitter_max_us": float(dev.max()), "missing_frames": missing,
                   "rejected": rejected.get(k, 0),
                   "latency_p50_us": float(np.percentile((rx - stamps) * 1e-3, 50)),
                   "latency_p99_us": float(np.percentile((rx - stamps) * 1e-3, 99))}

@@ -327,6 +327,7 @@ class Launch:
         announce(self.spec, mine, nodes)
         failed = None
         code = 0
+        aborted = False
         try:
             self.say(f"{len(self.children)} nodes ({', '.join(c.name for c in self.children)}), clock "
                      f"{self.spec.clock}, Zenoh {'router ' + ','.join(mine['listen']) if self.spec.router else 'peer mesh on ' + self.spec.host}")
@@ -349,8 +350,15 @@ class Launch:
             failed = "interrupted"
             self.say("interrupted: stopping the node set")
             code = 130
+        except BaseException:  # a node that cannot start (LaunchError): nothing of the run may stay
+            aborted = True
+            raise
         finally:
             self.stop(code == 1)  # Ctrl-C: orderly, the recorder keeps everything up to the stop
+            if aborted:  # the session's threads would keep this process alive after the error
+                self.release_cpu_latency()
+                stop_relays(self.relays)
+                self.ctl.close()
         if self.sink_failure and code == 0:
             failed, code = self.sink_failure, 1
             summary["failed_at_flight_s"] = None

@@ -26,7 +26,8 @@ def summarize(spec, heard, failed, wall_s, restarts, injected, say):
             f"rejected {sum(rep['rejected'].values())} stale {rep.get('stale_inputs', 0)} cpu {rep.get('cpu_s', 0):.2f} s{extra}"
             f"{'; ' + lat if lat else ''}")
     if heard.monitor and not failed:
-        out["channels"] = channel_stats(heard.monitor, heard.done, heard.monitor_rejected)
+        out["channels"] = channel_stats(heard.monitor, heard.done, heard.monitor_rejected,
+                                        dyn["n_frames"] if dyn is not None else None)
         for k, st in out["channels"].items():
             if st.get("n", 0) > 1:
                 say(f"  {k:<22} {st['n']:>6} msgs {st['rate_hz']:.3f} Hz (nominal {st['nominal_hz']:g}, "

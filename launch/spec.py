@@ -1,6 +1,7 @@
 """The launch file: its tables as ``LaunchSpec`` and ``NodeSpec``, read, checked and completed (the
 nodes that --record and --rerun add, ports, faults) before any process starts. See docs/nodes.md."""
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -202,9 +203,12 @@ def load_spec(path=None):
             raise LaunchError(f"{w}: 'router' needs 'listen' (the launcher's router) and 'connect' (the nodes')")
     elif s.zenoh_mode == "client":
         raise LaunchError(f"{w}: mode 'client' needs a [zenoh.router]")
-    from aresim.argtypes import is_loopback_endpoint
+    from aresim.argtypes import endpoint_problem, is_loopback_endpoint
     allow = _get(zt, "allow_network", bool, w, False)
     eps = [f"tcp/{s.host}:0"] + (s.router["listen"] + s.router["connect"] if s.router else [])
+    bad = next((ep for ep in eps if endpoint_problem(ep)), None)
+    if bad is not None:
+        raise LaunchError(f"{w}: endpoint {bad!r}: {endpoint_problem(bad)}")
     off = [ep for ep in eps if not is_loopback_endpoint(ep)]
     if off and not allow:
         raise LaunchError(f"{w}: {off[0]} is not on loopback; set allow_network = true to listen or connect "
@@ -223,6 +227,11 @@ def load_spec(path=None):
         if s.nodes[-1].name in names:
             raise LaunchError(f"{path.name}: node name '{s.nodes[-1].name}' used twice")
         names.add(s.nodes[-1].name)
+        for ep in s.nodes[-1].connect or ():  # a node's own endpoints, under the same policy as the mesh's
+            why = endpoint_problem(ep) or (None if allow or is_loopback_endpoint(ep) else
+                                          "not on loopback; set [zenoh] allow_network = true to connect beyond this machine")
+            if why:
+                raise LaunchError(f"{path.name} [[node]] #{i + 1}: 'connect' {ep!r}: {why}")
     faults = data.get("fault", [])
     if not isinstance(faults, list):
         raise LaunchError(f"{path.name}: 'fault' must be an array of tables ([[fault]])")
@@ -288,9 +297,15 @@ def _node(nt, where):
     if n.remote and not n.prefix:
         raise LaunchError(f"{where}: a remote node needs a 'prefix' (e.g. [\"ssh\", \"host\", \"--\"])")
     n.python = _get(nt, "python", str, where, "")
+    if not n.prefix and n.python and not (os.path.isfile(n.python) and os.access(n.python, os.X_OK)):
+        raise LaunchError(f"{where}: 'python' {n.python} is not an executable file")
     env = nt.get("env", {})
     if not isinstance(env, dict) or not all(isinstance(v, str) for v in env.values()):
         raise LaunchError(f"{where}: 'env' must be a table of strings")
+    bad = next((k for k, v in env.items() if not k or "=" in k or "\0" in k or "\0" in v), None)
+    if bad is not None:
+        raise LaunchError(f"{where}: 'env' {bad!r}: a variable's name must be non-empty without '=' and neither "
+                          f"name nor value may hold a NUL")
     n.env = dict(env)
     ours = sorted(k for k in n.env if k.startswith("ARESIM_") and k != "ARESIM_FAULTS")
     if ours:  # the launch context: the launcher sets these for every node alike
@@ -375,6 +390,10 @@ def check_node_args(n, where):
         raise LaunchError(f"{where}: node '{n.name}': args: {message}")
 
     parser.error = refuse
+    given = sorted({a.split("=", 1)[0] for a in n.args} & {"-h", "--help", "--rate-hz", "--phase-ms"})
+    if given:  # help would print and stop the node at once; rate and phase are the node's own fields
+        refuse(f"{given[0]} is not an argument of a run" + (": set the node's rate_hz / phase_ms"
+                                                           if given[0] in ("--rate-hz", "--phase-ms") else ""))
     argv = list(n.args)
     if n.rate_hz is not None:
         argv += ["--rate-hz", repr(n.rate_hz)]
@@ -437,11 +456,17 @@ def set_port_base(spec, value):
 def apply_fault_options(spec, faults=(), restart=None):
     """--fault NODE:KEY=VALUE items (as [[fault]] tables) and --restart POLICY (every node's default)."""
     from aresim.launch.faults import FaultSpecError, parse_option
+    given = {}
     for item in faults:
         try:
             table = parse_option(item)
         except FaultSpecError as e:
             raise LaunchError(str(e)) from None
+        for key in table:  # the same fault twice: which one was meant?
+            if key != "node" and (table.get("node"), key) in given:
+                raise LaunchError(f"--fault {item!r}: {table.get('node')}:{key} is given twice "
+                                  f"(also {given[table.get('node'), key]!r})")
+            given[table.get("node"), key] = item
         add_fault(spec, table, f"--fault {item!r}")
     if restart is not None:
         if restart not in RESTART:

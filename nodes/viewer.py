@@ -130,6 +130,7 @@ def run(args):
     live_sink = parse_mode(args.rerun)[0] in ("serve", "spawn")
     stop = threading.Event()
     restore = stop_on_signals(stop)
+    session = open_session(args.connect, args.listen)  # first: a refused endpoint leaves no viewer behind
     viewer = start_rerun(args.rerun, app_id="aresim", grpc_port=args.grpc_port, web_port=args.web_port)
     if viewer.url:
         print(f"viewer: Rerun web viewer at {viewer.url}", file=sys.stderr, flush=True)
@@ -138,7 +139,6 @@ def run(args):
                          vehicle_toml=Path(vehicle).read_bytes() if vehicle else None, faults=launched_faults(),
                          live=live_sink)
     logger.setup()
-    session = open_session(args.connect, args.listen)
     live = LiveViewer(session, logger, args.topics, args.hz)
     try:
         serve_as_sink(session, "viewer", stop, args.duration, live.close)

@@ -25,3 +25,21 @@ def test_a_100_hz_channel_with_a_gap_and_one_late_sample():
 
 def test_a_channel_of_one_sample_says_only_its_count():
     assert channel_stats({"k": [(1, 0, 2)]}, {}, {}) == {"k": {"n": 1}}
+
+
+def test_heavy_loss_and_losses_at_the_ends_are_counted_against_the_flight():
+    """90 % of a 100 Hz channel lost, and a 10 Hz channel heard only from frame 100: the frames due
+    are those of the flight (0 .. n - 1 at the topic's own step), not those between the first and
+    last heard, and a median period grown with the losses does not scale them away."""
+    import numpy as np
+    t0 = 1_700_000_000_000_000_000
+    rng = np.random.default_rng(3)
+    kept = sorted(set(rng.choice(200, 20, replace=False).tolist()) | {10, 11})  # two neighbours: the step
+    late = list(range(100, 200, 10))
+    mon = {"ares/sensors/imu": [(t0 + k * 10_000_000, k, t0 + k * 10_000_000 + 1) for k in kept],
+           "ares/guidance/command": [(t0 + k * 10_000_000, k, t0 + k * 10_000_000 + 1) for k in late]}
+    st = channel_stats(mon, {}, {}, n_frames=200)
+    assert st["ares/sensors/imu"]["missing_frames"] == 200 - len(kept)
+    assert st["ares/guidance/command"]["missing_frames"] == 10  # frames 0, 10, ..., 90 never came
+    # without the flight's length, only the frames between the first and the last heard are due
+    assert channel_stats(mon, {}, {})["ares/guidance/command"]["missing_frames"] == 0

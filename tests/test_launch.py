@@ -175,7 +175,9 @@ def _check_rates(s, tol=0.01):
         assert abs(c["rate_hz"] / rate - 1.0) < tol, (key, c)
         for k in ("jitter_std_us", "jitter_p99_us", "jitter_max_us"):
             assert c[k] >= 0.0
-        assert c["missing_frames"] == 0, (key, c)
+        # frames due over the whole flight: the sensors' first tick, 2 ms after the clock's start, can
+        # come before state_0 has arrived, and then frame 0 has no sample (the controller counts it stale)
+        assert c["missing_frames"] <= (1 if key == "ares/sensors/imu" else 0), (key, c)
         print(f"{key}: {c['rate_hz']:.3f} Hz, period jitter std {c['jitter_std_us']:.0f} us, "
               f"p99 {c['jitter_p99_us']:.0f} us, max {c['jitter_max_us']:.0f} us")
 
@@ -303,6 +305,13 @@ def test_a_bad_node_option_is_named_before_anything_starts(tmp_path):
     assert rc == 2, la.text()
     assert la.text().strip() == ("aresim launch: error: broken.toml: node 'controller': args: argument "
                                  "--stale-limit: must be in [1, 2**63), got '0'"), la.text()
+    # --help would print and end the node at once (the launch then flew nothing and said 0); the rate
+    # and phase are the node's own fields, which a repeat in args would silently lose to
+    for args, words in (('args = ["--help"]', "args: --help is not an argument of a run"),
+                        ('args = ["--rate-hz", "50"]', "args: --rate-hz is not an argument of a run")):
+        cfg.write_text(text.replace('args = ["--input-wait-ms", "5"]', args))
+        la = Launch(tmp_path, "--config", str(cfg), "--check")
+        assert la.wait(120) == 2 and f"node 'controller': {words}" in la.text(), la.text()
     # waits that would hang a node: the controller's input wait, the bridge's link timeout and spin
     hil = (ROOT / "launch" / "hil.toml").read_text()
     bridge = 'args = ["--input-wait-ms", "5", "--reply-timeout-ms", "3"]'
@@ -374,3 +383,19 @@ def test_a_diverging_flight_stops_the_node_set_in_plain_words(tmp_path):
     assert ("[dynamics] stopped: it made a message the contract refuses (ares/vehicle/state: field 'r_eci_ft' holds "
             "a non-finite number)") in la.text() and "Traceback" not in la.text(), la.text()
     assert "FAILED: node 'dynamics'" in la.text()
+
+
+def test_a_node_that_cannot_start_ends_the_launch_at_once(tmp_path):
+    """A prefix that is no command on this machine (the launch file cannot know another's): the
+    launch says so in one line and exits 2 at once, its session closed (it hung before); the same
+    --fault twice is refused, not one of them kept."""
+    text = (ROOT / "launch" / "reference.toml").read_text()
+    cfg = tmp_path / "noprefix.toml"
+    cfg.write_text(text.replace('module = "aresim.nodes.sensors"',
+                                'module = "aresim.nodes.sensors"\nprefix = ["/nonexistent/wrap"]', 1))
+    la = Launch(tmp_path, "--config", str(cfg), "--duration", "1")
+    assert la.wait(60) == 2, la.text()
+    assert la.text().strip().splitlines()[-1].startswith("aresim launch: error: cannot start node 'sensors' "
+                                                         "(/nonexistent/wrap"), la.text()
+    la = Launch(tmp_path, "--check", "--fault", "sensors:drop=0.1", "--fault", "sensors:drop=0.9")
+    assert la.wait(60) == 2 and "sensors:drop is given twice" in la.text(), la.text()

@@ -172,6 +172,11 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[[node]]\nname='a'\nmodule='m'\nmax_restarts = 100000\n", "'max_restarts' must be in [0, 1000]"),
     ("[[node]]\nname='a'\nmodule='m'\nenv = { ARESIM_VEHICLE = 'x.toml' }\n", "'env' may not set ARESIM_VEHICLE"),
     ("[zenoh]\nhost = '::1'\n[[node]]\nname='a'\nmodule='m'\n", "'host' must be an IPv4 address (127.0.0.1"),
+    # a node that could not start, or would start on an endpoint no one meant
+    ("[[node]]\nname='a'\nmodule='m'\npython = '/nonexistent/python3'\n", "'python' /nonexistent/python3 is not an executable file"),
+    ("[[node]]\nname='a'\nmodule='m'\nenv = { 'A=B' = 'x' }\n", "'env' 'A=B': a variable's name must be non-empty without '='"),
+    ("[[node]]\nname='a'\nmodule='m'\nconnect = ['bogus']\n", "'connect' 'bogus': an endpoint has the form PROTOCOL/HOST:PORT"),
+    ("[[node]]\nname='a'\nmodule='m'\nconnect = ['tcp/10.1.2.3:7000']\n", "'connect' 'tcp/10.1.2.3:7000': not on loopback"),
     (f"[zenoh.security]\ntls_root_ca = '{__file__}'\n[[node]]\nname='a'\nmodule='m'\n",
      "TLS is on ('tls_root_ca'), and the launcher listens for its nodes: give 'tls_cert' and 'tls_key' too"),
 ])
