@@ -26,4 +26,7 @@ def foxglove_endpoint(args):
         check_bind(host, args.foxglove)
     except ValueError as e:
         raise UserError(str(e)) from None
+    from aresim.launch.ports import port_free
+    if args.foxglove and not port_free(host, args.foxglove):  # 0: the server picks one
+        raise UserError(f"--foxglove {args.foxglove}: the port is in use on {host}")
     return host, args.foxglove

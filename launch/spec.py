@@ -197,6 +197,7 @@ def load_spec(path=None):
         r = zt["router"]
         if not isinstance(r, dict):
             raise LaunchError(f"{w}: 'router' must be a table with 'listen' and 'connect'")
+        check_fields(r, {"listen", "connect"}, f"{w} [zenoh.router]", LaunchError)
         s.router = {"listen": _strlist(r, "listen", w + " router", []),
                     "connect": _strlist(r, "connect", w + " router", [])}
         if not s.router["listen"] or not s.router["connect"]:
@@ -216,6 +217,14 @@ def load_spec(path=None):
     rt = _table(data, "record", path.name)
     check_fields(rt, {"module"}, f"{path.name} [record]", LaunchError)
     s.record_module = _get(rt, "module", str, f"{path.name} [record]", "")
+    if s.record_module:  # checked whether or not this run records: the file names it
+        import importlib.util
+        try:
+            found = importlib.util.find_spec(s.record_module) is not None
+        except (ImportError, ValueError):
+            found = False
+        if not found:
+            raise LaunchError(f"{path.name} [record]: module {s.record_module!r} does not exist")
     nodes = data.get("node", [])
     if not isinstance(nodes, list) or not nodes:
         raise LaunchError(f"{path.name}: no [[node]] entries")

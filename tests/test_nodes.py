@@ -172,6 +172,10 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[[node]]\nname='a'\nmodule='m'\nmax_restarts = 100000\n", "'max_restarts' must be in [0, 1000]"),
     ("[[node]]\nname='a'\nmodule='m'\nenv = { ARESIM_VEHICLE = 'x.toml' }\n", "'env' may not set ARESIM_VEHICLE"),
     ("[zenoh]\nhost = '::1'\n[[node]]\nname='a'\nmodule='m'\n", "'host' must be an IPv4 address (127.0.0.1"),
+    ("[zenoh]\nmode = 'client'\n[zenoh.router]\nlistn = ['tcp/127.0.0.1:7447']\n[[node]]\nname='a'\nmodule='m'\n",
+     "[zenoh.router]: unknown field 'listn' (did you mean 'listen'?)"),
+    ("[record]\nmodule = 'aresim.nodes.nosuch'\n[[node]]\nname='a'\nmodule='m'\n",
+     "[record]: module 'aresim.nodes.nosuch' does not exist"),
     # a node that could not start, or would start on an endpoint no one meant
     ("[[node]]\nname='a'\nmodule='m'\npython = '/nonexistent/python3'\n", "'python' /nonexistent/python3 is not an executable file"),
     ("[[node]]\nname='a'\nmodule='m'\nenv = { 'A=B' = 'x' }\n", "'env' 'A=B': a variable's name must be non-empty without '='"),

@@ -215,3 +215,16 @@ def test_a_vehicle_that_cannot_fly_is_an_error_not_a_flight(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the linear model at t = 60 s is not finite" in r.stderr
     r = aresim("run", "--vehicle", str(tmp_path / "heavy.toml"), "--no-record")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the vehicle is below the ground at t = 25.9" in r.stderr
+
+
+def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path, flight5):
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        for args in (["launch", "--check", "--foxglove", str(port)],
+                     ["replay", str(flight5), "--max", "--no-publish", "--foxglove", str(port)]):
+            r = aresim(*args)
+            assert r.returncode == 2 and r.stderr.strip() == (
+                f"aresim {args[0]}: error: --foxglove {port}: the port is in use on 127.0.0.1"), r.stderr
