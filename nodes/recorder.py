@@ -465,6 +465,9 @@ def run(args):
         f"rejected {sum(st['rejected'].values())}, overflow {st['overflow']})")
     if st["error"]:
         print(f"aresim record: error: {st['error']}", file=sys.stderr)
+    elif not set(st["counts"]) - {f"ares/{name}/status"}:  # its own heartbeat alone: nothing was heard
+        where = f" at {', '.join(args.connect)}" if args.connect else ""
+        say(f"aresim record: warning: no other process published{where}: is a node set running?")
     return st
 
 
