@@ -91,6 +91,7 @@ def run(args):
             "relative_degree": tf.relative_degree,
             "dominant_poles": [_c(p) for p in tf.poles], "dominant_zeros": [_c(z) for z in tf.zeros],
             "slow_poles": [_c(p) for p in tf.slow_poles], "slow_zeros": [_c(z) for z in tf.slow_zeros],
+            "slow_below_rad_s": tf.slow_below_rad_s,
             "cancelled": [[_c(p), _c(z)] for p, z in tf.cancelled],
             "numerator": linear.factor_string(tf.zeros), "denominator": linear.factor_string(tf.poles),
             "eigenvalues": [_c(e) for e in np.linalg.eigvals(m.a)],
@@ -108,7 +109,8 @@ def run(args):
     for name, mat in (("A", m.a), ("B", m.b), ("C", m.c), ("D", m.d)):
         w(f"{name} =\n{np.array2string(mat)}\n\n")
     w("eigenvalues of A:\n" + "\n".join(f"  {e.real:+.5g} {e.imag:+.5g}j" for e in np.sort_complex(np.linalg.eigvals(m.a))) + "\n\n")
-    w("2q2e(s)/delta_y(s) (form of eq. 100; slow cluster |s| < 0.05 rad/s listed apart):\n")
+    w(f"2q2e(s)/delta_y(s) (form of eq. 100; the slow cluster, |s| < {tf.slow_below_rad_s:.3g} rad/s with as many zeros "
+      f"as poles, listed apart):\n")
     w(f"  gain {tf.gain:.5g}  (relative degree {tf.relative_degree})\n")
     w(f"  numerator   {linear.factor_string(tf.zeros) or '1'}\n")
     w(f"  denominator {linear.factor_string(tf.poles) or '1'}\n")

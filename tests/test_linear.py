@@ -134,3 +134,24 @@ def test_cli_linearize_bad_time():
     from aresim.cli.main import main
     assert main(["linearize", "--time", "400"]) == 2
     assert main(["linearize", "--time", "nan"]) == 2
+
+
+@pytest.mark.parametrize("t_s", [30.0, 60.0, 100.0, 120.0])
+@pytest.mark.parametrize("flex", [True, False])
+def test_the_form_of_eq100_is_the_channel_above_its_slow_cluster(veh, t_s, flex):
+    """The printed form (gain, dominant zeros and poles) has the channel's relative degree and its
+    frequency response from 2 to 30 rad/s: the slow cluster it leaves out holds as many zeros as
+    poles (with a fixed radius of 0.05 rad/s, the slow zero at 0.052 stayed in at 60 s and the form
+    was s times the channel)."""
+    op = linear.operating_point(veh, t_s)
+    m = (linear.flex_model if flex else linear.rigid_model)(veh, t_s, op)
+    tf = linear.factored_tf(m)
+    assert len(tf.poles) - len(tf.zeros) == tf.relative_degree == 2
+    assert len(tf.slow_poles) == len(tf.slow_zeros)
+    a, b, c = linear.siso(m)
+    for w in np.geomspace(2.0, 30.0, 25):
+        s = 1j * w
+        full = (c @ np.linalg.solve(s * np.eye(a.shape[0]) - a, b))[0, 0]
+        form = tf.gain * np.prod(s - tf.zeros) / np.prod(s - tf.poles)
+        # the cluster's own phase at 2 rad/s is about 2 deg at 60 s (its zeros reach 0.05 rad/s)
+        assert abs(abs(form / full) - 1) < 0.01 and abs(np.degrees(np.angle(form / full))) < 3.0, (t_s, w, form, full)

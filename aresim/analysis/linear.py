@@ -17,6 +17,7 @@ the "frozen-time" assumption of classical launch-vehicle loop analysis.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -555,8 +556,10 @@ def numeric_model(veh, t_s, op=None, velocity="relative", flex=True, d=None):
 class FactoredTF:
     """k prod(s - z_i) / prod(s - p_i) of one channel, after cancelling coincident pole-zero pairs.
 
-    ``slow_poles`` / ``slow_zeros``: the cluster near the origin (|s| < slow_rad_s) of the translational
-    and kinematic modes, kept apart because eq. 100 shows only one factor of each there.
+    ``slow_poles`` / ``slow_zeros``: the cluster near the origin (|s| < ``slow_below_rad_s``) of the
+    translational and kinematic modes, kept apart because eq. 100 shows only one factor of each there.
+    It holds as many zeros as poles, so that the form without it keeps the channel's relative degree
+    and, above the cluster, its frequency response.
     """
     gain: float
     poles: np.ndarray
@@ -565,6 +568,7 @@ class FactoredTF:
     slow_poles: np.ndarray
     slow_zeros: np.ndarray
     relative_degree: int
+    slow_below_rad_s: float = 0.0
 
 
 def siso(model, output="2q2e", inp="d_delta_y"):
@@ -573,7 +577,22 @@ def siso(model, output="2q2e", inp="d_delta_y"):
     return model.a, model.b[:, [j]], model.c[[i], :]
 
 
-def factored_tf(model, output="2q2e", inp="d_delta_y", cancel_rel=2e-3, cancel_abs=2e-4, slow_rad_s=0.05):
+def slow_cluster_radius(poles, zeros, limit_rad_s=0.5):
+    """The radius below which as many zeros as poles lie, at the widest gap (in ratio of moduli)
+    between roots below ``limit_rad_s``: the translational cluster of a launch vehicle's attitude
+    channel, which the aerodynamic poles (0.3-0.8 rad/s) stay outside of. 0 when no radius balances."""
+    roots = sorted([(abs(p), 1) for p in poles] + [(abs(z), -1) for z in zeros])
+    best, best_ratio, balance = 0.0, 1.0, 0
+    for (m, kind), (m_next, _) in zip(roots, roots[1:]):
+        balance += kind
+        if m >= limit_rad_s:
+            break
+        if balance == 0 and m > 0 and m_next / m > best_ratio:
+            best, best_ratio = math.sqrt(m * m_next), m_next / m
+    return best
+
+
+def factored_tf(model, output="2q2e", inp="d_delta_y", cancel_rel=2e-3, cancel_abs=2e-4, slow_rad_s=None):
     """Poles, transmission zeros and high-frequency gain of one channel, in the form of eq. 100.
 
     Zeros are the invariant zeros (generalized eigenvalues of the Rosenbrock pencil, via
@@ -589,8 +608,9 @@ def factored_tf(model, output="2q2e", inp="d_delta_y", cancel_rel=2e-3, cancel_a
         Channel, by name in ``model.outputs`` / ``model.inputs``.
     cancel_rel, cancel_abs : float
         Cancellation distance, relative to |p| and absolute (rad/s).
-    slow_rad_s : float
-        Poles and zeros below this modulus go to ``slow_poles`` / ``slow_zeros``.
+    slow_rad_s : float, optional
+        Poles and zeros below this modulus go to ``slow_poles`` / ``slow_zeros``; default
+        ``slow_cluster_radius`` of the channel's roots (as many zeros as poles below it).
 
     Returns
     -------
@@ -615,9 +635,11 @@ def factored_tf(model, output="2q2e", inp="d_delta_y", cancel_rel=2e-3, cancel_a
         m = a @ m
     gain = float((c @ m)[0, 0])
     poles, zeros = np.array(poles), np.array(zeros)
+    if slow_rad_s is None:
+        slow_rad_s = slow_cluster_radius(poles, zeros)
     ps, zs = np.abs(poles) < slow_rad_s, np.abs(zeros) < slow_rad_s
     return FactoredTF(gain, np.sort_complex(poles[~ps]), np.sort_complex(zeros[~zs]), cancelled,
-                      np.sort_complex(poles[ps]), np.sort_complex(zeros[zs]), r)
+                      np.sort_complex(poles[ps]), np.sort_complex(zeros[zs]), r, float(slow_rad_s))
 
 
 def invariant_zeros(a, b, c, d=None):
