@@ -35,7 +35,8 @@ def run(args):
     vehicle.check_duration(veh, args.duration)
     rows, m = effect_table(veh, args.duration, seed=args.seed)
     print(f"closed-loop effect of loop timing ({args.wind} wind, {args.duration:g} s); predicted phase-margin "
-          f"loss = omega_c * added delay, omega_c = {m.wc_rad_s:.2f} rad/s at 60 s (PM there {m.pm_deg:.1f} deg)")
+          f"loss = omega_c * added delay, omega_c = {m.wc_rad_s:.2f} rad/s at 60 s (PM there {m.pm_deg:.1f} deg), "
+          f"both of the pitch loop linearized on this {args.wind}-wind flight (aresim margins uses the nominal one)")
     print(f"peaks over {T_FROM_S:g}-{min(T_TO_S, args.duration):g} s (after the roll and the pitch-over kick, "
           f"before the thrust tail-off)")
     print(f"{'impairment':>14} {'peak att. err (deg)':>20} {'peak gimbal (deg)':>18} {'peak eta (in)':>14} "
