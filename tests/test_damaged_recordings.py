@@ -313,7 +313,9 @@ ENDPOINTS = [("replay", "{rec}", "--max", "--listen", "tcp/127.0.0.1:99999"), ("
 def test_a_bad_endpoint_is_refused_before_anything_starts(tmp_path, clean, args):
     code, _out, err = run_cli(*[a.format(tmp=str(tmp_path), rec=str(clean[0])) for a in args])
     assert code == 2 and len(err.strip().splitlines()) == 1, err
-    assert f"argument {args[-2]}: endpoint '{args[-1]}'" in err and ("port must be" in err or "not on loopback" in err), err
+    reason = "has the form PROTOCOL/HOST:PORT" if ":" not in args[-1] else (
+        "not on loopback" if "8.8.8.8" in args[-1] else "port must be")
+    assert f"argument {args[-2]}: endpoint '{args[-1]}'" in err and reason in err, err
     assert list(tmp_path.iterdir()) == []
 
 
