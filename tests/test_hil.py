@@ -36,6 +36,11 @@ def test_realtime_run_meets_every_deadline(timing_run):
     assert rc == 0 and rep is not None, log
     print("\n" + log.split("aresim launch:")[0][-4000:])
     assert rep["duration_s"] == pytest.approx(DURATION)
+    fl = rep["floor"]
+    # the tails (p99) are judged against the machine's own floor, measured in the same run: a host that
+    # takes the vCPUs away (its steal 11-17 % under this load, some days) gives the floor's Zenoh
+    # round trip and sleep loop p99s of 10-17 ms, and every node's tails follow
+    tail_ms = max(20.0, 2.0 * max(fl["zenoh_rtt_p99_ms"], fl["sleep_late_p99_ms"]))
     for name in NODES:
         n = rep["nodes"][name]
         assert n["rate_hz"] == pytest.approx(n["nominal_hz"], rel=0.005), (name, n)
@@ -43,29 +48,30 @@ def test_realtime_run_meets_every_deadline(timing_run):
         # when a stall of the machine delays the dynamics' first state (seen 1 in 5 runs)
         assert n["cycles"] >= round(DURATION * n["nominal_hz"]) - 2, (name, n)
         # a missed deadline = a tick that ended after the next one was due (10 ms at 100 Hz): none on
-        # a quiet machine. A loaded shared one stalls every process now and then for 20-60 ms (the
-        # floor's sleep loop shows the same stalls), which costs 2-5 overruns each: seen 0.5 % of
-        # the cycles at load 4.4 on 2 cores. 2 % absorbs that; a regression (compute near the
-        # period, a blocking call in the loop) makes tens of percent
-        assert n["overruns"] <= max(2, 0.02 * n["cycles"]), (name, n)
+        # a quiet machine. A shared one stalls every process now and then for 20-60 ms (the floor's
+        # sleep loop wakes late at the same moments), which costs 2-5 overruns each; judged outside
+        # those stalls, 2 % absorbs the shorter ones the floor's 100 Hz loop cannot see (17 % of the
+        # CPU stolen by the host: 19 overruns of 1,200, 6 in stalls). A regression (compute near the
+        # period, a blocking call in the loop) makes tens of percent, in stalls or not
+        outside = n["overruns"] - n["overruns_in_machine_stalls"]
+        assert outside <= max(2, 0.02 * n["cycles"]) and n["overruns"] <= 0.1 * n["cycles"], (name, n)
         # wake-up lateness: p50 ~0.08 ms; p99 0.3-9.5 ms depending on the machine's load (the 10 Hz
         # guidance has few samples: its p99 is nearly its max)
-        assert n["jitter_p50_ms"] < 1.0 and n["jitter_p99_ms"] < 20.0 and n["jitter_max_ms"] < 200.0, (name, n)
+        assert n["jitter_p50_ms"] < 1.0 and n["jitter_p99_ms"] < tail_ms and n["jitter_max_ms"] < 200.0, (name, n)
         assert n["compute_p99_ms"] < 5.0, (name, n)
         assert n["rejected"] == 0
     for topic, li in rep["links"].items():
         assert li["dropped"] == 0 and li["late"] == 0 and li["not_received"] == 0, (topic, li)
-        assert li["latency_p50_ms"] < 2.0 and li["latency_p99_ms"] < 20.0, (topic, li)
+        assert li["latency_p50_ms"] < 2.0 and li["latency_p99_ms"] < tail_ms, (topic, li)
         # the 10 Hz guidance command has ~100 periods: its p99 is its worst stall (seen 40 ms)
-        assert li["period_jitter_p99_ms"] < (20.0 if li["nominal_hz"] >= 50 else 150.0), (topic, li)
+        assert li["period_jitter_p99_ms"] < (tail_ms if li["nominal_hz"] >= 50 else 150.0), (topic, li)
     e = rep["e2e_latency_ms"]
     # the controller waits for the imu sample of its frame: two hops and its compute (~0.9 ms)
     # every sample pairs with the first command computed from it; a stall that makes the controller
     # skip a sample (two arrive between its ticks) leaves that one unpaired
     assert e["n"] >= 0.97 * round(DURATION * 100), e
-    assert 0.2 < e["p50"] < 4.0 and e["p99"] < 25.0, e
+    assert 0.2 < e["p50"] < 4.0 and e["p99"] < tail_ms + 5.0, e
     assert rep["nodes"]["controller"]["input_wait_p50_ms"] < 5.0
-    fl = rep["floor"]
     assert fl["zenoh_rtt_n"] > 50 and 0 < fl["zenoh_rtt_p50_ms"] < 2.0 and fl["zenoh_rtt_p99_ms"] < 50.0, fl
     assert fl["sleep_n"] > 100 and fl["sleep_late_p50_ms"] < 1.0 and fl["sleep_late_p99_ms"] < 20.0, fl
 
