@@ -148,7 +148,19 @@ def check_key_expr(pattern, what="topic"):
         raise ValueError(f"{what}: {pattern!r} is not a valid Zenoh key expression ({reason})") from None
 
 
+# Zenoh's receive, accept, network and application runtimes (five worker threads by default) handed
+# over to one pool of one thread. Each node has a couple of links and one main thread that waits on
+# them; with one worker a sample wakes one thread instead of a second that then looks for work to
+# steal, which costs CPU on a 2-core machine running five such processes. The send runtime keeps its
+# own thread: a put that blocks on a full queue (blocking congestion control) must be drained while
+# a subscriber callback holds the receive worker waiting for a lock the putting thread holds; with
+# the send runtime merged too, a realtime run deadlocked so. The variable is read once, when a
+# process opens its first session; a ZENOH_RUNTIME set by the user is kept.
+ZENOH_RUNTIME = "(app: (worker_threads: 1), rx: (handover: app), acc: (handover: app), net: (handover: app))"
+
+
 def zenoh_open(spec):
+    os.environ.setdefault("ZENOH_RUNTIME", ZENOH_RUNTIME)
     import zenoh
     return zenoh.open(zenoh.Config.from_json5(json.dumps(session_config_dict(spec))))
 

@@ -24,6 +24,53 @@ def test_zenoh_config_is_explicit_loopback_without_multicast():
     zenoh.Config.from_json5(json.dumps(c))  # zenoh accepts it
 
 
+RUNTIME_THREADS = r"""
+import collections, os, sys, time
+from aresim.launch.ports import free_port_base
+from aresim.nodes.common import zenoh_open
+port = free_port_base(1)
+a = zenoh_open({"mode": "peer", "listen": [f"tcp/127.0.0.1:{port}"]})
+b = zenoh_open({"mode": "peer", "connect": [f"tcp/127.0.0.1:{port}"]})
+got = []
+sub = a.declare_subscriber("t/x", lambda s: got.append(1))
+pub = b.declare_publisher("t/x")
+t_end = time.monotonic() + 10
+while not got and time.monotonic() < t_end:
+    pub.put(b"1")
+    time.sleep(0.01)
+names = collections.Counter()
+for t in os.listdir("/proc/self/task"):
+    name = open(f"/proc/self/task/{t}/comm").read().strip()
+    names[name.split("-")[0]] += 1
+print(len(got) > 0, os.environ["ZENOH_RUNTIME"] == sys.argv[1], names["app"], names["tx"], names["rx"], names["net"], names["acc"])
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize("env", [None, "()"])
+def test_zenoh_runs_on_one_worker_and_a_send_thread_unless_told_otherwise(env):
+    """Zenoh's runtimes as zenoh_open sets them: one pool (one worker) for receive, accept, network
+    and application, one for sending (docs/nodes.md); a ZENOH_RUNTIME of the user's is kept ('()':
+    Zenoh's own pools, two receive workers among them)."""
+    import os
+    import subprocess
+    import sys
+
+    from aresim.nodes.common import ZENOH_RUNTIME
+    e = {k: v for k, v in os.environ.items() if k != "ZENOH_RUNTIME"}
+    if env is not None:
+        e["ZENOH_RUNTIME"] = env
+    out = subprocess.run([sys.executable, "-c", RUNTIME_THREADS, env or ZENOH_RUNTIME], env=e, capture_output=True,
+                         text=True, timeout=60)
+    heard, kept, app, tx, rx, net, acc = out.stdout.split()
+    assert heard == "True" and kept == "True", out.stderr
+    if env is None:
+        # (tokio names the threads it adds for blocking calls after their runtime: app-1, app-2, ...)
+        assert (int(rx), int(net), int(acc)) == (0, 0, 0) and int(app) >= 1 and int(tx) >= 1, out.stdout
+    else:
+        assert int(rx) == 2 and int(tx) == 1, out.stdout
+
+
 class FakePub:
     def __init__(self, mt):
         self.mt, self.seq, self.sent = mt, 0, []
