@@ -153,9 +153,9 @@ def check_key_expr(pattern, what="topic"):
 # them; with one worker a sample wakes one thread instead of a second that then looks for work to
 # steal, which costs CPU on a 2-core machine running five such processes. The send runtime keeps its
 # own thread: a put that blocks on a full queue (blocking congestion control) must be drained while
-# a subscriber callback holds the receive worker waiting for a lock the putting thread holds; with
-# the send runtime merged too, a realtime run deadlocked so. The variable is read once, when a
-# process opens its first session; a ZENOH_RUNTIME set by the user is kept.
+# a subscriber callback holds the receive worker waiting for a lock the putting thread holds (merged,
+# the two wait on each other and a realtime run hangs). The variable is read once, when a process
+# opens its first session; a ZENOH_RUNTIME set by the user is kept.
 ZENOH_RUNTIME = "(app: (worker_threads: 1), rx: (handover: app), acc: (handover: app), net: (handover: app))"
 
 
