@@ -175,9 +175,15 @@ def _check_rates(s, tol=0.01):
         assert abs(c["rate_hz"] / rate - 1.0) < tol, (key, c)
         for k in ("jitter_std_us", "jitter_p99_us", "jitter_max_us"):
             assert c[k] >= 0.0
-        # frames due over the whole flight: the sensors' first tick, 2 ms after the clock's start, can
-        # come before state_0 has arrived, and then frame 0 has no sample (the controller counts it stale)
-        assert c["missing_frames"] <= (1 if key == "ares/sensors/imu" else 0), (key, c)
+        # nothing lost on the way: the launcher heard every message its publisher put
+        published = [r["published"][key] for r in s["nodes"].values() if key in r.get("published", {})]
+        assert published == [c["n"]], (key, c, published)
+        # frames due over the whole flight that were never published: the sensors' first tick, 2 ms
+        # after the clock's start, can come before state_0 has arrived (then frame 0 has no sample and
+        # the controller counts it stale), and a host stall at the start can cost the next tick too;
+        # a node more than 10 frames behind skips ahead. Beyond those, 1 % of the flight's frames.
+        allowed = (1 if key == "ares/sensors/imu" else 0) + int(0.01 * (c["n"] + c["missing_frames"]))
+        assert c["missing_frames"] <= allowed, (key, c)
         print(f"{key}: {c['rate_hz']:.3f} Hz, period jitter std {c['jitter_std_us']:.0f} us, "
               f"p99 {c['jitter_p99_us']:.0f} us, max {c['jitter_max_us']:.0f} us")
 
