@@ -4,13 +4,17 @@
 
 1. Raw hop: two processes ping-pong a state-sized payload through Zenoh with the node set's session
    configuration (loopback peers, the launch file's transport, reliable, blocking congestion control,
-   express);
-   one-way latency is half the round trip.
+   express), with the CPU wake-up latency bound the launcher holds for a flight; one-way latency is
+   half the round trip. Each side's CPU over the round trips (every thread of the process) gives
+   Zenoh's CPU for one message, put and received.
 2. The flight: ``aresim launch --clock lockstep`` (with ``--record``: recording every message to
    MCAP as ``make run`` does) and its real-time factor (sim seconds / wall seconds from the start of
    the clock to the last node done), with the hop latency the nodes measured in that same run on the
    links where the receiver waits for the message (state -> sensors, imu -> controller,
    control -> dynamics): publish stamp to receipt in the subscriber's main thread.
+
+3. What Zenoh alone costs a frame: that CPU per message times the data messages the flight publishes
+   a frame, against the CPU the machine's cores give a frame at 50x real time.
 
 Prints one summary line per run and a final JSON line. The machine's load average is printed too:
 on a 2-core machine anything else running costs the flight directly.
@@ -39,30 +43,39 @@ s = zenoh_open(spec)
 kw = dict(congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE, express=True)
 pub = s.declare_publisher("bench/" + role, **kw)
 sub = s.declare_subscriber("bench/" + ("pong" if role == "ping" else "ping"), zenoh.handlers.FifoChannel(64))
-payload = b"x" * 910
+payload = b"x" * 255  # an encoded vehicle state (bench/bench_codec.py)
 if role == "pong":
     print("ready", flush=True)
+    got, cpu0 = 0, None
     while True:
         smp = sub.recv()
         if smp.payload.to_bytes() == b"stop":
             break
         pub.put(smp.payload.to_bytes())
+        got += 1
+        if got == 200:  # the ping's warm-up is over: from here on, as the ping counts
+            cpu0 = time.process_time()
+    print(json.dumps({"cpu_us": (time.process_time() - cpu0) / max(got - 200, 1) * 1e6 if cpu0 else None}), flush=True)
 else:
     while not pub.matching_status.matching:
         time.sleep(0.01)
     time.sleep(0.2)
     rtt = []
     for i in range(n + 200):
+        if i == 200:
+            cpu0 = time.process_time()
         t0 = time.perf_counter_ns()
         pub.put(payload)
         sub.recv()
         if i >= 200:
             rtt.append(time.perf_counter_ns() - t0)
         time.sleep(0.0005)
+    cpu_us = (time.process_time() - cpu0) / n * 1e6
     pub.put(b"stop")
     time.sleep(0.3)  # let the stop reach the pong before the session goes away with the process
     rtt.sort()
-    print(json.dumps({"rtt_p50_us": rtt[len(rtt) // 2] / 1e3, "rtt_p99_us": rtt[int(len(rtt) * 0.99)] / 1e3}))
+    print(json.dumps({"rtt_p50_us": rtt[len(rtt) // 2] / 1e3, "rtt_p99_us": rtt[int(len(rtt) * 0.99)] / 1e3,
+                      "cpu_us": cpu_us}))
 os._exit(0)
 '''
 
@@ -71,22 +84,46 @@ def raw_hop(n=3000, config=None):
     from aresim.launch.ports import free_port_base
     from aresim.launch.spec import load_spec
     port = free_port_base(2)
-    ll = "1" if load_spec(config).lowlatency else "0"
+    spec = load_spec(config)
+    ll = "1" if spec.lowlatency else "0"
     code = PING % {"root": str(ROOT)}
-    pong = subprocess.Popen([sys.executable, "-c", code, "pong", str(port), str(n), ll], stdout=subprocess.PIPE,
-                            text=True)
-    pong.stdout.readline()
-    out = subprocess.run([sys.executable, "-c", code, "ping", str(port), str(n), ll], capture_output=True,
-                         text=True, timeout=120)
+    qos = _hold_cpu_latency(spec.cpu_latency_us)  # as the launcher holds it for the flight
     try:
-        pong.wait(10)
-    except subprocess.TimeoutExpired:  # the stop message was lost: the figures are in already
-        pong.kill()
-        pong.wait()
+        pong = subprocess.Popen([sys.executable, "-c", code, "pong", str(port), str(n), ll], stdout=subprocess.PIPE,
+                                text=True)
+        pong.stdout.readline()
+        out = subprocess.run([sys.executable, "-c", code, "ping", str(port), str(n), ll], capture_output=True,
+                             text=True, timeout=120)
+        try:
+            pong_cpu = json.loads(pong.communicate(timeout=10)[0].strip().splitlines()[-1])["cpu_us"]
+        except (subprocess.TimeoutExpired, ValueError, IndexError):  # the stop was lost: no pong figure
+            pong.kill()
+            pong.wait()
+            pong_cpu = None
+    finally:
+        if qos is not None:
+            os.close(qos)
     r = json.loads(out.stdout.strip().splitlines()[-1])
     r["one_way_p50_us"] = r["rtt_p50_us"] / 2
     r["one_way_p99_us"] = r["rtt_p99_us"] / 2
+    r["cpu_latency_held"] = qos is not None
+    # each process puts one message and takes in one per round trip: the mean of the two is the CPU,
+    # every thread included, of one message sent and received
+    r["cpu_per_message_us"] = (r["cpu_us"] + pong_cpu) / 2 if pong_cpu is not None else None
     return r
+
+
+def _hold_cpu_latency(us):
+    """The launch file's CPU wake-up latency bound, held as the launcher holds it (None: not held)."""
+    if us < 0:
+        return None
+    import struct
+    try:
+        fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+    except OSError:
+        return None
+    os.write(fd, struct.pack("i", us))
+    return fd
 
 
 def flight(record, duration, config=None):
@@ -114,9 +151,12 @@ def flight(record, duration, config=None):
         if h.get("n"):
             hops[f"{key} -> {node}"] = {"p50_us": round(h["p50"], 1), "p99_us": round(h["p99"], 1)}
     cpu = {n: round(r.get("cpu_s", 0.0), 2) for n, r in s["nodes"].items()}
+    published = sum(n for r in s["nodes"].values() for k, n in r.get("published", {}).items()
+                    if not k.endswith("/status"))
     return {"record": record, "frames": s["frames"], "sim_s": s["sim_s"], "wall_s": round(s["wall_s"], 3),
             "real_time_factor": round(s["real_time_factor"], 2), "startup_s": s.get("startup_s"),
             "launch_total_s": round(total, 2), "hop_in_run": hops, "cpu_s": cpu,
+            "data_messages_per_frame": round(published / s["frames"], 3),
             "distinct_pids": s.get("distinct_pids")}
 
 
@@ -130,7 +170,7 @@ def main():
     a = p.parse_args()
     print(f"load average before: {' '.join(f'{v:.2f}' for v in os.getloadavg())} on {os.cpu_count()} cores")
     hop = raw_hop(config=a.config)
-    print(f"raw Zenoh hop (ping-pong, 910 B, this machine): one-way p50 {hop['one_way_p50_us']:.0f} us, "
+    print(f"raw Zenoh hop (ping-pong, 255 B, this machine): one-way p50 {hop['one_way_p50_us']:.0f} us, "
           f"p99 {hop['one_way_p99_us']:.0f} us (round trip p50 {hop['rtt_p50_us']:.0f} us, p99 {hop['rtt_p99_us']:.0f} us)")
     runs = []
     for i in range(a.repeat):
@@ -141,6 +181,14 @@ def main():
               f"{r['real_time_factor']:.1f}x real time{' (recording)' if a.record else ''}; hop in the run: {hops}; "
               f"cpu s {r['cpu_s']}; load {os.getloadavg()[0]:.2f}")
     best = max(runs, key=lambda r: r["real_time_factor"])
+    if hop["cpu_per_message_us"] is not None:
+        # what Zenoh alone costs a frame, against the CPU that the machine's cores give a frame at 50x
+        m = best["data_messages_per_frame"]
+        budget = os.cpu_count() * best["sim_s"] / best["frames"] / 50 * 1e6
+        print(f"Zenoh's CPU per message (a put and its receipt, every thread of both processes"
+              f"{', CPU wake-up latency held' if hop['cpu_latency_held'] else ''}): {hop['cpu_per_message_us']:.0f} us; "
+              f"the flight publishes {m:.2f} data messages a frame: {m * hop['cpu_per_message_us']:.0f} us of CPU a "
+              f"frame, against {budget:.0f} us that {os.cpu_count()} cores give a frame at 50x real time")
     print(json.dumps({"raw_hop": hop, "runs": runs, "best_real_time_factor": best["real_time_factor"]}))
 
 

@@ -68,6 +68,14 @@ def main():
         rows.append(("lockstep node set, full ascent, real-time factor", f"{r['best_real_time_factor']:.1f}x"))
         rows.append(("raw Zenoh hop measured in the same run (one-way p50 / p99)",
                      f"{hop['one_way_p50_us']:.0f} / {hop['one_way_p99_us']:.0f} us"))
+        if hop.get("cpu_per_message_us") is not None:
+            best = max(r["runs"], key=lambda x: x["real_time_factor"])
+            m = best["data_messages_per_frame"]
+            budget = os.cpu_count() * best["sim_s"] / best["frames"] / 50 * 1e6
+            rows.append(("Zenoh's CPU per message (put and receipt, both processes) and a lockstep frame's",
+                         f"{hop['cpu_per_message_us']:.0f} us; {m:.2f} messages a frame: "
+                         f"{m * hop['cpu_per_message_us']:.0f} us a frame ({os.cpu_count()} cores give "
+                         f"{budget:.0f} us at 50x)"))
 
     p, _ = run(["bench/bench_montecarlo.py", "--runs", "1000"], timeout=3600)
     r = last_json(p.stdout)
