@@ -13,7 +13,9 @@
    links where the receiver waits for the message (state -> sensors, imu -> controller,
    control -> dynamics): publish stamp to receipt in the subscriber's main thread.
 
-3. What Zenoh alone costs a frame: that CPU per message times the data messages the flight publishes
+3. A bare ring of three processes passing three messages on (no aresim code), three times: the
+   speed that Zenoh alone allows three stages with three frames in flight.
+4. What Zenoh alone costs a frame: that CPU per message times the data messages the flight publishes
    a frame, against the CPU the machine's cores give a frame at 50x real time.
 
 Prints one summary line per run and a final JSON line. The machine's load average is printed too:
@@ -78,6 +80,68 @@ else:
                       "cpu_us": cpu_us}))
 os._exit(0)
 '''
+
+# A bare ring of three processes with three messages in flight, as the flight's three stages (state ->
+# sample -> command -> a later state) keep three frames in flight: what Zenoh alone allows the node set.
+RING = r'''
+import json, os, sys, time
+import zenoh
+sys.path.insert(0, %(root)r)
+from aresim.nodes.common import zenoh_open
+i, port, n, ll = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4] == "1"
+eps = ["tcp/127.0.0.1:%%d" %% (port + j) for j in range(3)]
+s = zenoh_open({"mode": "peer", "lowlatency": ll, "listen": [eps[i]], "connect": eps[:i]})
+kw = dict(congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE, express=True)
+pub = s.declare_publisher("bench/ring/%%d" %% ((i + 1) %% 3), **kw)
+sub = s.declare_subscriber("bench/ring/%%d" %% i, zenoh.handlers.FifoChannel(4096))
+while not pub.matching_status.matching:
+    time.sleep(0.01)
+time.sleep(0.5)
+print("ready", flush=True)
+sys.stdin.readline()
+if i == 0:
+    for _ in range(3):
+        pub.put(b"x" * 255)
+t0, c0 = time.perf_counter(), time.process_time()
+for _ in range(n):
+    pub.put(sub.recv().payload.to_bytes())
+print(json.dumps({"wall_s": time.perf_counter() - t0, "cpu_us": (time.process_time() - c0) / n * 1e6}), flush=True)
+time.sleep(0.5)  # the last messages reach the next process before this one goes
+os._exit(0)
+'''
+
+
+def ring(frames=12800, config=None):
+    """The bare ring: each process takes in and passes on ``frames`` messages, one a frame as each
+    flight stage does; returns its real-time factor (at 100 frames a sim second) and CPU per message."""
+    from aresim.launch.ports import free_port_base
+    from aresim.launch.spec import load_spec
+    port = free_port_base(3)
+    spec = load_spec(config)
+    code = RING % {"root": str(ROOT)}
+    ll = "1" if spec.lowlatency else "0"
+    qos = _hold_cpu_latency(spec.cpu_latency_us)
+    procs = []
+    try:
+        for i in range(3):
+            procs.append(subprocess.Popen([sys.executable, "-c", code, str(i), str(port), str(frames), ll],
+                                          stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True))
+        for p in procs:
+            if p.stdout.readline().strip() != "ready":  # its publisher matched the next one's subscriber
+                raise RuntimeError("a process of the ring did not start")
+        for p in procs:
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        res = [json.loads(p.communicate(timeout=300)[0].strip().splitlines()[-1]) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+        if qos is not None:
+            os.close(qos)
+    wall = max(r["wall_s"] for r in res)
+    return {"frames": frames, "wall_s": round(wall, 3), "real_time_factor": round(frames / 100.0 / wall, 1),
+            "cpu_per_message_us": round(sum(r["cpu_us"] for r in res) / 3, 1)}
 
 
 def raw_hop(n=3000, config=None):
@@ -172,6 +236,9 @@ def main():
     hop = raw_hop(config=a.config)
     print(f"raw Zenoh hop (ping-pong, 255 B, this machine): one-way p50 {hop['one_way_p50_us']:.0f} us, "
           f"p99 {hop['one_way_p99_us']:.0f} us (round trip p50 {hop['rtt_p50_us']:.0f} us, p99 {hop['rtt_p99_us']:.0f} us)")
+    rings = [ring(config=a.config) for _ in range(3)]
+    print("bare Zenoh ring (3 processes, 3 messages in flight, no aresim code), a full ascent's frames: "
+          + ", ".join(f"{r['real_time_factor']:.1f}x ({r['cpu_per_message_us']:.0f} us of CPU a message)" for r in rings))
     runs = []
     for i in range(a.repeat):
         r = flight(a.record, a.duration, a.config)
@@ -189,7 +256,7 @@ def main():
               f"{', CPU wake-up latency held' if hop['cpu_latency_held'] else ''}): {hop['cpu_per_message_us']:.0f} us; "
               f"the flight publishes {m:.2f} data messages a frame: {m * hop['cpu_per_message_us']:.0f} us of CPU a "
               f"frame, against {budget:.0f} us that {os.cpu_count()} cores give a frame at 50x real time")
-    print(json.dumps({"raw_hop": hop, "runs": runs, "best_real_time_factor": best["real_time_factor"]}))
+    print(json.dumps({"raw_hop": hop, "ring": rings, "runs": runs, "best_real_time_factor": best["real_time_factor"]}))
 
 
 if __name__ == "__main__":

@@ -68,6 +68,11 @@ def main():
         rows.append(("lockstep node set, full ascent, real-time factor", f"{r['best_real_time_factor']:.1f}x"))
         rows.append(("raw Zenoh hop measured in the same run (one-way p50 / p99)",
                      f"{hop['one_way_p50_us']:.0f} / {hop['one_way_p99_us']:.0f} us"))
+        if r.get("ring"):
+            rows.append(("bare Zenoh ring (3 processes, 3 messages in flight, no aresim code), 3 runs",
+                         ", ".join(f"{x['real_time_factor']:.1f}x" for x in r["ring"])
+                         + f" ({min(x['cpu_per_message_us'] for x in r['ring']):.0f}-"
+                           f"{max(x['cpu_per_message_us'] for x in r['ring']):.0f} us of CPU a message)"))
         if hop.get("cpu_per_message_us") is not None:
             best = max(r["runs"], key=lambda x: x["real_time_factor"])
             m = best["data_messages_per_frame"]
