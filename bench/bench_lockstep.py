@@ -179,15 +179,13 @@ def raw_hop(n=3000, config=None):
 
 def _hold_cpu_latency(us):
     """The launch file's CPU wake-up latency bound, held as the launcher holds it (None: not held)."""
+    from aresim.launch.launcher import hold_cpu_latency
     if us < 0:
         return None
-    import struct
     try:
-        fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+        return hold_cpu_latency(us)
     except OSError:
         return None
-    os.write(fd, struct.pack("i", us))
-    return fd
 
 
 def flight(record, duration, config=None):
@@ -248,15 +246,20 @@ def main():
               f"{r['real_time_factor']:.1f}x real time{' (recording)' if a.record else ''}; hop in the run: {hops}; "
               f"cpu s {r['cpu_s']}; load {os.getloadavg()[0]:.2f}")
     best = max(runs, key=lambda r: r["real_time_factor"])
+    frame_cost = None
     if hop["cpu_per_message_us"] is not None:
         # what Zenoh alone costs a frame, against the CPU that the machine's cores give a frame at 50x
         m = best["data_messages_per_frame"]
-        budget = os.cpu_count() * best["sim_s"] / best["frames"] / 50 * 1e6
+        frame_cost = {"cpu_per_message_us": hop["cpu_per_message_us"], "messages_per_frame": m,
+                      "zenoh_cpu_per_frame_us": m * hop["cpu_per_message_us"], "cores": os.cpu_count(),
+                      "cpu_per_frame_at_50x_us": os.cpu_count() * best["sim_s"] / best["frames"] / 50 * 1e6}
         print(f"Zenoh's CPU per message (a put and its receipt, every thread of both processes"
               f"{', CPU wake-up latency held' if hop['cpu_latency_held'] else ''}): {hop['cpu_per_message_us']:.0f} us; "
-              f"the flight publishes {m:.2f} data messages a frame: {m * hop['cpu_per_message_us']:.0f} us of CPU a "
-              f"frame, against {budget:.0f} us that {os.cpu_count()} cores give a frame at 50x real time")
-    print(json.dumps({"raw_hop": hop, "ring": rings, "runs": runs, "best_real_time_factor": best["real_time_factor"]}))
+              f"the flight publishes {m:.2f} data messages a frame: {frame_cost['zenoh_cpu_per_frame_us']:.0f} us of "
+              f"CPU a frame, against {frame_cost['cpu_per_frame_at_50x_us']:.0f} us that {os.cpu_count()} cores give "
+              f"a frame at 50x real time")
+    print(json.dumps({"raw_hop": hop, "ring": rings, "runs": runs, "frame_cost": frame_cost,
+                      "best_real_time_factor": best["real_time_factor"]}))
 
 
 if __name__ == "__main__":

@@ -73,14 +73,12 @@ def main():
                          ", ".join(f"{x['real_time_factor']:.1f}x" for x in r["ring"])
                          + f" ({min(x['cpu_per_message_us'] for x in r['ring']):.0f}-"
                            f"{max(x['cpu_per_message_us'] for x in r['ring']):.0f} us of CPU a message)"))
-        if hop.get("cpu_per_message_us") is not None:
-            best = max(r["runs"], key=lambda x: x["real_time_factor"])
-            m = best["data_messages_per_frame"]
-            budget = os.cpu_count() * best["sim_s"] / best["frames"] / 50 * 1e6
+        fc = r.get("frame_cost")
+        if fc:
             rows.append(("Zenoh's CPU per message (put and receipt, both processes) and a lockstep frame's",
-                         f"{hop['cpu_per_message_us']:.0f} us; {m:.2f} messages a frame: "
-                         f"{m * hop['cpu_per_message_us']:.0f} us a frame ({os.cpu_count()} cores give "
-                         f"{budget:.0f} us at 50x)"))
+                         f"{fc['cpu_per_message_us']:.0f} us; {fc['messages_per_frame']:.2f} messages a frame: "
+                         f"{fc['zenoh_cpu_per_frame_us']:.0f} us a frame ({fc['cores']} cores give "
+                         f"{fc['cpu_per_frame_at_50x_us']:.0f} us at 50x)"))
 
     p, _ = run(["bench/bench_montecarlo.py", "--runs", "1000"], timeout=3600)
     r = last_json(p.stdout)

@@ -29,6 +29,22 @@ from .run_summary import summarize
 from .spec import check_ports
 
 
+def hold_cpu_latency(us):
+    """Ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep every CPU's wake-up latency under ``us``
+    for as long as the returned file descriptor stays open, as cyclictest does: on this virtual
+    machine an idle vCPU otherwise halts and wakes 0.1-0.3 ms late, which every hop pays (in
+    realtime the latency, in lockstep the speed: 14.6x -> 23.8x real time measured). OSError when
+    the file is not writable."""
+    import struct
+    fd = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
+    try:
+        os.write(fd, struct.pack("i", us))
+    except OSError:
+        os.close(fd)
+        raise
+    return fd
+
+
 class Launch:
     def __init__(self, spec, out=sys.stderr, summary_path=None):
         self.spec = spec
@@ -51,16 +67,11 @@ class Launch:
         return session_specs(self.spec, self.children)
 
     def hold_cpu_latency(self):
-        """Ask the kernel (PM QoS, /dev/cpu_dma_latency) to keep every CPU's wake-up latency under
-        cpu_latency_us for as long as the file stays open, as cyclictest does: on this virtual
-        machine an idle vCPU otherwise halts and wakes 0.1-0.3 ms late, which every hop pays (in
-        realtime the latency, in lockstep the speed: 14.6x -> 23.8x real time measured)."""
+        """``hold_cpu_latency`` of the launch file's cpu_latency_us, for the run (-1: not asked)."""
         if self.spec.cpu_latency_us < 0:
             return
-        import struct
         try:
-            self._qos = os.open("/dev/cpu_dma_latency", os.O_WRONLY)
-            os.write(self._qos, struct.pack("i", self.spec.cpu_latency_us))
+            self._qos = hold_cpu_latency(self.spec.cpu_latency_us)
             self.qos_held_us = self.spec.cpu_latency_us
         except OSError as e:
             self._qos = None

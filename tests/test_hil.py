@@ -41,6 +41,7 @@ def test_realtime_run_meets_every_deadline(timing_run):
     # takes the vCPUs away (its steal 11-17 % under this load, some days) gives the floor's Zenoh
     # round trip and sleep loop p99s of 10-17 ms, and every node's tails follow
     tail_ms = max(20.0, 2.0 * max(fl["zenoh_rtt_p99_ms"], fl["sleep_late_p99_ms"]))
+    stolen = fl.get("cpu_steal_pct", 0.0) / 100.0  # the host's share of the CPU (/proc/stat: absent only off Linux)
     for name in NODES:
         n = rep["nodes"][name]
         assert n["rate_hz"] == pytest.approx(n["nominal_hz"], rel=0.005), (name, n)
@@ -54,7 +55,6 @@ def test_realtime_run_meets_every_deadline(timing_run):
         # cannot see; they cost a node in proportion to the CPU time stolen (15-18 % stolen: 11-45
         # overruns of 1,200 outside the floor's stalls). So 2 % plus the stolen share; a regression
         # (compute near the period, a blocking call in the loop) makes tens of percent more
-        stolen = fl.get("cpu_steal_pct", 0.0) / 100.0  # /proc/stat: absent only off Linux
         outside = n["overruns"] - n["overruns_in_machine_stalls"]
         assert outside <= max(2, (0.02 + stolen) * n["cycles"]), (name, n, stolen)
         # wake-up lateness: p50 ~0.08 ms; p99 0.3-9.5 ms depending on the machine's load (the 10 Hz
@@ -71,7 +71,7 @@ def test_realtime_run_meets_every_deadline(timing_run):
     # the controller waits for the imu sample of its frame: two hops and its compute (~0.9 ms)
     # every sample pairs with the first command computed from it; a stall that makes the controller
     # skip a sample (two arrive between its ticks) leaves that one unpaired
-    assert e["n"] >= (0.97 - fl.get("cpu_steal_pct", 0.0) / 100.0) * round(DURATION * 100), (e, fl)
+    assert e["n"] >= (0.97 - stolen) * round(DURATION * 100), (e, fl)
     assert 0.2 < e["p50"] < 4.0 and e["p99"] < tail_ms + 5.0, e
     assert rep["nodes"]["controller"]["input_wait_p50_ms"] < 5.0
     assert fl["zenoh_rtt_n"] > 50 and 0 < fl["zenoh_rtt_p50_ms"] < 2.0 and fl["zenoh_rtt_p99_ms"] < 50.0, fl
