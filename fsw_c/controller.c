@@ -106,6 +106,7 @@ void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu,
         out->delta_y_cmd_rad = s->last_cmd[0];
         out->delta_z_cmd_rad = s->last_cmd[1];
         out->t_rcs_cmd_ftlbf = s->last_cmd[2];
+        out->q_err[3] = 1.0;  /* the identity: no error was measured */
         out->held = 1;
         return;
     }

@@ -44,6 +44,8 @@ void fc_cycle(fc_computer *fc, int64_t k, aresim_ControlCommand *cmd) {
         out.delta_y_cmd_rad = 0.0;
         out.delta_z_cmd_rad = 0.0;
         out.t_rcs_cmd_ftlbf = 0.0;
+        memset(out.q_err, 0, sizeof out.q_err);
+        out.q_err[3] = 1.0;
     }
     memset(cmd, 0, sizeof *cmd);
     cmd->t_s = t_s;

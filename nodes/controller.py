@@ -94,6 +94,7 @@ class Controller:
         self.cs, out = self._step(self.cp, self.cs, t, imu, q_cmd)
         if zero:  # stale-sensor policy "zero": centre the gimbal, no RCS torque
             out[lo.CMD_U] = 0.0
+            out[lo.CMD_Q_ERR] = (0.0, 0.0, 0.0, 1.0)
             out[lo.CMD_HELD] = 1.0
         self.pub.put(from_model.control_command(self.pub.header(t, k), out.tolist(), imu_frame))
         self.rt.frame, self.rt.t_s = k, t

@@ -77,7 +77,7 @@ def test_sensor_gaps_give_the_python_controllers_commands(fc, veh, nominal_fligh
     assert same(br.pub.sent, py.pub.sent)
     assert py.stale_actions == 2 * (12 - 5) and rep["stale_inputs"] == py.report()["stale_inputs"]
     held = [m for m in br.pub.sent if m["held"]]
-    assert len(held) == 14 and all(m["imu_frame"] == -1 for m in held)
+    assert len(held) == 14 and all(m["imu_frame"] == -1 and m["q_err"] == [0.0, 0.0, 0.0, 1.0] for m in held)
     if policy == "zero":
         assert all(m["delta_y_cmd_rad"] == 0.0 and m["t_rcs_cmd_ftlbf"] == 0.0 for m in held)
     link = rep["fc_link"]

@@ -63,6 +63,7 @@ def test_c_step_equals_python_with_the_integral_and_the_limits(lib, veh, design_
     py = python_sequence(cp, t, imu, qc)
     c = run_sequence(lib, cp, t, imu, qc)
     assert py[500:503, lo.CMD_HELD].tolist() == [1.0] * 3 and py[900, lo.CMD_HELD] == 1.0
+    assert py[500:503, lo.CMD_Q_ERR].tolist() == [[0.0, 0.0, 0.0, 1.0]] * 3  # held: the identity, a quaternion
     assert np.any(np.abs(py[:, lo.CMD_DELTA_Y_RAD]) == 0.01)
     assert np.array_equal(c, py)
 

@@ -55,7 +55,7 @@ def test_stale_imu_holds_or_zeroes_the_gimbal(veh, policy):
     for m in out[4:7]:  # 1-3 cycles old: within the limit, the controller still uses it
         assert m["held"] == 0
     for m in out[7:]:  # older than 3 cycles: the policy acts and says so in the held flag
-        assert m["held"] == 1
+        assert m["held"] == 1 and m["q_err"] == [0.0, 0.0, 0.0, 1.0]
         assert m["delta_y_cmd_rad"] == (0.0 if policy == "zero" else out[6]["delta_y_cmd_rad"])
     assert c.report()["stale_policy_cycles"] == 3
 

@@ -92,8 +92,8 @@ def controller_step(cp, state, t, imu, q_cmd):
     """One control cycle at time t from the measurement imu = (q_meas[4], omega_meas[3], omega_aft_meas[3]).
 
     Returns (new_state, out) with out = (delta_y_cmd, delta_z_cmd, t_rcs_cmd, q_err[4], held).
-    Non-finite inputs hold the previous command (held = 1) and leave the filter states untouched; the
-    aft-skirt rates are inputs only where ``reads_aft_gyros`` (else they may be anything, NaN included).
+    Non-finite inputs hold the previous command (held = 1), with the identity for q_err (no error was
+    measured), and leave the filter states untouched; the aft-skirt rates are inputs only where ``reads_aft_gyros`` (else they may be anything, NaN included).
     """
     new = state.copy()
     out = np.zeros(N_CMD_OUT)
@@ -110,6 +110,7 @@ def controller_step(cp, state, t, imu, q_cmd):
             ok = False
     if not ok:
         out[lo.CMD_U] = last
+        out[lo.CMD_Q_ERR.stop - 1] = 1.0
         out[lo.CMD_HELD] = 1.0
         return new, out
     qe = qerr(q_cmd, imu[lo.IMU_Q_MEAS_BI])

@@ -777,8 +777,8 @@ typedef struct {
     double delta_y_cmd_rad;  /* pitch gimbal command (after bending filters and limit) [rad] */
     double delta_z_cmd_rad;  /* yaw gimbal command [rad] */
     double t_rcs_cmd_ftlbf;  /* RCS roll torque command [ft*lbf] */
-    double q_err[4];  /* attitude-error quaternion of eq. 45 from the measured attitude, scalar last */
-    int64_t held;  /* 1 when the inputs were invalid or stale and the previous command was held */
+    double q_err[4];  /* attitude-error quaternion of eq. 45 from the measured attitude, scalar last; the identity (0, 0, 0, 1) when held */
+    int64_t held;  /* 1 when the inputs were invalid or stale, so that no command was computed from them: the previous command is held (the stale policy zero: zero) */
     int64_t imu_frame;  /* frame of the imu sample this command was computed from (-1: none yet) */
 } aresim_ControlCommand;
 
