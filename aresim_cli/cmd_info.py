@@ -43,10 +43,12 @@ def run(args):
                      "encoding": rep["encodings"][topic]})
     missed = recorder_counts(rep["metadata"], "missed_by_seq")
     refused = recorder_counts(rep["metadata"], "rejected")
+    early = recorder_counts(rep["metadata"], "before_first")
     if args.json:
         json.dump({"file": path.name, "complete": rep["complete"], "truncated": rep["truncated"],
                    "damage": rep["damage"], "lost_messages": rep["scan"].lost,
-                   "missed_by_recorder": missed, "rejected_by_recorder": refused,
+                   "missed_by_recorder": missed, "before_first_by_recorder": early,
+                   "rejected_by_recorder": refused,
                    "messages": rep["messages"], "sim_time_s": [rep["t_first_s"], rep["t_last_s"]],
                    "topics": rows, "metadata": rep["metadata"],
                    "attachments": [{"name": n, "bytes": b} for n, b in rep["attachments"]]}, sys.stdout, indent=1)
@@ -60,6 +62,8 @@ def run(args):
         print(f"damage:      {rep['damage']}")
     for what, counts, how in (("missed:", missed, "never reached the recorder (gaps in their sequence numbers; "
                                                   "node status goes out best effort)"),
+                              ("not heard:", early, "went out before the first one the recorder heard on their "
+                                                    "topic (published before it subscribed, or lost)"),
                               ("rejected:", refused, "refused by the recorder's contract checks, not written")):
         if counts:
             per = ", ".join(f"{t} {n:,}" for t, n in counts.items())

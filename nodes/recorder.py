@@ -177,6 +177,8 @@ class Recorder:
         self.overflow = 0
         self.missed = collections.Counter()    # sequence-number gaps per topic
         self.restarts = collections.Counter()  # sequence numbers going back (a publisher restarted)
+        self.before_first = {}                 # topic -> the first seq heard, where it is not 0 (sequences start at 0)
+        self._state_seen = False
         self._last_seq = {}
         self._last_t = {}
         self.gaps = collections.defaultdict(list)  # topic -> [t_before_s, t_after_s, missing], the first GAPS_KEPT
@@ -295,6 +297,8 @@ class Recorder:
                 continue
             t_s, seq = msg.t_s, msg.seq
             last = last_seq.get(key)
+            if last is None and seq > 0:
+                self.before_first[key] = seq
             if last is not None and seq != last + 1:
                 if seq > last:
                     missed[key] += seq - last - 1
@@ -305,7 +309,13 @@ class Recorder:
             last_seq[key] = seq
             last_t[key] = t_s
             if 0.0 <= t_s < 1e9:
-                self.last_t_s, self.last_frame = t_s, msg.frame  # the status' header: the newest sample's
+                # the status' header: the newest vehicle state's (the flight's clock; the guidance runs
+                # ahead of it in lockstep), the newest sample's until a state comes
+                if mt is VEHICLE_STATE:
+                    self._state_seen = True
+                    self.last_t_s, self.last_frame = t_s, msg.frame
+                elif not self._state_seen and t_s > self.last_t_s:
+                    self.last_t_s, self.last_frame = t_s, msg.frame
                 pub_ns = round(t_s * 1e9)  # recording.reader.sim_time_ns
             else:
                 pub_ns = rx_ns
@@ -336,7 +346,7 @@ class Recorder:
     def stats(self):
         return {"received": self.received, "written": self.written, "counts": dict(self.rec.count),
                 "unknown_keys": dict(self.unknown), "rejected": dict(self.rejected),
-                "missed_by_seq": dict(self.missed), "gaps": {k: list(v) for k, v in self.gaps.items()},
+                "missed_by_seq": dict(self.missed), "before_first": dict(self.before_first), "gaps": {k: list(v) for k, v in self.gaps.items()},
                 "seq_restarts": dict(self.restarts),
                 "overflow": self.overflow, "queued": len(self._q), "busy_s": round(self.busy_s, 4),
                 "elapsed_s": round(time.monotonic() - self.t_start, 3),

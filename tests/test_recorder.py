@@ -325,3 +325,30 @@ def test_the_launchers_recording_report_names_losses_and_a_slow_recorder(tmp_pat
     assert s["channels"]["ares/dynamics/status"]["missing"] == 0 and not s["complete"] and s["finished"]
     lines, s = recording_report(path, {"ares/sensors/imu": 9}, restarted={"ares/sensors/imu"})
     assert "  MISSING on ares/sensors/imu: 2 of 9 messages; gaps at 0.02-0.05 s (2)" in lines
+
+
+def test_status_header_follows_the_vehicle_state_and_early_sequences_are_counted(tmp_path):
+    """The recorder's status carries the newest vehicle state's time (a guidance running ahead of it,
+    as in lockstep, does not move it), and a topic first heard at seq N > 0 is counted as N not heard."""
+    from aresim.nodes.recorder import Recorder, default_vehicle_path, open_session
+    from aresim.vehicle import earth_numbers
+    session = open_session()
+    rec = Recorder(session, tmp_path / "r.mcap", status=False, earth=earth_numbers(default_vehicle_path()))
+    try:
+        def feed(key, t_s, seq):
+            rec._q.append((key, bench._encode(key, t_s, round(t_s * 100), seq), time.time_ns()))
+            t_end = time.monotonic() + 10
+            while rec._q and time.monotonic() < t_end:
+                time.sleep(0.002)
+            time.sleep(0.02)  # the writer has taken it; let it finish the message
+        feed("ares/guidance/command", 5.0, 0)
+        assert (rec.last_t_s, rec.last_frame) == (5.0, 500)  # no state yet: the newest sample
+        feed("ares/vehicle/state", 0.01, 1)
+        feed("ares/guidance/command", 6.0, 1)
+        assert (rec.last_t_s, rec.last_frame) == (0.01, 1)
+        feed("ares/vehicle/state", 0.02, 2)
+        assert (rec.last_t_s, rec.last_frame) == (0.02, 2)
+    finally:
+        st = rec.close()
+        session.close()
+    assert st["before_first"] == {"ares/vehicle/state": 1} and st["missed_by_seq"] == {}

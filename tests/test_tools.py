@@ -63,7 +63,8 @@ def test_info_says_what_the_recorder_missed_and_refused_and_leaves_damaged_count
                 cids[m.topic] = w.register_channel(m.topic, m.message_encoding, sids[m.schema_name])
             w.add_message(cids[m.topic], m.log_time, m.data, m.publish_time, m.sequence)
         w.add_metadata("aresim.recorder", {"missed_by_seq": json.dumps({"ares/sensors/status": 2, "ares/vehicle/state": 0}),
-                                           "rejected": json.dumps({"ares/control/command": 3})})
+                                           "rejected": json.dumps({"ares/control/command": 3}),
+                                           "before_first": json.dumps({"ares/guidance/status": 4})})
         w.finish()
     r = aresim("info", str(out))
     assert r.returncode == 0, r.stderr
@@ -71,8 +72,10 @@ def test_info_says_what_the_recorder_missed_and_refused_and_leaves_damaged_count
     assert lines["missed"].endswith("(gaps in their sequence numbers; node status goes out best effort): "
                                     "ares/sensors/status 2")
     assert lines["rejected"].endswith("not written: ares/control/command 3")
+    assert lines["not heard"].endswith("(published before it subscribed, or lost): ares/guidance/status 4")
     j = json.loads(aresim("info", str(out), "--json").stdout)
     assert j["missed_by_recorder"] == {"ares/sensors/status": 2} and j["rejected_by_recorder"] == {"ares/control/command": 3}
+    assert j["before_first_by_recorder"] == {"ares/guidance/status": 4}
     plain = aresim("info", str(flight5))
     assert "missed:" not in plain.stdout and json.loads(aresim("info", str(flight5), "--json").stdout)["missed_by_recorder"] is None
     for bad in ("[1, 2]", '{"a": -1}', '{"a": 1.5}', "not json", '{"a": true}'):

@@ -914,7 +914,7 @@ typedef struct {
     char node[ARESIM_MAX_STRING + 1];  /* node name (NUL-terminated) */
     int64_t pid;  /* operating-system process id */
     double rate_hz;  /* configured tick rate (a recorder, which has no tick: its status rate) [Hz] */
-    int64_t cycles;  /* cycles run (a recorder: messages written) */
+    int64_t cycles;  /* cycles run (a recorder: messages received and written, the Foxglove transforms it derives from the states not counted) */
     int64_t overruns;  /* missed deadlines (a recorder: messages lost to its full queue) */
     int64_t rejected;  /* rejected (malformed) messages */
 } aresim_NodeStatus;
