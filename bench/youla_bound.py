@@ -10,7 +10,9 @@ DB relative to the PID gain on that sensor (the roll-off a flight filter must ke
 adds second-order functions to Q's basis. ``--filter-only`` restricts Q to the paper's structure
 (a bending filter after the data's PID, ``youla.pid_mix``), and ``--floor`` aims at the floor's own
 region (``youla.floor_support``: scale <= 1 keeps 5 dB and 27 deg) instead of the disk;
-``--basis-scale K`` takes K times as many functions per pole.
+``--basis-scale K`` takes K times as many functions per pole. ``--atten-db DB`` changes the 10 dB
+held on modes 2-3, and ``--no-rolloff`` drops the bound above 12 rad/s (only modes 2-3 keep theirs):
+both loosen the programme beyond the issue's targets, to see how much those constraints cost.
 docs/linear.md section 6 quotes it.
 """
 import sys
@@ -64,6 +66,10 @@ def main(argv=None):
     add_programme_options(ap)
     ap.add_argument("--floor", action="store_true",
                     help="minimise the scale of the floor's region (5 dB, 27 deg; <= 1 meets it) instead of the disk")
+    ap.add_argument("--atten-db", type=positive, default=10.0, metavar="DB",
+                    help="modes 2-3 (and above 12 rad/s) held DB below 0 dB (default 10)")
+    ap.add_argument("--no-rolloff", action="store_true",
+                    help="no bound above 12 rad/s outside modes 2-3")
     a = ap.parse_args(argv)
     command_gain = None if a.hf_max_db is None else (40.0, 10.0 ** (a.hf_max_db / 20.0))
     veh = vehicle.load(controller="paper")
@@ -76,7 +82,8 @@ def main(argv=None):
     for t in a.times:
         sp = gd.slice_plant(veh, t, flight, 600, 61)
         basis, kautz = youla.scaled_basis(a.basis_scale)
-        b = youla.best_disk(sp, a.axis, command_gain=command_gain, kautz=kautz if a.kautz else (), basis=basis,
+        b = youla.best_disk(sp, a.axis, atten_db=a.atten_db, rolloff_rad_s=np.inf if a.no_rolloff else 12.0,
+                            command_gain=command_gain, kautz=kautz if a.kautz else (), basis=basis,
                             mix=youla.pid_mix(sp, a.axis) if a.filter_only else None,
                             floor=(5.0, 27.0) if a.floor else None)
         cr = mg.grid_margins(b.loop, b.w_rad_s)
