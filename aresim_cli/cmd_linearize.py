@@ -48,6 +48,8 @@ def _model(args):
     end = veh.duration_s
     if not 0.0 <= args.time <= end:
         raise UserError(f"--time must lie in 0 .. {end:g} s (the flight), got {args.time:g}")
+    from aresim.cli.cmd_run import check_flight
+    check_flight(linear.reference_flight(veh, until_s=args.time))  # a vehicle that does not fly has no operating point
     op = linear.operating_point(veh, args.time)
     if args.source == "numeric":
         m = linear.numeric_model(veh, args.time, op, velocity=args.velocity, flex=args.model == "flex")

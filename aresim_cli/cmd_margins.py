@@ -83,12 +83,20 @@ def run(args):
         t_q = mg.max_q_time(veh)
         args.bode_at = [t_q if t == "max-q" else t for t in args.bode_at]
         (sys.stderr if args.json == "-" else sys.stdout).write(f"max-q: {t_q:g} s (nominal flight)\n")
+    args.bode_at = [t + 0.0 for t in args.bode_at]  # -0 is 0, in the file names too
     if args.step > veh.duration_s / 2:
         raise UserError(f"--step must be at most half the flight ({veh.duration_s / 2:g} s) for two slices or more, "
                         f"got {args.step:g}")
     for t in args.bode_at:
         if not 0.0 <= t <= veh.duration_s:
             raise UserError(f"--bode-at {t:g} outside the flight (0 .. {veh.duration_s:g} s)")
+    from aresim.cli.cmd_run import check_flight
+    flight = mg.nominal_flight(veh)
+    check_flight(flight)  # operating points of a vehicle that does not fly are none
+    for t in args.bode_at:
+        if not mg.has_authority(veh, flight, t):
+            raise UserError(f"--bode-at {t:g}: the thrust there is below 5 % of its peak (burnout tail-off, no "
+                            f"control authority): no loop to plot")
     out = args.out_path
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

@@ -105,6 +105,7 @@ def test_cli_margins_bad_input():
     assert main(["margins", "--step", "0"]) == 2
     assert main(["margins", "--axes", "roll"]) == 2
     assert main(["margins", "--bode-at", "soon", "--out", "/tmp"]) == 2
+    assert main(["margins", "--bode-at", "128", "--out", "/tmp", "--step", "60"]) == 2  # burnout: no loop to plot
 
 
 def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):

@@ -215,9 +215,13 @@ def test_a_vehicle_that_cannot_fly_is_an_error_not_a_flight(tmp_path):
     r = aresim("run", "--vehicle", str(tmp_path / "cg.toml"), "--no-record")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the flight diverged: its state is not finite" in r.stderr
     r = aresim("linearize", "--time", "60", "--vehicle", str(tmp_path / "cg.toml"), "--model", "rigid")
-    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the linear model at t = 60 s is not finite" in r.stderr
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the flight diverged: its state is not finite" in r.stderr
     r = aresim("run", "--vehicle", str(tmp_path / "heavy.toml"), "--no-record")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the vehicle is below the ground at t = 25.9" in r.stderr
+    # the analyses' operating points come from a flight too: none from one that does not fly
+    for cmd in (("linearize", "--time", "60"), ("margins", "--step", "60", "--axes", "pitch", "--controller", "paper")):
+        r = aresim(*cmd, "--vehicle", str(tmp_path / "heavy.toml"))
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the vehicle is below the ground" in r.stderr, cmd
 
 
 def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path, flight5):
