@@ -32,6 +32,10 @@ def register(sub):
     p.set_defaults(func=run, precheck=precheck)
 
 
+# what a campaign writes in its --out folder (montecarlo.write_results)
+RESULT_FILES = ("runs.parquet", "summary.json", "report.txt", "plots/*.png")
+
+
 def precheck(args):
     """The options and the campaign file, before a cold cache compiles the batch kernel."""
     from aresim.analysis import montecarlo as mc
@@ -66,7 +70,9 @@ def precheck(args):
     except mc.CampaignError as e:
         raise UserError(str(e)) from None
     args.out_dir = output_path(args.out or Path("montecarlo") / f"{camp.name}-{time.strftime('%Y%m%d-%H%M%S')}",
-                               "--out", kind="dir")
+                               "--out", kind="dir", inputs=((camp.path, "the campaign file"),
+                                                            (camp.vehicle_path, "the campaign's vehicle file")),
+                               writes=RESULT_FILES)
     args.camp, args.n_runs = camp, runs
     args.campaign_seed = camp.default_seed if args.seed is None else args.seed
 

@@ -14,7 +14,7 @@ def run(args):
     from aresim.recording.plots import plot_recording
     from aresim.recording.scan import RecordingError, ScanReport
     path = recording_path(args.file)
-    out = output_path(args.out, "--out", kind="dir")
+    out = output_path(args.out, "--out", kind="dir", inputs=((path, "the recording"),), writes=("fig[0-9][0-9].png",))
     report = ScanReport()
     try:
         files = plot_recording(str(path), out, report=report, before_drawing=lambda: say_read("plot", path, report))

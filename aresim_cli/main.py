@@ -44,14 +44,16 @@ def recording_path(text, option="file"):
 NAME_MAX = 255  # bytes of one name in a path, on Linux's file systems
 
 
-def output_path(text, option, kind="file", inputs=()):
+def output_path(text, option, kind="file", inputs=(), writes=()):
     """The Path an output goes to, checked before any work starts, with nothing created (UserError
     naming the option): ``kind`` "file" must not name a directory or an existing file that is not a
     regular one (a device or a pipe: the writer replaces its target with a finished file), "dir"
     must not name a file; the nearest existing folder above must take a new file (tried, so that a
     read-only file system is caught too); ``inputs``, (path or None, what it is) pairs, are the
-    command's inputs and other outputs, which the output must not be. The writer creates missing
-    folders (``make_parent``)."""
+    command's inputs and other outputs, which the output must not be; for a "dir", ``writes`` are the
+    glob patterns of the files the command writes in it ("plots/*.png" in a subfolder), which no
+    input may match. The writer creates missing folders (``make_parent``)."""
+    import fnmatch
     import os
     import stat
     import tempfile
@@ -68,6 +70,13 @@ def output_path(text, option, kind="file", inputs=()):
     for other, what in inputs:
         if other is not None and str(other).strip() and _same_path(path, Path(other)):
             raise UserError(f"{option} {path} is also {what}: writing it would destroy that")
+    for pattern in writes if kind == "dir" else ():
+        sub, _, glob = pattern.rpartition("/")
+        for other, what in inputs:
+            if other is not None and str(other).strip() and fnmatch.fnmatchcase(Path(other).name, glob) \
+                    and _same_path(Path(other).parent, path / sub):
+                raise UserError(f"{option} {path}: the command writes {Path(sub) / Path(other).name} there, which is "
+                                f"{what}: writing it would destroy that")
     if kind == "file":
         if path.is_dir() or str(text).endswith(("/", os.sep)):
             raise UserError(f"{option} {path} is a directory, not a file")

@@ -242,6 +242,8 @@ def test_results_files(tmp_path, batch):
     assert (tmp_path / "out" / "report.txt").read_text().startswith("Monte Carlo campaign")
     pngs = sorted(p.name for p in (tmp_path / "out" / "plots").glob("*.png"))
     assert "hist_qbar_max_psf.png" in pngs and any(p.startswith("scatter_") for p in pngs)
+    mc.write_results(batch, tmp_path / "out", plots=False)  # the same folder again: no earlier figure stays
+    assert list((tmp_path / "out" / "plots").glob("*.png")) == []
 
 
 def test_requirements_decide_pass(tmp_path, batch):

@@ -665,6 +665,9 @@ def write_results(results, out_dir, plots=True, extra_meta=None):
     (out / "summary.json").write_text(json.dumps(_json_clean(st), indent=1) + "\n")
     (out / "report.txt").write_text(report_text(st))
     files += [out / "summary.json", out / "report.txt"]
+    for pattern in ("hist_*.png", "scatter_*.png"):  # an earlier campaign's figures would sit beside these results
+        for old in (out / "plots").glob(pattern):
+            old.unlink()
     if plots:
         files += plot_results(results, out / "plots")
     return st, files
