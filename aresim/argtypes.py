@@ -54,6 +54,7 @@ def at_most(hi, unit, zero=False):
 
 
 wait_s = at_most(3600.0, "s")  # a wait or listening time: longer than an hour is a hang, not a wait
+wait_or_zero_s = at_most(3600.0, "s", zero=True)  # the same, where 0 (do not wait) means something
 log_rate_hz = at_most(1000.0, "Hz")  # a viewer's logging rate: above the fastest topic's 100 Hz, every message
 
 

@@ -3,7 +3,7 @@ import collections
 import sys
 import threading
 
-from aresim.argtypes import log_rate_hz, non_negative, positive
+from aresim.argtypes import log_rate_hz, non_negative, positive, wait_or_zero_s
 from aresim.cli.foxglove_opts import add_foxglove_options, foxglove_endpoint
 from aresim.cli.main import UserError, recording_path, rerun_save_path, say_read
 
@@ -22,8 +22,8 @@ def register(sub):
     p.add_argument("--end", type=non_negative, default=None, metavar="S", help="last sim time to replay (s)")
     p.add_argument("--loop", action="store_true", help="start again at the end, until SIGINT")
     p.add_argument("--topics", nargs="+", default=None, metavar="PATTERN", help="key expressions to replay")
-    p.add_argument("--wait", type=non_negative, default=None, metavar="S",
-                   help="wait up to S seconds for subscribers before the first message (default 2)")
+    p.add_argument("--wait", type=wait_or_zero_s, default=None, metavar="S",
+                   help="wait up to S seconds for subscribers before the first message (default 2, at most 3600)")
     p.add_argument("--rerun", default="off", metavar="MODE",
                    help="also log to Rerun: spawn, serve, save:PATH or off (default)")
     p.add_argument("--rerun-hz", type=log_rate_hz, default=None,

@@ -50,18 +50,19 @@ def _publishers(session, topics, max_speed):
             for t in topics}
 
 
-def wait_for_subscribers(pubs, timeout_s):
-    """Wait until every publisher has a matching subscriber (or the timeout): True if all matched."""
+def wait_for_subscribers(pubs, timeout_s, stop=None):
+    """Wait until every publisher has a matching subscriber (or the timeout, or ``stop``, a
+    threading.Event, set): True if all matched."""
     t_end = time.monotonic() + timeout_s
+    stop = stop or threading.Event()
     while True:
         try:
             if all(p.matching_status.matching for p in pubs.values()):
                 return True
         except Exception:  # noqa: BLE001  (an older zenoh without matching status)
             return False
-        if time.monotonic() >= t_end:
+        if time.monotonic() >= t_end or stop.wait(0.01):
             return False
-        time.sleep(0.01)
 
 
 def selection(path, topics=None, start_s=None, end_s=None, refused=None):
@@ -108,7 +109,7 @@ def replay(path, session=None, rate=1.0, max_speed=False, start_s=None, end_s=No
     names = sorted({m.topic for m in msgs})
     pubs = _publishers(session, names, max_speed) if session is not None else {}
     if pubs and wait_s > 0:
-        out["matched"] = wait_for_subscribers(pubs, wait_s)
+        out["matched"] = wait_for_subscribers(pubs, wait_s, stop)
     t0 = msgs[0].publish_time
     t_first_s = min(m.publish_time for m in msgs) / 1e9
     t_last_s = max(m.publish_time for m in msgs) / 1e9

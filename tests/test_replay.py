@@ -157,3 +157,23 @@ def test_a_replay_never_sends_the_live_tools_own_topics(tmp_path, flight_mcap): 
     for key in ("ares/vehicle/state", "ares/vehicle/condition", "ares/sensors/imu", "ares/guidance/command",
                 "ares/control/command"):
         assert got[key] == recorded[key]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_the_wait_for_subscribers(flight_mcap, sig):
+    """A replay waiting for subscribers (none come) stops at SIGINT or SIGTERM, not at the end of --wait."""
+    p = subprocess.Popen([sys.executable, "-m", "aresim.cli", "replay", str(flight_mcap), "--max", "--wait", "600"],
+                         cwd=str(ROOT), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        t_end = time.monotonic() + 60
+        line = ""
+        while "read" not in line and time.monotonic() < t_end:  # the file is read: the wait has begun
+            line = p.stderr.readline()
+        time.sleep(0.5)
+        p.send_signal(sig)
+        t0 = time.monotonic()
+        p.wait(timeout=15)
+        assert time.monotonic() - t0 < 5
+    finally:
+        p.kill()
+        p.communicate()
