@@ -47,7 +47,7 @@ def run(args):
         check_duration(veh, spec.duration_s)
         check_times(spec.faults, spec.duration_s, "--fault (or [[fault]])")
         if args.json:
-            output_path(args.json, "--json")
+            output_path(args.json, "--json", inputs=((spec.path, "the launch file"), (spec.vehicle or None, "the vehicle file")))
     except (LaunchError, OSError, FaultSpecError) as e:
         raise UserError(str(e)) from None
     try:

@@ -291,8 +291,8 @@ def _node(nt, where):
     n.args = _strlist(nt, "args", where, [])
     n.rate_hz = _get(nt, "rate_hz", float, where, None)
     n.phase_ms = _get(nt, "phase_ms", float, where, None)
-    if n.rate_hz is not None and not n.rate_hz > 0:
-        raise LaunchError(f"{where}: 'rate_hz' must be positive")
+    if n.rate_hz is not None and not 0 < n.rate_hz <= 1000.0:  # a node's tick: 1 ms at the fastest
+        raise LaunchError(f"{where}: 'rate_hz' must be in (0, 1000] Hz, got {n.rate_hz:g}")
     period_ms = 1000.0 / n.rate_hz if n.rate_hz is not None else 1000.0
     if n.phase_ms is not None and not 0.0 <= n.phase_ms < period_ms:
         raise LaunchError(f"{where}: 'phase_ms' is an offset inside the node's period: it must be in "
@@ -426,11 +426,31 @@ def check_spec(s):
         if pol == "on-failure" and not n.sink and s.clock != "realtime":
             raise LaunchError(f"{fname}: node '{n.name}': restart on-failure needs the realtime clock (a lockstep "
                               "run replays the in-process simulation bit for bit: a node brought back mid-run cannot rejoin it)")
+        if n.module == "aresim.nodes.recorder":
+            _check_recording_out(s, n, fname)
     from aresim.launch.faults import check_against
     try:
         check_against(s.faults, {n.name: n for n in s.nodes}, s.clock, fname, mesh=s.router is None)
     except ValueError as e:
         raise LaunchError(str(e)) from None
+
+
+def _check_recording_out(s, n, fname):
+    """A recorder node's --out must be a file it can replace, and none of the run's inputs."""
+    import os
+    import stat
+    args = list(n.args)
+    outs = [a.split("=", 1)[1] for a in args if a.startswith("--out=")]
+    outs += [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--out"]
+    for out in map(Path, outs):
+        for other, what in ((s.path, "the launch file"), (s.vehicle, "the vehicle file")):
+            if other and (out.resolve() == Path(other).resolve()
+                          or (out.exists() and Path(other).exists() and os.path.samefile(out, other))):
+                raise LaunchError(f"{fname}: node '{n.name}': --out {out} is also {what}: recording it would destroy that")
+        if out.is_dir():
+            raise LaunchError(f"{fname}: node '{n.name}': --out {out} is a directory, not a file")
+        if out.exists() and not stat.S_ISREG(out.stat().st_mode):
+            raise LaunchError(f"{fname}: node '{n.name}': --out {out} is not a regular file (a device or a pipe)")
 
 
 def recorder_node(spec, out):

@@ -425,6 +425,8 @@ OWN_INPUT = [
     (("checkcase", "1", "--out", "{tmp}/c.csv", "--plots", "{tmp}/c.csv"), "--plots {tmp}/c.csv is also the --out table"),
     (("margins", "--json", "{veh}", "--vehicle", "{veh}"), "--json {veh} is also the vehicle file"),
     (("run", "--duration", "1", "--out", "/dev/null"), "--out /dev/null is not a regular file"),
+    (("timing", "--config", "{own}/launch.toml", "--duration", "1", "--json", "{own}/launch.toml"),
+     "--json {own}/launch.toml is also the launch file"),
     (("plot", "{own}/fig05.png", "--out", "{own}"), "--out {own}: the command writes fig05.png there, which is the recording"),
     (("montecarlo", "{own}/report.txt", "--runs", "1", "--out", "{own}"),
      "--out {own}: the command writes report.txt there, which is the campaign file"),
@@ -444,11 +446,14 @@ def test_an_output_that_is_an_input_or_a_device_is_refused_and_nothing_changes(t
     (keep / "fig05.png").write_bytes(clean[1])
     camp = (vehicle.DEFAULT_VEHICLE.parent / "campaign_reference.toml").read_text()
     (keep / "report.txt").write_text(camp)
+    from aresim.launch.spec import DEFAULT_LAUNCH
+    launch_text = DEFAULT_LAUNCH.read_text()
+    (keep / "launch.toml").write_text(launch_text)
     names = {"tmp": str(tmp_path), "rec": str(rec), "veh": str(veh), "own": str(keep)}
     code, _out, err = run_cli(*[a.format(**names) for a in args])
     assert code == 2 and len(err.strip().splitlines()) == 1 and words.format(**names) in err, err
     assert rec.read_bytes() == clean[1] and veh.read_bytes() == vehicle.DEFAULT_VEHICLE.read_bytes()
-    assert (keep / "fig05.png").read_bytes() == clean[1] and (keep / "report.txt").read_text() == camp
+    assert (keep / "fig05.png").read_bytes() == clean[1] and (keep / "report.txt").read_text() == camp and (keep / "launch.toml").read_text() == launch_text
     assert list(tmp_path.iterdir()) == []
 
 

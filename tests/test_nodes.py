@@ -211,6 +211,8 @@ def test_endpoints_full_mesh_and_router(tmp_path):
     ("[launch]\nnoise_seed = -1\n[[node]]\nname='a'\nmodule='m'\n", "field 'noise_seed' must be in [0, 2**63), got -1"),
     ("[[node]]\nname='a'\nmodule='m'\nrate_hz = 100.0\nphase_ms = 50.0\n", "it must be in [0, 10) ms, got 50"),
     ("[[node]]\nname='a'\nmodule='m'\nphase_ms = -1.0\n", "it must be in [0, 1000) ms, got -1"),
+    ("[[node]]\nname='a'\nmodule='m'\nrate_hz = 1e9\nphase_ms = 2.0\n", "'rate_hz' must be in (0, 1000] Hz, got 1e+09"),
+    ("[[node]]\nname='a'\nmodule='m'\nrate_hz = 0.0\n", "'rate_hz' must be in (0, 1000] Hz, got 0"),
     # a wait that never ends, a negative one, a latency bound of days
     ("[launch]\nstartup_timeout_s = 1e300\n[[node]]\nname='a'\nmodule='m'\n", "'startup_timeout_s' must be positive and at most 3600 s"),
     ("[launch]\nrestart_grace_s = -5.0\n[[node]]\nname='a'\nmodule='m'\n", "'restart_grace_s' must be in [0, 3600] s"),
@@ -335,6 +337,18 @@ def test_a_broken_graph_is_refused_before_anything_starts(tmp_path, edit, words)
     assert p.returncode == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert "bad.toml" in err and all(w in err for w in words), err
     assert "alive" not in p.stderr and "starting" not in p.stderr
+
+
+def test_a_recorder_node_may_not_record_over_the_launch_file_or_a_folder(tmp_path):
+    """A recorder node's --out is checked with the graph (launch and --check): the launch file itself
+    (which the run would replace by its recording), a folder and a device are refused."""
+    from aresim.launch.spec import DEFAULT_LAUNCH, LaunchError, check_spec, load_spec
+    cfg = tmp_path / "self.toml"
+    for out, words in ((cfg, "is also the launch file"), (tmp_path, "is a directory"), ("/dev/null", "is not a regular file")):
+        cfg.write_text(Path(DEFAULT_LAUNCH).read_text() + f'\n[[node]]\nname = "recorder"\nmodule = "aresim.nodes.recorder"\n'
+                       f'args = ["--out={out}"]\nsink = true\n')
+        with pytest.raises(LaunchError, match=f"node 'recorder': --out {out} {words}"):
+            check_spec(load_spec(cfg))
 
 
 def test_an_input_nobody_publishes_is_refused(tmp_path):
