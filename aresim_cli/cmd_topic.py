@@ -55,7 +55,7 @@ def _stop_event():
 def _nothing_heard(args, waited_s=None):
     print(f"aresim topic {args.verb}: no message on {args.topic} in {waited_s or args.wait:g} s (aresim topic list "
           f"shows what is published)", file=sys.stderr)
-    return 1
+    return 2  # a topic no one publishes is a wrong topic, or no node set: as bad input
 
 
 def _format(msg, fields=None):
@@ -92,7 +92,7 @@ def run(args):
             if not seen:
                 print(f"aresim topic list: no message heard in {args.window:g} s (is a node set running?)",
                       file=sys.stderr)
-                return 1
+                return 2
             for key in sorted(seen):
                 t = seen[key]
                 mt = type_for_key(key)
@@ -153,7 +153,6 @@ def run(args):
             if len(t) < 2:
                 if not heard and time.monotonic() - t_start >= args.wait:
                     return _nothing_heard(args)
-                print(f"{args.topic}: no messages yet", flush=True)
                 continue
             heard = True
             d = [b - a for a, b in zip(t, t[1:])]

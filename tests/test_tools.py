@@ -126,6 +126,15 @@ def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
     assert la.returncode == 0
 
 
+def test_topic_tools_that_hear_nothing_say_so_in_one_line(registry):
+    """No node set: list, echo and hz each end with one line naming what they waited for, exit 2."""
+    for args, words in ((("list", "--window", "1"), "no message heard in 1 s"),
+                        (("echo", "ares/sensors/imu", "--wait", "1"), "no message on ares/sensors/imu in 1 s"),
+                        (("hz", "bogus/topic", "--wait", "1.5"), "no message on bogus/topic in 1.5 s")):
+        r = aresim("topic", *args, env=registry)
+        assert r.returncode == 2 and r.stderr.count("\n") == 1 and words in r.stderr and r.stdout == "", (args, r.stderr)
+
+
 def test_record_and_replay_find_each_other_without_endpoints(tmp_path, registry, flight5):
     out = tmp_path / "rec.mcap"
     rec = subprocess.Popen([sys.executable, "-m", "aresim.cli", "record", "--out", str(out), "--duration", "8"],
