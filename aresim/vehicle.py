@@ -532,6 +532,9 @@ def load(path=None, wind="none", controller=None):
 
     act = ActuatorParams(doc.num("actuator.wn_rad_s", True), doc.num("actuator.zeta", True),
                          math.radians(doc.num("actuator.rate_limit_deg_s", True)))
+    if wind not in WIND_PROFILES:
+        raise VehicleDataError(f"wind profile must be one of {', '.join(WIND_PROFILES)}, got {wind!r}")
+    _wind(doc, "gust")  # every profile's tables checked, whichever is flown (the gust rides on the design wind)
     plant = PlantParams(ep, build_table(), _wind(doc, wind), aero, pm, flex, act)
 
     # guidance: launch frame frozen at t = 0, vertical = body x of the liftoff attitude

@@ -53,6 +53,9 @@ def _load_modified(tmp_path, old, new):
     ('duration_s = { value = 128.0', 'duration_s = { value = 1e9', "sim.duration_s"),
     ('gimbal_limit_deg = { value = 10.0', 'gimbal_limit_deg = { value = 1e9', "propulsion.gimbal_limit_deg"),
     ('isp_vacuum_s = { value', 'isp_vacum_s = { value', "did you mean 'isp_vacuum_s'?"),
+    # the wind tables are checked whichever profile is flown (vehicle.load flies still air here)
+    ("speed_ft_s = { value = [0.0, 0.0, 45.0,", "speed_ft_s = { value = [0.0, 45.0,", "winds.design.speed_ft_s"),
+    ("alt_ft = { value = [0.0, 1000.0, 10000.0,", "alt_ft = { value = [0.0, 10000.0, 1000.0,", "winds.design.alt_ft"),
     # a filter schedule needs one list of sections per breakpoint, and increasing breakpoints
     ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [0.0, 50.0]\n", "controller.filters_pitch"),
     ("[controller.filters_pitch]\n", "[controller.filters_pitch]\nt_s = [50.0, 0.0]\n", "controller.filters_pitch.t_s"),
@@ -130,9 +133,9 @@ def test_unreadable_and_invalid_files(tmp_path):
 def test_a_gust_rides_on_the_design_profile_only(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text(TEXT.replace('base = { value = "design"', 'base = { value = "nosuch"', 1))
-    vehicle.load(p)  # still air and the design wind do not read it
-    with pytest.raises(VehicleDataError, match="field 'winds.gust.base' must be 'design', got 'nosuch'"):
-        vehicle.load(p, wind="gust")
+    for wind in vehicle.WIND_PROFILES:  # refused whichever profile is flown: the file is checked whole
+        with pytest.raises(VehicleDataError, match="field 'winds.gust.base' must be 'design', got 'nosuch'"):
+            vehicle.load(p, wind=wind)
 
 
 def test_unknown_wind_profile():
