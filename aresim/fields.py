@@ -11,6 +11,8 @@ def read_toml(path, kind, error=ValueError):
     is not UTF-8 TOML. ``kind``: what the file is, for the message ("vehicle file"; "" for none)."""
     path = Path(path)
     try:
+        if path.exists() and not path.is_dir() and not path.is_file():  # a pipe would block the read for ever
+            raise error(f"cannot read {kind + ' ' if kind else ''}{path}: not a regular file (a device or a pipe)")
         raw = path.read_bytes()
     except OSError as e:
         raise error(f"cannot read {kind + ' ' if kind else ''}{path}: {e.strerror}") from None

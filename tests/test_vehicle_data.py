@@ -128,6 +128,17 @@ def test_unreadable_and_invalid_files(tmp_path):
     p.write_text("[earth\n")
     with pytest.raises(VehicleDataError, match="not valid TOML"):
         vehicle.load(p)
+    import os
+    fifo = tmp_path / "fifo.toml"
+    os.mkfifo(fifo)  # read, it would block for ever: every configuration file is read by read_toml
+    with pytest.raises(VehicleDataError, match="cannot read vehicle file .*fifo.toml: not a regular file"):
+        vehicle.load(fifo)
+    from aresim.analysis.campaign import CampaignError, load_campaign
+    camp = tmp_path / "camp.toml"
+    camp.write_text((vehicle.DEFAULT_VEHICLE.parent / "campaign_reference.toml").read_text()
+                    .replace('vehicle = "ares_i.toml"', f'vehicle = "{fifo}"'))
+    with pytest.raises(CampaignError, match="cannot read vehicle file .*fifo.toml: not a regular file"):
+        load_campaign(camp)
 
 
 def test_a_gust_rides_on_the_design_profile_only(tmp_path):

@@ -341,6 +341,8 @@ def load_campaign(path=None):
         if not vpath.is_absolute():
             cand = [path.parent / vpath, DATA_DIR / vpath]
             vpath = next((p for p in cand if p.is_file()), cand[0])
+    if Path(vpath).exists() and not Path(vpath).is_dir() and not Path(vpath).is_file():  # a pipe blocks the read
+        raise CampaignError(f"{fname}: cannot read vehicle file {vpath}: not a regular file (a device or a pipe)")
     try:
         vbytes = Path(vpath).read_bytes()
     except OSError as e:
