@@ -331,6 +331,7 @@ def test_missing_reference_is_reported(tmp_path, monkeypatch, capsys):
     ("cut", "not a readable gzip file"),
     ("garbage", "line 10: could not convert string to float"),
     ("binary", "not an ASCII CSV file"),
+    ("nan", "line 10: time is 'nan', not a finite number"),
 ])
 def test_damaged_reference_data_is_one_line_naming_the_file(tmp_path, monkeypatch, capsys, damage, words):
     import gzip
@@ -345,7 +346,9 @@ def test_damaged_reference_data_is_one_line_naming_the_file(tmp_path, monkeypatc
         f.write_bytes(f.read_bytes()[:100])
     else:
         lines = gzip.decompress(f.read_bytes()).split(b"\n")
-        lines[9] = b"1.5garbage," + lines[9] if damage == "garbage" else b"\xff\xfe" + lines[9]
+        first = lines[9].split(b",")
+        lines[9] = {"garbage": b"1.5garbage," + lines[9], "binary": b"\xff\xfe" + lines[9],
+                    "nan": b",".join([b"nan"] + first[1:])}[damage]
         f.write_bytes(gzip.compress(b"\n".join(lines)))
     monkeypatch.setenv("ARESIM_NESC_DIR", str(root))
     assert main(["checkcase", "1"]) == 2

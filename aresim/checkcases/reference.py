@@ -7,6 +7,7 @@ comparison at another copy, plain or compressed.
 import csv
 import gzip
 import io
+import math
 import os
 import zlib
 from dataclasses import dataclass
@@ -87,9 +88,14 @@ def _read_csv(path):
         if not r:
             continue
         try:
-            data.append([float(v) for v in r])
+            row = [float(v) for v in r]
         except ValueError as e:
             raise ValueError(f"{path}, line {line}: {e}") from None
+        bad = next((i for i, v in enumerate(row) if not math.isfinite(v)), None)
+        if bad is not None:  # the published sims hold none: a damaged file, not a simulator failure
+            name = header[bad] if bad < len(header) else f"column {bad + 1}"
+            raise ValueError(f"{path}, line {line}: {name} is {r[bad].strip()!r}, not a finite number")
+        data.append(row)
         if len(r) != len(header):
             raise ValueError(f"{path}, line {line}: {len(r)} values for {len(header)} columns")
     data = np.array(data, dtype=float).reshape(-1, len(header))
