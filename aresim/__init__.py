@@ -56,10 +56,27 @@ class _NoScipyForNumbasBlasProbe:
 
 sys.meta_path.insert(0, _NoScipyForNumbasBlasProbe())
 
+def _writable(folder):
+    """Whether a folder exists or can be made, and takes new files."""
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return False
+    return os.access(folder, os.W_OK | os.X_OK)
+
+
+CACHE_UNWRITABLE = None  # the cache folder that could not be written, when a temporary one serves instead
 if "NUMBA_CACHE_DIR" not in os.environ:
     try:
         import numba
 
-        numba.config.CACHE_DIR = _numba_cache_dir()
+        _dir = _numba_cache_dir()
+        if not _writable(_dir):
+            # numba cannot compile a cached function without somewhere to write it (every command would
+            # stop at import): this process compiles into a private temporary folder, and says so
+            import tempfile
+            CACHE_UNWRITABLE = _dir
+            _dir = str(Path(tempfile.gettempdir()) / f"aresim-{os.getuid()}" / "numba" / Path(_dir).name)
+        numba.config.CACHE_DIR = _dir
     except OSError:  # an unreadable source tree: fall back to numba's default locations
         pass

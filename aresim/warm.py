@@ -103,6 +103,10 @@ def ensure_compiled(say):
     if is_warm():
         return
     import numba
+
+    import aresim
+    where = numba.config.CACHE_DIR if aresim.CACHE_UNWRITABLE is None else (
+        f"{numba.config.CACHE_DIR}, as {aresim.CACHE_UNWRITABLE} cannot be written")
     say(f"aresim: the compiled code is not cached yet (first use after installing or editing the models); "
-        f"compiling once, about 30 s, into {numba.config.CACHE_DIR}")
+        f"compiling once, 1-3 minutes, into {where}")
     compile_all(say)

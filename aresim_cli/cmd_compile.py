@@ -9,7 +9,12 @@ def register(sub):
 
 
 def run(args):
+    import aresim
     from aresim import warm
+    from aresim.cli.main import UserError
+    if aresim.CACHE_UNWRITABLE is not None:
+        raise UserError(f"cannot write the compile cache {aresim.CACHE_UNWRITABLE} (XDG_CACHE_HOME, else "
+                        f"~/.cache): give a folder this user can write")
 
     def say(line):
         print(line, file=sys.stderr, flush=True)

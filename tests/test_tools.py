@@ -244,3 +244,16 @@ def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path, flig
             r = aresim(*args)
             assert r.returncode == 2 and r.stderr.strip() == (
                 f"aresim {args[0]}: error: --foxglove {port}: the port is in use on 127.0.0.1"), r.stderr
+
+
+def test_a_cache_folder_that_cannot_be_written(tmp_path, flight5):
+    """XDG_CACHE_HOME on a file: compile says which folder it cannot write (exit 2, one line), and the
+    other commands still run (their compiled code goes to a private temporary folder)."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    env = {**os.environ, "XDG_CACHE_HOME": str(blocker)}
+    r = aresim("compile", env=env)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f"cannot write the compile cache {blocker}/aresim/numba/" in r.stderr
+    r = aresim("info", str(flight5), env=env)
+    assert r.returncode == 0 and "messages:    1,703" in r.stdout, r.stderr
