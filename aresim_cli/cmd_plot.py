@@ -12,12 +12,15 @@ def register(sub):
 
 def run(args):
     from aresim.recording.plots import plot_recording
+    from aresim.recording.reader import has_summary
     from aresim.recording.scan import RecordingError, ScanReport
     path = recording_path(args.file)
     out = output_path(args.out, "--out", kind="dir", inputs=((path, "the recording"),), writes=("fig[0-9][0-9].png",))
     report = ScanReport()
+    whole = has_summary(path)
     try:
-        files = plot_recording(str(path), out, report=report, before_drawing=lambda: say_read("plot", path, report))
+        files = plot_recording(str(path), out, report=report,
+                               before_drawing=lambda: say_read("plot", path, report, whole))
     except RecordingError:
         raise
     except ValueError as e:

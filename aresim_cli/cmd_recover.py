@@ -15,9 +15,13 @@ def run(args):
     from aresim.recording.recover import recover
     src = recording_path(args.input, "input")
     out = output_path(args.out, "--out", inputs=((src, "the input file"),))
+    from aresim.recording.reader import has_summary
     rep = recover(src, out)
     lost = f", {rep['lost']:,} lost" if rep["lost"] else ""
-    print(f"aresim recover: {src}: {rep['damage']}; kept {rep['messages']:,} messages{lost} -> {out}",
+    damage = rep["damage"]
+    if damage == "intact" and not has_summary(src):  # whole messages, the index after them torn off
+        damage = "every message intact, the summary missing"
+    print(f"aresim recover: {src}: {damage}; kept {rep['messages']:,} messages{lost} -> {out}",
           file=sys.stderr)
     topics = ", ".join(f"{t} {n:,}" for t, n in sorted(rep["per_topic"].items()))
     print(f"aresim recover: kept {topics}", file=sys.stderr)

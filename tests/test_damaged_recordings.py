@@ -398,6 +398,10 @@ def test_a_file_cut_in_its_summary_says_so_where_every_message_is_whole(tmp_path
     assert set(messages_in(f)) == msgs and not has_summary(f)
     code, _out, err = run_cli("view", str(f), "--rrd", str(tmp_path / "v.rrd"))
     assert code == 0 and "(every message intact, the summary missing); aresim recover rebuilds it" in err, err
+    code, _out, err = run_cli("plot", str(f), "--out", str(tmp_path / "figs"))
+    assert code == 0 and "(every message intact, the summary missing); aresim recover rebuilds it" in err, err
+    code, _out, err = run_cli("recover", str(f), "--out", str(tmp_path / "r.mcap"))
+    assert code == 0 and f"{f}: every message intact, the summary missing; kept {len(msgs):,} messages" in err, err
 
 
 def test_a_recorder_refuses_a_vehicle_file_that_cannot_fly(tmp_path, tmp_path_factory):
