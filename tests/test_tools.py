@@ -244,6 +244,10 @@ def test_a_foxglove_port_in_use_is_refused_before_anything_starts(tmp_path, flig
             r = aresim(*args)
             assert r.returncode == 2 and r.stderr.strip() == (
                 f"aresim {args[0]}: error: --foxglove {port}: the port is in use on 127.0.0.1"), r.stderr
+    # an address the machine does not have (TEST-NET-1) is not a port in use
+    r = aresim("replay", str(flight5), "--max", "--no-publish", "--foxglove", "8765", "--foxglove-bind", "192.0.2.1")
+    assert r.returncode == 2 and r.stderr.strip() == (
+        "aresim replay: error: --foxglove-bind 192.0.2.1: not an address of this machine"), r.stderr
 
 
 def test_a_cache_folder_that_cannot_be_written(tmp_path, flight5):
