@@ -21,4 +21,10 @@ def run(args):
         raise UserError(str(e)) from None
     except FileNotFoundError as e:
         raise UserError(f"no such file: {e.filename}") from None
+    if not st["error"] and not st["heard_others"]:  # a file of its own heartbeat would pass for a recording
+        from pathlib import Path
+        Path(args.out).unlink(missing_ok=True)
+        where = f" at {', '.join(args.connect)}" if args.connect else ""
+        raise UserError(f"no other process published{where} in {st['elapsed_s']:.1f} s: is a node set running? "
+                        f"(aresim topic list shows what is published); {args.out} not kept")
     return 1 if st["error"] else 0

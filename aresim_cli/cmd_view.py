@@ -31,7 +31,7 @@ def register(sub):
 def run(args):
     from aresim.recording.rerun_log import parse_mode
     try:
-        kind, _ = parse_mode(args.rerun)
+        kind, target = parse_mode(args.rerun)
     except ValueError as e:
         raise UserError(str(e)) from None
     if args.file is None:
@@ -42,9 +42,17 @@ def run(args):
         args.topics = ["ares/**"]
         args.keep_serving = False
         try:
-            live(args)
+            res = live(args)
         except (RuntimeError, OSError, ValueError) as e:
             raise UserError(str(e)) from None
+        if not res["received"]:  # an empty view (or file of one) would pass for a flight shown
+            kept = ""
+            if kind == "save":
+                from pathlib import Path
+                Path(target).unlink(missing_ok=True)
+                kept = f"; {target} not kept"
+            raise UserError(f"no message heard{' at ' + ', '.join(args.connect) if args.connect else ''}: is a node "
+                            f"set running? (aresim topic list shows what is published){kept}")
         return 0
     path = recording_path(args.file)
     if args.duration is not None:

@@ -115,8 +115,9 @@ def git_commit():
         return "", ""
 
 
-def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT_TOPICS):
-    """(metadata dict, attachments) describing the run being recorded."""
+def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT_TOPICS, command=None):
+    """(metadata dict, attachments) describing the run being recorded; ``command``: the command line
+    as the user typed it (``aresim record ...``), else this process' own."""
     try:
         from importlib.metadata import version
         pkg = version("aresim")
@@ -127,7 +128,7 @@ def run_metadata(vehicle_path=None, launch_file=None, extra=None, topics=DEFAULT
     commit, dirty = git_commit()
     meta = {"recorder": "aresim.nodes.recorder", "aresim_version": pkg, "git_commit": commit, "git_dirty": dirty,
             "start_wall_ns": str(time.time_ns()), "topics": " ".join(topics), "host": "node set",
-            "command": command_line(sys.argv, "python -m aresim.nodes.recorder")}
+            "command": command or command_line(sys.argv, "python -m aresim.nodes.recorder")}
     attachments = []
     vdata = Path(vehicle_path).read_bytes()
     meta["vehicle_file"], meta["vehicle_sha256"] = file_ref(vehicle_path, vdata)
@@ -427,7 +428,8 @@ def run(args):
     if args.name is not None and not re.fullmatch(r"[A-Za-z0-9_-]{1,64}", args.name):
         raise ValueError(f"--name is a word of the status key ares/<name>/status (letters, digits, '_', '-'), "
                          f"got {args.name!r}")
-    meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics))
+    meta, attachments = run_metadata(vehicle_path, args.launch_file, extra, tuple(args.topics),
+                                     getattr(args, "command_line", None))
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -465,6 +467,7 @@ def run(args):
     total_missed = sum(st["missed_by_seq"].values())
     # where they were missed: the nodes' status goes out best-effort (a loaded machine drops some),
     # the data topics reliably
+    st["heard_others"] = bool(set(st["counts"]) - {f"ares/{name}/status"})  # more than its own heartbeat
     where = ", ".join(f"{k} {n}" for k, n in sorted(st["missed_by_seq"].items()) if n)
     total = sum(st["counts"].values())
     made = f"{st['written']} received, {total - st['written']} Foxglove transforms made from the states; " \
@@ -475,7 +478,7 @@ def run(args):
         f"rejected {sum(st['rejected'].values())}, overflow {st['overflow']})")
     if st["error"]:
         print(f"aresim record: error: {st['error']}", file=sys.stderr)
-    elif not set(st["counts"]) - {f"ares/{name}/status"}:  # its own heartbeat alone: nothing was heard
+    elif not st["heard_others"]:
         where = f" at {', '.join(args.connect)}" if args.connect else ""
         say(f"aresim record: warning: no other process published{where}: is a node set running?")
     return st

@@ -271,14 +271,15 @@ def test_sigterm_and_duration_finish_the_file(tmp_path):
     assert stop(rec, signal.SIGTERM) == 0
     with open(out, "rb") as f:
         assert make_reader(f).get_summary() is not None
+    # the recorder's own status (1 Hz) is there
+    assert per_channel(out).get("ares/test_recorder/status")
+    every_message_decodes_from_its_schema(out)
+    # the command, --duration, with no one else publishing: that is said, and no file passes for a recording
     out2 = tmp_path / "b.mcap"
     t0 = time.monotonic()
     r = aresim("record", "--out", str(out2), "--duration", "1.0", "--listen", f"tcp/127.0.0.1:{bench.free_port()}")
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 2 and "error: no other process published in 1.0 s" in r.stderr and not out2.exists(), r.stderr
     assert time.monotonic() - t0 < 20
-    # the recorder's own status (1 Hz) is there
-    assert per_channel(out2).get("ares/recorder/status")
-    every_message_decodes_from_its_schema(out2)
 
 
 @pytest.mark.slow

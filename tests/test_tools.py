@@ -126,6 +126,12 @@ def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
     assert la.returncode == 0
 
 
+def test_a_live_view_that_hears_nothing_keeps_no_file(tmp_path, registry):
+    rrd = tmp_path / "live.rrd"
+    r = aresim("view", "--duration", "1", "--rerun", f"save:{rrd}", env=registry)
+    assert r.returncode == 2 and "error: no message heard: is a node set running?" in r.stderr and not rrd.exists(), r.stderr
+
+
 def test_topic_tools_that_hear_nothing_say_so_in_one_line(registry):
     """No node set: list, echo and hz each end with one line naming what they waited for, exit 2."""
     for args, words in ((("list", "--window", "1"), "no message heard in 1 s"),
