@@ -23,8 +23,8 @@ from io import BytesIO
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.records import (Attachment, Channel, Chunk, DataEnd, Footer, Header, Message, MessageIndex,
-                          Metadata, Schema, Statistics)
+from mcap.records import (Attachment, AttachmentIndex, Channel, Chunk, DataEnd, Footer, Header, Message,
+                          MessageIndex, Metadata, Schema, Statistics)
 
 MAGIC = b"\x89MCAP0\r\n"
 _FRAME = struct.Struct("<BQ")
@@ -60,6 +60,7 @@ class ScanReport:
     messages: int = 0
     chunks: int = 0
     bad_chunks: int = 0
+    bad_chunk_why: dict = field(default_factory=dict)  # why chunks were skipped -> how many
     damaged: list = field(default_factory=list)  # (offset, bytes) of every region skipped
     lost: int = 0                                 # messages of skipped chunks and regions
     lost_per_channel: dict = field(default_factory=dict)
@@ -71,11 +72,19 @@ class ScanReport:
     topics: dict = field(default_factory=dict)    # channel id -> topic, as declared
     bad_attachments: list = field(default_factory=list)  # names of attachments failing their CRC, left out
     schemas: set = field(default_factory=set)     # schema ids declared
+    attachments: list = field(default_factory=list)  # names of the attachments read
+    indexed_attachments: list = field(default_factory=list)  # names the summary's attachment index lists
+    trailing_bytes: int = 0                       # bytes after the file's end (its footer and closing magic)
+
+    @property
+    def lost_attachments(self):
+        """Attachments the summary lists that the read did not find (in a skipped region)."""
+        return [a for a in self.indexed_attachments if a not in self.attachments and a not in self.bad_attachments]
 
     @property
     def intact(self):
         return (not self.damaged and not self.bad_chunks and not self.bad_attachments and self.truncated_at is None
-                and self.data_end)
+                and self.data_end and not self.trailing_bytes and not self.lost_attachments)
 
     def describe(self):
         """One clause: "intact", or what was skipped and lost."""
@@ -83,7 +92,8 @@ class ScanReport:
             return "intact"
         parts = []
         if self.bad_chunks:
-            parts.append(f"{self.bad_chunks} chunk{'s' if self.bad_chunks != 1 else ''} failing the CRC skipped")
+            why = ", ".join(f"{k} {w}" for w, k in sorted(self.bad_chunk_why.items()))
+            parts.append(f"{self.bad_chunks} chunk{'s' if self.bad_chunks != 1 else ''} skipped ({why})")
         if self.damaged:
             parts.append(f"{len(self.damaged)} unreadable region{'s' if len(self.damaged) != 1 else ''} "
                          f"({sum(b for _, b in self.damaged):,} bytes) skipped")
@@ -93,6 +103,8 @@ class ScanReport:
             # message indexes, an unframed region may have taken indexes with it
             floor = self.lost_from == "sequence" or (self.lost_from == "indexes" and self.damaged)
             parts.append(f"{'at least ' if floor else ''}{self.lost:,} messages lost ({per})")
+        elif self.damaged and self.lost_from == "statistics":
+            parts.append("no message lost (the summary's statistics)")
         elif self.damaged:
             parts.append("the number of messages lost is unknown")
         if self.orphans:
@@ -100,6 +112,11 @@ class ScanReport:
         if self.bad_attachments:
             names = ", ".join(repr(a) for a in self.bad_attachments)
             parts.append(f"attachment{'s' if len(self.bad_attachments) != 1 else ''} {names} failing the CRC left out")
+        if self.lost_attachments:
+            names = ", ".join(repr(a) for a in self.lost_attachments)
+            parts.append(f"attachment{'s' if len(self.lost_attachments) != 1 else ''} {names} lost in the damage")
+        if self.trailing_bytes:
+            parts.append(f"{self.trailing_bytes:,} bytes after the end of the file ignored")
         if self.truncated_at is not None and self.size_bytes <= len(MAGIC):
             parts.append(f"only {self.size_bytes} byte{'s' if self.size_bytes != 1 else ''}: the start of an MCAP "
                          f"file, cut before its first record")
@@ -165,7 +182,8 @@ def _frames(buf, pos, n):
 
 
 def _open_chunk(chunk):
-    """The records inside a chunk, or None when it fails its CRC or cannot be decompressed/framed."""
+    """(the records inside a chunk, None), or (None, why it cannot be read: its CRC, its compression,
+    or a record inside that does not frame or parse)."""
     try:
         if chunk.compression == "zstd":
             import zstandard
@@ -176,19 +194,21 @@ def _open_chunk(chunk):
         elif chunk.compression == "":
             data = chunk.data
         else:
-            return None
+            return None, f"compressed with {chunk.compression!r}, which this reader does not know"
     except Exception:  # noqa: BLE001  corrupt compressed data
-        return None
-    if len(data) != chunk.uncompressed_size or (chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc):
-        return None
+        return None, "not decompressing"
+    if len(data) != chunk.uncompressed_size:
+        return None, "not decompressing to its size"
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:  # 0: no CRC written
+        return None, "failing the CRC"
     out, pos, n = [], 0, len(data)
     while pos < n:
         if pos + 9 > n:
-            return None
+            return None, "holding a record that does not frame"
         op, length = _FRAME.unpack_from(data, pos)
         end = pos + 9 + length
         if end > n:
-            return None
+            return None, "holding a record that does not frame"
         stream = ReadDataStream(BytesIO(data[pos + 9:end]))
         try:
             if op == Opcode.MESSAGE:
@@ -198,9 +218,9 @@ def _open_chunk(chunk):
             elif op == Opcode.SCHEMA:
                 out.append(Schema.read(stream))
         except Exception:  # noqa: BLE001
-            return None
+            return None, "holding a record that does not parse"
         pos = end
-    return out
+    return out, None
 
 
 def _good(buf, pos, n):
@@ -210,7 +230,7 @@ def _good(buf, pos, n):
     if got is None:
         return None
     (op, rec), end = got
-    if op == Opcode.CHUNK and _open_chunk(rec) is None:
+    if op == Opcode.CHUNK and _open_chunk(rec)[0] is None:
         return None
     if op == Opcode.DATA_END:
         nxt = _parse(buf, end, n)
@@ -250,6 +270,8 @@ def scan(path, report=None):
         for rec in _summary_declarations(buf, size):
             if isinstance(rec, Statistics):
                 stats = rec
+            elif isinstance(rec, AttachmentIndex):
+                report.indexed_attachments.append(rec.name)
             else:
                 yield from _take(rec, report)
         yield from _count_losses(_walk(buf, size, report), report, stats)
@@ -277,9 +299,10 @@ def _summary_declarations(buf, n):
         (op, rec), end = got
         if op in (Opcode.SCHEMA, Opcode.CHANNEL):
             out.append(rec)
-        elif op == Opcode.STATISTICS:
+        elif op in (Opcode.STATISTICS, Opcode.ATTACHMENT_INDEX):
+            cls = Statistics if op == Opcode.STATISTICS else AttachmentIndex
             try:
-                out.append(Statistics.read(ReadDataStream(BytesIO(buf[pos + 9:end]))))
+                out.append(cls.read(ReadDataStream(BytesIO(buf[pos + 9:end]))))
             except Exception:  # noqa: BLE001  a damaged record: the losses are counted another way
                 pass
         pos = end
@@ -341,9 +364,10 @@ def _walk(buf, n, report):
     while pos < n:
         got = _parse(buf, pos, n)
         if got is not None and got[0][0] == Opcode.CHUNK:
-            inner = _open_chunk(got[0][1])
+            inner, why = _open_chunk(got[0][1])
             if inner is None:
                 report.bad_chunks += 1
+                report.bad_chunk_why[why] = report.bad_chunk_why.get(why, 0) + 1
                 lost_after = True
                 yield _SKIP
                 pos = got[1]
@@ -365,6 +389,8 @@ def _walk(buf, n, report):
         if op == Opcode.ATTACHMENT and not _crc_holds(buf, start, end):
             report.bad_attachments.append(rec.name)  # a vehicle file we would fly or show as it is not
             continue
+        if op == Opcode.ATTACHMENT:
+            report.attachments.append(rec.name)
         if op == Opcode.CHUNK:
             report.chunks += 1
             lost_after = False
@@ -375,6 +401,7 @@ def _walk(buf, n, report):
                 yield rec
         elif op == Opcode.DATA_END:
             report.data_end = True
+            report.trailing_bytes = _after_footer(buf, pos, n)
             return
         elif op == Opcode.FOOTER:
             return
@@ -384,6 +411,21 @@ def _walk(buf, n, report):
         elif op in (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA, Opcode.ATTACHMENT):
             yield from _take(rec, report)
     report.truncated_at = n if not report.data_end else None
+
+
+def _after_footer(buf, pos, n):
+    """How many bytes follow the footer's closing magic, the summary read from ``pos`` (after the
+    end-of-data record); 0 where the summary or footer does not frame (the file is cut there,
+    which the summary's own check says)."""
+    while pos < n:
+        got = _parse(buf, pos, n)
+        if got is None:
+            return 0
+        (op, _rec), end = got
+        if op == Opcode.FOOTER:
+            return n - end - len(MAGIC) if buf[end:end + len(MAGIC)] == MAGIC else 0
+        pos = end
+    return 0
 
 
 def _take(rec, report):

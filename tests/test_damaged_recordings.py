@@ -72,7 +72,7 @@ def chunk_messages(data, start, topics):
     """The (topic, log_time, data) of the messages in the chunk record at byte ``start``."""
     from aresim.recording.scan import _open_chunk, _parse
     (_op, chunk), _end = _parse(data, start, len(data))
-    return {(topics[m.channel_id], m.log_time, m.data) for m in _open_chunk(chunk) if isinstance(m, Message)}
+    return {(topics[m.channel_id], m.log_time, m.data) for m in _open_chunk(chunk)[0] if isinstance(m, Message)}
 
 
 @pytest.mark.parametrize("which", [1, "middle", -2])
@@ -586,3 +586,49 @@ def test_a_cut_is_placed_after_the_last_whole_record(tmp_path, clean):
         assert rep["scan"].truncated_at == start, (cut_in, rep["scan"].truncated_at, start)
         assert "aresim.run" in rep["metadata"]
         assert rep["scan"].describe().endswith(f"cut short at byte {start:,} of {cut_in:,}")
+
+
+def test_damage_says_what_it_is_and_what_it_took(tmp_path, clean):
+    """Why a chunk was skipped (its CRC, its compression, a record inside it), bytes after the file's
+    end, and an attachment the summary lists that a damaged region took, each named."""
+    import struct
+    import zlib
+
+    import zstandard
+    path, data, msgs, chunks = clean
+    start, length, _t0, _t1 = chunks[3]
+    (_op, chunk), _end = __import__("aresim.recording.scan", fromlist=["_parse"])._parse(data, start, len(data))
+    # a record inside that does not frame, re-compressed with a CRC that holds
+    plain = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+
+    def rebuilt(inner, crc):
+        """The file with chunk 3 made of these records and CRC (start, end, uncompressed size, CRC,
+        compression, then the compressed records, as the MCAP chunk record lays them out)."""
+        comp = zstandard.ZstdCompressor().compress(bytes(inner))
+        head = struct.pack("<QQQI", chunk.message_start_time, chunk.message_end_time, len(inner), crc)
+        body = head + struct.pack("<I", 4) + b"zstd" + struct.pack("<Q", len(comp)) + comp
+        return data[:start] + struct.pack("<BQ", 0x06, len(body)) + body + data[start + length:]
+    inner = bytearray(plain)
+    pos = 0
+    while inner[pos] != 0x05:  # the first message record
+        pos += 9 + struct.unpack_from("<Q", inner, pos + 1)[0]
+    inner[pos + 1:pos + 9] = struct.pack("<Q", 1 << 60)  # its length past the chunk
+    flipped = bytearray(plain)
+    flipped[-3] ^= 0xFF  # a byte of the last message's payload
+    for name, blob, words in (
+            ("frame.mcap", rebuilt(inner, zlib.crc32(inner)), "1 chunk skipped (1 holding a record that does not frame)"),
+            ("crc.mcap", rebuilt(flipped, zlib.crc32(plain)), "1 chunk skipped (1 failing the CRC)"),
+            ("tail.mcap", data + b"\0" * 300, "300 bytes after the end of the file ignored")):
+        f = tmp_path / name
+        f.write_bytes(blob)
+        rep = ScanReport()
+        messages_in(f, rep)
+        assert words in rep.describe() and not rep.intact, (name, rep.describe())
+    # the vehicle file's attachment record given a length past the file: the region is skipped, the
+    # summary's statistics say no message went with it, its attachment index names what did
+    i = next(i for i in range(len(data)) if data[i] == 0x09 and data[i + 29:i + 40] == b"ares_i.toml")
+    f = tmp_path / "att.mcap"
+    f.write_bytes(data[:i + 1] + struct.pack("<Q", 1 << 40) + data[i + 9:])
+    rep = ScanReport()
+    assert set(messages_in(f, rep)) == msgs
+    assert "no message lost (the summary's statistics); attachment 'ares_i.toml' lost in the damage" in rep.describe()
