@@ -80,6 +80,11 @@ def run(args):
         if not rep["scan"].messages:
             say_read("view", path, rep["scan"], rep["complete"])  # the error of a file with nothing readable
         n, refused = log_mcap_to_rrd(path, out, hz=args.hz)
+        if n == 0 and refused:
+            out.unlink(missing_ok=True)
+            per = ", ".join(f"{t} {k:,}" for t, k in sorted(refused.items()))
+            raise UserError(f"{path}: the contract refuses the payload of every message the view draws ({per}); "
+                            f"nothing written")
         if n == 0:  # data schemas on topics the view does not draw (a remapped run): nothing to show
             out.unlink(missing_ok=True)
             raise UserError(f"{path}: no message on a topic the view draws (ares/vehicle/state, ares/sensors/imu, ...); "

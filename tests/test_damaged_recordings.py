@@ -632,3 +632,18 @@ def test_damage_says_what_it_is_and_what_it_took(tmp_path, clean):
     rep = ScanReport()
     assert set(messages_in(f, rep)) == msgs
     assert "no message lost (the summary's statistics); attachment 'ares_i.toml' lost in the damage" in rep.describe()
+
+
+def test_a_file_whose_every_payload_is_refused_is_said_so(tmp_path, clean):
+    """Every payload of the drawn topics garbage (framed, CRC-checked): the view and the replay say the
+    contract refuses them all, naming the topics, and write nothing."""
+    src = [m._replace(data=b"\xff" * 7) for m in read_messages(clean[0])]
+    path = tmp_path / "garbage.mcap"
+    _write_messages(path, src)
+    for args, words in ((("view", str(path), "--rrd", str(tmp_path / "g.rrd")), "every message the view draws"),
+                        (("replay", str(path), "--max", "--no-publish", "--rerun", f"save:{tmp_path}/p.rrd"),
+                         "every message selected")):
+        code, _out, err = run_cli(*args)
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
+        assert f"the contract refuses the payload of {words} (ares/control/command 400" in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["garbage.mcap"]
