@@ -3,7 +3,7 @@ import os
 
 from aresim.outfile import write_whole
 
-from .main import UserError, output_path
+from .main import UserError, make_parent, output_path
 
 
 def register(sub):
@@ -16,13 +16,11 @@ def register(sub):
 def run(args):
     from aresim import vehicle
     from aresim.fsw.export_c import param_block
-    folder = os.path.dirname(os.path.abspath(args.out))
-    if not os.path.isdir(folder):
-        raise UserError(f"--out {args.out}: folder {folder} does not exist")
     output_path(args.out, "--out", inputs=((args.vehicle, "the vehicle file"),))
     veh = vehicle.load(args.vehicle)
     try:
         data = param_block(veh.controller)
+        make_parent(args.out)  # a missing folder is made, as every command's output folder is
         write_whole(args.out, data)
     except OSError as e:
         raise UserError(f"--out {args.out}: {e.strerror}") from None

@@ -15,7 +15,7 @@ import sys
 import numpy as np
 
 from aresim.argtypes import non_negative
-from aresim.cli.main import UserError
+from aresim.cli.main import UserError, make_parent
 from aresim.outfile import save_figure
 
 
@@ -149,6 +149,7 @@ def plot_pz(tf, path, t_s, kind):
     ax.legend(loc="upper left")
     fig.tight_layout()
     try:
+        make_parent(path)
         save_figure(fig, path, dpi=120)
     except OSError as e:
         raise UserError(f"cannot write {path}: {e.strerror}") from None

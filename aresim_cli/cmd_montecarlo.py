@@ -42,7 +42,7 @@ def precheck(args):
     from aresim.analysis.campaign import MAX_RUNS
 
     if args.duration is not None and not (0 < args.duration <= 600):
-        raise UserError("--duration must be in (0, 600] s")
+        raise UserError(f"--duration {args.duration:g} s is longer than any flight (the vehicle data end before 600 s)")
     if args.worker_threads != 1 and args.scheduler is None:
         raise UserError("--worker-threads is per Dask worker: give --scheduler too (local runs take --threads)")
     if args.scheduler is not None:

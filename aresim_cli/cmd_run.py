@@ -40,7 +40,7 @@ def precheck(args):
     if args.wind is not None and args.wind not in WIND_PROFILES:
         raise UserError(f"--wind must be one of {', '.join(WIND_PROFILES)}, got {args.wind!r}")
     if args.duration is not None and not (0 < args.duration <= 600):
-        raise UserError("--duration must be in (0, 600] s")
+        raise UserError(f"--duration {args.duration:g} s is longer than any flight (the vehicle data end before 600 s)")
     if args.controller is not None and args.controller not in vehicle.CONTROLLERS:
         raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
     if args.no_record and args.out is not None:
@@ -76,7 +76,7 @@ def run(args):
         for path, option in ((out, "--out"), (args.summary, "--summary")):
             if path is not None:
                 output_path(path, option, inputs=named)
-        say(f"aresim run: campaign '{camp.name}' ({camp.path}), seed {seed}, case {args.case}")
+        case = f"aresim run: campaign '{camp.name}' ({camp.path}), seed {seed}, case {args.case}"
     else:
         veh = vehicle.load(args.vehicle, wind=args.wind, controller=args.controller)
         duration = veh.duration_s if args.duration is None else vehicle.check_duration(veh, args.duration)
@@ -85,6 +85,8 @@ def run(args):
     flight = simulate(veh, duration, d, progress=_progress if sys.stderr.isatty() else None)
     wall = time.perf_counter() - t0
     check_flight(flight)
+    if campaign:  # said once the case flies: a case that does not is its one line of error
+        say(case)
     say(f"aresim run: {veh.name}, {duration:.1f} s, wind {args.wind}, controller {veh.controller_name}"
         f"{', sensor noise seed %d' % args.noise_seed if d is not None else ''}")
     say(f"aresim run: flew {duration:.1f} s in {wall:.2f} s wall ({duration / wall:.0f}x real time)")

@@ -19,9 +19,11 @@ def precheck(args):
     """The options alone, before any compiled code."""
     from aresim import vehicle
     from aresim.analysis.timing_effect import T_FROM_S
-    if not T_FROM_S + 1.0 <= args.duration <= 600.0:
-        raise UserError(f"--duration must be in [{T_FROM_S + 1:g}, 600] s: the peaks are taken from "
+    if not T_FROM_S + 1.0 <= args.duration:
+        raise UserError(f"--duration must be at least {T_FROM_S + 1:g} s: the peaks are taken from "
                         f"{T_FROM_S:g} s on (after the roll and the pitch-over kick), got {args.duration:g}")
+    if args.duration > 600.0:
+        raise UserError(f"--duration {args.duration:g} s is longer than any flight (the vehicle data end before 600 s)")
     if args.wind not in vehicle.WIND_PROFILES:
         raise UserError(f"--wind must be one of {', '.join(vehicle.WIND_PROFILES)}, got {args.wind!r}")
     if args.json:

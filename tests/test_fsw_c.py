@@ -156,10 +156,12 @@ def test_export_fsw_writes_the_block_of_the_vehicle_file(veh, tmp_path):
     assert p.returncode == 0 and out.read_bytes() == param_block(veh.controller), p.stderr
     bad_vehicle = tmp_path / "v.toml"
     bad_vehicle.write_text("[meta]\nname = 'x'\n")
-    for args, said in ((["--out", str(tmp_path / "no" / "f.fswp")], "does not exist"),
+    for args, said in ((["--out", str(out / "f.fswp")], "ares_i.fswp is a file, not a directory"),
                        (["--out", str(out), "--vehicle", str(bad_vehicle)], "v.toml")):
         p = export(*args)
         assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1 and said in p.stderr, p.stderr
+    p = export("--out", str(tmp_path / "new" / "f.fswp"))  # a missing folder is made, as by every command
+    assert p.returncode == 0 and (tmp_path / "new" / "f.fswp").read_bytes() == out.read_bytes(), p.stderr
 
 
 def test_c_step_equals_python_with_the_blended_controller(lib):

@@ -233,6 +233,12 @@ def test_a_vehicle_that_cannot_fly_is_an_error_not_a_flight(tmp_path):
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the flight diverged: its state is not finite" in r.stderr
     r = aresim("run", "--vehicle", str(tmp_path / "heavy.toml"), "--no-record")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the vehicle is below the ground at t = 25.9" in r.stderr
+    # a campaign's case of that vehicle: the error alone, not the case's banner before it
+    camp = (DEFAULT_VEHICLE.parent / "campaign_reference.toml").read_text()
+    assert 'vehicle = "ares_i.toml"' in camp
+    (tmp_path / "camp.toml").write_text(camp.replace('vehicle = "ares_i.toml"', f'vehicle = "{tmp_path / "cg.toml"}"'))
+    r = aresim("run", "--no-record", "--duration", "30", "--case", "0", "--campaign", str(tmp_path / "camp.toml"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "the flight diverged" in r.stderr, r.stderr
     # the analyses' operating points come from a flight too: none from one that does not fly
     for cmd in (("linearize", "--time", "60"), ("margins", "--step", "60", "--axes", "pitch", "--controller", "paper")):
         r = aresim(*cmd, "--vehicle", str(tmp_path / "heavy.toml"))
