@@ -647,3 +647,17 @@ def test_a_file_whose_every_payload_is_refused_is_said_so(tmp_path, clean):
         assert code == 2 and len(err.strip().splitlines()) == 1, err
         assert f"the contract refuses the payload of {words} (ares/control/command 400" in err, err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["garbage.mcap"]
+
+
+def test_a_contract_topic_on_a_foreign_channel_is_named_not_decoded(tmp_path, clean):
+    """The state's topic on a JSON channel of another schema: plot says what the channel holds
+    instead of reporting the bytes as a payload the protobuf codec cannot parse."""
+    src = [m._replace(message_encoding="json", schema_name="my.Thing", schema_encoding="jsonschema", schema_data=b"{}")
+           if m.topic == "ares/vehicle/state" else m for m in read_messages(clean[0])]
+    path = tmp_path / "foreign.mcap"
+    _write_messages(path, src)
+    code, _out, err = run_cli("plot", str(path), "--out", str(tmp_path / "figs"))
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert ("ares/vehicle/state: its channel holds json messages of schema 'my.Thing', not the contract's "
+            "protobuf aresim.VehicleState") in err, err
+    assert not (tmp_path / "figs").exists()
