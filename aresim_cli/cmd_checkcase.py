@@ -48,6 +48,8 @@ def _case_numbers(args):
         raise UserError(f"check-case number must be 1 to 10, got {n}")
     if args.out_dir:
         raise UserError("--out-dir goes with --all; for one case use --out FILE.csv")
+    if args.damping_rates is not None and n != 3:
+        raise UserError(f"--damping-rates sets the rate damping of case 3 (the tumbling brick); case {n} has none")
     return [n]
 
 

@@ -281,6 +281,9 @@ def test_cli_rejects_bad_case_number(capsys):
         assert err.count("\n") == 1 and "Traceback" not in err and "1 to 10" in err
     assert main(["checkcase"]) == 2
     assert main(["checkcase", "3", "--all"]) == 2
+    capsys.readouterr()
+    assert main(["checkcase", "1", "--damping-rates", "earth"]) == 2  # an option of case 3 alone
+    assert "case 1 has none" in capsys.readouterr().err
 
 
 def test_cli_writes_nesc_csv(tmp_path, capsys):
