@@ -157,6 +157,7 @@ def test_record_and_replay_find_each_other_without_endpoints(tmp_path, registry,
     assert {t: i["counts"][t] for t in ("ares/vehicle/state", "ares/sensors/imu", "ares/control/command")} == \
         {"ares/vehicle/state": 501, "ares/sensors/imu": 500, "ares/control/command": 500}
     assert sum(st["missed_by_seq"].values()) == 0
+    assert i["metadata"]["aresim.run"]["command"] == "aresim record --out rec.mcap --duration 8"  # as typed
     assert not list(Path(registry["ARESIM_REGISTRY"]).glob("*.json"))  # and left the registry
 
 
