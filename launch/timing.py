@@ -197,14 +197,16 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None, ctl_used=Non
             nodes[name]["overruns_in_machine_stalls"] = in_stalls(rep.get("overrun_deadlines_mono_ns", []), stalls,
                                                                   round(1e9 / rep["rate_hz"]))
     e2e = obs = {"p50": None, "p99": None, "max": None, "n": 0}
-    path = "imu stamp (frame k) -> control command of frame k received by the observer"
+    unused = 0
+    path = "imu stamp (sample j) -> the first control command computed from sample j, received by the observer"
     imu, ctl = streams.get("ares/sensors/imu"), streams.get("ares/control/command")
     if imu is not None and ctl is not None and len(imu) and len(ctl):
         imu = np.asarray(imu, dtype=np.int64).reshape(-1, 4)
         ctl = np.asarray(ctl, dtype=np.int64).reshape(-1, 4)
         used = ctl_imu_frames(ctl_used, ctl[:, 1]) if ctl_used is not None else None
-        _f, ms = e2e_ms(imu[:, 1], imu[:, 0], ctl[:, 1], ctl[:, 3], used)
+        paired, ms = e2e_ms(imu[:, 1], imu[:, 0], ctl[:, 1], ctl[:, 3], used)
         e2e = obs = pct(ms)
+        unused = len(np.unique(imu[:, 1])) - len(paired)
         # the actuator's side: the dynamics node's own receipt of each command, when it reports them
         rx = next((np.asarray(r["control_rx_ns"], dtype=np.int64) for r in reports.values() if r.get("control_rx_ns")),
                   None)
@@ -212,11 +214,13 @@ def analyse(streams, reports, duration_s, floor=None, nominal=None, ctl_used=Non
                        if r.get("control_imu_frame")), None)
         if rx is not None:
             frames = np.nonzero(rx)[0]
-            _f, ms = e2e_ms(imu[:, 1], imu[:, 0], frames, rx[frames], used_d[frames] if used_d is not None else None)
+            paired, ms = e2e_ms(imu[:, 1], imu[:, 0], frames, rx[frames], used_d[frames] if used_d is not None else None)
             e2e = pct(ms)
-            path = "imu stamp (frame k) -> control command of frame k received by the dynamics node"
+            unused = len(np.unique(imu[:, 1])) - len(paired)
+            path = "imu stamp (sample j) -> the first control command computed from sample j, received by the dynamics node"
     out = {"duration_s": duration_s, "nodes": nodes, "links": links,
-           "e2e_latency_ms": {"p50": e2e["p50"], "p99": e2e["p99"], "max": e2e["max"], "n": e2e["n"], "path": path,
+           "e2e_latency_ms": {"p50": e2e["p50"], "p99": e2e["p99"], "max": e2e["max"], "n": e2e["n"],
+                              "unused_samples": unused, "path": path,
                               "observer_p50": obs["p50"], "observer_p99": obs["p99"]}}
     if floor is not None:
         rtt = pct(np.asarray(floor.get("rtt_us", []), dtype=float) * 1e-3)
@@ -268,8 +272,11 @@ def table(rep):
             lines.append(f"  -> {rn:<19}{r['n']:>7}{_f(r['latency_p50_ms'], 9)}{_f(r['latency_p99_ms'], 9)}"
                          f"{_f(r['latency_max_ms'], 9)}   (the node's own receipt)")
     e = rep["e2e_latency_ms"]
-    lines += ["", f"end to end ({e['path'].replace('imu stamp (frame k) -> control command of frame k', 'imu_k stamp -> control_k')}, "
-                  f"{e['n']} frames): p50 {_f(e['p50'], 0)} ms, p99 {_f(e['p99'], 0)} ms, max {_f(e['max'], 0)} ms"
+    short = e['path'].replace('imu stamp (sample j) -> the first control command computed from sample j', 'imu_j stamp -> '
+                              'first command of imu_j')
+    unused = f", {e['unused_samples']} samples no command used" if e.get("unused_samples") else ""
+    lines += ["", f"end to end ({short}, {e['n']} samples{unused}): p50 {_f(e['p50'], 0)} ms, "
+                  f"p99 {_f(e['p99'], 0)} ms, max {_f(e['max'], 0)} ms"
                   + (f"; at the observer p50 {_f(e['observer_p50'], 0)} p99 {_f(e['observer_p99'], 0)} ms"
                      if e.get("observer_p50") is not None and e["observer_p50"] != e["p50"] else "")]
     lines += fc_link_lines(rep)

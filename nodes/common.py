@@ -290,6 +290,7 @@ class Samples:
     def __init__(self, cap=400_000):
         self.a = np.empty(cap)
         self.n = 0
+        self.queued = 0  # hop latencies not taken: the message was there before the receiver asked
 
     def add(self, v):
         if self.n < self.a.shape[0]:
@@ -297,11 +298,12 @@ class Samples:
             self.n += 1
 
     def summary(self, scale=1.0):
+        extra = {"queued": self.queued} if self.queued else {}
         if self.n == 0:
-            return {"n": 0}
+            return {"n": 0, **extra}
         a = self.a[:self.n] * scale
         return {"n": int(self.n), "p50": float(np.percentile(a, 50)), "p99": float(np.percentile(a, 99)),
-                "max": float(a.max()), "mean": float(a.mean())}
+                "max": float(a.max()), "mean": float(a.mean()), **extra}
 
 
 class RejectLog:
@@ -385,8 +387,11 @@ class Input:
         rt._subs.append(self.sub)
 
     def next(self):
-        """The next well-formed message (blocks)."""
+        """The next well-formed message (blocks). Its hop latency is taken only if it was published
+        while this thread waited: one published before (the guidance runs seconds ahead in lockstep)
+        waited in the queue, and is counted as queued."""
         while True:
+            asked = time.time_ns()
             sample = self.sub.recv()
             rx = time.time_ns()
             try:
@@ -394,7 +399,10 @@ class Input:
             except MessageError as e:
                 self.rt.rejects.reject(self.topic, str(e).split(": ", 1)[-1])
                 continue
-            self.lat.add((rx - msg["stamp_ns"]) * 1e-3)
+            if msg["stamp_ns"] >= asked:
+                self.lat.add((rx - msg["stamp_ns"]) * 1e-3)
+            else:
+                self.lat.queued += 1
             return msg
 
     def frame(self, k):
@@ -444,6 +452,7 @@ class Runtime:
         self.progress = threading.Event()  # set by callback-driven logic when it has finished
         self.fatal = None
         self.started = False
+        self._started_at = None    # (wall, process CPU) when the start message came
         self.pending = []
         self._subs = []
         self._pubs = []
@@ -541,6 +550,7 @@ class Runtime:
         with self.lock:
             if self.started:
                 return
+            self._started_at = (time.perf_counter(), time.process_time())
             try:
                 self.logic.configure(start.get("duration_s"))
                 if start.get("resume") and hasattr(self.logic, "resume"):  # a restart in mid-flight
@@ -602,8 +612,8 @@ class Runtime:
         # cyclic collector off it, and let it run rarely (the per-frame garbage has no cycles)
         gc.collect()
         gc.freeze()
-        t_wall = time.perf_counter()
-        cpu0 = time.process_time()
+        # from the start message on: a callback-driven lockstep node (guidance) publishes from its handler
+        t_wall, cpu0 = self._started_at or (time.perf_counter(), time.process_time())
         tcpu0 = time.thread_time()
         prof = None
         if os.environ.get("ARESIM_PROFILE"):  # a directory: <node>.prof (cProfile of the flight)

@@ -123,6 +123,12 @@ def test_lockstep_with_wind_and_sensor_noise_is_bit_identical(tmp_path):
     la = Launch(tmp_path, "--duration", "4", "--wind", "gust", "--sensor-noise", "--noise-seed", "7",
                 "--record", str(rec))
     assert la.wait() == 0, la.text()
+    # the guidance runs ahead of the plant in lockstep: its commands wait in the controller's queue,
+    # counted as queued, not as hop latency; its work (done in the start handler) is in its CPU time
+    s = la.summary_json()
+    g = s["nodes"]["controller"]["hop_latency_us"]["ares/guidance/command"]
+    assert g.get("queued", 0) >= 30 and g["n"] + g["queued"] == 40 and (g["n"] == 0 or g["p99"] < 100_000), g
+    assert s["nodes"]["guidance"]["cpu_s"] > 1e-3 and s["nodes"]["guidance"]["wall_s"] > 1e-3, s["nodes"]["guidance"]
     veh = vehicle.load(wind="gust")
     ref = simulate(veh, 4.0, sensor_dispersion(veh, 7))
     res = compare(recorded_messages(rec), reference_messages(veh, ref))

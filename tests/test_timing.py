@@ -89,6 +89,7 @@ def test_analyse_report_keys():
     assert li["dropped"] == 2 and li["not_received"] == 2 and li["latency_p50_ms"] == pytest.approx(0.25)
     assert r["links"]["ares/sensors/imu"]["receivers"]["controller"]["latency_p99_ms"] == pytest.approx(0.3)
     assert r["e2e_latency_ms"]["n"] == n - 2 and r["e2e_latency_ms"]["p99"] == pytest.approx(3.25)
+    assert r["e2e_latency_ms"]["unused_samples"] == 2  # the samples of the two lost commands: no latency
     assert set(r["floor"]) >= {"zenoh_rtt_p50_ms", "zenoh_rtt_p99_ms", "sleep_late_p99_ms"}
     assert "end to end" in timing.table(r)
 
