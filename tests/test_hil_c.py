@@ -39,10 +39,12 @@ def fly(tmp_path, duration_s, veh, ref, extra=(), launch_args=()):
     return res, la.summary_json()
 
 
-def test_lockstep_with_the_c_computer_equals_aresim_run(tmp_path, veh, nominal_flight):
-    """The full ascent (12,800 cycles through the C computer): every message of the four data topics
-    equals the in-process run's, the commands included (max difference 0)."""
-    res, s = fly(tmp_path, FULL_ASCENT_S, veh, nominal_flight)
+def test_lockstep_with_the_c_computer_equals_aresim_run(tmp_path, design_wind_flight):
+    """The full ascent (12,800 cycles through the C computer), in the design wind as hil.toml and
+    aresim run fly it: every message of the four data topics equals the in-process run's, the
+    commands included (max difference 0)."""
+    from aresim import vehicle
+    res, s = fly(tmp_path, FULL_ASCENT_S, vehicle.load(wind="design"), design_wind_flight)
     n = round(FULL_ASCENT_S * 100)
     for key, r in res.items():
         assert r["identical"] and r["max_abs_diff"] == 0.0 and r["missing"] == 0, (key, r)
@@ -72,7 +74,7 @@ def test_lockstep_through_an_impaired_link_is_still_the_same_flight(tmp_path):
     assert link["replies"] == link["cycles"] == 500
 
 
-def test_a_computer_started_by_the_user_on_its_own_address(tmp_path, veh):
+def test_a_computer_started_by_the_user_on_its_own_address(tmp_path):
     """--fc-address: the bridge talks to a computer it did not start (as a board on the rig's network
     would be, here on loopback), from a block written by aresim export-fsw."""
     import subprocess
@@ -92,6 +94,8 @@ def test_a_computer_started_by_the_user_on_its_own_address(tmp_path, veh):
         la = Launch(tmp_path, "--config", str(hil_file(tmp_path, None, ("--fc-address", address))),
                     "--duration", "2", "--record", str(rec))
         assert la.wait() == 0, la.text()
+        from aresim import vehicle
+        veh = vehicle.load(wind="design")  # hil.toml's wind
         res = compare(recorded_messages(rec), reference_messages(veh, simulate(veh, 2.0)))
         assert all(r["identical"] and r["missing"] == 0 for r in res.values()), res
         assert board.wait(10) == 0  # told to leave at the end of the flight
