@@ -35,9 +35,11 @@ def run(args):
     from aresim.analysis.timing_effect import T_FROM_S, T_TO_S, effect_table
     veh = vehicle.load(wind=args.wind)
     vehicle.check_duration(veh, args.duration)
-    rows, m = effect_table(veh, args.duration, seed=args.seed)
+    # the loop the prediction linearizes: 60 s, or the flight's last instant if it ends before
+    t_margin = min(60.0, args.duration)
+    rows, m = effect_table(veh, args.duration, t_margin_s=t_margin, seed=args.seed)
     print(f"closed-loop effect of loop timing ({args.wind} wind, {args.duration:g} s); predicted phase-margin "
-          f"loss = omega_c * added delay, omega_c = {m.wc_rad_s:.2f} rad/s at 60 s (PM there {m.pm_deg:.1f} deg), "
+          f"loss = omega_c * added delay, omega_c = {m.wc_rad_s:.2f} rad/s at {t_margin:g} s (PM there {m.pm_deg:.1f} deg), "
           f"both of the pitch loop linearized on this {args.wind}-wind flight (aresim margins uses the nominal one)")
     print(f"peaks over {T_FROM_S:g}-{min(T_TO_S, args.duration):g} s (after the roll and the pitch-over kick, "
           f"before the thrust tail-off)")
@@ -48,7 +50,7 @@ def run(args):
         print(f"{label:>14} {att:20.3f} {gim:18.3f} {eta:14.2f} {dpm:24.2f}")
     if args.json:
         write_whole(make_parent(args.json), json.dumps(
-            {"wc_rad_s": m.wc_rad_s, "pm_deg_60s": m.pm_deg,
+            {"t_margin_s": t_margin, "wc_rad_s": m.wc_rad_s, "pm_deg": m.pm_deg,
              "rows": [dict(kind=k, value=v, att_err_max_deg=a, gimbal_max_deg=g, eta_max_in=e,
                            predicted_pm_loss_deg=p) for k, v, a, g, e, p in rows]}, indent=1))
     return 0

@@ -32,3 +32,23 @@ def test_delay_and_loss_raise_the_gust_response(gust):
     lossy = fly_impaired(gust, 70.0, loss=0.2, seed=3)
     assert slow[1] > base[1] * 1.05 and slow[2] > base[2] * 1.05  # +80 ms: gimbal and bending grow
     assert lossy[1] >= base[1] and lossy != base
+
+
+def test_the_prediction_uses_a_loop_the_flight_reaches(tmp_path):
+    """A flight shorter than 60 s: the predicted phase-margin loss is of the loop at its last instant
+    (the 60 s loop's crossover is not one the flight flies), and the JSON says which."""
+    import json
+    import subprocess
+    import sys
+
+    from aresim.analysis.margins import slice_margins
+    out = tmp_path / "te.json"
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "timing-effect", "--duration", "25", "--json", str(out)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    j = json.loads(out.read_text())
+    m = slice_margins(vehicle.load(wind="gust"), 25.0, axes=("pitch",))[0]  # the command's default wind
+    assert j["t_margin_s"] == 25.0 and j["wc_rad_s"] == pytest.approx(m.wc_rad_s) and j["pm_deg"] == pytest.approx(m.pm_deg)
+    row = next(x for x in j["rows"] if x["kind"] == "delay_ms" and x["value"] == 80)
+    assert row["predicted_pm_loss_deg"] == pytest.approx(math.degrees(m.wc_rad_s * 0.08))
+    assert "at 25 s" in r.stdout
