@@ -7,15 +7,15 @@ with the Earth; geometry in ``vehicle_scene``):
 - ``/world/vehicle``: Transform3D (position and attitude) of the body frame and, in the same rows
   at ``GEOMETRY_HZ``, LineStrips3D in body axes: the bent centre line and the instrument unit's
   slope (bending exaggerated), the nozzle turned by the achieved gimbal angles (exaggerated) with
-  its thrust arrow (length to scale), the commanded nozzle and the commanded-attitude outline; under
-  it the vehicle model ``body`` and its body axes ``axes``;
-- ``/world/command``: the commanded attitude, the same model in ghost colours beside the vehicle;
-- ``/world/trajectory``, ``/world/ground_track`` (growing lines), ``/world/marker`` (the vehicle in
-  the whole-trajectory view), ``/world/earth`` (the surface around the pad), ``/world/pad``.
+  its thrust arrow (length to scale), the commanded nozzle and the commanded attitude's outline in
+  ghost colours beside the vehicle; under it the vehicle model ``body`` and its body axes ``axes``;
+- ``/world/trajectory``: three strips, the path flown and its ground track (growing lines) and the
+  marker of the vehicle in the whole-trajectory view; ``/world/earth`` (the surface around the
+  pad), ``/world/pad``.
 
 Scalar series (``SERIES``: one Scalars instance per series, names with units, on ``/world/vehicle``):
-attitude, rates, gimbal, bending, aero, trajectory, mass, and the mode lanes ``/modes/*`` (guidance
-phase, the controller's held flag, gimbal saturation, the age of its IU sample). Text lanes:
+attitude, rates, gimbal, bending, aero, trajectory, mass, and the mode series (guidance phase, the
+controller's held flag, gimbal saturation, the age of its IU sample). Text lanes:
 ``/phases/<phase>`` where each guidance phase begins, ``/events/<event>`` at lift-off, tower clear,
 max-Q, burnout (``flight_events``) and when the controller holds; ``/faults/<node>/<fault>``
 (``fault_lane``): each fault injected into the run, each loss the recorder counted, and a node's

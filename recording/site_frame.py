@@ -1,9 +1,8 @@
 """Frames at the launch site and the body attitude in them.
 
-``launch_frame``: ENU at the pad at lift-off, fixed in inertial space (the Rerun view: the paper's
-inertial attitude seen from the pad; over a 130 s ascent the Earth turns 0.54 deg under it).
-``SiteFrame``: ENU at the pad, turning with the Earth (the Foxglove transform: downrange, crossrange
-and altitude as a range officer sees them).
+``launch_frame``: ENU at the pad at lift-off, fixed in inertial space (over a 130 s ascent the Earth
+turns 0.54 deg under it). ``SiteFrame``: ENU at the pad, turning with the Earth (the Rerun view and
+the Foxglove transform: downrange, crossrange and altitude as a range officer sees them).
 """
 import math
 

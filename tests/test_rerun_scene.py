@@ -194,7 +194,8 @@ def test_flight_events_each_once_at_their_time():
     assert names == ["liftoff", "tower_clear", "max_q", "burnout"]
     times = dict((n, t) for n, t, _ in found)
     assert times["liftoff"] == 0.0
-    assert times["tower_clear"] == pytest.approx(math.sqrt(TOWER_CLEAR_FT / 10.0), abs=0.1)
+    # interpolated between the 0.1 s samples: the chord of h = 10 t^2 over 0.1 s, within 2 ms
+    assert times["tower_clear"] == pytest.approx(math.sqrt(TOWER_CLEAR_FT / 10.0), abs=2e-3)
     assert times["max_q"] == pytest.approx(70.0, abs=1e-9)
     assert times["burnout"] == pytest.approx(129.5, abs=0.11)
 
