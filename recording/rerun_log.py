@@ -346,6 +346,8 @@ class RerunLogger:
         self._faults = FaultLane(faults, gaps)
         self.row = np.full(len(SERIES_NAMES), np.nan)
         self._t_control = None
+        self._withheld = None        # sim time of a state whose row waits for its frame's control command
+        self._rows = 0               # series rows sent
         self.logged = 0
         self.calls = 0
         self.stats = {}
@@ -411,6 +413,7 @@ class RerunLogger:
     # the series row and the vehicle transform go through these: logged at once, or (batch)
     # buffered as columns
     def _series(self, t_s):
+        self._rows += 1
         if self.batch:
             self.calls += 1
             self.stats[SERIES_ENTITY] = self.stats.get(SERIES_ENTITY, 0) + 1
@@ -426,6 +429,14 @@ class RerunLogger:
         else:
             rr = self._rr
             self._log(path, rr.Transform3D(translation=translation, quaternion=rr.Quaternion(xyzw=q_xyzw)))
+
+    def finish(self):
+        """The end of the messages: the row of a last state that no command followed, then ``flush``."""
+        if self.rec is not None and self._withheld is not None and not self.live:
+            self._time(self._withheld)
+            self._series(self._withheld)
+            self._withheld = None
+        self.flush()
 
     def flush(self):
         """Send the buffered columns (batch mode)."""
@@ -455,9 +466,13 @@ class RerunLogger:
         self._fault_lines(t)
         if topic == "ares/vehicle/state":
             self._state(m)
-            if self._t_control is not None and t - self._t_control < CONTROL_GAP_S:
+            # the row goes out with the control command of the same frame, which follows (the first
+            # state's too: a row before the first command would hold no command at all)
+            if (self._t_control is None and not self._rows) or (
+                    self._t_control is not None and t - self._t_control < CONTROL_GAP_S):
+                self._withheld = t
                 self.logged += 1
-                return  # the row goes out with the control command of the same frame, which follows
+                return
         elif topic == "ares/vehicle/condition":
             self._condition(m)  # its values go out with the next row, as the guidance phase
             self.logged += 1
@@ -469,6 +484,7 @@ class RerunLogger:
         elif topic == "ares/control/command":
             self._control(m)
             self._t_control = t
+            self._withheld = None
         elif status_topic(topic):
             self._status(m)
             return
@@ -636,7 +652,7 @@ def log_recording(logger, mcap_path):
             continue
         if logger.wants(m.topic, m.publish_time / 1e9):
             logger.log(m.topic, decode(mt, m.data, m.topic))
-    logger.flush()
+    logger.finish()
     return refused
 
 

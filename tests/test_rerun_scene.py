@@ -50,6 +50,7 @@ def logged(flight_mcap):  # noqa: F811  (the fixture imported above)
             conditions[round(m.publish_time / 1e7)] = m.decode()
         if logger.wants(m.topic, m.publish_time / 1e9):
             logger.log(m.topic, decode(type_for_key(m.topic), m.data, m.topic))
+    logger.finish()
     from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
     transforms = {round(m.publish_time / 1e7): FrameTransform.FromString(m.data)
                   for m in read_messages(flight_mcap, topics=["ares/vehicle/transform"])}
@@ -170,7 +171,11 @@ def test_gimbal_frame_and_ground_point():
 def test_mode_lanes_and_series_masks(logged):
     rec, _, _, _, _ = logged
     rows = [(t, np.array(_arr(o.scalars))) for t, o in rec.of(SERIES_ENTITY, rr.Scalars) if t is not None]
-    assert len(rows) == 601 and all(len(r) == len(NAMES) for _, r in rows)
+    # one row per frame logged (30 Hz of sim time), the first and the last state's included: no row
+    # before the first command (it held no command), the last state's once the messages end
+    times = [t for t, _ in rows]
+    assert len(rows) == 601 and times == sorted(set(times)) and times[0] == 0.0 and times[-1] == 20.0, times[-3:]
+    assert not np.isnan(rows[0][1][INDEX["pitch cmd [deg]"]]) and all(len(r) == len(NAMES) for _, r in rows)
     phase = {t: r[INDEX["phase (0 rise, 1 roll, 2 pitch, 3 hold)"]] for t, r in rows}
     assert phase[2.0] == 0 and phase[5.0] == 1 and phase[15.0] == 2
     assert {r[INDEX["held (1)"]] for _, r in rows[1:]} == {0.0}
