@@ -131,6 +131,7 @@ def run(args):
         if session is not None:
             session.close()
         if viewer is not None:
+            logger.finish()  # the last state's series row
             viewer.close()
         if server is not None:
             server.close()

@@ -142,6 +142,7 @@ def run(args):
     live = LiveViewer(session, logger, args.topics, args.hz)
     try:
         serve_as_sink(session, "viewer", stop, args.duration, live.close)
+        logger.finish()  # the logging thread is done: the last state's series row
     finally:
         viewer.close(keep_serving=args.keep_serving)
         restore()
