@@ -55,7 +55,8 @@ def run(args):
     except LaunchError as e:
         raise UserError(str(e)) from None
     if rep is None:
-        print("aresim timing: the flight failed: no timing report", file=sys.stderr)
+        print("aresim timing: interrupted: no timing report" if code == 130 else
+              "aresim timing: the flight failed: no timing report", file=sys.stderr)
         return code
     print(table(rep))
     if args.json:

@@ -258,6 +258,11 @@ def console(argv=None):
     gc.set_threshold(50_000, 20, 10)
     rc = main(argv)
     gc.freeze()
+    if rc == 130:  # interrupted: what the interrupt cut short (a Zenoh session half open) must not hold the exit
+        import os
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(130)
     return rc
 
 

@@ -501,28 +501,30 @@ def run_timing(spec, out=sys.stderr, floor=True):
         realtime_scheduling(spec.rt_priority, "aresim timing")
     launch = _timing_launch_class()(spec, out)
     proc = pinger = None
-    if floor:
-        used = range(spec.base_port, spec.base_port + len(spec.nodes) + 2)
-        port = free_port_base(1)
-        while port in used:
-            port = free_port_base(1)
-        proc = start_floor(port, launch.run_id, spec.rt_priority)
-        if _read_line(proc.stdout, 120.0, lambda s: s == "ready") is None:
-            proc.kill()
-            proc = None
-            print("aresim timing: the floor process did not start; no floor figures", file=out)
-        else:
-            pinger = Pinger(port, launch.run_id)
-            if not pinger.connected(10.0):
-                print("aresim timing: no round trip to the floor process; no floor figures", file=out)
-            launch.pinger = pinger
     prev = signal.getsignal(signal.SIGTERM)
 
     def on_term(_sig, _frame):
         raise KeyboardInterrupt
     signal.signal(signal.SIGTERM, on_term)
-    cpu0 = cpu_times()
-    try:
+    cpu0 = cpu1 = None
+    code = None
+    try:  # the floor inside it too: a Ctrl-C while it starts must stop it (it waits 900 s for its go)
+        if floor:
+            used = range(spec.base_port, spec.base_port + len(spec.nodes) + 2)
+            port = free_port_base(1)
+            while port in used:
+                port = free_port_base(1)
+            proc = start_floor(port, launch.run_id, spec.rt_priority)
+            if _read_line(proc.stdout, 120.0, lambda s: s == "ready") is None:
+                proc.kill()
+                proc = None
+                print("aresim timing: the floor process did not start; no floor figures", file=out)
+            else:
+                pinger = Pinger(port, launch.run_id)
+                if not pinger.connected(10.0):
+                    print("aresim timing: no round trip to the floor process; no floor figures", file=out)
+                launch.pinger = pinger
+        cpu0 = cpu_times()
         code, summary = launch.run()
     finally:
         signal.signal(signal.SIGTERM, prev)
@@ -531,7 +533,8 @@ def run_timing(spec, out=sys.stderr, floor=True):
         if pinger is not None:
             pinger.stop()
         if proc is not None:
-            line = _read_line(proc.stdout, 10.0, lambda s: s.startswith("{"))
+            # a run that failed or was interrupted has no figures to wait for: stop the floor now
+            line = _read_line(proc.stdout, 10.0, lambda s: s.startswith("{")) if code == 0 else None
             if proc.poll() is None:
                 proc.kill()
             proc.wait(5)

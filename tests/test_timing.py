@@ -151,3 +151,35 @@ def test_a_bridge_nodes_link_is_in_the_report_and_its_table():
     text = timing.table(r)
     assert "flight-computer link of fc_bridge (udp 127.0.0.1:9): 3 cycles, 2 replies, lost 1" in text
     assert "corrupt 4" in text and "computer's compute" in text
+
+
+@pytest.mark.parametrize("after_s", [0.6, 1.3, 2.5])
+def test_ctrl_c_ends_aresim_timing_at_once_whenever_it_comes(tmp_path, after_s):
+    """SIGINT while the floor starts, while the nodes start or in flight: exit 130 within seconds,
+    the floor process and every node gone (an interrupted floor set-up once left a Zenoh session
+    open, and the command never exited)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    env = {**os.environ, "ARESIM_REGISTRY": str(tmp_path / "reg")}
+    p = subprocess.Popen([sys.executable, "-m", "aresim.cli", "timing", "--port-base", "auto", "--duration", "8"],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    time.sleep(after_s)
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    try:
+        p.wait(timeout=20)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    err = p.stderr.read()
+    assert p.returncode == 130 and time.monotonic() - t0 < 15, (p.returncode, err)
+    time.sleep(1.0)
+    try:
+        os.killpg(p.pid, 0)  # anything left of its process group (the floor, a node)?
+        left = True
+    except ProcessLookupError:
+        left = False
+    assert not left, err
