@@ -86,7 +86,9 @@ def run(args):
             set_port_base(spec, args.port_base)
         mine = ((args.config, "the launch file"), (spec.vehicle or None, "the vehicle file"))
         if args.summary:
-            output_path(args.summary, "--summary", inputs=(*mine, (args.record, "the --record recording")))
+            rrd = args.rerun[len("save:"):] if args.rerun.startswith("save:") else None
+            output_path(args.summary, "--summary", inputs=(*mine, (args.record, "the --record recording"),
+                                                            (rrd, "the --rerun file")))
         if args.record:
             out = output_path(args.record, "--record", inputs=mine)
             if any(n.name == "recorder" for n in spec.nodes):

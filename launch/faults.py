@@ -56,6 +56,8 @@ def check_fault(table, where):
             raise FaultSpecError(f"{where}: field 'drop' is a probability (0..1)")
         if v > LIMITS[k]:
             raise FaultSpecError(f"{where}: field '{k}' must be at most {LIMITS[k]:g}, got {v!r}")
+        if k == "seed" and v != int(v):
+            raise FaultSpecError(f"{where}: field 'seed' must be a whole number, got {v!r}")
         out[k] = float(v) if k != "seed" else int(v)
     if not out:
         raise FaultSpecError(f"{where}: no fault given")

@@ -250,14 +250,19 @@ def load_spec(path=None):
     return s
 
 
-def add_fault(spec, table, where):
-    """Check one fault table and merge it into spec.faults (several tables for one node merge)."""
+def add_fault(spec, table, where, override=False):
+    """Check one fault table and merge it into spec.faults (several tables for one node merge; the
+    same key twice is an error, unless ``override``: a --fault option over the file's)."""
     from aresim.launch.faults import FaultSpecError, check_fault
     try:
         name, f = check_fault(table, where)
     except FaultSpecError as e:
         raise LaunchError(str(e)) from None
-    spec.faults.setdefault(name, {}).update(f)
+    have = spec.faults.setdefault(name, {})
+    twice = sorted(set(have) & set(f))
+    if twice and not override:
+        raise LaunchError(f"{where}: fault '{twice[0]}' of node '{name}' is given twice (which one was meant?)")
+    have.update(f)
 
 
 _LAUNCH_KEYS = {"clock", "duration_s", "vehicle", "wind", "controller", "sensor_noise", "noise_seed", "startup_timeout_s",
@@ -496,7 +501,7 @@ def apply_fault_options(spec, faults=(), restart=None):
                 raise LaunchError(f"--fault {item!r}: {table.get('node')}:{key} is given twice "
                                   f"(also {given[table.get('node'), key]!r})")
             given[table.get("node"), key] = item
-        add_fault(spec, table, f"--fault {item!r}")
+        add_fault(spec, table, f"--fault {item!r}", override=True)
     if restart is not None:
         if restart not in RESTART:
             raise LaunchError(f"--restart must be never or on-failure, got {restart!r}")

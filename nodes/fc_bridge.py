@@ -113,7 +113,8 @@ class Bridge(ctl.Controller):
         if self.proc is None or not sched.startswith("SCHED_FIFO"):
             return
         try:
-            os.sched_setscheduler(self.proc.pid, os.SCHED_FIFO, os.sched_param(int(sched.split()[1]) + 1))
+            top = os.sched_get_priority_max(os.SCHED_FIFO)  # at the top already: the same priority
+            os.sched_setscheduler(self.proc.pid, os.SCHED_FIFO, os.sched_param(min(top, int(sched.split()[1]) + 1)))
         except OSError as e:
             say(self.name, f"the flight computer stays on the ordinary scheduler ({e})")
 
@@ -243,8 +244,19 @@ class _Parser(Parser):
 
     def parse_args(self, args=None, namespace=None):
         a = super().parse_args(args, namespace)
-        if a.fc_program and not os.access(a.fc_program, os.X_OK):
-            self.error(f"--fc-program {a.fc_program}: no such program (make fsw-c builds build/fsw/aresim_fc)")
+        if a.fc_program:
+            prog = a.fc_program
+            if not os.path.exists(prog):
+                self.error(f"--fc-program {prog}: no such program (make fsw-c builds build/fsw/aresim_fc)")
+            if not os.path.isfile(prog) or not os.access(prog, os.X_OK):
+                self.error(f"--fc-program {prog}: not an executable file")
+            try:  # a program the kernel can start: an ELF binary or a script
+                with open(prog, "rb") as f:
+                    head = f.read(4)
+            except OSError as e:
+                self.error(f"--fc-program {prog}: {e.strerror}")
+            if head != b"\x7fELF" and not head.startswith(b"#!"):
+                self.error(f"--fc-program {prog}: not a program (neither an ELF binary nor a #! script)")
         if a.fc_address:
             try:
                 parse_address(a.fc_address, a.allow_network)

@@ -429,6 +429,8 @@ OWN_INPUT = [
     (("checkcase", "1", "--out", "{tmp}/c.csv", "--plots", "{tmp}/c.csv"), "--plots {tmp}/c.csv is also the --out table"),
     (("margins", "--json", "{veh}", "--vehicle", "{veh}"), "--json {veh} is also the vehicle file"),
     (("run", "--duration", "1", "--out", "/dev/null"), "--out /dev/null is not a regular file"),
+    (("launch", "--duration", "1", "--rerun", "save:{tmp}/same", "--summary", "{tmp}/same"),
+     "--summary {tmp}/same is also the --rerun file"),
     (("timing", "--config", "{own}/launch.toml", "--duration", "1", "--json", "{own}/launch.toml"),
      "--json {own}/launch.toml is also the launch file"),
     (("plot", "{own}/fig05.png", "--out", "{own}"), "--out {own}: the command writes fig05.png there, which is the recording"),

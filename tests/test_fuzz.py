@@ -140,6 +140,9 @@ BAD_LAUNCH = [
     ('[[fault]]\nnode = "a"\ndrop = 2.0\n', ["drop", "probability"]),
     ('[[fault]]\nnode = "a"\nkill_at_s = -1\n', ["kill_at_s", ">= 0"]),
     ('[[fault]]\ndrop = 0.1\n', ["node"]),
+    ('[[fault]]\nnode = "a"\ndelay_ms = 1.0\n[[fault]]\nnode = "a"\ndelay_ms = 2.0\n',
+     ["fault 'delay_ms' of node 'a' is given twice"]),
+    ('[[fault]]\nnode = "a"\nseed = 1.5\n', ["'seed' must be a whole number, got 1.5"]),
     ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nenv = { ARESIM_FAULTS = "{bad" }\n', ["ARESIM_FAULTS", "not JSON"]),
     ('[[node]]\nname = "a"\nmodule = "aresim.nodes.sensors"\nmax_restarts = -2\n', ["max_restarts"]),
 ]

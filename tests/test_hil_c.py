@@ -107,6 +107,8 @@ def test_a_computer_started_by_the_user_on_its_own_address(tmp_path):
 @pytest.mark.parametrize("args, said", [
     (("--fc-address", "192.168.7.2:5000"), "--fc-address 192.168.7.2:5000 is not on loopback"),
     (("--fc-program", "/nonexistent/aresim_fc"), "--fc-program /nonexistent/aresim_fc: no such program"),
+    (("--fc-program", "/tmp"), "--fc-program /tmp: not an executable file"),
+    (("--fc-program", __file__), f"--fc-program {__file__}: not an executable file"),
     (("--link-drop", "2"), "argument --link-drop: must be at most 1"),
 ])
 def test_bad_link_options_are_refused_before_any_process_starts(tmp_path, args, said):
@@ -117,6 +119,18 @@ def test_bad_link_options_are_refused_before_any_process_starts(tmp_path, args, 
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     assert f"node 'fc_bridge': args: {said}" in p.stderr, p.stderr
+
+
+def test_an_executable_that_is_no_program_is_refused_before_any_process_starts(tmp_path):
+    import subprocess
+    import sys
+    fake = tmp_path / "aresim_fc"
+    fake.write_text("not a program\n")
+    fake.chmod(0o755)
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--config",
+                        str(hil_file(tmp_path, None, ("--fc-program", str(fake)))), "--check"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "not a program (neither an ELF binary nor a #! script)" in p.stderr, p.stderr
 
 
 @pytest.mark.parametrize("extra, said", [
