@@ -2,14 +2,18 @@
 import numpy as np
 
 
-def channel_stats(monitor, done, rejected, n_frames=None):
+def channel_stats(monitor, done, rejected, n_frames=None, frame_s=None):
     """Per data topic the launcher watched: rate against the publisher's configured one, period
     jitter, missing frames, rejected samples and publish-to-receipt latency.
 
     monitor: topic -> [(publish stamp ns, frame, receipt ns), ...]; done: node -> its final report
     (``rate_hz``, ``published``); rejected: topic -> samples the monitor refused; n_frames: the
     flight's frames (frames 0 .. n_frames - 1 are due on every topic at its own step), None when
-    unknown (then only the frames between the first and the last heard are)."""
+    unknown (then only the frames between the first and the last heard are); frame_s: the frame
+    period, from which each topic's step follows (its publisher's rate; the condition's 5 Hz),
+    None when unknown (then the least step between two frames heard)."""
+    from aresim.messages.from_model import condition_every
+    from aresim.messages.types import VEHICLE_CONDITION, type_for_key
     nominal = {}
     for name, rep in done.items():
         rate = rep.get("rate_hz")
@@ -28,10 +32,15 @@ def channel_stats(monitor, done, rejected, n_frames=None):
         d = np.diff(stamps) * 1e-3
         per = 1e6 / nom if nom else float(np.median(d))
         dev = np.abs(d - per)
-        # the topic's own frame step: the least between two frames heard (a median would grow with
-        # the losses and scale them away)
+        # the topic's own frame step: from its schedule, else the least between two frames heard (a
+        # median would grow with the losses and scale them away; the least too, where most are lost)
         gaps = np.diff(np.unique(frames))
-        step = int(gaps.min()) if gaps.size else 1
+        if frame_s and type_for_key(k) is VEHICLE_CONDITION:
+            step = condition_every(frame_s)
+        elif frame_s and nom:
+            step = max(1, round(1.0 / (nom * frame_s)))
+        else:
+            step = int(gaps.min()) if gaps.size else 1
         lo, hi = (0, n_frames) if n_frames else (int(frames.min()), int(frames.max()) + 1)
         due = np.arange(lo - lo % step + (step if lo % step else 0), hi, step)
         missing = int(np.setdiff1d(due, frames).size)

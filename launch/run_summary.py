@@ -27,7 +27,8 @@ def summarize(spec, heard, failed, wall_s, restarts, injected, say):
             f"{'; ' + lat if lat else ''}")
     if heard.monitor and not failed:
         out["channels"] = channel_stats(heard.monitor, heard.done, heard.monitor_rejected,
-                                        dyn["n_frames"] if dyn is not None else None)
+                                        dyn["n_frames"] if dyn is not None else None,
+                                        dyn["dt_s"] if dyn is not None else None)
         for k, st in out["channels"].items():
             if st.get("n", 0) > 1:
                 say(f"  {k:<22} {st['n']:>6} msgs {st['rate_hz']:.3f} Hz (nominal {st['nominal_hz']:g}, "

@@ -43,3 +43,19 @@ def test_heavy_loss_and_losses_at_the_ends_are_counted_against_the_flight():
     assert st["ares/guidance/command"]["missing_frames"] == 10  # frames 0, 10, ..., 90 never came
     # without the flight's length, only the frames between the first and the last heard are due
     assert channel_stats(mon, {}, {})["ares/guidance/command"]["missing_frames"] == 0
+
+
+def test_the_step_comes_from_the_schedule_when_the_frame_period_is_known():
+    """A command every 100 frames (a controller 1 s late every tick) and every 20th condition heard
+    of 100 frames: with the frame period each topic's step is its schedule's (the publisher's rate,
+    the condition's 5 Hz), so nearly every command is missing, and no condition."""
+    t0 = 1_700_000_000_000_000_000
+    mon = {"ares/control/command": [(t0 + k * 10_000_000, k, t0 + k * 10_000_000 + 1) for k in (0, 100, 200)],
+           "ares/vehicle/condition": [(t0 + k * 10_000_000, k, t0 + k * 10_000_000 + 1) for k in range(0, 300, 20)]}
+    done = {"controller": {"rate_hz": 100.0, "published": {"ares/control/command": 3}},
+            "dynamics": {"rate_hz": 100.0, "published": {"ares/vehicle/condition": 15}}}
+    st = channel_stats(mon, done, {}, n_frames=300, frame_s=0.01)
+    assert st["ares/control/command"]["missing_frames"] == 297
+    assert st["ares/vehicle/condition"]["missing_frames"] == 0
+    # without it, the least step heard: the losses spread evenly are not seen
+    assert channel_stats(mon, done, {}, n_frames=300)["ares/control/command"]["missing_frames"] == 0
