@@ -57,7 +57,7 @@ def run(args):
     )
 
     try:
-        spec = load_spec(args.config)
+        spec = load_spec(args.config, clock=args.clock or None)
         if args.clock:
             spec.clock = args.clock
         if args.duration is not None:

@@ -30,7 +30,7 @@ def run(args):
     from aresim.launch.spec import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
     from aresim.launch.timing import run_timing, table
     try:
-        spec = load_spec(args.config)
+        spec = load_spec(args.config, clock="realtime")
         spec.clock = "realtime"
         if args.duration > 600:
             raise LaunchError(f"--duration must be at most 600 s, got {args.duration:g}")

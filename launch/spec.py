@@ -120,8 +120,9 @@ def _strlist(table, key, where, default):
     return list(v)
 
 
-def load_spec(path=None):
-    """Read and check a launch file (default launch/reference.toml)."""
+def load_spec(path=None, clock=None):
+    """Read and check a launch file (default launch/reference.toml); ``clock``: the clock the run will
+    use, over the file's (--clock, aresim timing), which the checks are made against."""
     path = Path(path) if path else DEFAULT_LAUNCH
     if not path.exists() and not path.is_absolute() and (LAUNCH_DIR / path.name).exists() and path.parent == Path("launch"):
         path = LAUNCH_DIR / path.name
@@ -246,6 +247,8 @@ def load_spec(path=None):
         raise LaunchError(f"{path.name}: 'fault' must be an array of tables ([[fault]])")
     for i, ft in enumerate(faults):
         add_fault(s, ft, f"{path.name} [[fault]] #{i + 1}")
+    if clock is not None:  # the clock the run will use (--clock, aresim timing), checked against
+        s.clock = clock
     check_spec(s)
     return s
 

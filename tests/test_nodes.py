@@ -390,3 +390,22 @@ def test_a_burst_of_signals_never_deadlocks_the_stop_event():
         # restored the default handlers, then ends the process by that signal: still after "left")
         assert out.strip() == "left" and p.returncode in (0, -signal.SIGINT, -signal.SIGTERM), (p.returncode, err)
         assert "Traceback" not in err, err
+
+
+def test_the_clock_of_the_command_line_is_the_one_checked(tmp_path):
+    """A lockstep launch file with a realtime-only fault and restart policy: refused as it is, taken
+    with --clock realtime (the run's clock, not the file's, decides)."""
+    import subprocess
+    import sys
+    from aresim.launch.spec import DEFAULT_LAUNCH
+    cfg = tmp_path / "rt.toml"
+    text = Path(DEFAULT_LAUNCH).read_text()
+    assert 'clock = "lockstep"' in text
+    assert 'restart = "never"' in text
+    cfg.write_text(text.replace('restart = "never"', 'restart = "on-failure"', 1)
+                   + '\n[[fault]]\nnode = "controller"\nkill_at_s = 1.0\n')
+    run = [sys.executable, "-m", "aresim.cli", "launch", "--config", str(cfg), "--check", "--port-base", "auto"]
+    p = subprocess.run(run, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2 and "needs the realtime clock" in p.stderr, p.stderr
+    p = subprocess.run(run + ["--clock", "realtime"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and "every check passed" in p.stdout, p.stderr
