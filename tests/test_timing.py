@@ -164,7 +164,11 @@ def test_ctrl_c_ends_aresim_timing_at_once_whenever_it_comes(tmp_path, after_s):
     import sys
     import time
     env = {**os.environ, "ARESIM_REGISTRY": str(tmp_path / "reg")}
-    p = subprocess.Popen([sys.executable, "-m", "aresim.cli", "timing", "--port-base", "auto", "--duration", "8"],
+    # as from a terminal: SIGINT at its default (a test run in the background inherits it ignored,
+    # which exec keeps and a shell may not undo)
+    dfl = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+           "os.execv(sys.executable, [sys.executable, '-m', 'aresim.cli', *sys.argv[1:]])")
+    p = subprocess.Popen([sys.executable, "-c", dfl, "timing", "--port-base", "auto", "--duration", "8"],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     time.sleep(after_s)
     p.send_signal(signal.SIGINT)
