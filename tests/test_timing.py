@@ -179,7 +179,9 @@ def test_ctrl_c_ends_aresim_timing_at_once_whenever_it_comes(tmp_path, after_s):
         if p.poll() is None:
             os.killpg(p.pid, signal.SIGKILL)
     err = p.stderr.read()
-    assert p.returncode == 130 and time.monotonic() - t0 < 15, (p.returncode, err)
+    # 130 from the command's own handler; killed by the signal when it came while the interpreter
+    # was still starting (before any aresim code ran): either way at once
+    assert p.returncode in (130, -signal.SIGINT) and time.monotonic() - t0 < 15, (p.returncode, err)
     time.sleep(1.0)
     try:
         os.killpg(p.pid, 0)  # anything left of its process group (the floor, a node)?
