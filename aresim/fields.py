@@ -6,12 +6,19 @@ import tomllib
 from pathlib import Path
 
 
+def not_regular(path):
+    """Whether a path names something that exists and is neither a file nor a folder (a pipe, a
+    device): reading it would block for ever."""
+    path = Path(path)
+    return path.exists() and not path.is_dir() and not path.is_file()
+
+
 def read_toml(path, kind, error=ValueError):
     """(table, bytes) of a TOML file; ``error`` in one line naming the file when it cannot be read or
     is not UTF-8 TOML. ``kind``: what the file is, for the message ("vehicle file"; "" for none)."""
     path = Path(path)
     try:
-        if path.exists() and not path.is_dir() and not path.is_file():  # a pipe would block the read for ever
+        if not_regular(path):
             raise error(f"cannot read {kind + ' ' if kind else ''}{path}: not a regular file (a device or a pipe)")
         raw = path.read_bytes()
     except OSError as e:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fields import check_fields, read_toml
+from ..fields import check_fields, not_regular, read_toml
 from ..models.plant import DISP_NAMES, N_DISP, nominal_dispersion
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -341,7 +341,7 @@ def load_campaign(path=None):
         if not vpath.is_absolute():
             cand = [path.parent / vpath, DATA_DIR / vpath]
             vpath = next((p for p in cand if p.is_file()), cand[0])
-    if Path(vpath).exists() and not Path(vpath).is_dir() and not Path(vpath).is_file():  # a pipe blocks the read
+    if not_regular(vpath):
         raise CampaignError(f"{fname}: cannot read vehicle file {vpath}: not a regular file (a device or a pipe)")
     try:
         vbytes = Path(vpath).read_bytes()
