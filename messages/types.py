@@ -183,31 +183,36 @@ _VARINT_MEMO_BELOW = 1 << 16
 
 # the header as protobuf writes it: t_s (tag 1, 8 bytes), then frame, seq and stamp_ns (tags 2-4), each
 # a varint: bytes with the continuation bit, then one without (at most 10 in all)
-_HEADER = re.compile(rb"\x09.{8}\x10[\x80-\xff]{0,9}[\x00-\x7f]\x18[\x80-\xff]{0,9}[\x00-\x7f]"
-                     rb"\x20[\x80-\xff]{0,9}[\x00-\x7f]", re.DOTALL)
+_VARINT = rb"[\x80-\xff]{0,9}[\x00-\x7f]"
+_HEADER = re.compile(rb"\x09.{8}\x10" + _VARINT + rb"\x18" + _VARINT + rb"\x20" + _VARINT, re.DOTALL)
 
 
 def _canonical_body(mt, body=None):
-    """(tags, values) structs of the body as protobuf writes it when every body field is a double or
-    an array of doubles (fields in number order, arrays packed): ``tags`` reads the tag and length
-    bytes, ``values`` every double. None for a body of another kind, or a header not as expected.
-    ``body``: the body fields present (default all; an empty array is not written at all)."""
+    """(whole, values, tags) of the body as protobuf writes it when the body is doubles or arrays of
+    doubles, then any integers (fields in number order, arrays packed): ``whole`` matches a payload
+    that is the header and then that body, its one group the integers' bytes; ``values`` (a struct)
+    reads every double, from the integers' start back; ``tags`` are the doubles' tag and length bytes.
+    None for a body of another kind, or a header not as expected. ``body``: the body fields present
+    (default all; an empty array is not written at all)."""
     desc = mt.cls.DESCRIPTOR
     by_name = {f.name: f for f in desc.fields}
     head = [(by_name[n].number, by_name[n].type) for n in HEADER_NAMES]
-    body = mt.body if body is None else body
+    body = list(mt.body if body is None else body)
+    ints = []
+    while body and body[-1].kind == "i64":
+        ints.insert(0, body.pop())
     if head != [(1, 1), (2, 3), (3, 3), (4, 3)] or not all(f.kind.startswith("f64") for f in body):
         return None
-    tag_fmt, val_fmt, expect = "<", "<", []
+    val_fmt, expect, pattern = "<", [], _HEADER.pattern
     for f in body:
         num = by_name[f.name].number
         tag = varint((num << 3) | 2) + varint(8 * f.count) if f.count else varint((num << 3) | 1)
         n = max(f.count, 1)
-        tag_fmt += f"{len(tag)}s{8 * n}x"
         val_fmt += f"{len(tag)}x{n}d"
         expect.append(tag)
-    tags, values = struct.Struct(tag_fmt), struct.Struct(val_fmt)
-    return tags, values, tuple(expect)
+        pattern += re.escape(tag) + b".{%d}" % (8 * n)
+    pattern += b"(" + b"".join(re.escape(varint(by_name[f.name].number << 3)) + _VARINT for f in ints) + b")"
+    return re.compile(pattern, re.DOTALL).fullmatch, struct.Struct(val_fmt), tuple(expect)
 
 
 def _length(expr, f):
@@ -245,10 +250,9 @@ def _compile(mt):
     # finite check, one sum over the doubles unpacked straight from the bytes
     raw_check = "" if raw is None else f"""
     if p is not None:
-        n = len(p) - {raw[1].size}
-        h = header(p)
-        if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
-            s = m.t_s + sum(values.unpack_from(p, n))
+        w = whole(p)
+        if w is not None:
+            s = m.t_s + sum(values.unpack_from(p, w.start(1) - {raw[1].size}))
             return s - s == 0.0"""
     # the same payloads decode from those doubles: reading the protobuf object's repeated fields into
     # lists costs more than the rest of the decode
@@ -256,16 +260,18 @@ def _compile(mt):
     if raw is not None:
         at, parts = 0, []
         for f in mt.body:
+            if f.kind == "i64":
+                parts.append(f"{f.name!r}: m.{f.name}")
+                continue
             n = max(f.count, 1)
             parts.append(f"{f.name!r}: list(v[{at}:{at + n}])" if f.count else f"{f.name!r}: v[{at}]")
             at += n
         head = ", ".join(f"{n!r}: m.{n}" for n in HEADER_NAMES)
         raw_decode = f"""
     if p is not None:
-        n = len(p) - {raw[1].size}
-        h = header(p)
-        if h is not None and h.end() == n and tags.unpack_from(p, n) == expect:
-            v = values.unpack_from(p, n)
+        w = whole(p)
+        if w is not None:
+            v = values.unpack_from(p, w.start(1) - {raw[1].size})
             s = m.t_s + sum(v)
             if s - s != 0.0:
                 return None
@@ -298,9 +304,9 @@ def fast_encode(d):
     except (KeyError, TypeError, ValueError):
         return None
 """
-    env = {"cls": mt.cls, "header": _HEADER.match}
+    env = {"cls": mt.cls}
     if raw is not None:
-        env.update(tags=raw[0], values=raw[1], expect=raw[2])
+        env.update(whole=raw[0], values=raw[1])
     exec(compile(src, f"<aresim codec {mt.name}>", "exec"), env)  # noqa: S102 (our own descriptor's code)
     return env["fast_encode"], env["fast_decode"], env["fast_check"]
 

@@ -143,11 +143,12 @@ def _field_by_field(mt, payload):
     return True
 
 
-@pytest.mark.parametrize("mt", [VEHICLE_STATE, VEHICLE_CONDITION, IMU], ids=lambda m: m.name)
+@pytest.mark.parametrize("mt", [VEHICLE_STATE, VEHICLE_CONDITION, IMU, CONTROL_COMMAND], ids=lambda m: m.name)
 def test_the_check_read_from_the_bytes_agrees_with_the_field_by_field_check(mt):
-    """parse reads a payload laid out as protobuf writes it straight from its bytes; on payloads cut,
-    flipped, grown, spliced and with fields repeated or made non-finite at random, it accepts and
-    refuses exactly what the field-by-field check does, and decode gives the values protobuf reads."""
+    """parse reads a payload laid out as protobuf writes it (doubles, then the control command's
+    integers) straight from its bytes; on payloads cut, flipped, grown, spliced and with fields
+    repeated or made non-finite at random, it accepts and refuses exactly what the field-by-field
+    check does, and decode gives the values protobuf reads."""
     import random
     rng = random.Random(13)
     base = []
