@@ -165,7 +165,8 @@ class Recorder:
         self.flush_interval = float(flush_interval)
         self.sim_log_time = bool(sim_log_time)  # log time = sim time (a lockstep run), else receipt
         self.name = name
-        self._q = collections.deque()
+        self._pending = 0                      # messages of the pull in hand not yet written
+        self._types = {}                       # key -> message type (None: not a topic of the contract)
         self._stop = threading.Event()
         self._done = threading.Event()
         self.rec = McapRecorder(self.out, metadata=metadata, attachments=attachments, chunk_size=chunk_size,
@@ -208,9 +209,9 @@ class Recorder:
             self._status_pub = session.declare_publisher(f"ares/{name}/status")
 
     def _pull(self):
-        """Move what the subscribers hold to the queue, stamped with the time taken; returns True when
-        something came."""
-        q = self._q
+        """What the subscribers hold, in order, as a list of (key, payload, time taken in ns)."""
+        batch = []
+        add = batch.append
         now = time.time_ns
         got = False
         multi = len(self._subs) > 1
@@ -223,10 +224,11 @@ class Recorder:
                 key = str(sample.key_expr)
                 if multi and self._owner_of(key, index) != index:
                     continue
-                q.append((key, sample.payload.to_bytes(), now()))
+                add((key, sample.payload.to_bytes(), now()))
         if got:
             self._last_rx_ns = now()
-        return got
+        self._pending = len(batch)
+        return batch
 
     def _owner_of(self, key, index):
         """Overlapping patterns: the first pattern that matches a key owns it."""
@@ -247,44 +249,48 @@ class Recorder:
             self._done.set()
 
     def _write_loop(self):
-        from aresim.messages.types import VEHICLE_STATE, MessageError, parse, type_for_key
-        q = self._q
         rec = self.rec
-        types = {}
-        last_seq, last_t, missed = self._last_seq, self._last_t, self.missed
-        sim_log = self.sim_log_time
         monotonic = time.monotonic
         last_flush = monotonic()
         dirty = False
         busy_since = None
         pulled_after_stop = False
         while True:
-            try:
-                key, data, rx_ns = q.popleft()
+            # what came before the stop is kept: one pull after it, then what it took is written
+            stopping = self._stop.is_set()
+            batch = () if pulled_after_stop else self._pull()
+            pulled_after_stop = pulled_after_stop or stopping
+            if batch:
                 if busy_since is None:
                     busy_since = time.perf_counter()
-            except IndexError:
-                # what came before the stop is kept: one pull after it, then the queue is drained
-                stopping = self._stop.is_set()
-                if not pulled_after_stop and self._pull():
-                    pulled_after_stop = stopping
-                    continue
-                pulled_after_stop = pulled_after_stop or stopping
-                if busy_since is not None:  # the queue ran dry: account the time spent draining it
-                    self.busy_s += time.perf_counter() - busy_since
-                    busy_since = None
-                    self.last_write_ns = time.time_ns()
-                if dirty and monotonic() - last_flush >= self.flush_interval:
-                    rec.flush()
-                    last_flush = monotonic()
-                    dirty = False
-                if stopping:
-                    break
-                time.sleep(IDLE_S)
+                last_flush = self._write_batch(batch, last_flush)
+                dirty = True
                 continue
-            self.received += 1
-            if self.first_rx_ns is None:
-                self.first_rx_ns = rx_ns
+            if busy_since is not None:  # the subscribers ran dry: account the time spent draining them
+                self.busy_s += time.perf_counter() - busy_since
+                busy_since = None
+                self.last_write_ns = time.time_ns()
+            if dirty and monotonic() - last_flush >= self.flush_interval:
+                rec.flush()
+                last_flush = monotonic()
+                dirty = False
+            if stopping:
+                break
+            time.sleep(IDLE_S)
+        if busy_since is not None:
+            self.busy_s += time.perf_counter() - busy_since
+
+    def _write_batch(self, batch, last_flush):
+        """Check and write one pull's messages; returns the time of the last flush."""
+        from aresim.messages.types import VEHICLE_STATE, MessageError, parse, type_for_key
+        rec, types = self.rec, self._types
+        last_seq, last_t, missed = self._last_seq, self._last_t, self.missed
+        sim_log, flush_interval, monotonic = self.sim_log_time, self.flush_interval, time.monotonic
+        if self.first_rx_ns is None:
+            self.first_rx_ns = batch[0][2]
+        self.received += len(batch)
+        for key, data, rx_ns in batch:
+            self._pending -= 1
             mt = types.get(key, 0)
             if mt == 0:
                 mt = types[key] = type_for_key(key)
@@ -298,9 +304,10 @@ class Recorder:
                 continue
             t_s, seq = msg.t_s, msg.seq
             last = last_seq.get(key)
-            if last is None and seq > 0:
-                self.before_first[key] = seq
-            if last is not None and seq != last + 1:
+            if last is None:
+                if seq > 0:
+                    self.before_first[key] = seq
+            elif seq != last + 1:
                 if seq > last:
                     missed[key] += seq - last - 1
                     if len(self.gaps[key]) < GAPS_KEPT:
@@ -322,14 +329,11 @@ class Recorder:
                 pub_ns = rx_ns
             rec.write(key, data, pub_ns if sim_log else rx_ns, pub_ns, seq, msg if mt is VEHICLE_STATE else None)
             self.written += 1
-            dirty = True
             now = monotonic()
-            if now - last_flush >= self.flush_interval:
+            if now - last_flush >= flush_interval:
                 rec.flush()
                 last_flush = now
-                dirty = False
-        if busy_since is not None:
-            self.busy_s += time.perf_counter() - busy_since
+        return last_flush
 
     def publish_status(self, rate_hz=1.0):
         if self._status_pub is None:
@@ -349,7 +353,7 @@ class Recorder:
                 "unknown_keys": dict(self.unknown), "rejected": dict(self.rejected),
                 "missed_by_seq": dict(self.missed), "before_first": dict(self.before_first), "gaps": {k: list(v) for k, v in self.gaps.items()},
                 "seq_restarts": dict(self.restarts),
-                "overflow": self.overflow, "queued": len(self._q), "busy_s": round(self.busy_s, 4),
+                "overflow": self.overflow, "queued": self._pending, "busy_s": round(self.busy_s, 4),
                 "elapsed_s": round(time.monotonic() - self.t_start, 3),
                 "first_rx_ns": self.first_rx_ns or 0, "last_write_ns": self.last_write_ns or 0,
                 "error": self.error or ""}

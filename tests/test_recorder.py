@@ -337,11 +337,11 @@ def test_status_header_follows_the_vehicle_state_and_early_sequences_are_counted
     rec = Recorder(session, tmp_path / "r.mcap", status=False, earth=earth_numbers(default_vehicle_path()))
     try:
         def feed(key, t_s, seq):
-            rec._q.append((key, bench._encode(key, t_s, round(t_s * 100), seq), time.time_ns()))
+            n = rec.written + 1
+            session.put(key, bench._encode(key, t_s, round(t_s * 100), seq))  # to its own subscriber
             t_end = time.monotonic() + 10
-            while rec._q and time.monotonic() < t_end:
+            while rec.written < n and time.monotonic() < t_end:
                 time.sleep(0.002)
-            time.sleep(0.02)  # the writer has taken it; let it finish the message
         feed("ares/guidance/command", 5.0, 0)
         assert (rec.last_t_s, rec.last_frame) == (5.0, 500)  # no state yet: the newest sample
         feed("ares/vehicle/state", 0.01, 1)
