@@ -35,15 +35,13 @@ def _try_bind(host, port):
     """UserError saying why the server could not listen on (host, port): the port taken, or an
     address this machine does not have."""
     import errno
-    import socket
-    family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    with socket.socket(family, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        try:
-            s.bind((host, port))
-        except OSError as e:
-            if e.errno == errno.EADDRINUSE:
-                raise UserError(f"--foxglove {port}: the port is in use on {host}") from None
-            if e.errno == errno.EADDRNOTAVAIL:
-                raise UserError(f"--foxglove-bind {host}: not an address of this machine") from None
-            raise UserError(f"--foxglove-bind {host}: cannot listen on port {port}: {e.strerror}") from None
+
+    from aresim.launch.ports import bind_error
+    e = bind_error(host, port)
+    if e is None:
+        return
+    if e.errno == errno.EADDRINUSE:
+        raise UserError(f"--foxglove {port}: the port is in use on {host}")
+    if e.errno == errno.EADDRNOTAVAIL:
+        raise UserError(f"--foxglove-bind {host}: not an address of this machine")
+    raise UserError(f"--foxglove-bind {host}: cannot listen on port {port}: {e.strerror}")

@@ -7,14 +7,21 @@ class PortError(OSError):
     """No free range of ports."""
 
 
-def port_free(host, port):
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+def bind_error(host, port):
+    """Why nothing can listen on (host, port) of this machine (the OSError, whose errno says: the
+    port taken, an address the machine does not have, ...), or None when something can."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind((host, port))
-        except OSError:
-            return False
-    return True
+        except OSError as e:
+            return e
+    return None
+
+
+def port_free(host, port):
+    return bind_error(host, port) is None
 
 
 def _ephemeral_range():

@@ -411,3 +411,23 @@ def test_a_node_that_cannot_start_ends_the_launch_at_once(tmp_path):
                                                          "(/nonexistent/wrap"), la.text()
     la = Launch(tmp_path, "--check", "--fault", "sensors:drop=0.1", "--fault", "sensors:drop=0.9")
     assert la.wait(60) == 2 and "sensors:drop is given twice" in la.text(), la.text()
+
+
+def test_the_port_probe_says_why_nothing_can_listen():
+    """One probe for the launcher's ports and the Foxglove server's: the errno of a taken port, of an
+    address the machine does not have, and of IPv6 loopback like IPv4's."""
+    import errno
+    import socket
+
+    from aresim.launch.ports import bind_error, port_free
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        assert bind_error("127.0.0.1", port).errno == errno.EADDRINUSE and not port_free("127.0.0.1", port)
+    assert bind_error("192.0.2.1", port).errno == errno.EADDRNOTAVAIL  # TEST-NET-1: nobody's address
+    if socket.has_ipv6 and bind_error("::1", 0) is None:
+        with socket.socket(socket.AF_INET6) as held6:
+            held6.bind(("::1", 0))
+            held6.listen()
+            assert bind_error("::1", held6.getsockname()[1]).errno == errno.EADDRINUSE
