@@ -1,10 +1,28 @@
 """aresim: Ares-I flexible launch vehicle ascent simulation (Du, Wie & Whorton, AIAA 2008-6620)."""
 import hashlib
 import os
+import signal
 import sys
 from pathlib import Path
 
 __version__ = "0.1.0"
+
+# A Ctrl-C while a command starts (importing numba here takes most of its 0.3 s) ends the process by
+# the signal, as it would a C program, instead of printing Python's trace of the import it cut. Only
+# in a process started to run aresim (the ``aresim`` script, ``python -m aresim...``), not in one
+# that imports it (a REPL, a notebook, pytest). The interrupt comes back when the command line's
+# ``console`` starts, or for another module run with -m at the end of this file.
+_ARGV0 = Path(sys.argv[0] if sys.argv else "").name
+_CONSOLE = _ARGV0 == "aresim" or "aresim.cli" in getattr(sys, "orig_argv", [])[1:3]
+_STARTING = signal.getsignal(signal.SIGINT) is signal.default_int_handler and (_CONSOLE or _ARGV0 == "-m")
+if _STARTING:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def started():
+    """Give a command back Python's KeyboardInterrupt (after the start-up that ends on a Ctrl-C)."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_DFL and _STARTING:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _numba_cache_dir():
@@ -80,3 +98,6 @@ if "NUMBA_CACHE_DIR" not in os.environ:
         numba.config.CACHE_DIR = _dir
     except OSError:  # an unreadable source tree: fall back to numba's default locations
         pass
+
+if not _CONSOLE:
+    started()

@@ -171,15 +171,18 @@ def build_parser(command=None):
 
 def main(argv=None):
     words = sys.argv[1:] if argv is None else list(argv)
-    parser = build_parser(words[0] if words and not words[0].startswith("-") else None)
     try:
+        parser = build_parser(words[0] if words and not words[0].startswith("-") else None)
         args = parser.parse_args(argv)
+        from aresim.provenance import command_line
+        from aresim.recording.scan import RecordingError
+        from aresim.vehicle import VehicleDataError
     except SystemExit as e:  # a usage error (one line, printed) or --help: its status, as a return value
         return e.code if isinstance(e.code, int) else 2
-    from aresim.provenance import command_line
+    except KeyboardInterrupt:  # while the command's modules load
+        print("aresim: interrupted", file=sys.stderr)
+        return 130
     args.command_line = command_line(["aresim", *(sys.argv[1:] if argv is None else argv)])
-    from aresim.recording.scan import RecordingError
-    from aresim.vehicle import VehicleDataError
     try:
         if getattr(args, "precheck", None) is not None:  # the options, before a cold cache compiles
             args.precheck(args)
@@ -255,6 +258,7 @@ def console(argv=None):
     The process frees everything at once when it ends. ``main`` itself leaves the collector alone:
     the tests call it in their own process.
     """
+    aresim.started()
     gc.set_threshold(50_000, 20, 10)
     rc = main(argv)
     gc.freeze()

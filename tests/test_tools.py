@@ -274,3 +274,35 @@ def test_a_cache_folder_that_cannot_be_written(tmp_path, flight5):
     assert f"cannot write the compile cache {blocker}/aresim/numba/" in r.stderr
     r = aresim("info", str(flight5), env=env)
     assert r.returncode == 0 and "messages:    1,703" in r.stdout, r.stderr
+
+
+@pytest.mark.parametrize("entry", ["script", "module"])
+def test_ctrl_c_while_a_command_starts_prints_no_trace(entry):
+    """SIGINT while the command's imports run (numba's, then the CLI's): the process ends at once, by
+    the signal or with 130, and never with Python's trace of the import it cut."""
+    import signal
+    import time
+    cmd = [str(Path(sys.executable).parent / "aresim")] if entry == "script" else [sys.executable, "-m", "aresim.cli"]
+    # as from a terminal: SIGINT at its default (a test run in the background inherits it ignored)
+    dfl = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+           "os.execv(sys.argv[1], sys.argv[1:])")
+    seen = []
+    for after_s in (0.0, 0.05, 0.1, 0.2, 0.3):
+        p = subprocess.Popen([sys.executable, "-c", dfl, *cmd, "linearize", "--time", "60"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        try:
+            # from the moment numpy's extension is mapped (aresim's import of numba has begun: what
+            # comes before is the interpreter's own start, which prints its own fatal error)
+            t_end = time.monotonic() + 20
+            while "_multiarray_umath" not in Path(f"/proc/{p.pid}/maps").read_text() and time.monotonic() < t_end:
+                time.sleep(0.001)
+            time.sleep(after_s)
+            p.send_signal(signal.SIGINT)
+            p.wait(timeout=20)
+        finally:
+            if p.poll() is None:
+                p.kill()
+        err = p.stderr.read()
+        assert "Traceback" not in err and p.returncode in (130, -signal.SIGINT), (after_s, p.returncode, err)
+        seen.append(p.returncode)
+    assert seen[0] == -signal.SIGINT, seen  # in numba's import: the signal ends it
