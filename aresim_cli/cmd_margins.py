@@ -8,7 +8,7 @@
 Each loop is broken at its gimbal command with the other loops closed; plant (numerical
 linearization of the 6-DOF model with actuator), ZOH, 100 Hz PID with bending filters and the 20 ms
 command delay are all in it. Targets: rigid-body GM >= 6 dB (low and high), PM >= 30 deg; mode 1
-phase-stabilized with >= 30 deg or gain-stabilized; modes 2, 3 attenuated by >= 10 dB.
+phase-stabilized with >= 30 deg or gain-stabilized by >= 10 dB; modes 2, 3 attenuated by >= 10 dB.
 Exit status 0 always after a table (the table says which slices miss), 2 on bad input.
 """
 import csv
@@ -137,7 +137,7 @@ def _table(w, rows, skipped):
         w(line + "  " + "  ".join(cells) + f"   {'yes' if r['meets_targets'] else 'NO'}\n")
     n_ok = sum(r["meets_targets"] for r in rows)
     w(f"{n_ok} of {len(rows)} axis-slices meet every target (GM >= 6 dB low and high, PM >= 30 deg, "
-      f"mode 1 PM >= 30 deg or gain-stabilized, modes 2-3 >= 10 dB); "
+      f"mode 1 PM >= 30 deg or attenuated >= 10 dB, modes 2-3 >= 10 dB); "
       f"{sum(r['stable'] for r in rows)} closed-loop stable\n")
     if skipped:
         w(f"skipped (thrust below 5 % of peak: burnout tail-off, no control authority): "

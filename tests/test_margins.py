@@ -120,7 +120,7 @@ def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
     assert main(["margins", "--step", "60", "--json", str(f)]) == 0
     every = json.loads(f.read_text())
     keys = ["controller", "time_s", "axis", "gm_low_db", "gm_high_db", "pm_deg", "crossover_rad_s", "mode1_pm_deg",
-            "mode2_atten_db", "mode3_atten_db", "meets"]
+            "vehicle_modes", "stable", "mode1_atten_db", "mode2_atten_db", "mode3_atten_db", "meets"]
     assert every and all(list(r) == keys for r in every)
     # every controller option, the paper's structure first
     assert [r["controller"] for r in every] == ["paper"] * 6 + ["blended"] * 6
@@ -135,7 +135,25 @@ def test_cli_margins_json_is_one_object_per_slice_and_axis(tmp_path, capsys):
         assert r["pm_deg"] == row["pm_deg"] and r["crossover_rad_s"] == row["wc_rad_s"] and r["meets"] == row["meets_targets"]
         assert r["gm_low_db"] is None or math.isfinite(r["gm_low_db"])
         assert r["mode1_pm_deg"] is not None and r["mode2_atten_db"] > 10.0 and r["mode3_atten_db"] > 10.0
+        assert r["mode1_atten_db"] is None and r["stable"] is row["stable"] is True
+        # the axis' modes 1-3 by their numbers among the vehicle's: pitch bends in modes 1, 3 and 5
+        if r["axis"] == "pitch":
+            assert r["vehicle_modes"] == [1, 3, 5] and r["mode2_atten_db"] == -row["mode3_peak_db"]
+    for r in every[6:]:  # the blended controller gain-stabilizes mode 1: its attenuation, not a margin
+        assert r["mode1_pm_deg"] is None and r["mode1_atten_db"] >= 10.0
     capsys.readouterr()
     assert main(["margins", "--step", "60", "--json"]) == 0  # no FILE: the data on stdout, the table on stderr
     out = capsys.readouterr()
     assert json.loads(out.out) == every and "axis-slices meet every target" in out.err
+
+
+def test_a_loop_past_minus_180_deg_at_crossover_has_a_negative_phase_margin():
+    """The blended controller with a twentieth of its rate gain: the closed loop at 60 s is unstable and
+    its rigid phase margin is negative (the phase is past -180 deg at the crossover), not its size."""
+    import dataclasses
+    veh = vehicle.load(controller="blended")
+    cp = veh.controller
+    weak = dataclasses.replace(veh, controller=cp._replace(kd=np.asarray(cp.kd) * 0.05))
+    for m in mg.slice_margins(weak, 60.0):
+        assert not m.stable and m.pm_deg < -10.0, (m.axis, m.pm_deg)
+        assert not mg.table_row(m)["meets_targets"]

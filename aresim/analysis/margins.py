@@ -439,7 +439,9 @@ def _classify(cr, resp, w, w_modes):
     lifts |L| back above 0 dB).
     """
     w1 = w_modes[0] if w_modes else math.inf
-    gcs = [(wg, abs(p), _crossing_direction(resp, w, wg)) for wg, p in zip(cr["w_gc"], cr["pm_deg"])]
+    # signed: the rigid loop's margin is negative where its phase is past -180 deg at the crossover
+    # (the loop is then unstable); a bending mode's crossing is as far from -180 deg either side
+    gcs = [(wg, p, _crossing_direction(resp, w, wg)) for wg, p in zip(cr["w_gc"], cr["pm_deg"])]
     falling = [g for g in gcs if g[2] > 0 and g[0] < 0.8 * w1]
     if not falling:
         return dict(wc=math.nan, pm=math.nan, gl=math.nan, wl=math.nan, gh=math.nan, wh=math.nan, modes={})
@@ -453,7 +455,7 @@ def _classify(cr, resp, w, w_modes):
             continue
         k = int(np.argmin([abs(math.log(wg / wk)) for wk in w_modes])) if w_modes else None
         if k is not None:
-            modes[k].append((p, wg))
+            modes[k].append((abs(p), wg))
     gl, wl = min(low) if low else (math.inf, math.nan)
     gh, wh = min(high) if high else (math.inf, math.nan)
     return dict(wc=wc, pm=min(rigid_pm), gl=gl, wl=wl, gh=gh, wh=wh, modes=modes)
@@ -562,9 +564,12 @@ def table_row(m, targets=TARGETS):
 def slice_records(rows, controller="paper"):
     """The margins as data: one object per slice and axis with fixed keys (``aresim margins --json``).
 
-    Modes 1-3 are the axis' own bending modes in order of frequency. ``mode1_pm_deg`` is the phase
-    margin of a phase-stabilized first mode, ``modeK_atten_db`` the attenuation of a gain-stabilized
-    mode K; None where the mode is stabilized the other way, or a margin does not exist (infinite). ``controller`` names the design ("paper": the paper's structure).
+    Modes 1-3 are the axis' own bending modes in order of frequency; ``vehicle_modes`` gives their
+    numbers among the vehicle's (the text table's and ``margins.csv``'s ``modeK``). ``mode1_pm_deg``
+    is the phase margin of a phase-stabilized first mode, ``modeK_atten_db`` the attenuation of a
+    gain-stabilized mode K (the first mode's too); None where the mode is stabilized the other way,
+    or a margin does not exist (infinite). ``stable``: the closed loop's; ``meets``: it is stable and
+    every target is met. ``controller`` names the design ("paper": the paper's structure).
     """
     def num(v):
         return float(v) if v is not None and np.isfinite(v) else None
@@ -578,8 +583,9 @@ def slice_records(rows, controller="paper"):
         rec = {"controller": controller, "time_s": float(r["t_s"]), "axis": r["axis"],
                "gm_low_db": num(r["gm_low_db"]), "gm_high_db": num(r["gm_high_db"]), "pm_deg": num(r["pm_deg"]),
                "crossover_rad_s": num(r["wc_rad_s"]),
-               "mode1_pm_deg": num(r[f"{first}_pm_deg"]) if first and r[f"{first}_kind"] == "phase" else None}
-        for k in (2, 3):
+               "mode1_pm_deg": num(r[f"{first}_pm_deg"]) if first and r[f"{first}_kind"] == "phase" else None,
+               "vehicle_modes": [int(m[len("mode"):]) for m in own[:3]], "stable": bool(r["stable"])}
+        for k in (1, 2, 3):
             m = own[k - 1] if len(own) >= k else None
             rec[f"mode{k}_atten_db"] = num(-r[f"{m}_peak_db"]) if m and r[f"{m}_kind"] == "gain" else None
         rec["meets"] = bool(r["meets_targets"])
