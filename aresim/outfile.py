@@ -11,8 +11,9 @@ from pathlib import Path
 
 
 def write_whole(path, data):
-    """Write ``data`` (bytes or str) to ``path``; an OSError (a full disk) is re-raised, nothing left."""
-    path = Path(path)
+    """Write ``data`` (bytes or str) to ``path``; an OSError (a full disk) is re-raised, nothing left.
+    A symbolic link's target is written (the finished file replaces the target, not the link)."""
+    path = Path(os.path.realpath(path)) if Path(path).is_symlink() else Path(path)
     tmp = path.with_name(path.name + ".part")
     try:
         with open(tmp, "wb") as f:

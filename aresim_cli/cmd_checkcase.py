@@ -66,10 +66,18 @@ def run(args):
     if not have_ref:  # only when ARESIM_NESC_DIR names a folder without the data: the package ships them
         raise UserError(str(where))
     outs = ((args.out, "the --out table"), (args.plots, "the --plots folder"), (args.out_dir, "the --out-dir folder"))
-    dirs = [output_path(d, o, kind="dir", inputs=[(other, w) for other, w in outs if other is not d])
+    writes = {"--plots": ("checkcase_[0-9][0-9].png", "checkcase_[0-9][0-9]_dev.png"),
+              "--out-dir": ("checkcase_[0-9][0-9].csv",)}
+    dirs = [output_path(d, o, kind="dir", inputs=[(other, w) for other, w in outs if other is not d], writes=writes[o])
             for d, o in ((args.plots, "--plots"), (args.out_dir, "--out-dir")) if d]
     if args.out:
         output_path(args.out, "--out", inputs=outs[1:])
+    for given, option in ((args.out, "--out"), (args.plots, "--plots"), (args.out_dir, "--out-dir")):
+        # the reference sims are what ours is judged against: nothing of ours goes among them
+        if given and (Path(where).resolve() == Path(given).resolve()
+                      or Path(where).resolve() in Path(given).resolve().parents):
+            raise UserError(f"{option} {given} is inside the NESC reference data ({where}): writing there would "
+                            f"change what the check-cases are compared with")
     for d in dirs:
         d.mkdir(parents=True, exist_ok=True)
     rows = []

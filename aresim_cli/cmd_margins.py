@@ -66,7 +66,7 @@ def precheck(args):
         raise UserError(f"--controller must be one of {', '.join(vehicle.CONTROLLERS)}, got {args.controller!r}")
     args.axes_list = axes
     mine = ((args.vehicle, "the vehicle file"),)
-    args.out_path = output_path(args.out, "--out", kind="dir", inputs=mine) if args.out else None
+    args.out_path = output_path(args.out, "--out", kind="dir", inputs=mine, writes=OUT_FILES) if args.out else None
     if args.json not in (None, "-"):
         json_path = output_path(args.json, "--json", inputs=(*mine, (args.out, "the --out folder")))
         if args.out and Path(args.out).resolve() in json_path.resolve().parents:
@@ -142,6 +142,10 @@ def _table(w, rows, skipped):
     if skipped:
         w(f"skipped (thrust below 5 % of peak: burnout tail-off, no control authority): "
           f"{', '.join(f'{t:g}' for t in skipped)} s\n")
+
+
+# what --out DIR receives (the blended controller's files carry "-blended" before the suffix)
+OUT_FILES = ("margins*.csv", "margins*.json", "margins_vs_time*.png", "bode_*s*.png", "nichols_*s*.png")
 
 
 def _files(out, option, rows, skipped, veh, axes, bode_at, w):

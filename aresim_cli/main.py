@@ -77,6 +77,9 @@ def output_path(text, option, kind="file", inputs=(), writes=()):
                     and _same_path(Path(other).parent, path / sub):
                 raise UserError(f"{option} {path}: the command writes {Path(sub) / Path(other).name} there, which is "
                                 f"{what}: writing it would destroy that")
+    if str(path.absolute()).startswith(("/dev/", "/proc/")):  # /dev/stdout and the like: no file to finish
+        raise UserError(f"{option} {path} is a device or a stream, not a file"
+                        + (" (- writes to stdout)" if option == "--json" else ""))
     if kind == "file":
         if path.is_dir() or str(text).endswith(("/", os.sep)):
             raise UserError(f"{option} {path} is a directory, not a file")

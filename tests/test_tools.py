@@ -306,3 +306,40 @@ def test_ctrl_c_while_a_command_starts_prints_no_trace(entry):
         assert "Traceback" not in err and p.returncode in (130, -signal.SIGINT), (after_s, p.returncode, err)
         seen.append(p.returncode)
     assert seen[0] == -signal.SIGINT, seen  # in numba's import: the signal ends it
+
+
+def test_outputs_follow_links_and_never_overwrite_an_input(tmp_path):
+    """A written file replaces a link's target, not the link; /dev/stdout is no file to finish; a
+    folder output refuses to write over the vehicle file or the NESC reference data, and a table over
+    a plot of the same command."""
+    import shutil
+
+    from aresim.checkcases.reference import SHIPPED
+    from aresim.nodes.recorder import default_vehicle_path
+    real, link = tmp_path / "real.bin", tmp_path / "lnk.bin"
+    real.write_text("ORIGINAL")
+    link.symlink_to(real.name)
+    r = aresim("export-fsw", "--out", str(link))
+    assert r.returncode == 0 and link.is_symlink() and real.stat().st_size > 1000, r.stderr
+    was_link = os.path.islink("/dev/stdout")
+    r = aresim("margins", "--step", "60", "--json", "/dev/stdout")
+    assert r.returncode == 2 and "--json /dev/stdout is a device or a stream" in r.stderr
+    assert os.path.islink("/dev/stdout") == was_link
+    vd = tmp_path / "vd"
+    vd.mkdir()
+    for name, extra in (("margins.json", ()), ("bode_pitch_60s.png", ("--bode-at", "60"))):
+        veh = vd / name
+        shutil.copy(default_vehicle_path(), veh)
+        before = veh.read_bytes()
+        r = aresim("margins", "--step", "60", "--vehicle", str(veh), "--out", str(vd), *extra)
+        assert r.returncode == 2 and f"writes {name} there, which is the vehicle file" in r.stderr, r.stderr
+        assert veh.read_bytes() == before
+    nesc = tmp_path / "nesc"
+    shutil.copytree(SHIPPED, nesc)
+    ref = next(nesc.glob("Atmos_06_*/*sim_01.csv*"))
+    before = ref.read_bytes()
+    r = aresim("checkcase", "6", "--out", str(ref), env={**os.environ, "ARESIM_NESC_DIR": str(nesc)})
+    assert r.returncode == 2 and "inside the NESC reference data" in r.stderr and ref.read_bytes() == before
+    r = aresim("checkcase", "6", "--plots", str(tmp_path / "pp"), "--out", str(tmp_path / "pp" / "checkcase_06.png"))
+    assert r.returncode == 2 and "writes checkcase_06.png there, which is the --out table" in r.stderr
+    assert not (tmp_path / "pp").exists()
