@@ -64,7 +64,7 @@ class SiteTransform:
         """``state``: the vehicle state (a dict or the protobuf message)."""
         get = state.__getitem__ if isinstance(state, dict) else state.__getattribute__
         if self.site is None:
-            self.site = SiteFrame.at(self._earth, get("r_eci_ft"))
+            self.site = SiteFrame.at(self._earth, get("r_eci_ft"), get("t_s"))
         (px, py, pz), (x, y, z, w) = self.site.pose(get("t_s"), get("r_eci_ft"), get("q_bi"))
         sec, nanos = divmod(int(t_ns), 1_000_000_000)
         ns = _NANOS.get(nanos)

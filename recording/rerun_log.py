@@ -500,7 +500,7 @@ class RerunLogger:
         rr, log, put = self._rr, self._log, self._set
         t = float(m["t_s"])
         if self._site is None:
-            self._site = SiteFrame.at(self._num, m["r_eci_ft"])
+            self._site = SiteFrame.at(self._num, m["r_eci_ft"], t)
             h0 = self._altitude_ft(m)
             self._centre_depth = self._num["re_ft"] + h0
             epos, etri = earth_patch(self._num["re_ft"], h0)

@@ -80,9 +80,12 @@ class SiteFrame:
     ``dcm_bi(q).T`` is the active rotation of q itself), not as matrices.
     """
 
-    def __init__(self, omega_e_rad_s, lat_deg, r0_eci_ft):
+    def __init__(self, omega_e_rad_s, lat_deg, r0_eci_ft, t0_s=0.0):
         self.w = float(omega_e_rad_s)
         r0 = [float(v) for v in r0_eci_ft]
+        if t0_s:  # a position at t0: the point of the Earth under it, where it was at t = 0
+            c, s = math.cos(self.w * t0_s), math.sin(self.w * t0_s)
+            r0 = [c * r0[0] + s * r0[1], -s * r0[0] + c * r0[1], r0[2]]
         la, ra = math.radians(lat_deg), math.atan2(r0[1], r0[0])
         self.c_li0 = ((-math.sin(ra), math.cos(ra), 0.0),
                       (-math.sin(la) * math.cos(ra), -math.sin(la) * math.sin(ra), math.cos(la)),
@@ -91,11 +94,13 @@ class SiteFrame:
         self.q0 = tuple(float(v) for v in quat_xyzw(np.array(self.c_li0)))
 
     @classmethod
-    def at(cls, earth, r0_eci_ft):
-        """The site at the first position ``r0_eci_ft``; ``earth``: the vehicle file's
-        ``omega_e_rad_s``, ``re_ft`` and ``flattening`` (a mapping, as ``vehicle_scene.vehicle_numbers``)."""
+    def at(cls, earth, r0_eci_ft, t0_s=0.0):
+        """The site at the first position ``r0_eci_ft``, of sim time ``t0_s`` (the pad when that is the
+        lift-off state; for a recording that starts later, the ground under its first state, turning
+        with the Earth from there); ``earth``: the vehicle file's ``omega_e_rad_s``, ``re_ft`` and
+        ``flattening`` (a mapping, as ``vehicle_scene.vehicle_numbers``)."""
         lat, _alt = geodetic(earth["re_ft"], earth["flattening"], r0_eci_ft)
-        return cls(earth["omega_e_rad_s"], lat, r0_eci_ft)
+        return cls(earth["omega_e_rad_s"], lat, r0_eci_ft, t0_s)
 
     def pose(self, t_s, r_eci_ft, q_bi):
         """(position in the site frame [ft], quaternion (x, y, z, w) of C^{L/B}) at sim time t_s."""

@@ -184,3 +184,25 @@ def test_site_geodetic_is_the_models_latitude_and_altitude(short_recording, veh)
     for r in ((0.7, -0.3, 0.1), (0.0, 0.0, 0.0), (1e3, 0.0, -1e3)):  # made-up states near the centre: no error
         lat, alt = geodetic(e.re_ft, e.flattening, r)
         assert math.isfinite(lat) and alt < 0
+
+
+def test_a_site_first_seen_late_is_the_ground_under_that_state(short_recording, veh):
+    """A recording that starts after lift-off (a replay from 5 s, a recorder that joins late) puts
+    its launch_site under its first state: the transform starts at 0 and moves as the pad's does
+    (a rigid change of frame keeps distances), not 2 km away by the Earth's turn since t = 0."""
+    from aresim.models import layout as lo
+    from aresim.recording.foxglove import M_PER_FT
+    from aresim.recording.site_frame import SiteFrame
+    _path, f, _ = short_recording
+    e = veh.plant.earth
+    earth = {"omega_e_rad_s": e.omega_e_rad_s, "re_ft": e.re_ft, "flattening": e.flattening}
+    r, q, t = f.x[:, lo.X_R_ECI_FT], f.x[:, lo.X_Q_BI], f.t_s
+    k0 = len(t) // 2
+    assert t[k0] > 1.0
+    pad, late = SiteFrame.at(earth, r[0]), SiteFrame.at(earth, r[k0], t[k0])
+    p0 = np.array(pad.pose(t[k0], r[k0], q[k0])[0])
+    assert np.abs(late.pose(t[k0], r[k0], q[k0])[0]).max() * M_PER_FT < 1e-6
+    for k in range(k0, len(t), 11):
+        d_pad = np.linalg.norm(np.array(pad.pose(t[k], r[k], q[k])[0]) - p0)
+        assert np.linalg.norm(late.pose(t[k], r[k], q[k])[0]) == pytest.approx(d_pad, rel=1e-9, abs=1e-6)
+    assert SiteFrame.at(earth, r[0], 0.0).p0 == pad.p0  # from lift-off: the pad, as before
