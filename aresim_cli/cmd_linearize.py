@@ -81,6 +81,9 @@ def run(args):
     from aresim.analysis import linear
     veh, op, m = _model(args)
     tf = linear.factored_tf(m)
+    # no thrust (burnout): the gimbal moves nothing and the channel's transfer function is zero, which
+    # has no poles, zeros or relative degree to give (the state matrix A still holds)
+    zero_tf = tf.gain == 0.0
     poles = np.concatenate([tf.poles, tf.slow_poles])
     zeros = np.concatenate([tf.zeros, tf.slow_zeros])
     if args.plot:
@@ -90,12 +93,13 @@ def run(args):
             "time_s": op.t_s, "model": m.kind, "velocity": args.velocity,
             "channel": "2q2e/delta_y",
             "poles": [_c(p) for p in poles], "zeros": [_c(z) for z in zeros], "gain": tf.gain,
-            "relative_degree": tf.relative_degree,
+            "relative_degree": None if zero_tf else tf.relative_degree,
             "dominant_poles": [_c(p) for p in tf.poles], "dominant_zeros": [_c(z) for z in tf.zeros],
             "slow_poles": [_c(p) for p in tf.slow_poles], "slow_zeros": [_c(z) for z in tf.slow_zeros],
             "slow_below_rad_s": tf.slow_below_rad_s,
             "cancelled": [[_c(p), _c(z)] for p, z in tf.cancelled],
             "numerator": linear.factor_string(tf.zeros), "denominator": linear.factor_string(tf.poles),
+            "zero_transfer": zero_tf,
             "eigenvalues": [_c(e) for e in np.linalg.eigvals(m.a)],
             "states": list(m.states), "inputs": list(m.inputs), "outputs": list(m.outputs),
             "A": m.a.tolist(), "B": m.b.tolist(), "C": m.c.tolist(), "D": m.d.tolist(),
@@ -111,6 +115,12 @@ def run(args):
     for name, mat in (("A", m.a), ("B", m.b), ("C", m.c), ("D", m.d)):
         w(f"{name} =\n{np.array2string(mat)}\n\n")
     w("eigenvalues of A:\n" + "\n".join(f"  {e.real:+.5g} {e.imag:+.5g}j" for e in np.sort_complex(np.linalg.eigvals(m.a))) + "\n\n")
+    if zero_tf:
+        w(f"2q2e(s)/delta_y(s) = 0: no thrust at t = {op.t_s:g} s (T {op.thrust_lbf:.4g} lbf), so the gimbal moves "
+          f"nothing: no poles, zeros or gain to give\n")
+        if args.plot:
+            w(f"pole-zero map written to {args.plot}\n")
+        return 0
     w(f"2q2e(s)/delta_y(s) (form of eq. 100; the slow cluster, |s| < {tf.slow_below_rad_s:.3g} rad/s with as many zeros "
       f"as poles, listed apart):\n")
     w(f"  gain {tf.gain:.5g}  (relative degree {tf.relative_degree})\n")

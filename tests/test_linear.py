@@ -127,7 +127,24 @@ def test_cli_linearize_json(tmp_path):
     assert np.array(obj["A"]).shape == (22, 22)
     assert all(len(p) == 2 for p in obj["poles"])
     assert obj["gain"] == pytest.approx(-0.849, abs=0.005)
+    assert obj["relative_degree"] == 2 and obj["zero_transfer"] is False
     assert png.stat().st_size > 10_000
+
+
+def test_cli_linearize_at_burnout_says_the_transfer_function_is_zero():
+    """At 128 s the thrust is 0: the gimbal moves nothing, and no gain, poles, zeros or relative degree
+    is made up for a transfer function that is zero; the state matrix is still given."""
+    from aresim.cli.main import main
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        assert main(["linearize", "--time", "128", "--json"]) == 0
+    obj = json.loads(buf.getvalue())
+    assert obj["zero_transfer"] is True and obj["gain"] == 0.0 and obj["relative_degree"] is None
+    assert obj["poles"] == [] and np.array(obj["A"]).shape == (22, 22)
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        assert main(["linearize", "--time", "128"]) == 0
+    assert "2q2e(s)/delta_y(s) = 0: no thrust at t = 128 s" in buf.getvalue() and "relative degree" not in buf.getvalue()
 
 
 def test_cli_linearize_bad_time():
