@@ -77,9 +77,6 @@ def output_path(text, option, kind="file", inputs=(), writes=()):
                     and _same_path(Path(other).parent, path / sub):
                 raise UserError(f"{option} {path}: the command writes {Path(sub) / Path(other).name} there, which is "
                                 f"{what}: writing it would destroy that")
-    if str(path.absolute()).startswith(("/dev/", "/proc/")):  # /dev/stdout and the like: no file to finish
-        raise UserError(f"{option} {path} is a device or a stream, not a file"
-                        + (" (- writes to stdout)" if option == "--json" else ""))
     if kind == "file":
         if path.is_dir() or str(text).endswith(("/", os.sep)):
             raise UserError(f"{option} {path} is a directory, not a file")
@@ -87,6 +84,9 @@ def output_path(text, option, kind="file", inputs=(), writes=()):
             raise UserError(f"{option} {path} is not a regular file (a device or a pipe)")
         if path.exists() and not os.access(path, os.W_OK):
             raise UserError(f"{option} {path} is not writable")
+        if _through_proc(path):  # /dev/stdout redirected to a file: a file descriptor, no file to finish
+            raise UserError(f"{option} {path} is a stream of this process, not a file"
+                            + (" (- writes to stdout)" if option == "--json" else ""))
     elif path.exists() and not path.is_dir():
         raise UserError(f"{option} {path} is a file, not a directory")
     above = path if kind == "dir" else path.parent
@@ -100,6 +100,20 @@ def output_path(text, option, kind="file", inputs=(), writes=()):
     except OSError as e:
         raise UserError(f"{option} {path}: cannot write in {above}: {e.strerror}") from None
     return path
+
+
+def _through_proc(path):
+    """Whether a path is in /proc or reaches it through its links (/dev/stdout, /dev/fd/1)."""
+    import os
+    p = os.path.abspath(path)
+    for _ in range(40):
+        p = os.path.join(os.path.realpath(os.path.dirname(p)), os.path.basename(p))
+        if p.startswith("/proc/"):
+            return True
+        if not os.path.islink(p):
+            return False
+        p = os.path.normpath(os.path.join(os.path.dirname(p), os.readlink(p)))
+    return False
 
 
 def _same_path(a, b):

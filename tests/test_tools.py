@@ -322,8 +322,10 @@ def test_outputs_follow_links_and_never_overwrite_an_input(tmp_path):
     r = aresim("export-fsw", "--out", str(link))
     assert r.returncode == 0 and link.is_symlink() and real.stat().st_size > 1000, r.stderr
     was_link = os.path.islink("/dev/stdout")
-    r = aresim("margins", "--step", "60", "--json", "/dev/stdout")
-    assert r.returncode == 2 and "--json /dev/stdout is a device or a stream" in r.stderr
+    with open(tmp_path / "stdout.txt", "w") as out:  # stdout a regular file, as with > F in a shell
+        r = subprocess.run([sys.executable, "-m", "aresim.cli", "margins", "--step", "60", "--json", "/dev/stdout"],
+                           cwd=ROOT, stdout=out, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert r.returncode == 2 and "--json /dev/stdout is a stream of this process" in r.stderr, r.stderr
     assert os.path.islink("/dev/stdout") == was_link
     vd = tmp_path / "vd"
     vd.mkdir()
