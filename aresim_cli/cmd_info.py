@@ -54,8 +54,11 @@ def run(args):
                    "attachments": [{"name": n, "bytes": b} for n, b in rep["attachments"]]}, sys.stdout, indent=1)
         print()
         return 0
-    state = "complete" if rep["complete"] else ("cut short (aresim recover rebuilds it)" if rep["truncated"]
-                                                else "no summary (aresim recover rebuilds it)")
+    scan = rep["scan"]
+    state = ("complete" if rep["complete"] else
+             f"summary {scan.summary} (aresim recover rebuilds it)" if scan.summary_damaged else
+             "cut short (aresim recover rebuilds it)" if scan.truncated_at is not None else
+             "no summary (aresim recover rebuilds it)")
     print(f"file:        {path.name} ({path.stat().st_size:,} bytes, {state})")
     print(f"messages:    {rep['messages']:,}")
     if not rep["scan"].intact:

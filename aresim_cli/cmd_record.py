@@ -15,6 +15,7 @@ def register(sub):
 def run(args):
     from aresim.nodes.recorder import run as record
     output_path(args.out, "--out", inputs=((args.vehicle, "the vehicle file"), (args.launch_file, "the launch file")))
+    args.drop_lonely = True  # a file of its own heartbeat is deleted below, so the recorder does not report it
     try:
         st = record(args)
     except ValueError as e:

@@ -8,15 +8,15 @@ metadata names (still air, the paper's controller and no noise if it names none)
 Every numeric field of every message of the five data topics is compared with the message the
 in-process run (``aresim.flight.simulate`` through ``aresim.messages.from_model``) publishes for the same
 frame; seq and stamp_ns are left out (per-publisher counters and wall clock). Prints the largest
-difference per topic and exits 1 unless they are all exactly 0.
+difference per topic and exits 1 unless they are all exactly 0. A recording that is not a whole,
+undamaged aresim recording (a chunk failing its CRC, a file cut short or without its summary, no
+message of the data topics) is refused in one line, exit 2, before anything is compared.
 """
 import json
-import struct
 import sys
 
 import numpy as np
-import zstandard
-from mcap.exceptions import McapError
+from mcap.records import Channel, Message, Metadata, Schema
 
 from aresim.argtypes import Parser, positive
 from aresim.messages import from_model
@@ -46,20 +46,46 @@ def reference_messages(veh, flight):
 
 
 def read_recording(path):
-    """(the ``aresim.run`` metadata, {topic: [message dict, ...]} in recorded order) of a complete
-    recording, through one reader. A recording is compared whole or not at all: a file without a
-    summary (torn, damaged or not MCAP) is a ValueError."""
-    from aresim.recording.reader import reader_of, summary_of
+    """(the ``aresim.run`` metadata, {topic: [message dict, ...]} in recorded order) of a complete,
+    undamaged recording, read by the project's one scanner of MCAP damage (``recording.scan``). A
+    recording is compared whole or not at all: a file cut short, without its summary, with a chunk,
+    region, attachment or summary that fails its check, is a RecordingError naming the damage, raised
+    before any message is decoded; so is one with no message of the data topics."""
+    from aresim.recording.reader import iter_records
+    from aresim.recording.scan import RecordingError, ScanReport
+    report = ScanReport()
     by = {mt.key: mt for mt in TOPICS}
+    raw = {t: [] for t in by}
+    run, schemas, channels = None, {}, {}
+    for rec in iter_records(path, report):
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            channels[rec.id] = rec
+        elif isinstance(rec, Metadata) and rec.name == "aresim.run" and run is None:
+            run = dict(rec.metadata)
+        elif isinstance(rec, Message) and channels[rec.channel_id].topic in by:
+            raw[channels[rec.channel_id].topic].append((rec.data, channels[rec.channel_id]))
+    if report.bad_chunks or report.damaged or report.bad_attachments or report.summary_damaged:
+        where = report.first_damage()
+        what = f"{where} ({report.describe()})" if where else report.describe()
+        raise RecordingError(f"{path}: damaged, not compared: {what}; aresim recover writes a complete file of what "
+                             f"is readable")
+    if not report.intact or report.summary != "whole":  # cut short, or extra bytes after its end
+        hint = "rebuilds it" if report.intact else "writes a complete file of what is readable"
+        raise RecordingError(f"{path}: not a complete recording ({report.describe()}); aresim recover {hint}")
+    if not any(raw.values()):
+        raise RecordingError(f"{path} holds no message of the contract's data topics to verify")
     out = {t: [] for t in by}
-    with open(path, "rb") as f:
-        reader = reader_of(f)
-        if summary_of(reader) is None:
-            raise ValueError("not a complete MCAP file (no summary: torn, damaged or not MCAP)")
-        run = next((dict(m.metadata) for m in reader.iter_metadata() if m.name == "aresim.run"), {})
-        for _schema, channel, message in reader.iter_messages(topics=list(by)):
-            out[channel.topic].append(decode(by[channel.topic], message.data, channel.topic))
-    return run, out
+    for topic, msgs in raw.items():
+        mt = by[topic]
+        for data, ch in msgs:
+            sc = schemas.get(ch.schema_id)
+            if ch.message_encoding != "protobuf" or sc is None or sc.name != mt.name:
+                raise RecordingError(f"{path}: {topic}: its channel holds {ch.message_encoding} messages of schema "
+                                     f"{sc.name if sc else ''!r}, not the contract's protobuf {mt.name}")
+            out[topic].append(decode(mt, data, topic))
+    return run or {}, out
 
 
 def recorded_messages(path):
@@ -127,13 +153,23 @@ def main(argv=None):
     p.add_argument("--duration", type=positive, default=None)
     a = p.parse_args(argv)
     from aresim import vehicle
+    from aresim.cli.main import UserError, recording_path
     from aresim.flight import simulate
+    from aresim.recording.scan import RecordingError
     try:
-        run, rec = read_recording(a.recording)
+        path = recording_path(a.recording)
+    except UserError as e:
+        print(f"verify: {e}", file=sys.stderr)
+        return 2
+    try:
+        run, rec = read_recording(path)
         wind = a.wind or run.get("wind") or "none"
         controller = a.controller or run.get("controller") or "paper"
         noise_seed = int(run.get("noise_seed", "1")) if run.get("sensor_noise") == "1" else None
-    except (OSError, ValueError, McapError, struct.error, zstandard.ZstdError) as e:
+    except RecordingError as e:  # the message names the file
+        print(f"verify: {e}", file=sys.stderr)
+        return 2
+    except (OSError, ValueError) as e:  # a payload the contract refuses (MessageError), a read error
         print(f"verify: {a.recording}: {e.strerror if isinstance(e, OSError) and e.strerror else e}", file=sys.stderr)
         return 2
     if controller not in vehicle.CONTROLLERS:

@@ -473,6 +473,8 @@ def run(args):
     # the data topics reliably
     st["heard_others"] = bool(set(st["counts"]) - {f"ares/{name}/status"})  # more than its own heartbeat
     where = ", ".join(f"{k} {n}" for k, n in sorted(st["missed_by_seq"].items()) if n)
+    if not st["error"] and not st["heard_others"] and getattr(args, "drop_lonely", False):
+        return st  # the caller deletes the file and says why: a count of what it held would read as kept
     total = sum(st["counts"].values())
     made = f"{st['written']} received, {total - st['written']} Foxglove transforms made from the states; " \
         if total != st["written"] else ""

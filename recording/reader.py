@@ -9,7 +9,7 @@ from typing import NamedTuple
 from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Message, Metadata, Schema
 
-from .scan import ScanReport, scan
+from .scan import ScanReport, scan, summary_fails_in
 
 
 class Recorded(NamedTuple):
@@ -69,13 +69,19 @@ def sim_time_ns(t_s):
 
 def summary_of(reader):
     """The summary of an open MCAP reader (``reader_of``), or None: a torn or damaged file has none
-    (and may fail anywhere in the footer parse), and neither has a file with no reader."""
+    (and may fail anywhere in the footer parse), neither has a file with no reader, and one that
+    fails its CRC is not the summary written (its statistics and indexes would be believed)."""
     if reader is None:
         return None
     try:
-        return reader.get_summary()
+        summary = reader.get_summary()
     except Exception:  # noqa: BLE001  McapError, or whatever a damaged footer raises
         return None
+    # the mcap package reads the summary without checking its CRC; its seeking reader keeps the file
+    stream = getattr(reader, "_stream", None)
+    if summary is not None and stream is not None and summary_fails_in(stream):
+        return None
+    return summary
 
 
 def reader_of(f):
@@ -164,11 +170,12 @@ def info(path):
             metadata[rec.name] = dict(rec.metadata)
         elif isinstance(rec, Attachment):
             attachments.append((rec.name, len(rec.data)))
-    return {"path": str(path), "complete": has_summary(path), "counts": counts, "schemas": schemas,
+    # complete: the summary the scan found at the file's end and checked (its CRC), as has_summary
+    return {"path": str(path), "complete": report.summary == "whole", "counts": counts, "schemas": schemas,
             "encodings": encodings, "spans": spans,
             "messages": sum(counts.values()), "t_first_s": None if first is None else first / 1e9,
             "t_last_s": None if last is None else last / 1e9, "metadata": metadata,
-            "attachments": attachments, "truncated": report.truncated_at is not None, "scan": report,
+            "attachments": attachments, "truncated": report.cut_short, "scan": report,
             "damage": report.describe()}
 
 

@@ -35,7 +35,7 @@ def recover(src, dst, chunk_size=1 << 20):
               "chunks": sr.chunks, "bad_chunks": sr.bad_chunks, "lost": sr.lost,
               "lost_per_topic": {sr.topics.get(c, str(c)): k for c, k in sr.lost_per_channel.items()},
               "damaged_bytes": sum(b for _, b in sr.damaged), "orphans": sr.orphans,
-              "truncated": sr.truncated_at is not None, "damage": sr.describe(),
+              "truncated": sr.cut_short, "damage": sr.describe(),
               "per_topic": {}, "metadata": 0, "attachments": 0}
     dst.parent.mkdir(parents=True, exist_ok=True)
     tmp = dst.with_name(dst.name + ".part")

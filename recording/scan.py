@@ -3,8 +3,9 @@
 The MCAP project's readers stop at the first record they cannot frame or whose CRC fails, which
 loses everything after one flipped byte; nothing in the ecosystem reads on from there, hence this
 walker. It frames each record itself (opcode, 64-bit length), parses it with the mcap package's own
-record classes, checks every chunk against its CRC, and after damage resynchronises on the next
-record that frames, parses and is followed by another that frames. A chunk that fails is skipped
+record classes, checks every chunk against its CRC (and the summary against the footer's), and
+after damage resynchronises on the next record that frames, parses and is followed by another that
+frames. A chunk that fails is skipped
 whole (its messages cannot be trusted). How many messages, and of which channel, were lost with it:
 the summary's statistics less what was read, in a complete file; else the gap in each channel's
 sequence numbers across the skip (every aresim publisher numbers its messages one by one); in a
@@ -75,6 +76,20 @@ class ScanReport:
     attachments: list = field(default_factory=list)  # names of the attachments read
     indexed_attachments: list = field(default_factory=list)  # names the summary's attachment index lists
     trailing_bytes: int = 0                       # bytes after the file's end (its footer and closing magic)
+    bad_chunk_at: list = field(default_factory=list)  # (offset, why) of every chunk skipped
+    # the summary section: "whole", "missing" (no footer, or a footer pointing at none), "failing its
+    # CRC" or "not parsing"; "" before a scan
+    summary: str = ""
+
+    @property
+    def summary_damaged(self):
+        """The footer points at a summary that is not the one written: nothing in it is used."""
+        return self.summary in ("failing its CRC", "not parsing")
+
+    @property
+    def cut_short(self):
+        """The file ends before its writer finished it: in the data section, or before its summary."""
+        return self.truncated_at is not None or self.summary == "missing"
 
     @property
     def lost_attachments(self):
@@ -84,12 +99,21 @@ class ScanReport:
     @property
     def intact(self):
         return (not self.damaged and not self.bad_chunks and not self.bad_attachments and self.truncated_at is None
-                and self.data_end and not self.trailing_bytes and not self.lost_attachments)
+                and self.data_end and not self.trailing_bytes and not self.lost_attachments
+                and not self.summary_damaged)
+
+    def first_damage(self):
+        """The first chunk or region skipped, in one clause ("the chunk at byte 398,112 failing the
+        CRC"), or None where none was."""
+        found = [(off, f"the chunk at byte {off:,} {why}") for off, why in self.bad_chunk_at]
+        found += [(off, f"{length:,} unreadable bytes at byte {off:,}") for off, length in self.damaged]
+        return min(found)[1] if found else None
 
     def describe(self):
-        """One clause: "intact", or what was skipped and lost."""
+        """One clause: "intact", "every message intact, the summary missing" (a file cut after its data
+        section: every message whole, ``intact`` holds), or what was skipped and lost."""
         if self.intact:
-            return "intact"
+            return "every message intact, the summary missing" if self.summary == "missing" else "intact"
         parts = []
         if self.bad_chunks:
             why = ", ".join(f"{k} {w}" for w, k in sorted(self.bad_chunk_why.items()))
@@ -115,6 +139,8 @@ class ScanReport:
         if self.lost_attachments:
             names = ", ".join(repr(a) for a in self.lost_attachments)
             parts.append(f"attachment{'s' if len(self.lost_attachments) != 1 else ''} {names} lost in the damage")
+        if self.summary_damaged:  # its statistics and indexes not believed: everything counted from the chunks
+            parts.append(f"the summary {self.summary}, ignored")
         if self.trailing_bytes:
             parts.append(f"{self.trailing_bytes:,} bytes after the end of the file ignored")
         if self.truncated_at is not None and self.size_bytes <= len(MAGIC):
@@ -260,6 +286,7 @@ def scan(path, report=None):
             head = f.read()
             if MAGIC.startswith(head) and head:
                 report.truncated_at = size
+                report.summary = "missing"
                 return
             raise NotMcap(f"{path} is not an MCAP file ({'empty' if not head else 'bad magic'})")
         buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
@@ -267,7 +294,7 @@ def scan(path, report=None):
         if buf[:8] != MAGIC:
             raise NotMcap(f"{path} is not an MCAP file (bad magic)")
         stats = None
-        for rec in _summary_declarations(buf, size):
+        for rec in _summary_declarations(buf, size, report):
             if isinstance(rec, Statistics):
                 stats = rec
             elif isinstance(rec, AttachmentIndex):
@@ -279,23 +306,68 @@ def scan(path, report=None):
         buf.close()
 
 
-def _summary_declarations(buf, n):
-    """The schemas and channels that a complete file repeats in its summary section (found from the
-    footer): with them, a channel whose declaring chunk is damaged still has its other messages read."""
+def _footer(buf, n):
+    """(the footer record, its offset) of a file that ends with one and the closing magic, else
+    (None, None)."""
     fpos = n - len(MAGIC) - 29  # the footer record: opcode, length, 20 bytes of content
     if fpos < len(MAGIC) or buf[n - len(MAGIC):n] != MAGIC:
-        return []
+        return None, None
     got = _parse(buf, fpos, n - len(MAGIC))
     if got is None or got[0][0] != Opcode.FOOTER:
+        return None, None
+    return got[0][1], fpos
+
+
+def summary_state(buf, n):
+    """(state, footer, footer offset) of the summary section of the MCAP bytes ``buf`` (``n`` long):
+    state "whole", "missing" (no footer, or one that points at no summary) or "failing its CRC"
+    (the footer's summary_crc, over the summary and the footer's fields before it; 0 = none
+    written). The summary is the file's own account of itself (statistics, indexes): one that
+    does not check is not believed."""
+    footer, fpos = _footer(buf, n)
+    if footer is None or not len(MAGIC) < footer.summary_start < fpos:
+        return "missing", footer, fpos
+    if footer.summary_crc and zlib.crc32(buf[footer.summary_start:fpos + 9 + 16]) != footer.summary_crc:
+        return "failing its CRC", footer, fpos
+    return "whole", footer, fpos
+
+
+def summary_fails_in(f):
+    """Whether the open MCAP file ``f`` ends with a summary that fails its CRC (its position is kept)."""
+    pos = f.tell()
+    try:
+        size = f.seek(0, 2)
+        if size < len(MAGIC) + 29:
+            return False
+        try:
+            buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        except (AttributeError, OSError, ValueError):  # not a file on disk (BytesIO): read it
+            f.seek(0)
+            buf = f.read()
+        try:
+            return summary_state(buf, size)[0] == "failing its CRC"
+        finally:
+            if isinstance(buf, mmap.mmap):
+                buf.close()
+    finally:
+        f.seek(pos)
+
+
+def _summary_declarations(buf, n, report):
+    """The schemas and channels that a complete file repeats in its summary section (found from the
+    footer): with them, a channel whose declaring chunk is damaged still has its other messages read.
+    Sets ``report.summary``; a summary that fails its CRC or does not parse gives nothing."""
+    state, footer, fpos = summary_state(buf, n)
+    report.summary = state
+    if state != "whole":
         return []
-    pos = got[0][1].summary_start
-    if not len(MAGIC) < pos < fpos:
-        return []
+    pos = footer.summary_start
     out = []
     while pos < fpos:
         got = _parse(buf, pos, fpos)
         if got is None:
-            break
+            report.summary = "not parsing"
+            return []
         (op, rec), end = got
         if op in (Opcode.SCHEMA, Opcode.CHANNEL):
             out.append(rec)
@@ -303,8 +375,9 @@ def _summary_declarations(buf, n):
             cls = Statistics if op == Opcode.STATISTICS else AttachmentIndex
             try:
                 out.append(cls.read(ReadDataStream(BytesIO(buf[pos + 9:end]))))
-            except Exception:  # noqa: BLE001  a damaged record: the losses are counted another way
-                pass
+            except Exception:  # noqa: BLE001
+                report.summary = "not parsing"
+                return []
         pos = end
     return out
 
@@ -368,6 +441,7 @@ def _walk(buf, n, report):
             if inner is None:
                 report.bad_chunks += 1
                 report.bad_chunk_why[why] = report.bad_chunk_why.get(why, 0) + 1
+                report.bad_chunk_at.append((pos, why))
                 lost_after = True
                 yield _SKIP
                 pos = got[1]

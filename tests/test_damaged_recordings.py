@@ -663,3 +663,163 @@ def test_a_contract_topic_on_a_foreign_channel_is_named_not_decoded(tmp_path, cl
     assert ("ares/vehicle/state: its channel holds json messages of schema 'my.Thing', not the contract's "
             "protobuf aresim.VehicleState") in err, err
     assert not (tmp_path / "figs").exists()
+
+
+def _verify(*args):
+    """python -m aresim.launch.verify in a process of its own (a read that hangs is a failure after
+    60 s, not a hung test run): (exit status, stdout, stderr)."""
+    import subprocess
+    import sys
+    r = subprocess.run([sys.executable, "-m", "aresim.launch.verify", *map(str, args)], capture_output=True,
+                       text=True, timeout=60)
+    return r.returncode, r.stdout, r.stderr
+
+
+def _summary_record(data, opcode):
+    """(offset, length) of the first record of ``opcode`` in the summary section of an MCAP file."""
+    import struct
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 20)[0]
+    pos = summary_start
+    while data[pos] != opcode:
+        pos += 9 + struct.unpack_from("<Q", data, pos + 1)[0]
+    return pos, struct.unpack_from("<Q", data, pos + 1)[0]
+
+
+def test_verify_refuses_a_chunk_failing_its_crc_before_comparing(tmp_path, clean):
+    """A flipped byte in one chunk: verify names the file and the chunk, exit 2, no report; the
+    undamaged file compares equal (so the refusal is the damage's, not the flight's)."""
+    path, data, _msgs, chunks = clean
+    code, out, err = _verify(path)
+    assert code == 0 and out.count('"identical": true') == 5, out + err
+    for k in (len(chunks) // 2, len(chunks) - 2):
+        start, length, _t0, _t1 = chunks[k]
+        bad = bytearray(data)
+        bad[start + length // 2] ^= 0xFF
+        f = tmp_path / f"flip{k}.mcap"
+        f.write_bytes(bytes(bad))
+        code, out, err = _verify(f)
+        assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, (code, out, err)
+        rep = ScanReport()
+        messages_in(f, rep)
+        assert rep.bad_chunk_at == [(start, "failing the CRC")], rep.bad_chunk_at
+        assert err.startswith(f"verify: {f}: damaged, not compared: the chunk at byte {start:,} failing the CRC "
+                              f"(1 chunk skipped (1 failing the CRC); {rep.lost:,} messages lost"), err
+        assert "Traceback" not in err
+
+
+def test_verify_reads_a_fifo_a_foreign_file_and_a_garbled_length_as_the_other_readers_do(tmp_path, clean):
+    """A named pipe is no file (not opened: reading it would wait for a writer); an MCAP file of
+    other topics holds nothing to compare; a chunk whose inner record lengths are garbled is damage,
+    not a crash of the MCAP package's reader."""
+    import json
+    import os
+    import struct
+
+    from mcap.writer import Writer
+    fifo = tmp_path / "f.mcap"
+    os.mkfifo(fifo)
+    code, out, err = _verify(fifo)
+    assert (code, out, err.strip()) == (2, "", f"verify: file {fifo} is not a file")
+    assert run_cli("info", str(fifo))[2].strip().endswith(f"file {fifo} is not a file")
+    foreign = tmp_path / "foreign.mcap"
+    with open(foreign, "wb") as fh:
+        w = Writer(fh)
+        w.start()
+        cid = w.register_channel(topic="/foo", message_encoding="json",
+                                 schema_id=w.register_schema(name="Foo", encoding="jsonschema", data=b"{}"))
+        for i in range(100):
+            w.add_message(channel_id=cid, log_time=i * 10**7, publish_time=i * 10**7, data=json.dumps({"x": i}).encode())
+        w.finish()
+    code, out, err = _verify(foreign)
+    assert (code, out, err.strip()) == (2, "", f"verify: {foreign} holds no message of the contract's data "
+                                               f"topics to verify")
+    # a message record inside a chunk given a length past 2**63 (the chunk's CRC made to hold): damage,
+    # which the MCAP package's reader took for an index it could not fit
+    import zlib
+
+    import zstandard
+    from aresim.recording.scan import _parse
+    _path, data, _msgs, chunks = clean
+    start, length, _t0, _t1 = chunks[4]
+    (_op, chunk), _end = _parse(data, start, len(data))
+    inner = bytearray(zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size))
+    pos = 0
+    while inner[pos] != 0x05:
+        pos += 9 + struct.unpack_from("<Q", inner, pos + 1)[0]
+    inner[pos + 1:pos + 9] = struct.pack("<Q", (1 << 64) - 9)
+    comp = zstandard.ZstdCompressor().compress(bytes(inner))
+    body = (struct.pack("<QQQI", chunk.message_start_time, chunk.message_end_time, len(inner), zlib.crc32(inner))
+            + struct.pack("<I", 4) + b"zstd" + struct.pack("<Q", len(comp)) + comp)
+    f = tmp_path / "len.mcap"
+    f.write_bytes(data[:start] + struct.pack("<BQ", 0x06, len(body)) + body + data[start + length:])
+    code, out, err = _verify(f)
+    assert code == 2 and out == "" and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith(f"verify: {f}: damaged, not compared: the chunk at byte {start:,} holding a record that "
+                          f"does not frame (1 chunk skipped (1 holding a record that does not frame)"), err
+
+
+def test_a_summary_failing_its_crc_is_damage_and_its_statistics_are_not_believed(tmp_path, clean):
+    """One bit of the Statistics record flipped (its message count) and a chunk damaged: the file is
+    not complete, the summary is said to fail its CRC, and the messages lost are counted from the
+    sequence numbers across the skipped chunk, not from the statistics' wrong count."""
+    import json
+    path, data, msgs, chunks = clean
+    pos, _length = _summary_record(data, 0x0B)
+    with open(path, "rb") as f:
+        topics = {i: c.topic for i, c in make_reader(f).get_summary().channels.items()}
+    start, length, _t0, _t1 = chunks[len(chunks) // 2]
+    in_chunk = chunk_messages(data, start, topics)
+    for name, chunk_too in (("stats.mcap", False), ("both.mcap", True)):
+        bad = bytearray(data)
+        bad[pos + 9] ^= 0x01  # the low bit of message_count
+        if chunk_too:
+            bad[start + length // 2] ^= 0xFF
+        f = tmp_path / name
+        f.write_bytes(bytes(bad))
+        rep = ScanReport()
+        got = set(messages_in(f, rep))
+        assert got == (msgs - in_chunk if chunk_too else msgs)
+        assert not rep.intact and not has_summary(f)
+        if chunk_too:
+            assert rep.lost_from == "sequence" and rep.lost == len(in_chunk) > 0, (rep.lost, len(in_chunk))
+        else:
+            assert rep.lost == 0 and rep.describe() == "the summary failing its CRC, ignored"
+        assert rep.summary == "failing its CRC"
+        code, out, err = run_cli("info", str(f))
+        assert code == 0 and f"({len(bad):,} bytes, summary failing its CRC (aresim recover rebuilds it))" in out, out
+        assert "damage:      " in out and "the summary failing its CRC, ignored" in out, out
+        code, out, err = run_cli("info", "--json", str(f))
+        j = json.loads(out)
+        assert (j["complete"], j["truncated"], j["messages"]) == (False, False, len(got))
+        assert j["damage"].endswith("the summary failing its CRC, ignored") and j["lost_messages"] == rep.lost
+        code, _out, err = run_cli("recover", str(f), "--out", str(tmp_path / f"r{name}"))
+        assert code == 0 and "intact" not in err and "the summary failing its CRC, ignored" in err, err
+        code, out, err = _verify(f)
+        assert code == 2 and out == "" and len(err.strip().splitlines()) == 1, err
+        assert "damaged, not compared" in err and "the summary failing its CRC, ignored" in err, err
+
+
+def test_a_file_cut_after_its_data_is_cut_short_in_the_json_and_the_recovery_record(tmp_path, clean):
+    """The last bytes of the closing magic gone: every message whole, no summary; info's JSON says
+    what its text says (not complete, cut short), and so does recover's aresim.recovery record."""
+    import json
+    _path, data, msgs, _chunks = clean
+    f = tmp_path / "cut.mcap"
+    f.write_bytes(data[:-6])
+    code, out, _err = run_cli("info", str(f))
+    assert code == 0 and f"({len(data) - 6:,} bytes, no summary (aresim recover rebuilds it))" in out, out
+    code, out, _err = run_cli("info", "--json", str(f))
+    j = json.loads(out)
+    assert (j["complete"], j["truncated"], j["messages"], j["lost_messages"]) == (False, True, len(msgs), 0)
+    assert j["damage"] == "every message intact, the summary missing"
+    rep = recover(f, tmp_path / "r.mcap")
+    assert rep["truncated"] and rep["damage"] == "every message intact, the summary missing"
+    with open(tmp_path / "r.mcap", "rb") as fh:
+        meta = next(dict(m.metadata) for m in make_reader(fh).iter_metadata() if m.name == "aresim.recovery")
+    assert json.loads(meta["truncated"]) is True and meta["damage"] == "every message intact, the summary missing"
+    code, out, err = _verify(f)
+    assert (code, out) == (2, "") and err.strip() == (f"verify: {f}: not a complete recording (every message "
+                                                       f"intact, the summary missing); aresim recover rebuilds it")
+    whole = tmp_path / "whole.mcap"
+    whole.write_bytes(data)
+    assert json.loads(run_cli("info", "--json", str(whole))[1])["truncated"] is False

@@ -93,7 +93,28 @@ def test_verify_flies_the_recorded_wind_controller_and_noise_and_refuses_a_torn_
     torn.write_bytes(out.read_bytes()[:5000])
     r = verify(str(torn))
     assert r.returncode == 2 and r.stdout == ""
-    assert r.stderr.strip().splitlines() == [f"verify: {torn}: not a complete MCAP file (no summary: torn, damaged or not MCAP)"]
+    from aresim.recording.scan import ScanReport, scan
+    rep = ScanReport()
+    list(scan(torn, rep))
+    assert rep.truncated_at is not None and rep.describe().startswith("cut short at byte ")
+    assert r.stderr.strip().splitlines() == [f"verify: {torn}: not a complete recording ({rep.describe()}); aresim "
+                                             f"recover writes a complete file of what is readable"]
+
+
+def test_a_recording_not_kept_is_not_reported_as_written(tmp_path):
+    """aresim record with no one else publishing deletes its file: the one line said is the error, not
+    a count of messages written to a file that is gone nor a warning before it."""
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "lonely.mcap"
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "record", "--out", str(out), "--duration", "1",
+                        "--listen", f"tcp/127.0.0.1:{port}"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and not out.exists(), r.stderr
+    said = [line for line in r.stderr.splitlines() if not line.startswith("aresim record: recording ")]
+    assert said == [f"aresim record: error: no other process published in 1.0 s: is a node set running? (aresim topic "
+                    f"list shows what is published); {out} not kept"], r.stderr
 
 
 @pytest.mark.parametrize("args,needle", [
