@@ -96,7 +96,9 @@ def test_info_on_bad_files_is_one_line(tmp_path, flight5):
 
 @pytest.mark.slow
 def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
-    la = subprocess.Popen([sys.executable, "-m", "aresim.cli", "launch", "--clock", "realtime", "--duration", "12",
+    import signal
+    import time
+    la = subprocess.Popen([sys.executable, "-m", "aresim.cli", "launch", "--clock", "realtime", "--duration", "25",
                            "--port-base", "auto"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           text=True, env=registry)
     try:
@@ -121,9 +123,36 @@ def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
         assert float(last.split("average rate ")[1].split()[0]) == pytest.approx(100.0, rel=0.02), last
         bad = aresim("topic", "echo", "ares/control/command", "--fields", "speed", "--count", "1", env=registry)
         assert bad.returncode == 2 and "has no field 'speed'" in bad.stderr
+        wild = aresim("topic", "hz", "ares/**", "--duration", "1", env=registry)
+        assert wild.returncode == 2 and "topic hz measures one topic" in wild.stderr
+        t0 = time.monotonic()
+        hz = aresim("topic", "hz", "ares/vehicle/state", "--duration", "2", env=registry)
+        assert hz.returncode == 0 and len(hz.stdout.splitlines()) == 2 and time.monotonic() - t0 < 4.5, hz.stdout
+        # a wildcard echo with --fields: a type without them is said once, not shown as rejected
+        some = aresim("topic", "echo", "ares/sensors/*", "--fields", "q_meas_bi", "--duration", "2.5", env=registry)
+        assert some.returncode == 0 and "rejected" not in some.stdout, some.stdout
+        assert "ares/sensors/status  (aresim.NodeStatus has no field 'q_meas_bi')" in some.stdout.splitlines()
+        # Ctrl-C (SIGINT at its default, as from a terminal): 130, one line, no trace
+        dfl = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+               "os.execv(sys.executable, [sys.executable, '-m', 'aresim.cli', *sys.argv[1:]])")
+        ec = subprocess.Popen([sys.executable, "-c", dfl, "topic", "echo", "ares/vehicle/state"], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=registry)
+        time.sleep(2.0)
+        ec.send_signal(signal.SIGINT)
+        assert ec.wait(timeout=10) == 130
+        assert ec.stderr.read().strip() == "aresim topic echo: interrupted"
+        # an echo and an hz left running when the node set ends stop after --wait s of silence
+        tails = [subprocess.Popen([sys.executable, "-m", "aresim.cli", "topic", verb, "ares/guidance/command",
+                                   "--wait", "2"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                  text=True, env=registry) for verb in ("echo", "hz")]
     finally:
         la.wait(timeout=60)
     assert la.returncode == 0
+    t_end = time.monotonic()
+    for tail in tails:
+        assert tail.wait(timeout=15) == 0 and time.monotonic() - t_end < 6.0
+        err = tail.stderr.read()
+        assert "no message on ares/guidance/command for 2 s: stopped" in err, err
 
 
 def test_a_live_view_that_hears_nothing_keeps_no_file(tmp_path, registry):
