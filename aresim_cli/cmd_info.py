@@ -44,11 +44,16 @@ def run(args):
     missed = recorder_counts(rep["metadata"], "missed_by_seq")
     refused = recorder_counts(rep["metadata"], "rejected")
     early = recorder_counts(rep["metadata"], "before_first")
+    unpublished = recorder_counts(rep["metadata"], "unpublished_at_restart")
+    try:
+        restart_gaps = json.loads(rep["metadata"]["aresim.recorder"]["restart_gaps"])
+    except (KeyError, TypeError, ValueError):
+        restart_gaps = {}
     if args.json:
         json.dump({"file": path.name, "complete": rep["complete"], "truncated": rep["truncated"],
                    "damage": rep["damage"], "lost_messages": rep["scan"].lost,
                    "missed_by_recorder": missed, "before_first_by_recorder": early,
-                   "rejected_by_recorder": refused,
+                   "rejected_by_recorder": refused, "unpublished_at_restart": unpublished,
                    "messages": rep["messages"], "sim_time_s": [rep["t_first_s"], rep["t_last_s"]],
                    "topics": rows, "metadata": rep["metadata"],
                    "attachments": [{"name": n, "bytes": b} for n, b in rep["attachments"]]}, sys.stdout, indent=1)
@@ -71,6 +76,14 @@ def run(args):
         if counts:
             per = ", ".join(f"{t} {n:,}" for t, n in counts.items())
             print(f"{what:<13}{sum(counts.values()):,} messages {how}: {per}")
+    if unpublished:
+        def where(topic):
+            spans = [f"{a:.2f}-{b:.2f} s" for a, b, _n in restart_gaps.get(topic, [])
+                     if isinstance(a, (int, float)) and isinstance(b, (int, float))] if isinstance(restart_gaps, dict) else []
+            return f" ({', '.join(spans)})" if spans else ""
+        per = ", ".join(f"{t} {n:,}{where(t)}" for t, n in unpublished.items())
+        print(f"{'unpublished:':<13}{sum(unpublished.values()):,} messages skipped by a publisher that restarted "
+              f"(the frames it was down for): {per}")
     print(f"sim time:    {rep['t_first_s']:.3f} .. {rep['t_last_s']:.3f} s ({span:.3f} s)")
     run_meta = rep["metadata"].get("aresim.run", {})
     for key in ("vehicle_file", "command"):

@@ -179,10 +179,14 @@ class Recorder:
         self.overflow = 0
         self.missed = collections.Counter()    # sequence-number gaps per topic
         self.restarts = collections.Counter()  # sequence numbers going back (a publisher restarted)
+        self.unpublished = collections.Counter()   # messages a restarted publisher never sent (by its frames)
+        self.restart_gaps = collections.defaultdict(list)  # topic -> [t_before_s, t_after_s, unpublished]
         self.before_first = {}                 # topic -> the first seq heard, where it is not 0 (sequences start at 0)
         self._state_seen = False
         self._last_seq = {}
         self._last_t = {}
+        self._last_frame = {}                  # key -> frame of its newest message
+        self._frame_step = {}                  # key -> frames between two messages in sequence
         self.gaps = collections.defaultdict(list)  # topic -> [t_before_s, t_after_s, missing], the first GAPS_KEPT
         self._owner = {}                       # key -> index of the first pattern matching it
         self.first_rx_ns = None
@@ -285,6 +289,7 @@ class Recorder:
         from aresim.messages.types import VEHICLE_STATE, MessageError, parse, type_for_key
         rec, types = self.rec, self._types
         last_seq, last_t, missed = self._last_seq, self._last_t, self.missed
+        last_frame, frame_step = self._last_frame, self._frame_step
         sim_log, flush_interval, monotonic = self.sim_log_time, self.flush_interval, time.monotonic
         if self.first_rx_ns is None:
             self.first_rx_ns = batch[0][2]
@@ -302,7 +307,7 @@ class Recorder:
             except MessageError:
                 self.rejected[key] += 1
                 continue
-            t_s, seq = msg.t_s, msg.seq
+            t_s, seq, frame = msg.t_s, msg.seq, msg.frame
             last = last_seq.get(key)
             if last is None:
                 if seq > 0:
@@ -312,10 +317,19 @@ class Recorder:
                     missed[key] += seq - last - 1
                     if len(self.gaps[key]) < GAPS_KEPT:
                         self.gaps[key].append([last_t.get(key, 0.0), t_s, seq - last - 1])
-                else:
+                else:  # a publisher restarted, its sequence from 0: the frames it was down for were never sent
                     self.restarts[key] += 1
+                    step = frame_step.get(key)
+                    down = (frame - last_frame[key]) // step - 1 if step and frame > last_frame[key] else 0
+                    if down > 0:
+                        self.unpublished[key] += down
+                        if len(self.restart_gaps[key]) < GAPS_KEPT:
+                            self.restart_gaps[key].append([last_t.get(key, 0.0), t_s, down])
+            elif frame > last_frame[key]:
+                frame_step[key] = frame - last_frame[key]
             last_seq[key] = seq
             last_t[key] = t_s
+            last_frame[key] = frame
             if 0.0 <= t_s < 1e9:
                 # the status' header: the newest vehicle state's (the flight's clock; the guidance runs
                 # ahead of it in lockstep), the newest sample's until a state comes
@@ -352,7 +366,8 @@ class Recorder:
         return {"received": self.received, "written": self.written, "counts": dict(self.rec.count),
                 "unknown_keys": dict(self.unknown), "rejected": dict(self.rejected),
                 "missed_by_seq": dict(self.missed), "before_first": dict(self.before_first), "gaps": {k: list(v) for k, v in self.gaps.items()},
-                "seq_restarts": dict(self.restarts),
+                "seq_restarts": dict(self.restarts), "unpublished_at_restart": dict(self.unpublished),
+                "restart_gaps": {k: list(v) for k, v in self.restart_gaps.items()},
                 "overflow": self.overflow, "queued": self._pending, "busy_s": round(self.busy_s, 4),
                 "elapsed_s": round(time.monotonic() - self.t_start, 3),
                 "first_rx_ns": self.first_rx_ns or 0, "last_write_ns": self.last_write_ns or 0,

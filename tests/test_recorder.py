@@ -353,3 +353,36 @@ def test_status_header_follows_the_vehicle_state_and_early_sequences_are_counted
         st = rec.close()
         session.close()
     assert st["before_first"] == {"ares/vehicle/state": 1} and st["missed_by_seq"] == {}
+
+
+def test_a_publisher_restarted_from_seq_0_has_its_missing_frames_counted(tmp_path):
+    """A node restarted after a kill starts its sequence at 0 again: the messages it did not publish
+    while down are counted from the frames (the topic's step between messages in sequence), apart
+    from what the recorder missed, and aresim info says where."""
+    import io
+    from contextlib import redirect_stdout
+
+    from aresim.nodes.recorder import Recorder, open_session
+    session = open_session()
+    rec = Recorder(session, tmp_path / "r.mcap", status=False)
+    key = "ares/sensors/imu"
+    try:
+        sent = [(seq, frame) for seq, frame in enumerate(range(0, 10, 2))] + [(0, 20), (1, 22)]
+        for seq, frame in sent:
+            n = rec.written + 1
+            session.put(key, bench._encode(key, frame * 0.01, frame, seq))
+            t_end = time.monotonic() + 10
+            while rec.written < n and time.monotonic() < t_end:
+                time.sleep(0.002)
+    finally:
+        st = rec.close()
+        session.close()
+    # frames 10, 12, 14, 16 and 18 were never published (every other frame: the step is 2); the
+    # recorder missed nothing that was
+    assert st["seq_restarts"] == {key: 1} and st["unpublished_at_restart"] == {key: 5} and st["missed_by_seq"] == {}
+    assert st["restart_gaps"][key] == [[0.08, 0.2, 5]]
+    from aresim.cli.main import main
+    with redirect_stdout(io.StringIO()) as out:
+        assert main(["info", str(tmp_path / "r.mcap")]) == 0
+    assert "unpublished: 5 messages skipped by a publisher that restarted (the frames it was down for): " \
+           "ares/sensors/imu 5 (0.08-0.20 s)" in out.getvalue(), out.getvalue()
