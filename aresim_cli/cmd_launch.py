@@ -48,9 +48,11 @@ def run(args):
         NodeSpec,
         apply_fault_options,
         check_graph,
+        check_outputs,
         check_ports,
         check_spec,
         load_spec,
+        num,
         recorder_node,
         set_port_base,
         viewer_node,
@@ -62,7 +64,7 @@ def run(args):
             spec.clock = args.clock
         if args.duration is not None:
             if args.duration > 600:
-                raise LaunchError(f"--duration must be at most 600 s, got {args.duration:g}")
+                raise LaunchError(f"--duration must be at most 600 s, got {num(args.duration)}")
             spec.duration_s = args.duration
         if args.vehicle:
             if not Path(args.vehicle).exists():
@@ -82,9 +84,7 @@ def run(args):
             spec.sensor_noise = True
         if args.noise_seed is not None:
             spec.noise_seed = args.noise_seed
-        if args.port_base is not None:
-            set_port_base(spec, args.port_base)
-        mine = ((args.config, "the launch file"), (spec.vehicle or None, "the vehicle file"))
+        mine = ((spec.path, "the launch file"), (spec.vehicle or None, "the vehicle file"))
         if args.summary:
             rrd = args.rerun[len("save:"):] if args.rerun.startswith("save:") else None
             output_path(args.summary, "--summary", inputs=(*mine, (args.record, "the --record recording"),
@@ -102,9 +102,12 @@ def run(args):
             from aresim.nodes.foxglove_bridge import MODULE, bridge_node_args
             # a sink like the Rerun viewer: it sends no status, so exit and token only
             spec.nodes.append(NodeSpec(name="foxglove", module=MODULE, args=bridge_node_args(fox[1], fox[0]),
-                                       ready="stdout", sink=True, heartbeat_timeout_s=0.0))
+                                       ready="stdout", sink=True, heartbeat_timeout_s=0.0, option="--foxglove"))
+        if args.port_base is not None:  # once every node is in: one port each
+            set_port_base(spec, args.port_base, avoid=(fox[1],) if fox is not None and fox[1] else ())
         apply_fault_options(spec, args.fault, args.restart)
         check_spec(spec)
+        check_outputs(spec, ((args.summary, "--summary"),))
         # bad vehicle data: one line naming the field (VehicleDataError, exit 2) before any process starts
         from aresim.vehicle import check_duration
         from aresim.vehicle import load as load_vehicle

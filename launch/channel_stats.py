@@ -2,7 +2,7 @@
 import numpy as np
 
 
-def channel_stats(monitor, done, rejected, n_frames=None, frame_s=None):
+def channel_stats(monitor, done, rejected, n_frames=None, frame_s=None, keys=None):
     """Per data topic the launcher watched: rate against the publisher's configured one, period
     jitter, missing frames, rejected samples and publish-to-receipt latency.
 
@@ -11,7 +11,9 @@ def channel_stats(monitor, done, rejected, n_frames=None, frame_s=None):
     flight's frames (frames 0 .. n_frames - 1 are due on every topic at its own step), None when
     unknown (then only the frames between the first and the last heard are); frame_s: the frame
     period, from which each topic's step follows (its publisher's rate; the condition's 5 Hz),
-    None when unknown (then the least step between two frames heard)."""
+    None when unknown (then the least step between two frames heard); keys: the key each topic of
+    the contract takes in the run (its publisher's remap), by which the result and the publishers'
+    reports name it."""
     from aresim.messages.from_model import condition_every
     from aresim.messages.types import VEHICLE_CONDITION, type_for_key
     nominal = {}
@@ -22,12 +24,13 @@ def channel_stats(monitor, done, rejected, n_frames=None, frame_s=None):
                 nominal[k] = rate
     res = {}
     for k, buf in monitor.items():
+        key = (keys or {}).get(k, k)
         if len(buf) < 2:
-            res[k] = {"n": len(buf)}
+            res[key] = {"n": len(buf)}
             continue
         a = np.array(buf, dtype=np.int64)
         stamps, frames, rx = a[:, 0], a[:, 1], a[:, 2]
-        nom = nominal.get(k, 0.0)
+        nom = nominal.get(key, 0.0)
         rate = (len(a) - 1) / ((stamps[-1] - stamps[0]) * 1e-9)
         d = np.diff(stamps) * 1e-3
         per = 1e6 / nom if nom else float(np.median(d))
@@ -45,11 +48,11 @@ def channel_stats(monitor, done, rejected, n_frames=None, frame_s=None):
         due = np.arange(lo - lo % step + (step if lo % step else 0), hi, step)
         missing = int(np.setdiff1d(due, frames).size)
         rx_rate = (len(a) - 1) / ((rx[-1] - rx[0]) * 1e-9)
-        res[k] = {"n": int(len(a)), "rate_hz": rate, "rx_rate_hz": rx_rate, "nominal_hz": nom,
-                  "rate_error_pct": (rate / nom - 1.0) * 100 if nom else 0.0,
-                  "jitter_std_us": float(np.std(d)), "jitter_p99_us": float(np.percentile(dev, 99)),
-                  "jitter_max_us": float(dev.max()), "missing_frames": missing,
-                  "rejected": rejected.get(k, 0),
-                  "latency_p50_us": float(np.percentile((rx - stamps) * 1e-3, 50)),
-                  "latency_p99_us": float(np.percentile((rx - stamps) * 1e-3, 99))}
+        res[key] = {"n": int(len(a)), "rate_hz": rate, "rx_rate_hz": rx_rate, "nominal_hz": nom,
+                    "rate_error_pct": (rate / nom - 1.0) * 100 if nom else 0.0,
+                    "jitter_std_us": float(np.std(d)), "jitter_p99_us": float(np.percentile(dev, 99)),
+                    "jitter_max_us": float(dev.max()), "missing_frames": missing,
+                    "rejected": rejected.get(k, 0),
+                    "latency_p50_us": float(np.percentile((rx - stamps) * 1e-3, 50)),
+                    "latency_p99_us": float(np.percentile((rx - stamps) * 1e-3, 99))}
     return res

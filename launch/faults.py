@@ -18,6 +18,8 @@ import math
 from aresim.fields import unknown_field
 from aresim.nodes.faults import KEYS as NODE_KEYS
 
+from .spec import num
+
 LINK_KEYS = {"link_delay_ms", "link_jitter_ms"}
 SIGNAL_KEYS = {"kill_at_s", "stop_at_s"}
 ALL_KEYS = NODE_KEYS | LINK_KEYS | SIGNAL_KEYS
@@ -55,7 +57,7 @@ def check_fault(table, where):
         if k == "drop" and v > 1.0:
             raise FaultSpecError(f"{where}: field 'drop' is a probability (0..1)")
         if v > LIMITS[k]:
-            raise FaultSpecError(f"{where}: field '{k}' must be at most {LIMITS[k]:g}, got {v!r}")
+            raise FaultSpecError(f"{where}: field '{k}' must be at most {num(LIMITS[k])}, got {v!r}")
         if k == "seed" and v != int(v):
             raise FaultSpecError(f"{where}: field 'seed' must be a whole number, got {v!r}")
         out[k] = float(v) if k != "seed" else int(v)
@@ -79,6 +81,10 @@ def parse_option(item):
 
 def check_against(faults, nodes, clock, where, mesh=True):
     """Faults that name an unknown node, or cannot act on this clock or node, are errors."""
+    for name, n in nodes.items():
+        if n.sink and n.env.get("ARESIM_FAULTS"):
+            raise FaultSpecError(f"{where}: node '{name}': env ARESIM_FAULTS acts in a flight node's ticks and data "
+                                 f"publishes, and '{name}' is a sink (it has neither)")
     for name, f in faults.items():
         if name not in nodes:
             raise FaultSpecError(f"{where}: fault for unknown node '{name}' (nodes: {', '.join(nodes)})")
@@ -88,6 +94,11 @@ def check_against(faults, nodes, clock, where, mesh=True):
             for k, why in REALTIME_ONLY.items():
                 if k in f:
                     raise FaultSpecError(f"{where}: fault '{k}' of node '{name}' needs the realtime clock ({why})")
+        inside = sorted(NODE_KEYS & f.keys())
+        if inside and nodes[name].sink:
+            raise FaultSpecError(f"{where}: fault '{inside[0]}' of node '{name}' acts in a flight node's ticks and data "
+                                 f"publishes, and '{name}' is a sink (it has neither): fault a flight node, or use "
+                                 "link_delay_ms, kill_at_s or stop_at_s")
         if LINK_KEYS & f.keys() and (nodes[name].prefix or nodes[name].connect or not mesh):
             raise FaultSpecError(f"{where}: link faults of node '{name}' act on the loopback peer mesh only "
                                  "(not through a router, nor on a node with 'prefix' or 'connect')")
@@ -98,8 +109,8 @@ def check_times(faults, duration_s, where):
     for name, f in faults.items():
         for k in sorted(SIGNAL_KEYS & f.keys()):
             if f[k] >= duration_s:
-                raise FaultSpecError(f"{where}: fault '{k}' = {f[k]:g} s of node '{name}' is not within the "
-                                     f"{duration_s:g} s flight")
+                raise FaultSpecError(f"{where}: fault '{k}' = {num(f[k])} s of node '{name}' is not within the "
+                                     f"{num(duration_s)} s flight")
 
 
 def node_env(faults, node):

@@ -18,6 +18,8 @@ import importlib.util
 from aresim.messages.types import STATUS, type_for_key
 from aresim.recording.reader import key_matches
 
+from .spec import num
+
 # keys a remap may not take: the live tools' own (a node's status, the recorder's transform)
 _TOOLS_OWN = ("ares/vehicle/transform",)
 _WILD = set("*$?#")
@@ -80,7 +82,7 @@ def resolve(spec, where, vehicle=None):
             if rate is not None and n.rate_hz is not None and vehicle is not None:
                 want = rate(vehicle)
                 if abs(n.rate_hz - want) > 1e-9 * want:
-                    raise GraphError(f"{w}: rate_hz {n.rate_hz:g} does not match the vehicle data's {want:g} Hz")
+                    raise GraphError(f"{w}: rate_hz {num(n.rate_hz)} does not match the vehicle data's {num(want)} Hz")
         graph[n.name] = (ins or (), outs or ())
     return graph
 
@@ -161,13 +163,25 @@ def check(graph, where):
     return owner
 
 
-def describe(spec, graph, owner):
+def run_rate_hz(n, vehicle):
+    """The rate a node runs at: its rate_hz, else its module's nominal one for the vehicle; None for a
+    node without a frame clock (a sink) or another host's."""
+    if n.rate_hz is not None:
+        return n.rate_hz
+    if n.remote or vehicle is None:
+        return None
+    io = module_io(n.module)
+    return io[2](vehicle) if io is not None and io[2] is not None else None
+
+
+def describe(spec, graph, owner, vehicle=None):
     """Lines of text: every node with its rate and its topics, inputs with their publisher."""
     lines = []
     for n in spec.nodes:
         ins, outs = graph[n.name]
         was = {dst: src for src, dst in n.remap.items()}
-        rate = f"{n.rate_hz:g} Hz" if n.rate_hz else "-"
+        hz = run_rate_hz(n, vehicle)
+        rate = f"{num(hz)} Hz" if hz else "-"
         lines.append(f"{n.name} ({n.module}, {rate}{', sink' if n.sink else ''})")
         for t in outs:
             readers = [m for m, (i, _o) in graph.items() if m != n.name and any(key_matches(p, t) for p in i)]

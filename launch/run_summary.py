@@ -26,14 +26,17 @@ def summarize(spec, heard, failed, wall_s, restarts, injected, say):
             f"rejected {sum(rep['rejected'].values())} stale {rep.get('stale_inputs', 0)} cpu {rep.get('cpu_s', 0):.2f} s{extra}"
             f"{'; ' + lat if lat else ''}")
     if heard.monitor and not failed:
+        from .graph import published_key
         out["channels"] = channel_stats(heard.monitor, heard.done, heard.monitor_rejected,
                                         dyn["n_frames"] if dyn is not None else None,
-                                        dyn["dt_s"] if dyn is not None else None)
+                                        dyn["dt_s"] if dyn is not None else None,
+                                        keys={k: published_key(spec, k) for k in heard.monitor})
         for k, st in out["channels"].items():
             if st.get("n", 0) > 1:
-                say(f"  {k:<22} {st['n']:>6} msgs {st['rate_hz']:.3f} Hz (nominal {st['nominal_hz']:g}, "
-                    f"{st['rate_error_pct']:+.3f} %), period jitter std {st['jitter_std_us']:.0f} us "
-                    f"p99 {st['jitter_p99_us']:.0f} us max {st['jitter_max_us']:.0f} us, "
+                nominal = (f"nominal {st['nominal_hz']:g}, {st['rate_error_pct']:+.3f} %" if st["nominal_hz"]
+                           else "nominal unknown")
+                say(f"  {k:<22} {st['n']:>6} msgs {st['rate_hz']:.3f} Hz ({nominal}), period jitter std "
+                    f"{st['jitter_std_us']:.0f} us p99 {st['jitter_p99_us']:.0f} us max {st['jitter_max_us']:.0f} us, "
                     f"missing frames {st['missing_frames']}")
     out["distinct_pids"] = len({p for ps in heard.pids.values() for p in ps})
     return out

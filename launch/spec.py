@@ -2,6 +2,8 @@
 nodes that --record and --rerun add, ports, faults) before any process starts. See docs/nodes.md."""
 import math
 import os
+import re
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,10 +17,19 @@ DEFAULT_LAUNCH = LAUNCH_DIR / "reference.toml"
 CLOCKS = ("lockstep", "realtime")
 READY = ("token", "stdout")
 RESTART = ("never", "on-failure")
+# a node's name goes into topic keys, liveliness tokens and file names of every tool: ASCII only
+NODE_NAME = re.compile(r"[A-Za-z0-9_-]{1,64}")
 
 
 class LaunchError(ValueError):
     """A bad launch file or option; the text names the file and the field."""
+
+
+def num(v):
+    """A number as short as it prints without changing: a value just past a limit must not read as the
+    limit itself (10.0000001 is not 10)."""
+    text = f"{v:g}"
+    return text if float(text) == v else repr(v)
 
 
 @dataclass
@@ -41,6 +52,7 @@ class NodeSpec:
     heartbeat_timeout_s: float | None = None
     restart: str | None = None       # never | on-failure; None: the [launch] default
     max_restarts: int | None = None
+    option: str = ""                 # the command-line option that added the node (--record ...); "" for the file's
 
 
 @dataclass
@@ -154,12 +166,12 @@ def load_spec(path=None, clock=None):
         v = _get(lt, key, float, w, getattr(s, key))
         if not 0 < v <= (1000.0 if key == "status_rate_hz" else MAX_WAIT_S):
             raise LaunchError(f"{w}: field '{key}' must be positive and at most "
-                              f"{'1000 Hz' if key == 'status_rate_hz' else f'{MAX_WAIT_S:g} s'}, got {v:g}")
+                              f"{'1000 Hz' if key == 'status_rate_hz' else f'{MAX_WAIT_S:g} s'}, got {num(v)}")
         setattr(s, key, v)
     s.restart, s.max_restarts = _restart_fields(lt, w, s.restart, s.max_restarts)
     s.restart_grace_s = _get(lt, "restart_grace_s", float, w, s.restart_grace_s)
     if not 0 <= s.restart_grace_s <= MAX_WAIT_S:
-        raise LaunchError(f"{w}: field 'restart_grace_s' must be in [0, {MAX_WAIT_S:g}] s, got {s.restart_grace_s:g}")
+        raise LaunchError(f"{w}: field 'restart_grace_s' must be in [0, {MAX_WAIT_S:g}] s, got {num(s.restart_grace_s)}")
     s.rt_priority = _get(lt, "rt_priority", int, w, s.rt_priority)
     s.cpu_latency_us = _get(lt, "cpu_latency_us", int, w, s.cpu_latency_us)
     if not -1 <= s.cpu_latency_us <= 1_000_000:
@@ -167,9 +179,10 @@ def load_spec(path=None, clock=None):
     if not 0 <= s.rt_priority <= 99:
         raise LaunchError(f"{w}: field 'rt_priority' must be 0 (off) or a SCHED_FIFO priority 1..99")
     if s.status_rate_hz < 1.0:
-        raise LaunchError(f"{w}: field 'status_rate_hz' must be at least 1 Hz")
+        raise LaunchError(f"{w}: field 'status_rate_hz' must be at least 1 Hz, got {num(s.status_rate_hz)}")
     if s.heartbeat_timeout_s < 3.0 / s.status_rate_hz:
-        raise LaunchError(f"{w}: 'heartbeat_timeout_s' must cover 3 status periods ({3.0 / s.status_rate_hz:.2f} s)")
+        raise LaunchError(f"{w}: 'heartbeat_timeout_s' must cover 3 status periods ({num(3.0 / s.status_rate_hz)} s), "
+                          f"got {num(s.heartbeat_timeout_s)}")
     zt = _table(data, "zenoh", path.name)
     w = f"{path.name} [zenoh]"
     check_fields(zt, _ZENOH_KEYS, w, LaunchError)
@@ -287,8 +300,9 @@ def _table(data, name, where):
 def _node(nt, where):
     check_fields(nt, _NODE_KEYS, where, LaunchError)
     name = _get(nt, "name", str, where, "")
-    if not name or not name.replace("_", "").replace("-", "").isalnum():
-        raise LaunchError(f"{where}: 'name' must be a word of letters, digits, - and _, got {name!r}")
+    if not NODE_NAME.fullmatch(name):
+        shown = repr(name) if len(name) <= 64 else f"{name[:32]!r}... ({len(name)} characters)"
+        raise LaunchError(f"{where}: 'name' must be a word of 1 to 64 ASCII letters, digits, - and _, got {shown}")
     if name == "launcher":
         raise LaunchError(f"{where}: 'name' 'launcher' is the launcher's own (its status and tokens use it)")
     where = f"{where} ({name})"
@@ -300,11 +314,11 @@ def _node(nt, where):
     n.rate_hz = _get(nt, "rate_hz", float, where, None)
     n.phase_ms = _get(nt, "phase_ms", float, where, None)
     if n.rate_hz is not None and not 0 < n.rate_hz <= 1000.0:  # a node's tick: 1 ms at the fastest
-        raise LaunchError(f"{where}: 'rate_hz' must be in (0, 1000] Hz, got {n.rate_hz:g}")
+        raise LaunchError(f"{where}: 'rate_hz' must be in (0, 1000] Hz, got {num(n.rate_hz)}")
     period_ms = 1000.0 / n.rate_hz if n.rate_hz is not None else 1000.0
     if n.phase_ms is not None and not 0.0 <= n.phase_ms < period_ms:
         raise LaunchError(f"{where}: 'phase_ms' is an offset inside the node's period: it must be in "
-                          f"[0, {period_ms:g}) ms, got {n.phase_ms:g}")
+                          f"[0, {num(period_ms)}) ms, got {num(n.phase_ms)}")
     n.ready = _get(nt, "ready", str, where, "token")
     if n.ready not in READY:
         raise LaunchError(f"{where}: 'ready' must be token or stdout")
@@ -339,7 +353,7 @@ def _node(nt, where):
     n.heartbeat_timeout_s = _get(nt, "heartbeat_timeout_s", float, where, None)
     if n.heartbeat_timeout_s is not None and not 0 <= n.heartbeat_timeout_s <= MAX_WAIT_S:
         raise LaunchError(f"{where}: field 'heartbeat_timeout_s' must be in [0, {MAX_WAIT_S:g}] s (0: no heartbeat "
-                          f"watch), got {n.heartbeat_timeout_s:g}")
+                          f"watch), got {num(n.heartbeat_timeout_s)}")
     n.restart, n.max_restarts = _restart_fields(nt, where, None, None)
     if "ARESIM_FAULTS" in n.env:  # checked now, not when the node starts
         from aresim.nodes.faults import FaultError, parse
@@ -371,6 +385,7 @@ def check_graph(spec, vehicle):
     except graph.GraphError as e:
         raise LaunchError(str(e)) from None
     for n in spec.nodes:
+        _check_prefix(n, where)
         a = check_node_args(n, where)
         for opt, mine in (("vehicle", vehicle.path if vehicle is not None else None), ("wind", spec.wind)):
             v = getattr(a, opt, None)
@@ -380,7 +395,17 @@ def check_graph(spec, vehicle):
             if not same:  # the nodes of one run fly one vehicle in one wind
                 raise LaunchError(f"{where}: node '{n.name}': args: --{opt} {v} differs from the run's ({mine}): "
                                   f"set it once, in [launch] {opt}")
-    return graph.describe(spec, g, owner)
+    return graph.describe(spec, g, owner, vehicle)
+
+
+def _check_prefix(n, where):
+    """A node's prefix runs on this machine (ssh, ip netns exec, taskset): its program must be one."""
+    if not n.prefix:
+        return
+    prog = n.prefix[0]
+    if not prog or shutil.which(prog) is None:
+        what = "no executable file" if os.sep in prog else "no program on the PATH"
+        raise LaunchError(f"{where}: node '{n.name}': 'prefix' {prog!r} is {what} of this machine")
 
 
 def remapped_topic_types(spec):
@@ -423,7 +448,7 @@ def check_spec(s):
     if s.clock not in CLOCKS:
         raise LaunchError(f"{Path(s.path).name}: clock must be lockstep or realtime, got {s.clock!r}")
     if s.duration_s is not None and not (0 < s.duration_s <= 600):
-        raise LaunchError(f"{Path(s.path).name}: duration_s must be in (0, 600] s")
+        raise LaunchError(f"{Path(s.path).name}: duration_s must be in (0, 600] s, got {num(s.duration_s)}")
     if not any(not n.sink for n in s.nodes):
         raise LaunchError(f"{Path(s.path).name}: no flight node (every node is a sink)")
     if s.router is None and not (1 <= s.base_port <= 65535 - len(s.nodes) - 2):
@@ -436,6 +461,8 @@ def check_spec(s):
                               "run replays the in-process simulation bit for bit: a node brought back mid-run cannot rejoin it)")
         if n.module == "aresim.nodes.recorder":
             _check_recording_out(s, n, fname)
+    check_outputs(s)
+    _check_foxglove_port(s, fname)
     from aresim.launch.faults import check_against
     try:
         check_against(s.faults, {n.name: n for n in s.nodes}, s.clock, fname, mesh=s.router is None)
@@ -445,12 +472,8 @@ def check_spec(s):
 
 def _check_recording_out(s, n, fname):
     """A recorder node's --out must be a file it can replace, and none of the run's inputs."""
-    import os
     import stat
-    args = list(n.args)
-    outs = [a.split("=", 1)[1] for a in args if a.startswith("--out=")]
-    outs += [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--out"]
-    for out in map(Path, outs):
+    for out in map(Path, _option_values(list(n.args), "--out")):
         for other, what in ((s.path, "the launch file"), (s.vehicle, "the vehicle file")):
             if other and (out.resolve() == Path(other).resolve()
                           or (out.exists() and Path(other).exists() and os.path.samefile(out, other))):
@@ -459,6 +482,77 @@ def _check_recording_out(s, n, fname):
             raise LaunchError(f"{fname}: node '{n.name}': --out {out} is a directory, not a file")
         if out.exists() and not stat.S_ISREG(out.stat().st_mode):
             raise LaunchError(f"{fname}: node '{n.name}': --out {out} is not a regular file (a device or a pipe)")
+
+
+def _option_values(args, option):
+    """The values an argument list gives an option (``--out X`` and ``--out=X``)."""
+    return ([a.split("=", 1)[1] for a in args if a.startswith(option + "=")]
+            + [args[i + 1] for i, a in enumerate(args[:-1]) if a == option])
+
+
+def node_outputs(n):
+    """(path, what) of the files a node writes on this machine: its --out (a recorder's), the .rrd of a
+    --rerun save:PATH."""
+    if n.remote:
+        return []
+    what = n.option or f"node '{n.name}' (--out)"
+    outs = [(out, what) for out in _option_values(n.args, "--out")]
+    if n.module == "aresim.nodes.viewer":
+        outs += [(mode[len("save:"):], n.option or f"node '{n.name}' (--rerun save:)")
+                 for mode in _option_values(n.args, "--rerun") if mode.startswith("save:")]
+    return outs
+
+
+def _same_file(a, b):
+    a, b = Path(a), Path(b)
+    try:
+        return a.resolve() == b.resolve() or (a.exists() and b.exists() and os.path.samefile(a, b))
+    except OSError:
+        return False
+
+
+def check_outputs(spec, extra=()):
+    """No two writers of one file in a run (the nodes' outputs, and ``extra``: (path or None, option)
+    pairs such as --summary): their writes would interleave into a corrupt file."""
+    seen = []
+    for path, what in [o for n in spec.nodes for o in node_outputs(n)] + [e for e in extra if e[0]]:
+        other = next((w for p, w in seen if _same_file(p, path)), None)
+        if other is not None:
+            raise LaunchError(f"{Path(spec.path).name}: {what} {path} is also the output of {other}: two writers "
+                              "of one file leave it corrupt")
+        seen.append((path, what))
+
+
+def mesh_ports(spec):
+    """The TCP ports the run's Zenoh sessions listen on: the loopback mesh's (the launcher's and one
+    per node), or the router's listen endpoints."""
+    if spec.router is None:
+        return list(range(spec.base_port, spec.base_port + len(spec.nodes) + 1))
+    ports = []
+    for ep in spec.router["listen"]:
+        tail = ep.rsplit(":", 1)[-1].split("#", 1)[0]
+        if tail.isdigit():
+            ports.append(int(tail))
+    return ports
+
+
+def _check_foxglove_port(s, fname):
+    """The Foxglove server's port must be none of the mesh's: one of the two would fail to listen
+    after the others had started."""
+    from aresim.nodes.foxglove_bridge import MODULE
+    from aresim.recording.foxglove_live import DEFAULT_PORT
+    taken = mesh_ports(s)
+    for n in s.nodes:
+        if n.module != MODULE:
+            continue
+        given = _option_values(n.args, "--port") or [str(DEFAULT_PORT)]
+        for value in given:
+            if value.isdigit() and int(value) in taken:
+                what = n.option or f"node '{n.name}' --port"
+                span = (f"{taken[0]}..{taken[-1]} on {s.host}: the launcher's and one per node" if s.router is None
+                        else f"the router listens on {', '.join(s.router['listen'])}")
+                raise LaunchError(f"{fname}: {what} {value} is a port of the Zenoh mesh ({span}): choose another "
+                                  "port" + (" or --port-base" if s.router is None else ""))
 
 
 def recorder_node(spec, out):
@@ -471,14 +565,20 @@ def recorder_node(spec, out):
         args += ["--launch-file", str(spec.path)]
         if spec.vehicle:
             args += ["--vehicle", spec.vehicle]
-    return NodeSpec(name="recorder", module=module, args=args, ready=ready, sink=True, heartbeat_timeout_s=hb)
+    return NodeSpec(name="recorder", module=module, args=args, ready=ready, sink=True, heartbeat_timeout_s=hb,
+                    option="--record")
 
 
-def set_port_base(spec, value):
-    """Apply a --port-base option: a port number, or 'auto' for free loopback ports."""
+def set_port_base(spec, value, avoid=()):
+    """Apply a --port-base option: a port number, or 'auto' for free loopback ports (none of ``avoid``,
+    ports another server of the run will take)."""
     if value == "auto":
+        n = len(spec.nodes) + 2
         try:
-            spec.base_port = free_port_base(len(spec.nodes) + 2, spec.host)
+            for _ in range(20):
+                spec.base_port = free_port_base(n, spec.host)
+                if not any(spec.base_port <= p < spec.base_port + n for p in avoid):
+                    break
         except PortError as e:
             raise LaunchError(f"--port-base auto: {e}") from None
         return
@@ -523,6 +623,7 @@ def viewer_node(mode, hz=30.0):
     except ValueError as e:
         raise LaunchError(f"--rerun: {e}") from None
     return NodeSpec(name="viewer", module="aresim.nodes.viewer", args=viewer_node_args(mode, hz=hz), ready="stdout",
-                    sink=True, heartbeat_timeout_s=0.0)  # it sends no status: exit and token only
+                    sink=True, heartbeat_timeout_s=0.0,  # it sends no status: exit and token only
+                    option="--rerun save:" if mode.startswith("save:") else "--rerun")
 
 

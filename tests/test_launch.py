@@ -397,20 +397,175 @@ def test_a_diverging_flight_stops_the_node_set_in_plain_words(tmp_path):
     assert "FAILED: node 'dynamics'" in la.text()
 
 
-def test_a_node_that_cannot_start_ends_the_launch_at_once(tmp_path):
-    """A prefix that is no command on this machine (the launch file cannot know another's): the
-    launch says so in one line and exits 2 at once, its session closed (it hung before); the same
+def test_a_prefix_that_is_no_program_is_refused_before_anything_starts(tmp_path):
+    """A prefix whose program this machine does not have (it runs here, whatever it starts elsewhere):
+    --check says so in one line, exit 2, and so does a launch, before any node starts; the same
     --fault twice is refused, not one of them kept."""
     text = (ROOT / "launch" / "reference.toml").read_text()
     cfg = tmp_path / "noprefix.toml"
-    cfg.write_text(text.replace('module = "aresim.nodes.sensors"',
-                                'module = "aresim.nodes.sensors"\nprefix = ["/nonexistent/wrap"]', 1))
-    la = Launch(tmp_path, "--config", str(cfg), "--duration", "1")
-    assert la.wait(60) == 2, la.text()
-    assert la.text().strip().splitlines()[-1].startswith("aresim launch: error: cannot start node 'sensors' "
-                                                         "(/nonexistent/wrap"), la.text()
+    for prog, words in (("/nonexistent/wrap", "is no executable file of this machine"),
+                        ("no-such-wrapper-program", "is no program on the PATH of this machine")):
+        cfg.write_text(text.replace('module = "aresim.nodes.sensors"',
+                                    f'module = "aresim.nodes.sensors"\nprefix = ["{prog}"]', 1))
+        for extra in (("--check",), ("--duration", "1")):
+            la = Launch(tmp_path, "--config", str(cfg), *extra)
+            assert la.wait(60) == 2, la.text()
+            assert la.text().strip() == (f"aresim launch: error: noprefix.toml: node 'sensors': 'prefix' {prog!r} "
+                                         f"{words}"), la.text()
     la = Launch(tmp_path, "--check", "--fault", "sensors:drop=0.1", "--fault", "sensors:drop=0.9")
     assert la.wait(60) == 2 and "sensors:drop is given twice" in la.text(), la.text()
+
+
+# --- checks of the whole run before it starts --------------------------------------------------------------
+
+REFERENCE = (ROOT / "launch" / "reference.toml").read_text()
+
+
+def launch_check(*args, cwd=ROOT):
+    """(exit status, stdout, stderr) of ``aresim launch --check ARGS``."""
+    p = subprocess.run([sys.executable, "-m", "aresim.cli", "launch", "--check", *args], cwd=str(cwd),
+                       capture_output=True, text=True, timeout=120)
+    return p.returncode, p.stdout, p.stderr.strip()
+
+
+def refused(*args):
+    """The one line of a --check that must fail with exit 2."""
+    rc, out, err = launch_check(*args)
+    assert rc == 2 and len(err.splitlines()) == 1 and "Traceback" not in err, (rc, out, err)
+    return err
+
+
+def with_node(tmp_path, *tables, name="extra.toml"):
+    path = tmp_path / name
+    path.write_text(REFERENCE + "".join(f"\n[[node]]\n{t}\n" for t in tables))
+    return path
+
+
+RECORDER = 'name = "{name}"\nmodule = "aresim.nodes.recorder"\nargs = ["--out", "{out}"]\nready = "stdout"\nsink = true'
+
+
+def test_two_writers_of_one_file_are_refused_naming_both(tmp_path):
+    dup = tmp_path / "dup.mcap"
+    cfg = with_node(tmp_path, RECORDER.format(name="rec2", out=dup))
+    base = str(free_port_base(8))
+    for option, value in (("--record", str(dup)), ("--summary", str(dup)), ("--rerun", f"save:{dup}")):
+        err = refused("--config", str(cfg), "--port-base", base, option, value)
+        label = "--rerun save:" if option == "--rerun" else option
+        assert err == (f"aresim launch: error: extra.toml: {label} {dup} is also the output of node 'rec2' (--out): "
+                       "two writers of one file leave it corrupt"), err
+    # the same file by another name
+    (tmp_path / "sub").mkdir()
+    other = tmp_path / "sub" / ".." / "dup.mcap"
+    err = refused("--config", str(cfg), "--port-base", base, "--record", str(other))
+    assert f"--record {other} is also the output of node 'rec2' (--out)" in err, err
+    both = with_node(tmp_path, RECORDER.format(name="rec2", out=dup), RECORDER.format(name="rec3", out=dup),
+                     name="both.toml")
+    err = refused("--config", str(both), "--port-base", base)
+    assert err == (f"aresim launch: error: both.toml: node 'rec3' (--out) {dup} is also the output of node 'rec2' "
+                   "(--out): two writers of one file leave it corrupt"), err
+    assert not dup.exists()
+    rc, out, err = launch_check("--config", str(cfg), "--port-base", base, "--record", str(tmp_path / "own.mcap"),
+                                "--summary", str(tmp_path / "s.json"))
+    assert rc == 0 and "every check passed" in out, err
+
+
+def test_a_foxglove_port_of_the_zenoh_mesh_is_refused(tmp_path):
+    """The mesh listens on base_port .. base_port + nodes (the --foxglove node included): a Foxglove
+    server there would fail to listen, or take a node's port, once the run had started."""
+    base = free_port_base(8)
+    for port in (base, base + 1, base + 5):  # the launcher's, the first node's, the Foxglove node's own
+        err = refused("--port-base", str(base), "--foxglove", str(port))
+        assert err == (f"aresim launch: error: reference.toml: --foxglove {port} is a port of the Zenoh mesh "
+                       f"({base}..{base + 5} on 127.0.0.1: the launcher's and one per node): choose another port or "
+                       "--port-base"), err
+    rc, out, err = launch_check("--port-base", str(base + 1), "--foxglove", str(base))
+    assert rc == 0 and "foxglove (aresim.nodes.foxglove_bridge, -, sink)" in out, err
+    # auto picks a range around the Foxglove port, never over it
+    rc, out, err = launch_check("--port-base", "auto", "--foxglove", str(free_port_base(1)))
+    assert rc == 0, err
+
+
+def test_the_default_launch_file_is_an_input_the_outputs_may_not_be():
+    """Without --config the run still reads launch/reference.toml: no output may replace it."""
+    ref = ROOT / "launch" / "reference.toml"
+    before = ref.read_bytes()
+    for option, value, label in (("--summary", str(ref), "--summary"), ("--rerun", f"save:{ref}", "--rerun save:"),
+                                 ("--record", str(ref), "--record")):
+        err = refused(option, value)
+        assert err == f"aresim launch: error: {label} {ref} is also the launch file: writing it would destroy that", err
+    rel = Path("launch") / "reference.toml"  # the same file, as the default finds it from the repository
+    err = refused("--summary", str(rel))
+    assert "is also the launch file" in err, err
+    assert ref.read_bytes() == before
+
+
+def test_faults_a_sink_cannot_apply_are_refused(tmp_path):
+    rec = str(tmp_path / "r.mcap")
+    for fault in ("recorder:drop=0.5", "recorder:compute_ms=2", "recorder:delay_ms=1"):
+        key = fault.split(":")[1].split("=")[0]
+        err = refused("--clock", "realtime", "--record", rec, "--fault", fault)
+        assert err.startswith(f"aresim launch: error: reference.toml: fault '{key}' of node 'recorder' acts in a "
+                              "flight node's ticks and data publishes, and 'recorder' is a sink"), err
+    err = refused("--clock", "realtime", "--rerun", f"save:{tmp_path / 'v.rrd'}", "--fault", "viewer:drop=0.1")
+    assert "fault 'drop' of node 'viewer'" in err and "is a sink" in err, err
+    cfg = with_node(tmp_path, RECORDER.format(name="rec2", out=tmp_path / "r2.mcap")
+                    + "\nenv = { ARESIM_FAULTS = '{\"drop\": 0.5}' }")
+    err = refused("--config", str(cfg), "--clock", "realtime")
+    assert "node 'rec2': env ARESIM_FAULTS acts in a flight node's ticks" in err, err
+    # what a sink can take: a signal or a link delay
+    for fault in ("recorder:stop_at_s=1", "recorder:link_delay_ms=1"):
+        rc, _out, err = launch_check("--clock", "realtime", "--record", rec, "--fault", fault,
+                                     "--port-base", str(free_port_base(8)))
+        assert rc == 0, (fault, err)
+
+
+def test_a_value_just_past_a_limit_is_printed_as_given(tmp_path):
+    """Rounded to 6 digits, 10.0000001 reads as the 10 it is compared with: the message would say
+    what passes is refused."""
+    err = refused("--duration", "600.0001")
+    assert err.endswith("--duration must be at most 600 s, got 600.0001"), err
+    cases = ((("rate_hz = 10.0\n", "rate_hz = 10.0000001\n"),
+              "node 'guidance': rate_hz 10.0000001 does not match the vehicle data's 10 Hz"),
+             (("phase_ms = 2.0\n", "phase_ms = 10.0000001\n"), "it must be in [0, 10) ms, got 10.0000001"),
+             (("rate_hz = 10.0\n", "rate_hz = 1000.0000001\n"), "'rate_hz' must be in (0, 1000] Hz, got 1000.0000001"),
+             (("stop_timeout_s = 1.0 ", "stop_timeout_s = 3600.000001 "),
+              "field 'stop_timeout_s' must be positive and at most 3600 s, got 3600.000001"))
+    for (old, new), words in cases:
+        assert old in REFERENCE
+        cfg = tmp_path / "past.toml"
+        cfg.write_text(REFERENCE.replace(old, new, 1))
+        err = refused("--config", str(cfg))
+        assert err.endswith(words), err
+    err = refused("--clock", "realtime", "--duration", "2", "--fault", "sensors:kill_at_s=2.0000001")
+    assert "fault 'kill_at_s' = 2.0000001 s of node 'sensors' is not within the 2 s flight" in err, err
+
+
+def test_check_prints_the_rate_a_node_runs_at(tmp_path):
+    """A node without rate_hz runs at its module's nominal rate for the vehicle: --check prints that."""
+    cfg = tmp_path / "norate.toml"
+    assert REFERENCE.count("rate_hz = 10.0\n") == 1
+    cfg.write_text(REFERENCE.replace("rate_hz = 10.0\n", "", 1).replace("rate_hz = 100.0\n", "", 1))
+    rc, out, err = launch_check("--config", str(cfg), "--rerun", f"save:{tmp_path / 'v.rrd'}")
+    assert rc == 0, err
+    assert "dynamics (aresim.nodes.dynamics, 100 Hz)" in out and "guidance (aresim.nodes.guidance, 10 Hz)" in out, out
+    assert "viewer (aresim.nodes.viewer, -, sink)" in out, out
+
+
+@pytest.mark.parametrize("name, ok", [("sënsors", False), ("s" * 300, False), ("s" * 65, False), ("ﬁ", False),
+                                      ("s" * 64, True), ("imu_b-2", True)])
+def test_a_node_name_is_ascii_letters_digits_and_dashes(tmp_path, name, ok):
+    from aresim.launch.spec import LaunchError, load_spec
+    cfg = tmp_path / "name.toml"
+    cfg.write_text(REFERENCE.replace('name = "sensors"', f'name = "{name}"', 1))
+    if ok:
+        assert load_spec(cfg).nodes[1].name == name
+        return
+    with pytest.raises(LaunchError) as e:
+        load_spec(cfg)
+    msg = str(e.value)
+    assert msg.startswith("name.toml [[node]] #2: 'name' must be a word of 1 to 64 ASCII letters, digits, - and _, "
+                          "got "), msg
+    assert len(msg) < 200, msg
 
 
 def test_the_port_probe_says_why_nothing_can_listen():

@@ -121,3 +121,40 @@ def test_a_lockstep_flight_on_a_remapped_topic_is_the_in_process_one(tmp_path):
     veh = vehicle.load()
     res = compare(recorded, reference_messages(veh, simulate(veh, 2.0)))
     assert all(r["identical"] and r["compared"] > 0 for r in res.values()), res
+
+
+def test_the_channel_report_names_a_remapped_topic_by_its_key(tmp_path):
+    """The launcher watches the imu where the sensors put it (ares/sensors/imu_b): the end-of-run
+    report names it so, against the sensors' 100 Hz, not under the contract's key against nothing."""
+    from types import SimpleNamespace
+
+    from aresim.launch.run_summary import summarize
+    spec = load_spec(launch_file(tmp_path, IMU_REMAP, IMU_REMAP), clock="realtime")
+    t0, n = 1_000_000_000, 300
+
+    def heard_at(hz, every=1):
+        step = round(1e9 / hz)
+        return [(t0 + i * step, i * every, t0 + i * step + 80_000) for i in range(n)]
+
+    def report(rate, published):
+        return {"pid": 1, "cycles": n, "overruns": 0, "rejected": {}, "rate_hz": rate, "published": published}
+
+    heard = SimpleNamespace(
+        pids={"sensors": {1}, "guidance": {1}},
+        done={"sensors": report(100.0, {IMU_B: n}), "guidance": report(10.0, {"ares/guidance/command": n})},
+        monitor={"ares/sensors/imu": heard_at(100.0), "ares/guidance/command": heard_at(10.0, every=10)},
+        monitor_rejected={})
+    said = []
+    out = summarize(spec, heard, None, None, [], [], said.append)
+    assert set(out["channels"]) == {IMU_B, "ares/guidance/command"}, out["channels"]
+    imu = out["channels"][IMU_B]
+    assert imu["nominal_hz"] == 100.0 and abs(imu["rate_error_pct"]) < 1e-6, imu
+    line = next(s for s in said if "msgs" in s and IMU_B in s)
+    assert "100.000 Hz (nominal 100, " in line and "0.000 %)" in line, said
+    assert not any("ares/sensors/imu " in s for s in said), said
+    # a topic whose publisher said no rate: no percentage against a nominal of 0
+    heard.done["guidance"]["rate_hz"] = None
+    said.clear()
+    summarize(spec, heard, None, None, [], [], said.append)
+    line = next(s for s in said if "ares/guidance/command" in s)
+    assert "(nominal unknown)" in line and "nominal 0" not in line, line
