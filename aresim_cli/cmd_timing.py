@@ -27,7 +27,7 @@ def register(sub):
 
 def run(args):
     from aresim.launch.faults import FaultSpecError, check_times
-    from aresim.launch.spec import LaunchError, apply_fault_options, check_spec, load_spec, set_port_base
+    from aresim.launch.spec import LaunchError, apply_fault_options, check_graph, check_spec, load_spec, set_port_base
     from aresim.launch.timing import run_timing, table
     try:
         spec = load_spec(args.config, clock="realtime")
@@ -46,6 +46,7 @@ def run(args):
         veh = load_vehicle(spec.vehicle or None, wind=spec.wind)  # bad vehicle data: one line, before any process
         check_duration(veh, spec.duration_s)
         check_times(spec.faults, spec.duration_s, "--fault (or [[fault]])")
+        check_graph(spec, veh)  # the graph, node options and prefixes, as launch --check
         if args.json:
             output_path(args.json, "--json", inputs=((spec.path, "the launch file"), (spec.vehicle or None, "the vehicle file")))
     except (LaunchError, OSError, FaultSpecError) as e:

@@ -189,3 +189,21 @@ def test_ctrl_c_ends_aresim_timing_at_once_whenever_it_comes(tmp_path, after_s):
     except ProcessLookupError:
         left = False
     assert not left, err
+
+
+def test_timing_checks_the_graph_as_launch_check_does(tmp_path):
+    """A node whose prefix is no program: aresim timing refuses it in one line before any process
+    starts, as aresim launch --check does."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parent.parent
+    cfg = tmp_path / "pfx.toml"
+    text = (root / "launch" / "reference.toml").read_text()
+    assert 'name = "sensors"\n' in text
+    cfg.write_text(text.replace('name = "sensors"\n', 'name = "sensors"\nprefix = ["/nonexistent_prog"]\n', 1))
+    r = subprocess.run([sys.executable, "-m", "aresim.cli", "timing", "--config", str(cfg), "--duration", "2"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.strip().endswith(
+        "node 'sensors': 'prefix' '/nonexistent_prog' is no executable file of this machine"), r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
