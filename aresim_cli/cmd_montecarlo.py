@@ -46,17 +46,10 @@ def precheck(args):
     if args.worker_threads != 1 and args.scheduler is None:
         raise UserError("--worker-threads is per Dask worker: give --scheduler too (local runs take --threads)")
     if args.scheduler is not None:
-        port = args.scheduler.rsplit(":", 1)[-1] if args.scheduler.count(":") >= 2 else ""
-        if "://" not in args.scheduler or not port.isdigit() or not 0 < int(port) < 65536:
-            raise UserError(f"--scheduler must be an address such as tcp://HOST:PORT (port 1-65535), got "
-                            f"{args.scheduler!r}")
-        if args.scheduler.startswith("tcp://"):  # a port nobody listens on: say so now, not after Dask's 30 s
-            import socket
-            host = args.scheduler[len("tcp://"):].rsplit(":", 1)[0].strip("[]")
-            try:
-                socket.create_connection((host, int(port)), timeout=5.0).close()
-            except OSError as e:
-                raise UserError(f"cannot reach the Dask scheduler {args.scheduler}: {e.strerror or e}") from None
+        try:
+            mc.parse_scheduler(args.scheduler)
+        except mc.CampaignError as e:
+            raise UserError(str(e)) from None
     camp = _with_controller(args)
     runs = camp.default_runs if args.runs is None else args.runs
     if runs > MAX_RUNS:
@@ -73,8 +66,54 @@ def precheck(args):
                                "--out", kind="dir", inputs=((camp.path, "the campaign file"),
                                                             (camp.vehicle_path, "the campaign's vehicle file")),
                                writes=RESULT_FILES)
+    _check_result_names(args.out_dir)
+    if args.scheduler is not None:  # last: it waits up to mc.CONNECT_TIMEOUT_S for a silent port
+        try:
+            mc.probe_scheduler(args.scheduler)
+        except mc.CampaignError as e:
+            raise UserError(str(e)) from None
     args.camp, args.n_runs = camp, runs
     args.campaign_seed = camp.default_seed if args.seed is None else args.seed
+
+
+def _check_result_names(out_dir):
+    """Refuse, before any flight, an --out folder where a result name is taken by something the
+    writer cannot replace with a finished file (a folder, a pipe, a device), or whose plots/ is not
+    a writable folder: found only when writing, it would cut the result set short."""
+    import os
+    import stat
+
+    def kind(p):
+        try:
+            m = os.stat(p).st_mode
+        except FileNotFoundError:
+            return None if not os.path.islink(p) else "a dangling link"
+        except OSError as e:
+            return f"unreadable ({e.strerror})"
+        if stat.S_ISREG(m):
+            return None
+        return "a directory" if stat.S_ISDIR(m) else "not a regular file (a pipe or a device)"
+
+    out = Path(out_dir)
+    if not out.is_dir():
+        return
+    for name in ("runs.parquet", "summary.json", "report.txt"):
+        for p in (out / name, out / (name + ".part")):
+            what = kind(p)
+            if what:
+                raise UserError(f"--out {out}: {p.name} there is {what}; the campaign writes {name} in its place")
+    plots = out / "plots"
+    if plots.exists() or plots.is_symlink():
+        if not plots.is_dir():
+            raise UserError(f"--out {out}: plots there is not a directory; the campaign writes its figures in "
+                            f"plots/")
+        if not os.access(plots, os.W_OK | os.X_OK):
+            raise UserError(f"--out {out}: plots/ there is not writable")
+        for p in sorted(plots.iterdir()):
+            name = p.name[:-len(".part")] if p.name.endswith(".part") else p.name
+            if name.endswith(".png") and name.startswith(("hist_", "scatter_")) and kind(p):
+                raise UserError(f"--out {out}: plots/{p.name} there is {kind(p)}; the campaign replaces the "
+                                f"figures in plots/")
 
 
 def run(args):
@@ -156,6 +195,9 @@ def finish_case(args, camp, seed, veh, flight, d, duration):
     row = mc.summary_row(veh, flight, d, args.case, camp)
     print(f"case {args.case}: " + " ".join(f"{r.metric}={row[r.metric]:.4g}" for r in camp.requirements)
           + f" pass={row['pass']}" + (f" failed={row['failed']}" if row["failed"] else ""))
+    if any(row[f] != row[f] for f in mc.ALPHA_FIELDS):  # NaN: not measured
+        print(f"case {args.case}: no frame reached qbar >= {camp.alpha_qbar_min_psf:g} psf "
+              f"(the campaign's alpha_qbar_min_psf): alpha and beta not measured", file=sys.stderr)
     if args.summary:
         mc.write_case_summary(args.summary, row, camp, seed, duration)
         print(f"aresim run: wrote the summary row to {args.summary}", file=sys.stderr)

@@ -346,7 +346,7 @@ REFUSED = [
     (("montecarlo", "--runs", "1", "--worker-threads", "4", "--out", "{tmp}/mc"), "--worker-threads is per Dask worker"),
     (("margins", "--axes", "pitch,"), "--axes takes pitch and/or yaw, each once"),
     (("montecarlo", "--runs", "2", "--scheduler", "tcp://127.0.0.1:1", "--out", "{tmp}/mc"),
-     "cannot reach the Dask scheduler tcp://127.0.0.1:1: Connection refused"),
+     "--scheduler tcp://127.0.0.1:1: cannot reach the Dask scheduler: Connection refused"),
     (("margins", "--step", "1e308"), "--step must be at most half the flight (64 s) for two slices or more"),
     (("margins", "--axes", "pitch,pitch"), "--axes takes pitch and/or yaw, each once"),
     (("record", "--duration", "1", "--out", "{tmp}/r.mcap", "--meta", "=x"), "--meta takes KEY=VALUE, got '=x'"),

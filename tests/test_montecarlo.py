@@ -1,8 +1,10 @@
 """Monte Carlo campaigns (issue 8): reproducible draws, batch run k == single run k bit for bit,
 result files, CLI. Short flights and few runs keep this fast; the 1,000-run speed is in
 bench/bench_montecarlo.py and the Dask path in test_montecarlo_dask.py."""
+import io
 import json
 import math
+import os
 import shutil
 
 import numpy as np
@@ -30,10 +32,11 @@ def batch(camp):
 
 
 def _same(a, b):
-    """Equal dicts, float fields bit for bit (NaN equal to NaN)."""
+    """Equal dicts, float fields bit for bit (NaN equal to NaN, and to JSON's null for it)."""
     assert a.keys() == b.keys()
     for k in a:
         x, y = a[k], b[k]
+        x = math.nan if x is None and isinstance(y, float) else x
         if isinstance(x, float) and math.isnan(x):
             assert isinstance(y, float) and math.isnan(y), k
         else:
@@ -206,7 +209,7 @@ def test_batch_run_k_equals_single_run_k(camp, batch):
 def test_chunking_and_threads_do_not_change_results(camp, batch):
     alone = mc.run_campaign(camp, runs=2, first=3, seed=11, duration_s=T_S, threads=1, chunk=1, progress=False)
     assert list(alone.runs) == [3, 4]
-    assert np.array_equal(alone.summaries, batch.summaries[3:5])
+    assert alone.summaries.tobytes() == batch.summaries[3:5].tobytes()
     assert np.array_equal(alone.dmat, batch.dmat[3:5])
 
 
@@ -216,7 +219,8 @@ def test_runs_differ_and_progress_reports(camp):
                           progress=lambda done, total: seen.append((done, total)))
     assert seen[-1] == (3, 3) and len(seen) == 3
     q = res.column("qbar_max_psf")
-    assert len(set(q)) == 3 and np.all(np.isfinite(res.summaries))
+    alpha = [SUMMARY_FIELDS.index(f) for f in mc.ALPHA_FIELDS]
+    assert len(set(q)) == 3 and np.all(np.isfinite(np.delete(res.summaries, alpha, axis=1)))
 
 
 # ---------------------------------------------------------------------------------- results
@@ -326,3 +330,159 @@ def test_lost_flights_fail_whatever_the_campaign_asks(tmp_path):
     assert st["n_pass"] == 0 and not st["campaign_pass"]
     text = mc.report_text(st)
     assert "ended below ground" in text and "sets no requirements" in text and "FAIL" in text
+
+
+# ---------------------------------------------------------------------------------- alpha floor
+
+def test_alpha_without_a_frame_above_the_qbar_floor_is_not_measured_and_fails(tmp_path, camp):
+    """A 1 s flight peaks below the reference campaign's 25 psf floor: alpha, beta and total angle
+    of attack are NaN (not 0) and the alpha requirement fails; with a floor of 0 they are measured."""
+    res = mc.run_campaign(camp, runs=2, seed=2, duration_s=1.0, threads=1, progress=False)
+    assert res.column("qbar_max_psf").max() < camp.alpha_qbar_min_psf
+    for f in mc.ALPHA_FIELDS:
+        assert np.all(np.isnan(res.column(f))), f
+    for row in res.rows():
+        assert not row["pass"] and "alpha_max_deg" in row["failed"].split(",")
+    st = mc.statistics(res)
+    req = next(r for r in st["requirements"] if r["metric"] == "alpha_max_deg")
+    assert req["n_fail"] == 2 and req["n_nan"] == 2 and req["fail_runs"] == [0, 1] and not req["pass"]
+    assert st["fields"]["alpha_max_deg"] == {"n": 0}
+    assert "2 run(s) without a frame at qbar >= 25 psf: alpha_max_deg not measured" in mc.report_text(st)
+    import dataclasses
+    floor0 = mc.run_campaign(dataclasses.replace(camp, alpha_qbar_min_psf=0.0), runs=2, seed=2, duration_s=1.0,
+                             threads=1, progress=False)
+    a = floor0.column("alpha_max_deg")
+    assert np.all(np.isfinite(a)) and np.all(a > 0.0)
+
+
+# ---------------------------------------------------------------------------------- statistics
+
+def _synthetic(tmp_path, alt_ft, controller="paper"):
+    """Results whose burnout altitudes are alt_ft (every other field 0), under a campaign requiring
+    3050 ft <= burnout_alt_ft <= 1e6 ft."""
+    import dataclasses
+    from aresim.analysis.campaign import DATA_DIR
+    f = _write_campaign(tmp_path, f'[campaign]\nname = "minmax"\nvehicle = "{DATA_DIR / "ares_i.toml"}"\n'
+                                  '[requirements]\nburnout_alt_ft = { min = 3050.0, max = 1.0e6 }\n'
+                                  '[report]\nworst = 3\n')
+    c = dataclasses.replace(load_campaign(f), controller=controller)
+    n = len(alt_ft)
+    summ = np.zeros((n, len(SUMMARY_FIELDS)))
+    summ[:, SUMMARY_FIELDS.index("burnout_alt_ft")] = alt_ft
+    return mc.Results(c, 1, np.arange(n, dtype=np.int64), np.zeros((n, N_DISP)), summ, 10.0, 1000, 1.0, "test")
+
+
+def test_worst_runs_rank_by_the_nearer_limit_of_a_min_and_max_requirement(tmp_path):
+    res = _synthetic(tmp_path, [5000.0, 2000.0, 3100.0, 1000.0, 4000.0, 1.0e6 + 10.0])
+    st = mc.statistics(res)
+    req = st["requirements"][0]
+    # 1000 ft is 2050 ft below the min, 2000 ft 1050 ft below, 1e6 + 10 ft 10 ft above the max
+    assert [w["run"] for w in req["worst"]] == [3, 1, 5]
+    assert [w["excess"] for w in req["worst"]] == [2050.0, 1050.0, 10.0]
+    assert req["fail_runs"] == [1, 3, 5] and req["n_fail"] == 3
+    text = mc.report_text(st)
+    assert "#3 (1000), #1 (2000), #5 (1e+06)" in text
+    # all failing: the margin inside counts too (3100 ft is 50 ft above the min, the nearest passing run)
+    st = mc.statistics(_synthetic(tmp_path, [5000.0, 3100.0, 4000.0]))
+    assert [(w["run"], w["excess"]) for w in st["requirements"][0]["worst"]] == [(1, -50.0), (2, -950.0), (0, -1950.0)]
+
+
+def test_fail_runs_lists_every_failing_run(tmp_path):
+    alt = np.full(250, 5000.0)
+    alt[::2] = 100.0  # 125 failures, more than any cut would keep
+    req = mc.statistics(_synthetic(tmp_path, alt))["requirements"][0]
+    assert req["n_fail"] == 125 and req["fail_runs"] == list(range(0, 250, 2))
+
+
+def test_summary_and_report_name_the_controller(tmp_path):
+    res = _synthetic(tmp_path, [5000.0, 4000.0], controller="blended")
+    st, _ = mc.write_results(res, tmp_path / "out", plots=False)
+    doc = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert doc["controller"] == "blended" and doc["vehicle_sha256"] == res.campaign.vehicle_sha256
+    first = (tmp_path / "out" / "report.txt").read_text().splitlines()[0]
+    assert "blended controller" in first and "ares_i.toml" in first
+
+
+# ---------------------------------------------------------------------------------- result files
+
+@pytest.mark.parametrize("make, words", [
+    (lambda o: (o / "summary.json").mkdir(), "summary.json there is a directory"),
+    (lambda o: os.mkfifo(o / "runs.parquet"), "runs.parquet there is not a regular file"),
+    (lambda o: os.mkfifo(o / "report.txt"), "report.txt there is not a regular file"),
+    (lambda o: (o / "plots").write_text(""), "plots there is not a directory"),
+    (lambda o: (o / "plots" / "hist_qbar_max_psf.png").mkdir(parents=True), "plots/hist_qbar_max_psf.png there is a directory"),
+    (lambda o: (o / "runs.parquet.part").mkdir(), "runs.parquet.part there is a directory"),
+])
+def test_result_name_taken_by_a_non_file_is_refused_before_flying(tmp_path, capsys, make, words):
+    from aresim.cli.main import main
+    out = tmp_path / "mc"
+    out.mkdir()
+    make(out)
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    assert main(["montecarlo", "--runs", "2", "--duration", "0.5", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1, err
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before
+
+
+def test_interrupted_plotting_leaves_no_cut_file_and_no_summary(tmp_path, batch, monkeypatch):
+    """A Ctrl-C while the figures are drawn (the third one here, half written): every file left is
+    whole, and summary.json, written last, is absent, the earlier set's one included."""
+    import matplotlib.figure
+    import pyarrow.parquet as pq
+    out = tmp_path / "out"
+    mc.write_results(batch, out, plots=False)
+    assert (out / "summary.json").exists()
+    real = matplotlib.figure.Figure.savefig
+    calls = []
+
+    def cut(self, fname, **kw):
+        calls.append(fname)
+        if len(calls) == 3:
+            data = io.BytesIO()
+            real(self, data, format="png")
+            if hasattr(fname, "write"):
+                fname.write(data.getvalue()[:124])
+            else:
+                with open(fname, "wb") as f:
+                    f.write(data.getvalue()[:124])
+            raise KeyboardInterrupt
+        return real(self, fname, **kw)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", cut)
+    with pytest.raises(KeyboardInterrupt):
+        mc.write_results(batch, out)
+    assert not (out / "summary.json").exists()
+    assert pq.read_table(out / "runs.parquet").num_rows == 5
+    pngs = sorted((out / "plots").iterdir())
+    assert len(pngs) == 2 and all(p.read_bytes().startswith(b"\x89PNG") and p.stat().st_size > 1000 for p in pngs)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_ctrl_c_stops_a_large_batch_within_a_flight(camp, threads):
+    """A batch of 60 burnout flights (several seconds of compiled work) ends within a fraction of a
+    second of a Ctrl-C: the batch is flown a run per compiled call, between which it checks."""
+    import signal
+    import threading
+    import time
+    mc.warm_up(camp)
+    sent = []
+
+    def interrupt():
+        sent.append(time.perf_counter())
+        os.kill(os.getpid(), signal.SIGINT)
+
+    timer = threading.Timer(0.5, interrupt)
+    t0 = time.perf_counter()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            mc.fly_runs(camp, 3, np.arange(60 * threads), threads=threads, batch=60)
+    finally:
+        timer.cancel()
+    stopped_s = time.perf_counter()
+    assert sent and stopped_s - sent[0] < 1.0, (stopped_s - sent[0], stopped_s - t0)
+    # and the split changes no bit: the first three runs of a 60-run batch as flown alone
+    _, one = mc.fly_runs(camp, 3, [0, 1, 2], duration_s=T_S, threads=1, batch=1)
+    _, big = mc.fly_runs(camp, 3, np.arange(60), duration_s=T_S, threads=1, batch=60)
+    assert one.tobytes() == big[:3].tobytes()

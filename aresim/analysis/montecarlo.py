@@ -18,6 +18,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
@@ -32,7 +33,7 @@ from ..flight import fly
 from ..fsw.controller import N_CMD_OUT, initial_state
 from ..fsw.sensors import N_IMU
 from ..models.plant import DISP_NAMES, N_DISP, N_OUT
-from ..outfile import write_whole
+from ..outfile import save_figure, write_whole
 from .campaign import REFERENCE_CAMPAIGN, Campaign, CampaignError, load_campaign
 from .summary import INT_FIELDS, N_SUMMARY, SUMMARY_FIELDS, row_dict, summarize, summarize_flight
 
@@ -131,14 +132,30 @@ class _Flyer:
         self.alpha = float(alpha_qbar_min_psf)
         self.cs0 = initial_state(veh.controller)
 
-    def fly(self, dmat):
+    def fly(self, dmat, stop=None):
+        """Summaries of the rows of dmat. The compiled call cannot be interrupted, so it flies
+        ``RUNS_PER_CALL`` rows at a time: a Ctrl-C (or ``stop``, a threading.Event another thread
+        sets) takes effect within one flight whatever the batch size. Each row is flown alone, so
+        the split does not change a bit."""
         v = self.veh
         dmat = np.ascontiguousarray(dmat, dtype=np.float64)
         out = np.empty((dmat.shape[0], N_SUMMARY))
-        fly_batch(v.plant, v.guidance, v.controller, dmat, v.x0, self.cs0, self.n_frames, float(v.dt_frame_s),
-                  int(v.n_sub), int(v.guidance_every), int(v.delay_frames), float(v.plant.earth.omega_e_rad_s),
-                  self.alpha, out)
+        for a in range(0, dmat.shape[0], RUNS_PER_CALL):
+            if stop is not None and stop.is_set():
+                raise _Stopped()
+            b = min(a + RUNS_PER_CALL, dmat.shape[0])
+            fly_batch(v.plant, v.guidance, v.controller, dmat[a:b], v.x0, self.cs0, self.n_frames,
+                      float(v.dt_frame_s), int(v.n_sub), int(v.guidance_every), int(v.delay_frames),
+                      float(v.plant.earth.omega_e_rad_s), self.alpha, out[a:b])
         return out
+
+
+# one compiled call costs about 25 us beside a flight's 60 ms: one run a call keeps a Ctrl-C prompt
+RUNS_PER_CALL = 1
+
+
+class _Stopped(Exception):
+    """A batch abandoned because the campaign is being interrupted."""
 
 
 def warm_up(campaign=None):
@@ -242,12 +259,13 @@ def fly_runs(campaign, seed, runs, duration_s=None, threads=None, batch=2, progr
     batch = max(1, int(batch))
     spans = [(a, min(a + batch, idx.size)) for a in range(0, idx.size, batch)]
     done = 0
+    stop = threading.Event()
 
     def job(span):
         # the draws (Python) of one batch overlap the flights (compiled, GIL released) of the others
         a, b = span
         dmat[a:b] = campaign.draws(seed, idx[a:b])
-        out[a:b] = flyer.fly(dmat[a:b])
+        out[a:b] = flyer.fly(dmat[a:b], stop)
         return b - a
 
     if threads == 1:
@@ -257,17 +275,19 @@ def fly_runs(campaign, seed, runs, duration_s=None, threads=None, batch=2, progr
                 progress(done)
         return dmat, out
 
-    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="aresim-mc") as ex:
-        futs = [ex.submit(job, s) for s in spans]
-        try:
-            for f in as_completed(futs):
-                done += f.result()
-                if progress:
-                    progress(done)
-        except BaseException:
-            for f in futs:
-                f.cancel()
-            raise
+    ex = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="aresim-mc")
+    futs = [ex.submit(job, s) for s in spans]
+    try:
+        for f in as_completed(futs):
+            done += f.result()
+            if progress:
+                progress(done)
+    except BaseException:
+        # the running batches stop at their next run, the queued ones never start
+        stop.set()
+        ex.shutdown(wait=True, cancel_futures=True)
+        raise
+    ex.shutdown(wait=True)
     return dmat, out
 
 
@@ -275,6 +295,82 @@ def _dask_task(campaign, seed, runs, duration_s, threads):
     """One Dask task: a batch of runs flown on the worker (dispersions drawn there from (seed, k))."""
     dmat, out = fly_runs(campaign, seed, runs, duration_s, threads=threads, batch=max(1, len(runs) // max(1, threads)))
     return np.asarray(runs, dtype=np.int64), dmat, out
+
+
+CONNECT_TIMEOUT_S = 10.0  # Dask: connect to the scheduler and hear its answer
+
+
+def parse_scheduler(address):
+    """(host, port) of a ``tcp://HOST:PORT`` scheduler address (HOST may be a bracketed IPv6
+    address); any other form is a CampaignError naming --scheduler. Only tcp:// is taken: the other
+    Dask transports need options (TLS certificates, UCX) this command does not pass."""
+    text = str(address)
+    bad = CampaignError(f"--scheduler must be a Dask scheduler address tcp://HOST:PORT (port 1-65535), "
+                        f"got {text!r}")
+    if not text.startswith("tcp://"):
+        raise bad
+    host, sep, port = text[len("tcp://"):].rpartition(":")
+    ipv6 = host.startswith("[") and host.endswith("]")
+    host = host[1:-1] if ipv6 else host
+    if not sep or not host or any(ch in host for ch in "/?#@[] \t") or (":" in host and not ipv6) \
+            or not port.isascii() or not port.isdigit() or not 0 < int(port) < 65536:
+        raise bad
+    return host, int(port)
+
+
+def probe_scheduler(address, timeout_s=None):
+    """Check that a Dask scheduler answers at ``address`` within ``timeout_s`` (default
+    CONNECT_TIMEOUT_S: connect, Dask's handshake, an identity request): a CampaignError says what
+    is there otherwise. Dask's own handshake has no deadline, so a port that takes the connection
+    and stays silent would hold the client for good."""
+    import asyncio
+    import socket
+
+    from distributed.comm import connect
+
+    timeout_s = CONNECT_TIMEOUT_S if timeout_s is None else float(timeout_s)
+    host, port = parse_scheduler(address)
+    try:  # refused or unroutable: the errno at once, not after Dask's retries until the deadline
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except OSError as e:
+        raise CampaignError(f"--scheduler {address}: cannot reach the Dask scheduler: "
+                            f"{e.strerror or e}") from None
+
+    async def ask():
+        comm = await connect(address, timeout=timeout_s)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    try:
+        reply = asyncio.run(asyncio.wait_for(ask(), timeout_s))
+    except asyncio.TimeoutError:
+        raise CampaignError(f"--scheduler {address}: no Dask scheduler answered within {timeout_s:g} s "
+                            "(the port takes connections but does not speak Dask)") from None
+    except OSError as e:
+        why = e.strerror or str(e.__cause__ or e)
+        raise CampaignError(f"--scheduler {address}: cannot reach the Dask scheduler: {why}") from None
+    except Exception as e:  # a peer that answers with bytes Dask cannot decode
+        raise CampaignError(f"--scheduler {address}: the peer does not answer as a Dask scheduler "
+                            f"({type(e).__name__})") from None
+    kind = reply.get("type") if isinstance(reply, dict) else None
+    if kind != "Scheduler":
+        raise CampaignError(f"--scheduler {address}: a Dask {kind or 'peer'} answered, not a scheduler "
+                            "(give the scheduler's address)")
+
+
+def task_key(campaign, seed, runs, duration_s):
+    """The Dask key of a task flying ``runs``: a hash of everything its result depends on (the whole
+    campaign with its vehicle bytes and controller, the seed, the duration, the run indices, the
+    kernel's sources). Tasks of different campaigns on one cluster never share a key, so none
+    receives another's result; the same task submitted twice may."""
+    import pickle
+    h = hashlib.sha256()
+    h.update(pickle.dumps((campaign, int(seed), None if duration_s is None else float(duration_s),
+                           [int(k) for k in runs], SOURCE_STAMP), protocol=4))
+    return f"aresim-mc-{int(runs[0])}-{int(runs[-1])}-{h.hexdigest()[:32]}"
 
 
 def fly_runs_dask(campaign, seed, runs, scheduler, duration_s=None, chunk=8, worker_threads=1, progress=None):
@@ -287,7 +383,10 @@ def fly_runs_dask(campaign, seed, runs, scheduler, duration_s=None, chunk=8, wor
     from distributed import as_completed as dask_completed
 
     own = not isinstance(scheduler, Client)
-    client = Client(scheduler, set_as_default=False) if own else scheduler
+    if own:
+        probe_scheduler(scheduler)
+    # a listener that never completes Dask's handshake would otherwise hold the command for minutes
+    client = Client(scheduler, set_as_default=False, timeout=f"{CONNECT_TIMEOUT_S}s") if own else scheduler
     try:
         idx = _run_indices(runs)
         pos = {int(k): j for j, k in enumerate(idx)}
@@ -298,11 +397,12 @@ def fly_runs_dask(campaign, seed, runs, scheduler, duration_s=None, chunk=8, wor
         camp = client.scatter(campaign, broadcast=True, hash=False)
         futs = []
         for c in _chunks(idx, max(1, int(chunk))):
-            key = f"aresim-mc-{campaign.sha256[:12]}-{seed}-{int(c[0])}-{int(c[-1])}-{duration_s}"
-            futs.append(client.submit(_dask_task, camp, seed, [int(k) for k in c], duration_s, worker_threads,
-                                      key=key, pure=False))
+            ks = [int(k) for k in c]
+            futs.append(client.submit(_dask_task, camp, seed, ks, duration_s, worker_threads,
+                                      key=task_key(campaign, seed, ks, duration_s), pure=False))
         done = 0
-        for f in dask_completed(futs):
+        # the client's own loop: a client made with set_as_default=False is nobody's default
+        for f in dask_completed(futs, loop=client.loop):
             ks, d, s = f.result()
             rows = [pos[int(k)] for k in ks]
             dmat[rows] = d
@@ -489,6 +589,19 @@ def read_runs(path):
     return t.to_pylist(), meta
 
 
+def limit_excess(requirement, values):
+    """How far each value is past the requirement's nearer limit, in the field's units: positive
+    past it (the run fails), negative inside (the margin left), +inf for a value that is not a
+    number. With both limits, the one the value is closer to or beyond counts."""
+    v = np.asarray(values, dtype=float)
+    ex = np.full(v.shape, -np.inf)
+    if requirement.max is not None:
+        ex = np.maximum(ex, v - requirement.max)
+    if requirement.min is not None:
+        ex = np.maximum(ex, requirement.min - v)
+    return np.where(np.isfinite(v), ex, np.inf)
+
+
 def statistics(results):
     """Percentiles of every summary field, pass/fail per requirement, worst runs named by index."""
     from scipy.stats import beta
@@ -515,21 +628,21 @@ def statistics(results):
     for r in c.requirements:
         v = results.column(r.metric)
         ok = r.ok(v)
-        # worst: closest to (or furthest past) the limit
-        if r.max is not None:
-            order = np.argsort(-np.where(np.isfinite(v), v, np.inf), kind="stable")
-        else:
-            order = np.argsort(np.where(np.isfinite(v), v, -np.inf), kind="stable")
-        worst = [{"run": int(runs[j]), "value": _json_clean(float(v[j]))} for j in order[:c.n_worst]]
+        excess = limit_excess(r, v)
+        order = np.argsort(-excess, kind="stable")
+        worst = [{"run": int(runs[j]), "value": _json_clean(float(v[j])),
+                  "excess": _json_clean(float(excess[j]))} for j in order[:c.n_worst]]
         reqs.append({"metric": r.metric, "max": r.max, "min": r.min, "source": r.source,
-                     "n_fail": int((~ok).sum()), "fail_runs": [int(x) for x in runs[~ok][:100]],
-                     "pass": bool(ok.all()), "worst": worst})
+                     "n_fail": int((~ok).sum()), "fail_runs": [int(x) for x in runs[~ok]],
+                     "n_nan": int(np.isnan(v).sum()), "pass": bool(ok.all()), "worst": worst})
     nonfinite = [int(runs[j]) for j, r in enumerate(rows) if r["nonfinite"]]
     lost = {why: [int(runs[j]) for j, r in enumerate(rows) if why in r["failed"].split(",")]
             for why in ("above_ground", "controlled")}
     lower = float(beta.ppf(0.05, k, n - k + 1)) if k > 0 else 0.0
     frac = k / n
-    return {"campaign": c.name, "campaign_file": Path(c.path).name, "campaign_sha256": c.sha256, "seed": results.seed,
+    return {"campaign": c.name, "campaign_file": Path(c.path).name, "campaign_sha256": c.sha256,
+            "controller": c.controller, "vehicle_file": Path(c.vehicle_path).name,
+            "vehicle_sha256": c.vehicle_sha256, "alpha_qbar_min_psf": c.alpha_qbar_min_psf, "seed": results.seed,
             "first_run": int(runs[0]), "n_runs": int(n), "duration_s": results.duration_s,
             "wall_s": results.wall_s, "runs_per_s": n / results.wall_s if results.wall_s > 0 else None,
             "where": results.where, "n_pass": k, "pass_fraction": frac, "pass_fraction_lower95": lower,
@@ -538,10 +651,14 @@ def statistics(results):
             "lost_control_runs": lost["controlled"], "requirements": reqs, "fields": stats}
 
 
+ALPHA_FIELDS = ("alpha_max_deg", "beta_max_deg", "alpha_total_max_deg")  # NaN when no frame reaches the floor
+
+
 def report_text(st):
     """A plain-text report of ``statistics``."""
     lines = [f"Monte Carlo campaign '{st['campaign']}' ({st['campaign_file']}), seed {st['seed']}, "
-             f"runs {st['first_run']}..{st['first_run'] + st['n_runs'] - 1}, {st['duration_s']:g} s flights",
+             f"runs {st['first_run']}..{st['first_run'] + st['n_runs'] - 1}, {st['duration_s']:g} s flights, "
+             f"{st['controller']} controller, vehicle {st['vehicle_file']}",
              f"flown {st['where']} in {st['wall_s']:.1f} s ({st['runs_per_s'] or 0:.2f} runs/s)", ""]
     lines.append(f"{'requirement':<34} {'limit':>10} {'fail':>6}   worst runs (value)")
     for r in st["requirements"]:
@@ -549,6 +666,9 @@ def report_text(st):
         worst = ", ".join(f"#{w['run']} ({w['value']:.4g})" if w["value"] is not None else f"#{w['run']} (nan)"
                           for w in r["worst"])
         lines.append(f"{r['metric']:<34} {lim:>10} {r['n_fail']:>6}   {worst}")
+        if r.get("n_nan") and r["metric"] in ALPHA_FIELDS:
+            lines.append(f"  {r['n_nan']} run(s) without a frame at qbar >= {st['alpha_qbar_min_psf']:g} psf: "
+                         f"{r['metric']} not measured, counted as failed")
     for key, what in (("nonfinite_runs", "diverged (non-finite state)"), ("below_ground_runs", "ended below ground"),
                       ("lost_control_runs", "lost control (att. error > 90 deg)")):
         if st.get(key):
@@ -628,7 +748,7 @@ def plot_results(results, out_dir):
         ax.set_title(f"{c.name}: {name} ({v.size} runs, seed {results.seed})", fontsize=9)
         fig.tight_layout()
         f = out_dir / f"hist_{name}.png"
-        fig.savefig(f, dpi=100)
+        save_figure(fig, f, dpi=100)
         plt.close(fig)
         files.append(f)
     for xn, yn in _scatter_pairs(results):
@@ -647,27 +767,33 @@ def plot_results(results, out_dir):
         ax.set_title(f"{c.name}: {yn} vs {xn}", fontsize=9)
         fig.tight_layout()
         f = out_dir / f"scatter_{yn}__{xn}.png"
-        fig.savefig(f, dpi=100)
+        save_figure(fig, f, dpi=100)
         plt.close(fig)
         files.append(f)
     return files
 
 
 def write_results(results, out_dir, plots=True, extra_meta=None):
-    """DIR/runs.parquet, DIR/summary.json, DIR/report.txt and DIR/plots/*.png; returns (statistics, files)."""
+    """DIR/runs.parquet, DIR/report.txt, DIR/plots/*.png and, last, DIR/summary.json; returns
+    (statistics, files: runs.parquet, summary.json, report.txt, then the figures).
+
+    Each file is written whole or not at all. summary.json, written last, marks a complete set: the
+    earlier campaign's summary.json and report.txt go first, so an interrupted write leaves whole
+    files and no summary.json, never a set that reads as complete."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    files = []
-    pq.write_table(runs_table(results, extra_meta), out / "runs.parquet")
-    files.append(out / "runs.parquet")
-    st = statistics(results)
-    (out / "summary.json").write_text(json.dumps(_json_clean(st), indent=1) + "\n")
-    (out / "report.txt").write_text(report_text(st))
-    files += [out / "summary.json", out / "report.txt"]
+    for name in ("summary.json", "report.txt"):
+        (out / name).unlink(missing_ok=True)
     for pattern in ("hist_*.png", "scatter_*.png"):  # an earlier campaign's figures would sit beside these results
         for old in (out / "plots").glob(pattern):
             old.unlink()
-    if plots:
-        files += plot_results(results, out / "plots")
-    return st, files
+    st = statistics(results)
+    sink = pa.BufferOutputStream()
+    pq.write_table(runs_table(results, extra_meta), sink)
+    write_whole(out / "runs.parquet", sink.getvalue().to_pybytes())
+    write_whole(out / "report.txt", report_text(st))
+    figures = plot_results(results, out / "plots") if plots else []
+    write_whole(out / "summary.json", json.dumps(_json_clean(st), indent=1) + "\n")
+    return st, [out / "runs.parquet", out / "summary.json", out / "report.txt"] + figures

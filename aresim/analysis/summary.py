@@ -7,7 +7,8 @@ compiled reductions. Fields (``SUMMARY_FIELDS``), all over frames 0 .. n of the 
     qbar_max_psf            peak dynamic pressure; t_qbar_max_s, mach_at_qbar_max at that frame
     alpha_max_deg           peak |alpha|, beta_max_deg peak |beta|, alpha_total_max_deg peak total angle
                             of attack (between body x and the air-relative velocity); these three only
-                            where qbar >= the campaign's alpha_qbar_min_psf (alpha is meaningless on the pad)
+                            where qbar >= the campaign's alpha_qbar_min_psf (alpha is meaningless on the pad),
+                            NaN when no frame reaches that floor (not measured: a requirement on them fails)
     qbar_alpha_max_psf_deg  peak qbar * total angle of attack (the aerodynamic load indicator), at t_...
     gimbal_max_deg          peak achieved TVC angle, either axis (gimbal_y/z_max_deg per axis);
                             gimbal_rate_max_deg_s its peak rate; gimbal_cmd_max_deg the peak command
@@ -65,6 +66,7 @@ def summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd,
     for i in range(out.shape[0]):
         out[i] = 0.0
     nonfin = False
+    above_floor = False
     for k in range(n_frames + 1):
         t = rec_t[k]
         x = rec_x[k]
@@ -80,6 +82,7 @@ def summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd,
         vx, vy, vz = y[lo.Y_VM_B_X_FT_S], y[lo.Y_VM_B_Y_FT_S], y[lo.Y_VM_B_Z_FT_S]
         atot = math.atan2(math.sqrt(vy * vy + vz * vz), vx) * DEG
         if qbar >= alpha_qbar_min_psf:
+            above_floor = True
             a = abs(y[lo.Y_ALPHA_RAD]) * DEG
             if a > out[S_ALPHA]:
                 out[S_ALPHA] = a
@@ -126,6 +129,10 @@ def summarize(omega_e, alpha_qbar_min_psf, rec_t, rec_x, rec_y, rec_qc, rec_cmd,
             if ang > out[S_ATT]:
                 out[S_ATT] = ang
                 out[S_T_ATT] = t
+    if not above_floor:
+        out[S_ALPHA] = math.nan
+        out[S_BETA] = math.nan
+        out[S_ATOT] = math.nan
     out[S_GIM] = max(out[S_GIM_Y], out[S_GIM_Z])
     emax = 0.0
     for m in range(6):
