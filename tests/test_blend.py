@@ -110,8 +110,11 @@ def test_montecarlo_flies_the_blended_controller():
     res = mc.run_campaign(camp, runs=3, seed=5, duration_s=4.0, threads=1, progress=False)
     paper = mc.run_campaign(load_campaign(), runs=3, seed=5, duration_s=4.0, threads=1, progress=False)
     assert res.runs.size == 3 and camp.metadata()["controller"] == "blended"
-    assert np.all(np.isfinite(res.summaries))
-    assert not np.array_equal(res.summaries, paper.summaries)  # a different controller flew
+    # a 4 s flight stays below the qbar floor of the alpha metrics: those are not measured (NaN)
+    alpha = [mc.SUMMARY_FIELDS.index(f) for f in mc.ALPHA_FIELDS]
+    measured = np.delete(res.summaries, alpha, axis=1)
+    assert np.all(np.isfinite(measured)) and np.all(np.isnan(res.summaries[:, alpha]))
+    assert not np.array_equal(measured, np.delete(paper.summaries, alpha, axis=1))  # a different controller flew
 
 
 def test_blended_meets_every_target_at_every_slice_and_the_paper_reports_its_worst(blended):
