@@ -473,6 +473,8 @@ def test_ctrl_c_stops_a_large_batch_within_a_flight(camp, threads):
         os.kill(os.getpid(), signal.SIGINT)
 
     timer = threading.Timer(0.5, interrupt)
+    # Python's own SIGINT handler, as in a terminal: a test run in the background inherits SIGINT ignored
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     t0 = time.perf_counter()
     timer.start()
     try:
@@ -480,6 +482,7 @@ def test_ctrl_c_stops_a_large_batch_within_a_flight(camp, threads):
             mc.fly_runs(camp, 3, np.arange(60 * threads), threads=threads, batch=60)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     stopped_s = time.perf_counter()
     assert sent and stopped_s - sent[0] < 1.0, (stopped_s - sent[0], stopped_s - t0)
     # and the split changes no bit: the first three runs of a 60-run batch as flown alone
