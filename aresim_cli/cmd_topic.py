@@ -79,7 +79,7 @@ def _format(msg, fields=None):
 
 
 def run(args):
-    from aresim.messages.types import ALL, MessageError, decode, type_for_key
+    from aresim.messages.types import ALL
     if args.verb in ("echo", "hz"):
         from aresim.nodes.common import check_key_expr
         try:
@@ -99,7 +99,7 @@ def run(args):
     session = _session(args)
     lock = threading.Lock()
     try:
-        rc = _verb(args, session, stop, lock, forced, decode, type_for_key, MessageError)
+        rc = _verb(args, session, stop, lock, forced)
         if signalled:
             print(f"aresim topic {args.verb}: interrupted", file=sys.stderr)
             return 130
@@ -109,7 +109,8 @@ def run(args):
         run_bounded(lambda: close_quietly(session), 0.3)
 
 
-def _verb(args, session, stop, lock, forced, decode, type_for_key, MessageError):
+def _verb(args, session, stop, lock, forced):
+    from aresim.messages.types import MessageError, decode, type_for_key
     if args.verb == "list":
         seen = {}
 
