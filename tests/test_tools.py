@@ -125,9 +125,11 @@ def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
         assert bad.returncode == 2 and "has no field 'speed'" in bad.stderr
         wild = aresim("topic", "hz", "ares/**", "--duration", "1", env=registry)
         assert wild.returncode == 2 and "topic hz measures one topic" in wild.stderr
+        # --duration kept: two rates in 2 s while the set publishes on; the wall time holds the start-up
+        # too (several seconds on a loaded machine), so it only bounds a run to the set's end (25 s)
         t0 = time.monotonic()
         hz = aresim("topic", "hz", "ares/vehicle/state", "--duration", "2", env=registry)
-        assert hz.returncode == 0 and len(hz.stdout.splitlines()) == 2 and time.monotonic() - t0 < 4.5, hz.stdout
+        assert hz.returncode == 0 and len(hz.stdout.splitlines()) == 2 and time.monotonic() - t0 < 12.0, hz.stdout
         # a wildcard echo with --fields: a type without them is said once, not shown as rejected
         some = aresim("topic", "echo", "ares/sensors/*", "--fields", "q_meas_bi", "--duration", "2.5", env=registry)
         assert some.returncode == 0 and "rejected" not in some.stdout, some.stdout
@@ -136,11 +138,11 @@ def test_topic_list_echo_hz_on_a_running_node_set(tmp_path, registry):
         dfl = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
                "os.execv(sys.executable, [sys.executable, '-m', 'aresim.cli', *sys.argv[1:]])")
         ec = subprocess.Popen([sys.executable, "-c", dfl, "topic", "echo", "ares/vehicle/state"], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=registry)
-        time.sleep(2.0)
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=registry)
+        assert ec.stdout.readline().startswith("ares/vehicle/state")  # echoing, past its start-up
         ec.send_signal(signal.SIGINT)
-        assert ec.wait(timeout=10) == 130
-        assert ec.stderr.read().strip() == "aresim topic echo: interrupted"
+        _, err = ec.communicate(timeout=10)
+        assert ec.returncode == 130 and err.strip() == "aresim topic echo: interrupted", (ec.returncode, err)
         # an echo and an hz left running when the node set ends stop after --wait s of silence
         tails = [subprocess.Popen([sys.executable, "-m", "aresim.cli", "topic", verb, "ares/guidance/command",
                                    "--wait", "2"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
