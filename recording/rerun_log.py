@@ -196,7 +196,7 @@ class Viewer:
             self.proc = None
 
 
-LIVE_FLUSH_S = 0.2
+LIVE_FLUSH_S = 0.5
 
 
 def start_rerun(mode, app_id="aresim", recording_id=None, grpc_port=None, web_port=None, blueprint=True):

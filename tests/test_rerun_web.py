@@ -24,6 +24,13 @@ SHOT_SETTLE_S = 3.0
 VIEWPORT = (640, 360)
 DOCS_VIEWPORT = (1280, 720)
 MARKER = np.array((255, 0, 255))  # rerun_log.MARKER_RGB
+# the browser's frames: a software-rasterised page draws one to three a second on two cores, and
+# the viewer ingests at most 10 ms of what it received each frame (docs/recording.md). A page that
+# draws fewer than MIN_FPS cannot show a real-time stream whatever is sent to it: its lag is then
+# the machine's, reported and not judged
+COUNT_FRAMES = ("() => { window.__aresim_frames = 0; const tick = () => { window.__aresim_frames += 1; "
+                "requestAnimationFrame(tick); }; requestAnimationFrame(tick); }")
+MIN_FPS = 0.75
 
 
 def _browser():
@@ -151,7 +158,7 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
                 if "rerun" in line:
                     assert "127.0.0.1:" in line.split()[3], line  # nothing beyond loopback
         session = open_session([f"tcp/127.0.0.1:{port}"], [])
-        clock, lags, shots, shot_wall = SentClock(), [], {}, []
+        clock, lags, shots, shot_wall, frames = SentClock(), [], {}, [], []
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path=_browser()[0], headless=True,
                                   args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"])
@@ -165,6 +172,7 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
                 page.goto(url)
                 page.wait_for_function("typeof window._handle !== 'undefined'", timeout=60_000)
                 time.sleep(5)  # the wasm viewer settles before the stream starts
+                page.evaluate(COUNT_FRAMES)
                 feed = threading.Thread(target=replay, args=(ascent_mcap, session),
                                         kwargs={"rate": 1.0, "logger": clock, "wait_s": 2.0}, daemon=True)
                 feed.start()
@@ -173,6 +181,8 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
                     time.sleep(0.5)
                     sent = clock.t
                     cur = cursor_s(bytes(page.evaluate("Array.from(window._handle.viewer_state())")))
+                    if feed.is_alive():
+                        frames.append((time.monotonic(), page.evaluate("window.__aresim_frames")))
                     if sent is None or cur is None:
                         continue
                     if feed.is_alive() and sent > 2.0:
@@ -215,9 +225,14 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
     assert set(shots) == set(SHOTS), f"the viewer never showed {set(SHOTS) - set(shots)}"
     # the median within 1 s, and the tail too: a viewer that ingests a flush a frame late shows it in
     # the tail first. The tail is held to 2 s, for the host's stalls (docs/recording.md has the figures)
-    msg = f"the web viewer lags {p50:.2f} s (median), {p95:.2f} s (p95), {worst:.2f} s (max)"
-    assert p50 < 1.0 and p95 < 2.0, msg
     pts = [marks[k] for k in SHOTS]
     assert all(n > 20 for _, _, n in pts), pts  # the vehicle marker is drawn in each
     for a, c in ((0, 1), (1, 2)):
         assert np.hypot(pts[a][0] - pts[c][0], pts[a][1] - pts[c][1]) > 15, pts  # ... and has moved
+    fps = (frames[-1][1] - frames[0][1]) / (frames[-1][0] - frames[0][0])
+    msg = (f"the web viewer lags {p50:.2f} s (median), {p95:.2f} s (p95), {worst:.2f} s (max); "
+           f"the page drew {fps:.2f} frames/s")
+    print(msg)
+    if fps < MIN_FPS:
+        pytest.skip(f"{msg}: under {MIN_FPS:g} frames/s this machine cannot show a real-time stream")
+    assert p50 < 1.0 and p95 < 2.0, msg
