@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from aresim import vehicle
+from aresim.analysis import linear
 from aresim.analysis import margins as mg
 from aresim.flight import simulate
 from aresim.fsw.controller import controller_step, initial_state
@@ -63,7 +64,6 @@ def test_paper_controller_ignores_the_aft_gyros(veh):
 
 
 def test_loop_model_reads_the_aft_station(blended):
-    from aresim.analysis import linear
     op = linear.operating_point(blended, 60.0, flight=linear.reference_flight(vehicle.load()))
     c = linear.numeric_output_jacobian(blended, op)
     fl = blended.plant.flex
@@ -86,6 +86,18 @@ def test_blended_margins_at_slices(blended):
         assert m.modes[0]["attenuation_db"] == pytest.approx(m1, abs=0.002)
         assert m.modes[1]["attenuation_db"] == pytest.approx(m2, abs=0.02)
         assert mg.table_row(m)["meets_targets"] is meets
+
+
+def test_blended_margins_default_to_the_nominal_flight(blended):
+    """Without a flight, a slice of the blended vehicle is linearized on the paper controller's nominal
+    flight, as margins_table does: its own rigid flight (the filter counts on the bending) has the
+    gimbal where the loop it linearizes to is zero at 80 s, whose margins are NaN."""
+    own = mg.slice_margins(blended, 80.0, axes=("pitch",))[0]
+    nominal = mg.slice_margins(blended, 80.0, axes=("pitch",), flight=mg.nominal_flight(blended))[0]
+    assert own.wc_rad_s == nominal.wc_rad_s and own.pm_deg == nominal.pm_deg
+    assert own.pm_deg == pytest.approx(33.35, abs=0.05) and own.stable
+    assert mg.loop_model(blended, 80.0).a.tolist() == mg.loop_model(blended, 80.0, op=linear.operating_point(
+        blended, 80.0, flight=mg.nominal_flight(blended))).a.tolist()
 
 
 def test_short_nonlinear_flight_with_the_blended_controller_is_stable():

@@ -178,6 +178,7 @@ def loop_model(veh, t_s, flex=True, op=None, cont=None):
     flex : bool
         False removes the bending states (the rigid-plant loop).
     op : aresim.analysis.linear.OperatingPoint, optional
+        Operating point (default: the frame of ``nominal_flight`` nearest t_s).
     cont : tuple of numpy.ndarray, optional
         Precomputed continuous (A 29x29, B 29x3, C 6x29) in the nonlinear model's input order
         (delta_y_cmd, delta_z_cmd, t_rcs).
@@ -190,7 +191,7 @@ def loop_model(veh, t_s, flex=True, op=None, cont=None):
     """
     if cont is None:
         if op is None:
-            op = linear.operating_point(veh, t_s)
+            op = linear.operating_point(veh, t_s, flight=nominal_flight(veh))
         a_c, b_c = linear.numeric_jacobians(veh, op)
         c_c = linear.numeric_output_jacobian(veh, op)
     else:
@@ -518,13 +519,14 @@ def slice_margins(veh, t_s, axes=("pitch", "yaw"), flight=None):
     axes : tuple of str
         Loops to analyse ("pitch", "yaw").
     flight : aresim.flight.Flight, optional
-        Flight for the operating point (default: the cached rigid nominal flight).
+        Flight for the operating point (default ``nominal_flight``: every controller option is
+        analysed on the paper controller's rigid nominal flight, as ``margins_table`` does).
 
     Returns
     -------
     list of AxisMargins
     """
-    op = linear.operating_point(veh, t_s, flight=flight)
+    op = linear.operating_point(veh, t_s, flight=nominal_flight(veh) if flight is None else flight)
     lm = loop_model(veh, t_s, op=op)
     lm_r = loop_model(veh, t_s, flex=False, cont=lm.info["cont"])
     w = frequency_grid(veh)
