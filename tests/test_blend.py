@@ -88,6 +88,16 @@ def test_blended_margins_at_slices(blended):
         assert mg.table_row(m)["meets_targets"] is meets
 
 
+def test_a_gain_crossing_beside_a_gain_stabilized_mode_is_held_to_30_deg(blended):
+    """meets counts a stray gain crossing (near a gain-stabilized mode, off its peak): none today."""
+    m = mg.slice_margins(blended, 40.0, axes=("pitch",))[0]
+    assert all(math.isnan(md["stray_pm_deg"]) for md in m.modes) and mg.table_row(m)["meets_targets"]
+    for pm, meets in ((12.0, False), (45.0, True)):
+        modes = [dict(md) for md in m.modes]
+        modes[1]["stray_pm_deg"] = pm
+        assert mg.table_row(dataclasses.replace(m, modes=modes))["meets_targets"] is meets
+
+
 def test_blended_margins_default_to_the_nominal_flight(blended):
     """Without a flight, a slice of the blended vehicle is linearized on the paper controller's nominal
     flight, as margins_table does: its own rigid flight (the filter counts on the bending) has the

@@ -361,7 +361,9 @@ class AxisMargins:
     crossover below the rigid crossover); gm_high_db: gain increase to the next phase crossover.
     modes: one dict per bending mode of the axis' plane: w_rad_s, peak_db (max |L| near the mode),
     kind "gain" (peak below 0 dB; attenuation_db = -peak_db) or "phase" (pm_deg = the smallest
-    distance from -180 deg at the gain crossovers of the mode's frequency band).
+    distance from -180 deg at the gain crossovers of the mode's frequency band). stray_pm_deg: of a
+    "gain" mode, the smallest such distance at gain crossovers nearer it than any other mode but
+    away from its peak (a filter's resonance lifting |L| there); NaN where there are none.
     crossings: every gain margin (dB, + = gain may rise) with its phase-crossover frequency and every
     phase margin with its gain-crossover frequency, as python-control returns them.
     """
@@ -495,7 +497,8 @@ def axis_margins(veh, lm, lm_rigid, axis, w=None, g_flex=None, g_rigid=None, rig
         w_pm = min(near)[1] if near else math.nan
         modes.append(dict(mode=idx[k] + 1, w_rad_s=wk, kind="gain" if peak_db < 0 else "phase", peak_db=peak_db,
                           attenuation_db=-peak_db, pm_deg=pm_k if peak_db >= 0 else math.nan,
-                          w_pm_rad_s=w_pm if peak_db >= 0 else math.nan))
+                          w_pm_rad_s=w_pm if peak_db >= 0 else math.nan,
+                          stray_pm_deg=pm_k if peak_db < 0 else math.nan))
     ev = closed_loop_poles(lm)
     with np.errstate(divide="ignore", invalid="ignore"):  # poles at z = 0 (pure delays) map to -inf
         s = np.log(ev.astype(complex)) / lm.dt_s
@@ -558,6 +561,8 @@ def table_row(m, targets=TARGETS):
                   (md["kind"] == "phase" and md["pm_deg"] >= targets["phase_stab_deg"])
         else:
             ok &= md["kind"] == "gain" and md["attenuation_db"] >= targets["gain_stab_db"]
+        # a gain crossing beside a gain-stabilized mode is held to the phase-stabilization margin
+        ok &= not md.get("stray_pm_deg", math.nan) < targets["phase_stab_deg"]
     row["meets_targets"] = bool(ok)
     return {k: (float(v) if isinstance(v, (np.floating, np.integer)) else (bool(v) if isinstance(v, np.bool_) else v))
             for k, v in row.items()}
