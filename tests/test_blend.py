@@ -98,6 +98,35 @@ def test_a_gain_crossing_beside_a_gain_stabilized_mode_is_held_to_30_deg(blended
         assert mg.table_row(dataclasses.replace(m, modes=modes))["meets_targets"] is meets
 
 
+def test_the_cancellation_is_as_good_as_the_aft_slope(blended):
+    """docs/linear.md section 9, honest limits: mode 1's aft slopes 1 % large leave its peak short of the
+    10 dB target, 5 % large destabilize the loop, 5 % small phase-stabilize mode 1 (every target met)."""
+    flight = mg.nominal_flight(blended)
+    fl = blended.plant.flex
+    want = {1.01: (-6.8, "gain", True, False), 1.05: (2.0, "phase", False, False), 0.95: (1.3, "phase", True, True)}
+    for scale, (peak, kind, stable, meets) in want.items():
+        aft = np.array(fl.psi_aft, float)
+        aft[:, 0:2] *= scale  # mode 1 in both planes
+        veh = dataclasses.replace(blended, plant=blended.plant._replace(flex=fl._replace(psi_aft=aft)))
+        m = mg.slice_margins(veh, 60.0, axes=("pitch",), flight=flight)[0]
+        assert m.modes[0]["peak_db"] == pytest.approx(peak, abs=0.1) and m.modes[0]["kind"] == kind
+        assert m.stable is stable and mg.table_row(m)["meets_targets"] is meets
+
+
+def test_a_blend_that_leaves_some_of_mode_1_phase_stabilizes_it(blended):
+    """docs/linear.md section 9: weights of 0.3958 (about 6 % of mode 1 left, the IU's sign) meet every
+    target at 40 and 75 s with mode 1 phase-stabilized, and miss the high-frequency gain margin at 90 s."""
+    flight = mg.nominal_flight(blended)
+    w = np.array([0.0, 0.3958, 0.3958])
+    veh = dataclasses.replace(blended, controller=blended.controller._replace(blend_rate=w, blend_att=w))
+    for t_s, meets in ((40.0, True), (75.0, True), (90.0, False)):
+        m = mg.slice_margins(veh, t_s, axes=("pitch",), flight=flight)[0]
+        assert m.modes[0]["kind"] == "phase" and mg.table_row(m)["meets_targets"] is meets
+        if meets:
+            assert m.modes[0]["pm_deg"] >= 30.0
+    assert m.gm_high_db == pytest.approx(3.2, abs=0.1)
+
+
 def test_blended_margins_default_to_the_nominal_flight(blended):
     """Without a flight, a slice of the blended vehicle is linearized on the paper controller's nominal
     flight, as margins_table does: its own rigid flight (the filter counts on the bending) has the
