@@ -25,12 +25,14 @@ VIEWPORT = (640, 360)
 DOCS_VIEWPORT = (1280, 720)
 MARKER = np.array((255, 0, 255))  # rerun_log.MARKER_RGB
 # the browser's frames: a software-rasterised page draws one to three a second on two cores, and
-# the viewer ingests at most 10 ms of what it received each frame (docs/recording.md). A page that
-# draws fewer than MIN_FPS cannot show a real-time stream whatever is sent to it: its lag is then
-# the machine's, reported and not judged
+# the viewer ingests at most 10 ms of what it received each frame (docs/recording.md). So the lag is
+# held to a flush (LIVE_FLUSH_S) and FRAMES_BEHIND of the page's own frames: 1 s at 3 frames a second.
+# A page that draws fewer than MIN_FPS cannot show a real-time stream whatever is sent to it: its
+# lag is then the machine's, reported and not judged
 COUNT_FRAMES = ("() => { window.__aresim_frames = 0; const tick = () => { window.__aresim_frames += 1; "
                 "requestAnimationFrame(tick); }; requestAnimationFrame(tick); }")
 MIN_FPS = 0.75
+FRAMES_BEHIND = 1.5
 
 
 def _browser():
@@ -223,8 +225,6 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
         for f in shots.values():
             shutil.copy(f, out / f.name)
     assert set(shots) == set(SHOTS), f"the viewer never showed {set(SHOTS) - set(shots)}"
-    # the median within 1 s, and the tail too: a viewer that ingests a flush a frame late shows it in
-    # the tail first. The tail is held to 2 s, for the host's stalls (docs/recording.md has the figures)
     pts = [marks[k] for k in SHOTS]
     assert all(n > 20 for _, _, n in pts), pts  # the vehicle marker is drawn in each
     for a, c in ((0, 1), (1, 2)):
@@ -235,4 +235,8 @@ def test_web_viewer_keeps_up_with_a_real_time_ascent(tmp_path, ascent_mcap):
     print(msg)
     if fps < MIN_FPS:
         pytest.skip(f"{msg}: under {MIN_FPS:g} frames/s this machine cannot show a real-time stream")
-    assert p50 < 1.0 and p95 < 2.0, msg
+    from aresim.recording.rerun_log import LIVE_FLUSH_S
+    # the median within a flush and 1.5 frames, and the tail within twice that: a viewer that ingests
+    # a flush a frame late shows it in the tail first, and one that falls behind grows past both
+    bound = LIVE_FLUSH_S + FRAMES_BEHIND / fps
+    assert p50 < bound and p95 < 2.0 * bound, f"{msg}; allowed {bound:.2f} s (median), {2 * bound:.2f} s (p95)"
