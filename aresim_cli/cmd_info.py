@@ -27,6 +27,25 @@ def recorder_counts(metadata, key):
     return {k: v for k, v in sorted(counts.items()) if v}
 
 
+def restart_spans(metadata):
+    """{topic: ["a-b s", ...]} of the sim-time gaps a restarted publisher left (``restart_gaps`` of the
+    ``aresim.recorder`` metadata: [t_before_s, t_after_s, unpublished] entries); an entry or a record
+    that does not read so is left out, as ``recorder_counts`` leaves out a damaged count."""
+    try:
+        gaps = json.loads(metadata["aresim.recorder"]["restart_gaps"])
+    except (KeyError, TypeError, ValueError):
+        return {}
+    if not isinstance(gaps, dict):
+        return {}
+
+    def real(v):
+        return type(v) in (int, float) and v == v and abs(v) != float("inf")
+
+    return {topic: [f"{g[0]:.2f}-{g[1]:.2f} s" for g in entries
+                    if isinstance(g, list) and len(g) == 3 and real(g[0]) and real(g[1])]
+            for topic, entries in gaps.items() if isinstance(entries, list)}
+
+
 def run(args):
     from aresim.recording.reader import info
     path = recording_path(args.file)
@@ -45,10 +64,6 @@ def run(args):
     refused = recorder_counts(rep["metadata"], "rejected")
     early = recorder_counts(rep["metadata"], "before_first")
     unpublished = recorder_counts(rep["metadata"], "unpublished_at_restart")
-    try:
-        restart_gaps = json.loads(rep["metadata"]["aresim.recorder"]["restart_gaps"])
-    except (KeyError, TypeError, ValueError):
-        restart_gaps = {}
     if args.json:
         json.dump({"file": path.name, "complete": rep["complete"], "truncated": rep["truncated"],
                    "damage": rep["damage"], "lost_messages": rep["scan"].lost,
@@ -77,11 +92,9 @@ def run(args):
             per = ", ".join(f"{t} {n:,}" for t, n in counts.items())
             print(f"{what:<13}{sum(counts.values()):,} messages {how}: {per}")
     if unpublished:
-        def where(topic):
-            spans = [f"{a:.2f}-{b:.2f} s" for a, b, _n in restart_gaps.get(topic, [])
-                     if isinstance(a, (int, float)) and isinstance(b, (int, float))] if isinstance(restart_gaps, dict) else []
-            return f" ({', '.join(spans)})" if spans else ""
-        per = ", ".join(f"{t} {n:,}{where(t)}" for t, n in unpublished.items())
+        spans = restart_spans(rep["metadata"])
+        per = ", ".join(f"{t} {n:,}" + (f" ({', '.join(spans[t])})" if spans.get(t) else "")
+                        for t, n in unpublished.items())
         print(f"{'unpublished:':<13}{sum(unpublished.values()):,} messages skipped by a publisher that restarted "
               f"(the frames it was down for): {per}")
     print(f"sim time:    {rep['t_first_s']:.3f} .. {rep['t_last_s']:.3f} s ({span:.3f} s)")

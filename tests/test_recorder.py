@@ -386,3 +386,16 @@ def test_a_publisher_restarted_from_seq_0_has_its_missing_frames_counted(tmp_pat
         assert main(["info", str(tmp_path / "r.mcap")]) == 0
     assert "unpublished: 5 messages skipped by a publisher that restarted (the frames it was down for): " \
            "ares/sensors/imu 5 (0.08-0.20 s)" in out.getvalue(), out.getvalue()
+
+
+def test_a_damaged_restart_gaps_record_is_left_out():
+    """aresim info reads restart_gaps entry by entry: what does not read as [t_before, t_after, n] is
+    left out, never a trace."""
+    from aresim_cli.cmd_info import restart_spans
+
+    def spans(text):
+        return restart_spans({"aresim.recorder": {"restart_gaps": text}})
+    assert spans('{"a": [[0.08, 0.2, 5]]}') == {"a": ["0.08-0.20 s"]}
+    assert spans('{"a": [5, [1, 2], [1, "x", 2], [NaN, 1, 2], [true, 1, 2], {"b": 1}], "b": 7}') == {"a": []}
+    assert spans("[1, 2]") == {} and spans("{") == {} and spans(None) == {}
+    assert restart_spans({}) == {} and restart_spans({"aresim.recorder": {}}) == {}
