@@ -129,8 +129,8 @@ def test_a_blend_that_leaves_some_of_mode_1_phase_stabilizes_it(blended):
 
 def test_blended_margins_default_to_the_nominal_flight(blended):
     """Without a flight, a slice of the blended vehicle is linearized on the paper controller's nominal
-    flight, as margins_table does: its own rigid flight (the filter counts on the bending) has the
-    gimbal where the loop it linearizes to is zero at 80 s, whose margins are NaN."""
+    flight, as margins_table does: on its own rigid flight (the filter counts on the bending) the loop
+    at 80 s linearizes to a zero response, whose margins are NaN."""
     own = mg.slice_margins(blended, 80.0, axes=("pitch",))[0]
     nominal = mg.slice_margins(blended, 80.0, axes=("pitch",), flight=mg.nominal_flight(blended))[0]
     assert own.wc_rad_s == nominal.wc_rad_s and own.pm_deg == nominal.pm_deg
