@@ -117,14 +117,21 @@ class Requirement:
     min: float | None
     source: str = ""
 
-    def ok(self, values):
+    def excess(self, values):
+        """How far each value is past the nearer limit, in the field's units: positive past it (the
+        run fails), negative inside (the margin left), +inf for a value that is not a number. With
+        both limits, the one the value is closer to or beyond counts."""
         v = np.asarray(values, dtype=float)
-        good = np.isfinite(v)
+        ex = np.full(v.shape, -np.inf)
         if self.max is not None:
-            good &= v <= self.max
+            ex = np.maximum(ex, v - self.max)
         if self.min is not None:
-            good &= v >= self.min
-        return good
+            ex = np.maximum(ex, self.min - v)
+        return np.where(np.isfinite(v), ex, np.inf)
+
+    def ok(self, values):
+        """Whether each value meets the requirement: a number within its limits."""
+        return self.excess(values) <= 0.0
 
     def describe(self):
         parts = []

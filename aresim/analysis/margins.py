@@ -562,7 +562,7 @@ def table_row(m, targets=TARGETS):
         else:
             ok &= md["kind"] == "gain" and md["attenuation_db"] >= targets["gain_stab_db"]
         # a gain crossing beside a gain-stabilized mode is held to the phase-stabilization margin
-        ok &= not md.get("stray_pm_deg", math.nan) < targets["phase_stab_deg"]
+        ok &= not md["stray_pm_deg"] < targets["phase_stab_deg"]
     row["meets_targets"] = bool(ok)
     return {k: (float(v) if isinstance(v, (np.floating, np.integer)) else (bool(v) if isinstance(v, np.bool_) else v))
             for k, v in row.items()}

@@ -304,6 +304,8 @@ def parse_scheduler(address):
     """(host, port) of a ``tcp://HOST:PORT`` scheduler address (HOST may be a bracketed IPv6
     address); any other form is a CampaignError naming --scheduler. Only tcp:// is taken: the other
     Dask transports need options (TLS certificates, UCX) this command does not pass."""
+    # by hand: distributed's parse_address/parse_host_port take port 99999, an empty host and one
+    # with a path in it, and importing distributed (1.4 s) would slow the options' precheck
     text = str(address)
     bad = CampaignError(f"--scheduler must be a Dask scheduler address tcp://HOST:PORT (port 1-65535), "
                         f"got {text!r}")
@@ -589,19 +591,6 @@ def read_runs(path):
     return t.to_pylist(), meta
 
 
-def limit_excess(requirement, values):
-    """How far each value is past the requirement's nearer limit, in the field's units: positive
-    past it (the run fails), negative inside (the margin left), +inf for a value that is not a
-    number. With both limits, the one the value is closer to or beyond counts."""
-    v = np.asarray(values, dtype=float)
-    ex = np.full(v.shape, -np.inf)
-    if requirement.max is not None:
-        ex = np.maximum(ex, v - requirement.max)
-    if requirement.min is not None:
-        ex = np.maximum(ex, requirement.min - v)
-    return np.where(np.isfinite(v), ex, np.inf)
-
-
 def statistics(results):
     """Percentiles of every summary field, pass/fail per requirement, worst runs named by index."""
     from scipy.stats import beta
@@ -627,8 +616,8 @@ def statistics(results):
     reqs = []
     for r in c.requirements:
         v = results.column(r.metric)
-        ok = r.ok(v)
-        excess = limit_excess(r, v)
+        excess = r.excess(v)
+        ok = excess <= 0.0
         order = np.argsort(-excess, kind="stable")
         worst = [{"run": int(runs[j]), "value": _json_clean(float(v[j])),
                   "excess": _json_clean(float(excess[j]))} for j in order[:c.n_worst]]
