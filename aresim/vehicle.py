@@ -664,11 +664,12 @@ def _controller(doc, prefix, dt, int_limit, pm, fname, blended):
         sos[axis] = np.stack(tabs)
     if not np.array_equal(sched["pitch"], sched["yaw"]):
         raise VehicleDataError(f"{fname}: '{prefix}.filters_pitch' and 'filters_yaw' must share their t_s")
-    w_rate, w_att, leak = np.zeros(3), np.zeros(3), 1.0
+    w_rate, w_att, leak = np.zeros((gt.size, 3)), np.zeros((gt.size, 3)), 1.0
     diff = np.array([[[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]]])  # a pass-through section
     if blended:
-        w_rate[1:] = doc.arr(f"{prefix}.blend_rate", shape=(2,))
-        w_att[1:] = doc.arr(f"{prefix}.blend_att", shape=(2,))
+        # scheduled with the gains: the gains set how far a mode's residue in the blend lifts the loop
+        w_rate = np.stack([z, g("blend_rate_pitch"), g("blend_rate_yaw")], axis=1)
+        w_att = np.stack([z, g("blend_att_pitch"), g("blend_att_yaw")], axis=1)
         tau = doc.num(f"{prefix}.slope_leak_tau_s", True)
         leak = math.exp(-dt / tau)
         secs = doc.entry(f"{prefix}.filter_difference")

@@ -75,7 +75,11 @@ static double blend_run(const fsw_params *p, double *z, double x) {
 }
 
 int fsw_reads_aft_gyros(const fsw_params *p) {
-    return p->blend_rate[1] != 0.0 || p->blend_rate[2] != 0.0 || p->blend_att[1] != 0.0 || p->blend_att[2] != 0.0;
+    int j, i;
+    for (j = 0; j < p->n_gains; j++)
+        for (i = 1; i < FSW_AXES; i++)
+            if (p->blend_rate[j][i] != 0.0 || p->blend_att[j][i] != 0.0) return 1;
+    return 0;
 }
 
 static int finite_inputs(const fsw_params *p, const fsw_imu *imu, const double *q_cmd) {
@@ -131,10 +135,10 @@ void fsw_step(const fsw_params *p, fsw_state *s, double t_s, const fsw_imu *imu,
         s->slope_rad[1] = s_z;
         s->diff_prev_rad_s[0] = dq;
         s->diff_prev_rad_s[1] = dr;
-        e2 = e2 + p->blend_att[1] * s_y;
-        e3 = e3 + p->blend_att[2] * s_z;
-        qr = qr + p->blend_rate[1] * dq;
-        rr = rr + p->blend_rate[2] * dr;
+        e2 = e2 + gain(p, t_s, p->blend_att, 1) * s_y;
+        e3 = e3 + gain(p, t_s, p->blend_att, 2) * s_z;
+        qr = qr + gain(p, t_s, p->blend_rate, 1) * dq;
+        rr = rr + gain(p, t_s, p->blend_rate, 2) * dr;
     }
     /* eq. 47-49 */
     ki = gain(p, t_s, p->ki, 1);

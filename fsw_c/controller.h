@@ -36,8 +36,8 @@ typedef struct {
     double sos_pitch[FSW_MAX_FILTER_SETS][FSW_MAX_SECTIONS][6]; /* b0 b1 b2 a0 a1 a2, a0 = 1, per set */
     double sos_yaw[FSW_MAX_FILTER_SETS][FSW_MAX_SECTIONS][6];
     int n_sos_blend;
-    double blend_rate[FSW_AXES];  /* weight of the filtered rate difference in the fed-back rate */
-    double blend_att[FSW_AXES];   /* weight of the slope estimate in the attitude error */
+    double blend_rate[FSW_MAX_GAINS][FSW_AXES]; /* weight of the filtered rate difference in the fed-back rate */
+    double blend_att[FSW_MAX_GAINS][FSW_AXES];  /* weight of the slope estimate in the attitude error */
     double blend_leak;            /* per-cycle factor of the slope estimate's leaky integral */
     double sos_blend[FSW_MAX_SECTIONS][6]; /* sections on the rate difference (pitch and yaw alike) */
 } fsw_params;

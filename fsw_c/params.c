@@ -50,7 +50,7 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
         return fail(why, cap, "n_filter_sets %lu outside 1..%d", (unsigned long)nf, FSW_MAX_FILTER_SETS);
     if (nb < 1 || nb > FSW_MAX_SECTIONS)
         return fail(why, cap, "rate-difference sections %lu outside 1..%d", (unsigned long)nb, FSW_MAX_SECTIONS);
-    want = 8u * (4u + ng * 10u + nf + nf * (np + ny) * 6u + 7u + nb * 6u);
+    want = 8u * (4u + ng * 16u + nf + nf * (np + ny) * 6u + 1u + nb * 6u);
     if (payload != want) return fail(why, cap, "payload %lu bytes, the counts need %lu", (unsigned long)payload, (unsigned long)want);
     at = buf + FSW_PARAMS_HEADER_BYTES;
     p->n_gains = (int)ng;
@@ -71,8 +71,8 @@ int fsw_params_parse(fsw_params *p, const uint8_t *buf, size_t len, char *why, s
         for (i = 0; i < (int)np; i++) take(p->sos_pitch[k][i], 6, &at);
     for (k = 0; k < (int)nf; k++)
         for (i = 0; i < (int)ny; i++) take(p->sos_yaw[k][i], 6, &at);
-    take(p->blend_rate, FSW_AXES, &at);
-    take(p->blend_att, FSW_AXES, &at);
+    for (i = 0; i < (int)ng; i++) take(p->blend_rate[i], FSW_AXES, &at);
+    for (i = 0; i < (int)ng; i++) take(p->blend_att[i], FSW_AXES, &at);
     take(&p->blend_leak, 1, &at);
     for (i = 0; i < (int)nb; i++) take(p->sos_blend[i], 6, &at);
     if (!(p->dt_s > 0.0) || !isfinite(p->dt_s)) return fail(why, cap, "dt_s is not positive");

@@ -6,7 +6,7 @@
  *  24  u32 n_sos_blend      28  u32 payload bytes
  *  32  payload, doubles: dt_s, integral_limit_rad_s, delta_max_rad, rcs_max_ftlbf, gain_t_s[n],
  *      kp[n][3], ki[n][3], kd[n][3], filter_t_s[m], sos_pitch[m][np][6], sos_yaw[m][ny][6],
- *      blend_rate[3], blend_att[3], blend_leak, sos_blend[nb][6]
+ *      blend_rate[n][3], blend_att[n][3], blend_leak, sos_blend[nb][6]
  *  32 + payload: u32 CRC-32 (zlib's) of every byte before it
  */
 #ifndef ARESIM_FSW_PARAMS_H
@@ -17,7 +17,7 @@
 
 #include "controller.h"
 
-#define FSW_PARAMS_VERSION 3u
+#define FSW_PARAMS_VERSION 4u
 #define FSW_PARAMS_HEADER_BYTES 32u
 
 /* 0, or -1 with a reason in why (the field that is wrong) */

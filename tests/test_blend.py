@@ -42,11 +42,11 @@ def test_aft_slopes_are_the_free_free_beam_ratio_of_the_iu_slopes(blended):
 def test_weights_cancel_mode_1_at_the_blend(blended):
     fl, cp = blended.plant.flex, blended.controller
     for axis, mode in ((1, 0), (2, 1)):  # pitch: mode 1 of the pitch plane; yaw: of the yaw plane
-        for w in (cp.blend_rate[axis], cp.blend_att[axis]):
+        for w in (cp.blend_rate[0, axis], cp.blend_att[0, axis]):
             blend = fl.psi[axis, mode] + w * (fl.psi_aft[axis, mode] - fl.psi[axis, mode])
             assert abs(blend) < 2e-5 * abs(fl.psi[axis, mode])
         # modes 2 and 3 are not cancelled: the aft skirt sees more of mode 2 than the IU
-        m2 = fl.psi[axis, mode + 2] + cp.blend_rate[axis] * (fl.psi_aft[axis, mode + 2] - fl.psi[axis, mode + 2])
+        m2 = fl.psi[axis, mode + 2] + cp.blend_rate[0, axis] * (fl.psi_aft[axis, mode + 2] - fl.psi[axis, mode + 2])
         assert m2 / fl.psi[axis, mode + 2] == pytest.approx(3.439, abs=1e-3)
 
 
@@ -117,7 +117,7 @@ def test_a_blend_that_leaves_some_of_mode_1_phase_stabilizes_it(blended):
     """docs/linear.md section 9: weights of 0.3958 (about 6 % of mode 1 left, the IU's sign) meet every
     target at 40 and 75 s with mode 1 phase-stabilized, and miss the high-frequency gain margin at 90 s."""
     flight = mg.nominal_flight(blended)
-    w = np.array([0.0, 0.3958, 0.3958])
+    w = np.tile([0.0, 0.3958, 0.3958], (blended.controller.gain_t_s.size, 1))
     veh = dataclasses.replace(blended, controller=blended.controller._replace(blend_rate=w, blend_att=w))
     for t_s, meets in ((40.0, True), (75.0, True), (90.0, False)):
         m = mg.slice_margins(veh, t_s, axes=("pitch",), flight=flight)[0]

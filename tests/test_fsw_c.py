@@ -88,18 +88,18 @@ def test_param_block_layout(veh):
     b = param_block(veh.controller)
     magic, version, zero, ng, npi, nya, nf, nb, payload = struct.unpack_from("<4sHHIIIIII", b)
     cp = veh.controller
-    assert (magic, version, zero, ng, npi, nya, nf, nb) == (b"AFSW", 3, 0, 27, 5, 5, cp.filter_t_s.size, 1)
+    assert (magic, version, zero, ng, npi, nya, nf, nb) == (b"AFSW", 4, 0, 27, 5, 5, cp.filter_t_s.size, 1)
     assert len(b) == 32 + payload + 4 and struct.unpack_from("<I", b, len(b) - 4)[0] == zlib.crc32(b[:-4])
-    assert payload == 8 * (4 + 27 * 10 + nf + nf * 10 * 6 + 7 + 6)
+    assert payload == 8 * (4 + 27 * 16 + nf + nf * 10 * 6 + 1 + 6)
     assert struct.unpack_from("<d", b, 32)[0] == cp.dt_s
 
 
 def _damaged(b):
     wrong_version = bytearray(b)
-    wrong_version[4] = 4
+    wrong_version[4] = 5
     flipped = bytearray(b)
     flipped[100] ^= 0x10
-    return {"version": (bytes(wrong_version), "version 4, this program reads version 3"),
+    return {"version": (bytes(wrong_version), "version 5, this program reads version 4"),
             "checksum": (bytes(flipped), "checksum 0x"),
             "length": (b[:-8], "length"),
             "magic": (b"XXXX" + b[4:], "not a parameter block")}

@@ -62,7 +62,11 @@ def candidate(cp, t_s, kp, kd, ki, axes=(1, 2)):
     for i in axes:
         row[i], rowd[i] = kp, kd
     rowi[1] = ki  # the integral is on pitch only (eq. 48)
-    return cp._replace(gain_t_s=np.array([t_s]), kp=np.array([row]), kd=np.array([rowd]), ki=np.array([rowi]))
+
+    def at(tab):
+        return np.array([[float(np.interp(t_s, cp.gain_t_s, tab[:, i])) for i in range(3)]])
+    return cp._replace(gain_t_s=np.array([t_s]), kp=np.array([row]), kd=np.array([rowd]), ki=np.array([rowi]),
+                       blend_rate=at(cp.blend_rate), blend_att=at(cp.blend_att))
 
 
 def evaluate(sp, cp, axis="pitch"):

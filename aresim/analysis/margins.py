@@ -85,7 +85,7 @@ def controller_ss(cp, t_s, axes=AXES):
         # slope estimate (leaky integral of F's output)
         diff = np.zeros(ny)
         diff[6 + i], diff[3 + i] = 1.0, -1.0
-        w_att, w_rate = float(cp.blend_att[i]), float(cp.blend_rate[i])
+        w_att, w_rate = g(cp.blend_att, i), g(cp.blend_rate, i)
         dm = np.zeros((2, ny))
         dm[0, i] = 1.0
         dm[1, 3 + i] = 1.0

@@ -38,8 +38,8 @@ class ControllerParams(NamedTuple):
     int_limit_rad_s: float
     delta_max_rad: float
     rcs_max_ftlbf: float
-    blend_rate: np.ndarray  # (3,) weight of the aft-skirt gyros in the fed-back rate (0: the IU's alone)
-    blend_att: np.ndarray   # (3,) weight of the slope estimate in the attitude error (0: none)
+    blend_rate: np.ndarray  # (n, 3) weight of the aft-skirt gyros in the fed-back rate (0: the IU's alone)
+    blend_att: np.ndarray   # (n, 3) weight of the slope estimate in the attitude error (0: none)
     blend_leak: float       # per-frame factor of the slope estimate's leaky integral, exp(-dt / tau)
     sos_blend: np.ndarray   # (1, nb, 6) sections on the rate difference omega_aft - omega_iu (pitch and yaw alike)
 
@@ -59,7 +59,11 @@ _BLEND_T = np.zeros(1)  # the rate-difference filter is not scheduled
 def reads_aft_gyros(cp):
     """Whether the controller reads the aft-skirt rate gyros (a blend weight is not zero): the vehicle
     carries them, and the sensors publish them, only then."""
-    return cp.blend_rate[1] != 0.0 or cp.blend_rate[2] != 0.0 or cp.blend_att[1] != 0.0 or cp.blend_att[2] != 0.0
+    for j in range(cp.blend_rate.shape[0]):
+        for i in (1, 2):
+            if cp.blend_rate[j, i] != 0.0 or cp.blend_att[j, i] != 0.0:
+                return True
+    return False
 
 
 # inlined: a call would pass the gain tuple's arrays as flattened words, seven times a cycle
@@ -135,10 +139,11 @@ def controller_step(cp, state, t, imu, q_cmd):
         new[b0 + 1] = s_z
         new[b0 + 2] = dq
         new[b0 + 3] = dr
-        e2 = e2 + cp.blend_att[1] * s_y
-        e3 = e3 + cp.blend_att[2] * s_z
-        q = q + cp.blend_rate[1] * dq
-        r = r + cp.blend_rate[2] * dr
+        j = search(cp.gain_t_s, t)
+        e2 = e2 + _gain(cp, j, t, cp.blend_att, 1) * s_y
+        e3 = e3 + _gain(cp, j, t, cp.blend_att, 2) * s_z
+        q = q + _gain(cp, j, t, cp.blend_rate, 1) * dq
+        r = r + _gain(cp, j, t, cp.blend_rate, 2) * dr
     # eq. 47-49
     j = search(cp.gain_t_s, t)
     ki = _gain(cp, j, t, cp.ki, 1)

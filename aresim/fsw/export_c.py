@@ -11,7 +11,7 @@ import zlib
 import numpy as np
 
 MAGIC = b"AFSW"
-VERSION = 3
+VERSION = 4
 _HEADER = struct.Struct("<4sHHIIIIII")
 
 
@@ -21,7 +21,7 @@ def param_block(cp):
         [cp.dt_s, cp.int_limit_rad_s, cp.delta_max_rad, cp.rcs_max_ftlbf],
         cp.gain_t_s, np.ravel(cp.kp), np.ravel(cp.ki), np.ravel(cp.kd),
         cp.filter_t_s, np.ravel(cp.sos_pitch), np.ravel(cp.sos_yaw),
-        cp.blend_rate, cp.blend_att, [cp.blend_leak], np.ravel(cp.sos_blend[0])]).astype("<f8").tobytes()
+        np.ravel(cp.blend_rate), np.ravel(cp.blend_att), [cp.blend_leak], np.ravel(cp.sos_blend[0])]).astype("<f8").tobytes()
     head = _HEADER.pack(MAGIC, VERSION, 0, cp.gain_t_s.size, cp.sos_pitch.shape[1], cp.sos_yaw.shape[1],
                         cp.filter_t_s.size, cp.sos_blend.shape[1], len(payload))
     body = head + payload
