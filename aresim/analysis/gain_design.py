@@ -22,6 +22,10 @@ from . import margins as mg
 
 DEG_PER_DB = 5.0
 ATTEN_WEIGHT = 5.0
+# how far above 0 dB a design holds mode 1's peak (dB): margin for a residue smaller than modelled
+MODE1_PEAK_DB = 3.0
+# the aft-skirt slope error a blend weight must survive: mode 1's residue may halve, not vanish
+SLOPE_ERROR = 0.10
 # the smallest pitch gains of a design (rad/rad, rad per rad/s): the liftoff stiffness that follows the
 # guidance's vertical rise and roll with the attitude errors of Fig. 16
 KP_MIN, KD_MIN = 0.15, 0.5
@@ -80,10 +84,12 @@ def evaluate(sp, cp, axis="pitch"):
     return mg.axis_margins(veh, lm, sp.lm_rigid, axis, sp.w, gf, rigid=False, crossings=mg.grid_margins)
 
 
-def excess(m, targets=mg.TARGETS):
+def excess(m, targets=mg.TARGETS, mode1_phase=False):
     """Smallest margin excess over target (dB; phase at DEG_PER_DB deg per dB).
 
-    A gain-stabilized mode counts only below its target, and then ``ATTEN_WEIGHT`` times: the
+    mode1_phase: mode 1 must be phase-stabilized, its peak ``MODE1_PEAK_DB`` above 0 dB (else it may be
+    gain-stabilized, as ``margins`` accepts). A gain-stabilized mode counts only below its target, and
+    then ``ATTEN_WEIGHT`` times: the
     attenuation of modes 2 and 3 is what protects against their frequency uncertainty, so the search
     must not buy rigid-body margin with it.
     """
@@ -92,7 +98,12 @@ def excess(m, targets=mg.TARGETS):
     parts = [m.gm_low_db - targets["gm_db"], m.gm_high_db - targets["gm_db"],
              (m.pm_deg - targets["pm_deg"]) / DEG_PER_DB]
     for k, md in enumerate(m.modes):
-        if md["kind"] == "gain":
+        if k == 0 and mode1_phase:
+            # phase-stabilized, its peak MODE1_PEAK_DB clear of 0 dB so that a smaller residue keeps it so
+            parts.append(md["peak_db"] - MODE1_PEAK_DB)
+            if md["kind"] == "phase":
+                parts.append((md["pm_deg"] - targets["phase_stab_deg"]) / DEG_PER_DB)
+        elif md["kind"] == "gain":
             short = md["attenuation_db"] - targets["gain_stab_db"]
             if short < 0.0:
                 parts.append(ATTEN_WEIGHT * short)
@@ -104,30 +115,63 @@ def excess(m, targets=mg.TARGETS):
     return float(min(parts))
 
 
-def design_slice(sp, kp0, kd0, ki_ratio, axis="pitch", floor=(KP_MIN, KD_MIN), targets=mg.TARGETS):
+def design_slice(sp, kp0, kd0, ki_ratio, axis="pitch", floor=(KP_MIN, KD_MIN), targets=mg.TARGETS, w0=None):
     """PD gains (rad/rad, rad per rad/s) maximizing ``excess`` from the start (kp0, kd0); ki = ki_ratio kp.
 
     floor: the smallest kp and kd allowed. The margins alone would let the gains fall where no
     aerodynamic moment needs them (liftoff), but the attitude must still follow the guidance there.
+    w0: a blended controller's weight (``with_blend``) to design with the gains, from w0; None keeps
+    the controller's.
 
-    Returns (kp, kd, ki, excess).
+    Returns (kp, kd, ki, w, excess), w None where it was not designed.
     """
     cp0 = sp.veh.controller
+    w_cap = blend_cap(sp.veh)
+    w0 = None if w0 is None else min(w0, w_cap)
 
     def cost(v):
-        kp, kd = (math.exp(x) for x in v)
-        if kp < floor[0] or kd < floor[1]:
+        kp, kd = (math.exp(x) for x in v[:2])
+        if kp < floor[0] or kd < floor[1] or (w0 is not None and not 0.0 < v[2] <= w_cap):
             return -UNSTABLE
-        return -excess(evaluate(sp, candidate(cp0, sp.t_s, kp, kd, ki_ratio * kp), axis), targets)
+        cp = candidate(cp0, sp.t_s, kp, kd, ki_ratio * kp)
+        # a designed weight leaves mode 1 in the blend, to be phase-stabilized (a cancelling one needs no design)
+        return -excess(evaluate(sp, cp if w0 is None else with_blend(cp, v[2]), axis), targets, w0 is not None)
 
     best = None
     for s in (1.0, 1.3, 1.6):  # a few starts: the worst-margin surface has ridges
-        r = minimize(cost, [math.log(kp0 * s), math.log(kd0 * s)], method="Nelder-Mead",
-                     options=dict(xatol=2e-3, fatol=1e-3, maxiter=120))
+        v0 = [math.log(kp0 * s), math.log(kd0 * s)] + ([] if w0 is None else [w0])
+        opts = dict(xatol=2e-3, fatol=1e-3, maxiter=120)
+        if w0 is not None:  # the weight moves mode 1's residue by 2.4 times its own change: small steps
+            opts.update(xatol=2e-4, maxiter=240, initial_simplex=np.vstack(
+                [v0] + [np.add(v0, d) for d in ([0.05, 0, 0], [0, 0.05, 0], [0, 0, 0.005])]))
+        r = minimize(cost, v0, method="Nelder-Mead", options=opts)
         if best is None or r.fun < best.fun:
             best = r
-    kp, kd = (math.exp(v) for v in best.x)
-    return kp, kd, ki_ratio * kp, -float(best.fun)
+    log_kp, log_kd, *w = best.x
+    kp, kd = math.exp(log_kp), math.exp(log_kd)
+    return kp, kd, ki_ratio * kp, float(w[0]) if w else None, -float(best.fun)
+
+
+def blend_cap(veh, axis=1):
+    """The largest blend weight a design may take: with it mode 1's residue in the blend,
+    1 + w (rho - 1) of its IU slope (rho = Psi_aft / Psi_iu), halves when rho is ``SLOPE_ERROR``
+    larger in size. Nearer the cancelling weight 1 / (1 - rho), a small slope error would cancel
+    mode 1 or turn its sign."""
+    rho = float(veh.plant.flex.psi_aft[axis, axis - 1] / veh.plant.flex.psi[axis, axis - 1])
+    rho_err = rho * (1.0 + SLOPE_ERROR)
+    return 0.5 / (0.5 * (rho - 1.0) + (1.0 - rho_err))
+
+
+def blend_weight(cp, t_s, axis=1):
+    """The blend weight of the pitch (axis 1) rate at t_s, as the schedule interpolates it."""
+    return float(np.interp(t_s, cp.gain_t_s, cp.blend_rate[:, axis]))
+
+
+def with_blend(cp, w):
+    """``cp`` of one gain breakpoint (``candidate``) with blend weight w on pitch and yaw, rate and attitude
+    alike: the fraction of the aft-minus-IU difference, where mode 1 cancels at Psi_iu / (Psi_iu - Psi_aft)."""
+    row = np.array([[0.0, w, w]])
+    return cp._replace(blend_rate=row, blend_att=row.copy())
 
 
 # The tunable part of the five-section filter family of the vehicle file: (section, key) per design
@@ -156,11 +200,14 @@ def with_filter_schedule(cp, filter_times, sets, dt_s):
 
 
 def with_gain_rows(cp, rows):
-    """``cp`` with the pitch and yaw gains of ``design_schedule`` rows, one per gain breakpoint."""
-    kp, kd, ki = cp.kp.copy(), cp.kd.copy(), cp.ki.copy()
-    for j, (_t, kpj, kdj, kij, _e) in enumerate(rows):
+    """``cp`` with the pitch and yaw gains (and blend weights, where designed) of ``design_schedule`` rows,
+    one per gain breakpoint."""
+    kp, kd, ki, wr, wa = cp.kp.copy(), cp.kd.copy(), cp.ki.copy(), cp.blend_rate.copy(), cp.blend_att.copy()
+    for j, (_t, kpj, kdj, kij, w, _e) in enumerate(rows):
         kp[j, 1:], kd[j, 1:], ki[j, 1] = kpj, kdj, kij
-    return cp._replace(kp=kp, kd=kd, ki=ki)
+        if w is not None:
+            wr[j, 1:], wa[j, 1:] = w, w
+    return cp._replace(kp=kp, kd=kd, ki=ki, blend_rate=wr, blend_att=wa)
 
 
 def section_knobs(sections):
@@ -203,26 +250,37 @@ def _plausible(secs, zeta_min=0.05):
     return True
 
 
-def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, maxiter=600, zeta_min=0.05):
+def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, maxiter=600, zeta_min=0.05,
+                        weights=None):
     """One filter set for several slices together: every knob of ``sections`` (``section_knobs``) and one
     scale on all the slices' kp and one on their kd, maximizing the smallest ``excess`` over the slices.
 
     plants: ``SlicePlant`` per slice; gains: (kp, kd) per slice, the starting point the scales multiply.
-    Returns (sections, kp scale, kd scale, excess).
+    weights: None, or the blend weights (``with_blend``) at the first and the last slice to design as
+    well, linear in time between them.
+    Returns (sections, kp scale, kd scale, the two weights or None, excess).
     """
     knobs = section_knobs(sections)
-    v0 = [math.log(sections[i][k]) for i, k in knobs] + [0.0, 0.0]
+    nw = 0 if weights is None else 2
+    v0 = [math.log(sections[i][k]) for i, k in knobs] + [0.0, 0.0] + ([] if weights is None else list(weights))
+    t0, t1 = plants[0].t_s, plants[-1].t_s
+    w_cap = blend_cap(plants[0].veh)
+    if weights is not None:
+        v0[-2:] = [min(w, w_cap) for w in weights]
 
     def worst(v):
-        secs = _sections(sections, v[:-2], knobs)
-        if not _plausible(secs, zeta_min):
+        secs = _sections(sections, v[:len(knobs)], knobs)
+        if not _plausible(secs, zeta_min) or not all(0.0 < w <= w_cap for w in v[len(v) - nw:]):
             return UNSTABLE
-        sp_, sd = math.exp(v[-2]), math.exp(v[-1])
+        sp_, sd = math.exp(v[len(knobs)]), math.exp(v[len(knobs) + 1])
         out = math.inf
         for sp, (kp, kd) in zip(plants, gains):
             if sp_ * kp < KP_MIN or sd * kd < KD_MIN:
                 return UNSTABLE
-            out = min(out, excess(evaluate(sp, filtered_candidate(sp, secs, sp_ * kp, sd * kd, ki_ratio)), targets))
+            cp = filtered_candidate(sp, secs, sp_ * kp, sd * kd, ki_ratio)
+            if nw:
+                cp = with_blend(cp, v[-2] + (v[-1] - v[-2]) * (sp.t_s - t0) / (t1 - t0 or 1.0))
+            out = min(out, excess(evaluate(sp, cp), targets, nw > 0))
             if out < -5.0:  # hopeless already: spare the other slices
                 break
         return out
@@ -230,10 +288,15 @@ def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, m
     r = None
     for step in (0.15, 0.06, 0.03):
         start = v0 if r is None else r.x
+        simplex = _simplex(start, step)
+        simplex[len(start) - nw + 1:, len(start) - nw:] *= 0.1  # the weights' steps: see design_slice
+        simplex[len(start) - nw + 1:, len(start) - nw:] += 0.9 * np.asarray(start)[len(start) - nw:]
         r = minimize(lambda v: -worst(v), start, method="Nelder-Mead",
-                     options=dict(xatol=1e-3, fatol=1e-4, maxiter=maxiter, initial_simplex=_simplex(start, step)))
-    *v, log_kp, log_kd = r.x
-    return _sections(sections, v, knobs), math.exp(log_kp), math.exp(log_kd), -float(r.fun)
+                     options=dict(xatol=1e-3, fatol=1e-4, maxiter=maxiter, initial_simplex=simplex))
+    v = r.x
+    w = None if weights is None else (float(v[-2]), float(v[-1]))
+    return (_sections(sections, v[:len(knobs)], knobs), math.exp(v[len(knobs)]), math.exp(v[len(knobs) + 1]), w,
+            -float(r.fun))
 
 
 # the box of a global search, per knob key (the corner frequencies: any key not listed)
@@ -312,21 +375,24 @@ def _simplex(v0, step):
     return np.vstack([v0] + [v0 + step * np.eye(v0.size)[i] for i in range(v0.size)])
 
 
-def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), flight=None, targets=mg.TARGETS):
-    """Pitch gains at each time with the vehicle's filters: list of (t, kp, kd, ki, excess).
+def design_schedule(veh, times, ki_ratio, min_thrust_frac=0.05, grid=(600, 61), flight=None, targets=mg.TARGETS,
+                    blend=False):
+    """Pitch gains at each time with the vehicle's filters: list of (t, kp, kd, ki, w, excess).
 
     Slices without thrust keep the data's gains (excess NaN). flight: the operating points (default
-    the vehicle's own nominal flight; a controller still being designed may not fly one yet)."""
+    the vehicle's own nominal flight; a controller still being designed may not fly one yet). blend:
+    design the blend weight w with the gains (from the vehicle's); else w is None."""
     flight = linear.reference_flight(veh) if flight is None else flight
     cp = veh.controller
     out = []
     for t in times:
         kp0, kd0 = pd_gains(cp, t)
+        w0 = blend_weight(cp, t) if blend else None
         if not mg.has_authority(veh, flight, t, min_thrust_frac):
-            out.append((t, kp0, kd0, ki_ratio * kp0, math.nan))
+            out.append((t, kp0, kd0, ki_ratio * kp0, w0, math.nan))
             continue
         sp = slice_plant(veh, t, flight, *grid)
-        out.append((t, *design_slice(sp, kp0, kd0, ki_ratio, targets=targets)))
+        out.append((t, *design_slice(sp, kp0, kd0, ki_ratio, targets=targets, w0=w0)))
     return out
 
 
@@ -343,7 +409,7 @@ def design_controller(veh, filter_times, ki_ratio, min_thrust_frac=0.05, grid=(6
             continue
         sp = slice_plant(veh, t, flight, *grid)
         prev = base  # from the data's filter: each set is then at least as good as it on its own slice
-        kp0, kd0, _, _ = design_slice(with_filter_vehicle(sp, prev), *pd_gains(cp, t), ki_ratio)
+        kp0, kd0, *_ = design_slice(with_filter_vehicle(sp, prev), *pd_gains(cp, t), ki_ratio)
         secs, *_ = design_filter_slice(sp, prev, kp0, kd0, ki_ratio)
         sets.append(secs)
     cp2 = with_filter_schedule(cp, filter_times, sets, veh.dt_frame_s)
@@ -352,11 +418,14 @@ def design_controller(veh, filter_times, ki_ratio, min_thrust_frac=0.05, grid=(6
     return sets, rows, dataclasses.replace(veh2, controller=with_gain_rows(cp2, rows))
 
 
-def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, grid=(600, 61), zeta_min=0.05):
-    """A second filter set designed on the slices ``times`` together (``design_filter_joint``, from the
-    vehicle's set at times[0]), flown from times[0] on; the vehicle's set at switch_from_s before, the
-    coefficients interpolated between the two times. Then the gains of every breakpoint with this
-    schedule (``design_schedule``). Operating points: ``margins.nominal_flight``.
+def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, grid=(600, 61), zeta_min=0.05,
+                      start_set=None, blend=False):
+    """A new filter set designed on the slices ``times`` together (``design_filter_joint``, from the
+    vehicle's set at times[0], or its set number ``start_set``), flown from times[0] on; the vehicle's
+    schedule up to switch_from_s before, the coefficients interpolated between the two times. Then the
+    gains of every breakpoint with this schedule (``design_schedule``). blend: the blend weights are
+    designed too, with the new set (linear over its slices) and then at every breakpoint. Operating
+    points: ``margins.nominal_flight``.
 
     Returns (filter_times, sets, gain rows, vehicle flying the design).
     """
@@ -366,16 +435,28 @@ def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, g
     cp = veh.controller
     ft = cp.filter_t_s
 
-    def set_at(t):
-        return veh.filters["pitch"][int(np.clip(np.searchsorted(ft, t, side="right") - 1, 0, len(ft) - 1))]
+    def set_number(t):
+        return int(np.clip(np.searchsorted(ft, t, side="right") - 1, 0, len(ft) - 1))
     plants = [slice_plant(veh, t, flight, *grid) for t in times]
     gains = [pd_gains(cp, t) for t in times]
-    new, *_ = design_filter_joint(plants, set_at(times[0]), gains, ki_ratio, targets, zeta_min=zeta_min)
-    sets = [set_at(switch_from_s), new]
-    filter_times = [float(switch_from_s), float(times[0])]
+    start = veh.filters["pitch"][set_number(times[0]) if start_set is None else start_set]
+    w = (blend_weight(cp, times[0]), blend_weight(cp, times[-1])) if blend else None
+    new, s_kp, s_kd, w, _ = design_filter_joint(plants, start, gains, ki_ratio, targets, zeta_min=zeta_min, weights=w)
+    keep = [k for k, t in enumerate(ft) if t < switch_from_s]
+    filter_times = [float(ft[k]) for k in keep] + [float(switch_from_s), float(times[0])]
+    sets = [veh.filters["pitch"][k] for k in keep] + [veh.filters["pitch"][set_number(switch_from_s)], new]
     cp2 = with_filter_schedule(cp, filter_times, sets, veh.dt_frame_s)
+    # the breakpoints of the new set start from the joint design's gains and weights
+    rows = [(t, *pd_gains(cp, t), float(np.interp(t, cp.gain_t_s, cp.ki[:, 1])), None, math.nan) for t in cp.gain_t_s]
+    for t, kp, kd in zip(times, *zip(*gains)):
+        j = int(np.flatnonzero(cp.gain_t_s == t)[0]) if t in cp.gain_t_s else None
+        if j is not None:
+            ww = None if w is None else w[0] + (w[1] - w[0]) * (t - times[0]) / (times[-1] - times[0] or 1.0)
+            rows[j] = (t, s_kp * kp, s_kd * kd, ki_ratio * s_kp * kp, ww, math.nan)
+    cp2 = with_gain_rows(cp2, rows)
     veh2 = dataclasses.replace(veh, controller=cp2)
-    rows = design_schedule(veh2, [float(t) for t in cp.gain_t_s], ki_ratio, flight=flight, targets=targets)
+    rows = design_schedule(veh2, [float(t) for t in cp.gain_t_s], ki_ratio, flight=flight, targets=targets,
+                           blend=blend)
     return filter_times, sets, rows, dataclasses.replace(veh2, controller=with_gain_rows(cp2, rows))
 
 
@@ -393,7 +474,10 @@ def toml_lines(sets, rows, filter_times):
     def sec(d):
         return "{ " + ", ".join(f'{k} = "{v}"' if isinstance(v, str) else f"{k} = {v:.5g}" for k, v in d.items()) + " }"
     out = ["kp_pitch = " + f([r[1] for r in rows]), "kd_pitch = " + f([r[2] for r in rows]),
-           "ki_pitch = " + f([r[3] for r in rows]), "t_s = " + f(filter_times), "value = ["]
+           "ki_pitch = " + f([r[3] for r in rows])]
+    if any(r[4] is not None for r in rows):
+        out += [f"{k} = " + f([r[4] for r in rows]) for k in ("blend_rate_pitch", "blend_att_pitch")]
+    out += ["t_s = " + f(filter_times), "value = ["]
     for secs in sets:
         out.append("  [" + ",\n   ".join(sec(d) for d in secs) + "],")
     out.append("]")
@@ -402,7 +486,7 @@ def toml_lines(sets, rows, filter_times):
 
 def main(argv=None):
     from .. import vehicle
-    from ..argtypes import Parser, non_negative, positive, time_list
+    from ..argtypes import Parser, count, non_negative, positive, time_list
     ap = Parser(prog="python -m aresim.analysis.gain_design")
     ap.add_argument("--ki-ratio", type=non_negative, default=0.05, help="ki / kp (1/s)")
     ap.add_argument("--filter-times", type=time_list, default=[],
@@ -418,6 +502,11 @@ def main(argv=None):
                          "is coarser than the verdict's")
     ap.add_argument("--zeta-min", type=positive, default=0.05,
                     help="with --second-set: the smallest damping of a lowpass section")
+    ap.add_argument("--start-set", type=count, default=None, metavar="K",
+                    help="with --second-set: start the new set from the vehicle's set K (default: the one flying "
+                         "at the first slice)")
+    ap.add_argument("--blend", action="store_true",
+                    help="design the blended controller's blend weights with the gains (and with the new set)")
     a = ap.parse_args(argv)
     try:
         veh = vehicle.load(a.vehicle, controller=a.controller)
@@ -432,16 +521,21 @@ def main(argv=None):
                        f"({second[0]:g} s), got {switch:g}\n")
         if second[-1] > veh.duration_s:
             ap.exit(2, f"{ap.prog}: error: --second-set reaches past the flight ({veh.duration_s:g} s)\n")
-        ft, sets, rows, _ = design_second_set(veh, second, a.ki_ratio, switch, tg, zeta_min=a.zeta_min)
+        if a.start_set is not None and a.start_set >= veh.controller.filter_t_s.size:
+            ap.exit(2, f"{ap.prog}: error: --start-set {a.start_set}: the vehicle has "
+                       f"{veh.controller.filter_t_s.size} filter sets\n")
+        ft, sets, rows, _ = design_second_set(veh, second, a.ki_ratio, switch, tg, zeta_min=a.zeta_min,
+                                              start_set=a.start_set, blend=a.blend)
     elif ft:
         sets, rows, _ = design_controller(veh, ft, a.ki_ratio)
     else:
         # the operating points of the paper's flight: the same trajectory, flown whatever the gains being designed
         paper = linear.reference_flight(vehicle.with_controller(veh, "paper"))
         sets, rows = [], design_schedule(veh, [float(t) for t in veh.controller.gain_t_s], a.ki_ratio, flight=paper,
-                                         targets=tg)
-    for t, kp, kd, ki, e in rows:
-        print(f"# {t:6.1f}  kp {kp:.4g}  kd {kd:.4g}  ki {ki:.4g}  excess {e:+.2f} dB")
+                                         targets=tg, blend=a.blend)
+    for t, kp, kd, ki, w, e in rows:
+        blend = "" if w is None else f"  w {w:.4f}"
+        print(f"# {t:6.1f}  kp {kp:.4g}  kd {kd:.4g}  ki {ki:.4g}{blend}  excess {e:+.2f} dB")
     print("\n".join(toml_lines(sets, rows, ft)))
 
 
