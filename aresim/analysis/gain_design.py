@@ -60,16 +60,13 @@ def pd_gains(cp, t_s):
 
 def candidate(cp, t_s, kp, kd, ki, axes=(1, 2)):
     """``cp`` with constant gains at t_s: kp, kd, ki on the given axes, the other axes as scheduled."""
-    row = [float(np.interp(t_s, cp.gain_t_s, cp.kp[:, i])) for i in range(3)]
-    rowd = [float(np.interp(t_s, cp.gain_t_s, cp.kd[:, i])) for i in range(3)]
-    rowi = [float(np.interp(t_s, cp.gain_t_s, cp.ki[:, i])) for i in range(3)]
-    for i in axes:
-        row[i], rowd[i] = kp, kd
-    rowi[1] = ki  # the integral is on pitch only (eq. 48)
-
-    def at(tab):
+    def at(tab):  # the schedule's row at t_s, every axis
         return np.array([[float(np.interp(t_s, cp.gain_t_s, tab[:, i])) for i in range(3)]])
-    return cp._replace(gain_t_s=np.array([t_s]), kp=np.array([row]), kd=np.array([rowd]), ki=np.array([rowi]),
+    row, rowd, rowi = at(cp.kp), at(cp.kd), at(cp.ki)
+    for i in axes:
+        row[0, i], rowd[0, i] = kp, kd
+    rowi[0, 1] = ki  # the integral is on pitch only (eq. 48)
+    return cp._replace(gain_t_s=np.array([t_s]), kp=row, kd=rowd, ki=rowi,
                        blend_rate=at(cp.blend_rate), blend_att=at(cp.blend_att))
 
 
@@ -165,6 +162,11 @@ def blend_cap(veh, axis=1):
 def blend_weight(cp, t_s, axis=1):
     """The blend weight of the pitch (axis 1) rate at t_s, as the schedule interpolates it."""
     return float(np.interp(t_s, cp.gain_t_s, cp.blend_rate[:, axis]))
+
+
+def weight_between(t_s, t0_s, t1_s, weights):
+    """A blend weight linear in time from weights[0] at t0_s to weights[1] at t1_s (the first where they meet)."""
+    return weights[0] + (weights[1] - weights[0]) * (t_s - t0_s) / (t1_s - t0_s or 1.0)
 
 
 def with_blend(cp, w):
@@ -279,7 +281,7 @@ def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, m
                 return UNSTABLE
             cp = filtered_candidate(sp, secs, sp_ * kp, sd * kd, ki_ratio)
             if nw:
-                cp = with_blend(cp, v[-2] + (v[-1] - v[-2]) * (sp.t_s - t0) / (t1 - t0 or 1.0))
+                cp = with_blend(cp, weight_between(sp.t_s, t0, t1, v[-2:]))
             out = min(out, excess(evaluate(sp, cp), targets, nw > 0))
             if out < -5.0:  # hopeless already: spare the other slices
                 break
@@ -289,8 +291,8 @@ def design_filter_joint(plants, sections, gains, ki_ratio, targets=mg.TARGETS, m
     for step in (0.15, 0.06, 0.03):
         start = v0 if r is None else r.x
         simplex = _simplex(start, step)
-        simplex[len(start) - nw + 1:, len(start) - nw:] *= 0.1  # the weights' steps: see design_slice
-        simplex[len(start) - nw + 1:, len(start) - nw:] += 0.9 * np.asarray(start)[len(start) - nw:]
+        if nw:  # the weights' steps a tenth of the others: see design_slice
+            simplex[len(start) - nw + 1:, len(start) - nw:] = np.asarray(start)[-nw:] + 0.1 * step * np.eye(nw)
         r = minimize(lambda v: -worst(v), start, method="Nelder-Mead",
                      options=dict(xatol=1e-3, fatol=1e-4, maxiter=maxiter, initial_simplex=simplex))
     v = r.x
@@ -448,11 +450,11 @@ def design_second_set(veh, times, ki_ratio, switch_from_s, targets=mg.TARGETS, g
     cp2 = with_filter_schedule(cp, filter_times, sets, veh.dt_frame_s)
     # the breakpoints of the new set start from the joint design's gains and weights
     rows = [(t, *pd_gains(cp, t), float(np.interp(t, cp.gain_t_s, cp.ki[:, 1])), None, math.nan) for t in cp.gain_t_s]
-    for t, kp, kd in zip(times, *zip(*gains)):
-        j = int(np.flatnonzero(cp.gain_t_s == t)[0]) if t in cp.gain_t_s else None
-        if j is not None:
-            ww = None if w is None else w[0] + (w[1] - w[0]) * (t - times[0]) / (times[-1] - times[0] or 1.0)
-            rows[j] = (t, s_kp * kp, s_kd * kd, ki_ratio * s_kp * kp, ww, math.nan)
+    breakpoint_of = {float(t): j for j, t in enumerate(cp.gain_t_s)}
+    for t, (kp, kd) in zip(times, gains):
+        if t in breakpoint_of:
+            ww = None if w is None else weight_between(t, times[0], times[-1], w)
+            rows[breakpoint_of[t]] = (t, s_kp * kp, s_kd * kd, ki_ratio * s_kp * kp, ww, math.nan)
     cp2 = with_gain_rows(cp2, rows)
     veh2 = dataclasses.replace(veh, controller=cp2)
     rows = design_schedule(veh2, [float(t) for t in cp.gain_t_s], ki_ratio, flight=flight, targets=targets,
